@@ -1,0 +1,80 @@
+//! paper_checks/cyber_stationary — the cyber example's long-run distribution (paper §4, Example 1).
+//!
+//! **Claim.** From (¼,¼,¼,¼), (1,0,0,0) and (0,0,0,1), the optimally controlled flow reaches
+//! μ_10 = (0.0, 0.0, 0.4376, 0.5624) at T = 10 (paper §4, Figure 2); Carmona & Delarue Vol. I
+//! §7.2.3 give the stationary distribution (0, 0, 0.44, 0.56).
+//!
+//! **Ours.** The flow under the reference policy ([`crate::exact::reference`]) on the unprojected
+//! dynamics. The limit is μ* = (0, 0, x, 1−x) with x the positive root of 0.3x² + 0.28x − 0.18 = 0
+//! (derived in proofs/cyber_stationary.md: once every computer is undefended and nobody switches,
+//! the balance of UI ⇄ US at rates q_rec^U and v_H q_inf^U + β_UU x gives
+//! q_rec^U x = (1−x)(v_H q_inf^U + β_UU x)). Tolerances (sup norm): 5e-3 at t = 10, 1e-4 at t = 20.
+
+use serde_json::json;
+
+use super::CheckResult;
+use crate::exact::reference::{Reference, ReferenceSettings};
+use crate::jobs::{rollout_with, CYBER_INITS};
+use crate::metrics::sup_distance;
+use crate::model::cyber::{Cyber, CyberParams};
+use crate::model::MeanFieldModel;
+
+/// x, the positive root of β_UU x² + (q_rec^U + v_H q_inf^U − β_UU) x − v_H q_inf^U = 0; with the
+/// default parameters 0.3x² + 0.28x − 0.18 = 0.
+pub fn stationary_x(p: &CyberParams) -> f64 {
+    let a = p.beta_uu;
+    let c = p.v_h * p.q_inf_u;
+    let b = p.q_rec_u + c - a;
+    if a == 0.0 {
+        return c / b;
+    }
+    (-b + (b * b + 4.0 * a * c).sqrt()) / (2.0 * a)
+}
+
+/// Runs the check; `quick` uses a coarser fine grid (16) and a small certificate sample.
+pub fn run(quick: bool) -> crate::Result<CheckResult> {
+    let model = Cyber::default_model();
+    let settings = if quick {
+        ReferenceSettings {
+            fine_grid: 16,
+            sample_grid: 4,
+            sample_random: 40,
+            ..ReferenceSettings::default()
+        }
+    } else {
+        ReferenceSettings::default()
+    };
+    let r = Reference::build(&model, &settings)?;
+    let x = stationary_x(model.params());
+    let target = [0.0, 0.0, x, 1.0 - x];
+    let mut cases = Vec::new();
+    let mut pass = true;
+    let mut worst10: f64 = 0.0;
+    let mut worst20: f64 = 0.0;
+    for init in CYBER_INITS {
+        let rep = rollout_with(&model, "reference", |m| r.policy.action(m), &init, 20.0);
+        let at = |t: f64| {
+            let k = (t / model.dt()).round() as usize;
+            rep.flow[k].clone()
+        };
+        let (m10, m20) = (at(10.0), at(20.0));
+        let (e10, e20) = (sup_distance(&m10, &target), sup_distance(&m20, &target));
+        worst10 = worst10.max(e10);
+        worst20 = worst20.max(e20);
+        pass &= e10 <= 5e-3 && e20 <= 1e-4;
+        cases.push(json!({"init": init, "mu_10": m10, "mu_20": m20, "err_10": e10, "err_20": e20}));
+    }
+    Ok(CheckResult {
+        name: "cyber_stationary".into(),
+        claim: "the optimal flow from the three initial distributions reaches (0, 0, 0.4376, 0.5624) by T = 10".into(),
+        section: "§4 Example 1, Figure 2".into(),
+        paper_value: "μ_10 = (0.0, 0.0, 0.4376, 0.5624); C–D: (0, 0, 0.44, 0.56)".into(),
+        ours: format!(
+            "μ* = (0, 0, {x:.6}, {:.6}); max error {worst10:.2e} at t=10, {worst20:.2e} at t=20",
+            1.0 - x
+        ),
+        tolerance: "5e-3 at t = 10, 1e-4 at t = 20 (sup norm)".into(),
+        pass,
+        detail: json!({"x": x, "cases": cases, "reference_bound": r.certificate.bound, "quick": quick}),
+    })
+}

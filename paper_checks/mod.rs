@@ -1,0 +1,52 @@
+//! One check per numerical claim of the paper, and the runner `mfrl paper-checks`.
+//!
+//! Each check states the claim, the paper's section, the paper's value, what we measure, the
+//! tolerance and whether it passes. A failed check is a finding, reported as such.
+
+pub mod cyber_stationary;
+
+use serde::Serialize;
+
+/// The outcome of one paper check.
+#[derive(Debug, Clone, Serialize)]
+pub struct CheckResult {
+    /// The check's name (its file in paper_checks/).
+    pub name: String,
+    /// The claim, in words.
+    pub claim: String,
+    /// Where the paper makes it.
+    pub section: String,
+    /// The paper's value, as printed.
+    pub paper_value: String,
+    /// What this crate measures.
+    pub ours: String,
+    /// The tolerance, in words.
+    pub tolerance: String,
+    /// Whether the check passes.
+    pub pass: bool,
+    /// Extra detail (numbers per case).
+    pub detail: serde_json::Value,
+}
+
+/// Runs every check; `quick` selects the small versions used by `cargo test`.
+pub fn run_all(quick: bool) -> crate::Result<Vec<CheckResult>> {
+    Ok(vec![cyber_stationary::run(quick)?])
+}
+
+/// The Markdown report of a set of results.
+pub fn markdown(results: &[CheckResult]) -> String {
+    let mut s = String::from("# Paper checks\n\n| check | claim | section | paper | ours | tolerance | result |\n| --- | --- | --- | --- | --- | --- | --- |\n");
+    for r in results {
+        s.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} | {} |\n",
+            r.name,
+            r.claim,
+            r.section,
+            r.paper_value,
+            r.ours,
+            r.tolerance,
+            if r.pass { "pass" } else { "**FAIL**" }
+        ));
+    }
+    s
+}

@@ -1,0 +1,145 @@
+//! The crate's one error type.
+//!
+//! Bad input is an [`Error`] that names the parameter, the value and the allowed range. Not
+//! converging is never an error: it is a status inside a report.
+
+use thiserror::Error;
+
+/// Everything that can go wrong before any work starts (bad input) or while reading or writing
+/// files.
+#[derive(Debug, Error)]
+pub enum Error {
+    /// A numeric parameter outside its allowed range (NaN included).
+    #[error("parameter `{param}` = {value} is out of range: allowed {range}")]
+    OutOfRange {
+        /// The parameter's name, as in the config and the CLI.
+        param: String,
+        /// The offending value, formatted.
+        value: String,
+        /// The allowed range, in words.
+        range: String,
+    },
+    /// A distribution that is not a point of the simplex.
+    #[error("`{param}` is not a distribution on {dim} states: {why}")]
+    NotOnSimplex {
+        /// Which distribution.
+        param: String,
+        /// The expected number of states.
+        dim: usize,
+        /// What is wrong (a negative entry, NaN, the sum).
+        why: String,
+    },
+    /// A name that is not one of the known choices (a model, a solver, a policy).
+    #[error("unknown {what} `{name}`: expected one of {allowed}")]
+    Unknown {
+        /// What kind of name.
+        what: String,
+        /// The name given.
+        name: String,
+        /// The names allowed.
+        allowed: String,
+    },
+    /// A config file that does not parse, or has a field of the wrong type.
+    #[error("malformed config {path}: {message}")]
+    Config {
+        /// The file.
+        path: String,
+        /// The parser's message.
+        message: String,
+    },
+    /// An input/output failure, with the file it concerns.
+    #[error("cannot {action} {path}: {source}")]
+    Io {
+        /// "read" or "write".
+        action: String,
+        /// The file.
+        path: String,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+}
+
+/// The crate's result type.
+pub type Result<T> = std::result::Result<T, Error>;
+
+impl Error {
+    /// An [`Error::OutOfRange`] for `param` = `value`, allowed `range`.
+    pub fn range(param: &str, value: impl std::fmt::Display, range: impl Into<String>) -> Self {
+        Error::OutOfRange {
+            param: param.to_string(),
+            value: value.to_string(),
+            range: range.into(),
+        }
+    }
+
+    /// An [`Error::Unknown`].
+    pub fn unknown(what: &str, name: &str, allowed: &str) -> Self {
+        Error::Unknown {
+            what: what.into(),
+            name: name.into(),
+            allowed: allowed.into(),
+        }
+    }
+
+    /// An [`Error::Io`].
+    pub fn io(action: &str, path: impl AsRef<std::path::Path>, source: std::io::Error) -> Self {
+        Error::Io {
+            action: action.into(),
+            path: path.as_ref().display().to_string(),
+            source,
+        }
+    }
+}
+
+/// Checks `lo < x < hi` (open interval); NaN fails.
+pub fn check_open(param: &str, x: f64, lo: f64, hi: f64) -> Result<f64> {
+    if x > lo && x < hi {
+        Ok(x)
+    } else {
+        Err(Error::range(param, x, format!("({lo}, {hi})")))
+    }
+}
+
+/// Checks `x > 0` and finite; NaN fails.
+pub fn check_positive(param: &str, x: f64) -> Result<f64> {
+    if x > 0.0 && x.is_finite() {
+        Ok(x)
+    } else {
+        Err(Error::range(param, x, "(0, ∞), finite"))
+    }
+}
+
+/// Checks `x ≥ 0` and finite; NaN fails.
+pub fn check_nonneg(param: &str, x: f64) -> Result<f64> {
+    if x >= 0.0 && x.is_finite() {
+        Ok(x)
+    } else {
+        Err(Error::range(param, x, "[0, ∞), finite"))
+    }
+}
+
+/// Checks that `mu` is a point of the simplex on `dim` states: finite, non-negative entries that
+/// sum to 1 within `1e-9`.
+pub fn check_distribution(param: &str, mu: &[f64], dim: usize) -> Result<()> {
+    let err = |why: String| Error::NotOnSimplex {
+        param: param.into(),
+        dim,
+        why,
+    };
+    if mu.len() != dim {
+        return Err(err(format!("it has {} entries", mu.len())));
+    }
+    if let Some((i, v)) = mu.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(err(format!("entry {i} is {v}")));
+    }
+    if let Some((i, v)) = mu.iter().enumerate().find(|(_, v)| **v < 0.0) {
+        return Err(err(format!("entry {i} is negative ({v})")));
+    }
+    let s: f64 = mu.iter().sum();
+    if (s - 1.0).abs() > 1e-9 {
+        return Err(err(format!(
+            "its entries sum to {s}, not 1 (tolerance 1e-9)"
+        )));
+    }
+    Ok(())
+}

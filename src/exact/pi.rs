@@ -1,0 +1,108 @@
+//! Policy iteration with exact evaluation by faer's sparse LU.
+//!
+//! Evaluation solves (I − γP_π)V = r_π, where P_π is the |Š| × |Š| transition matrix of the
+//! projected dynamics under π averaged over the common noise (a sparse matrix with at most K entries
+//! a row); improvement takes the greedy policy, keeping the current action unless another is better
+//! by more than 1e-13·(1 + |Q|) (which rules out cycling between ties). Stops when the policy is
+//! stable: then V = T V up to the LU's rounding.
+
+use std::time::Instant;
+
+use faer::linalg::solvers::Solve;
+use faer::sparse::{SparseColMat, Triplet};
+use faer::Mat;
+
+use super::{ProjectedMdp, Solution, Status};
+
+/// V^π for the policy `policy` (feedback index per grid point) by one sparse LU solve.
+pub fn evaluate(mdp: &ProjectedMdp, policy: &[usize]) -> Result<Vec<f64>, String> {
+    let n = mdp.n_points();
+    let k = mdp.n_noise();
+    let mut trips = Vec::with_capacity(n * (k + 1));
+    let mut row: Vec<(usize, f64)> = Vec::with_capacity(k + 1);
+    for (i, &j) in policy.iter().enumerate() {
+        row.clear();
+        row.push((i, 1.0));
+        let base = (i * mdp.n_feedbacks + j) * k;
+        for e in 0..k {
+            let c = mdp.next[base + e] as usize;
+            let val = -mdp.gamma * mdp.probs[e];
+            match row.iter_mut().find(|(cc, _)| *cc == c) {
+                Some(entry) => entry.1 += val,
+                None => row.push((c, val)),
+            }
+        }
+        trips.extend(row.iter().map(|&(c, v)| Triplet::new(i, c, v)));
+    }
+    let a = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &trips)
+        .map_err(|e| format!("sparse matrix: {e:?}"))?;
+    let lu = a.sp_lu().map_err(|e| format!("sparse LU: {e:?}"))?;
+    let mut rhs = Mat::<f64>::from_fn(n, 1, |i, _| mdp.reward[i * mdp.n_feedbacks + policy[i]]);
+    lu.solve_in_place(rhs.as_mut());
+    Ok((0..n).map(|i| rhs[(i, 0)]).collect())
+}
+
+/// Policy iteration from the myopic policy (the maximiser of f̃), at most `max_iter` evaluations.
+pub fn policy_iteration(mdp: &ProjectedMdp, max_iter: usize) -> Solution {
+    let start = Instant::now();
+    let n = mdp.n_points();
+    let nj = mdp.n_feedbacks;
+    let zero = vec![0.0; n];
+    let mut policy: Vec<usize> = (0..n)
+        .map(|i| {
+            (0..nj)
+                .max_by(|&a, &b| {
+                    mdp.q_value(&zero, i, a)
+                        .total_cmp(&mdp.q_value(&zero, i, b))
+                })
+                .unwrap_or(0)
+        })
+        .collect();
+    let mut it = 0;
+    let mut values = zero;
+    let mut status = Status::MaxIterations;
+    let mut message = None;
+    while it < max_iter {
+        values = match evaluate(mdp, &policy) {
+            Ok(v) => v,
+            Err(m) => {
+                status = Status::Failed;
+                message = Some(m);
+                break;
+            }
+        };
+        it += 1;
+        let mut changed = false;
+        for (i, pol) in policy.iter_mut().enumerate() {
+            let current = mdp.q_value(&values, i, *pol);
+            let mut best = current;
+            let mut arg = *pol;
+            for j in 0..nj {
+                let q = mdp.q_value(&values, i, j);
+                if q > best + 1e-13 * (1.0 + best.abs()) {
+                    best = q;
+                    arg = j;
+                }
+            }
+            if arg != *pol {
+                *pol = arg;
+                changed = true;
+            }
+        }
+        if !changed {
+            status = Status::Converged;
+            break;
+        }
+    }
+    Solution {
+        solver: "pi".into(),
+        values,
+        policy,
+        iterations: it,
+        seconds: start.elapsed().as_secs_f64(),
+        status,
+        error_bound: None,
+        lp: None,
+        message,
+    }
+}

@@ -1,0 +1,406 @@
+//! A certified reference for the true V and Q on the continuous simplex (what Theorem 2 compares
+//! against).
+//!
+//! 1. **Candidate policy.** Semi-Lagrangian value iteration on a fine grid Š_m with barycentric
+//!    interpolation: W(μ̌) = max_ã f̃(μ̌, ã) + γ E I[W](Φ^{ã,e⁰}(μ̌)), I the Freudenthal interpolant
+//!    (a γ-contraction, since I averages). The candidate is π(μ) = argmax_ã f̃(μ, ã) +
+//!    γ E I[W](Φ^ã(μ)) at any μ of the simplex (first maximiser).
+//! 2. **Evaluation.** V^π(μ) by rollout of the *unprojected* dynamics, truncated at the horizon H
+//!    with γ^H·C_f/(1−γ) < `truncation` (the tail is added to the bound). Without common noise the
+//!    rollout is exact; with it, V^π is a Monte-Carlo mean over `mc_paths` noise paths, with its
+//!    standard error (three standard errors are added to the bound, labelled `monte_carlo`).
+//! 3. **Certificate.** V^π ≤ V* (π is admissible), and for the true Bellman operator T of eq. (8),
+//!    ‖V^π − V*‖∞ ≤ ‖TV^π − V^π‖∞/(1−γ) (appendix A: T is a γ-contraction with fixed point V*).
+//!    The residual is measured by [`crate::metrics::true_bellman_residual`] on a sample of the
+//!    simplex: every point of the grid Š_{sample_grid} (vertices, faces and interior) and
+//!    `sample_random` uniform points (Dirichlet(1), seeded). The sup over the sample stands for the
+//!    sup over the simplex: this is the one step that is sampled, not proved.
+//!
+//! Q(μ, ã) = f̃(μ, ã) + γ E V^π(Φ^ã(μ)) then has error at most γ·bound.
+
+use std::time::Instant;
+
+use rand::SeedableRng;
+use rand_pcg::Pcg64;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::metrics::{true_bellman_residual, uniform_simplex};
+use crate::model::{decode_feedback, MeanFieldModel};
+use crate::simplex::{SimplexGrid, MAX_STATES};
+
+/// Settings of the reference (TOML `[reference]`); every field has a default.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ReferenceSettings {
+    /// Resolution m of the fine grid of the candidate policy (default 40).
+    pub fine_grid: usize,
+    /// Resolution of the grid included in the residual sample (default 12).
+    pub sample_grid: usize,
+    /// Number of uniform random points in the residual sample (default 1000).
+    pub sample_random: usize,
+    /// Seed of the sample and of the Monte-Carlo paths (default 0).
+    pub seed: u64,
+    /// Monte-Carlo noise paths per evaluation, with common noise (default 32).
+    pub mc_paths: usize,
+    /// Truncation of the rollout: γ^H·C_f/(1−γ) below this (default 1e-12).
+    pub truncation: f64,
+}
+
+impl Default for ReferenceSettings {
+    fn default() -> Self {
+        ReferenceSettings {
+            fine_grid: 40,
+            sample_grid: 12,
+            sample_random: 1000,
+            seed: 0,
+            mc_paths: 32,
+            truncation: 1e-12,
+        }
+    }
+}
+
+impl ReferenceSettings {
+    /// Checks the settings.
+    pub fn check(&self) -> Result<()> {
+        if self.fine_grid == 0 {
+            return Err(Error::range("reference.fine_grid", self.fine_grid, "≥ 1"));
+        }
+        if self.sample_grid == 0 {
+            return Err(Error::range(
+                "reference.sample_grid",
+                self.sample_grid,
+                "≥ 1",
+            ));
+        }
+        if self.mc_paths < 2 {
+            return Err(Error::range("reference.mc_paths", self.mc_paths, "≥ 2"));
+        }
+        if !(self.truncation > 0.0 && self.truncation < 1.0) {
+            return Err(Error::range(
+                "reference.truncation",
+                self.truncation,
+                "(0, 1)",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The candidate policy: greedy with respect to the interpolated fine-grid value W.
+pub struct InterpolatedPolicy<'a, M> {
+    model: &'a M,
+    grid: SimplexGrid,
+    /// W on the fine grid, by rank.
+    pub values: Vec<f64>,
+    /// Sweeps of the semi-Lagrangian iteration.
+    pub iterations: usize,
+}
+
+impl<'a, M: MeanFieldModel> InterpolatedPolicy<'a, M> {
+    /// Semi-Lagrangian value iteration on Š_m to a certified 1e-12.
+    pub fn build(model: &'a M, m: usize) -> Result<Self> {
+        let d = model.n_states();
+        let grid = SimplexGrid::new(m, d)?;
+        let nj = model.n_feedbacks();
+        let probs = model.noise_probs().to_vec();
+        let k = probs.len();
+        // Per (i, j, e): d (rank, weight) pairs, padded with weight 0.
+        let rows: Vec<(Vec<(u32, f64)>, Vec<f64>)> = (0..grid.size())
+            .into_par_iter()
+            .map(|i| {
+                let mu = grid.point(i);
+                let mut out = [0.0; MAX_STATES];
+                let mut w = Vec::with_capacity(d);
+                let mut tab = Vec::with_capacity(nj * k * d);
+                let mut rew = Vec::with_capacity(nj);
+                for j in 0..nj {
+                    rew.push(model.reward(&mu, j));
+                    for e in 0..k {
+                        model.step(&mu, j, e, &mut out[..d]);
+                        grid.interpolate_into(&out[..d], &mut w);
+                        for s in 0..d {
+                            tab.push(w.get(s).map_or((0, 0.0), |&(r, x)| (r as u32, x)));
+                        }
+                    }
+                }
+                (tab, rew)
+            })
+            .collect();
+        let g = model.gamma();
+        let n = grid.size();
+        let mut v = vec![0.0; n];
+        let mut next = vec![0.0; n];
+        let mut iterations = 0;
+        loop {
+            let mut diff: f64 = 0.0;
+            for i in 0..n {
+                let (tab, rew) = &rows[i];
+                let mut best = f64::NEG_INFINITY;
+                for j in 0..nj {
+                    let mut ev = 0.0;
+                    for e in 0..k {
+                        let base = (j * k + e) * d;
+                        let mut iv = 0.0;
+                        for &(r, x) in &tab[base..base + d] {
+                            iv += x * v[r as usize];
+                        }
+                        ev += probs[e] * iv;
+                    }
+                    best = best.max(rew[j] + g * ev);
+                }
+                next[i] = best;
+                diff = diff.max((best - v[i]).abs());
+            }
+            std::mem::swap(&mut v, &mut next);
+            iterations += 1;
+            if g / (1.0 - g) * diff <= 1e-12 || iterations >= 100_000 {
+                break;
+            }
+        }
+        Ok(InterpolatedPolicy {
+            model,
+            grid,
+            values: v,
+            iterations,
+        })
+    }
+
+    /// π(μ): the first maximiser of f̃(μ, ã) + γ E I[W](Φ^ã(μ)).
+    pub fn action(&self, mu: &[f64]) -> usize {
+        let m = self.model;
+        let d = m.n_states();
+        let probs = m.noise_probs();
+        let mut out = [0.0; MAX_STATES];
+        let mut w = Vec::with_capacity(d);
+        let mut best = f64::NEG_INFINITY;
+        let mut arg = 0;
+        for j in 0..m.n_feedbacks() {
+            let mut ev = 0.0;
+            for (e, p) in probs.iter().enumerate() {
+                m.step(mu, j, e, &mut out[..d]);
+                self.grid.interpolate_into(&out[..d], &mut w);
+                ev += p * w.iter().map(|&(r, x)| x * self.values[r]).sum::<f64>();
+            }
+            let q = m.reward(mu, j) + m.gamma() * ev;
+            if q > best {
+                best = q;
+                arg = j;
+            }
+        }
+        arg
+    }
+
+    /// The fine grid.
+    pub fn grid(&self) -> &SimplexGrid {
+        &self.grid
+    }
+}
+
+/// The discounted value of a stationary policy from μ₀ along the unprojected dynamics, truncated at
+/// `horizon` steps. With common noise, a Monte-Carlo mean over `paths` seeded paths; returns
+/// (value, standard error), the error 0 without noise.
+pub fn rollout_value<M, P>(
+    model: &M,
+    policy: P,
+    mu0: &[f64],
+    horizon: usize,
+    paths: usize,
+    seed: u64,
+) -> (f64, f64)
+where
+    M: MeanFieldModel,
+    P: Fn(&[f64]) -> usize,
+{
+    let d = model.n_states();
+    let probs = model.noise_probs();
+    let g = model.gamma();
+    let one_path = |rng: Option<&mut Pcg64>| {
+        let mut mu = [0.0; MAX_STATES];
+        mu[..d].copy_from_slice(mu0);
+        let mut out = [0.0; MAX_STATES];
+        let mut disc = 1.0;
+        let mut acc = 0.0;
+        let mut rng = rng;
+        for _ in 0..horizon {
+            let j = policy(&mu[..d]);
+            acc += disc * model.reward(&mu[..d], j);
+            let e = match rng.as_deref_mut() {
+                None => 0,
+                Some(r) => {
+                    let u: f64 = rand::Rng::random(r);
+                    let mut c = 0.0;
+                    let mut pick = probs.len() - 1;
+                    for (i, p) in probs.iter().enumerate() {
+                        c += p;
+                        if u < c {
+                            pick = i;
+                            break;
+                        }
+                    }
+                    pick
+                }
+            };
+            model.step(&mu[..d], j, e, &mut out[..d]);
+            mu[..d].copy_from_slice(&out[..d]);
+            disc *= g;
+        }
+        acc
+    };
+    if probs.len() == 1 {
+        return (one_path(None), 0.0);
+    }
+    let mut rng = Pcg64::seed_from_u64(seed);
+    let vals: Vec<f64> = (0..paths).map(|_| one_path(Some(&mut rng))).collect();
+    let mean = vals.iter().sum::<f64>() / paths as f64;
+    let var = vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (paths - 1) as f64;
+    (mean, (var / paths as f64).sqrt())
+}
+
+/// The truncation horizon H: the least H with γ^H·C_f/(1−γ) < `eps`.
+pub fn truncation_horizon(gamma: f64, reward_bound: f64, eps: f64) -> usize {
+    let tail0 = reward_bound / (1.0 - gamma);
+    if tail0 < eps {
+        return 0;
+    }
+    ((eps / tail0).ln() / gamma.ln()).ceil().max(0.0) as usize + 1
+}
+
+/// The certificate of the reference.
+#[derive(Debug, Clone, Serialize)]
+pub struct Certificate {
+    /// sup over the sample of |TV^π − V^π|.
+    pub residual: f64,
+    /// The sample point where the residual is largest.
+    pub worst_point: Vec<f64>,
+    /// The number of sample points (grid + random).
+    pub sample_size: usize,
+    /// The resolution of the grid in the sample.
+    pub sample_grid: usize,
+    /// The number of uniform random points in the sample.
+    pub sample_random: usize,
+    /// The rollout horizon H (steps).
+    pub horizon: usize,
+    /// γ^H·C_f/(1−γ), the truncation error of one rollout.
+    pub truncation_error: f64,
+    /// The largest Monte-Carlo standard error seen (0 without common noise).
+    pub max_std_error: f64,
+    /// The bound on ‖V̂ − V*‖∞ for the computed V̂: with δ = truncation_error + 3·max_std_error,
+    /// (residual + (1+γ)δ)/(1−γ) + δ.
+    pub bound: f64,
+    /// "exact_rollout" without common noise, "monte_carlo" with it.
+    pub label: String,
+    /// Seconds spent.
+    pub seconds: f64,
+}
+
+/// The reference: candidate policy, exact evaluation and its certificate.
+pub struct Reference<'a, M> {
+    /// The candidate policy.
+    pub policy: InterpolatedPolicy<'a, M>,
+    /// The settings used.
+    pub settings: ReferenceSettings,
+    /// The certificate.
+    pub certificate: Certificate,
+    horizon: usize,
+}
+
+impl<'a, M: MeanFieldModel> Reference<'a, M> {
+    /// Builds the candidate and certifies it (see the module docs).
+    pub fn build(model: &'a M, settings: &ReferenceSettings) -> Result<Self> {
+        settings.check()?;
+        let start = Instant::now();
+        let policy = InterpolatedPolicy::build(model, settings.fine_grid)?;
+        let g = model.gamma();
+        let horizon = truncation_horizon(g, model.reward_bound(), settings.truncation);
+        let trunc = g.powi(horizon as i32) * model.reward_bound() / (1.0 - g);
+        let d = model.n_states();
+        let sg = SimplexGrid::new(settings.sample_grid, d)?;
+        let mut points: Vec<Vec<f64>> = (0..sg.size()).map(|i| sg.point(i)).collect();
+        let mut rng = Pcg64::seed_from_u64(settings.seed);
+        for _ in 0..settings.sample_random {
+            points.push(uniform_simplex(d, &mut rng));
+        }
+        let noisy = model.noise_probs().len() > 1;
+        let paths = settings.mc_paths;
+        let seed = settings.seed;
+        let max_se = std::sync::Mutex::new(0.0f64);
+        let value = |mu: &[f64]| {
+            let (v, se) = rollout_value(model, |x| policy.action(x), mu, horizon, paths, seed);
+            if noisy {
+                let mut m = max_se.lock().expect("no panics while held");
+                *m = m.max(se);
+            }
+            v
+        };
+        let (residual, worst) = true_bellman_residual(model, value, &points);
+        let max_std_error = *max_se.lock().expect("no panics while held");
+        // |T V̂ − V̂| differs from |T V^π − V^π| by at most (1+γ)·(truncation + 3 SE).
+        let slack = (1.0 + g) * (trunc + 3.0 * max_std_error);
+        let bound = (residual + slack) / (1.0 - g) + trunc + 3.0 * max_std_error;
+        let certificate = Certificate {
+            residual,
+            worst_point: points[worst].clone(),
+            sample_size: points.len(),
+            sample_grid: settings.sample_grid,
+            sample_random: settings.sample_random,
+            horizon,
+            truncation_error: trunc,
+            max_std_error,
+            bound,
+            label: if noisy {
+                "monte_carlo"
+            } else {
+                "exact_rollout"
+            }
+            .into(),
+            seconds: start.elapsed().as_secs_f64(),
+        };
+        Ok(Reference {
+            policy,
+            settings: settings.clone(),
+            certificate,
+            horizon,
+        })
+    }
+
+    /// V^π(μ) (and its Monte-Carlo standard error): the reference for V*(μ), with
+    /// V^π(μ) ≤ V*(μ) ≤ V^π(μ) + bound.
+    pub fn value(&self, mu: &[f64]) -> (f64, f64) {
+        rollout_value(
+            self.policy.model,
+            |x| self.policy.action(x),
+            mu,
+            self.horizon,
+            self.settings.mc_paths,
+            self.settings.seed,
+        )
+    }
+
+    /// Q(μ, ã) = f̃(μ, ã) + γ E V^π(Φ^ã(μ)), within γ·bound of the true Q.
+    pub fn q(&self, mu: &[f64], feedback: usize) -> f64 {
+        let m = self.policy.model;
+        let d = m.n_states();
+        let mut out = vec![0.0; d];
+        let mut ev = 0.0;
+        for (e, p) in m.noise_probs().iter().enumerate() {
+            m.step(mu, feedback, e, &mut out);
+            ev += p * self.value(&out).0;
+        }
+        m.reward(mu, feedback) + m.gamma() * ev
+    }
+
+    /// The bound on |Q_ref − Q| (γ times the value bound).
+    pub fn q_bound(&self) -> f64 {
+        self.policy.model.gamma() * self.certificate.bound
+    }
+
+    /// The reference action at μ as per-state actions.
+    pub fn action(&self, mu: &[f64]) -> Vec<usize> {
+        let m = self.policy.model;
+        let mut a = vec![0; m.n_states()];
+        decode_feedback(self.policy.action(mu), m.n_actions(), &mut a);
+        a
+    }
+}

@@ -1,0 +1,48 @@
+//! Value iteration with a certified stop.
+//!
+//! V_{k+1} = T V_k from V_0 = 0. T is a γ-contraction in sup norm, so
+//! ‖V_{k+1} − V̌‖∞ ≤ γ/(1−γ)·‖V_{k+1} − V_k‖∞; the iteration stops when that bound is below `tol`.
+
+use std::time::Instant;
+
+use super::{ProjectedMdp, Solution, Status};
+
+/// Value iteration on the projected problem, stopping when the certified bound is ≤ `tol` or after
+/// `max_iter` sweeps.
+pub fn value_iteration(mdp: &ProjectedMdp, tol: f64, max_iter: usize) -> Solution {
+    let start = Instant::now();
+    let n = mdp.n_points();
+    let mut v = vec![0.0; n];
+    let mut next = vec![0.0; n];
+    let mut policy = vec![0usize; n];
+    let factor = mdp.gamma / (1.0 - mdp.gamma);
+    let mut bound = f64::INFINITY;
+    let mut it = 0;
+    let mut status = Status::MaxIterations;
+    while it < max_iter {
+        mdp.bellman_sweep(&v, &mut next, &mut policy);
+        it += 1;
+        let diff = v
+            .iter()
+            .zip(&next)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        std::mem::swap(&mut v, &mut next);
+        bound = factor * diff;
+        if bound <= tol {
+            status = Status::Converged;
+            break;
+        }
+    }
+    Solution {
+        solver: "vi".into(),
+        values: v,
+        policy,
+        iterations: it,
+        seconds: start.elapsed().as_secs_f64(),
+        status,
+        error_bound: Some(bound),
+        lp: None,
+        message: None,
+    }
+}

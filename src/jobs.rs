@@ -1,0 +1,374 @@
+//! The jobs behind the CLI's subcommands, as library functions returning plain serde reports (so
+//! tests and scripts get the same numbers as `mfrl … --json`).
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use crate::error::{check_distribution, Error, Result};
+use crate::exact::reference::{Certificate, Reference, ReferenceSettings};
+use crate::exact::{lp, pi, vi, ProjectedMdp, Solution};
+use crate::metrics::{projected_bellman_residual, sup_distance};
+use crate::model::cyber::Cyber;
+use crate::model::{decode_feedback, MeanFieldModel};
+use crate::simplex::SimplexGrid;
+
+/// The three reference initial distributions of the cyber example (paper §4, Figure 2; Carmona &
+/// Delarue Vol. I §7.2.3): (¼,¼,¼,¼), (1,0,0,0), (0,0,0,1).
+pub const CYBER_INITS: [[f64; 4]; 3] = [
+    [0.25, 0.25, 0.25, 0.25],
+    [1.0, 0.0, 0.0, 0.0],
+    [0.0, 0.0, 0.0, 1.0],
+];
+
+/// Tolerance of value iteration's certified stop in `solve`.
+pub const VI_TOL: f64 = 1e-12;
+/// Tolerance (absolute gap and feasibility) passed to clarabel for the LP.
+pub const LP_TOL: f64 = 1e-10;
+
+/// `grid` in the solve report.
+#[derive(Debug, Clone, Serialize)]
+pub struct GridInfo {
+    /// The resolution n.
+    pub n: usize,
+    /// |Š_n|.
+    pub size: usize,
+    /// The covering radius ε_S.
+    pub eps_s: f64,
+}
+
+/// One solver's entry in the solve report.
+#[derive(Debug, Clone, Serialize)]
+pub struct SolverEntry {
+    /// Iterations.
+    pub iterations: usize,
+    /// ‖T̂V − V‖∞ by [`crate::metrics::projected_bellman_residual`].
+    pub residual: f64,
+    /// Seconds.
+    pub seconds: f64,
+    /// The solver's own report (status, certified bound, clarabel's evidence).
+    pub report: Solution,
+}
+
+/// A reference distribution's line in a report.
+#[derive(Debug, Clone, Serialize)]
+pub struct PointValue {
+    /// μ₀.
+    pub init: Vec<f64>,
+    /// The value.
+    pub value: f64,
+    /// The greedy feedback as per-state actions.
+    pub action: Vec<usize>,
+}
+
+/// `mfrl solve`.
+#[derive(Debug, Clone, Serialize)]
+pub struct SolveReport {
+    /// The grid.
+    pub grid: GridInfo,
+    /// γ per step.
+    pub gamma: f64,
+    /// Number of common-noise outcomes.
+    pub noise_outcomes: usize,
+    /// Each solver run.
+    pub solvers: BTreeMap<String, SolverEntry>,
+    /// The largest sup-norm distance between the values of any two solvers.
+    pub max_disagreement: f64,
+    /// V̌(Proj μ₀) and the greedy feedback there, for the three reference μ₀.
+    pub points: Vec<PointValue>,
+}
+
+/// Which solvers to run: "vi", "pi", "lp" or "all".
+pub fn parse_solvers(s: &str) -> Result<Vec<&'static str>> {
+    match s {
+        "vi" => Ok(vec!["vi"]),
+        "pi" => Ok(vec!["pi"]),
+        "lp" => Ok(vec!["lp"]),
+        "all" => Ok(vec!["vi", "pi", "lp"]),
+        _ => Err(Error::unknown("solver", s, "vi, pi, lp, all")),
+    }
+}
+
+/// The greedy feedback of values `v` at grid point `i`, as per-state actions.
+fn greedy_actions(
+    mdp: &ProjectedMdp,
+    v: &[f64],
+    i: usize,
+    n_actions: usize,
+    d: usize,
+) -> Vec<usize> {
+    let mut best = f64::NEG_INFINITY;
+    let mut arg = 0;
+    for j in 0..mdp.n_feedbacks {
+        let q = mdp.q_value(v, i, j);
+        if q > best {
+            best = q;
+            arg = j;
+        }
+    }
+    let mut a = vec![0; d];
+    decode_feedback(arg, n_actions, &mut a);
+    a
+}
+
+/// Solves the projected problem on Š_n with the chosen solvers.
+pub fn solve<M: MeanFieldModel>(
+    model: &M,
+    n: usize,
+    solvers: &[&str],
+    inits: &[Vec<f64>],
+) -> Result<SolveReport> {
+    let d = model.n_states();
+    for (i, mu) in inits.iter().enumerate() {
+        check_distribution(&format!("init[{i}]"), mu, d)?;
+    }
+    let grid = SimplexGrid::new(n, d)?;
+    let mdp = ProjectedMdp::build(model, grid.clone())?;
+    let mut out = BTreeMap::new();
+    let mut sols: Vec<Solution> = Vec::new();
+    for &s in solvers {
+        let sol = match s {
+            "vi" => vi::value_iteration(&mdp, VI_TOL, 1_000_000),
+            "pi" => pi::policy_iteration(&mdp, 10_000),
+            "lp" => lp::linear_program(&mdp, LP_TOL),
+            other => return Err(Error::unknown("solver", other, "vi, pi, lp")),
+        };
+        let residual = projected_bellman_residual(model, &grid, &sol.values);
+        out.insert(
+            s.to_string(),
+            SolverEntry {
+                iterations: sol.iterations,
+                residual,
+                seconds: sol.seconds,
+                report: sol.clone(),
+            },
+        );
+        sols.push(sol);
+    }
+    let mut max_dis: f64 = 0.0;
+    for a in 0..sols.len() {
+        for b in a + 1..sols.len() {
+            max_dis = max_dis.max(sup_distance(&sols[a].values, &sols[b].values));
+        }
+    }
+    let first = &sols[0];
+    let points = inits
+        .iter()
+        .map(|mu| {
+            let i = grid.project_rank(mu);
+            PointValue {
+                init: mu.clone(),
+                value: first.values[i],
+                action: greedy_actions(&mdp, &first.values, i, model.n_actions(), d),
+            }
+        })
+        .collect();
+    Ok(SolveReport {
+        grid: GridInfo {
+            n,
+            size: grid.size(),
+            eps_s: grid.eps_s(),
+        },
+        gamma: model.gamma(),
+        noise_outcomes: model.noise_probs().len(),
+        solvers: out,
+        max_disagreement: max_dis,
+        points,
+    })
+}
+
+/// A reference point: V* within `bound`.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReferencePoint {
+    /// μ₀.
+    pub init: Vec<f64>,
+    /// The reference V*(μ₀) (V^π of the certified candidate).
+    pub value: f64,
+    /// The certified bound: V^π(μ₀) ≤ V*(μ₀) ≤ V^π(μ₀) + bound (up to the sampling of the sup).
+    pub bound: f64,
+    /// The candidate's feedback at μ₀, per state.
+    pub action: Vec<usize>,
+    /// The Monte-Carlo standard error (0 without common noise).
+    pub std_error: f64,
+    /// V̌(Proj μ₀) of the projected problem on the grid `projected_grid`.
+    pub projected_value: f64,
+    /// projected_value − value: how far the projected problem is from the true one here.
+    pub projected_gap: f64,
+}
+
+/// `mfrl reference`.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReferenceReport {
+    /// γ per step.
+    pub gamma: f64,
+    /// The three reference points.
+    pub points: Vec<ReferencePoint>,
+    /// The certificate.
+    pub certificate: Certificate,
+    /// The settings.
+    pub settings: ReferenceSettings,
+    /// Resolution of the projected problem compared against.
+    pub projected_grid: usize,
+    /// Sweeps of the fine-grid semi-Lagrangian iteration.
+    pub fine_iterations: usize,
+}
+
+/// Builds the reference and evaluates it at `inits`; compares with the projected problem on Š_n.
+pub fn reference<M: MeanFieldModel>(
+    model: &M,
+    settings: &ReferenceSettings,
+    inits: &[Vec<f64>],
+    projected_grid: usize,
+) -> Result<ReferenceReport> {
+    let d = model.n_states();
+    for (i, mu) in inits.iter().enumerate() {
+        check_distribution(&format!("init[{i}]"), mu, d)?;
+    }
+    let r = Reference::build(model, settings)?;
+    let grid = SimplexGrid::new(projected_grid, d)?;
+    let mdp = ProjectedMdp::build(model, grid.clone())?;
+    let vhat = vi::value_iteration(&mdp, VI_TOL, 1_000_000).values;
+    let points = inits
+        .iter()
+        .map(|mu| {
+            let (value, se) = r.value(mu);
+            let pv = vhat[grid.project_rank(mu)];
+            ReferencePoint {
+                init: mu.clone(),
+                value,
+                bound: r.certificate.bound,
+                action: r.action(mu),
+                std_error: se,
+                projected_value: pv,
+                projected_gap: pv - value,
+            }
+        })
+        .collect();
+    Ok(ReferenceReport {
+        gamma: model.gamma(),
+        points,
+        certificate: r.certificate.clone(),
+        settings: settings.clone(),
+        projected_grid,
+        fine_iterations: r.policy.iterations,
+    })
+}
+
+/// `mfrl rollout` (finite models).
+#[derive(Debug, Clone, Serialize)]
+pub struct RolloutReport {
+    /// The policy's name.
+    pub policy: String,
+    /// Times t = 0, Δt, …, T.
+    pub times: Vec<f64>,
+    /// The distribution at each time.
+    pub flow: Vec<Vec<f64>>,
+    /// The feedback used at each step (per-state actions), one fewer than `flow`.
+    pub actions: Vec<Vec<usize>>,
+    /// Σ_t γ^t f̃(μ_t, ã_t) over the steps taken.
+    pub value: f64,
+}
+
+/// A policy for rollouts on the unprojected cyber dynamics.
+pub enum CyberPolicy<'a> {
+    /// The reference candidate policy.
+    Reference(Box<Reference<'a, Cyber>>),
+    /// The greedy policy of the projected solution on Š_n, applied at Proj μ.
+    Projected {
+        /// The tabulated projected problem.
+        mdp: Box<ProjectedMdp>,
+        /// Its value.
+        values: Vec<f64>,
+    },
+}
+
+/// Rolls out `policy` from `init` for `horizon` units of time (round(T/Δt) steps) on the
+/// unprojected dynamics with noise outcome 0 at every step (the model without common noise).
+pub fn rollout_cyber(
+    model: &Cyber,
+    policy_name: &str,
+    grid: usize,
+    ref_settings: &ReferenceSettings,
+    init: &[f64],
+    horizon: f64,
+) -> Result<RolloutReport> {
+    check_distribution("init", init, 4)?;
+    if !(horizon >= 0.0 && horizon.is_finite()) {
+        return Err(Error::range(
+            "horizon",
+            horizon,
+            "[0, ∞), finite (units of time)",
+        ));
+    }
+    let policy = match policy_name {
+        "reference" => CyberPolicy::Reference(Box::new(Reference::build(model, ref_settings)?)),
+        "projected" => {
+            let g = SimplexGrid::new(grid, 4)?;
+            let mdp = ProjectedMdp::build(model, g)?;
+            let values = vi::value_iteration(&mdp, VI_TOL, 1_000_000).values;
+            CyberPolicy::Projected {
+                mdp: Box::new(mdp),
+                values,
+            }
+        }
+        other => return Err(Error::unknown("policy", other, "reference, projected")),
+    };
+    let act = |mu: &[f64]| -> usize {
+        match &policy {
+            CyberPolicy::Reference(r) => r.policy.action(mu),
+            CyberPolicy::Projected { mdp, values } => {
+                let i = mdp.grid.project_rank(mu);
+                (0..mdp.n_feedbacks)
+                    .fold((0, f64::NEG_INFINITY), |(a, b), j| {
+                        let q = mdp.q_value(values, i, j);
+                        if q > b {
+                            (j, q)
+                        } else {
+                            (a, b)
+                        }
+                    })
+                    .0
+            }
+        }
+    };
+    Ok(rollout_with(model, policy_name, act, init, horizon))
+}
+
+/// Rolls out any feedback policy on a finite model (noise outcome 0).
+pub fn rollout_with<M: MeanFieldModel, P: Fn(&[f64]) -> usize>(
+    model: &M,
+    name: &str,
+    act: P,
+    init: &[f64],
+    horizon_steps_time: f64,
+) -> RolloutReport {
+    let d = model.n_states();
+    let dtm = model.dt();
+    let steps = (horizon_steps_time / dtm).round() as usize;
+    let mut mu = init.to_vec();
+    let mut flow = vec![mu.clone()];
+    let mut actions = Vec::with_capacity(steps);
+    let mut times = vec![0.0];
+    let mut out = vec![0.0; d];
+    let mut value = 0.0;
+    let mut disc = 1.0;
+    for t in 0..steps {
+        let j = act(&mu);
+        value += disc * model.reward(&mu, j);
+        disc *= model.gamma();
+        model.step(&mu, j, 0, &mut out);
+        mu.copy_from_slice(&out);
+        let mut a = vec![0; d];
+        decode_feedback(j, model.n_actions(), &mut a);
+        actions.push(a);
+        flow.push(mu.clone());
+        times.push((t + 1) as f64 * dtm);
+    }
+    RolloutReport {
+        policy: name.into(),
+        times,
+        flow,
+        actions,
+        value,
+    }
+}

@@ -1,0 +1,38 @@
+//! # mfrl — mean-field control and reinforcement learning, checked against exact solvers
+//!
+//! This crate implements Carmona, Laurière and Tan, *Model-Free Mean-Field Reinforcement Learning:
+//! Mean-Field MDP and Mean-Field Q-Learning* (2019), and measures it:
+//!
+//! * [`model`]: the mean-field MDP on the simplex (paper eq. (4)–(6), (9)) with a finite common
+//!   noise, as a known model and as a simulator; the cyber-security model of Example 1.
+//! * [`simplex`]: the grid Š_n, its exact projection Proj_Š, its covering radius ε_S (assumption
+//!   (A3)), barycentric interpolation.
+//! * [`exact`]: value iteration, policy iteration (faer sparse LU) and the linear program (clarabel)
+//!   for the projected problem (eq. (10)); a certified reference for the true V and Q.
+//! * [`metrics`]: Bellman residuals and distances, computed apart from the solvers they judge.
+//! * [`config`]: TOML configs with documented defaults.
+//! * [`paper_checks`]: one check per numerical claim of the paper, and their runner.
+//!
+//! Conventions: f64 throughout; randomness is a seeded [`rand_pcg::Pcg64`] passed in (same seed,
+//! same bits); bad input is an [`Error`] naming the parameter, its value and the allowed range;
+//! not converging is a status inside a report.
+//!
+//! ## References
+//! * R. Carmona, M. Laurière, Z. Tan (2019), arXiv:1910.12802.
+//! * R. Carmona, F. Delarue (2018), *Probabilistic Theory of Mean Field Games* I, §7.2.3.
+//! * J. H. Conway, N. J. A. Sloane, *Sphere Packings, Lattices and Groups*, ch. 4 (A_n).
+
+#![warn(missing_docs)]
+#![deny(clippy::float_cmp)]
+
+pub mod config;
+pub mod error;
+pub mod exact;
+pub mod jobs;
+pub mod metrics;
+pub mod model;
+#[path = "../paper_checks/mod.rs"]
+pub mod paper_checks;
+pub mod simplex;
+
+pub use error::{Error, Result};

@@ -1,0 +1,285 @@
+//! The `mfrl` command line. Every subcommand takes `--json` (one JSON object on stdout) and
+//! `--config FILE` (TOML, see `mfrl::config`); flags override the config. Bad input exits with
+//! code 2 and a message naming the parameter and its allowed range.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+use serde::Serialize;
+
+use mfrl::config::Config;
+use mfrl::error::{Error, Result};
+use mfrl::jobs::{self, CYBER_INITS};
+use mfrl::model::cyber::{Cyber, Scheme};
+
+#[derive(Parser)]
+#[command(
+    name = "mfrl",
+    version,
+    about = "Mean-field control and RL: exact solvers, learners and theorem checks (Carmona, Laurière, Tan)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Args, Clone)]
+struct Common {
+    /// Print one JSON object on stdout instead of text.
+    #[arg(long, global = true)]
+    json: bool,
+    /// A TOML config (see the README); flags override it.
+    #[arg(long, global = true)]
+    config: Option<PathBuf>,
+    /// The model (cyber).
+    #[arg(long)]
+    model: Option<String>,
+    /// Δt, the time step (cyber: default 0.2).
+    #[arg(long)]
+    dt: Option<f64>,
+    /// γ per step (default: 0.5 per unit of time, γ = 0.5^Δt).
+    #[arg(long)]
+    gamma: Option<f64>,
+    /// Time stepping: euler (default) or expm.
+    #[arg(long)]
+    scheme: Option<String>,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Solve the projected problem (paper eq. (10)) on the grid Š_N by VI, PI and/or the LP.
+    Solve {
+        #[command(flatten)]
+        common: Common,
+        /// The grid resolution N.
+        #[arg(long, default_value_t = 20)]
+        grid: usize,
+        /// vi, pi, lp or all.
+        #[arg(long, default_value = "all")]
+        solver: String,
+    },
+    /// The certified reference V* on the continuous simplex at the three reference distributions.
+    Reference {
+        #[command(flatten)]
+        common: Common,
+        /// The projected problem's grid to compare with.
+        #[arg(long, default_value_t = 20)]
+        grid: usize,
+    },
+    /// Roll out a policy on the unprojected dynamics.
+    Rollout {
+        #[command(flatten)]
+        common: Common,
+        /// reference or projected.
+        #[arg(long, default_value = "reference")]
+        policy: String,
+        /// The grid of the projected policy.
+        #[arg(long, default_value_t = 20)]
+        grid: usize,
+        /// The initial distribution, comma separated (cyber: DI,DS,UI,US).
+        #[arg(long, default_value = "0.25,0.25,0.25,0.25")]
+        init: String,
+        /// The horizon T in units of time.
+        #[arg(long, default_value_t = 10.0)]
+        horizon: f64,
+    },
+    /// Run every check in paper_checks/ and write DIR/report.md and DIR/report.json.
+    PaperChecks {
+        /// Print one JSON object on stdout instead of text.
+        #[arg(long)]
+        json: bool,
+        /// The small versions (as in `cargo test`).
+        #[arg(long)]
+        quick: bool,
+        /// Output folder.
+        #[arg(long, default_value = "paper-checks")]
+        out: PathBuf,
+    },
+}
+
+fn load_config(c: &Common) -> Result<Config> {
+    let mut cfg = match &c.config {
+        Some(p) => Config::load(p)?,
+        None => Config::default(),
+    };
+    if let Some(m) = &c.model {
+        cfg.model = Some(m.clone());
+    }
+    if let Some(dt) = c.dt {
+        cfg.cyber.dt = dt;
+    }
+    if let Some(g) = c.gamma {
+        cfg.cyber.gamma = Some(g);
+    }
+    if let Some(s) = &c.scheme {
+        cfg.cyber.scheme = match s.as_str() {
+            "euler" => Scheme::Euler,
+            "expm" => Scheme::Expm,
+            _ => return Err(Error::unknown("scheme", s, "euler, expm")),
+        };
+    }
+    Ok(cfg)
+}
+
+fn cyber_model(cfg: &Config) -> Result<Cyber> {
+    match cfg.model.as_deref().unwrap_or("cyber") {
+        "cyber" => cfg.cyber.build(),
+        other => Err(Error::unknown("model", other, "cyber")),
+    }
+}
+
+fn parse_init(s: &str) -> Result<Vec<f64>> {
+    s.split(',')
+        .map(|t| {
+            t.trim().parse::<f64>().map_err(|_| {
+                Error::range(
+                    "init",
+                    s,
+                    "comma-separated numbers, e.g. 0.25,0.25,0.25,0.25",
+                )
+            })
+        })
+        .collect()
+}
+
+fn emit<T: Serialize>(json: bool, value: &T, text: impl FnOnce(&T) -> String) {
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(value).expect("reports serialise")
+        );
+    } else {
+        print!("{}", text(value));
+    }
+}
+
+fn fmt_vec(v: &[f64]) -> String {
+    let parts: Vec<String> = v.iter().map(|x| format!("{x:.4}")).collect();
+    format!("({})", parts.join(", "))
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.cmd {
+        Cmd::Solve {
+            common,
+            grid,
+            solver,
+        } => {
+            let cfg = load_config(&common)?;
+            let model = cyber_model(&cfg)?;
+            let which = jobs::parse_solvers(&solver)?;
+            let inits: Vec<Vec<f64>> = CYBER_INITS.iter().map(|m| m.to_vec()).collect();
+            let rep = jobs::solve(&model, grid, &which, &inits)?;
+            emit(common.json, &rep, |r| {
+                let mut s = format!(
+                    "projected cyber problem on Š_{} ({} points, ε_S = {:.4}), γ = {:.6}\n",
+                    r.grid.n, r.grid.size, r.grid.eps_s, r.gamma
+                );
+                for (name, e) in &r.solvers {
+                    s += &format!(
+                        "  {name}: {:?}, {} iterations, residual {:.2e}, {:.3} s\n",
+                        e.report.status, e.iterations, e.residual, e.seconds
+                    );
+                }
+                s += &format!("  max disagreement {:.2e}\n", r.max_disagreement);
+                for p in &r.points {
+                    s += &format!(
+                        "  V̌(Proj {}) = {:.8}, action {:?}\n",
+                        fmt_vec(&p.init),
+                        p.value,
+                        p.action
+                    );
+                }
+                s
+            });
+        }
+        Cmd::Reference { common, grid } => {
+            let cfg = load_config(&common)?;
+            let model = cyber_model(&cfg)?;
+            let inits: Vec<Vec<f64>> = CYBER_INITS.iter().map(|m| m.to_vec()).collect();
+            let rep = jobs::reference(&model, &cfg.reference, &inits, grid)?;
+            emit(common.json, &rep, |r| {
+                let c = &r.certificate;
+                let mut s = format!(
+                    "reference ({}): residual {:.2e} on {} sample points, bound {:.2e}, {:.2} s\n",
+                    c.label, c.residual, c.sample_size, c.bound, c.seconds
+                );
+                for p in &r.points {
+                    s += &format!(
+                        "  V*{} = {:.10} (+{:.1e}), action {:?}; projected Š_{}: {:.10} (gap {:+.2e})\n",
+                        fmt_vec(&p.init),
+                        p.value,
+                        p.bound,
+                        p.action,
+                        r.projected_grid,
+                        p.projected_value,
+                        p.projected_gap
+                    );
+                }
+                s
+            });
+        }
+        Cmd::Rollout {
+            common,
+            policy,
+            grid,
+            init,
+            horizon,
+        } => {
+            let cfg = load_config(&common)?;
+            let model = cyber_model(&cfg)?;
+            let init = parse_init(&init)?;
+            let rep = jobs::rollout_cyber(&model, &policy, grid, &cfg.reference, &init, horizon)?;
+            emit(common.json, &rep, |r| {
+                let mut s = format!("policy {}, value {:.10}\n", r.policy, r.value);
+                let stride = (r.flow.len() / 10).max(1);
+                for (k, (t, m)) in r.times.iter().zip(&r.flow).enumerate() {
+                    if k % stride == 0 || k + 1 == r.flow.len() {
+                        s += &format!("  t = {t:6.2}: {}\n", fmt_vec(m));
+                    }
+                }
+                s
+            });
+        }
+        Cmd::PaperChecks { json, quick, out } => {
+            let results = mfrl::paper_checks::run_all(quick)?;
+            std::fs::create_dir_all(&out).map_err(|e| Error::io("write", &out, e))?;
+            let md = mfrl::paper_checks::markdown(&results);
+            let jpath = out.join("report.json");
+            let mpath = out.join("report.md");
+            std::fs::write(
+                &jpath,
+                serde_json::to_string_pretty(&results).expect("reports serialise"),
+            )
+            .map_err(|e| Error::io("write", &jpath, e))?;
+            std::fs::write(&mpath, &md).map_err(|e| Error::io("write", &mpath, e))?;
+            let passed = results.iter().filter(|r| r.pass).count();
+            let summary = serde_json::json!({
+                "checks": results,
+                "passed": passed,
+                "failed": results.len() - passed,
+                "out": out.display().to_string(),
+            });
+            emit(json, &summary, |_| {
+                format!(
+                    "{md}\n{passed} of {} checks pass; written to {}\n",
+                    results.len(),
+                    out.display()
+                )
+            });
+        }
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}

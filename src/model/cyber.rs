@@ -1,0 +1,365 @@
+//! The cyber-security model (paper §4, Example 1; Kolokoltsov & Bensoussan 2016; Carmona & Delarue
+//! Vol. I §7.2.3).
+//!
+//! States in the order (DI, DS, UI, US): defended/undefended × infected/susceptible. Action 1 at a
+//! state means "change the protection level", which happens at rate λ. The generator R(μ, ã) has
+//! the rates (row = from):
+//!
+//! | from | to | rate |
+//! | --- | --- | --- |
+//! | DI | DS | q_rec^D |
+//! | DI | UI | λ·ã(DI) |
+//! | DS | DI | v_H q_inf^D + β_DD μ(DI) + β_UD μ(UI) |
+//! | DS | US | λ·ã(DS) |
+//! | UI | US | q_rec^U |
+//! | UI | DI | λ·ã(UI) |
+//! | US | UI | v_H q_inf^U + β_UU μ(UI) + β_DU μ(DI) |
+//! | US | DS | λ·ã(US) |
+//!
+//! One step of length Δt is the explicit Euler step of the Kolmogorov equation,
+//! μ_{t+1} = μ_t + Δt·μ_t R(μ_t, ã) (the paper's eq. (6) with P = I + ΔtR), which is a stochastic
+//! matrix only for Δt ≤ 1/max exit rate (checked at construction), or, as an option, the exact
+//! exponential μ_{t+1} = μ_t e^{ΔtR(μ_t, ã)} of the generator frozen at μ_t, computed by
+//! uniformization (a sum of non-negative terms, stochastic to rounding). The reward of a step is
+//! Δt·f̃(μ_t) with f̃(μ) = −[k_D μ(DI, DS) + k_I μ(DI, UI)] at the distribution before the step;
+//! the discount per step is γ = discount^Δt (default discount 0.5 per unit of time).
+//!
+//! The relaxed action ã ∈ [0,1]^4 (switching at rate λ·ã(x)) is available through
+//! [`Cyber::step_relaxed`] for continuous-action learners.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{check_nonneg, check_open, check_positive, Error, Result};
+use crate::model::{check_noise, MeanFieldModel};
+
+/// Index of DI.
+pub const DI: usize = 0;
+/// Index of DS.
+pub const DS: usize = 1;
+/// Index of UI.
+pub const UI: usize = 2;
+/// Index of US.
+pub const US: usize = 3;
+
+/// Time-stepping scheme of the Kolmogorov equation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Scheme {
+    /// One explicit Euler step (default, as in the paper's authors' code).
+    #[default]
+    Euler,
+    /// The exact matrix exponential of Δt·R(μ_t, ã), by uniformization.
+    Expm,
+}
+
+/// A common noise on v_H: v_H takes `v_h[i]` with probability `prob[i]`, i.i.d. over steps.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CommonNoise {
+    /// The values of v_H.
+    pub v_h: Vec<f64>,
+    /// Their probabilities.
+    pub prob: Vec<f64>,
+}
+
+/// The parameters of the cyber model, as read from TOML (`[cyber]`); every field has a default
+/// (Carmona–Delarue Vol. I §7.2.3, the values used by the paper's authors).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CyberParams {
+    /// λ, the rate of a change of protection level (default 0.8).
+    pub lambda: f64,
+    /// q_rec^D, recovery rate when defended (0.5).
+    pub q_rec_d: f64,
+    /// q_rec^U, recovery rate when undefended (0.4).
+    pub q_rec_u: f64,
+    /// v_H, the hacker's attack intensity (0.6); ignored when `common_noise` is given.
+    pub v_h: f64,
+    /// q_inf^D, infection rate by the hacker when defended (0.4).
+    pub q_inf_d: f64,
+    /// q_inf^U, infection rate by the hacker when undefended (0.3).
+    pub q_inf_u: f64,
+    /// β_UU (0.3).
+    pub beta_uu: f64,
+    /// β_UD (0.4).
+    pub beta_ud: f64,
+    /// β_DU (0.3).
+    pub beta_du: f64,
+    /// β_DD (0.4).
+    pub beta_dd: f64,
+    /// k_D, cost of protection (0.3).
+    pub k_d: f64,
+    /// k_I, cost of infection (0.5).
+    pub k_i: f64,
+    /// Δt, the time step (0.2).
+    pub dt: f64,
+    /// The discount per unit of time (0.5); γ = discount^Δt per step.
+    pub discount: f64,
+    /// γ per step, overriding `discount` when given.
+    pub gamma: Option<f64>,
+    /// Time-stepping scheme (euler).
+    pub scheme: Scheme,
+    /// Optional common noise on v_H.
+    pub common_noise: Option<CommonNoise>,
+}
+
+impl Default for CyberParams {
+    fn default() -> Self {
+        CyberParams {
+            lambda: 0.8,
+            q_rec_d: 0.5,
+            q_rec_u: 0.4,
+            v_h: 0.6,
+            q_inf_d: 0.4,
+            q_inf_u: 0.3,
+            beta_uu: 0.3,
+            beta_ud: 0.4,
+            beta_du: 0.3,
+            beta_dd: 0.4,
+            k_d: 0.3,
+            k_i: 0.5,
+            dt: 0.2,
+            discount: 0.5,
+            gamma: None,
+            scheme: Scheme::Euler,
+            common_noise: None,
+        }
+    }
+}
+
+/// The validated cyber model (see the module docs).
+#[derive(Debug, Clone)]
+pub struct Cyber {
+    p: CyberParams,
+    v_h: Vec<f64>,
+    prob: Vec<f64>,
+    gamma: f64,
+}
+
+impl CyberParams {
+    /// The largest exit rate of any state over the simplex, every action and every noise outcome:
+    /// the Euler step is stochastic iff Δt·max_exit ≤ 1.
+    pub fn max_exit_rate(&self) -> f64 {
+        let vmax = match &self.common_noise {
+            Some(n) => n.v_h.iter().cloned().fold(0.0, f64::max),
+            None => self.v_h,
+        };
+        let di = self.q_rec_d + self.lambda;
+        let ds = vmax * self.q_inf_d + self.beta_dd.max(self.beta_ud) + self.lambda;
+        let ui = self.q_rec_u + self.lambda;
+        let us = vmax * self.q_inf_u + self.beta_uu.max(self.beta_du) + self.lambda;
+        di.max(ds).max(ui).max(us)
+    }
+
+    /// Checks every parameter and builds the model.
+    pub fn build(&self) -> Result<Cyber> {
+        let p = self;
+        check_positive("cyber.lambda", p.lambda)?;
+        for (name, v) in [
+            ("cyber.q_rec_d", p.q_rec_d),
+            ("cyber.q_rec_u", p.q_rec_u),
+            ("cyber.v_h", p.v_h),
+            ("cyber.q_inf_d", p.q_inf_d),
+            ("cyber.q_inf_u", p.q_inf_u),
+            ("cyber.beta_uu", p.beta_uu),
+            ("cyber.beta_ud", p.beta_ud),
+            ("cyber.beta_du", p.beta_du),
+            ("cyber.beta_dd", p.beta_dd),
+            ("cyber.k_d", p.k_d),
+            ("cyber.k_i", p.k_i),
+        ] {
+            check_nonneg(name, v)?;
+        }
+        check_positive("cyber.dt", p.dt)?;
+        let gamma = match p.gamma {
+            Some(g) => check_open("gamma", g, 0.0, 1.0)?,
+            None => check_open("cyber.discount", p.discount, 0.0, 1.0)?.powf(p.dt),
+        };
+        let (v_h, prob) = match &p.common_noise {
+            Some(n) => {
+                if n.v_h.len() != n.prob.len() {
+                    return Err(Error::range(
+                        "cyber.common_noise.prob (length)",
+                        n.prob.len(),
+                        format!("the length of cyber.common_noise.v_h ({})", n.v_h.len()),
+                    ));
+                }
+                check_noise("cyber.common_noise", &n.prob)?;
+                for (i, v) in n.v_h.iter().enumerate() {
+                    check_nonneg(&format!("cyber.common_noise.v_h[{i}]"), *v)?;
+                }
+                (n.v_h.clone(), n.prob.clone())
+            }
+            None => (vec![p.v_h], vec![1.0]),
+        };
+        if p.scheme == Scheme::Euler {
+            let dt_max = 1.0 / p.max_exit_rate();
+            if p.dt > dt_max {
+                return Err(Error::range(
+                    "cyber.dt",
+                    p.dt,
+                    format!(
+                        "(0, {dt_max:.6}] for the Euler scheme (1 / the largest exit rate {:.6}; \
+                         beyond it I + ΔtR has a negative diagonal), or use scheme = \"expm\"",
+                        p.max_exit_rate()
+                    ),
+                ));
+            }
+        }
+        Ok(Cyber {
+            p: p.clone(),
+            v_h,
+            prob,
+            gamma,
+        })
+    }
+}
+
+impl Cyber {
+    /// The model with the default parameters and no common noise.
+    pub fn default_model() -> Cyber {
+        CyberParams::default().build().expect("defaults are valid")
+    }
+
+    /// The parameters it was built from.
+    pub fn params(&self) -> &CyberParams {
+        &self.p
+    }
+
+    /// The values of v_H for each noise outcome.
+    pub fn v_h_values(&self) -> &[f64] {
+        &self.v_h
+    }
+
+    /// The generator R(μ, a) for switching intensities `a` ∈ [0,1]^4 and v_H = `v_h`, row-major.
+    pub fn generator(&self, mu: &[f64], a: &[f64], v_h: f64) -> [[f64; 4]; 4] {
+        let p = &self.p;
+        let mut r = [[0.0; 4]; 4];
+        r[DI][DS] = p.q_rec_d;
+        r[DI][UI] = p.lambda * a[DI];
+        r[DS][DI] = v_h * p.q_inf_d + p.beta_dd * mu[DI] + p.beta_ud * mu[UI];
+        r[DS][US] = p.lambda * a[DS];
+        r[UI][US] = p.q_rec_u;
+        r[UI][DI] = p.lambda * a[UI];
+        r[US][UI] = v_h * p.q_inf_u + p.beta_uu * mu[UI] + p.beta_du * mu[DI];
+        r[US][DS] = p.lambda * a[US];
+        for (i, row) in r.iter_mut().enumerate() {
+            let s: f64 = row.iter().sum();
+            row[i] = -s;
+        }
+        r
+    }
+
+    /// One step with switching intensities `a` ∈ [0,1]^4 (the relaxed action) under noise outcome `e`.
+    pub fn step_relaxed(&self, mu: &[f64], a: &[f64], e: usize, out: &mut [f64]) {
+        let r = self.generator(mu, a, self.v_h[e]);
+        let dt = self.p.dt;
+        match self.p.scheme {
+            Scheme::Euler => {
+                for j in 0..4 {
+                    let mut flow = 0.0;
+                    for i in 0..4 {
+                        flow += mu[i] * r[i][j];
+                    }
+                    out[j] = mu[j] + dt * flow;
+                }
+            }
+            Scheme::Expm => uniformized_step(mu, &r, dt, out),
+        }
+    }
+
+    /// f̃(μ) per unit of time, −[k_D μ(DI, DS) + k_I μ(DI, UI)] (independent of the action).
+    pub fn running_reward(&self, mu: &[f64]) -> f64 {
+        -(self.p.k_d * (mu[DI] + mu[DS]) + self.p.k_i * (mu[DI] + mu[UI]))
+    }
+}
+
+/// μ e^{ΔtR}: uniformization with rate q ≥ max exit rate, split into sub-steps of qΔt ≤ 1 so that
+/// the Poisson weights never underflow. All terms are non-negative.
+fn uniformized_step(mu: &[f64], r: &[[f64; 4]; 4], dt: f64, out: &mut [f64]) {
+    let q = (0..4).map(|i| -r[i][i]).fold(0.0, f64::max);
+    let mut cur = [mu[0], mu[1], mu[2], mu[3]];
+    if q > 0.0 {
+        let sub = (q * dt).ceil().max(1.0) as usize;
+        let h = dt / sub as f64;
+        let qh = q * h;
+        // P = I + R/q, stochastic.
+        let mut pm = [[0.0; 4]; 4];
+        for i in 0..4 {
+            for j in 0..4 {
+                pm[i][j] = r[i][j] / q + if i == j { 1.0 } else { 0.0 };
+            }
+        }
+        for _ in 0..sub {
+            let mut term = cur;
+            let mut weight = (-qh).exp();
+            let mut acc = [0.0; 4];
+            let mut tail = 1.0 - weight;
+            for (a, t) in acc.iter_mut().zip(&term) {
+                *a = weight * t;
+            }
+            let mut k = 0usize;
+            while tail > 1e-17 && k < 200 {
+                k += 1;
+                let mut next = [0.0; 4];
+                for i in 0..4 {
+                    for j in 0..4 {
+                        next[j] += term[i] * pm[i][j];
+                    }
+                }
+                term = next;
+                weight *= qh / k as f64;
+                tail -= weight;
+                for (a, t) in acc.iter_mut().zip(&term) {
+                    *a += weight * t;
+                }
+            }
+            // Renormalise the truncated tail (≤ 1e-17 of the mass) onto the sum.
+            let s: f64 = acc.iter().sum();
+            for a in acc.iter_mut() {
+                *a /= s;
+            }
+            cur = acc;
+        }
+    }
+    out[..4].copy_from_slice(&cur);
+}
+
+impl MeanFieldModel for Cyber {
+    fn n_states(&self) -> usize {
+        4
+    }
+    fn n_actions(&self) -> usize {
+        2
+    }
+    fn noise_probs(&self) -> &[f64] {
+        &self.prob
+    }
+    fn gamma(&self) -> f64 {
+        self.gamma
+    }
+    #[inline]
+    fn step(&self, mu: &[f64], feedback: usize, e: usize, out: &mut [f64]) {
+        let a = [
+            ((feedback >> 3) & 1) as f64,
+            ((feedback >> 2) & 1) as f64,
+            ((feedback >> 1) & 1) as f64,
+            (feedback & 1) as f64,
+        ];
+        self.step_relaxed(mu, &a, e, out);
+    }
+    #[inline]
+    fn reward(&self, mu: &[f64], _feedback: usize) -> f64 {
+        self.p.dt * self.running_reward(mu)
+    }
+    fn reward_bound(&self) -> f64 {
+        // f̃ is linear in μ, so |f̃| is largest at a vertex: DI costs k_D + k_I.
+        self.p.dt * (self.p.k_d + self.p.k_i).max(self.p.k_d).max(self.p.k_i)
+    }
+    fn dt(&self) -> f64 {
+        self.p.dt
+    }
+    fn state_names(&self) -> Vec<String> {
+        ["DI", "DS", "UI", "US"].map(String::from).to_vec()
+    }
+}
