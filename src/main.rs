@@ -36,10 +36,10 @@ struct Common {
     #[arg(long)]
     model: Option<String>,
     /// Δt, the time step (cyber: default 0.2).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     dt: Option<f64>,
     /// γ per step (default: 0.5 per unit of time, γ = 0.5^Δt).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     gamma: Option<f64>,
     /// Time stepping: euler (default) or expm.
     #[arg(long)]
@@ -81,7 +81,7 @@ enum Cmd {
         #[arg(long, default_value = "0.25,0.25,0.25,0.25")]
         init: String,
         /// The horizon T in units of time.
-        #[arg(long, default_value_t = 10.0)]
+        #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
         horizon: f64,
     },
     /// Run every check in paper_checks/ and write DIR/report.md and DIR/report.json.

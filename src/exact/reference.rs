@@ -295,6 +295,57 @@ pub struct Certificate {
     pub seconds: f64,
 }
 
+/// Certifies any stationary feedback policy: V^π by rollout, and the bound on ‖V̂^π − V*‖∞ from
+/// the true Bellman residual on the sample described in the module docs.
+pub fn certify<M, P>(model: &M, policy: P, settings: &ReferenceSettings) -> Result<Certificate>
+where
+    M: MeanFieldModel,
+    P: Fn(&[f64]) -> usize + Sync,
+{
+    settings.check()?;
+    let start = Instant::now();
+    let g = model.gamma();
+    let horizon = truncation_horizon(g, model.reward_bound(), settings.truncation);
+    let trunc = g.powi(horizon as i32) * model.reward_bound() / (1.0 - g);
+    let d = model.n_states();
+    let sg = SimplexGrid::new(settings.sample_grid, d)?;
+    let mut points: Vec<Vec<f64>> = (0..sg.size()).map(|i| sg.point(i)).collect();
+    let mut rng = Pcg64::seed_from_u64(settings.seed);
+    for _ in 0..settings.sample_random {
+        points.push(uniform_simplex(d, &mut rng));
+    }
+    let noisy = model.noise_probs().len() > 1;
+    let paths = settings.mc_paths;
+    let seed = settings.seed;
+    let max_se = std::sync::Mutex::new(0.0f64);
+    let value = |mu: &[f64]| {
+        let (v, se) = rollout_value(model, &policy, mu, horizon, paths, seed);
+        if noisy {
+            let mut m = max_se.lock().expect("no panics while held");
+            *m = m.max(se);
+        }
+        v
+    };
+    let (residual, worst) = true_bellman_residual(model, value, &points);
+    let max_std_error = *max_se.lock().expect("no panics while held");
+    // With δ = truncation + 3 SE ≥ sup|V̂ − V^π|: |TV^π − V^π| ≤ residual + (1+γ)δ.
+    let delta = trunc + 3.0 * max_std_error;
+    let bound = (residual + (1.0 + g) * delta) / (1.0 - g) + delta;
+    Ok(Certificate {
+        residual,
+        worst_point: points[worst].clone(),
+        sample_size: points.len(),
+        sample_grid: settings.sample_grid,
+        sample_random: settings.sample_random,
+        horizon,
+        truncation_error: trunc,
+        max_std_error,
+        bound,
+        label: if noisy { "monte_carlo" } else { "exact_rollout" }.into(),
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
 /// The reference: candidate policy, exact evaluation and its certificate.
 pub struct Reference<'a, M> {
     /// The candidate policy.
@@ -312,51 +363,9 @@ impl<'a, M: MeanFieldModel> Reference<'a, M> {
         settings.check()?;
         let start = Instant::now();
         let policy = InterpolatedPolicy::build(model, settings.fine_grid)?;
-        let g = model.gamma();
-        let horizon = truncation_horizon(g, model.reward_bound(), settings.truncation);
-        let trunc = g.powi(horizon as i32) * model.reward_bound() / (1.0 - g);
-        let d = model.n_states();
-        let sg = SimplexGrid::new(settings.sample_grid, d)?;
-        let mut points: Vec<Vec<f64>> = (0..sg.size()).map(|i| sg.point(i)).collect();
-        let mut rng = Pcg64::seed_from_u64(settings.seed);
-        for _ in 0..settings.sample_random {
-            points.push(uniform_simplex(d, &mut rng));
-        }
-        let noisy = model.noise_probs().len() > 1;
-        let paths = settings.mc_paths;
-        let seed = settings.seed;
-        let max_se = std::sync::Mutex::new(0.0f64);
-        let value = |mu: &[f64]| {
-            let (v, se) = rollout_value(model, |x| policy.action(x), mu, horizon, paths, seed);
-            if noisy {
-                let mut m = max_se.lock().expect("no panics while held");
-                *m = m.max(se);
-            }
-            v
-        };
-        let (residual, worst) = true_bellman_residual(model, value, &points);
-        let max_std_error = *max_se.lock().expect("no panics while held");
-        // |T V̂ − V̂| differs from |T V^π − V^π| by at most (1+γ)·(truncation + 3 SE).
-        let slack = (1.0 + g) * (trunc + 3.0 * max_std_error);
-        let bound = (residual + slack) / (1.0 - g) + trunc + 3.0 * max_std_error;
-        let certificate = Certificate {
-            residual,
-            worst_point: points[worst].clone(),
-            sample_size: points.len(),
-            sample_grid: settings.sample_grid,
-            sample_random: settings.sample_random,
-            horizon,
-            truncation_error: trunc,
-            max_std_error,
-            bound,
-            label: if noisy {
-                "monte_carlo"
-            } else {
-                "exact_rollout"
-            }
-            .into(),
-            seconds: start.elapsed().as_secs_f64(),
-        };
+        let mut certificate = certify(model, |x| policy.action(x), settings)?;
+        certificate.seconds = start.elapsed().as_secs_f64();
+        let horizon = certificate.horizon;
         Ok(Reference {
             policy,
             settings: settings.clone(),

@@ -1,0 +1,70 @@
+//! The CLI contract of the Core issue: field names and shapes of `solve`, `reference`, `rollout`
+//! and `paper-checks`, and that the numbers printed are the library's.
+
+use std::process::Command;
+
+use serde_json::Value;
+
+fn json(args: &[&str]) -> Value {
+    let out = Command::new(env!("CARGO_BIN_EXE_mfrl")).args(args).arg("--json").output().unwrap();
+    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("one JSON object")
+}
+
+#[test]
+fn solve_contract() {
+    let o = json(&["solve", "--model", "cyber", "--grid", "6", "--solver", "all"]);
+    assert_eq!(o["grid"]["n"], 6);
+    assert_eq!(o["grid"]["size"], 84); // C(9, 3)
+    assert!((o["grid"]["eps_s"].as_f64().unwrap() - 1.0 / 6.0).abs() < 1e-15);
+    assert!((o["gamma"].as_f64().unwrap() - 0.5f64.powf(0.2)).abs() < 1e-15);
+    for s in ["vi", "pi", "lp"] {
+        let e = &o["solvers"][s];
+        assert!(e["iterations"].as_u64().unwrap() > 0);
+        assert!(e["residual"].as_f64().unwrap() < 1e-9);
+        assert!(e["seconds"].as_f64().is_some());
+    }
+    assert!(o["max_disagreement"].as_f64().unwrap() < 1e-8);
+    let pts = o["points"].as_array().unwrap();
+    assert_eq!(pts.len(), 3);
+    assert_eq!(pts[0]["init"].as_array().unwrap().len(), 4);
+    assert_eq!(pts[0]["action"].as_array().unwrap().len(), 4);
+    // from the vertex US nobody is infected or defended yet and the projection on Š_6 holds μ at
+    // the vertex (a step moves 0.036 of the mass, less than half a cell), so V̌ = 0 exactly.
+    assert!(pts[2]["value"].as_f64().unwrap().abs() < 1e-12);
+}
+
+#[test]
+fn reference_contract() {
+    let dir = std::env::temp_dir().join(format!("mfrl-ref-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("ref.toml");
+    std::fs::write(&cfg, "[reference]\nfine_grid = 16\nsample_grid = 4\nsample_random = 50\n").unwrap();
+    let o = json(&["reference", "--model", "cyber", "--config", cfg.to_str().unwrap()]);
+    for p in o["points"].as_array().unwrap() {
+        assert!(p["value"].as_f64().unwrap() <= 0.0);
+        assert!(p["bound"].as_f64().unwrap() < 1e-9);
+        assert_eq!(p["action"].as_array().unwrap().len(), 4);
+        assert_eq!(p["init"].as_array().unwrap().len(), 4);
+    }
+}
+
+#[test]
+fn rollout_contract() {
+    let o = json(&["rollout", "--model", "cyber", "--policy", "projected", "--grid", "10", "--init", "0.25,0.25,0.25,0.25", "--horizon", "2"]);
+    let flow = o["flow"].as_array().unwrap();
+    assert_eq!(flow.len(), 11); // t = 0, 0.2, …, 2
+    for m in flow {
+        let s: f64 = m.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).sum();
+        assert!((s - 1.0).abs() < 1e-12);
+    }
+    assert!(o["value"].as_f64().unwrap() < 0.0);
+}
+
+#[test]
+fn paper_checks_writes_reports() {
+    let dir = std::env::temp_dir().join(format!("mfrl-pc-{}", std::process::id()));
+    let o = json(&["paper-checks", "--quick", "--out", dir.to_str().unwrap()]);
+    assert_eq!(o["failed"], 0, "{o}");
+    assert!(dir.join("report.md").exists() && dir.join("report.json").exists());
+}

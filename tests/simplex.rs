@@ -1,0 +1,127 @@
+//! The grid Š_n: rank/unrank, the projection against brute force, the covering radius against a
+//! brute-force maximisation, and barycentric interpolation (proofs/projection.md).
+
+use mfrl::metrics::uniform_simplex;
+use mfrl::simplex::{covering_radius, dist, SimplexGrid};
+use proptest::prelude::*;
+use rand::SeedableRng;
+use rand_pcg::Pcg64;
+
+fn all_points(g: &SimplexGrid) -> Vec<Vec<f64>> {
+    (0..g.size()).map(|r| g.point(r)).collect()
+}
+
+fn brute_nearest(points: &[Vec<f64>], mu: &[f64]) -> f64 {
+    points.iter().map(|p| dist(p, mu)).fold(f64::INFINITY, f64::min)
+}
+
+fn arb_simplex(d: usize) -> impl Strategy<Value = Vec<f64>> {
+    prop::collection::vec(0.0f64..1.0, d).prop_map(|x| {
+        let s: f64 = x.iter().sum::<f64>() + 1e-300;
+        x.iter().map(|v| v / s).collect()
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    /// Proj_Š(μ) is a Euclidean nearest grid point (brute force over all of Š_n).
+    #[test]
+    fn projection_is_nearest((n, d, mu) in (1usize..9, 2usize..6).prop_flat_map(|(n, d)| (Just(n), Just(d), arb_simplex(d)))) {
+        let g = SimplexGrid::new(n, d).unwrap();
+        let p = g.project_checked(&mu).unwrap();
+        let best = brute_nearest(&all_points(&g), &mu);
+        prop_assert!(dist(&p, &mu) <= best + 1e-12, "proj {} vs brute {}", dist(&p, &mu), best);
+        prop_assert!(dist(&p, &mu) <= g.eps_s() + 1e-12);
+        // the rank of the projection is the rank of the point it returns
+        prop_assert_eq!(g.point(g.project_rank(&mu)), p);
+    }
+
+    /// Barycentric weights: ≥ 0, sum 1, at most d vertices, reproduce μ and affine functions.
+    #[test]
+    fn interpolation_is_barycentric((n, d, mu, a, b) in (1usize..12, 2usize..6).prop_flat_map(|(n, d)| (Just(n), Just(d), arb_simplex(d), prop::collection::vec(-3.0f64..3.0, d), -2.0f64..2.0))) {
+        let g = SimplexGrid::new(n, d).unwrap();
+        let mut w = Vec::new();
+        g.interpolate_into(&mu, &mut w);
+        prop_assert!(!w.is_empty() && w.len() <= d);
+        let s: f64 = w.iter().map(|x| x.1).sum();
+        prop_assert!((s - 1.0).abs() < 1e-12);
+        let mut back = vec![0.0; d];
+        for &(r, wt) in &w {
+            prop_assert!(wt > 0.0);
+            for (bk, p) in back.iter_mut().zip(g.point(r)) { *bk += wt * p; }
+        }
+        prop_assert!(dist(&back, &mu) < 1e-12, "Σ w μ̌ = {:?} vs μ = {:?}", back, mu);
+        let f = |m: &[f64]| m.iter().zip(&a).map(|(x, y)| x * y).sum::<f64>() + b;
+        let values: Vec<f64> = (0..g.size()).map(|r| f(&g.point(r))).collect();
+        prop_assert!((g.interpolate(&values, &mu) - f(&mu)).abs() < 1e-11);
+    }
+}
+
+#[test]
+fn rank_unrank_is_a_bijection() {
+    for d in 2..=6 {
+        for n in 1..=8 {
+            let g = SimplexGrid::new(n, d).unwrap();
+            let mut k = vec![0u32; d];
+            let mut seen = std::collections::HashSet::new();
+            for r in 0..g.size() {
+                g.unrank_into(r, &mut k);
+                assert_eq!(k.iter().sum::<u32>() as usize, n);
+                assert_eq!(g.rank(&k), r);
+                assert!(seen.insert(k.clone()));
+            }
+        }
+    }
+}
+
+/// ε_S against a brute-force maximisation: the largest distance to the grid (by brute force over
+/// all grid points, not by the projection) over every point of a finer grid Š_m with m = n·d, which
+/// contains the deep holes (k + (r/d)·1)/n, and over 2000 uniform random points.
+#[test]
+fn covering_radius_matches_brute_force() {
+    let mut rng = Pcg64::seed_from_u64(7);
+    for d in 2..=5 {
+        for n in 1..=5 {
+            let g = SimplexGrid::new(n, d).unwrap();
+            let pts = all_points(&g);
+            let fine = SimplexGrid::new(n * d, d).unwrap();
+            let mut worst: f64 = 0.0;
+            for r in 0..fine.size() {
+                worst = worst.max(brute_nearest(&pts, &fine.point(r)));
+            }
+            for _ in 0..2000 {
+                let mu = uniform_simplex(d, &mut rng);
+                let b = brute_nearest(&pts, &mu);
+                assert!(b <= g.eps_s() + 1e-12, "n={n} d={d}: random point at {b} > ε_S");
+            }
+            assert!(
+                (worst - g.eps_s()).abs() < 1e-12,
+                "n={n} d={d}: brute force {worst} vs formula {}",
+                g.eps_s()
+            );
+        }
+    }
+}
+
+#[test]
+fn covering_radius_closed_forms() {
+    // d = 4, n ≥ 2: 1/n (A_3 covering radius √(2·2/4) = 1, scaled by 1/n).
+    for n in 2..40 {
+        assert!((covering_radius(n, 4) - 1.0 / n as f64).abs() < 1e-15);
+    }
+    // d = 4, n = 1: the centroid is at √(3/4) from every vertex.
+    assert!((covering_radius(1, 4) - 0.75f64.sqrt()).abs() < 1e-15);
+    // the deep hole is at distance ε_S from its projection
+    let g = SimplexGrid::new(5, 4).unwrap();
+    let hole = g.deep_hole(&[1, 1, 0, 1]).unwrap();
+    let p = g.project_checked(&hole).unwrap();
+    assert!((dist(&hole, &p) - g.eps_s()).abs() < 1e-14);
+}
+
+#[test]
+fn tie_rule_lower_index_first() {
+    // n = 1, μ uniform on 2 states: remainders tie at ½; the lower index takes the unit.
+    let g = SimplexGrid::new(1, 2).unwrap();
+    assert_eq!(g.project_checked(&[0.5, 0.5]).unwrap(), vec![1.0, 0.0]);
+}

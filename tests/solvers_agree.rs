@@ -1,0 +1,92 @@
+//! VI = PI = LP on the projected cyber problem (issue: Core, item 5): three independent methods,
+//! agreement in sup norm to 1e-8, with and without common noise, for n = 5, 10, 20, 30. The
+//! residuals come from `metrics`, which rebuilds the transitions from the model.
+
+use mfrl::exact::{lp, pi, vi, ProjectedMdp, Status};
+use mfrl::metrics::{projected_bellman_residual, sup_distance};
+use mfrl::model::cyber::{CommonNoise, CyberParams};
+use mfrl::simplex::SimplexGrid;
+
+fn check(noise: bool, n: usize) {
+    let mut p = CyberParams::default();
+    if noise {
+        p.common_noise = Some(CommonNoise {
+            v_h: vec![0.3, 0.9],
+            prob: vec![0.5, 0.5],
+        });
+    }
+    let m = p.build().unwrap();
+    let grid = SimplexGrid::new(n, 4).unwrap();
+    let mdp = ProjectedMdp::build(&m, grid.clone()).unwrap();
+    let v = vi::value_iteration(&mdp, 1e-12, 1_000_000);
+    let q = pi::policy_iteration(&mdp, 1000);
+    let l = lp::linear_program(&mdp, 1e-10);
+    assert_eq!(v.status, Status::Converged);
+    assert_eq!(q.status, Status::Converged);
+    assert!(
+        matches!(l.status, Status::Converged | Status::ReducedAccuracy),
+        "clarabel: {:?}",
+        l.lp
+    );
+    let tag = format!("noise={noise} n={n}");
+    assert!(sup_distance(&v.values, &q.values) < 1e-8, "{tag}: VI vs PI");
+    assert!(sup_distance(&v.values, &l.values) < 1e-8, "{tag}: VI vs LP");
+    assert!(sup_distance(&q.values, &l.values) < 1e-8, "{tag}: PI vs LP");
+    for (name, s) in [("vi", &v), ("pi", &q), ("lp", &l)] {
+        let r = projected_bellman_residual(&m, &grid, &s.values);
+        assert!(r < 1e-9, "{tag}: {name} residual {r}");
+    }
+}
+
+#[test]
+fn agree_without_noise() {
+    for n in [5, 10, 20, 30] {
+        check(false, n);
+    }
+}
+
+#[test]
+fn agree_with_common_noise() {
+    for n in [5, 10, 20, 30] {
+        check(true, n);
+    }
+}
+
+/// VI's certified stop is honest: stopped early at tol = 1e-3, its true error against PI's exact
+/// solution is below the bound it reports (and not zero).
+#[test]
+fn value_iteration_bound_is_honest() {
+    let m = CyberParams::default().build().unwrap();
+    let mdp = ProjectedMdp::build(&m, SimplexGrid::new(10, 4).unwrap()).unwrap();
+    let exact = pi::policy_iteration(&mdp, 1000).values;
+    for tol in [1e-1, 1e-3, 1e-6] {
+        let v = vi::value_iteration(&mdp, tol, 1_000_000);
+        let err = sup_distance(&v.values, &exact);
+        let bound = v.error_bound.unwrap();
+        assert!(bound <= tol);
+        assert!(err <= bound + 1e-13, "tol {tol}: error {err} > bound {bound}");
+        assert!(err > 0.0);
+    }
+}
+
+/// A hand-solved instance: on Š_1 (the four vertices) the projection keeps every vertex where it
+/// is for Δt = 0.2 (a step moves at most 0.26 of the mass, less than half the distance to another
+/// vertex), so V̌(vertex) = f̃(vertex)/(1−γ): 0 at US, −Δt k_I/(1−γ) at UI, −Δt k_D/(1−γ) at DS and
+/// −Δt (k_D + k_I)/(1−γ) at DI.
+#[test]
+fn vertices_on_the_coarsest_grid() {
+    let m = CyberParams::default().build().unwrap();
+    let g = SimplexGrid::new(1, 4).unwrap();
+    let mdp = ProjectedMdp::build(&m, g.clone()).unwrap();
+    let v = pi::policy_iteration(&mdp, 100).values;
+    let gamma = 0.5f64.powf(0.2);
+    let want = |x: [f64; 4], c: f64| (g.project_rank(&x), -0.2 * c / (1.0 - gamma));
+    for (r, val) in [
+        want([0.0, 0.0, 0.0, 1.0], 0.0),
+        want([0.0, 0.0, 1.0, 0.0], 0.5),
+        want([0.0, 1.0, 0.0, 0.0], 0.3),
+        want([1.0, 0.0, 0.0, 0.0], 0.8),
+    ] {
+        assert!((v[r] - val).abs() < 1e-12, "vertex {r}: {} vs {val}", v[r]);
+    }
+}
