@@ -17,7 +17,9 @@ fn vi_sweep(c: &mut Criterion) {
         let v = vec![0.1; mdp.n_points()];
         let mut out = vec![0.0; mdp.n_points()];
         let mut pol = vec![0usize; mdp.n_points()];
-        g.throughput(Throughput::Elements((mdp.n_points() * mdp.n_feedbacks) as u64));
+        g.throughput(Throughput::Elements(
+            (mdp.n_points() * mdp.n_feedbacks) as u64,
+        ));
         g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
             b.iter(|| mdp.bellman_sweep(black_box(&v), &mut out, &mut pol))
         });

@@ -26,18 +26,39 @@ fn rejects(args: &[&str], needle: &str) {
 #[test]
 fn gamma_outside_unit_interval() {
     for g in [1.5, 0.0, 1.0, -0.2, f64::NAN] {
-        let e = CyberParams { gamma: Some(g), ..CyberParams::default() }.build().unwrap_err().to_string();
+        let e = CyberParams {
+            gamma: Some(g),
+            ..CyberParams::default()
+        }
+        .build()
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("gamma") && e.contains("(0, 1)"), "{e}");
     }
-    rejects(&["solve", "--model", "cyber", "--grid", "6", "--gamma", "1.5"], "gamma");
+    rejects(
+        &["solve", "--model", "cyber", "--grid", "6", "--gamma", "1.5"],
+        "gamma",
+    );
     rejects(&["solve", "--gamma", "NaN"], "gamma");
 }
 
 #[test]
 fn negative_rate() {
-    let e = CyberParams { beta_uu: -0.1, ..CyberParams::default() }.build().unwrap_err().to_string();
+    let e = CyberParams {
+        beta_uu: -0.1,
+        ..CyberParams::default()
+    }
+    .build()
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("cyber.beta_uu") && e.contains("-0.1"), "{e}");
-    let e = CyberParams { lambda: 0.0, ..CyberParams::default() }.build().unwrap_err().to_string();
+    let e = CyberParams {
+        lambda: 0.0,
+        ..CyberParams::default()
+    }
+    .build()
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("cyber.lambda"), "{e}");
 }
 
@@ -45,12 +66,24 @@ fn negative_rate() {
 /// rate is DS's: v_H q_inf^D + β_DD + λ = 0.24 + 0.4 + 0.8 = 1.44, so Δt ≤ 0.694444.
 #[test]
 fn dt_too_large_names_the_largest_allowed() {
-    let e = CyberParams { dt: 0.8, ..CyberParams::default() }.build().unwrap_err().to_string();
+    let e = CyberParams {
+        dt: 0.8,
+        ..CyberParams::default()
+    }
+    .build()
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("cyber.dt") && e.contains("0.694444"), "{e}");
     rejects(&["solve", "--dt", "0.8"], "0.694444");
     rejects(&["solve", "--dt", "-1"], "cyber.dt");
     // the exponential scheme has no such limit
-    assert!(CyberParams { dt: 0.8, scheme: mfrl::model::cyber::Scheme::Expm, ..CyberParams::default() }.build().is_ok());
+    assert!(CyberParams {
+        dt: 0.8,
+        scheme: mfrl::model::cyber::Scheme::Expm,
+        ..CyberParams::default()
+    }
+    .build()
+    .is_ok());
 }
 
 #[test]
@@ -68,7 +101,12 @@ fn grid_too_large() {
 #[test]
 fn distribution_off_the_simplex_or_nan() {
     let g = SimplexGrid::new(4, 4).unwrap();
-    for mu in [vec![0.5, 0.5, 0.5, 0.0], vec![-0.1, 0.6, 0.3, 0.2], vec![f64::NAN, 0.0, 0.0, 1.0], vec![1.0, 0.0, 0.0]] {
+    for mu in [
+        vec![0.5, 0.5, 0.5, 0.0],
+        vec![-0.1, 0.6, 0.3, 0.2],
+        vec![f64::NAN, 0.0, 0.0, 1.0],
+        vec![1.0, 0.0, 0.0],
+    ] {
         let e = g.project_checked(&mu).unwrap_err().to_string();
         assert!(e.contains("mu"), "{e}");
     }
@@ -88,25 +126,42 @@ fn unknown_names() {
 
 #[test]
 fn malformed_toml() {
-    let e = Config::from_toml("[cyber]\nlambda = \"fast\"\n", "x.toml").unwrap_err().to_string();
+    let e = Config::from_toml("[cyber]\nlambda = \"fast\"\n", "x.toml")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("malformed config x.toml"), "{e}");
-    let e = Config::from_toml("[cyber]\nlamda = 0.8\n", "x.toml").unwrap_err().to_string();
+    let e = Config::from_toml("[cyber]\nlamda = 0.8\n", "x.toml")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("lamda"), "unknown fields are rejected: {e}");
     let dir = std::env::temp_dir().join(format!("mfrl-bad-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let f = dir.join("bad.toml");
     std::fs::write(&f, "[cyber\n").unwrap();
-    rejects(&["solve", "--config", f.to_str().unwrap()], "malformed config");
+    rejects(
+        &["solve", "--config", f.to_str().unwrap()],
+        "malformed config",
+    );
     rejects(&["solve", "--config", "/nonexistent/x.toml"], "cannot read");
 }
 
 #[test]
 fn bad_common_noise() {
     let t = "[cyber.common_noise]\nv_h = [0.3, 0.9]\nprob = [0.5, 0.6]\n";
-    let e = Config::from_toml(t, "n.toml").unwrap().cyber.build().unwrap_err().to_string();
+    let e = Config::from_toml(t, "n.toml")
+        .unwrap()
+        .cyber
+        .build()
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("cyber.common_noise.prob"), "{e}");
     let t = "[cyber.common_noise]\nv_h = [0.3]\nprob = [0.5, 0.5]\n";
-    let e = Config::from_toml(t, "n.toml").unwrap().cyber.build().unwrap_err().to_string();
+    let e = Config::from_toml(t, "n.toml")
+        .unwrap()
+        .cyber
+        .build()
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("length"), "{e}");
 }
 

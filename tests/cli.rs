@@ -6,14 +6,24 @@ use std::process::Command;
 use serde_json::Value;
 
 fn json(args: &[&str]) -> Value {
-    let out = Command::new(env!("CARGO_BIN_EXE_mfrl")).args(args).arg("--json").output().unwrap();
-    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(env!("CARGO_BIN_EXE_mfrl"))
+        .args(args)
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     serde_json::from_slice(&out.stdout).expect("one JSON object")
 }
 
 #[test]
 fn solve_contract() {
-    let o = json(&["solve", "--model", "cyber", "--grid", "6", "--solver", "all"]);
+    let o = json(&[
+        "solve", "--model", "cyber", "--grid", "6", "--solver", "all",
+    ]);
     assert_eq!(o["grid"]["n"], 6);
     assert_eq!(o["grid"]["size"], 84); // C(9, 3)
     assert!((o["grid"]["eps_s"].as_f64().unwrap() - 1.0 / 6.0).abs() < 1e-15);
@@ -39,8 +49,18 @@ fn reference_contract() {
     let dir = std::env::temp_dir().join(format!("mfrl-ref-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let cfg = dir.join("ref.toml");
-    std::fs::write(&cfg, "[reference]\nfine_grid = 16\nsample_grid = 4\nsample_random = 50\n").unwrap();
-    let o = json(&["reference", "--model", "cyber", "--config", cfg.to_str().unwrap()]);
+    std::fs::write(
+        &cfg,
+        "[reference]\nfine_grid = 16\nsample_grid = 4\nsample_random = 50\n",
+    )
+    .unwrap();
+    let o = json(&[
+        "reference",
+        "--model",
+        "cyber",
+        "--config",
+        cfg.to_str().unwrap(),
+    ]);
     for p in o["points"].as_array().unwrap() {
         assert!(p["value"].as_f64().unwrap() <= 0.0);
         assert!(p["bound"].as_f64().unwrap() < 1e-9);
@@ -51,11 +71,28 @@ fn reference_contract() {
 
 #[test]
 fn rollout_contract() {
-    let o = json(&["rollout", "--model", "cyber", "--policy", "projected", "--grid", "10", "--init", "0.25,0.25,0.25,0.25", "--horizon", "2"]);
+    let o = json(&[
+        "rollout",
+        "--model",
+        "cyber",
+        "--policy",
+        "projected",
+        "--grid",
+        "10",
+        "--init",
+        "0.25,0.25,0.25,0.25",
+        "--horizon",
+        "2",
+    ]);
     let flow = o["flow"].as_array().unwrap();
     assert_eq!(flow.len(), 11); // t = 0, 0.2, …, 2
     for m in flow {
-        let s: f64 = m.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).sum();
+        let s: f64 = m
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .sum();
         assert!((s - 1.0).abs() < 1e-12);
     }
     assert!(o["value"].as_f64().unwrap() < 0.0);

@@ -34,7 +34,10 @@ fn no_constant_policy_beats_the_reference() {
         let (v, _) = r.value(&init);
         for j in 0..m.n_feedbacks() {
             let (vc, _) = rollout_value(&m, |_| j, &init, h, 2, 0);
-            assert!(vc <= v + r.certificate.bound, "feedback {j} from {init:?}: {vc} > {v}");
+            assert!(
+                vc <= v + r.certificate.bound,
+                "feedback {j} from {init:?}: {vc} > {v}"
+            );
         }
     }
 }
@@ -49,14 +52,19 @@ fn certificate_bounds_the_error_of_poor_policies() {
     let fine = Reference::build(&m, &s).unwrap();
     let h = fine.certificate.horizon;
     let mut rng = <rand_pcg::Pcg64 as rand::SeedableRng>::seed_from_u64(11);
-    let pts: Vec<Vec<f64>> = (0..30).map(|_| mfrl::metrics::uniform_simplex(4, &mut rng)).collect();
+    let pts: Vec<Vec<f64>> = (0..30)
+        .map(|_| mfrl::metrics::uniform_simplex(4, &mut rng))
+        .collect();
     let mut nontrivial = 0;
     for j in [0usize, 3, 12, 15] {
         let cert = certify(&m, |_| j, &s).unwrap();
         let mut worst: f64 = 0.0;
         for mu in &pts {
             let err = fine.value(mu).0 - rollout_value(&m, |_| j, mu, h, 2, 0).0;
-            assert!(err >= -fine.certificate.bound, "feedback {j} beats the reference at {mu:?}");
+            assert!(
+                err >= -fine.certificate.bound,
+                "feedback {j} beats the reference at {mu:?}"
+            );
             worst = worst.max(err);
         }
         assert!(
@@ -68,5 +76,8 @@ fn certificate_bounds_the_error_of_poor_policies() {
             nontrivial += 1;
         }
     }
-    assert!(nontrivial >= 3, "the poor policies should be measurably suboptimal");
+    assert!(
+        nontrivial >= 3,
+        "the poor policies should be measurably suboptimal"
+    );
 }

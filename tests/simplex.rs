@@ -12,7 +12,10 @@ fn all_points(g: &SimplexGrid) -> Vec<Vec<f64>> {
 }
 
 fn brute_nearest(points: &[Vec<f64>], mu: &[f64]) -> f64 {
-    points.iter().map(|p| dist(p, mu)).fold(f64::INFINITY, f64::min)
+    points
+        .iter()
+        .map(|p| dist(p, mu))
+        .fold(f64::INFINITY, f64::min)
 }
 
 fn arb_simplex(d: usize) -> impl Strategy<Value = Vec<f64>> {
@@ -93,7 +96,10 @@ fn covering_radius_matches_brute_force() {
             for _ in 0..2000 {
                 let mu = uniform_simplex(d, &mut rng);
                 let b = brute_nearest(&pts, &mu);
-                assert!(b <= g.eps_s() + 1e-12, "n={n} d={d}: random point at {b} > ε_S");
+                assert!(
+                    b <= g.eps_s() + 1e-12,
+                    "n={n} d={d}: random point at {b} > ε_S"
+                );
             }
             assert!(
                 (worst - g.eps_s()).abs() < 1e-12,

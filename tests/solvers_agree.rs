@@ -64,7 +64,10 @@ fn value_iteration_bound_is_honest() {
         let err = sup_distance(&v.values, &exact);
         let bound = v.error_bound.unwrap();
         assert!(bound <= tol);
-        assert!(err <= bound + 1e-13, "tol {tol}: error {err} > bound {bound}");
+        assert!(
+            err <= bound + 1e-13,
+            "tol {tol}: error {err} > bound {bound}"
+        );
         assert!(err > 0.0);
     }
 }

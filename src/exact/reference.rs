@@ -88,6 +88,9 @@ impl ReferenceSettings {
     }
 }
 
+/// Per fine-grid point: the interpolation weights of every successor, and the rewards.
+type InterpRow = (Vec<(u32, f64)>, Vec<f64>);
+
 /// The candidate policy: greedy with respect to the interpolated fine-grid value W.
 pub struct InterpolatedPolicy<'a, M> {
     model: &'a M,
@@ -100,6 +103,7 @@ pub struct InterpolatedPolicy<'a, M> {
 
 impl<'a, M: MeanFieldModel> InterpolatedPolicy<'a, M> {
     /// Semi-Lagrangian value iteration on Š_m to a certified 1e-12.
+    #[allow(clippy::needless_range_loop)]
     pub fn build(model: &'a M, m: usize) -> Result<Self> {
         let d = model.n_states();
         let grid = SimplexGrid::new(m, d)?;
@@ -107,7 +111,7 @@ impl<'a, M: MeanFieldModel> InterpolatedPolicy<'a, M> {
         let probs = model.noise_probs().to_vec();
         let k = probs.len();
         // Per (i, j, e): d (rank, weight) pairs, padded with weight 0.
-        let rows: Vec<(Vec<(u32, f64)>, Vec<f64>)> = (0..grid.size())
+        let rows: Vec<InterpRow> = (0..grid.size())
             .into_par_iter()
             .map(|i| {
                 let mu = grid.point(i);
@@ -341,7 +345,12 @@ where
         truncation_error: trunc,
         max_std_error,
         bound,
-        label: if noisy { "monte_carlo" } else { "exact_rollout" }.into(),
+        label: if noisy {
+            "monte_carlo"
+        } else {
+            "exact_rollout"
+        }
+        .into(),
         seconds: start.elapsed().as_secs_f64(),
     })
 }
