@@ -4,6 +4,7 @@
 //! tolerance and whether it passes. A failed check is a finding, reported as such.
 
 pub mod cyber_stationary;
+pub mod swarm_ergodic;
 
 use serde::Serialize;
 
@@ -30,7 +31,10 @@ pub struct CheckResult {
 
 /// Runs every check; `quick` selects the small versions used by `cargo test`.
 pub fn run_all(quick: bool) -> crate::Result<Vec<CheckResult>> {
-    Ok(vec![cyber_stationary::run(quick)?])
+    Ok(vec![
+        cyber_stationary::run(quick)?,
+        swarm_ergodic::run(quick)?,
+    ])
 }
 
 /// The Markdown report of a set of results.

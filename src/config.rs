@@ -21,15 +21,18 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::exact::reference::ReferenceSettings;
 use crate::model::cyber::CyberParams;
+use crate::model::swarm::SwarmParams;
 
 /// A whole config file.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Config {
-    /// The model's name ("cyber"); the CLI's `--model` overrides it.
+    /// The model's name ("cyber" or "swarm"); the CLI's `--model` overrides it.
     pub model: Option<String>,
     /// The cyber model's parameters.
     pub cyber: CyberParams,
+    /// The swarm oracle's parameters.
+    pub swarm: SwarmParams,
     /// The reference solver's settings.
     pub reference: ReferenceSettings,
 }

@@ -372,3 +372,141 @@ pub fn rollout_with<M: MeanFieldModel, P: Fn(&[f64]) -> usize>(
         value,
     }
 }
+
+/// `mfrl rollout --model swarm`: the flow of the oracle under a stationary velocity field.
+#[derive(Debug, Clone, Serialize)]
+pub struct SwarmRolloutReport {
+    /// The policy's name.
+    pub policy: String,
+    /// Times t = 0, Δt, …, T.
+    pub times: Vec<f64>,
+    /// The density at each time.
+    pub flow: Vec<Vec<f64>>,
+    /// L¹ distance h·Σ|M_t − m_h| to the ergodic density of the solver, at each time.
+    pub distance_l1: Vec<f64>,
+    /// Sup distance to the ergodic density, at each time.
+    pub distance_sup: Vec<f64>,
+    /// Σ_t γ^t r_t over the steps taken.
+    pub value: f64,
+    /// The ergodic value J_h of the solver on the same grid.
+    pub ergodic_value: f64,
+}
+
+/// Parses an initial density: `gaussian:MEAN,STD` or `ergodic` (the explicit density).
+pub fn swarm_init(model: &crate::model::swarm::Swarm, spec: &str) -> Result<Vec<f64>> {
+    if spec == "ergodic" {
+        return Ok(model.ergodic_histogram());
+    }
+    let bad = || Error::range("init", spec, "gaussian:MEAN,STD (STD > 0) or ergodic");
+    let rest = spec.strip_prefix("gaussian:").ok_or_else(bad)?;
+    let parts: Vec<f64> = rest
+        .split(',')
+        .map(|t| t.trim().parse::<f64>().map_err(|_| bad()))
+        .collect::<Result<_>>()?;
+    if parts.len() != 2 {
+        return Err(bad());
+    }
+    model.gaussian(parts[0], parts[1])
+}
+
+/// Rolls the oracle out from `init` for `horizon` units of time under the ergodic solver's control
+/// (centred scheme, same grid).
+pub fn rollout_swarm(
+    model: &crate::model::swarm::Swarm,
+    init: &[f64],
+    horizon: f64,
+) -> Result<SwarmRolloutReport> {
+    use crate::exact::ergodic::{solve_ergodic, ErgodicScheme};
+    model.check_density("init", init)?;
+    if !(horizon >= 0.0 && horizon.is_finite()) {
+        return Err(Error::range(
+            "horizon",
+            horizon,
+            "[0, ∞), finite (units of time)",
+        ));
+    }
+    let erg = solve_ergodic(model.n_p(), model.params().sigma, ErgodicScheme::Centred)?;
+    let steps = (horizon / model.dt()).round() as usize;
+    let h = model.h();
+    let dist = |m: &[f64]| {
+        let l1 = h * m
+            .iter()
+            .zip(&erg.m)
+            .map(|(a, b)| (a - b).abs())
+            .sum::<f64>();
+        (l1, sup_distance(m, &erg.m))
+    };
+    let mut m = init.to_vec();
+    let mut out = vec![0.0; m.len()];
+    let (l1, sup) = dist(&m);
+    let mut rep = SwarmRolloutReport {
+        policy: "ergodic".into(),
+        times: vec![0.0],
+        flow: vec![m.clone()],
+        distance_l1: vec![l1],
+        distance_sup: vec![sup],
+        value: 0.0,
+        ergodic_value: erg.value,
+    };
+    let mut disc = 1.0;
+    for t in 0..steps {
+        rep.value += disc * model.reward(&m, &erg.a);
+        disc *= model.gamma();
+        model.step(&m, &erg.a, &mut out);
+        std::mem::swap(&mut m, &mut out);
+        let (l1, sup) = dist(&m);
+        rep.times.push((t + 1) as f64 * model.dt());
+        rep.flow.push(m.clone());
+        rep.distance_l1.push(l1);
+        rep.distance_sup.push(sup);
+    }
+    Ok(rep)
+}
+
+/// One line of the discounted-versus-ergodic comparison.
+#[derive(Debug, Clone, Serialize)]
+pub struct DiscountedLine {
+    /// The discount per unit of time ρ (γ = ρ^Δt per step).
+    pub discount: f64,
+    /// (1−γ)/Δt · V_γ from the ergodic density under the ergodic control.
+    pub scaled_value: f64,
+    /// J_h.
+    pub ergodic_value: f64,
+}
+
+/// (1−γ)/Δt·V_γ against J_h for each discount per unit of time, started at the solver's ergodic
+/// density (truncated where γ^H < 1e-10).
+pub fn discounted_vs_ergodic(
+    params: &crate::model::swarm::SwarmParams,
+    discounts: &[f64],
+) -> Result<Vec<DiscountedLine>> {
+    use crate::exact::ergodic::{solve_ergodic, ErgodicScheme};
+    let erg = solve_ergodic(params.n_p, params.sigma, ErgodicScheme::Centred)?;
+    discounts
+        .iter()
+        .map(|&rho| {
+            let p = crate::model::swarm::SwarmParams {
+                discount: rho,
+                gamma: None,
+                ..params.clone()
+            };
+            let model = p.build()?;
+            let g = model.gamma();
+            let steps = (1e-10f64.ln() / g.ln()).ceil() as usize;
+            let mut m = erg.m.clone();
+            let mut out = vec![0.0; m.len()];
+            let (mut v, mut disc) = (0.0, 1.0);
+            for _ in 0..steps {
+                v += disc * model.reward(&m, &erg.a);
+                disc *= g;
+                model.step(&m, &erg.a, &mut out);
+                std::mem::swap(&mut m, &mut out);
+            }
+            Ok(DiscountedLine {
+                discount: rho,
+                scaled_value: (1.0 - g) / model.dt() * v,
+                ergodic_value: erg.value,
+            })
+        })
+        .collect()
+}

@@ -33,6 +33,7 @@ pub mod metrics;
 pub mod model;
 #[path = "../paper_checks/mod.rs"]
 pub mod paper_checks;
+pub mod plot;
 pub mod simplex;
 
 pub use error::{Error, Result};

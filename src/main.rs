@@ -10,6 +10,7 @@ use serde::Serialize;
 
 use mfrl::config::Config;
 use mfrl::error::{Error, Result};
+use mfrl::exact::ergodic::{solve_ergodic, ErgodicScheme};
 use mfrl::jobs::{self, CYBER_INITS};
 use mfrl::model::cyber::{Cyber, Scheme};
 
@@ -71,18 +72,36 @@ enum Cmd {
     Rollout {
         #[command(flatten)]
         common: Common,
-        /// reference or projected.
+        /// cyber: reference or projected; swarm: ergodic.
         #[arg(long, default_value = "reference")]
         policy: String,
         /// The grid of the projected policy.
         #[arg(long, default_value_t = 20)]
         grid: usize,
-        /// The initial distribution, comma separated (cyber: DI,DS,UI,US).
-        #[arg(long, default_value = "0.25,0.25,0.25,0.25")]
-        init: String,
+        /// The initial distribution: cyber: DI,DS,UI,US comma separated; swarm: gaussian:MEAN,STD or ergodic.
+        #[arg(long)]
+        init: Option<String>,
         /// The horizon T in units of time.
         #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
         horizon: f64,
+    },
+    /// The ergodic swarm problem as a conic program (clarabel); `--out DIR` writes CSV and SVG.
+    Ergodic {
+        /// Print one JSON object on stdout instead of text.
+        #[arg(long)]
+        json: bool,
+        /// A TOML config (uses `[swarm] sigma`).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// The number of grid points N.
+        #[arg(long, default_value_t = 64)]
+        grid: usize,
+        /// centred or upwind.
+        #[arg(long, default_value = "centred")]
+        scheme: String,
+        /// Write density.csv, control.csv and ergodic.svg here.
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Run every check in paper_checks/ and write DIR/report.md and DIR/report.json.
     PaperChecks {
@@ -125,7 +144,11 @@ fn load_config(c: &Common) -> Result<Config> {
 fn cyber_model(cfg: &Config) -> Result<Cyber> {
     match cfg.model.as_deref().unwrap_or("cyber") {
         "cyber" => cfg.cyber.build(),
-        other => Err(Error::unknown("model", other, "cyber")),
+        other => Err(Error::unknown(
+            "model",
+            other,
+            "cyber (swarm: ergodic, rollout)",
+        )),
     }
 }
 
@@ -228,8 +251,38 @@ fn run(cli: Cli) -> Result<()> {
             horizon,
         } => {
             let cfg = load_config(&common)?;
+            if cfg.model.as_deref() == Some("swarm") {
+                if policy != "ergodic" && policy != "reference" {
+                    return Err(Error::unknown("policy", &policy, "ergodic (swarm)"));
+                }
+                let mut sp = cfg.swarm.clone();
+                if let Some(dt) = common.dt {
+                    sp.dt = dt;
+                }
+                if let Some(g) = common.gamma {
+                    sp.gamma = Some(g);
+                }
+                let model = sp.build()?;
+                let init = jobs::swarm_init(&model, init.as_deref().unwrap_or("gaussian:0.5,0.1"))?;
+                let rep = jobs::rollout_swarm(&model, &init, horizon)?;
+                emit(common.json, &rep, |r| {
+                    let mut s = format!(
+                        "swarm, ergodic control, value {:.8}, J_h = {:.8}\n",
+                        r.value, r.ergodic_value
+                    );
+                    let stride = (r.flow.len() / 10).max(1);
+                    for k in (0..r.flow.len()).step_by(stride) {
+                        s += &format!(
+                            "  t = {:6.2}: L1 distance to the ergodic density {:.3e}\n",
+                            r.times[k], r.distance_l1[k]
+                        );
+                    }
+                    s
+                });
+                return Ok(());
+            }
             let model = cyber_model(&cfg)?;
-            let init = parse_init(&init)?;
+            let init = parse_init(init.as_deref().unwrap_or("0.25,0.25,0.25,0.25"))?;
             let rep = jobs::rollout_cyber(&model, &policy, grid, &cfg.reference, &init, horizon)?;
             emit(common.json, &rep, |r| {
                 let mut s = format!("policy {}, value {:.10}\n", r.policy, r.value);
@@ -240,6 +293,29 @@ fn run(cli: Cli) -> Result<()> {
                     }
                 }
                 s
+            });
+        }
+        Cmd::Ergodic {
+            json,
+            config,
+            grid,
+            scheme,
+            out,
+        } => {
+            let cfg = match &config {
+                Some(p) => Config::load(p)?,
+                None => Config::default(),
+            };
+            let scheme = ErgodicScheme::parse(&scheme)?;
+            let rep = solve_ergodic(grid, cfg.swarm.sigma, scheme)?;
+            if let Some(dir) = &out {
+                write_ergodic(dir, &rep)?;
+            }
+            emit(json, &rep, |r| {
+                format!(
+                    "ergodic swarm, N = {}, {:?}: {} in {} iterations, {:.3} s\n  J_h = {:.10} (J* = ln I0(2) = {:.10}, error {:+.3e})\n  HJB constant {:.10} (J_h − 1 = {:.10})\n  max |m − μ| = {:.3e}, max |a − 2π cos 2πx| = {:.3e}\n",
+                    r.n, r.scheme, r.status, r.iterations, r.seconds, r.value, mfrl::model::swarm::J_STAR, r.value_err, r.hjb_constant, r.value - 1.0, r.max_err_m, r.max_err_a
+                )
             });
         }
         Cmd::PaperChecks { json, quick, out } => {
@@ -271,6 +347,53 @@ fn run(cli: Cli) -> Result<()> {
         }
     }
     Ok(())
+}
+
+fn write_ergodic(dir: &std::path::Path, r: &mfrl::exact::ergodic::ErgodicReport) -> Result<()> {
+    use mfrl::model::swarm::{ergodic_control, ergodic_density};
+    use mfrl::plot::{line_plot, Series};
+    std::fs::create_dir_all(dir).map_err(|e| Error::io("write", dir, e))?;
+    let mut d = String::from("x,m,mu_exact\n");
+    let mut c = String::from("x,a,a_exact\n");
+    for i in 0..r.n {
+        d += &format!("{},{},{}\n", r.x[i], r.m[i], ergodic_density(r.x[i]));
+        c += &format!("{},{},{}\n", r.x[i], r.a[i], ergodic_control(r.x[i]));
+    }
+    for (name, text) in [("density.csv", &d), ("control.csv", &c)] {
+        let p = dir.join(name);
+        std::fs::write(&p, text).map_err(|e| Error::io("write", &p, e))?;
+    }
+    let pts = |v: &[f64]| {
+        r.x.iter()
+            .cloned()
+            .zip(v.iter().cloned())
+            .collect::<Vec<_>>()
+    };
+    let fine: Vec<f64> = (0..=400).map(|k| k as f64 / 400.0).collect();
+    let exact = |f: fn(f64) -> f64| fine.iter().map(|&x| (x, f(x))).collect::<Vec<_>>();
+    line_plot(
+        &dir.join("ergodic.svg"),
+        &format!("ergodic swarm, N = {} ({:?})", r.n, r.scheme),
+        "x",
+        &[
+            Series {
+                name: "density m_h",
+                points: pts(&r.m),
+            },
+            Series {
+                name: "explicit μ",
+                points: exact(ergodic_density),
+            },
+            Series {
+                name: "control a_h",
+                points: pts(&r.a),
+            },
+            Series {
+                name: "2π cos 2πx",
+                points: exact(ergodic_control),
+            },
+        ],
+    )
 }
 
 fn main() -> ExitCode {

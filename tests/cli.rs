@@ -105,3 +105,66 @@ fn paper_checks_writes_reports() {
     assert_eq!(o["failed"], 0, "{o}");
     assert!(dir.join("report.md").exists() && dir.join("report.json").exists());
 }
+
+#[test]
+fn ergodic_contract() {
+    let dir = std::env::temp_dir().join(format!("mfrl-erg-{}", std::process::id()));
+    let o = json(&["ergodic", "--grid", "32", "--out", dir.to_str().unwrap()]);
+    assert_eq!(o["status"], "Solved");
+    for f in [
+        "iterations",
+        "seconds",
+        "value",
+        "hjb_constant",
+        "max_err_m",
+        "max_err_a",
+    ] {
+        assert!(o[f].as_f64().is_some(), "{f}");
+    }
+    for f in ["density.csv", "control.csv", "ergodic.svg"] {
+        assert!(dir.join(f).exists(), "{f}");
+    }
+    let o = json(&["ergodic", "--grid", "32", "--scheme", "upwind"]);
+    assert_eq!(o["scheme"], "upwind");
+}
+
+#[test]
+fn swarm_rollout_contract() {
+    let o = json(&[
+        "rollout",
+        "--model",
+        "swarm",
+        "--policy",
+        "ergodic",
+        "--init",
+        "gaussian:0.5,0.1",
+        "--horizon",
+        "1",
+    ]);
+    let flow = o["flow"].as_array().unwrap();
+    assert_eq!(flow.len(), 101); // Δt = 0.01
+    assert!(o["value"].as_f64().is_some());
+    let d = o["distance_l1"].as_array().unwrap();
+    assert!(
+        d.last().unwrap().as_f64().unwrap() < 1e-6,
+        "the flow reaches the solver's density"
+    );
+}
+
+#[test]
+fn swarm_bad_input_exits_2() {
+    for args in [
+        vec!["ergodic", "--grid", "2"],
+        vec!["ergodic", "--scheme", "left"],
+        vec!["rollout", "--model", "swarm", "--init", "gaussian:0.5,-1"],
+        vec!["rollout", "--model", "swarm", "--init", "uniform"],
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_mfrl"))
+            .args(&args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(!err.contains("panicked"));
+    }
+}

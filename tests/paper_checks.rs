@@ -13,3 +13,9 @@ fn stationary_root() {
     assert!((0.3 * x * x + 0.28 * x - 0.18).abs() < 1e-15 && x > 0.0);
     assert!((x - 0.4376).abs() < 1e-4);
 }
+
+#[test]
+fn swarm_ergodic_quick() {
+    let r = mfrl::paper_checks::swarm_ergodic::run(true).unwrap();
+    assert!(r.pass, "{}: {}", r.ours, r.detail);
+}

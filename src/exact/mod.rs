@@ -16,6 +16,7 @@
 //! model instead of reading these tables. [`reference`] builds the reference for the true Q on the
 //! continuous simplex.
 
+pub mod ergodic;
 pub mod lp;
 pub mod pi;
 pub mod reference;

@@ -1,0 +1,283 @@
+//! The swarm oracle and the ergodic conic solver (issue: Swarm).
+
+use mfrl::exact::ergodic::{solve_ergodic, ErgodicScheme};
+use mfrl::jobs::discounted_vs_ergodic;
+use mfrl::model::swarm::{
+    cyclic_tridiagonal, ergodic_control, Drift, FpScheme, SwarmParams, J_STAR,
+};
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64;
+
+fn random_density(n: usize, rng: &mut Pcg64) -> Vec<f64> {
+    let mut m: Vec<f64> = (0..n).map(|_| rng.random::<f64>() + 0.01).collect();
+    let s: f64 = m.iter().sum::<f64>() / n as f64;
+    m.iter_mut().for_each(|v| *v /= s);
+    m
+}
+
+#[test]
+fn mass_and_positivity_both_schemes() {
+    let mut rng = Pcg64::seed_from_u64(5);
+    for (scheme, dt, drift) in [
+        (FpScheme::Implicit, 0.05, Drift::Centred),
+        (FpScheme::Explicit, 1.8e-4, Drift::Centred),
+        (FpScheme::Implicit, 0.05, Drift::Upwind),
+        (FpScheme::Explicit, 1.8e-4, Drift::Upwind),
+    ] {
+        let model = SwarmParams {
+            scheme,
+            dt,
+            drift,
+            ..SwarmParams::default()
+        }
+        .build()
+        .unwrap();
+        for _ in 0..50 {
+            let m = random_density(64, &mut rng);
+            let a: Vec<f64> = (0..64).map(|_| 20.0 * rng.random::<f64>() - 10.0).collect();
+            let mut out = vec![0.0; 64];
+            model.step(&m, &a, &mut out);
+            let mass: f64 = out.iter().sum::<f64>() / 64.0;
+            assert!((mass - 1.0).abs() < 1e-13, "{scheme:?}: mass {mass}");
+            assert!(out.iter().all(|&v| v >= 0.0), "{scheme:?}: negative entry");
+        }
+    }
+}
+
+#[test]
+fn cyclic_solver_solves() {
+    let mut rng = Pcg64::seed_from_u64(6);
+    let n = 17;
+    let lower: Vec<f64> = (0..n).map(|_| -rng.random::<f64>()).collect();
+    let upper: Vec<f64> = (0..n).map(|_| -rng.random::<f64>()).collect();
+    let diag: Vec<f64> = (0..n)
+        .map(|i| 2.5 - lower[i] * 0.0 + rng.random::<f64>())
+        .collect();
+    let rhs: Vec<f64> = (0..n).map(|_| rng.random::<f64>()).collect();
+    let mut x = vec![0.0; n];
+    cyclic_tridiagonal(&lower, &diag, &upper, &rhs, &mut x);
+    for i in 0..n {
+        let r = lower[i] * x[(i + n - 1) % n] + diag[i] * x[i] + upper[i] * x[(i + 1) % n];
+        assert!((r - rhs[i]).abs() < 1e-13);
+    }
+}
+
+/// The explicit ergodic pair is stationary for the scheme up to O(h) (upwind drift): the rate of
+/// change ‖(m' − m)/Δt‖∞ at the sampled pair halves (order ≥ 0.8) as N doubles.
+#[test]
+fn explicit_pair_is_stationary_up_to_order_h() {
+    let rates: Vec<f64> = [64usize, 128, 256]
+        .iter()
+        .map(|&n| {
+            let model = SwarmParams {
+                n_p: n,
+                dt: 1e-6,
+                scheme: FpScheme::Explicit,
+                drift: Drift::Upwind,
+                ..SwarmParams::default()
+            }
+            .build()
+            .unwrap();
+            let m = model.ergodic_histogram();
+            let a: Vec<f64> = model.points().iter().map(|&x| ergodic_control(x)).collect();
+            let mut out = vec![0.0; n];
+            model.step(&m, &a, &mut out);
+            out.iter()
+                .zip(&m)
+                .map(|(x, y)| ((x - y) / 1e-6).abs())
+                .fold(0.0, f64::max)
+        })
+        .collect();
+    for w in rates.windows(2) {
+        assert!((w[0] / w[1]).log2() >= 0.8, "rates {rates:?}");
+    }
+}
+
+/// The implicit flow converges as Δt shrinks (first order): successive differences at T = 0.2
+/// from a Gaussian shrink by a factor ≥ 1.6 when Δt halves.
+#[test]
+fn flow_converges_in_dt() {
+    let flow = |dt: f64| {
+        let model = SwarmParams {
+            dt,
+            ..SwarmParams::default()
+        }
+        .build()
+        .unwrap();
+        let mut m = model.gaussian(0.3, 0.08).unwrap();
+        let a: Vec<f64> = model.points().iter().map(|&x| ergodic_control(x)).collect();
+        let mut out = vec![0.0; 64];
+        for _ in 0..(0.2 / dt).round() as usize {
+            model.step(&m, &a, &mut out);
+            std::mem::swap(&mut m, &mut out);
+        }
+        m
+    };
+    let f: Vec<Vec<f64>> = [0.01, 0.005, 0.0025].iter().map(|&d| flow(d)).collect();
+    let d = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    };
+    let (d1, d2) = (d(&f[0], &f[1]), d(&f[1], &f[2]));
+    assert!(d1 / d2 >= 1.6, "{d1} {d2}");
+}
+
+/// At N = 64 (centred) the errors are below 5e-3 in m and a and 2e-2 in J (issue targets).
+#[test]
+fn ergodic_at_64() {
+    let r = solve_ergodic(64, 1.0, ErgodicScheme::Centred).unwrap();
+    assert_eq!(r.status, "Solved");
+    assert!(
+        r.max_err_m < 5e-3 && r.max_err_a < 5e-3,
+        "{} {}",
+        r.max_err_m,
+        r.max_err_a
+    );
+    assert!((r.value - J_STAR).abs() < 2e-2);
+    assert!(r.duality_gap < 1e-8);
+}
+
+/// The dual variable of the mass row is the HJB constant J_h − 1 (envelope argument,
+/// proofs/swarm_ergodic.md), to 1e-6.
+#[test]
+fn mass_dual_is_hjb_constant() {
+    for scheme in [ErgodicScheme::Centred, ErgodicScheme::Upwind] {
+        for n in [32usize, 64, 128] {
+            let r = solve_ergodic(n, 1.0, scheme).unwrap();
+            assert!(
+                (r.hjb_constant - (r.value - 1.0)).abs() < 1e-6,
+                "{scheme:?} {n}: {} vs {}",
+                r.hjb_constant,
+                r.value - 1.0
+            );
+        }
+    }
+}
+
+#[test]
+fn observed_orders() {
+    for (scheme, min) in [(ErgodicScheme::Centred, 1.8), (ErgodicScheme::Upwind, 0.8)] {
+        let e: Vec<(f64, f64)> = [64, 128, 256]
+            .iter()
+            .map(|&n| {
+                let r = solve_ergodic(n, 1.0, scheme).unwrap();
+                (r.max_err_m, r.max_err_a)
+            })
+            .collect();
+        for w in e.windows(2) {
+            assert!((w[0].0 / w[1].0).log2() >= min, "{scheme:?} m: {e:?}");
+            assert!((w[0].1 / w[1].1).log2() >= min, "{scheme:?} a: {e:?}");
+        }
+    }
+}
+
+/// With the centred drift the oracle is the solver's own discrete operator, so the solver's
+/// (m_h, a_h) is stationary for it and (1−γ)/Δt·V_γ from m_h equals J_h up to the solver's
+/// tolerance, for every discount.
+#[test]
+fn discounted_values_match_ergodic_with_centred_drift() {
+    let p = SwarmParams {
+        drift: Drift::Centred,
+        ..SwarmParams::default()
+    };
+    let lines = discounted_vs_ergodic(&p, &[0.5, 0.9, 0.99]).unwrap();
+    for l in &lines {
+        assert!((l.scaled_value - l.ergodic_value).abs() < 1e-6, "{l:?}");
+    }
+}
+
+/// The centred-drift oracle keeps the explicit pair stationary to O(h²): order ≥ 1.8.
+#[test]
+fn explicit_pair_is_stationary_up_to_order_h2_with_centred_drift() {
+    let rates: Vec<f64> = [64usize, 128, 256]
+        .iter()
+        .map(|&n| {
+            let model = SwarmParams {
+                n_p: n,
+                dt: 1e-6,
+                scheme: FpScheme::Explicit,
+                drift: Drift::Centred,
+                ..SwarmParams::default()
+            }
+            .build()
+            .unwrap();
+            let m = model.ergodic_histogram();
+            let a: Vec<f64> = model.points().iter().map(|&x| ergodic_control(x)).collect();
+            let mut out = vec![0.0; n];
+            model.step(&m, &a, &mut out);
+            out.iter()
+                .zip(&m)
+                .map(|(x, y)| ((x - y) / 1e-6).abs())
+                .fold(0.0, f64::max)
+        })
+        .collect();
+    for w in rates.windows(2) {
+        assert!((w[0] / w[1]).log2() >= 1.8, "rates {rates:?}");
+    }
+}
+
+#[test]
+fn bad_input() {
+    let e = SwarmParams {
+        n_p: 2,
+        ..SwarmParams::default()
+    }
+    .build()
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("swarm.n_p") && e.contains("≥ 3"), "{e}");
+    assert!(solve_ergodic(2, 1.0, ErgodicScheme::Centred)
+        .unwrap_err()
+        .to_string()
+        .contains("N ≥ 3"));
+    for (dt, sigma) in [(0.0, 1.0), (-0.1, 1.0), (0.01, 0.0), (0.01, -1.0)] {
+        assert!(SwarmParams {
+            dt,
+            sigma,
+            ..SwarmParams::default()
+        }
+        .build()
+        .is_err());
+    }
+    let e = SwarmParams {
+        a_max: 100.0,
+        ..SwarmParams::default()
+    }
+    .build()
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("swarm.a_max") && e.contains("64"),
+        "centred drift bound: {e}"
+    );
+    let e = SwarmParams {
+        scheme: FpScheme::Explicit,
+        dt: 0.01,
+        ..SwarmParams::default()
+    }
+    .build()
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("swarm.dt") && e.contains("1.86"),
+        "names the largest Δt: {e}"
+    );
+    let model = SwarmParams::default().build().unwrap();
+    let mut m = model.ergodic_histogram();
+    m[3] = -0.1;
+    assert!(model
+        .check_density("init", &m)
+        .unwrap_err()
+        .to_string()
+        .contains("entry 3"));
+    m[3] = f64::NAN;
+    assert!(model.check_density("init", &m).is_err());
+    let m2: Vec<f64> = vec![2.0; 64];
+    assert!(model
+        .check_density("init", &m2)
+        .unwrap_err()
+        .to_string()
+        .contains("mass"));
+}
