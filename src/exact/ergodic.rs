@@ -17,9 +17,7 @@
 use std::time::Instant;
 
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
-};
+use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SupportedConeT};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{check_positive, Error, Result};
@@ -169,7 +167,7 @@ pub fn solve_ergodic(n: usize, sigma: f64, scheme: ErgodicScheme) -> Result<Ergo
         } else {
             3
         };
-        b.extend(std::iter::repeat_n(0.0, dim));
+        b.extend(std::iter::repeat(0.0).take(dim));
         row += dim;
         cones.push(SupportedConeT::SecondOrderConeT(dim));
     }
@@ -251,9 +249,5 @@ pub fn solve_ergodic(n: usize, sigma: f64, scheme: ErgodicScheme) -> Result<Ergo
         x,
         m: dens,
         a: ctrl,
-    })
-    .map(|r| {
-        let _ = SolverStatus::Solved;
-        r
     })
 }
