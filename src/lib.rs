@@ -29,11 +29,13 @@ pub mod config;
 pub mod error;
 pub mod exact;
 pub mod jobs;
+pub mod learn;
 pub mod metrics;
 pub mod model;
 #[path = "../paper_checks/mod.rs"]
 pub mod paper_checks;
 pub mod plot;
 pub mod simplex;
+pub mod theory;
 
 pub use error::{Error, Result};

@@ -359,6 +359,10 @@ impl MeanFieldModel for Cyber {
     fn dt(&self) -> f64 {
         self.p.dt
     }
+    fn is_quadratic(&self) -> bool {
+        // μ + Δt μR(μ) with R affine in μ; the exponential scheme is not polynomial.
+        self.p.scheme == Scheme::Euler
+    }
     fn state_names(&self) -> Vec<String> {
         ["DI", "DS", "UI", "US"].map(String::from).to_vec()
     }

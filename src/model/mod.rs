@@ -66,6 +66,11 @@ pub trait MeanFieldModel: Sync {
     fn reward(&self, mu: &[f64], feedback: usize) -> f64;
     /// An upper bound on |f̃| over the simplex and Ã (the C_f of appendix A).
     fn reward_bound(&self) -> f64;
+    /// Whether Φ^{ã,e} and f̃(·, ã) are polynomials of degree ≤ 2 in μ (then their Jacobians are
+    /// affine and the Lipschitz constants of [`crate::theory::constants`] are certified).
+    fn is_quadratic(&self) -> bool {
+        false
+    }
     /// The length of one step in units of time (1 for a model in discrete time).
     fn dt(&self) -> f64 {
         1.0

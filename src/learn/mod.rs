@@ -1,0 +1,3 @@
+//! Model-free learners: they reach a model only through [`crate::model::Simulator`].
+
+pub mod mfq;

@@ -1,0 +1,179 @@
+//! The constants of assumptions (A1)–(A3) and (B), each labelled `certified` (a proof in proofs/
+//! and a test) or `estimated` (with how).
+//!
+//! * **L_f̃** and **L_Φ** (A1). When Φ^{ã,e} and f̃(·, ã) are polynomials of degree ≤ 2 in μ
+//!   ([`MeanFieldModel::is_quadratic`]; for the cyber model the Euler step μ + Δt μR(μ) with R affine),
+//!   their Jacobians are affine in μ, so the operator norm of the Jacobian restricted to the tangent
+//!   space T = {Σv = 0} is a convex function of μ and is largest at a vertex of the simplex. The
+//!   Jacobian at a vertex is computed by central differences along an orthonormal basis of T, which
+//!   are exact for a quadratic map up to rounding (the third derivative vanishes). With common noise,
+//!   L_Φ = max_ã Σ_e p_e max_vertex ‖J_{ã,e}‖, which gives the expectation form of (A1) and the
+//!   recursion of L_V below. Otherwise the same numbers are labelled `estimated`.
+//! * **L_V** (A2): L_f̃/(1 − γL_Φ) when γL_Φ < 1 (for any control sequence adapted to the noise the
+//!   two flows separate by at most L_Φ^t in expectation; certified when L_f̃ and L_Φ are); else
+//!   estimated by finite differences of the reference V.
+//! * **ε_S** (A3): exact, [`crate::simplex::covering_radius`].
+//! * **K_A** (B): measured from the reference Q on Š.
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use crate::model::MeanFieldModel;
+use crate::simplex::MAX_STATES;
+
+/// A constant with its label.
+#[derive(Debug, Clone, Serialize)]
+pub struct Constant {
+    /// Its value.
+    pub value: f64,
+    /// "certified" or "estimated".
+    pub label: String,
+    /// How it was obtained.
+    pub how: String,
+}
+
+impl Constant {
+    /// A constant labelled certified when `certified`.
+    pub fn new(value: f64, certified: bool, how: impl Into<String>) -> Self {
+        Constant {
+            value,
+            label: if certified { "certified" } else { "estimated" }.into(),
+            how: how.into(),
+        }
+    }
+    /// Whether it is certified.
+    pub fn certified(&self) -> bool {
+        self.label == "certified"
+    }
+}
+
+/// An orthonormal basis of T = {v ∈ ℝ^d : Σv = 0} (Gram–Schmidt on e_i − e_{i+1}), row-major
+/// (d−1) × d.
+pub fn tangent_basis(d: usize) -> Vec<Vec<f64>> {
+    let mut basis: Vec<Vec<f64>> = Vec::new();
+    for i in 0..d - 1 {
+        let mut v = vec![0.0; d];
+        v[i] = 1.0;
+        v[i + 1] = -1.0;
+        for b in &basis {
+            let dot: f64 = v.iter().zip(b).map(|(x, y)| x * y).sum();
+            for (x, y) in v.iter_mut().zip(b) {
+                *x -= dot * y;
+            }
+        }
+        let nrm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        v.iter_mut().for_each(|x| *x /= nrm);
+        basis.push(v);
+    }
+    basis
+}
+
+/// The largest singular value of a row-major r × c matrix.
+pub fn spectral_norm(a: &[f64], r: usize, c: usize) -> f64 {
+    let m = faer::Mat::<f64>::from_fn(r, c, |i, j| a[i * c + j]);
+    m.as_ref()
+        .singular_values()
+        .map(|s| s.iter().cloned().fold(0.0, f64::max))
+        .unwrap_or(f64::NAN)
+}
+
+fn vertex(d: usize, k: usize) -> Vec<f64> {
+    let mut v = vec![0.0; d];
+    v[k] = 1.0;
+    v
+}
+
+/// L_Φ (see the module docs).
+pub fn lipschitz_phi<M: MeanFieldModel>(model: &M) -> Constant {
+    let d = model.n_states();
+    let basis = tangent_basis(d);
+    let h = 1e-3;
+    let mut best: f64 = 0.0;
+    let (mut plus, mut minus) = ([0.0; MAX_STATES], [0.0; MAX_STATES]);
+    for j in 0..model.n_feedbacks() {
+        let mut acc = 0.0;
+        for (e, p) in model.noise_probs().iter().enumerate() {
+            let mut worst: f64 = 0.0;
+            for k in 0..d {
+                let mu = vertex(d, k);
+                // Jacobian times basis: d × (d−1), column c = (Φ(μ + h b_c) − Φ(μ − h b_c))/2h.
+                let mut jac = vec![0.0; d * (d - 1)];
+                for (c, b) in basis.iter().enumerate() {
+                    let up: Vec<f64> = mu.iter().zip(b).map(|(m, v)| m + h * v).collect();
+                    let dn: Vec<f64> = mu.iter().zip(b).map(|(m, v)| m - h * v).collect();
+                    model.step(&up, j, e, &mut plus[..d]);
+                    model.step(&dn, j, e, &mut minus[..d]);
+                    for r in 0..d {
+                        jac[r * (d - 1) + c] = (plus[r] - minus[r]) / (2.0 * h);
+                    }
+                }
+                worst = worst.max(spectral_norm(&jac, d, d - 1));
+            }
+            acc += p * worst;
+        }
+        best = best.max(acc);
+    }
+    Constant::new(
+        best,
+        model.is_quadratic(),
+        "max over ã of Σ_e p_e max over vertices of ‖DΦ|_T‖₂ (central differences, exact for quadratic Φ)",
+    )
+}
+
+/// L_f̃ (see the module docs).
+pub fn lipschitz_f<M: MeanFieldModel>(model: &M) -> Constant {
+    let d = model.n_states();
+    let basis = tangent_basis(d);
+    let h = 1e-3;
+    let mut best: f64 = 0.0;
+    for j in 0..model.n_feedbacks() {
+        for k in 0..d {
+            let mu = vertex(d, k);
+            let g2: f64 = basis
+                .iter()
+                .map(|b| {
+                    let up: Vec<f64> = mu.iter().zip(b).map(|(m, v)| m + h * v).collect();
+                    let dn: Vec<f64> = mu.iter().zip(b).map(|(m, v)| m - h * v).collect();
+                    let gd = (model.reward(&up, j) - model.reward(&dn, j)) / (2.0 * h);
+                    gd * gd
+                })
+                .sum();
+            best = best.max(g2.sqrt());
+        }
+    }
+    Constant::new(
+        best,
+        model.is_quadratic(),
+        "max over ã and vertices of ‖∇f̃|_T‖₂ (central differences, exact for quadratic f̃)",
+    )
+}
+
+/// L_V: certified L_f̃/(1 − γL_Φ) when γL_Φ < 1 and both are certified; otherwise `estimate` (a
+/// finite-difference estimate from the reference V, supplied by the caller).
+pub fn lipschitz_v(
+    gamma: f64,
+    lf: &Constant,
+    lphi: &Constant,
+    estimate: impl FnOnce() -> f64,
+) -> Constant {
+    if gamma * lphi.value < 1.0 {
+        Constant::new(
+            lf.value / (1.0 - gamma * lphi.value),
+            lf.certified() && lphi.certified(),
+            "L_f̃/(1 − γL_Φ)",
+        )
+    } else {
+        Constant::new(
+            estimate(),
+            false,
+            format!(
+                "γL_Φ = {:.4} ≥ 1: max |V(μ+δv) − V(μ)|/δ over random μ, unit tangent v, δ = 1e-3, of the reference V",
+                gamma * lphi.value
+            ),
+        )
+    }
+}
+
+/// All constants by name, as reports print them.
+pub type Constants = BTreeMap<String, Constant>;
