@@ -510,3 +510,140 @@ pub fn discounted_vs_ergodic(
         })
         .collect()
 }
+
+/// One line of the policy gap.
+#[derive(Debug, Clone, Serialize)]
+pub struct GapLine {
+    /// μ₀.
+    pub init: Vec<f64>,
+    /// V of the learned greedy policy on the true (unprojected) dynamics.
+    pub value: f64,
+    /// The reference V*(μ₀).
+    pub reference: f64,
+    /// reference − value (≥ 0 up to the reference's bound).
+    pub gap: f64,
+}
+
+/// The gap a user cares about (issue: MFQ, item 5).
+#[derive(Debug, Clone, Serialize)]
+pub struct PolicyGap {
+    /// At the three reference distributions.
+    pub points: Vec<GapLine>,
+    /// The mean gap over `sample_size` uniform μ₀ (seeded).
+    pub mean_sample_gap: f64,
+    /// The largest gap over the sample.
+    pub max_sample_gap: f64,
+    /// The sample size.
+    pub sample_size: usize,
+    /// The reference's bound on V*.
+    pub reference_bound: f64,
+}
+
+/// `mfrl mfq`.
+#[derive(Debug, Clone, Serialize)]
+pub struct MfqReport {
+    /// ε = ‖Q̌_N − Q̌‖∞ against the exact projected Q̌ (policy iteration).
+    pub eps: f64,
+    /// Episodes.
+    pub episodes: usize,
+    /// Q-updates (simulator calls).
+    pub updates: u64,
+    /// Updates per second.
+    pub updates_per_second: f64,
+    /// The covering time of (A4), measured.
+    pub covering_time: Option<u64>,
+    /// The value gap of the learned greedy policy on the true dynamics.
+    pub policy_gap: PolicyGap,
+    /// The greedy feedback at the three reference distributions.
+    pub points: Vec<PointValue>,
+    /// The variant.
+    pub variant: crate::learn::mfq::Variant,
+    /// The grid.
+    pub grid: GridInfo,
+    /// κ.
+    pub kappa: f64,
+    /// The seed.
+    pub seed: u64,
+}
+
+/// Runs MFQ through the simulator and measures it against the exact projected solution and the
+/// reference (the known model is used only for the measurement).
+pub fn mfq_report<M: MeanFieldModel + Clone>(
+    model: &M,
+    n: usize,
+    settings: &crate::learn::mfq::MfqSettings,
+    reference: &ReferenceSettings,
+    inits: &[Vec<f64>],
+    gap_sample: usize,
+) -> Result<MfqReport> {
+    use crate::exact::reference::rollout_value;
+    use crate::learn::mfq::{greedy, mfq};
+    use rand::SeedableRng;
+    let d = model.n_states();
+    let grid = SimplexGrid::new(n, d)?;
+    settings.check()?;
+    let mdp = ProjectedMdp::build(model, grid.clone())?;
+    let q_exact = mdp.q_table(&pi::policy_iteration(&mdp, 10_000).values);
+    let learned = mfq(&crate::model::Sampled::new(model.clone()), &grid, settings)?;
+    let eps = sup_distance(&learned.q, &q_exact);
+    let r = Reference::build(model, reference)?;
+    let nj = model.n_feedbacks();
+    let h = crate::exact::reference::truncation_horizon(model.gamma(), model.reward_bound(), 1e-12);
+    let pol = |mu: &[f64]| greedy(&learned.q, nj, &grid, settings.variant, mu);
+    let line = |mu: &Vec<f64>| {
+        let (v, _) = rollout_value(model, pol, mu, h, reference.mc_paths, reference.seed);
+        let (rv, _) = r.value(mu);
+        GapLine {
+            init: mu.clone(),
+            value: v,
+            reference: rv,
+            gap: rv - v,
+        }
+    };
+    let points_gap: Vec<GapLine> = inits.iter().map(line).collect();
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(settings.seed ^ 0x6a9);
+    let sample: Vec<Vec<f64>> = (0..gap_sample)
+        .map(|_| crate::metrics::uniform_simplex(d, &mut rng))
+        .collect();
+    use rayon::prelude::*;
+    let gaps: Vec<f64> = sample.par_iter().map(|mu| line(mu).gap).collect();
+    let mean = gaps.iter().sum::<f64>() / gaps.len().max(1) as f64;
+    let maxg = gaps.iter().cloned().fold(0.0, f64::max);
+    let points = inits
+        .iter()
+        .map(|mu| {
+            let i = grid.project_rank(mu);
+            let j = pol(mu);
+            let mut a = vec![0; d];
+            decode_feedback(j, model.n_actions(), &mut a);
+            PointValue {
+                init: mu.clone(),
+                value: learned.q[i * nj + j],
+                action: a,
+            }
+        })
+        .collect();
+    Ok(MfqReport {
+        eps,
+        episodes: learned.episodes,
+        updates: learned.updates,
+        updates_per_second: learned.updates_per_second,
+        covering_time: learned.covering_time,
+        policy_gap: PolicyGap {
+            points: points_gap,
+            mean_sample_gap: mean,
+            max_sample_gap: maxg,
+            sample_size: gap_sample,
+            reference_bound: r.certificate.bound,
+        },
+        points,
+        variant: settings.variant,
+        grid: GridInfo {
+            n,
+            size: grid.size(),
+            eps_s: grid.eps_s(),
+        },
+        kappa: settings.kappa,
+        seed: settings.seed,
+    })
+}

@@ -47,6 +47,73 @@ struct Common {
     scheme: Option<String>,
 }
 
+#[derive(Args, Clone)]
+struct LearnArgs {
+    /// The grid resolution N.
+    #[arg(long, default_value_t = 4)]
+    grid: usize,
+    /// κ ∈ (½, 1) of the learning rates (assumption (A5)).
+    #[arg(long, default_value_t = 0.75, allow_negative_numbers = true)]
+    kappa: f64,
+    /// N_epi.
+    #[arg(long, default_value_t = 1000)]
+    episodes: usize,
+    /// projected (Algorithm 1) or interpolated.
+    #[arg(long, default_value = "projected")]
+    variant: String,
+    /// exploring-starts or trajectory.
+    #[arg(long, default_value = "exploring-starts")]
+    visit: String,
+    /// ε of the trajectory's ε-greedy exploration.
+    #[arg(long, default_value_t = 0.3)]
+    epsilon: f64,
+    /// Steps between restarts of the trajectory.
+    #[arg(long, default_value_t = 50)]
+    restart: usize,
+    /// The seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+fn learn_settings(l: &LearnArgs) -> Result<mfrl::learn::mfq::MfqSettings> {
+    use mfrl::learn::mfq::{MfqSettings, Variant, Visit};
+    let visit = match l.visit.as_str() {
+        "exploring-starts" => Visit::ExploringStarts,
+        "trajectory" => Visit::Trajectory {
+            epsilon: l.epsilon,
+            restart: l.restart,
+        },
+        other => {
+            return Err(Error::unknown(
+                "visit",
+                other,
+                "exploring-starts, trajectory",
+            ))
+        }
+    };
+    let s = MfqSettings {
+        kappa: l.kappa,
+        episodes: l.episodes,
+        seed: l.seed,
+        visit,
+        variant: Variant::parse(&l.variant)?,
+    };
+    s.check()?;
+    Ok(s)
+}
+
+fn parse_list(name: &str, s: &str) -> Result<Vec<f64>> {
+    s.split(',')
+        .map(|t| {
+            t.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite() && *v > 0.0)
+                .ok_or_else(|| Error::range(name, s, "comma-separated positive numbers"))
+        })
+        .collect()
+}
+
 #[derive(Subcommand)]
 enum Cmd {
     /// Solve the projected problem (paper eq. (10)) on the grid Š_N by VI, PI and/or the LP.
@@ -102,6 +169,31 @@ enum Cmd {
         /// Write density.csv, control.csv and ergodic.svg here.
         #[arg(long)]
         out: Option<PathBuf>,
+    },
+    /// MFQ (Algorithm 1) on Š_N through the simulator, measured against the exact solution.
+    Mfq {
+        #[command(flatten)]
+        common: Common,
+        #[command(flatten)]
+        learn: LearnArgs,
+        /// Uniform μ₀ in the policy-gap sample.
+        #[arg(long, default_value_t = 20)]
+        gap_sample: usize,
+    },
+    /// Check Theorem 2 or Corollary 3 numerically.
+    Check {
+        /// theorem2 or corollary3.
+        which: String,
+        #[command(flatten)]
+        common: Common,
+        #[command(flatten)]
+        learn: LearnArgs,
+        /// Uniform random points in the sample S.
+        #[arg(long, default_value_t = 200)]
+        sample: usize,
+        /// Softmax temperatures for Corollary 3, comma separated.
+        #[arg(long, default_value = "0.1,1,10,100,1000")]
+        tau: String,
     },
     /// Run every check in paper_checks/ and write DIR/report.md and DIR/report.json.
     PaperChecks {
@@ -317,6 +409,105 @@ fn run(cli: Cli) -> Result<()> {
                     r.n, r.scheme, r.status, r.iterations, r.seconds, r.value, mfrl::model::swarm::J_STAR, r.value_err, r.hjb_constant, r.value - 1.0, r.max_err_m, r.max_err_a
                 )
             });
+        }
+        Cmd::Mfq {
+            common,
+            learn,
+            gap_sample,
+        } => {
+            let cfg = load_config(&common)?;
+            let model = cyber_model(&cfg)?;
+            let settings = learn_settings(&learn)?;
+            let inits: Vec<Vec<f64>> = CYBER_INITS.iter().map(|m| m.to_vec()).collect();
+            let rep = jobs::mfq_report(
+                &model,
+                learn.grid,
+                &settings,
+                &cfg.reference,
+                &inits,
+                gap_sample,
+            )?;
+            emit(common.json, &rep, |r| {
+                let mut s = format!(
+                    "MFQ ({:?}) on Š_{}: {} episodes, {} updates, {:.3e} updates/s\n  ε = ‖Q̌_N − Q̌‖∞ = {:.4e}\n  policy gap: mean {:.3e}, max {:.3e} over {} μ₀\n",
+                    r.variant, r.grid.n, r.episodes, r.updates, r.updates_per_second, r.eps,
+                    r.policy_gap.mean_sample_gap, r.policy_gap.max_sample_gap, r.policy_gap.sample_size
+                );
+                for g in &r.policy_gap.points {
+                    s += &format!(
+                        "  {}: V^π = {:.6}, V* = {:.6}, gap {:.3e}\n",
+                        fmt_vec(&g.init),
+                        g.value,
+                        g.reference,
+                        g.gap
+                    );
+                }
+                s
+            });
+        }
+        Cmd::Check {
+            which,
+            common,
+            learn,
+            sample,
+            tau,
+        } => {
+            use mfrl::theory::checks::{corollary3, theorem2, CheckSettings, Context};
+            let cfg = load_config(&common)?;
+            let model = cyber_model(&cfg)?;
+            let ls = learn_settings(&learn)?;
+            let settings = CheckSettings {
+                n: learn.grid,
+                kappa: ls.kappa,
+                episodes: ls.episodes,
+                seed: ls.seed,
+                variant: ls.variant,
+                visit: ls.visit,
+                sample_random: sample,
+                reference: cfg.reference.clone(),
+            };
+            match which.as_str() {
+                "theorem2" => {
+                    let ctx = Context::build(&model, &settings)?;
+                    let rep = theorem2(&ctx);
+                    emit(common.json, &rep, |r| {
+                        let mut s = format!(
+                            "Theorem 2 on Š_{} (γ = {:.4}, κ = {}, N_epi = {}): lhs {:.4e} vs ε' = {:.4e}: {} (slack {:.3})\n  ε = {:.4e}\n",
+                            r.n, r.gamma, r.kappa, r.episodes, r.lhs, r.eps_prime,
+                            if r.holds { "holds" } else { "FAILS" }, r.slack, r.eps
+                        );
+                        for (k, c) in &r.constants {
+                            s += &format!("  {k} = {:.6} ({})\n", c.value, c.label);
+                        }
+                        for st in &r.steps {
+                            s += &format!(
+                                "  {}: {:.4e} ≤ {:.4e}: {}\n",
+                                st.name, st.lhs, st.bound, st.holds
+                            );
+                        }
+                        s
+                    });
+                }
+                "corollary3" => {
+                    let taus = parse_list("tau", &tau)?;
+                    let ctx = Context::build(&model, &settings)?;
+                    let rep = corollary3(&ctx, &taus);
+                    emit(common.json, &rep, |r| {
+                        let mut s = format!(
+                            "Corollary 3: K_A = {:.4e}, ε' = {:.4e}; {}\n",
+                            r.k_a, r.eps_prime, r.note
+                        );
+                        for l in &r.taus {
+                            s += &format!(
+                                "  τ = {}: {:.4e} ≤ {:.4e}: {}\n",
+                                l.tau, l.lhs, l.bound, l.holds
+                            );
+                        }
+                        s
+                    });
+                }
+                other => return Err(Error::unknown("check", other, "theorem2, corollary3")),
+            }
         }
         Cmd::PaperChecks { json, quick, out } => {
             let results = mfrl::paper_checks::run_all(quick)?;

@@ -17,6 +17,11 @@
 //!    sup over the simplex: this is the one step that is sampled, not proved.
 //!
 //! Q(μ, ã) = f̃(μ, ã) + γ E V^π(Φ^ã(μ)) then has error at most γ·bound.
+//!
+//! **With common noise** (`method = "auto"`), the Monte-Carlo rollout's 3-SE term dominates its
+//! bound, so the reference is instead the interpolated fine-grid value W itself, certified the same
+//! way: for any function W, ‖W − V*‖∞ ≤ ‖TW − W‖∞/(1−γ), with the expectation over the noise taken
+//! exactly. Its bound is larger than an exact rollout's (interpolation error) but deterministic.
 
 use std::time::Instant;
 
@@ -46,6 +51,9 @@ pub struct ReferenceSettings {
     pub mc_paths: usize,
     /// Truncation of the rollout: γ^H·C_f/(1−γ) below this (default 1e-12).
     pub truncation: f64,
+    /// "auto" (default: rollout without common noise, interpolated with it), "rollout" or
+    /// "interpolated".
+    pub method: String,
 }
 
 impl Default for ReferenceSettings {
@@ -57,6 +65,7 @@ impl Default for ReferenceSettings {
             seed: 0,
             mc_paths: 32,
             truncation: 1e-12,
+            method: "auto".into(),
         }
     }
 }
@@ -76,6 +85,13 @@ impl ReferenceSettings {
         }
         if self.mc_paths < 2 {
             return Err(Error::range("reference.mc_paths", self.mc_paths, "≥ 2"));
+        }
+        if !["auto", "rollout", "interpolated"].contains(&self.method.as_str()) {
+            return Err(Error::unknown(
+                "reference.method",
+                &self.method,
+                "auto, rollout, interpolated",
+            ));
         }
         if !(self.truncation > 0.0 && self.truncation < 1.0) {
             return Err(Error::range(
@@ -194,6 +210,11 @@ impl<'a, M: MeanFieldModel> InterpolatedPolicy<'a, M> {
             }
         }
         arg
+    }
+
+    /// I[W](μ), the interpolated fine-grid value.
+    pub fn value(&self, mu: &[f64]) -> f64 {
+        self.grid.interpolate(&self.values, mu)
     }
 
     /// The fine grid.
@@ -355,6 +376,38 @@ where
     })
 }
 
+/// Certifies any function W of μ as an approximation of V*: ‖W − V*‖∞ ≤ ‖TW − W‖∞/(1−γ), with the
+/// expectation over the common noise taken exactly and the sup over the sample of the module docs.
+pub fn certify_function<M, W>(model: &M, w: W, settings: &ReferenceSettings) -> Result<Certificate>
+where
+    M: MeanFieldModel,
+    W: Fn(&[f64]) -> f64 + Sync,
+{
+    settings.check()?;
+    let start = Instant::now();
+    let d = model.n_states();
+    let sg = SimplexGrid::new(settings.sample_grid, d)?;
+    let mut points: Vec<Vec<f64>> = (0..sg.size()).map(|i| sg.point(i)).collect();
+    let mut rng = Pcg64::seed_from_u64(settings.seed);
+    for _ in 0..settings.sample_random {
+        points.push(uniform_simplex(d, &mut rng));
+    }
+    let (residual, worst) = true_bellman_residual(model, w, &points);
+    Ok(Certificate {
+        residual,
+        worst_point: points[worst].clone(),
+        sample_size: points.len(),
+        sample_grid: settings.sample_grid,
+        sample_random: settings.sample_random,
+        horizon: 0,
+        truncation_error: 0.0,
+        max_std_error: 0.0,
+        bound: residual / (1.0 - model.gamma()),
+        label: "interpolated_value".into(),
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
 /// The reference: candidate policy, exact evaluation and its certificate.
 pub struct Reference<'a, M> {
     /// The candidate policy.
@@ -364,6 +417,7 @@ pub struct Reference<'a, M> {
     /// The certificate.
     pub certificate: Certificate,
     horizon: usize,
+    interpolated: bool,
 }
 
 impl<'a, M: MeanFieldModel> Reference<'a, M> {
@@ -372,7 +426,16 @@ impl<'a, M: MeanFieldModel> Reference<'a, M> {
         settings.check()?;
         let start = Instant::now();
         let policy = InterpolatedPolicy::build(model, settings.fine_grid)?;
-        let mut certificate = certify(model, |x| policy.action(x), settings)?;
+        let interpolated = match settings.method.as_str() {
+            "rollout" => false,
+            "interpolated" => true,
+            _ => model.noise_probs().len() > 1,
+        };
+        let mut certificate = if interpolated {
+            certify_function(model, |x| policy.value(x), settings)?
+        } else {
+            certify(model, |x| policy.action(x), settings)?
+        };
         certificate.seconds = start.elapsed().as_secs_f64();
         let horizon = certificate.horizon;
         Ok(Reference {
@@ -380,12 +443,16 @@ impl<'a, M: MeanFieldModel> Reference<'a, M> {
             settings: settings.clone(),
             certificate,
             horizon,
+            interpolated,
         })
     }
 
     /// V^π(μ) (and its Monte-Carlo standard error): the reference for V*(μ), with
     /// V^π(μ) ≤ V*(μ) ≤ V^π(μ) + bound.
     pub fn value(&self, mu: &[f64]) -> (f64, f64) {
+        if self.interpolated {
+            return (self.policy.value(mu), 0.0);
+        }
         rollout_value(
             self.policy.model,
             |x| self.policy.action(x),

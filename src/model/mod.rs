@@ -18,6 +18,7 @@
 //! means "switch in DI and in UI".
 
 pub mod cyber;
+pub mod random;
 pub mod swarm;
 
 use rand::Rng;

@@ -1,0 +1,125 @@
+//! Seeded random finite mean-field models, for property tests of the theory.
+//!
+//! d ∈ 2..=4 states, 2 actions. The generator has rates (row = from, i ≠ j)
+//! R_ij(μ, ã, e) = s_e·c_ij + ã(i)·u_ij + Σ_k β_ijk μ_k with c, u, β drawn uniformly in [0, 1)
+//! (u and β scaled by ½), s_e a common-noise factor ({0.5, 1.5} with probability ½ each, or none);
+//! one step is the Euler step μ + Δt μR with Δt = ½ / (the largest exit rate), so the step is
+//! stochastic. The reward is f̃(μ, ã) = Σ_x μ_x r(x, ã(x)) − c₂ Σ_x μ_x², r ∈ [−1, 0), c₂ ∈ [0, ½):
+//! both Φ and f̃ are quadratic in μ.
+
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64;
+
+use crate::error::{check_open, Error, Result};
+use crate::model::MeanFieldModel;
+
+/// A random model (see the module docs).
+#[derive(Debug, Clone)]
+pub struct RandomModel {
+    d: usize,
+    c: Vec<f64>,
+    u: Vec<f64>,
+    beta: Vec<f64>,
+    r: Vec<f64>,
+    c2: f64,
+    scales: Vec<f64>,
+    probs: Vec<f64>,
+    dt: f64,
+    gamma: f64,
+}
+
+impl RandomModel {
+    /// The model drawn from `seed` with `d` states, discount γ and optionally a common noise.
+    pub fn new(seed: u64, d: usize, gamma: f64, common_noise: bool) -> Result<Self> {
+        if !(2..=4).contains(&d) {
+            return Err(Error::range("states", d, "2 ≤ d ≤ 4"));
+        }
+        check_open("gamma", gamma, 0.0, 1.0)?;
+        let mut rng = Pcg64::seed_from_u64(seed);
+        let c: Vec<f64> = (0..d * d).map(|_| rng.random::<f64>()).collect();
+        let u: Vec<f64> = (0..d * d).map(|_| 0.5 * rng.random::<f64>()).collect();
+        let beta: Vec<f64> = (0..d * d * d).map(|_| 0.5 * rng.random::<f64>()).collect();
+        let r: Vec<f64> = (0..d * 2).map(|_| -rng.random::<f64>()).collect();
+        let c2 = 0.5 * rng.random::<f64>();
+        let (scales, probs) = if common_noise {
+            (vec![0.5, 1.5], vec![0.5, 0.5])
+        } else {
+            (vec![1.0], vec![1.0])
+        };
+        let smax = scales.iter().cloned().fold(0.0, f64::max);
+        let mut exit: f64 = 0.0;
+        for i in 0..d {
+            let mut e = 0.0;
+            for j in 0..d {
+                if i != j {
+                    let bmax = (0..d)
+                        .map(|k| beta[(i * d + j) * d + k])
+                        .fold(0.0, f64::max);
+                    e += smax * c[i * d + j] + u[i * d + j] + bmax;
+                }
+            }
+            exit = exit.max(e);
+        }
+        Ok(RandomModel {
+            d,
+            c,
+            u,
+            beta,
+            r,
+            c2,
+            scales,
+            probs,
+            dt: 0.5 / exit,
+            gamma,
+        })
+    }
+}
+
+impl MeanFieldModel for RandomModel {
+    fn n_states(&self) -> usize {
+        self.d
+    }
+    fn n_actions(&self) -> usize {
+        2
+    }
+    fn noise_probs(&self) -> &[f64] {
+        &self.probs
+    }
+    fn gamma(&self) -> f64 {
+        self.gamma
+    }
+    fn step(&self, mu: &[f64], feedback: usize, e: usize, out: &mut [f64]) {
+        let d = self.d;
+        out[..d].copy_from_slice(&mu[..d]);
+        for i in 0..d {
+            let ai = ((feedback >> (d - 1 - i)) & 1) as f64;
+            for j in 0..d {
+                if i == j {
+                    continue;
+                }
+                let mut rate = self.scales[e] * self.c[i * d + j] + ai * self.u[i * d + j];
+                for k in 0..d {
+                    rate += self.beta[(i * d + j) * d + k] * mu[k];
+                }
+                let flow = self.dt * mu[i] * rate;
+                out[i] -= flow;
+                out[j] += flow;
+            }
+        }
+    }
+    fn reward(&self, mu: &[f64], feedback: usize) -> f64 {
+        let d = self.d;
+        let mut f = 0.0;
+        for x in 0..d {
+            let a = (feedback >> (d - 1 - x)) & 1;
+            f += mu[x] * self.r[x * 2 + a] - self.c2 * mu[x] * mu[x];
+        }
+        f
+    }
+    fn reward_bound(&self) -> f64 {
+        1.0 + self.c2
+    }
+    fn is_quadratic(&self) -> bool {
+        true
+    }
+}
