@@ -36,6 +36,7 @@ pub mod model;
 pub mod paper_checks;
 pub mod plot;
 pub mod simplex;
+pub mod sweep;
 pub mod theory;
 
 pub use error::{Error, Result};

@@ -195,6 +195,33 @@ enum Cmd {
         #[arg(long, default_value = "0.1,1,10,100,1000")]
         tau: String,
     },
+    /// Sweep the Theorem 2 / Corollary 3 checks over a TOML grid (resumable, shardable).
+    Sweep {
+        /// Print the run summary as JSON.
+        #[arg(long)]
+        json: bool,
+        /// The sweep config (see configs/).
+        #[arg(long)]
+        config: PathBuf,
+        /// The output folder (reused: finished points are skipped).
+        #[arg(long)]
+        out: PathBuf,
+        /// Run part K of M (K/M).
+        #[arg(long, default_value = "1/1")]
+        shard: String,
+    },
+    /// Join sweep shards into one report.
+    Merge {
+        /// The shard folders.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Where the merged report goes (default: the first folder).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Run every check in paper_checks/ and write DIR/report.md and DIR/report.json.
     PaperChecks {
         /// Print one JSON object on stdout instead of text.
@@ -508,6 +535,38 @@ fn run(cli: Cli) -> Result<()> {
                 }
                 other => return Err(Error::unknown("check", other, "theorem2, corollary3")),
             }
+        }
+        Cmd::Sweep {
+            json,
+            config,
+            out,
+            shard,
+        } => {
+            let cfg = mfrl::sweep::SweepConfig::load(&config)?;
+            let shard = mfrl::sweep::parse_shard(&shard)?;
+            let rep = mfrl::sweep::run(&cfg, &out, shard, true)?;
+            emit(json, &rep, |r| {
+                let mut s = format!(
+                    "{} points in this shard: {} already done, {} run; {} rows in {}\n",
+                    r.points,
+                    r.skipped,
+                    r.ran,
+                    r.rows,
+                    r.out.display()
+                );
+                for e in &r.errors {
+                    s += &format!("  error: {e}\n");
+                }
+                s
+            });
+        }
+        Cmd::Merge { dirs, out, json } => {
+            let out = out.unwrap_or_else(|| dirs[0].clone());
+            let n = mfrl::sweep::merge(&dirs, &out)?;
+            let v = serde_json::json!({"rows": n, "out": out.display().to_string()});
+            emit(json, &v, |_| {
+                format!("{n} rows merged into {}\n", out.display())
+            });
         }
         Cmd::PaperChecks { json, quick, out } => {
             let results = mfrl::paper_checks::run_all(quick)?;

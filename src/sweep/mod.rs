@@ -1,0 +1,454 @@
+//! Parameter sweeps of the Theorem 2 and Corollary 3 checks: configs, a parallel, resumable,
+//! shardable runner, and CSV / JSON / Markdown / SVG output.
+//!
+//! A sweep is the Cartesian product of the lists in `[sweep]`. Each point's result is appended to
+//! `DIR/results.jsonl` (one JSON object a line, flushed) as soon as it is done; a rerun on the same
+//! DIR skips the points already there, so a killed sweep loses at most the points in flight.
+//! `--shard K/M` runs the points whose index is ≡ K−1 (mod M), so a job array can split a sweep;
+//! `mfrl merge DIR...` joins shards. The report (`results.csv`, `results.json`, `report.md`, SVG
+//! plots) is rewritten from all finished points at the end of each run.
+
+pub mod report;
+
+use std::collections::BTreeSet;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::exact::reference::ReferenceSettings;
+use crate::learn::mfq::{Variant, Visit};
+use crate::model::cyber::{CommonNoise, CyberParams};
+use crate::theory::checks::{corollary3, theorem2, CheckSettings, Context};
+
+/// The lists to sweep over (`[sweep]` in the config).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SweepGrid {
+    /// Grid resolutions n (ε_S = 1/n for the cyber model, n ≥ 2).
+    pub n: Vec<usize>,
+    /// γ per step.
+    pub gamma: Vec<f64>,
+    /// κ.
+    pub kappa: Vec<f64>,
+    /// N_epi.
+    pub episodes: Vec<usize>,
+    /// Without (false) and with (true) the common noise `noise_v_h`.
+    pub noise: Vec<bool>,
+    /// Seeds.
+    pub seeds: Vec<u64>,
+    /// MFQ variants.
+    pub variant: Vec<Variant>,
+    /// The common noise's values of v_H (probability ½ each when two).
+    pub noise_v_h: Vec<f64>,
+    /// Uniform random points in the sample S of each check.
+    pub sample_random: usize,
+    /// Softmax temperatures for Corollary 3.
+    pub taus: Vec<f64>,
+}
+
+impl Default for SweepGrid {
+    fn default() -> Self {
+        SweepGrid {
+            n: vec![2, 3, 4],
+            gamma: vec![0.87],
+            kappa: vec![0.75],
+            episodes: vec![100, 1000],
+            noise: vec![false],
+            seeds: vec![0],
+            variant: vec![Variant::Projected],
+            noise_v_h: vec![0.3, 0.9],
+            sample_random: 50,
+            taus: vec![1.0, 10.0, 100.0],
+        }
+    }
+}
+
+/// A sweep config file.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SweepConfig {
+    /// The lists.
+    pub sweep: SweepGrid,
+    /// The base cyber model (γ and the noise are set per point).
+    pub cyber: CyberParams,
+    /// The reference's settings.
+    pub reference: ReferenceSettings,
+}
+
+impl SweepConfig {
+    /// Reads and checks a sweep config.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io("read", path, e))?;
+        let cfg: SweepConfig = toml::from_str(&text).map_err(|e| Error::Config {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        cfg.check()?;
+        Ok(cfg)
+    }
+
+    /// Checks every list before any work.
+    pub fn check(&self) -> Result<()> {
+        let s = &self.sweep;
+        for (name, empty) in [
+            ("sweep.n", s.n.is_empty()),
+            ("sweep.gamma", s.gamma.is_empty()),
+            ("sweep.kappa", s.kappa.is_empty()),
+            ("sweep.episodes", s.episodes.is_empty()),
+            ("sweep.noise", s.noise.is_empty()),
+            ("sweep.seeds", s.seeds.is_empty()),
+            ("sweep.variant", s.variant.is_empty()),
+        ] {
+            if empty {
+                return Err(Error::range(name, "[]", "a non-empty list"));
+            }
+        }
+        for &n in &s.n {
+            if n == 0 {
+                return Err(Error::range("sweep.n", n, "n ≥ 1"));
+            }
+        }
+        for &g in &s.gamma {
+            crate::error::check_open("sweep.gamma", g, 0.0, 1.0)?;
+        }
+        for &k in &s.kappa {
+            crate::error::check_open("sweep.kappa", k, 0.5, 1.0)?;
+        }
+        for &e in &s.episodes {
+            if e == 0 {
+                return Err(Error::range("sweep.episodes", e, "≥ 1"));
+            }
+        }
+        for &t in &s.taus {
+            crate::error::check_positive("sweep.taus", t)?;
+        }
+        self.reference.check()?;
+        for p in self.points() {
+            p.model(self)?;
+        }
+        Ok(())
+    }
+
+    /// The points of the sweep, in a fixed order.
+    pub fn points(&self) -> Vec<SweepPoint> {
+        let s = &self.sweep;
+        let mut out = Vec::new();
+        for &noise in &s.noise {
+            for &gamma in &s.gamma {
+                for &n in &s.n {
+                    for &kappa in &s.kappa {
+                        for &episodes in &s.episodes {
+                            for &variant in &s.variant {
+                                for &seed in &s.seeds {
+                                    out.push(SweepPoint {
+                                        n,
+                                        gamma,
+                                        kappa,
+                                        episodes,
+                                        noise,
+                                        seed,
+                                        variant,
+                                    });
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+/// One point of a sweep.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SweepPoint {
+    /// n.
+    pub n: usize,
+    /// γ per step.
+    pub gamma: f64,
+    /// κ.
+    pub kappa: f64,
+    /// N_epi.
+    pub episodes: usize,
+    /// With common noise.
+    pub noise: bool,
+    /// Seed.
+    pub seed: u64,
+    /// MFQ variant.
+    pub variant: Variant,
+}
+
+impl SweepPoint {
+    /// A key that names the point (used to skip finished points).
+    pub fn key(&self) -> String {
+        format!(
+            "n={} gamma={} kappa={} episodes={} noise={} seed={} variant={:?}",
+            self.n, self.gamma, self.kappa, self.episodes, self.noise, self.seed, self.variant
+        )
+    }
+
+    fn model(&self, cfg: &SweepConfig) -> Result<crate::model::cyber::Cyber> {
+        let mut p = cfg.cyber.clone();
+        p.gamma = Some(self.gamma);
+        p.common_noise = if self.noise {
+            let k = cfg.sweep.noise_v_h.len();
+            Some(CommonNoise {
+                v_h: cfg.sweep.noise_v_h.clone(),
+                prob: vec![1.0 / k as f64; k],
+            })
+        } else {
+            None
+        };
+        p.build()
+    }
+}
+
+/// One finished point: the parameters and what the checks measured.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SweepRow {
+    /// The point's key.
+    pub key: String,
+    /// The point.
+    pub point: SweepPoint,
+    /// ε_S.
+    pub eps_s: f64,
+    /// ε = ‖Q̌_N − Q̌‖∞.
+    pub eps: f64,
+    /// ε'.
+    pub eps_prime: f64,
+    /// The Theorem 2 left side.
+    pub lhs: f64,
+    /// lhs ≤ ε'.
+    pub holds: bool,
+    /// lhs / ε'.
+    pub slack: f64,
+    /// Step 2's left side and bound.
+    pub step2_lhs: f64,
+    /// Step 2's bound.
+    pub step2_bound: f64,
+    /// Step 3's left side.
+    pub step3_lhs: f64,
+    /// Step 3's bound.
+    pub step3_bound: f64,
+    /// Whether every step held.
+    pub steps_hold: bool,
+    /// Whether every constant was certified.
+    pub all_certified: bool,
+    /// L_V and its label.
+    pub l_v: f64,
+    /// "certified" or "estimated".
+    pub l_v_label: String,
+    /// L_Φ.
+    pub l_phi: f64,
+    /// L_f̃.
+    pub l_f: f64,
+    /// K_A.
+    pub k_a: f64,
+    /// Whether Corollary 3 held for every τ.
+    pub corollary3_holds: bool,
+    /// The largest slack of Corollary 3 over τ.
+    pub corollary3_max_slack: f64,
+    /// Q-updates per second of MFQ.
+    pub updates_per_second: f64,
+    /// Seconds for the point.
+    pub seconds: f64,
+}
+
+/// Runs one point.
+pub fn run_point(cfg: &SweepConfig, p: &SweepPoint) -> Result<SweepRow> {
+    let start = std::time::Instant::now();
+    let model = p.model(cfg)?;
+    let settings = CheckSettings {
+        n: p.n,
+        kappa: p.kappa,
+        episodes: p.episodes,
+        seed: p.seed,
+        variant: p.variant,
+        visit: Visit::ExploringStarts,
+        sample_random: cfg.sweep.sample_random,
+        reference: cfg.reference.clone(),
+    };
+    let ctx = Context::build(&model, &settings)?;
+    let t2 = theorem2(&ctx);
+    let c3 = corollary3(&ctx, &cfg.sweep.taus);
+    let lv = &t2.constants["L_V"];
+    Ok(SweepRow {
+        key: p.key(),
+        point: *p,
+        eps_s: t2.constants["eps_S"].value,
+        eps: t2.eps,
+        eps_prime: t2.eps_prime,
+        lhs: t2.lhs,
+        holds: t2.holds,
+        slack: t2.slack,
+        step2_lhs: t2.steps[1].lhs,
+        step2_bound: t2.steps[1].bound,
+        step3_lhs: t2.steps[2].lhs,
+        step3_bound: t2.steps[2].bound,
+        steps_hold: t2.steps.iter().all(|s| s.holds),
+        all_certified: t2.all_certified,
+        l_v: lv.value,
+        l_v_label: lv.label.clone(),
+        l_phi: t2.constants["L_Phi"].value,
+        l_f: t2.constants["L_f"].value,
+        k_a: c3.k_a,
+        corollary3_holds: c3.taus.iter().all(|l| l.holds),
+        corollary3_max_slack: c3.taus.iter().map(|l| l.slack).fold(0.0, f64::max),
+        updates_per_second: t2.mfq.updates_per_second,
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// Parses `K/M` (1 ≤ K ≤ M).
+pub fn parse_shard(s: &str) -> Result<(usize, usize)> {
+    let bad = || Error::range("shard", s, "K/M with 1 ≤ K ≤ M, e.g. 2/8");
+    let (k, m) = s.split_once('/').ok_or_else(bad)?;
+    let k: usize = k.trim().parse().map_err(|_| bad())?;
+    let m: usize = m.trim().parse().map_err(|_| bad())?;
+    if k == 0 || m == 0 || k > m {
+        return Err(bad());
+    }
+    Ok((k, m))
+}
+
+/// Reads the finished rows of a sweep folder (a truncated last line, from a kill, is ignored).
+pub fn read_rows(dir: &Path) -> Result<Vec<SweepRow>> {
+    let path = dir.join("results.jsonl");
+    if !path.exists() {
+        return Ok(Vec::new());
+    }
+    let text = std::fs::read_to_string(&path).map_err(|e| Error::io("read", &path, e))?;
+    Ok(text
+        .lines()
+        .filter_map(|l| serde_json::from_str::<SweepRow>(l).ok())
+        .collect())
+}
+
+/// What a run did.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunSummary {
+    /// Points in this shard.
+    pub points: usize,
+    /// Points skipped because they were already finished.
+    pub skipped: usize,
+    /// Points run now.
+    pub ran: usize,
+    /// Points that failed with an error (message per point).
+    pub errors: Vec<String>,
+    /// Rows in the folder after the run.
+    pub rows: usize,
+    /// The output folder.
+    pub out: PathBuf,
+}
+
+/// Runs the sweep (or one shard of it) into `dir`, resuming, and rewrites the report.
+pub fn run(
+    cfg: &SweepConfig,
+    dir: &Path,
+    shard: (usize, usize),
+    progress: bool,
+) -> Result<RunSummary> {
+    cfg.check()?;
+    std::fs::create_dir_all(dir).map_err(|e| Error::io("write", dir, e))?;
+    std::fs::write(
+        dir.join("config.toml"),
+        toml::to_string(cfg).unwrap_or_default(),
+    )
+    .map_err(|e| Error::io("write", dir.join("config.toml"), e))?;
+    let finished = read_rows(dir)?;
+    let path = dir.join("results.jsonl");
+    // A kill can leave a partial last line: rewrite the file with the complete rows only, so the
+    // lines appended now start on a fresh line.
+    if path.exists() {
+        let text = std::fs::read_to_string(&path).map_err(|e| Error::io("read", &path, e))?;
+        if !text.is_empty() && (!text.ends_with('\n') || text.lines().count() != finished.len()) {
+            let clean: String = finished
+                .iter()
+                .map(|r| serde_json::to_string(r).expect("rows serialise") + "\n")
+                .collect();
+            std::fs::write(&path, clean).map_err(|e| Error::io("write", &path, e))?;
+        }
+    }
+    let done: BTreeSet<String> = finished.into_iter().map(|r| r.key).collect();
+    let all = cfg.points();
+    let mine: Vec<SweepPoint> = all
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| i % shard.1 == shard.0 - 1)
+        .map(|(_, p)| *p)
+        .collect();
+    let todo: Vec<SweepPoint> = mine
+        .iter()
+        .filter(|p| !done.contains(&p.key()))
+        .copied()
+        .collect();
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&path)
+        .map_err(|e| Error::io("write", &path, e))?;
+    let file = Mutex::new(file);
+    let bar = if progress {
+        ProgressBar::new(todo.len() as u64)
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} points, {elapsed} elapsed, eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let errors = Mutex::new(Vec::new());
+    todo.par_iter().for_each(|p| {
+        match run_point(cfg, p) {
+            Ok(row) => {
+                let line = serde_json::to_string(&row).expect("rows serialise");
+                let mut f = file.lock().expect("no panics while held");
+                let _ = writeln!(f, "{line}").and_then(|_| f.flush());
+            }
+            Err(e) => errors
+                .lock()
+                .expect("no panics while held")
+                .push(format!("{}: {e}", p.key())),
+        }
+        bar.inc(1);
+    });
+    bar.finish_and_clear();
+    let rows = read_rows(dir)?;
+    report::write_report(dir, &rows)?;
+    Ok(RunSummary {
+        points: mine.len(),
+        skipped: mine.len() - todo.len(),
+        ran: todo.len(),
+        errors: errors.into_inner().expect("no panics while held"),
+        rows: rows.len(),
+        out: dir.to_path_buf(),
+    })
+}
+
+/// Joins the rows of several sweep folders (shards) into `out` and writes the report there.
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize> {
+    let mut seen = BTreeSet::new();
+    let mut rows = Vec::new();
+    for d in dirs {
+        for r in read_rows(d)? {
+            if seen.insert(r.key.clone()) {
+                rows.push(r);
+            }
+        }
+    }
+    std::fs::create_dir_all(out).map_err(|e| Error::io("write", out, e))?;
+    let path = out.join("results.jsonl");
+    let text: String = rows
+        .iter()
+        .map(|r| serde_json::to_string(r).expect("rows serialise") + "\n")
+        .collect();
+    std::fs::write(&path, text).map_err(|e| Error::io("write", &path, e))?;
+    report::write_report(out, &rows)?;
+    Ok(rows.len())
+}

@@ -1,0 +1,126 @@
+//! Sweeps: a killed sweep loses nothing (a rerun skips finished points and ends with the same
+//! rows), shards partition the points and merge back, bad configs are rejected.
+
+use std::path::PathBuf;
+
+use mfrl::sweep::{merge, parse_shard, read_rows, run, SweepConfig};
+
+fn tiny() -> SweepConfig {
+    let text = r#"
+[sweep]
+n = [2, 3]
+gamma = [0.8, 0.87]
+kappa = [0.75]
+episodes = [20]
+noise = [false]
+seeds = [0]
+variant = ["projected"]
+sample_random = 5
+taus = [1.0, 10.0]
+[reference]
+fine_grid = 8
+sample_grid = 3
+sample_random = 10
+"#;
+    let cfg: SweepConfig = toml::from_str(text).unwrap();
+    cfg.check().unwrap();
+    cfg
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("mfrl-sweep-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn strip(rows: Vec<mfrl::sweep::SweepRow>) -> Vec<(String, u64, u64, bool)> {
+    let mut v: Vec<_> = rows
+        .into_iter()
+        .map(|r| (r.key, r.eps.to_bits(), r.lhs.to_bits(), r.holds))
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn resume_after_a_kill() {
+    let cfg = tiny();
+    let full = tmp("full");
+    let s = run(&cfg, &full, (1, 1), false).unwrap();
+    assert_eq!((s.points, s.ran, s.skipped, s.rows), (4, 4, 0, 4));
+    // Simulate a kill: keep two finished lines and half of the third.
+    let killed = tmp("killed");
+    std::fs::create_dir_all(&killed).unwrap();
+    let text = std::fs::read_to_string(full.join("results.jsonl")).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let partial = format!(
+        "{}\n{}\n{}",
+        lines[0],
+        lines[1],
+        &lines[2][..lines[2].len() / 2]
+    );
+    std::fs::write(killed.join("results.jsonl"), partial).unwrap();
+    assert_eq!(read_rows(&killed).unwrap().len(), 2);
+    let s = run(&cfg, &killed, (1, 1), false).unwrap();
+    assert_eq!((s.skipped, s.ran), (2, 2));
+    // Same points, same bits (seconds aside).
+    assert_eq!(
+        strip(read_rows(&killed).unwrap()),
+        strip(read_rows(&full).unwrap())
+    );
+    // A third run does nothing.
+    assert_eq!(run(&cfg, &killed, (1, 1), false).unwrap().ran, 0);
+    for f in [
+        "results.csv",
+        "results.json",
+        "report.md",
+        "error_vs_eps_s.svg",
+        "eps_vs_episodes.svg",
+        "slack.svg",
+    ] {
+        assert!(killed.join(f).exists(), "{f}");
+    }
+}
+
+#[test]
+fn shards_partition_and_merge() {
+    let cfg = tiny();
+    let (a, b, m) = (tmp("a"), tmp("b"), tmp("m"));
+    let ra = run(&cfg, &a, (1, 2), false).unwrap();
+    let rb = run(&cfg, &b, (2, 2), false).unwrap();
+    assert_eq!(ra.points + rb.points, 4);
+    assert_eq!(merge(&[a.clone(), b.clone()], &m).unwrap(), 4);
+    let keys: Vec<String> = strip(read_rows(&m).unwrap())
+        .into_iter()
+        .map(|r| r.0)
+        .collect();
+    let mut want: Vec<String> = cfg.points().iter().map(|p| p.key()).collect();
+    want.sort();
+    assert_eq!(keys, want);
+}
+
+#[test]
+fn bad_sweep_configs() {
+    assert!(
+        parse_shard("3/2").is_err() && parse_shard("0/2").is_err() && parse_shard("x").is_err()
+    );
+    let mut c = tiny();
+    c.sweep.kappa = vec![0.4];
+    assert!(c.check().unwrap_err().to_string().contains("sweep.kappa"));
+    let mut c = tiny();
+    c.sweep.n = vec![];
+    assert!(c.check().unwrap_err().to_string().contains("sweep.n"));
+    let mut c = tiny();
+    c.sweep.gamma = vec![1.2];
+    assert!(c.check().unwrap_err().to_string().contains("sweep.gamma"));
+}
+
+/// The shipped configs parse and pass their checks.
+#[test]
+fn shipped_configs_parse() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    for f in ["configs/sweep-small.toml", "configs/sweep-theorem2.toml"] {
+        let c = SweepConfig::load(&root.join(f)).unwrap();
+        assert!(!c.points().is_empty(), "{f}");
+    }
+}
