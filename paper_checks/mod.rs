@@ -3,8 +3,10 @@
 //! Each check states the claim, the paper's section, the paper's value, what we measure, the
 //! tolerance and whether it passes. A failed check is a finding, reported as such.
 
+pub mod corollary3;
 pub mod cyber_stationary;
 pub mod swarm_ergodic;
+pub mod theorem2;
 
 use serde::Serialize;
 
@@ -34,21 +36,24 @@ pub fn run_all(quick: bool) -> crate::Result<Vec<CheckResult>> {
     Ok(vec![
         cyber_stationary::run(quick)?,
         swarm_ergodic::run(quick)?,
+        theorem2::run(quick)?,
+        corollary3::run(quick)?,
     ])
 }
 
 /// The Markdown report of a set of results.
 pub fn markdown(results: &[CheckResult]) -> String {
     let mut s = String::from("# Paper checks\n\n| check | claim | section | paper | ours | tolerance | result |\n| --- | --- | --- | --- | --- | --- | --- |\n");
+    let esc = |t: &str| t.replace('|', "\\|");
     for r in results {
         s.push_str(&format!(
             "| {} | {} | {} | {} | {} | {} | {} |\n",
             r.name,
-            r.claim,
-            r.section,
-            r.paper_value,
-            r.ours,
-            r.tolerance,
+            esc(&r.claim),
+            esc(&r.section),
+            esc(&r.paper_value),
+            esc(&r.ours),
+            esc(&r.tolerance),
             if r.pass { "pass" } else { "**FAIL**" }
         ));
     }

@@ -19,3 +19,15 @@ fn swarm_ergodic_quick() {
     let r = mfrl::paper_checks::swarm_ergodic::run(true).unwrap();
     assert!(r.pass, "{}: {}", r.ours, r.detail);
 }
+
+#[test]
+fn theorem2_quick() {
+    let r = mfrl::paper_checks::theorem2::run(true).unwrap();
+    assert!(r.pass, "{}: {}", r.ours, r.detail);
+}
+
+#[test]
+fn corollary3_quick() {
+    let r = mfrl::paper_checks::corollary3::run(true).unwrap();
+    assert!(r.pass, "{}: {}", r.ours, r.detail);
+}

@@ -1,0 +1,70 @@
+//! paper_checks/theorem2 — Theorem 2 (paper §3): after N_epi episodes of MFQ,
+//! |Q̌_N(Proj μ, ã) − Q(μ, ã)| ≤ ε' = ε + [γ(2−γ)/(1−γ)·L_V(1+L_Φ) + L_f̃]·ε_S for all (μ, ã).
+//!
+//! Ours: [`crate::theory::checks::theorem2`] on the cyber model (defaults, γ = 0.5^0.2), every
+//! constant certified, the left side measured against the certified reference on a sample with
+//! deep holes. Tolerance: none — the bound must hold with the measured quantities, each proof step
+//! too.
+
+use serde_json::json;
+
+use super::CheckResult;
+use crate::exact::reference::ReferenceSettings;
+use crate::model::cyber::Cyber;
+use crate::theory::checks::{theorem2, CheckSettings, Context};
+
+/// Runs the check; `quick`: n ∈ {3, 4}, 300 episodes; full: n ∈ {4, 8, 12}, 3000 episodes.
+pub fn run(quick: bool) -> crate::Result<CheckResult> {
+    let model = Cyber::default_model();
+    let (ns, episodes): (&[usize], usize) = if quick {
+        (&[3, 4], 300)
+    } else {
+        (&[4, 8, 12], 3000)
+    };
+    let reference = if quick {
+        ReferenceSettings {
+            fine_grid: 16,
+            sample_grid: 4,
+            sample_random: 40,
+            ..ReferenceSettings::default()
+        }
+    } else {
+        ReferenceSettings {
+            fine_grid: 32,
+            sample_grid: 8,
+            sample_random: 300,
+            ..ReferenceSettings::default()
+        }
+    };
+    let mut pass = true;
+    let mut cases = Vec::new();
+    let mut worst: f64 = 0.0;
+    for &n in ns {
+        let s = CheckSettings {
+            n,
+            episodes,
+            reference: reference.clone(),
+            sample_random: if quick { 40 } else { 200 },
+            ..CheckSettings::default()
+        };
+        let r = theorem2(&Context::build(&model, &s)?);
+        pass &= r.holds && r.steps.iter().all(|st| st.holds) && r.all_certified;
+        worst = worst.max(r.slack);
+        cases.push(
+            json!({"n": n, "lhs": r.lhs, "eps": r.eps, "eps_prime": r.eps_prime, "slack": r.slack,
+            "steps": r.steps, "all_certified": r.all_certified}),
+        );
+    }
+    Ok(CheckResult {
+        name: "theorem2".into(),
+        claim: "|Q̌_N(Proj μ, ã) − Q(μ, ã)| ≤ ε' for all (μ, ã), each proof step holding".into(),
+        section: "§3 Theorem 2; appendix C".into(),
+        paper_value: "ε' = ε + [γ(2−γ)/(1−γ) L_V(1+L_Φ) + L_f̃] ε_S".into(),
+        ours: format!(
+            "holds on n ∈ {ns:?} at N_epi = {episodes}; largest slack lhs/ε' = {worst:.3}"
+        ),
+        tolerance: "none (bound must hold; certified constants)".into(),
+        pass,
+        detail: json!({"cases": cases, "quick": quick}),
+    })
+}
