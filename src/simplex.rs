@@ -193,23 +193,27 @@ impl SimplexGrid {
         let mut total: i64 = 0;
         for i in 0..d {
             let x = (mu[i] * nf).max(0.0);
-            let fl = x.floor();
-            k[i] = fl as u32;
-            rem[i] = x - fl;
-            total += fl as i64;
+            // x ≥ 0, so truncation is the floor (and avoids a libm call on baseline x86-64).
+            let ki = x as u32;
+            k[i] = ki;
+            rem[i] = x - ki as f64;
+            total += ki as i64;
         }
         let mut deficit = self.n as i64 - total;
-        // Rounding can leave Σμ a few ulps off 1; then the deficit may be d or −1.
-        while deficit > 0 {
-            let mut best = 0;
-            for i in 1..d {
-                if rem[i] > rem[best] {
-                    best = i;
+        if deficit > 0 {
+            // Rank the remainders (descending, lower index first among ties) without branches:
+            // coordinate i gets a unit iff fewer than `deficit` coordinates come before it.
+            for i in 0..d {
+                let mut before = 0i64;
+                for j in 0..i {
+                    before += (rem[j] >= rem[i]) as i64;
                 }
+                for j in i + 1..d {
+                    before += (rem[j] > rem[i]) as i64;
+                }
+                k[i] += (before < deficit) as u32;
             }
-            k[best] += 1;
-            rem[best] = f64::NEG_INFINITY;
-            deficit -= 1;
+            deficit = 0;
         }
         while deficit < 0 {
             let mut best = usize::MAX;
@@ -253,9 +257,9 @@ impl SimplexGrid {
         for j in 0..m {
             cum += mu[j].max(0.0);
             let y = (cum * nf).min(nf);
-            let fl = y.floor();
-            b[j] = fl as i64;
-            g[j] = y - fl;
+            let fl = y as i64; // y ≥ 0: truncation is the floor
+            b[j] = fl;
+            g[j] = y - fl as f64;
         }
         // Order by fractional part, descending; among equal parts the larger index first, which keeps
         // every vertex monotone (so a composition with non-negative entries).
@@ -264,7 +268,19 @@ impl SimplexGrid {
             *o = j;
         }
         let ord = &mut order[..m];
-        ord.sort_by(|&a, &c| g[c].total_cmp(&g[a]).then(c.cmp(&a)));
+        // Insertion sort (m ≤ 15): fractional part descending, larger index first among ties.
+        for p in 1..m {
+            let cur = ord[p];
+            let mut q = p;
+            while q > 0
+                && (g[ord[q - 1]] < g[cur]
+                    || (g[ord[q - 1]].total_cmp(&g[cur]).is_eq() && ord[q - 1] < cur))
+            {
+                ord[q] = ord[q - 1];
+                q -= 1;
+            }
+            ord[q] = cur;
+        }
         let mut v = b;
         let mut k = [0u32; MAX_STATES];
         for step in 0..=m {

@@ -22,6 +22,27 @@ fn euler_step_conserves_mass_and_positivity() {
     }
 }
 
+/// The Euler step written flow by flow equals μ + Δt μR with the generator matrix.
+#[test]
+fn euler_step_matches_the_generator() {
+    let m = Cyber::default_model();
+    let mut rng = Pcg64::seed_from_u64(12);
+    for _ in 0..500 {
+        let mu = uniform_simplex(4, &mut rng);
+        for j in 0..16 {
+            let mut a = [0usize; 4];
+            decode_feedback(j, 2, &mut a);
+            let r = m.generator(&mu, &a.map(|x| x as f64), 0.6);
+            let mut out = [0.0; 4];
+            m.step(&mu, j, 0, &mut out);
+            for k in 0..4 {
+                let want = mu[k] + 0.2 * (0..4).map(|i| mu[i] * r[i][k]).sum::<f64>();
+                assert!((out[k] - want).abs() < 1e-15);
+            }
+        }
+    }
+}
+
 /// The generator's rows match the paper's matrix (§4, Example 1) at a chosen μ and ã.
 #[test]
 fn generator_entries() {

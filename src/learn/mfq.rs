@@ -170,10 +170,16 @@ pub fn mfq<S: Simulator>(sim: &S, grid: &SimplexGrid, s: &MfqSettings) -> Result
                     order.swap(k, r);
                 }
                 let alpha = (1.0 + t as f64).powf(-s.kappa);
+                let shift = nj.trailing_zeros();
+                let pow2 = nj.is_power_of_two();
                 for &p in &order {
                     let p = p as usize;
-                    let i = p / nj;
-                    let j = p % nj;
+                    // |Ã| = |A|^|S| is a power of two for binary actions: avoid the division.
+                    let (i, j) = if pow2 {
+                        (p >> shift, p & (nj - 1))
+                    } else {
+                        (p / nj, p % nj)
+                    };
                     let mu = &pts[i * d..(i + 1) * d];
                     let f = sim.sample_step(mu, j, &mut rng, &mut out[..d]);
                     let target = f + g * target_value(&vmax, &out[..d], &mut w);

@@ -251,20 +251,34 @@ impl Cyber {
     }
 
     /// One step with switching intensities `a` ∈ [0,1]^4 (the relaxed action) under noise outcome `e`.
+    #[inline]
     pub fn step_relaxed(&self, mu: &[f64], a: &[f64], e: usize, out: &mut [f64]) {
-        let r = self.generator(mu, a, self.v_h[e]);
-        let dt = self.p.dt;
         match self.p.scheme {
             Scheme::Euler => {
-                for j in 0..4 {
-                    let mut flow = 0.0;
-                    for i in 0..4 {
-                        flow += mu[i] * r[i][j];
-                    }
-                    out[j] = mu[j] + dt * flow;
-                }
+                // μ + Δt μR written out flow by flow (the same sums as the generator's, fewer terms).
+                let p = &self.p;
+                let v = self.v_h[e];
+                let (di, ds, ui, us) = (mu[DI], mu[DS], mu[UI], mu[US]);
+                let inf_d = v * p.q_inf_d + p.beta_dd * di + p.beta_ud * ui;
+                let inf_u = v * p.q_inf_u + p.beta_uu * ui + p.beta_du * di;
+                let (s0, s1, s2, s3) = (
+                    p.lambda * a[DI] * di,
+                    p.lambda * a[DS] * ds,
+                    p.lambda * a[UI] * ui,
+                    p.lambda * a[US] * us,
+                );
+                let (rd, ru) = (p.q_rec_d * di, p.q_rec_u * ui);
+                let (id, iu) = (inf_d * ds, inf_u * us);
+                let dt = p.dt;
+                out[DI] = di + dt * (id + s2 - rd - s0);
+                out[DS] = ds + dt * (rd + s3 - id - s1);
+                out[UI] = ui + dt * (s0 + iu - ru - s2);
+                out[US] = us + dt * (s1 + ru - iu - s3);
             }
-            Scheme::Expm => uniformized_step(mu, &r, dt, out),
+            Scheme::Expm => {
+                let r = self.generator(mu, a, self.v_h[e]);
+                uniformized_step(mu, &r, self.p.dt, out)
+            }
         }
     }
 

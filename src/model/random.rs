@@ -75,6 +75,7 @@ impl RandomModel {
     }
 }
 
+#[allow(clippy::needless_range_loop)]
 impl MeanFieldModel for RandomModel {
     fn n_states(&self) -> usize {
         self.d
