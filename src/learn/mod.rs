@@ -1,3 +1,4 @@
 //! Model-free learners: they reach a model only through [`crate::model::Simulator`].
 
 pub mod mfq;
+pub mod nn;
