@@ -47,6 +47,16 @@ pub enum Error {
         /// The parser's message.
         message: String,
     },
+    /// A training run that diverged (a NaN or exploding quantity), with where.
+    #[error("training diverged at episode {episode}: {quantity} = {value}")]
+    Diverged {
+        /// The episode.
+        episode: usize,
+        /// The quantity (critic loss, actor output, parameters).
+        quantity: String,
+        /// Its value.
+        value: String,
+    },
     /// An input/output failure, with the file it concerns.
     #[error("cannot {action} {path}: {source}")]
     Io {

@@ -29,6 +29,7 @@ pub mod config;
 pub mod error;
 pub mod exact;
 pub mod jobs;
+pub mod jobs_ddpg;
 pub mod learn;
 pub mod metrics;
 pub mod model;

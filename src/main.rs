@@ -222,6 +222,27 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
+    /// DDPG (Algorithm 2) on the relaxed cyber model or the swarm oracle; checkpoints in DIR.
+    Ddpg {
+        /// Print one JSON object on stdout instead of text.
+        #[arg(long)]
+        json: bool,
+        /// cyber or swarm.
+        #[arg(long, default_value = "cyber")]
+        model: String,
+        /// A TOML config: [ddpg] hyperparameters and the model's section (see configs/).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// The output folder (checkpoint, curve, figures, summary).
+        #[arg(long)]
+        out: PathBuf,
+        /// Continue from the checkpoint in DIR.
+        #[arg(long)]
+        resume: bool,
+        /// Stop after this many episodes in total (resume later with --resume).
+        #[arg(long)]
+        stop_after: Option<usize>,
+    },
     /// Run every check in paper_checks/ and write DIR/report.md and DIR/report.json.
     PaperChecks {
         /// Print one JSON object on stdout instead of text.
@@ -566,6 +587,44 @@ fn run(cli: Cli) -> Result<()> {
             let v = serde_json::json!({"rows": n, "out": out.display().to_string()});
             emit(json, &v, |_| {
                 format!("{n} rows merged into {}\n", out.display())
+            });
+        }
+        Cmd::Ddpg {
+            json,
+            model,
+            config,
+            out,
+            resume,
+            stop_after,
+        } => {
+            let file: mfrl::jobs_ddpg::DdpgFile = match &config {
+                Some(p) => {
+                    let text = std::fs::read_to_string(p).map_err(|e| Error::io("read", p, e))?;
+                    toml::from_str(&text).map_err(|e| Error::Config {
+                        path: p.display().to_string(),
+                        message: e.to_string(),
+                    })?
+                }
+                None => Default::default(),
+            };
+            let model = file
+                .model
+                .clone()
+                .filter(|_| model == "cyber" && config.is_some())
+                .unwrap_or(model);
+            let rep = mfrl::jobs_ddpg::run(&model, &file, &out, resume, stop_after, !json)?;
+            emit(json, &rep, |r| {
+                let mut s = format!(
+                    "DDPG on {}: {} episodes ({} resumed), {:.1} s, {:.0} steps/s\n",
+                    r.model, r.episodes, r.resumed_from, r.seconds, r.steps_per_second
+                );
+                for k in 0..r.inits.len() {
+                    s += &format!(
+                        "  {}: value {:.6} vs reference {:.6} (gap {:+.3e})\n",
+                        r.inits[k], r.final_values[k], r.reference_values[k], r.value_gap[k]
+                    );
+                }
+                s
             });
         }
         Cmd::PaperChecks { json, quick, out } => {

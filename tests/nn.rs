@@ -9,7 +9,11 @@ use rand_pcg::Pcg64;
 /// loss = Σ c ∘ out, a linear functional, so d loss/d out = c.
 fn loss(net: &Mlp, x: &[f64], batch: usize, c: &[f64]) -> f64 {
     let mut t = Tape::default();
-    net.forward(x, batch, &mut t).iter().zip(c).map(|(o, c)| o * c).sum()
+    net.forward(x, batch, &mut t)
+        .iter()
+        .zip(c)
+        .map(|(o, c)| o * c)
+        .sum()
 }
 
 fn rel(a: f64, b: f64) -> f64 {
@@ -67,7 +71,13 @@ proptest! {
 #[test]
 fn tanh_network_gradients_exact() {
     let mut rng = Pcg64::seed_from_u64(5);
-    let mut net = Mlp::new(&[3, 7, 5, 2], Activation::Tanh, Activation::Sigmoid, 2.0, &mut rng);
+    let mut net = Mlp::new(
+        &[3, 7, 5, 2],
+        Activation::Tanh,
+        Activation::Sigmoid,
+        2.0,
+        &mut rng,
+    );
     for p in net.params.iter_mut() {
         *p = rng.random_range(-1.0..1.0);
     }
@@ -98,13 +108,26 @@ fn tanh_network_gradients_exact() {
 #[test]
 fn save_then_load_gives_the_same_outputs_bit_for_bit() {
     let mut rng = Pcg64::seed_from_u64(9);
-    let net = Mlp::new(&[4, 30, 30, 4], Activation::Relu, Activation::Sigmoid, 1.0, &mut rng);
+    let net = Mlp::new(
+        &[4, 30, 30, 4],
+        Activation::Relu,
+        Activation::Sigmoid,
+        1.0,
+        &mut rng,
+    );
     let text = serde_json::to_string(&net).unwrap();
     let back: Mlp = serde_json::from_str(&text).unwrap();
-    assert!(net.params.iter().zip(&back.params).all(|(a, b)| a.to_bits() == b.to_bits()));
+    assert!(net
+        .params
+        .iter()
+        .zip(&back.params)
+        .all(|(a, b)| a.to_bits() == b.to_bits()));
     let x: Vec<f64> = (0..8).map(|_| rng.random::<f64>()).collect();
     let (mut t1, mut t2) = (Tape::default(), Tape::default());
-    let (o1, o2) = (net.forward(&x, 2, &mut t1).to_vec(), back.forward(&x, 2, &mut t2).to_vec());
+    let (o1, o2) = (
+        net.forward(&x, 2, &mut t1).to_vec(),
+        back.forward(&x, 2, &mut t2).to_vec(),
+    );
     assert!(o1.iter().zip(&o2).all(|(a, b)| a.to_bits() == b.to_bits()));
 }
 
@@ -112,19 +135,34 @@ fn save_then_load_gives_the_same_outputs_bit_for_bit() {
 #[test]
 fn adam_descends() {
     let mut rng = Pcg64::seed_from_u64(2);
-    let mut net = Mlp::new(&[2, 16, 1], Activation::Tanh, Activation::Identity, 1.0, &mut rng);
+    let mut net = Mlp::new(
+        &[2, 16, 1],
+        Activation::Tanh,
+        Activation::Identity,
+        1.0,
+        &mut rng,
+    );
     let mut adam = Adam::new(net.params.len(), 1e-2);
     let data: Vec<f64> = (0..64).map(|_| rng.random_range(-1.0..1.0)).collect();
     let target: Vec<f64> = data.chunks(2).map(|p| 0.5 * p[0] - 0.3 * p[1]).collect();
     let mse = |net: &Mlp| {
         let mut t = Tape::default();
-        net.forward(&data, 32, &mut t).iter().zip(&target).map(|(o, y)| (o - y).powi(2)).sum::<f64>() / 32.0
+        net.forward(&data, 32, &mut t)
+            .iter()
+            .zip(&target)
+            .map(|(o, y)| (o - y).powi(2))
+            .sum::<f64>()
+            / 32.0
     };
     let l0 = mse(&net);
     for _ in 0..2000 {
         let mut t = Tape::default();
         let out = net.forward(&data, 32, &mut t).to_vec();
-        let d: Vec<f64> = out.iter().zip(&target).map(|(o, y)| 2.0 * (o - y) / 32.0).collect();
+        let d: Vec<f64> = out
+            .iter()
+            .zip(&target)
+            .map(|(o, y)| 2.0 * (o - y) / 32.0)
+            .collect();
         let mut g = vec![0.0; net.params.len()];
         net.backward(&t, &d, &mut g, None);
         adam.step(&mut net.params, &g);

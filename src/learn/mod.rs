@@ -1,4 +1,5 @@
 //! Model-free learners: they reach a model only through [`crate::model::Simulator`].
 
+pub mod ddpg;
 pub mod mfq;
 pub mod nn;

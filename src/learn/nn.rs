@@ -34,7 +34,14 @@ impl Activation {
     fn f(self, z: f64) -> f64 {
         match self {
             Activation::Identity => z,
-            Activation::Relu => z.max(0.0),
+            // f64::max would turn NaN into 0 and hide a diverged network.
+            Activation::Relu => {
+                if z.is_nan() {
+                    z
+                } else {
+                    z.max(0.0)
+                }
+            }
             Activation::Tanh => z.tanh(),
             Activation::Sigmoid => 1.0 / (1.0 + (-z).exp()),
         }
@@ -105,13 +112,23 @@ impl Mlp {
     /// A network with layer sizes `sizes` (input first), `hidden` on the hidden layers and `out` on
     /// the last. Hidden weights ~ U(±1/√n_in) (Lillicrap et al. 2016, §7), last layer ~ U(±3e-3),
     /// biases likewise.
-    pub fn new(sizes: &[usize], hidden: Activation, out: Activation, out_scale: f64, rng: &mut Pcg64) -> Mlp {
+    pub fn new(
+        sizes: &[usize],
+        hidden: Activation,
+        out: Activation,
+        out_scale: f64,
+        rng: &mut Pcg64,
+    ) -> Mlp {
         let mut layers = Vec::new();
         let mut params = Vec::new();
         for l in 0..sizes.len() - 1 {
             let (n_in, n_out) = (sizes[l], sizes[l + 1]);
             let last = l == sizes.len() - 2;
-            let bound = if last { 3e-3 } else { 1.0 / (n_in as f64).sqrt() };
+            let bound = if last {
+                3e-3
+            } else {
+                1.0 / (n_in as f64).sqrt()
+            };
             layers.push(Layer {
                 n_in,
                 n_out,
@@ -148,7 +165,8 @@ impl Mlp {
         tape.acts[0].extend_from_slice(&x[..batch * self.n_in()]);
         for (l, ly) in self.layers.iter().enumerate() {
             let w = &self.params[ly.offset..ly.offset + ly.n_out * ly.n_in];
-            let b = &self.params[ly.offset + ly.n_out * ly.n_in..ly.offset + ly.n_out * (ly.n_in + 1)];
+            let b =
+                &self.params[ly.offset + ly.n_out * ly.n_in..ly.offset + ly.n_out * (ly.n_in + 1)];
             let z = &mut tape.zs[l];
             z.clear();
             for _ in 0..batch {
@@ -162,8 +180,11 @@ impl Mlp {
                 1.0,
                 Par::Seq,
             );
-            let a: Vec<f64> = z.iter().map(|&v| ly.act.f(v)).collect();
-            tape.acts[l + 1] = a;
+            let (head, tail) = tape.acts.split_at_mut(l + 1);
+            let _ = head;
+            let a = &mut tail[0];
+            a.clear();
+            a.extend(z.iter().map(|&v| ly.act.f(v)));
         }
         tape.out.clear();
         let s = self.out_scale;
@@ -173,7 +194,13 @@ impl Mlp {
 
     /// Backward pass: adds d(loss)/d(params) to `grad` (same layout as `params`) given
     /// `dout` = d(loss)/d(out) (batch × n_out), and writes d(loss)/d(input) into `dinput` if given.
-    pub fn backward(&self, tape: &Tape, dout: &[f64], grad: &mut [f64], dinput: Option<&mut [f64]>) {
+    pub fn backward(
+        &self,
+        tape: &Tape,
+        dout: &[f64],
+        grad: &mut [f64],
+        dinput: Option<&mut [f64]>,
+    ) {
         let batch = tape.batch;
         let nl = self.layers.len();
         let mut da: Vec<f64> = dout.iter().map(|v| v * self.out_scale).collect();
@@ -182,8 +209,11 @@ impl Mlp {
             let ly = &self.layers[l];
             let z = &tape.zs[l];
             let a = &tape.acts[l + 1];
-            let dz: Vec<f64> = (0..z.len()).map(|k| da[k] * ly.act.df(z[k], a[k])).collect();
-            let (gw, gb) = grad[ly.offset..ly.offset + ly.n_out * (ly.n_in + 1)].split_at_mut(ly.n_out * ly.n_in);
+            let dz: Vec<f64> = (0..z.len())
+                .map(|k| da[k] * ly.act.df(z[k], a[k]))
+                .collect();
+            let (gw, gb) = grad[ly.offset..ly.offset + ly.n_out * (ly.n_in + 1)]
+                .split_at_mut(ly.n_out * ly.n_in);
             matmul(
                 mat_mut(gw, ly.n_out, ly.n_in),
                 Accum::Add,
@@ -264,16 +294,24 @@ impl Adam {
         }
     }
 
-    /// One descent step θ ← θ − lr·m̂/(√v̂ + ε) for the gradient `g`.
+    /// One descent step for the gradient `g`, in the form of Kingma & Ba's §2 ("the efficiency of
+    /// algorithm 1 can be improved"): θ ← θ − α_t·m/(√v + ε̂) with α_t = lr·√(1−β₂ᵗ)/(1−β₁ᵗ) and
+    /// ε̂ = ε·√(1−β₂ᵗ), which equals lr·m̂/(√v̂ + ε) exactly in real arithmetic.
     pub fn step(&mut self, params: &mut [f64], g: &[f64]) {
         self.t += 1;
         let (b1, b2) = (self.beta1, self.beta2);
-        let c1 = 1.0 - b1.powi(self.t as i32);
-        let c2 = 1.0 - b2.powi(self.t as i32);
-        for k in 0..params.len() {
-            self.m[k] = b1 * self.m[k] + (1.0 - b1) * g[k];
-            self.v[k] = b2 * self.v[k] + (1.0 - b2) * g[k] * g[k];
-            params[k] -= self.lr * (self.m[k] / c1) / ((self.v[k] / c2).sqrt() + self.eps);
+        let t = self.t.min(i32::MAX as u64) as i32;
+        let c1 = 1.0 - b1.powi(t);
+        let c2 = (1.0 - b2.powi(t)).sqrt();
+        let (at, eh) = (self.lr * c2 / c1, self.eps * c2);
+        for ((p, gk), (m, v)) in params
+            .iter_mut()
+            .zip(g)
+            .zip(self.m.iter_mut().zip(self.v.iter_mut()))
+        {
+            *m = b1 * *m + (1.0 - b1) * gk;
+            *v = b2 * *v + (1.0 - b2) * gk * gk;
+            *p -= at * *m / (v.sqrt() + eh);
         }
     }
 }

@@ -381,3 +381,64 @@ impl MeanFieldModel for Cyber {
         ["DI", "DS", "UI", "US"].map(String::from).to_vec()
     }
 }
+
+/// The relaxed cyber model as a continuous-action simulator: ã ∈ [0,1]^4 switches at rate λ·ã(x);
+/// the common noise is sampled; initial distributions are uniform on the simplex. The model itself
+/// is out of reach.
+pub struct RelaxedCyber {
+    model: Cyber,
+}
+
+impl RelaxedCyber {
+    /// Wraps a cyber model.
+    pub fn new(model: Cyber) -> Self {
+        RelaxedCyber { model }
+    }
+}
+
+impl crate::model::ContinuousSimulator for RelaxedCyber {
+    fn state_dim(&self) -> usize {
+        4
+    }
+    fn action_dim(&self) -> usize {
+        4
+    }
+    fn action_bounds(&self) -> (f64, f64) {
+        (0.0, 1.0)
+    }
+    fn gamma(&self) -> f64 {
+        self.model.gamma
+    }
+    fn dt(&self) -> f64 {
+        self.model.p.dt
+    }
+    fn sample_step(&self, m: &[f64], a: &[f64], rng: &mut rand_pcg::Pcg64, out: &mut [f64]) -> f64 {
+        let a = [
+            a[0].clamp(0.0, 1.0),
+            a[1].clamp(0.0, 1.0),
+            a[2].clamp(0.0, 1.0),
+            a[3].clamp(0.0, 1.0),
+        ];
+        let e = if self.model.prob.len() == 1 {
+            0
+        } else {
+            let u: f64 = rand::Rng::random(rng);
+            let mut c = 0.0;
+            let mut pick = self.model.prob.len() - 1;
+            for (i, p) in self.model.prob.iter().enumerate() {
+                c += p;
+                if u < c {
+                    pick = i;
+                    break;
+                }
+            }
+            pick
+        };
+        let r = self.model.p.dt * self.model.running_reward(m);
+        self.model.step_relaxed(m, &a, e, out);
+        r
+    }
+    fn sample_initial(&self, rng: &mut rand_pcg::Pcg64) -> Vec<f64> {
+        crate::metrics::uniform_simplex(4, rng)
+    }
+}

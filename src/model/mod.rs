@@ -97,6 +97,26 @@ pub trait Simulator: Sync {
     fn sample_step(&self, mu: &[f64], feedback: usize, rng: &mut Pcg64, out: &mut [f64]) -> f64;
 }
 
+/// A simulator with continuous actions (a vector in a box), for DDPG: the relaxed cyber model and the
+/// swarm oracle. It also draws the random initial distributions of each episode (paper §4, "random
+/// initial states at each episode").
+pub trait ContinuousSimulator: Sync {
+    /// The dimension of the distribution's representation (|S| or N_p).
+    fn state_dim(&self) -> usize;
+    /// The dimension of the action.
+    fn action_dim(&self) -> usize;
+    /// The box of each action coordinate.
+    fn action_bounds(&self) -> (f64, f64);
+    /// γ per step.
+    fn gamma(&self) -> f64;
+    /// Δt in units of time.
+    fn dt(&self) -> f64;
+    /// One sampled step: writes the next distribution into `out`, returns the reward.
+    fn sample_step(&self, m: &[f64], a: &[f64], rng: &mut Pcg64, out: &mut [f64]) -> f64;
+    /// A random initial distribution.
+    fn sample_initial(&self, rng: &mut Pcg64) -> Vec<f64>;
+}
+
 /// The simulator view of a known model: samples the common noise, hides the model.
 pub struct Sampled<M> {
     model: M,

@@ -383,3 +383,51 @@ pub fn cyclic_tridiagonal(lower: &[f64], diag: &[f64], upper: &[f64], rhs: &[f64
         x[i] = y[i] - fact * z[i];
     }
 }
+
+/// The swarm oracle as a continuous-action simulator (the paper's black box): initial distributions
+/// are wrapped Gaussians with mean ~ U[0,1) and standard deviation ~ U[0.05, 0.2).
+pub struct SwarmSim {
+    model: Swarm,
+}
+
+impl SwarmSim {
+    /// Wraps the oracle.
+    pub fn new(model: Swarm) -> Self {
+        SwarmSim { model }
+    }
+}
+
+impl crate::model::ContinuousSimulator for SwarmSim {
+    fn state_dim(&self) -> usize {
+        self.model.p.n_p
+    }
+    fn action_dim(&self) -> usize {
+        self.model.p.n_p
+    }
+    fn action_bounds(&self) -> (f64, f64) {
+        (-self.model.p.a_max, self.model.p.a_max)
+    }
+    fn gamma(&self) -> f64 {
+        self.model.gamma
+    }
+    fn dt(&self) -> f64 {
+        self.model.p.dt
+    }
+    fn sample_step(
+        &self,
+        m: &[f64],
+        a: &[f64],
+        _rng: &mut rand_pcg::Pcg64,
+        out: &mut [f64],
+    ) -> f64 {
+        let r = self.model.reward(m, a);
+        self.model.step(m, a, out);
+        r
+    }
+    fn sample_initial(&self, rng: &mut rand_pcg::Pcg64) -> Vec<f64> {
+        use rand::Rng;
+        let mean: f64 = rng.random();
+        let std = 0.05 + 0.15 * rng.random::<f64>();
+        self.model.gaussian(mean, std).expect("std > 0")
+    }
+}

@@ -1,0 +1,386 @@
+//! `mfrl ddpg`: train DDPG on the relaxed cyber model or the swarm oracle, checkpoint, resume, and
+//! measure the learned control against the exact references.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::exact::ergodic::{solve_ergodic, ErgodicScheme};
+use crate::exact::reference::{Reference, ReferenceSettings};
+use crate::jobs::CYBER_INITS;
+use crate::learn::ddpg::{act, init, load, save, train, DdpgConfig, TrainState};
+use crate::model::cyber::{Cyber, CyberParams, RelaxedCyber};
+use crate::model::swarm::{ergodic_control, SwarmParams, SwarmSim};
+use crate::model::ContinuousSimulator;
+use crate::plot::{line_plot, Series};
+
+/// A DDPG config file: `[ddpg]` plus the model's section.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DdpgFile {
+    /// "cyber" or "swarm".
+    pub model: Option<String>,
+    /// The hyperparameters.
+    pub ddpg: Option<DdpgConfig>,
+    /// The cyber model.
+    pub cyber: CyberParams,
+    /// The swarm oracle.
+    pub swarm: SwarmParams,
+    /// The cyber reference's settings.
+    pub reference: Option<ReferenceSettings>,
+    /// Evaluation horizon for the swarm, in units of time (default 5).
+    pub eval_time: Option<f64>,
+}
+
+/// The defaults per model: the paper's hyperparameters; cyber 300 episodes of T = 20 (100 steps),
+/// swarm 3000 episodes of T = 1 (100 steps) as in the paper's Figure 3, buffer 20 000 rows.
+pub fn default_config(model: &str) -> DdpgConfig {
+    match model {
+        "swarm" => DdpgConfig {
+            episodes: 3000,
+            steps: 100,
+            buffer: 20_000,
+            ..DdpgConfig::default()
+        },
+        _ => DdpgConfig {
+            episodes: 300,
+            steps: 100,
+            ..DdpgConfig::default()
+        },
+    }
+}
+
+/// The summary of a run.
+#[derive(Debug, Clone, Serialize)]
+pub struct DdpgReport {
+    /// The model.
+    pub model: String,
+    /// Episodes trained (in total, over resumes).
+    pub episodes: usize,
+    /// Seconds of this invocation's training.
+    pub seconds: f64,
+    /// Environment steps (each with one update) per second in this invocation.
+    pub steps_per_second: f64,
+    /// The initial distributions evaluated (cyber: the three reference ones; swarm: two Gaussians).
+    pub inits: Vec<String>,
+    /// The distribution at the end of the evaluation (cyber: t = 20; swarm: t = eval_time).
+    pub final_distributions: Vec<Vec<f64>>,
+    /// Cyber: discounted value from each start; swarm: the long-run average reward (second half).
+    pub final_values: Vec<f64>,
+    /// Cyber: the reference V*; swarm: J_h of the ergodic solver.
+    pub reference_values: Vec<f64>,
+    /// (reference − final)/|reference|, per start: positive is worse than the reference. The
+    /// relaxed cyber problem's optimum is at least V*, so a negative gap is possible there.
+    pub value_gap: Vec<f64>,
+    /// Cyber: the distribution at t = 10 (the paper's μ_10).
+    pub mu_10: Vec<Vec<f64>>,
+    /// Swarm: L¹ distance h·Σ|M − m_h| of the final distribution to the ergodic density, per start.
+    pub l1_distance: Vec<f64>,
+    /// Swarm: sup distance to the ergodic density, per start.
+    pub sup_distance: Vec<f64>,
+    /// Swarm: L² distance of the control at the end to 2π cos(2πx), per start.
+    pub control_l2_distance: Vec<f64>,
+    /// The episode the run resumed from (0 for a fresh run).
+    pub resumed_from: usize,
+    /// The last episode's return and critic loss.
+    pub last_return: f64,
+    /// The last episode's mean critic loss.
+    pub last_critic_loss: f64,
+}
+
+fn write(path: &Path, text: &str) -> Result<()> {
+    std::fs::write(path, text).map_err(|e| Error::io("write", path, e))
+}
+
+fn curve_outputs(dir: &Path, st: &TrainState) -> Result<()> {
+    let mut csv = String::from("episode,return,critic_loss,actor_q\n");
+    for c in &st.curve {
+        csv += &format!("{},{},{},{}\n", c.episode, c.ret, c.critic_loss, c.actor_q);
+    }
+    write(&dir.join("curve.csv"), &csv)?;
+    let pts = |f: &dyn Fn(&crate::learn::ddpg::CurvePoint) -> f64| {
+        st.curve.iter().map(|c| (c.episode as f64, f(c))).collect()
+    };
+    line_plot(
+        &dir.join("training_return.svg"),
+        "DDPG: episode return",
+        "episode",
+        &[Series {
+            name: "return",
+            points: pts(&|c| c.ret),
+        }],
+    )?;
+    line_plot(
+        &dir.join("training_loss.svg"),
+        "DDPG: log10 mean critic loss",
+        "episode",
+        &[Series {
+            name: "log10 critic loss",
+            points: pts(&|c| c.critic_loss.max(1e-300).log10()),
+        }],
+    )
+}
+
+/// Trains (or resumes) and evaluates. `stop_after` ends training after that many episodes in total
+/// (a later `--resume` continues).
+pub fn run(
+    model: &str,
+    file: &DdpgFile,
+    dir: &Path,
+    resume: bool,
+    stop_after: Option<usize>,
+    progress: bool,
+) -> Result<DdpgReport> {
+    let cfg = file.ddpg.clone().unwrap_or_else(|| default_config(model));
+    cfg.check()?;
+    std::fs::create_dir_all(dir).map_err(|e| Error::io("write", dir, e))?;
+    match model {
+        "cyber" => {
+            let known = file.cyber.build()?;
+            let sim = RelaxedCyber::new(known.clone());
+            let (st, secs, steps0, from) =
+                train_loop(&sim, &cfg, dir, resume, stop_after, progress)?;
+            evaluate_cyber(&known, &sim, &st, file, dir, secs, steps0, from)
+        }
+        "swarm" => {
+            let oracle = file.swarm.build()?;
+            let sim = SwarmSim::new(oracle.clone());
+            let (st, secs, steps0, from) =
+                train_loop(&sim, &cfg, dir, resume, stop_after, progress)?;
+            evaluate_swarm(&oracle, &sim, &st, file, dir, secs, steps0, from)
+        }
+        other => Err(Error::unknown("model", other, "cyber, swarm")),
+    }
+}
+
+fn train_loop<S: ContinuousSimulator>(
+    sim: &S,
+    cfg: &DdpgConfig,
+    dir: &Path,
+    resume: bool,
+    stop_after: Option<usize>,
+    progress: bool,
+) -> Result<(TrainState, f64, u64, usize)> {
+    let mut st = match (resume, load(dir)?) {
+        (true, Some(s)) => s,
+        _ => init(sim, cfg)?,
+    };
+    if st.buffer.sd != sim.state_dim() || st.buffer.ad != sim.action_dim() {
+        return Err(Error::range(
+            "checkpoint",
+            dir.display(),
+            "a checkpoint of the same model and size",
+        ));
+    }
+    let from = st.episode;
+    let steps0 = st.steps;
+    let until = stop_after.unwrap_or(cfg.episodes).min(cfg.episodes);
+    let bar = if progress {
+        indicatif::ProgressBar::new(until.saturating_sub(from) as u64)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let start = std::time::Instant::now();
+    train(sim, cfg, &mut st, until, |s| save(s, dir), |_| bar.inc(1))?;
+    bar.finish_and_clear();
+    if st.episode == until {
+        save(&st, dir)?;
+    }
+    curve_outputs(dir, &st)?;
+    Ok((st, start.elapsed().as_secs_f64(), steps0, from))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn evaluate_cyber(
+    known: &Cyber,
+    sim: &RelaxedCyber,
+    st: &TrainState,
+    file: &DdpgFile,
+    dir: &Path,
+    secs: f64,
+    steps0: u64,
+    from: usize,
+) -> Result<DdpgReport> {
+    let rs = file.reference.clone().unwrap_or(ReferenceSettings {
+        fine_grid: 24,
+        sample_grid: 6,
+        sample_random: 200,
+        ..ReferenceSettings::default()
+    });
+    let r = Reference::build(known, &rs)?;
+    let g = sim.gamma();
+    let h = crate::exact::reference::truncation_horizon(
+        g,
+        crate::model::MeanFieldModel::reward_bound(known),
+        1e-12,
+    );
+    let k20 = (20.0 / sim.dt()).round() as usize;
+    let k10 = (10.0 / sim.dt()).round() as usize;
+    let mut rep = empty(st, "cyber", secs, steps0, from);
+    let mut rng = <rand_pcg::Pcg64 as rand::SeedableRng>::seed_from_u64(0);
+    for (k, init) in CYBER_INITS.iter().enumerate() {
+        let mut m = init.to_vec();
+        let mut out = vec![0.0; 4];
+        let (mut v, mut d) = (0.0, 1.0);
+        let mut flow = vec![m.clone()];
+        for t in 0..h.max(k20) {
+            let a = act(&st.agent, &m);
+            let rw = sim.sample_step(&m, &a, &mut rng, &mut out);
+            if t < h {
+                v += d * rw;
+                d *= g;
+            }
+            m.copy_from_slice(&out);
+            if t < k20 {
+                flow.push(m.clone());
+            }
+        }
+        let rv = r.value(init).0;
+        rep.inits.push(format!("{init:?}"));
+        rep.final_distributions.push(flow[k20].clone());
+        rep.mu_10.push(flow[k10].clone());
+        rep.final_values.push(v);
+        rep.reference_values.push(rv);
+        rep.value_gap.push((rv - v) / rv.abs().max(1e-300));
+        let names = ["DI", "DS", "UI", "US"];
+        let series: Vec<Series> = (0..4)
+            .map(|s| Series {
+                name: names[s],
+                points: flow
+                    .iter()
+                    .enumerate()
+                    .map(|(t, m)| (t as f64 * sim.dt(), m[s]))
+                    .collect(),
+            })
+            .collect();
+        line_plot(
+            &dir.join(format!("flow_{k}.svg")),
+            &format!("DDPG control from {init:?}"),
+            "t",
+            &series,
+        )?;
+    }
+    finish(rep, dir)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn evaluate_swarm(
+    oracle: &crate::model::swarm::Swarm,
+    sim: &SwarmSim,
+    st: &TrainState,
+    file: &DdpgFile,
+    dir: &Path,
+    secs: f64,
+    steps0: u64,
+    from: usize,
+) -> Result<DdpgReport> {
+    let erg = solve_ergodic(oracle.n_p(), oracle.params().sigma, ErgodicScheme::Centred)?;
+    let t_end = file.eval_time.unwrap_or(5.0);
+    let steps = (t_end / sim.dt()).round().max(2.0) as usize;
+    let h = oracle.h();
+    let x = oracle.points();
+    let mut rep = empty(st, "swarm", secs, steps0, from);
+    let mut rng = <rand_pcg::Pcg64 as rand::SeedableRng>::seed_from_u64(0);
+    for (k, (mean, std)) in [(0.2, 0.1), (0.7, 0.05)].into_iter().enumerate() {
+        let mut m = oracle.gaussian(mean, std)?;
+        let mut out = vec![0.0; m.len()];
+        let mut rewards = Vec::with_capacity(steps);
+        let mut snaps = vec![(0.0, m.clone())];
+        for t in 0..steps {
+            let a = act(&st.agent, &m);
+            rewards.push(sim.sample_step(&m, &a, &mut rng, &mut out) / sim.dt());
+            m.copy_from_slice(&out);
+            if (t + 1) % (steps / 4).max(1) == 0 {
+                snaps.push(((t + 1) as f64 * sim.dt(), m.clone()));
+            }
+        }
+        let a = act(&st.agent, &m);
+        let avg = rewards[steps / 2..].iter().sum::<f64>() / (steps - steps / 2) as f64;
+        rep.inits.push(format!("gaussian:{mean},{std}"));
+        rep.l1_distance.push(
+            h * m
+                .iter()
+                .zip(&erg.m)
+                .map(|(p, q)| (p - q).abs())
+                .sum::<f64>(),
+        );
+        rep.sup_distance
+            .push(crate::metrics::sup_distance(&m, &erg.m));
+        rep.control_l2_distance.push(
+            (h * a
+                .iter()
+                .zip(&x)
+                .map(|(v, &xi)| (v - ergodic_control(xi)).powi(2))
+                .sum::<f64>())
+            .sqrt(),
+        );
+        rep.final_values.push(avg);
+        rep.reference_values.push(erg.value);
+        rep.value_gap.push((erg.value - avg) / erg.value.abs());
+        rep.final_distributions.push(m.clone());
+        let mut series: Vec<Series> = snaps
+            .iter()
+            .map(|(t, s)| Series {
+                name: Box::leak(format!("M at t = {t:.2}").into_boxed_str()),
+                points: x.iter().cloned().zip(s.iter().cloned()).collect(),
+            })
+            .collect();
+        series.push(Series {
+            name: "ergodic m_h",
+            points: x.iter().cloned().zip(erg.m.iter().cloned()).collect(),
+        });
+        line_plot(
+            &dir.join(format!("flow_{k}.svg")),
+            &format!("DDPG swarm from gaussian({mean}, {std})"),
+            "x",
+            &series,
+        )?;
+        line_plot(
+            &dir.join(format!("control_{k}.svg")),
+            &format!("learned control at t = {t_end} vs 2π cos 2πx"),
+            "x",
+            &[
+                Series {
+                    name: "learned a",
+                    points: x.iter().cloned().zip(a.iter().cloned()).collect(),
+                },
+                Series {
+                    name: "2π cos 2πx",
+                    points: x.iter().map(|&xi| (xi, ergodic_control(xi))).collect(),
+                },
+            ],
+        )?;
+    }
+    finish(rep, dir)
+}
+
+fn empty(st: &TrainState, model: &str, secs: f64, steps0: u64, from: usize) -> DdpgReport {
+    let last = st.curve.last();
+    DdpgReport {
+        model: model.into(),
+        episodes: st.episode,
+        seconds: secs,
+        steps_per_second: (st.steps - steps0) as f64 / secs.max(1e-12),
+        inits: vec![],
+        final_distributions: vec![],
+        final_values: vec![],
+        reference_values: vec![],
+        value_gap: vec![],
+        mu_10: vec![],
+        l1_distance: vec![],
+        sup_distance: vec![],
+        control_l2_distance: vec![],
+        resumed_from: from,
+        last_return: last.map_or(f64::NAN, |c| c.ret),
+        last_critic_loss: last.map_or(f64::NAN, |c| c.critic_loss),
+    }
+}
+
+fn finish(rep: DdpgReport, dir: &Path) -> Result<DdpgReport> {
+    write(
+        &dir.join("summary.json"),
+        &serde_json::to_string_pretty(&rep).expect("reports serialise"),
+    )?;
+    Ok(rep)
+}

@@ -1,0 +1,516 @@
+//! DDPG for mean-field control (paper §3 "Second method", appendix D, Algorithm 2; Lillicrap et al.
+//! 2016).
+//!
+//! An actor π(M) and a critic Q(M, a), two hidden layers each ([`crate::learn::nn`]), target copies
+//! updated softly θ' ← τθ + (1−τ)θ', a replay buffer, minibatches. At each step:
+//! a_t = π(M_t) + 𝒩(0, σ²) (clipped to the action box); the transition (M_t, a_t, f̃_t, M_{t+1}) is
+//! stored; a minibatch gives y_i = f̃_i + γQ'(M_{i+1}, π'(M_{i+1})); the critic descends
+//! (1/N)Σ(y_i − Q(M_i, a_i))²; the actor ascends (1/N)Σ Q(M_i, π(M_i)) through ∇_a Q; the targets
+//! follow. Each episode starts from a random initial distribution drawn by the simulator.
+//!
+//! The learner sees the model only as a [`ContinuousSimulator`]. Same seed, same bits on one machine
+//! (faer's matrix kernels are chosen at run time by CPU features, so another CPU may round
+//! differently). A NaN or exploding loss stops the run with [`Error::Diverged`].
+//!
+//! Defaults are the paper's (§4): Adam with learning rate 1e-4, minibatches of 16, Gaussian noise of
+//! variance 0.02, widths ≤ 300. Where the paper gives none: τ = 1e-3 and the uniform ±1/√fan-in
+//! initialisation with ±3e-3 on the last layer (Lillicrap et al. §7). Algorithm 2 as printed
+//! re-initialises the replay buffer at every episode; Lillicrap et al. keep one buffer for the whole
+//! run, which is the default here (`reset_buffer_each_episode = false`).
+
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64;
+use serde::{Deserialize, Serialize};
+
+use super::nn::{Activation, Adam, Mlp, Tape};
+use crate::error::{check_open, check_positive, Error, Result};
+use crate::model::ContinuousSimulator;
+
+/// DDPG's hyperparameters (TOML `[ddpg]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DdpgConfig {
+    /// N_epi.
+    pub episodes: usize,
+    /// Steps T per episode.
+    pub steps: usize,
+    /// Minibatch size (16).
+    pub batch: usize,
+    /// Actor learning rate (1e-4).
+    pub actor_lr: f64,
+    /// Critic learning rate (1e-4).
+    pub critic_lr: f64,
+    /// Soft update τ (1e-3, Lillicrap et al.).
+    pub tau: f64,
+    /// Variance of the Gaussian action noise (0.02).
+    pub noise_var: f64,
+    /// Hidden widths (two layers, ≤ 300 in the paper).
+    pub hidden: Vec<usize>,
+    /// Replay buffer capacity.
+    pub buffer: usize,
+    /// Algorithm 2 as printed (true) or one buffer for the run (false, default).
+    pub reset_buffer_each_episode: bool,
+    /// Checkpoint every K episodes.
+    pub checkpoint_every: usize,
+    /// Seed.
+    pub seed: u64,
+    /// A critic loss above this counts as exploding.
+    pub max_loss: f64,
+}
+
+impl Default for DdpgConfig {
+    fn default() -> Self {
+        DdpgConfig {
+            episodes: 300,
+            steps: 100,
+            batch: 16,
+            actor_lr: 1e-4,
+            critic_lr: 1e-4,
+            tau: 1e-3,
+            noise_var: 0.02,
+            hidden: vec![300, 300],
+            buffer: 100_000,
+            reset_buffer_each_episode: false,
+            checkpoint_every: 50,
+            seed: 0,
+            max_loss: 1e8,
+        }
+    }
+}
+
+impl DdpgConfig {
+    /// Checks every field.
+    pub fn check(&self) -> Result<()> {
+        for (name, v) in [
+            ("ddpg.episodes", self.episodes),
+            ("ddpg.steps", self.steps),
+            ("ddpg.batch", self.batch),
+            ("ddpg.buffer", self.buffer),
+            ("ddpg.checkpoint_every", self.checkpoint_every),
+        ] {
+            if v == 0 {
+                return Err(Error::range(name, v, "≥ 1"));
+            }
+        }
+        check_positive("ddpg.actor_lr", self.actor_lr)?;
+        check_positive("ddpg.critic_lr", self.critic_lr)?;
+        check_open("ddpg.tau", self.tau, 0.0, 1.0 + 1e-12)?;
+        if !(self.noise_var >= 0.0 && self.noise_var.is_finite()) {
+            return Err(Error::range("ddpg.noise_var", self.noise_var, "[0, ∞)"));
+        }
+        if self.hidden.is_empty() || self.hidden.iter().any(|&h| h == 0 || h > 4096) {
+            return Err(Error::range(
+                "ddpg.hidden",
+                format!("{:?}", self.hidden),
+                "one or more widths in 1..=4096",
+            ));
+        }
+        check_positive("ddpg.max_loss", self.max_loss)?;
+        Ok(())
+    }
+}
+
+/// Actor, critic, their targets and optimisers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Agent {
+    /// π.
+    pub actor: Mlp,
+    /// Q.
+    pub critic: Mlp,
+    /// π'.
+    pub actor_target: Mlp,
+    /// Q'.
+    pub critic_target: Mlp,
+    /// The actor's Adam.
+    pub actor_opt: Adam,
+    /// The critic's Adam.
+    pub critic_opt: Adam,
+}
+
+/// The replay buffer: rows (M, a, f̃, M') in a ring.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Buffer {
+    /// Capacity.
+    pub cap: usize,
+    /// State dimension.
+    pub sd: usize,
+    /// Action dimension.
+    pub ad: usize,
+    /// Rows stored.
+    pub len: usize,
+    /// Next slot.
+    pub next: usize,
+    /// The rows, flat.
+    #[serde(skip)]
+    pub data: Vec<f64>,
+}
+
+impl Buffer {
+    fn row(&self) -> usize {
+        2 * self.sd + self.ad + 1
+    }
+    fn push(&mut self, m: &[f64], a: &[f64], r: f64, m2: &[f64]) {
+        let w = self.row();
+        if self.data.len() < self.cap * w {
+            self.data.resize(self.cap * w, 0.0);
+        }
+        let o = self.next * w;
+        self.data[o..o + self.sd].copy_from_slice(m);
+        self.data[o + self.sd..o + self.sd + self.ad].copy_from_slice(a);
+        self.data[o + self.sd + self.ad] = r;
+        self.data[o + self.sd + self.ad + 1..o + w].copy_from_slice(m2);
+        self.next = (self.next + 1) % self.cap;
+        self.len = (self.len + 1).min(self.cap);
+    }
+}
+
+/// One episode's line of the training curve.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CurvePoint {
+    /// Episode.
+    pub episode: usize,
+    /// Σ_t γ^t f̃_t along the (noisy) episode.
+    pub ret: f64,
+    /// Mean critic loss over the episode's updates.
+    pub critic_loss: f64,
+    /// Mean Q(M, π(M)) over the updates.
+    pub actor_q: f64,
+}
+
+/// Reused buffers of the updates (not part of a checkpoint: only capacity).
+#[derive(Debug, Clone, Default)]
+pub struct Workspace {
+    gc: Vec<f64>,
+    ga: Vec<f64>,
+    scratch: Vec<f64>,
+    tapes: [Tape; 5],
+}
+
+impl PartialEq for Workspace {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+/// Everything a run needs to continue: a checkpoint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainState {
+    /// The networks.
+    pub agent: Agent,
+    /// The buffer.
+    pub buffer: Buffer,
+    /// The RNG.
+    pub rng: Pcg64,
+    /// Episodes done.
+    pub episode: usize,
+    /// Environment steps done.
+    pub steps: u64,
+    /// The curve.
+    pub curve: Vec<CurvePoint>,
+    /// Reused buffers.
+    #[serde(skip)]
+    pub work: Workspace,
+}
+
+fn output_of(bounds: (f64, f64)) -> Result<(Activation, f64)> {
+    let (lo, hi) = bounds;
+    if lo == 0.0 && hi > 0.0 {
+        Ok((Activation::Sigmoid, hi))
+    } else if hi > 0.0 && (lo + hi).abs() < 1e-12 * hi {
+        Ok((Activation::Tanh, hi))
+    } else {
+        Err(Error::range(
+            "action bounds",
+            format!("[{lo}, {hi}]"),
+            "[0, b] or [−b, b]",
+        ))
+    }
+}
+
+/// A fresh state for `sim` and `cfg`.
+pub fn init<S: ContinuousSimulator>(sim: &S, cfg: &DdpgConfig) -> Result<TrainState> {
+    cfg.check()?;
+    let (sd, ad) = (sim.state_dim(), sim.action_dim());
+    let (out, scale) = output_of(sim.action_bounds())?;
+    let mut rng = Pcg64::seed_from_u64(cfg.seed);
+    let mut sizes_a = vec![sd];
+    sizes_a.extend(&cfg.hidden);
+    sizes_a.push(ad);
+    let mut sizes_c = vec![sd + ad];
+    sizes_c.extend(&cfg.hidden);
+    sizes_c.push(1);
+    let actor = Mlp::new(&sizes_a, Activation::Relu, out, scale, &mut rng);
+    let critic = Mlp::new(
+        &sizes_c,
+        Activation::Relu,
+        Activation::Identity,
+        1.0,
+        &mut rng,
+    );
+    let agent = Agent {
+        actor_opt: Adam::new(actor.params.len(), cfg.actor_lr),
+        critic_opt: Adam::new(critic.params.len(), cfg.critic_lr),
+        actor_target: actor.clone(),
+        critic_target: critic.clone(),
+        actor,
+        critic,
+    };
+    Ok(TrainState {
+        agent,
+        buffer: Buffer {
+            cap: cfg.buffer,
+            sd,
+            ad,
+            len: 0,
+            next: 0,
+            data: Vec::new(),
+        },
+        rng,
+        episode: 0,
+        steps: 0,
+        curve: Vec::new(),
+        work: Workspace::default(),
+    })
+}
+
+/// A standard normal draw (Box–Muller, from the seeded RNG).
+fn normal(rng: &mut Pcg64) -> f64 {
+    let u1: f64 = 1.0 - rng.random::<f64>();
+    let u2: f64 = rng.random();
+    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+}
+
+/// π(M), the deterministic action.
+pub fn act(agent: &Agent, m: &[f64]) -> Vec<f64> {
+    let mut t = Tape::default();
+    agent.actor.forward(m, 1, &mut t).to_vec()
+}
+
+fn act_with(agent: &Agent, m: &[f64], t: &mut Tape) -> Vec<f64> {
+    agent.actor.forward(m, 1, t).to_vec()
+}
+
+/// Statistics of one update.
+#[derive(Debug, Clone, Copy)]
+pub struct UpdateStats {
+    /// The critic loss.
+    pub critic_loss: f64,
+    /// Mean Q(M, π(M)).
+    pub actor_q: f64,
+}
+
+/// One DDPG update on a minibatch drawn from the buffer: critic, actor, soft targets.
+pub fn update(
+    agent: &mut Agent,
+    buf: &Buffer,
+    cfg: &DdpgConfig,
+    gamma: f64,
+    rng: &mut Pcg64,
+    work: &mut Workspace,
+) -> UpdateStats {
+    let (sd, ad, w) = (buf.sd, buf.ad, buf.row());
+    let nb = cfg.batch;
+    let mut ma = Vec::with_capacity(nb * (sd + ad));
+    let mut m2 = Vec::with_capacity(nb * sd);
+    let mut ms = Vec::with_capacity(nb * sd);
+    let mut r = Vec::with_capacity(nb);
+    for _ in 0..nb {
+        let i = rng.random_range(0..buf.len);
+        let row = &buf.data[i * w..(i + 1) * w];
+        ma.extend_from_slice(&row[..sd + ad]);
+        ms.extend_from_slice(&row[..sd]);
+        r.push(row[sd + ad]);
+        m2.extend_from_slice(&row[sd + ad + 1..]);
+    }
+    // y_i = f̃_i + γ Q'(M_{i+1}, π'(M_{i+1}))
+    let [t, tc, ta, tq, _] = &mut work.tapes;
+    let a2 = agent.actor_target.forward(&m2, nb, t).to_vec();
+    let mut xa2 = Vec::with_capacity(nb * (sd + ad));
+    for i in 0..nb {
+        xa2.extend_from_slice(&m2[i * sd..(i + 1) * sd]);
+        xa2.extend_from_slice(&a2[i * ad..(i + 1) * ad]);
+    }
+    let q2 = agent.critic_target.forward(&xa2, nb, t).to_vec();
+    let y: Vec<f64> = (0..nb).map(|i| r[i] + gamma * q2[i]).collect();
+    // critic: minimise (1/N) Σ (y − Q)²
+    let q = agent.critic.forward(&ma, nb, tc).to_vec();
+    let loss = q.iter().zip(&y).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / nb as f64;
+    let dq: Vec<f64> = q
+        .iter()
+        .zip(&y)
+        .map(|(a, b)| 2.0 * (a - b) / nb as f64)
+        .collect();
+    let gc = &mut work.gc;
+    gc.clear();
+    gc.resize(agent.critic.params.len(), 0.0);
+    agent.critic.backward(tc, &dq, gc, None);
+    agent.critic_opt.step(&mut agent.critic.params, gc);
+    // actor: ascend (1/N) Σ Q(M, π(M)), i.e. descend its negative through ∇_a Q
+    let api = agent.actor.forward(&ms, nb, ta).to_vec();
+    let mut xpi = Vec::with_capacity(nb * (sd + ad));
+    for i in 0..nb {
+        xpi.extend_from_slice(&ms[i * sd..(i + 1) * sd]);
+        xpi.extend_from_slice(&api[i * ad..(i + 1) * ad]);
+    }
+    let qpi = agent.critic.forward(&xpi, nb, tq).to_vec();
+    let actor_q = qpi.iter().sum::<f64>() / nb as f64;
+    let dout = vec![-1.0 / nb as f64; nb];
+    let scratch = &mut work.scratch;
+    scratch.clear();
+    scratch.resize(agent.critic.params.len(), 0.0);
+    let mut dx = vec![0.0; nb * (sd + ad)];
+    agent.critic.backward(tq, &dout, scratch, Some(&mut dx));
+    let da: Vec<f64> = (0..nb)
+        .flat_map(|i| dx[i * (sd + ad) + sd..(i + 1) * (sd + ad)].to_vec())
+        .collect();
+    let ga = &mut work.ga;
+    ga.clear();
+    ga.resize(agent.actor.params.len(), 0.0);
+    agent.actor.backward(ta, &da, ga, None);
+    agent.actor_opt.step(&mut agent.actor.params, ga);
+    // targets
+    agent.critic_target.soft_update_from(&agent.critic, cfg.tau);
+    agent.actor_target.soft_update_from(&agent.actor, cfg.tau);
+    UpdateStats {
+        critic_loss: loss,
+        actor_q,
+    }
+}
+
+/// Trains from `state` until `state.episode == until` (≤ cfg.episodes), calling `checkpoint` every
+/// `cfg.checkpoint_every` episodes and `tick` after each episode.
+pub fn train<S, C, T>(
+    sim: &S,
+    cfg: &DdpgConfig,
+    state: &mut TrainState,
+    until: usize,
+    mut checkpoint: C,
+    mut tick: T,
+) -> Result<()>
+where
+    S: ContinuousSimulator,
+    C: FnMut(&TrainState) -> Result<()>,
+    T: FnMut(&TrainState),
+{
+    cfg.check()?;
+    let (lo, hi) = sim.action_bounds();
+    let sd = sim.state_dim();
+    let std = cfg.noise_var.sqrt();
+    let g = sim.gamma();
+    let mut next = vec![0.0; sd];
+    while state.episode < until.min(cfg.episodes) {
+        let ep = state.episode;
+        if cfg.reset_buffer_each_episode {
+            state.buffer.len = 0;
+            state.buffer.next = 0;
+        }
+        let mut m = sim.sample_initial(&mut state.rng);
+        let (mut ret, mut disc) = (0.0, 1.0);
+        let (mut lsum, mut qsum, mut nupd) = (0.0, 0.0, 0usize);
+        for _ in 0..cfg.steps {
+            let mut a = act_with(&state.agent, &m, &mut state.work.tapes[4]);
+            if let Some(bad) = a.iter().find(|v| !v.is_finite()) {
+                return Err(Error::Diverged {
+                    episode: ep,
+                    quantity: "actor output".into(),
+                    value: bad.to_string(),
+                });
+            }
+            for v in a.iter_mut() {
+                *v = (*v + std * normal(&mut state.rng)).clamp(lo, hi);
+            }
+            let rwd = sim.sample_step(&m, &a, &mut state.rng, &mut next);
+            ret += disc * rwd;
+            disc *= g;
+            state.buffer.push(&m, &a, rwd, &next);
+            std::mem::swap(&mut m, &mut next);
+            state.steps += 1;
+            if state.buffer.len >= cfg.batch {
+                let st = update(
+                    &mut state.agent,
+                    &state.buffer,
+                    cfg,
+                    g,
+                    &mut state.rng,
+                    &mut state.work,
+                );
+                if !st.critic_loss.is_finite() || st.critic_loss > cfg.max_loss {
+                    return Err(Error::Diverged {
+                        episode: ep,
+                        quantity: "critic loss".into(),
+                        value: st.critic_loss.to_string(),
+                    });
+                }
+                lsum += st.critic_loss;
+                qsum += st.actor_q;
+                nupd += 1;
+            }
+        }
+        if !state.agent.actor.is_finite() || !state.agent.critic.is_finite() {
+            return Err(Error::Diverged {
+                episode: ep,
+                quantity: "network parameters".into(),
+                value: "NaN or ∞".into(),
+            });
+        }
+        let k = nupd.max(1) as f64;
+        state.curve.push(CurvePoint {
+            episode: ep,
+            ret,
+            critic_loss: lsum / k,
+            actor_q: qsum / k,
+        });
+        state.episode += 1;
+        tick(state);
+        if state.episode % cfg.checkpoint_every == 0 || state.episode == cfg.episodes {
+            checkpoint(state)?;
+        }
+    }
+    Ok(())
+}
+
+/// Writes a checkpoint: `state.json` (networks, optimisers, RNG, curve; floats round-trip exactly)
+/// and `buffer.bin` (the buffer's rows as little-endian f64), each written to a temporary file and
+/// renamed, so a kill never leaves a torn checkpoint.
+pub fn save(state: &TrainState, dir: &std::path::Path) -> Result<()> {
+    let tmp = dir.join("buffer.bin.tmp");
+    let used = state.buffer.len.max(state.buffer.next) * state.buffer.row();
+    let bytes: Vec<u8> = state.buffer.data[..used.min(state.buffer.data.len())]
+        .iter()
+        .flat_map(|v| v.to_le_bytes())
+        .collect();
+    std::fs::write(&tmp, bytes).map_err(|e| Error::io("write", &tmp, e))?;
+    let tmpj = dir.join("state.json.tmp");
+    std::fs::write(
+        &tmpj,
+        serde_json::to_string(state).expect("state serialises"),
+    )
+    .map_err(|e| Error::io("write", &tmpj, e))?;
+    std::fs::rename(&tmp, dir.join("buffer.bin"))
+        .map_err(|e| Error::io("write", dir.join("buffer.bin"), e))?;
+    std::fs::rename(&tmpj, dir.join("state.json"))
+        .map_err(|e| Error::io("write", dir.join("state.json"), e))?;
+    Ok(())
+}
+
+/// Reads a checkpoint written by [`save`]; None if there is none.
+pub fn load(dir: &std::path::Path) -> Result<Option<TrainState>> {
+    let sj = dir.join("state.json");
+    if !sj.exists() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(&sj).map_err(|e| Error::io("read", &sj, e))?;
+    let mut st: TrainState = serde_json::from_str(&text).map_err(|e| Error::Config {
+        path: sj.display().to_string(),
+        message: e.to_string(),
+    })?;
+    let bp = dir.join("buffer.bin");
+    let bytes = std::fs::read(&bp).map_err(|e| Error::io("read", &bp, e))?;
+    let mut data: Vec<f64> = bytes
+        .chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+        .collect();
+    data.resize(st.buffer.cap * st.buffer.row(), 0.0);
+    st.buffer.data = data;
+    Ok(Some(st))
+}

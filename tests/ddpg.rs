@@ -1,0 +1,242 @@
+//! DDPG (Algorithm 2): same seed, same bits; a resumed run ends with the same bits as an
+//! uninterrupted one; a NaN stops the run with an error naming the episode; a short run improves
+//! the cyber value; the CLI writes its files and keeps its JSON fields.
+
+use std::process::Command;
+
+use mfrl::learn::ddpg::{init, load, save, train, DdpgConfig};
+use mfrl::model::cyber::{Cyber, CyberParams, RelaxedCyber};
+use mfrl::model::swarm::{SwarmParams, SwarmSim};
+use mfrl::model::ContinuousSimulator;
+
+fn small() -> DdpgConfig {
+    DdpgConfig {
+        episodes: 6,
+        steps: 30,
+        hidden: vec![16, 16],
+        buffer: 500,
+        checkpoint_every: 2,
+        ..DdpgConfig::default()
+    }
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("mfrl-ddpg-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn bits(v: &[f64]) -> Vec<u64> {
+    v.iter().map(|x| x.to_bits()).collect()
+}
+
+fn resume_matches<S: ContinuousSimulator>(sim: &S, name: &str) {
+    let cfg = small();
+    let mut full = init(sim, &cfg).unwrap();
+    train(sim, &cfg, &mut full, 6, |_| Ok(()), |_| {}).unwrap();
+    let dir = tmp(name);
+    let mut part = init(sim, &cfg).unwrap();
+    train(sim, &cfg, &mut part, 3, |s| save(s, &dir), |_| {}).unwrap();
+    save(&part, &dir).unwrap();
+    drop(part);
+    let mut back = load(&dir).unwrap().expect("a checkpoint");
+    assert_eq!(back.episode, 3);
+    train(sim, &cfg, &mut back, 6, |_| Ok(()), |_| {}).unwrap();
+    assert_eq!(
+        bits(&back.agent.actor.params),
+        bits(&full.agent.actor.params),
+        "{name}: actor"
+    );
+    assert_eq!(
+        bits(&back.agent.critic.params),
+        bits(&full.agent.critic.params),
+        "{name}: critic"
+    );
+    assert_eq!(
+        bits(&back.agent.critic_target.params),
+        bits(&full.agent.critic_target.params)
+    );
+    assert_eq!(back.curve, full.curve);
+}
+
+#[test]
+fn resume_gives_the_same_bits_cyber() {
+    resume_matches(&RelaxedCyber::new(Cyber::default_model()), "cyber");
+}
+
+#[test]
+fn resume_gives_the_same_bits_swarm() {
+    let sim = SwarmSim::new(
+        SwarmParams {
+            n_p: 16,
+            ..SwarmParams::default()
+        }
+        .build()
+        .unwrap(),
+    );
+    resume_matches(&sim, "swarm");
+}
+
+#[test]
+fn same_seed_same_bits_other_seed_differs() {
+    let sim = RelaxedCyber::new(Cyber::default_model());
+    let run = |seed| {
+        let cfg = DdpgConfig { seed, ..small() };
+        let mut s = init(&sim, &cfg).unwrap();
+        train(&sim, &cfg, &mut s, 3, |_| Ok(()), |_| {}).unwrap();
+        bits(&s.agent.actor.params)
+    };
+    assert_eq!(run(1), run(1));
+    assert_ne!(run(1), run(2));
+}
+
+/// A NaN in the critic's weights (bad input is rejected before training, so we poison the state)
+/// stops the run with an error that names the episode and the quantity, not a silent NaN policy.
+#[test]
+fn nan_stops_the_run_with_the_episode() {
+    let sim = RelaxedCyber::new(Cyber::default_model());
+    let cfg = small();
+    let mut s = init(&sim, &cfg).unwrap();
+    train(&sim, &cfg, &mut s, 2, |_| Ok(()), |_| {}).unwrap();
+    s.agent.critic.params[0] = f64::NAN;
+    let e = train(&sim, &cfg, &mut s, 6, |_| Ok(()), |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("diverged at episode 2") && e.contains("critic loss"),
+        "{e}"
+    );
+}
+
+#[test]
+fn bad_hyperparameters() {
+    let sim = RelaxedCyber::new(Cyber::default_model());
+    for cfg in [
+        DdpgConfig {
+            batch: 0,
+            ..small()
+        },
+        DdpgConfig {
+            actor_lr: -1.0,
+            ..small()
+        },
+        DdpgConfig {
+            tau: 0.0,
+            ..small()
+        },
+        DdpgConfig {
+            noise_var: f64::NAN,
+            ..small()
+        },
+        DdpgConfig {
+            hidden: vec![],
+            ..small()
+        },
+    ] {
+        assert!(init(&sim, &cfg).is_err());
+    }
+    let _ = CyberParams::default();
+}
+
+fn cli(args: &[&str]) -> serde_json::Value {
+    let out = Command::new(env!("CARGO_BIN_EXE_mfrl"))
+        .args(args)
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+/// The quick cyber config improves the value (direction, not the final targets) and the CLI's
+/// --stop-after / --resume pair ends where an uninterrupted run ends.
+#[test]
+fn cli_quick_cyber_and_resume() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let cfgp = format!("{root}/configs/ddpg-cyber-quick.toml");
+    let (a, b) = (tmp("cli-a"), tmp("cli-b"));
+    let full = cli(&[
+        "ddpg",
+        "--model",
+        "cyber",
+        "--config",
+        &cfgp,
+        "--out",
+        a.to_str().unwrap(),
+    ]);
+    for f in [
+        "episodes",
+        "seconds",
+        "steps_per_second",
+        "final_distributions",
+        "final_values",
+        "reference_values",
+        "value_gap",
+    ] {
+        assert!(!full[f].is_null(), "{f}");
+    }
+    assert_eq!(full["episodes"], 40);
+    let first = cli(&[
+        "ddpg",
+        "--model",
+        "cyber",
+        "--config",
+        &cfgp,
+        "--out",
+        b.to_str().unwrap(),
+        "--stop-after",
+        "20",
+    ]);
+    assert_eq!(first["episodes"], 20);
+    let rest = cli(&[
+        "ddpg",
+        "--model",
+        "cyber",
+        "--config",
+        &cfgp,
+        "--out",
+        b.to_str().unwrap(),
+        "--resume",
+    ]);
+    assert_eq!(rest["resumed_from"], 20);
+    assert_eq!(rest["final_values"], full["final_values"]);
+    // direction: the mean relative gap to V* over the three starts after 40 episodes is below
+    // half of that of the untrained actor (measured: 0.47 → 0.14)
+    let zero = cli(&[
+        "ddpg",
+        "--model",
+        "cyber",
+        "--config",
+        &cfgp,
+        "--out",
+        tmp("cli-c").to_str().unwrap(),
+        "--stop-after",
+        "0",
+    ]);
+    let mean = |r: &serde_json::Value| {
+        (0..3)
+            .map(|k| r["value_gap"][k].as_f64().unwrap())
+            .sum::<f64>()
+            / 3.0
+    };
+    assert!(
+        mean(&full) < 0.5 * mean(&zero),
+        "{} vs {}",
+        mean(&full),
+        mean(&zero)
+    );
+    for f in [
+        "curve.csv",
+        "flow_0.svg",
+        "training_return.svg",
+        "summary.json",
+        "state.json",
+    ] {
+        assert!(a.join(f).exists(), "{f}");
+    }
+}
