@@ -4,7 +4,9 @@
 //! tolerance and whether it passes. A failed check is a finding, reported as such.
 
 pub mod corollary3;
+pub mod cyber_ddpg;
 pub mod cyber_stationary;
+pub mod swarm_ddpg;
 pub mod swarm_ergodic;
 pub mod theorem2;
 
@@ -38,6 +40,8 @@ pub fn run_all(quick: bool) -> crate::Result<Vec<CheckResult>> {
         swarm_ergodic::run(quick)?,
         theorem2::run(quick)?,
         corollary3::run(quick)?,
+        cyber_ddpg::run(quick)?,
+        swarm_ddpg::run(quick)?,
     ])
 }
 

@@ -1,3 +1,4 @@
+#![allow(clippy::needless_range_loop)]
 //! The network core: exact gradients against central finite differences (proptest over random
 //! shapes and inputs, relative error below 1e-6), serde round trip bit for bit, Adam descends.
 

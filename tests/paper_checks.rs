@@ -31,3 +31,15 @@ fn corollary3_quick() {
     let r = mfrl::paper_checks::corollary3::run(true).unwrap();
     assert!(r.pass, "{}: {}", r.ours, r.detail);
 }
+
+#[test]
+fn cyber_ddpg_quick() {
+    let r = mfrl::paper_checks::cyber_ddpg::run(true).unwrap();
+    assert!(r.pass, "{}", r.ours);
+}
+
+#[test]
+fn swarm_ddpg_quick() {
+    let r = mfrl::paper_checks::swarm_ddpg::run(true).unwrap();
+    assert!(r.pass, "{}", r.ours);
+}

@@ -182,7 +182,6 @@ pub struct CurvePoint {
 pub struct Workspace {
     gc: Vec<f64>,
     ga: Vec<f64>,
-    scratch: Vec<f64>,
     tapes: [Tape; 5],
 }
 
@@ -355,11 +354,8 @@ pub fn update(
     let qpi = agent.critic.forward(&xpi, nb, tq).to_vec();
     let actor_q = qpi.iter().sum::<f64>() / nb as f64;
     let dout = vec![-1.0 / nb as f64; nb];
-    let scratch = &mut work.scratch;
-    scratch.clear();
-    scratch.resize(agent.critic.params.len(), 0.0);
     let mut dx = vec![0.0; nb * (sd + ad)];
-    agent.critic.backward(tq, &dout, scratch, Some(&mut dx));
+    agent.critic.backward_input(tq, &dout, &mut dx);
     let da: Vec<f64> = (0..nb)
         .flat_map(|i| dx[i * (sd + ad) + sd..(i + 1) * (sd + ad)].to_vec())
         .collect();

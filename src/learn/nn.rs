@@ -201,6 +201,22 @@ impl Mlp {
         grad: &mut [f64],
         dinput: Option<&mut [f64]>,
     ) {
+        self.backward_impl(tape, dout, Some(grad), dinput)
+    }
+
+    /// d(loss)/d(input) only (no parameter gradient: what the actor's update needs of the critic).
+    pub fn backward_input(&self, tape: &Tape, dout: &[f64], dinput: &mut [f64]) {
+        self.backward_impl(tape, dout, None, Some(dinput))
+    }
+
+    fn backward_impl(
+        &self,
+        tape: &Tape,
+        dout: &[f64],
+        grad: Option<&mut [f64]>,
+        dinput: Option<&mut [f64]>,
+    ) {
+        let mut grad = grad;
         let batch = tape.batch;
         let nl = self.layers.len();
         let mut da: Vec<f64> = dout.iter().map(|v| v * self.out_scale).collect();
@@ -212,19 +228,21 @@ impl Mlp {
             let dz: Vec<f64> = (0..z.len())
                 .map(|k| da[k] * ly.act.df(z[k], a[k]))
                 .collect();
-            let (gw, gb) = grad[ly.offset..ly.offset + ly.n_out * (ly.n_in + 1)]
-                .split_at_mut(ly.n_out * ly.n_in);
-            matmul(
-                mat_mut(gw, ly.n_out, ly.n_in),
-                Accum::Add,
-                mat(&dz, batch, ly.n_out).transpose(),
-                mat(&tape.acts[l], batch, ly.n_in),
-                1.0,
-                Par::Seq,
-            );
-            for r in 0..batch {
-                for (g, d) in gb.iter_mut().zip(&dz[r * ly.n_out..(r + 1) * ly.n_out]) {
-                    *g += d;
+            if let Some(grad) = grad.as_deref_mut() {
+                let (gw, gb) = grad[ly.offset..ly.offset + ly.n_out * (ly.n_in + 1)]
+                    .split_at_mut(ly.n_out * ly.n_in);
+                matmul(
+                    mat_mut(gw, ly.n_out, ly.n_in),
+                    Accum::Add,
+                    mat(&dz, batch, ly.n_out).transpose(),
+                    mat(&tape.acts[l], batch, ly.n_in),
+                    1.0,
+                    Par::Seq,
+                );
+                for r in 0..batch {
+                    for (g, d) in gb.iter_mut().zip(&dz[r * ly.n_out..(r + 1) * ly.n_out]) {
+                        *g += d;
+                    }
                 }
             }
             if l > 0 || dinput.is_some() {
@@ -304,14 +322,32 @@ impl Adam {
         let c1 = 1.0 - b1.powi(t);
         let c2 = (1.0 - b2.powi(t)).sqrt();
         let (at, eh) = (self.lr * c2 / c1, self.eps * c2);
-        for ((p, gk), (m, v)) in params
-            .iter_mut()
-            .zip(g)
-            .zip(self.m.iter_mut().zip(self.v.iter_mut()))
+        #[cfg(target_arch = "x86_64")]
         {
-            *m = b1 * *m + (1.0 - b1) * gk;
-            *v = b2 * *v + (1.0 - b2) * gk * gk;
-            *p -= at * *m / (v.sqrt() + eh);
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above).
+                unsafe { adam_avx2(params, g, &mut self.m, &mut self.v, [b1, b2, at, eh]) };
+                return;
+            }
         }
+        adam_kernel(params, g, &mut self.m, &mut self.v, [b1, b2, at, eh]);
     }
+}
+
+/// The Adam update loop. Rust never contracts a·b + c into an FMA, and sqrt and / are correctly
+/// rounded, so the AVX2 build of this loop gives the same bits as the baseline one.
+#[inline(always)]
+fn adam_kernel(params: &mut [f64], g: &[f64], m: &mut [f64], v: &mut [f64], c: [f64; 4]) {
+    let [b1, b2, at, eh] = c;
+    for (((p, gk), mk), vk) in params.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
+        *mk = b1 * *mk + (1.0 - b1) * gk;
+        *vk = b2 * *vk + (1.0 - b2) * gk * gk;
+        *p -= at * *mk / (vk.sqrt() + eh);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn adam_avx2(params: &mut [f64], g: &[f64], m: &mut [f64], v: &mut [f64], c: [f64; 4]) {
+    adam_kernel(params, g, m, v, c)
 }

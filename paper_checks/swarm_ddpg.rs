@@ -1,0 +1,86 @@
+//! paper_checks/swarm_ddpg — DDPG on the swarm oracle (paper §4, Example 2, Figure 3).
+//!
+//! **Claim.** After 3000 episodes on Gaussian initial distributions, DDPG drives them to the
+//! analytical stationary distribution and keeps them there with an approximation of the stationary
+//! control (paper Figure 3; the paper gives no numbers). **Ours.** `configs/ddpg-swarm.toml` (the
+//! paper's hyperparameters and episode count) on the oracle with N_p = 64; measured against the
+//! ergodic conic solver: the L¹ distance of the late distribution to m_h (target ≤ 0.05) and the
+//! long-run average reward against J_h (target within 2%), from two Gaussians. Quick version
+//! (`cargo test`): N_p = 16, 40 short episodes; checks the direction only — the long-run average
+//! reward rises above the untrained actor's.
+
+use serde_json::json;
+
+use super::CheckResult;
+use crate::jobs_ddpg::{run as ddpg_run, DdpgFile};
+
+fn load(text: &str) -> crate::Result<DdpgFile> {
+    toml::from_str(text).map_err(|e| crate::Error::Config {
+        path: "configs/ (built in)".into(),
+        message: e.to_string(),
+    })
+}
+
+/// Runs the check (see the module docs).
+pub fn run(quick: bool) -> crate::Result<CheckResult> {
+    let dir = std::env::temp_dir().join(format!(
+        "mfrl-paper-swarm-ddpg-{}-{quick}",
+        std::process::id()
+    ));
+    let file = load(if quick {
+        "ddpg-swarm-quick.toml"
+    } else {
+        "ddpg-swarm.toml"
+    })?;
+    let rep = ddpg_run("swarm", &file, &dir, false, None, false)?;
+    let (pass, ours, tol) = if quick {
+        let zero = ddpg_run(
+            "swarm",
+            &file,
+            &dir.join("untrained"),
+            false,
+            Some(0),
+            false,
+        )?;
+        let ok = rep
+            .final_values
+            .iter()
+            .zip(&zero.final_values)
+            .all(|(a, b)| a > b);
+        (
+            ok,
+            format!(
+                "average reward {:?} after {} episodes vs {:?} untrained",
+                rep.final_values, rep.episodes, zero.final_values
+            ),
+            "direction: the average reward rises",
+        )
+    } else {
+        let ok = rep.l1_distance.iter().all(|&d| d <= 0.05)
+            && rep.value_gap.iter().all(|g| g.abs() <= 0.02);
+        (
+            ok,
+            format!(
+                "L¹ to m_h {:?}; average reward {:?} vs J_h {:.4}; control L² distance {:?}",
+                rep.l1_distance,
+                rep.final_values,
+                rep.reference_values.first().copied().unwrap_or(f64::NAN),
+                rep.control_l2_distance
+            ),
+            "L¹ ≤ 0.05; average reward within 2% of J_h",
+        )
+    };
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok(CheckResult {
+        name: "swarm_ddpg".into(),
+        claim:
+            "DDPG drives Gaussian initial distributions to the ergodic density and keeps them there"
+                .into(),
+        section: "§4 Example 2, Figure 3".into(),
+        paper_value: "figures only (no numbers)".into(),
+        ours,
+        tolerance: tol.into(),
+        pass,
+        detail: json!({"report": rep, "quick": quick}),
+    })
+}
