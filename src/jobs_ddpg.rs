@@ -87,6 +87,23 @@ pub struct DdpgReport {
     pub last_return: f64,
     /// The last episode's mean critic loss.
     pub last_critic_loss: f64,
+    /// Cyber: MFQ with the same number of simulator calls, for comparison.
+    pub mfq_same_budget: Vec<MfqComparison>,
+}
+
+/// MFQ on the same budget of simulator calls as the DDPG run (cyber).
+#[derive(Debug, Clone, Serialize)]
+pub struct MfqComparison {
+    /// The grid.
+    pub n: usize,
+    /// The target.
+    pub variant: crate::learn::mfq::Variant,
+    /// MFQ episodes (each |Š_n|·16 calls).
+    pub episodes: usize,
+    /// Simulator calls.
+    pub updates: u64,
+    /// (V* − V)/|V*| of the greedy policy on the true dynamics, per start.
+    pub value_gap: Vec<f64>,
 }
 
 fn write(path: &Path, text: &str) -> Result<()> {
@@ -261,6 +278,40 @@ fn evaluate_cyber(
             &series,
         )?;
     }
+    // MFQ with the same number of simulator calls.
+    use crate::learn::mfq::{greedy, mfq, MfqSettings, Variant, Visit};
+    let calls = st.steps.max(1);
+    for n in [4usize, 6, 8] {
+        for variant in [Variant::Projected, Variant::Interpolated] {
+            let grid = crate::simplex::SimplexGrid::new(n, 4)?;
+            let pairs = (grid.size() * 16) as u64;
+            let episodes = (calls / pairs).max(1) as usize;
+            let s = MfqSettings {
+                kappa: 0.75,
+                episodes,
+                seed: 0,
+                visit: Visit::ExploringStarts,
+                variant,
+            };
+            let learned = mfq(&crate::model::Sampled::new(known.clone()), &grid, &s)?;
+            let pol = |mu: &[f64]| greedy(&learned.q, 16, &grid, variant, mu);
+            let value_gap = CYBER_INITS
+                .iter()
+                .zip(&rep.reference_values)
+                .map(|(init, rv)| {
+                    let (v, _) = crate::exact::reference::rollout_value(known, pol, init, h, 2, 0);
+                    (rv - v) / rv.abs().max(1e-300)
+                })
+                .collect();
+            rep.mfq_same_budget.push(MfqComparison {
+                n,
+                variant,
+                episodes,
+                updates: learned.updates,
+                value_gap,
+            });
+        }
+    }
     finish(rep, dir)
 }
 
@@ -374,6 +425,7 @@ fn empty(st: &TrainState, model: &str, secs: f64, steps0: u64, from: usize) -> D
         resumed_from: from,
         last_return: last.map_or(f64::NAN, |c| c.ret),
         last_critic_loss: last.map_or(f64::NAN, |c| c.critic_loss),
+        mfq_same_budget: vec![],
     }
 }
 
