@@ -28,9 +28,9 @@ pub fn run(quick: bool) -> crate::Result<CheckResult> {
         std::process::id()
     ));
     let file = load(if quick {
-        "ddpg-cyber-quick.toml"
+        include_str!("../configs/ddpg-cyber-quick.toml")
     } else {
-        "ddpg-cyber.toml"
+        include_str!("../configs/ddpg-cyber.toml")
     })?;
     let rep = ddpg_run("cyber", &file, &dir, false, None, false)?;
     let x = stationary_x(&file.cyber);

@@ -28,9 +28,9 @@ pub fn run(quick: bool) -> crate::Result<CheckResult> {
         std::process::id()
     ));
     let file = load(if quick {
-        "ddpg-swarm-quick.toml"
+        include_str!("../configs/ddpg-swarm-quick.toml")
     } else {
-        "ddpg-swarm.toml"
+        include_str!("../configs/ddpg-swarm.toml")
     })?;
     let rep = ddpg_run("swarm", &file, &dir, false, None, false)?;
     let (pass, ours, tol) = if quick {
