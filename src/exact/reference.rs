@@ -253,19 +253,7 @@ where
             acc += disc * model.reward(&mu[..d], j);
             let e = match rng.as_deref_mut() {
                 None => 0,
-                Some(r) => {
-                    let u: f64 = rand::Rng::random(r);
-                    let mut c = 0.0;
-                    let mut pick = probs.len() - 1;
-                    for (i, p) in probs.iter().enumerate() {
-                        c += p;
-                        if u < c {
-                            pick = i;
-                            break;
-                        }
-                    }
-                    pick
-                }
+                Some(r) => crate::model::sample_outcome(probs, r),
             };
             model.step(&mu[..d], j, e, &mut out[..d]);
             mu[..d].copy_from_slice(&out[..d]);
@@ -320,6 +308,17 @@ pub struct Certificate {
     pub seconds: f64,
 }
 
+/// The residual's sample: every point of Š_{sample_grid} and `sample_random` uniform points.
+fn sample_points(settings: &ReferenceSettings, d: usize) -> Result<Vec<Vec<f64>>> {
+    let sg = SimplexGrid::new(settings.sample_grid, d)?;
+    let mut points: Vec<Vec<f64>> = (0..sg.size()).map(|i| sg.point(i)).collect();
+    let mut rng = Pcg64::seed_from_u64(settings.seed);
+    for _ in 0..settings.sample_random {
+        points.push(uniform_simplex(d, &mut rng));
+    }
+    Ok(points)
+}
+
 /// Certifies any stationary feedback policy: V^π by rollout, and the bound on ‖V̂^π − V*‖∞ from
 /// the true Bellman residual on the sample described in the module docs.
 pub fn certify<M, P>(model: &M, policy: P, settings: &ReferenceSettings) -> Result<Certificate>
@@ -333,12 +332,7 @@ where
     let horizon = truncation_horizon(g, model.reward_bound(), settings.truncation);
     let trunc = g.powi(horizon as i32) * model.reward_bound() / (1.0 - g);
     let d = model.n_states();
-    let sg = SimplexGrid::new(settings.sample_grid, d)?;
-    let mut points: Vec<Vec<f64>> = (0..sg.size()).map(|i| sg.point(i)).collect();
-    let mut rng = Pcg64::seed_from_u64(settings.seed);
-    for _ in 0..settings.sample_random {
-        points.push(uniform_simplex(d, &mut rng));
-    }
+    let points = sample_points(settings, d)?;
     let noisy = model.noise_probs().len() > 1;
     let paths = settings.mc_paths;
     let seed = settings.seed;
@@ -386,12 +380,7 @@ where
     settings.check()?;
     let start = Instant::now();
     let d = model.n_states();
-    let sg = SimplexGrid::new(settings.sample_grid, d)?;
-    let mut points: Vec<Vec<f64>> = (0..sg.size()).map(|i| sg.point(i)).collect();
-    let mut rng = Pcg64::seed_from_u64(settings.seed);
-    for _ in 0..settings.sample_random {
-        points.push(uniform_simplex(d, &mut rng));
-    }
+    let points = sample_points(settings, d)?;
     let (residual, worst) = true_bellman_residual(model, w, &points);
     Ok(Certificate {
         residual,

@@ -419,21 +419,7 @@ impl crate::model::ContinuousSimulator for RelaxedCyber {
             a[2].clamp(0.0, 1.0),
             a[3].clamp(0.0, 1.0),
         ];
-        let e = if self.model.prob.len() == 1 {
-            0
-        } else {
-            let u: f64 = rand::Rng::random(rng);
-            let mut c = 0.0;
-            let mut pick = self.model.prob.len() - 1;
-            for (i, p) in self.model.prob.iter().enumerate() {
-                c += p;
-                if u < c {
-                    pick = i;
-                    break;
-                }
-            }
-            pick
-        };
+        let e = crate::model::sample_outcome(&self.model.prob, rng);
         let r = self.model.p.dt * self.model.running_reward(m);
         self.model.step_relaxed(m, &a, e, out);
         r

@@ -120,22 +120,12 @@ pub trait ContinuousSimulator: Sync {
 /// The simulator view of a known model: samples the common noise, hides the model.
 pub struct Sampled<M> {
     model: M,
-    cumulative: Vec<f64>,
 }
 
 impl<M: MeanFieldModel> Sampled<M> {
     /// Wraps `model`; from here on only [`Simulator`] is reachable.
     pub fn new(model: M) -> Self {
-        let mut acc = 0.0;
-        let cumulative = model
-            .noise_probs()
-            .iter()
-            .map(|p| {
-                acc += p;
-                acc
-            })
-            .collect();
-        Sampled { model, cumulative }
+        Sampled { model }
     }
 }
 
@@ -154,18 +144,28 @@ impl<M: MeanFieldModel> Simulator for Sampled<M> {
     }
     #[inline]
     fn sample_step(&self, mu: &[f64], feedback: usize, rng: &mut Pcg64, out: &mut [f64]) -> f64 {
-        let e = if self.cumulative.len() == 1 {
-            0
-        } else {
-            let u: f64 = rng.random();
-            self.cumulative
-                .iter()
-                .position(|&c| u < c)
-                .unwrap_or(self.cumulative.len() - 1)
-        };
+        let e = sample_outcome(self.model.noise_probs(), rng);
         self.model.step(mu, feedback, e, out);
         self.model.reward(mu, feedback)
     }
+}
+
+/// Draws a common-noise outcome with probabilities `probs` (one uniform draw; 0 without a draw when
+/// there is a single outcome, so a noise-free model consumes no randomness).
+#[inline]
+pub fn sample_outcome(probs: &[f64], rng: &mut Pcg64) -> usize {
+    if probs.len() == 1 {
+        return 0;
+    }
+    let u: f64 = rng.random();
+    let mut c = 0.0;
+    for (i, p) in probs.iter().enumerate() {
+        c += p;
+        if u < c {
+            return i;
+        }
+    }
+    probs.len() - 1
 }
 
 /// Checks a finite common-noise distribution: values and probabilities of the same length ≥ 1,
