@@ -470,6 +470,9 @@ pub struct DiscountedLine {
     pub discount: f64,
     /// (1−γ)/Δt · V_γ from the ergodic density under the ergodic control.
     pub scaled_value: f64,
+    /// The same from the wrapped Gaussian of mean 0.2 and standard deviation 0.1 (the transient
+    /// costs weigh (1−γ) of their sum, so this tends to J_h only as γ → 1).
+    pub scaled_value_from_gaussian: f64,
     /// J_h.
     pub ergodic_value: f64,
 }
@@ -493,18 +496,21 @@ pub fn discounted_vs_ergodic(
             let model = p.build()?;
             let g = model.gamma();
             let steps = (1e-10f64.ln() / g.ln()).ceil() as usize;
-            let mut m = erg.m.clone();
-            let mut out = vec![0.0; m.len()];
-            let (mut v, mut disc) = (0.0, 1.0);
-            for _ in 0..steps {
-                v += disc * model.reward(&m, &erg.a);
-                disc *= g;
-                model.step(&m, &erg.a, &mut out);
-                std::mem::swap(&mut m, &mut out);
-            }
+            let value_from = |mut m: Vec<f64>| {
+                let mut out = vec![0.0; m.len()];
+                let (mut v, mut disc) = (0.0, 1.0);
+                for _ in 0..steps {
+                    v += disc * model.reward(&m, &erg.a);
+                    disc *= g;
+                    model.step(&m, &erg.a, &mut out);
+                    std::mem::swap(&mut m, &mut out);
+                }
+                (1.0 - g) / model.dt() * v
+            };
             Ok(DiscountedLine {
                 discount: rho,
-                scaled_value: (1.0 - g) / model.dt() * v,
+                scaled_value: value_from(erg.m.clone()),
+                scaled_value_from_gaussian: value_from(model.gaussian(0.2, 0.1)?),
                 ergodic_value: erg.value,
             })
         })

@@ -169,6 +169,10 @@ enum Cmd {
         /// Write density.csv, control.csv and ergodic.svg here.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Also compare (1−γ)/Δt·V_γ of the oracle (N_p = N, under the solver's control, from m_h)
+        /// with J_h for these discounts per unit of time, comma separated (e.g. 0.5,0.9,0.99).
+        #[arg(long)]
+        discounted: Option<String>,
     },
     /// MFQ (Algorithm 1) on Š_N through the simulator, measured against the exact solution.
     Mfq {
@@ -441,6 +445,7 @@ fn run(cli: Cli) -> Result<()> {
             grid,
             scheme,
             out,
+            discounted,
         } => {
             let cfg = match &config {
                 Some(p) => Config::load(p)?,
@@ -450,6 +455,24 @@ fn run(cli: Cli) -> Result<()> {
             let rep = solve_ergodic(grid, cfg.swarm.sigma, scheme)?;
             if let Some(dir) = &out {
                 write_ergodic(dir, &rep)?;
+            }
+            if let Some(list) = discounted {
+                let rhos: Vec<f64> = parse_list("discounted", &list)?;
+                let params = mfrl::model::swarm::SwarmParams { n_p: grid, ..cfg.swarm.clone() };
+                let lines = jobs::discounted_vs_ergodic(&params, &rhos)?;
+                let mut v = serde_json::to_value(&rep).expect("reports serialise");
+                v["discounted"] = serde_json::to_value(&lines).expect("reports serialise");
+                emit(json, &v, |_| {
+                    let mut s = format!("J_h = {:.10}\n", rep.value);
+                    for l in &lines {
+                        s += &format!(
+                            "  discount {} per unit time: (1−γ)/Δt·V_γ = {:.10} from m_h, {:.10} from gaussian(0.2, 0.1)\n",
+                            l.discount, l.scaled_value, l.scaled_value_from_gaussian
+                        );
+                    }
+                    s
+                });
+                return Ok(());
             }
             emit(json, &rep, |r| {
                 format!(
