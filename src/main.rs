@@ -458,7 +458,10 @@ fn run(cli: Cli) -> Result<()> {
             }
             if let Some(list) = discounted {
                 let rhos: Vec<f64> = parse_list("discounted", &list)?;
-                let params = mfrl::model::swarm::SwarmParams { n_p: grid, ..cfg.swarm.clone() };
+                let params = mfrl::model::swarm::SwarmParams {
+                    n_p: grid,
+                    ..cfg.swarm.clone()
+                };
                 let lines = jobs::discounted_vs_ergodic(&params, &rhos)?;
                 let mut v = serde_json::to_value(&rep).expect("reports serialise");
                 v["discounted"] = serde_json::to_value(&lines).expect("reports serialise");

@@ -187,8 +187,14 @@ fn discounted_values_match_ergodic_with_centred_drift() {
         assert!((l.scaled_value - l.ergodic_value).abs() < 1e-6, "{l:?}");
     }
     // From a Gaussian the transient weighs (1−γ) of its sum: the gap to J_h shrinks as ρ → 1.
-    let gaps: Vec<f64> = lines.iter().map(|l| (l.scaled_value_from_gaussian - l.ergodic_value).abs()).collect();
-    assert!(gaps[0] > gaps[1] && gaps[1] > gaps[2] && gaps[2] < 5e-3, "{gaps:?}");
+    let gaps: Vec<f64> = lines
+        .iter()
+        .map(|l| (l.scaled_value_from_gaussian - l.ergodic_value).abs())
+        .collect();
+    assert!(
+        gaps[0] > gaps[1] && gaps[1] > gaps[2] && gaps[2] < 5e-3,
+        "{gaps:?}"
+    );
 }
 
 /// The centred-drift oracle keeps the explicit pair stationary to O(h²): order ≥ 1.8.

@@ -340,8 +340,7 @@ pub fn update(
         .map(|(a, b)| 2.0 * (a - b) / nb as f64)
         .collect();
     let gc = &mut work.gc;
-    gc.clear();
-    gc.resize(agent.critic.params.len(), 0.0);
+    gc.resize(agent.critic.params.len(), 0.0); // overwritten by backward
     agent.critic.backward(tc, &dq, gc, None);
     agent.critic_opt.step(&mut agent.critic.params, gc);
     // actor: ascend (1/N) Σ Q(M, π(M)), i.e. descend its negative through ∇_a Q
@@ -360,8 +359,7 @@ pub fn update(
         .flat_map(|i| dx[i * (sd + ad) + sd..(i + 1) * (sd + ad)].to_vec())
         .collect();
     let ga = &mut work.ga;
-    ga.clear();
-    ga.resize(agent.actor.params.len(), 0.0);
+    ga.resize(agent.actor.params.len(), 0.0); // overwritten by backward
     agent.actor.backward(ta, &da, ga, None);
     agent.actor_opt.step(&mut agent.actor.params, ga);
     // targets

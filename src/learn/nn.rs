@@ -192,7 +192,7 @@ impl Mlp {
         &tape.out
     }
 
-    /// Backward pass: adds d(loss)/d(params) to `grad` (same layout as `params`) given
+    /// Backward pass: writes d(loss)/d(params) into `grad` (same layout as `params`) given
     /// `dout` = d(loss)/d(out) (batch × n_out), and writes d(loss)/d(input) into `dinput` if given.
     pub fn backward(
         &self,
@@ -233,13 +233,14 @@ impl Mlp {
                     .split_at_mut(ly.n_out * ly.n_in);
                 matmul(
                     mat_mut(gw, ly.n_out, ly.n_in),
-                    Accum::Add,
+                    Accum::Replace,
                     mat(&dz, batch, ly.n_out).transpose(),
                     mat(&tape.acts[l], batch, ly.n_in),
                     1.0,
                     Par::Seq,
                 );
-                for r in 0..batch {
+                gb.copy_from_slice(&dz[..ly.n_out]);
+                for r in 1..batch {
                     for (g, d) in gb.iter_mut().zip(&dz[r * ly.n_out..(r + 1) * ly.n_out]) {
                         *g += d;
                     }
