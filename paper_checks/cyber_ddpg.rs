@@ -10,16 +10,9 @@
 use serde_json::json;
 
 use super::CheckResult;
-use crate::jobs_ddpg::{run as ddpg_run, DdpgFile};
+use crate::jobs_ddpg::run as ddpg_run;
 use crate::metrics::sup_distance;
 use crate::paper_checks::cyber_stationary::stationary_x;
-
-fn load(text: &str) -> crate::Result<DdpgFile> {
-    toml::from_str(text).map_err(|e| crate::Error::Config {
-        path: "configs/ (built in)".into(),
-        message: e.to_string(),
-    })
-}
 
 /// Runs the check (see the module docs).
 pub fn run(quick: bool) -> crate::Result<CheckResult> {
@@ -27,7 +20,7 @@ pub fn run(quick: bool) -> crate::Result<CheckResult> {
         "mfrl-paper-cyber-ddpg-{}-{quick}",
         std::process::id()
     ));
-    let file = load(if quick {
+    let file = super::ddpg_config(if quick {
         include_str!("../configs/ddpg-cyber-quick.toml")
     } else {
         include_str!("../configs/ddpg-cyber.toml")

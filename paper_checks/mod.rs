@@ -33,6 +33,14 @@ pub struct CheckResult {
     pub detail: serde_json::Value,
 }
 
+/// Parses a built-in DDPG config (the files in configs/, included at compile time).
+fn ddpg_config(text: &str) -> crate::Result<crate::jobs_ddpg::DdpgFile> {
+    toml::from_str(text).map_err(|e| crate::Error::Config {
+        path: "configs/ (built in)".into(),
+        message: e.to_string(),
+    })
+}
+
 /// Runs every check; `quick` selects the small versions used by `cargo test`.
 pub fn run_all(quick: bool) -> crate::Result<Vec<CheckResult>> {
     Ok(vec![

@@ -12,14 +12,7 @@
 use serde_json::json;
 
 use super::CheckResult;
-use crate::jobs_ddpg::{run as ddpg_run, DdpgFile};
-
-fn load(text: &str) -> crate::Result<DdpgFile> {
-    toml::from_str(text).map_err(|e| crate::Error::Config {
-        path: "configs/ (built in)".into(),
-        message: e.to_string(),
-    })
-}
+use crate::jobs_ddpg::run as ddpg_run;
 
 /// Runs the check (see the module docs).
 pub fn run(quick: bool) -> crate::Result<CheckResult> {
@@ -27,7 +20,7 @@ pub fn run(quick: bool) -> crate::Result<CheckResult> {
         "mfrl-paper-swarm-ddpg-{}-{quick}",
         std::process::id()
     ));
-    let file = load(if quick {
+    let file = super::ddpg_config(if quick {
         include_str!("../configs/ddpg-swarm-quick.toml")
     } else {
         include_str!("../configs/ddpg-swarm.toml")
