@@ -62,10 +62,9 @@ fn cyclic_solver_solves() {
     }
 }
 
-/// The explicit ergodic pair is stationary for the scheme up to O(h) (upwind drift): the rate of
-/// change ‖(m' − m)/Δt‖∞ at the sampled pair halves (order ≥ 0.8) as N doubles.
-#[test]
-fn explicit_pair_is_stationary_up_to_order_h() {
+/// The rate of change ‖(m' − m)/Δt‖∞ of the explicit scheme at the sampled explicit ergodic pair,
+/// for N = 64, 128, 256, must fall at least at `order` (log2 of successive ratios).
+fn assert_stationary_at_order(drift: Drift, order: f64) {
     let rates: Vec<f64> = [64usize, 128, 256]
         .iter()
         .map(|&n| {
@@ -73,7 +72,7 @@ fn explicit_pair_is_stationary_up_to_order_h() {
                 n_p: n,
                 dt: 1e-6,
                 scheme: FpScheme::Explicit,
-                drift: Drift::Upwind,
+                drift,
                 ..SwarmParams::default()
             }
             .build()
@@ -89,8 +88,15 @@ fn explicit_pair_is_stationary_up_to_order_h() {
         })
         .collect();
     for w in rates.windows(2) {
-        assert!((w[0] / w[1]).log2() >= 0.8, "rates {rates:?}");
+        assert!((w[0] / w[1]).log2() >= order, "{drift:?}: rates {rates:?}");
     }
+}
+
+/// The explicit ergodic pair is stationary for the scheme up to O(h) (upwind drift): the rate of
+/// change ‖(m' − m)/Δt‖∞ at the sampled pair halves (order ≥ 0.8) as N doubles.
+#[test]
+fn explicit_pair_is_stationary_up_to_order_h() {
+    assert_stationary_at_order(Drift::Upwind, 0.8);
 }
 
 /// The implicit flow converges as Δt shrinks (first order): successive differences at T = 0.2
@@ -200,31 +206,7 @@ fn discounted_values_match_ergodic_with_centred_drift() {
 /// The centred-drift oracle keeps the explicit pair stationary to O(h²): order ≥ 1.8.
 #[test]
 fn explicit_pair_is_stationary_up_to_order_h2_with_centred_drift() {
-    let rates: Vec<f64> = [64usize, 128, 256]
-        .iter()
-        .map(|&n| {
-            let model = SwarmParams {
-                n_p: n,
-                dt: 1e-6,
-                scheme: FpScheme::Explicit,
-                drift: Drift::Centred,
-                ..SwarmParams::default()
-            }
-            .build()
-            .unwrap();
-            let m = model.ergodic_histogram();
-            let a: Vec<f64> = model.points().iter().map(|&x| ergodic_control(x)).collect();
-            let mut out = vec![0.0; n];
-            model.step(&m, &a, &mut out);
-            out.iter()
-                .zip(&m)
-                .map(|(x, y)| ((x - y) / 1e-6).abs())
-                .fold(0.0, f64::max)
-        })
-        .collect();
-    for w in rates.windows(2) {
-        assert!((w[0] / w[1]).log2() >= 1.8, "rates {rates:?}");
-    }
+    assert_stationary_at_order(Drift::Centred, 1.8);
 }
 
 #[test]
