@@ -9,7 +9,8 @@ use crate::error::{Error, Result};
 use crate::exact::ergodic::{solve_ergodic, ErgodicScheme};
 use crate::exact::reference::{Reference, ReferenceSettings};
 use crate::jobs::CYBER_INITS;
-use crate::learn::ddpg::{act, init, load, save, train, DdpgConfig, TrainState};
+use crate::learn::ddpg::{act, init, load, save, train, DdpgConfig, Precision, TrainState};
+use crate::learn::nn::Real;
 use crate::model::cyber::{Cyber, CyberParams, RelaxedCyber};
 use crate::model::swarm::{ergodic_control, SwarmParams, SwarmSim};
 use crate::model::ContinuousSimulator;
@@ -56,6 +57,8 @@ pub fn default_config(model: &str) -> DdpgConfig {
 pub struct DdpgReport {
     /// The model.
     pub model: String,
+    /// The networks' scalar ("f32" or "f64").
+    pub precision: String,
     /// Episodes trained (in total, over resumes).
     pub episodes: usize,
     /// Seconds of this invocation's training.
@@ -110,7 +113,7 @@ fn write(path: &Path, text: &str) -> Result<()> {
     std::fs::write(path, text).map_err(|e| Error::io("write", path, e))
 }
 
-fn curve_outputs(dir: &Path, st: &TrainState) -> Result<()> {
+fn curve_outputs<T: Real>(dir: &Path, st: &TrainState<T>) -> Result<()> {
     let mut csv = String::from("episode,return,critic_loss,actor_q\n");
     for c in &st.curve {
         csv += &format!("{},{},{},{}\n", c.episode, c.ret, c.critic_loss, c.actor_q);
@@ -151,34 +154,49 @@ pub fn run(
 ) -> Result<DdpgReport> {
     let cfg = file.ddpg.clone().unwrap_or_else(|| default_config(model));
     cfg.check()?;
+    match cfg.precision {
+        Precision::F32 => run_as::<f32>(model, file, &cfg, dir, resume, stop_after, progress),
+        Precision::F64 => run_as::<f64>(model, file, &cfg, dir, resume, stop_after, progress),
+    }
+}
+
+fn run_as<T: Real>(
+    model: &str,
+    file: &DdpgFile,
+    cfg: &DdpgConfig,
+    dir: &Path,
+    resume: bool,
+    stop_after: Option<usize>,
+    progress: bool,
+) -> Result<DdpgReport> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io("write", dir, e))?;
     match model {
         "cyber" => {
             let known = file.cyber.build()?;
             let sim = RelaxedCyber::new(known.clone());
             let (st, secs, steps0, from) =
-                train_loop(&sim, &cfg, dir, resume, stop_after, progress)?;
+                train_loop::<T, _>(&sim, cfg, dir, resume, stop_after, progress)?;
             evaluate_cyber(&known, &sim, &st, file, dir, secs, steps0, from)
         }
         "swarm" => {
             let oracle = file.swarm.build()?;
             let sim = SwarmSim::new(oracle.clone());
             let (st, secs, steps0, from) =
-                train_loop(&sim, &cfg, dir, resume, stop_after, progress)?;
+                train_loop::<T, _>(&sim, cfg, dir, resume, stop_after, progress)?;
             evaluate_swarm(&oracle, &sim, &st, file, dir, secs, steps0, from)
         }
         other => Err(Error::unknown("model", other, "cyber, swarm")),
     }
 }
 
-fn train_loop<S: ContinuousSimulator>(
+fn train_loop<T: Real, S: ContinuousSimulator>(
     sim: &S,
     cfg: &DdpgConfig,
     dir: &Path,
     resume: bool,
     stop_after: Option<usize>,
     progress: bool,
-) -> Result<(TrainState, f64, u64, usize)> {
+) -> Result<(TrainState<T>, f64, u64, usize)> {
     let mut st = match (resume, load(dir)?) {
         (true, Some(s)) => s,
         _ => init(sim, cfg)?,
@@ -209,10 +227,10 @@ fn train_loop<S: ContinuousSimulator>(
 }
 
 #[allow(clippy::too_many_arguments)]
-fn evaluate_cyber(
+fn evaluate_cyber<T: Real>(
     known: &Cyber,
     sim: &RelaxedCyber,
-    st: &TrainState,
+    st: &TrainState<T>,
     file: &DdpgFile,
     dir: &Path,
     secs: f64,
@@ -316,10 +334,10 @@ fn evaluate_cyber(
 }
 
 #[allow(clippy::too_many_arguments)]
-fn evaluate_swarm(
+fn evaluate_swarm<T: Real>(
     oracle: &crate::model::swarm::Swarm,
     sim: &SwarmSim,
-    st: &TrainState,
+    st: &TrainState<T>,
     file: &DdpgFile,
     dir: &Path,
     secs: f64,
@@ -406,10 +424,17 @@ fn evaluate_swarm(
     finish(rep, dir)
 }
 
-fn empty(st: &TrainState, model: &str, secs: f64, steps0: u64, from: usize) -> DdpgReport {
+fn empty<T: Real>(
+    st: &TrainState<T>,
+    model: &str,
+    secs: f64,
+    steps0: u64,
+    from: usize,
+) -> DdpgReport {
     let last = st.curve.last();
     DdpgReport {
         model: model.into(),
+        precision: T::NAME.into(),
         episodes: st.episode,
         seconds: secs,
         steps_per_second: (st.steps - steps0) as f64 / secs.max(1e-12),

@@ -4,7 +4,8 @@
 
 use std::process::Command;
 
-use mfrl::learn::ddpg::{init, load, save, train, DdpgConfig};
+use mfrl::learn::ddpg::{init, load, save, train, DdpgConfig, Precision, TrainState};
+use mfrl::learn::nn::Real;
 use mfrl::model::cyber::{Cyber, CyberParams, RelaxedCyber};
 use mfrl::model::swarm::{SwarmParams, SwarmSim};
 use mfrl::model::ContinuousSimulator;
@@ -27,20 +28,32 @@ fn tmp(name: &str) -> std::path::PathBuf {
     d
 }
 
-fn bits(v: &[f64]) -> Vec<u64> {
-    v.iter().map(|x| x.to_bits()).collect()
+/// The bits of each value (f32 widens to f64 exactly).
+fn bits<T: Real>(v: &[T]) -> Vec<u64> {
+    v.iter().map(|x| x.f64().to_bits()).collect()
 }
 
-fn resume_matches<S: ContinuousSimulator>(sim: &S, name: &str) {
-    let cfg = small();
-    let mut full = init(sim, &cfg).unwrap();
+fn precision<T: Real>() -> Precision {
+    if T::NAME == "f32" {
+        Precision::F32
+    } else {
+        Precision::F64
+    }
+}
+
+fn resume_matches<T: Real, S: ContinuousSimulator>(sim: &S, name: &str) {
+    let cfg = DdpgConfig {
+        precision: precision::<T>(),
+        ..small()
+    };
+    let mut full = init::<T, _>(sim, &cfg).unwrap();
     train(sim, &cfg, &mut full, 6, |_| Ok(()), |_| {}).unwrap();
-    let dir = tmp(name);
-    let mut part = init(sim, &cfg).unwrap();
+    let dir = tmp(&format!("{name}-{}", T::NAME));
+    let mut part = init::<T, _>(sim, &cfg).unwrap();
     train(sim, &cfg, &mut part, 3, |s| save(s, &dir), |_| {}).unwrap();
     save(&part, &dir).unwrap();
     drop(part);
-    let mut back = load(&dir).unwrap().expect("a checkpoint");
+    let mut back = load::<T>(&dir).unwrap().expect("a checkpoint");
     assert_eq!(back.episode, 3);
     train(sim, &cfg, &mut back, 6, |_| Ok(()), |_| {}).unwrap();
     assert_eq!(
@@ -62,7 +75,29 @@ fn resume_matches<S: ContinuousSimulator>(sim: &S, name: &str) {
 
 #[test]
 fn resume_gives_the_same_bits_cyber() {
-    resume_matches(&RelaxedCyber::new(Cyber::default_model()), "cyber");
+    let sim = RelaxedCyber::new(Cyber::default_model());
+    resume_matches::<f32, _>(&sim, "cyber");
+    resume_matches::<f64, _>(&sim, "cyber");
+}
+
+/// A checkpoint written in f32 does not load as f64: the error names `ddpg.precision`.
+#[test]
+fn checkpoint_of_another_precision_is_refused() {
+    let sim = RelaxedCyber::new(Cyber::default_model());
+    let cfg = small();
+    let st: TrainState<f32> = init(&sim, &cfg).unwrap();
+    let dir = tmp("precision");
+    save(&st, &dir).unwrap();
+    let e = load::<f64>(&dir).unwrap_err().to_string();
+    assert!(e.contains("ddpg.precision") && e.contains("f32"), "{e}");
+    assert!(load::<f32>(&dir).unwrap().is_some());
+    // and a config asking for f64 does not train an f32 state
+    let cfg64 = DdpgConfig {
+        precision: Precision::F64,
+        ..small()
+    };
+    let e = init::<f32, _>(&sim, &cfg64).unwrap_err().to_string();
+    assert!(e.contains("ddpg.precision"), "{e}");
 }
 
 #[test]
@@ -75,7 +110,7 @@ fn resume_gives_the_same_bits_swarm() {
         .build()
         .unwrap(),
     );
-    resume_matches(&sim, "swarm");
+    resume_matches::<f32, _>(&sim, "swarm");
 }
 
 #[test]
@@ -83,7 +118,7 @@ fn same_seed_same_bits_other_seed_differs() {
     let sim = RelaxedCyber::new(Cyber::default_model());
     let run = |seed| {
         let cfg = DdpgConfig { seed, ..small() };
-        let mut s = init(&sim, &cfg).unwrap();
+        let mut s = init::<f32, _>(&sim, &cfg).unwrap();
         train(&sim, &cfg, &mut s, 3, |_| Ok(()), |_| {}).unwrap();
         bits(&s.agent.actor.params)
     };
@@ -99,7 +134,7 @@ fn nan_stops_the_run_with_the_episode() {
     let cfg = small();
     let mut s = init(&sim, &cfg).unwrap();
     train(&sim, &cfg, &mut s, 2, |_| Ok(()), |_| {}).unwrap();
-    s.agent.critic.params[0] = f64::NAN;
+    s.agent.critic.params[0] = f32::NAN;
     let e = train(&sim, &cfg, &mut s, 6, |_| Ok(()), |_| {})
         .unwrap_err()
         .to_string();
@@ -134,7 +169,7 @@ fn bad_hyperparameters() {
             ..small()
         },
     ] {
-        assert!(init(&sim, &cfg).is_err());
+        assert!(init::<f32, _>(&sim, &cfg).is_err());
     }
     let _ = CyberParams::default();
 }

@@ -2,7 +2,7 @@
 //! The network core: exact gradients against central finite differences (proptest over random
 //! shapes and inputs, relative error below 1e-6), serde round trip bit for bit, Adam descends.
 
-use mfrl::learn::nn::{Activation, Adam, Mlp, Tape};
+use mfrl::learn::nn::{flush_subnormals, Activation, Adam, Mlp, Tape};
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
@@ -109,7 +109,7 @@ fn tanh_network_gradients_exact() {
 #[test]
 fn save_then_load_gives_the_same_outputs_bit_for_bit() {
     let mut rng = Pcg64::seed_from_u64(9);
-    let net = Mlp::new(
+    let net: Mlp = Mlp::new(
         &[4, 30, 30, 4],
         Activation::Relu,
         Activation::Sigmoid,
@@ -169,4 +169,77 @@ fn adam_descends() {
         adam.step(&mut net.params, &g);
     }
     assert!(mse(&net) < l0 / 100.0, "{} vs {l0}", mse(&net));
+}
+
+/// The f32 network is the f64 one rounded: with the same (f32-representable) parameters and inputs,
+/// outputs and gradients agree to f32 precision (relative 1e-4 on a 3-layer tanh network).
+#[test]
+fn f32_network_agrees_with_f64() {
+    let mut rng = Pcg64::seed_from_u64(11);
+    let n64: Mlp<f64> = Mlp::new(&[5, 20, 20, 3], Activation::Tanh, Activation::Tanh, 2.0, &mut rng);
+    let n32 = Mlp::<f32> {
+        layers: n64.layers.clone(),
+        params: n64.params.iter().map(|&p| p as f32).collect(),
+        out_scale: 2.0,
+    };
+    let n64 = Mlp::<f64> {
+        params: n32.params.iter().map(|&p| p as f64).collect(),
+        ..n64
+    };
+    let x: Vec<f32> = (0..4 * 5).map(|_| rng.random_range(-1.0f32..1.0)).collect();
+    let x64: Vec<f64> = x.iter().map(|&v| v as f64).collect();
+    let (mut t32, mut t64) = (Tape::default(), Tape::default());
+    let o32 = n32.forward(&x, 4, &mut t32).to_vec();
+    let o64 = n64.forward(&x64, 4, &mut t64).to_vec();
+    for (a, b) in o32.iter().zip(&o64) {
+        assert!(rel(*a as f64, *b) < 1e-4 || (*a as f64 - b).abs() < 1e-6, "{a} vs {b}");
+    }
+    let c = vec![1.0; 12];
+    let mut g32 = vec![0.0f32; n32.params.len()];
+    let mut g64 = vec![0.0f64; n64.params.len()];
+    n32.backward(&t32, &c.iter().map(|&v| v as f32).collect::<Vec<_>>(), &mut g32, None);
+    n64.backward(&t64, &c, &mut g64, None);
+    let scale = g64.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    for (a, b) in g32.iter().zip(&g64) {
+        assert!((*a as f64 - b).abs() < 1e-4 * scale, "{a} vs {b}");
+    }
+}
+
+/// The fused Adam step with soft target update gives the same bits as Adam then the soft update.
+#[test]
+fn fused_adam_and_soft_update_match_two_passes() {
+    let mut rng = Pcg64::seed_from_u64(4);
+    let n = 1003; // not a multiple of any vector width
+    let p0: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let t0: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let (mut a1, mut a2) = (Adam::new(n, 1e-3), Adam::new(n, 1e-3));
+    let (mut p1, mut p2, mut t1, mut t2) = (p0.clone(), p0.clone(), t0.clone(), t0.clone());
+    for _ in 0..5 {
+        let g: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+        a1.step(&mut p1, &g);
+        for (t, &p) in t1.iter_mut().zip(&p1) {
+            *t = 1e-2 * p + (1.0 - 1e-2) * *t;
+        }
+        a2.step_and_track(&mut p2, &g, &mut t2, 1e-2);
+    }
+    let b = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(b(&p1), b(&p2));
+    assert_eq!(b(&t1), b(&t2));
+    assert_eq!(b(&a1.v), b(&a2.v));
+}
+
+/// Inside `flush_subnormals` a product below the smallest normal is 0; outside it is not, and the
+/// mode is restored afterwards.
+#[test]
+fn flush_subnormals_flushes_inside_only() {
+    let tiny = std::hint::black_box(f32::MIN_POSITIVE);
+    let half = std::hint::black_box(0.5f32);
+    let outside = tiny * half;
+    assert!(outside > 0.0 && !outside.is_normal());
+    let inside = flush_subnormals(|| std::hint::black_box(tiny) * std::hint::black_box(half));
+    if cfg!(target_arch = "x86_64") {
+        assert_eq!(inside, 0.0);
+    }
+    let after = std::hint::black_box(tiny) * std::hint::black_box(half);
+    assert_eq!(after.to_bits(), outside.to_bits());
 }

@@ -22,7 +22,7 @@ use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 use serde::{Deserialize, Serialize};
 
-use super::nn::{Activation, Adam, Mlp, Tape};
+use super::nn::{Activation, Adam, Mlp, Real, Tape};
 use crate::error::{check_open, check_positive, Error, Result};
 use crate::model::ContinuousSimulator;
 
@@ -56,6 +56,18 @@ pub struct DdpgConfig {
     pub seed: u64,
     /// A critic loss above this counts as exploding.
     pub max_loss: f64,
+    /// The networks' scalar: "f32" (default, as PyTorch and TensorFlow) or "f64".
+    pub precision: Precision,
+}
+
+/// The scalar the networks train in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Precision {
+    /// Single precision.
+    F32,
+    /// Double precision.
+    F64,
 }
 
 impl Default for DdpgConfig {
@@ -74,6 +86,7 @@ impl Default for DdpgConfig {
             checkpoint_every: 50,
             seed: 0,
             max_loss: 1e8,
+            precision: Precision::F32,
         }
     }
 }
@@ -112,19 +125,20 @@ impl DdpgConfig {
 
 /// Actor, critic, their targets and optimisers.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Agent {
+#[serde(bound = "")]
+pub struct Agent<T: Real = f32> {
     /// π.
-    pub actor: Mlp,
+    pub actor: Mlp<T>,
     /// Q.
-    pub critic: Mlp,
+    pub critic: Mlp<T>,
     /// π'.
-    pub actor_target: Mlp,
+    pub actor_target: Mlp<T>,
     /// Q'.
-    pub critic_target: Mlp,
+    pub critic_target: Mlp<T>,
     /// The actor's Adam.
-    pub actor_opt: Adam,
+    pub actor_opt: Adam<T>,
     /// The critic's Adam.
-    pub critic_opt: Adam,
+    pub critic_opt: Adam<T>,
 }
 
 /// The replay buffer: rows (M, a, f̃, M') in a ring.
@@ -178,14 +192,24 @@ pub struct CurvePoint {
 }
 
 /// Reused buffers of the updates (not part of a checkpoint: only capacity).
-#[derive(Debug, Clone, Default)]
-pub struct Workspace {
-    gc: Vec<f64>,
-    ga: Vec<f64>,
-    tapes: [Tape; 5],
+#[derive(Debug, Clone)]
+pub struct Workspace<T: Real = f32> {
+    gc: Vec<T>,
+    ga: Vec<T>,
+    tapes: [Tape<T>; 5],
 }
 
-impl PartialEq for Workspace {
+impl<T: Real> Default for Workspace<T> {
+    fn default() -> Self {
+        Workspace {
+            gc: Vec::new(),
+            ga: Vec::new(),
+            tapes: Default::default(),
+        }
+    }
+}
+
+impl<T: Real> PartialEq for Workspace<T> {
     fn eq(&self, _: &Self) -> bool {
         true
     }
@@ -193,9 +217,10 @@ impl PartialEq for Workspace {
 
 /// Everything a run needs to continue: a checkpoint.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct TrainState {
+#[serde(bound = "")]
+pub struct TrainState<T: Real = f32> {
     /// The networks.
-    pub agent: Agent,
+    pub agent: Agent<T>,
     /// The buffer.
     pub buffer: Buffer,
     /// The RNG.
@@ -206,9 +231,11 @@ pub struct TrainState {
     pub steps: u64,
     /// The curve.
     pub curve: Vec<CurvePoint>,
+    /// The networks' scalar ("f32" or "f64"), checked when a checkpoint is loaded.
+    pub precision: String,
     /// Reused buffers.
     #[serde(skip)]
-    pub work: Workspace,
+    pub work: Workspace<T>,
 }
 
 fn output_of(bounds: (f64, f64)) -> Result<(Activation, f64)> {
@@ -227,8 +254,9 @@ fn output_of(bounds: (f64, f64)) -> Result<(Activation, f64)> {
 }
 
 /// A fresh state for `sim` and `cfg`.
-pub fn init<S: ContinuousSimulator>(sim: &S, cfg: &DdpgConfig) -> Result<TrainState> {
+pub fn init<T: Real, S: ContinuousSimulator>(sim: &S, cfg: &DdpgConfig) -> Result<TrainState<T>> {
     cfg.check()?;
+    check_precision::<T>(cfg)?;
     let (sd, ad) = (sim.state_dim(), sim.action_dim());
     let (out, scale) = output_of(sim.action_bounds())?;
     let mut rng = Pcg64::seed_from_u64(cfg.seed);
@@ -268,6 +296,7 @@ pub fn init<S: ContinuousSimulator>(sim: &S, cfg: &DdpgConfig) -> Result<TrainSt
         episode: 0,
         steps: 0,
         curve: Vec::new(),
+        precision: T::NAME.into(),
         work: Workspace::default(),
     })
 }
@@ -280,13 +309,25 @@ fn normal(rng: &mut Pcg64) -> f64 {
 }
 
 /// π(M), the deterministic action.
-pub fn act(agent: &Agent, m: &[f64]) -> Vec<f64> {
-    let mut t = Tape::default();
-    agent.actor.forward(m, 1, &mut t).to_vec()
+pub fn act<T: Real>(agent: &Agent<T>, m: &[f64]) -> Vec<f64> {
+    act_with(agent, m, &mut Tape::default())
 }
 
-fn act_with(agent: &Agent, m: &[f64], t: &mut Tape) -> Vec<f64> {
-    agent.actor.forward(m, 1, t).to_vec()
+fn act_with<T: Real>(agent: &Agent<T>, m: &[f64], t: &mut Tape<T>) -> Vec<f64> {
+    let x: Vec<T> = m.iter().map(|&v| T::of(v)).collect();
+    agent.actor.forward(&x, 1, t).iter().map(|v| v.f64()).collect()
+}
+
+/// The configured precision must be the state's scalar.
+fn check_precision<T: Real>(cfg: &DdpgConfig) -> Result<()> {
+    let want = match cfg.precision {
+        Precision::F32 => "f32",
+        Precision::F64 => "f64",
+    };
+    if want != T::NAME {
+        return Err(Error::range("ddpg.precision", want, T::NAME));
+    }
+    Ok(())
 }
 
 /// Statistics of one update.
@@ -299,13 +340,24 @@ pub struct UpdateStats {
 }
 
 /// One DDPG update on a minibatch drawn from the buffer: critic, actor, soft targets.
-pub fn update(
-    agent: &mut Agent,
+pub fn update<T: Real>(
+    agent: &mut Agent<T>,
     buf: &Buffer,
     cfg: &DdpgConfig,
     gamma: f64,
     rng: &mut Pcg64,
-    work: &mut Workspace,
+    work: &mut Workspace<T>,
+) -> UpdateStats {
+    super::nn::flush_subnormals(|| update_impl(agent, buf, cfg, gamma, rng, work))
+}
+
+fn update_impl<T: Real>(
+    agent: &mut Agent<T>,
+    buf: &Buffer,
+    cfg: &DdpgConfig,
+    gamma: f64,
+    rng: &mut Pcg64,
+    work: &mut Workspace<T>,
 ) -> UpdateStats {
     let (sd, ad, w) = (buf.sd, buf.ad, buf.row());
     let nb = cfg.batch;
@@ -316,10 +368,10 @@ pub fn update(
     for _ in 0..nb {
         let i = rng.random_range(0..buf.len);
         let row = &buf.data[i * w..(i + 1) * w];
-        ma.extend_from_slice(&row[..sd + ad]);
-        ms.extend_from_slice(&row[..sd]);
-        r.push(row[sd + ad]);
-        m2.extend_from_slice(&row[sd + ad + 1..]);
+        ma.extend(row[..sd + ad].iter().map(|&v| T::of(v)));
+        ms.extend(row[..sd].iter().map(|&v| T::of(v)));
+        r.push(T::of(row[sd + ad]));
+        m2.extend(row[sd + ad + 1..].iter().map(|&v| T::of(v)));
     }
     // y_i = f̃_i + γ Q'(M_{i+1}, π'(M_{i+1}))
     let [t, tc, ta, tq, _] = &mut work.tapes;
@@ -330,19 +382,28 @@ pub fn update(
         xa2.extend_from_slice(&a2[i * ad..(i + 1) * ad]);
     }
     let q2 = agent.critic_target.forward(&xa2, nb, t).to_vec();
-    let y: Vec<f64> = (0..nb).map(|i| r[i] + gamma * q2[i]).collect();
+    let g = T::of(gamma);
+    let y: Vec<T> = (0..nb).map(|i| r[i] + g * q2[i]).collect();
     // critic: minimise (1/N) Σ (y − Q)²
     let q = agent.critic.forward(&ma, nb, tc).to_vec();
-    let loss = q.iter().zip(&y).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / nb as f64;
-    let dq: Vec<f64> = q
+    let loss = q
         .iter()
         .zip(&y)
-        .map(|(a, b)| 2.0 * (a - b) / nb as f64)
-        .collect();
+        .map(|(&a, &b)| (a - b).f64().powi(2))
+        .sum::<f64>()
+        / nb as f64;
+    let two_n = T::of(2.0 / nb as f64);
+    let dq: Vec<T> = q.iter().zip(&y).map(|(&a, &b)| two_n * (a - b)).collect();
     let gc = &mut work.gc;
-    gc.resize(agent.critic.params.len(), 0.0); // overwritten by backward
+    gc.resize(agent.critic.params.len(), T::ZERO); // overwritten by backward
     agent.critic.backward(tc, &dq, gc, None);
-    agent.critic_opt.step(&mut agent.critic.params, gc);
+    // critic step and its target's soft update in one pass (the target is not read again here)
+    agent.critic_opt.step_and_track(
+        &mut agent.critic.params,
+        gc,
+        &mut agent.critic_target.params,
+        cfg.tau,
+    );
     // actor: ascend (1/N) Σ Q(M, π(M)), i.e. descend its negative through ∇_a Q
     let api = agent.actor.forward(&ms, nb, ta).to_vec();
     let mut xpi = Vec::with_capacity(nb * (sd + ad));
@@ -351,20 +412,22 @@ pub fn update(
         xpi.extend_from_slice(&api[i * ad..(i + 1) * ad]);
     }
     let qpi = agent.critic.forward(&xpi, nb, tq).to_vec();
-    let actor_q = qpi.iter().sum::<f64>() / nb as f64;
-    let dout = vec![-1.0 / nb as f64; nb];
-    let mut dx = vec![0.0; nb * (sd + ad)];
+    let actor_q = qpi.iter().map(|v| v.f64()).sum::<f64>() / nb as f64;
+    let dout = vec![T::of(-1.0 / nb as f64); nb];
+    let mut dx = vec![T::ZERO; nb * (sd + ad)];
     agent.critic.backward_input(tq, &dout, &mut dx);
-    let da: Vec<f64> = (0..nb)
+    let da: Vec<T> = (0..nb)
         .flat_map(|i| dx[i * (sd + ad) + sd..(i + 1) * (sd + ad)].to_vec())
         .collect();
     let ga = &mut work.ga;
-    ga.resize(agent.actor.params.len(), 0.0); // overwritten by backward
+    ga.resize(agent.actor.params.len(), T::ZERO); // overwritten by backward
     agent.actor.backward(ta, &da, ga, None);
-    agent.actor_opt.step(&mut agent.actor.params, ga);
-    // targets
-    agent.critic_target.soft_update_from(&agent.critic, cfg.tau);
-    agent.actor_target.soft_update_from(&agent.actor, cfg.tau);
+    agent.actor_opt.step_and_track(
+        &mut agent.actor.params,
+        ga,
+        &mut agent.actor_target.params,
+        cfg.tau,
+    );
     UpdateStats {
         critic_loss: loss,
         actor_q,
@@ -373,20 +436,22 @@ pub fn update(
 
 /// Trains from `state` until `state.episode == until` (≤ cfg.episodes), calling `checkpoint` every
 /// `cfg.checkpoint_every` episodes and `tick` after each episode.
-pub fn train<S, C, T>(
+pub fn train<R, S, C, K>(
     sim: &S,
     cfg: &DdpgConfig,
-    state: &mut TrainState,
+    state: &mut TrainState<R>,
     until: usize,
     mut checkpoint: C,
-    mut tick: T,
+    mut tick: K,
 ) -> Result<()>
 where
+    R: Real,
     S: ContinuousSimulator,
-    C: FnMut(&TrainState) -> Result<()>,
-    T: FnMut(&TrainState),
+    C: FnMut(&TrainState<R>) -> Result<()>,
+    K: FnMut(&TrainState<R>),
 {
     cfg.check()?;
+    check_precision::<R>(cfg)?;
     let (lo, hi) = sim.action_bounds();
     let sd = sim.state_dim();
     let std = cfg.noise_var.sqrt();
@@ -466,7 +531,7 @@ where
 /// Writes a checkpoint: `state.json` (networks, optimisers, RNG, curve; floats round-trip exactly)
 /// and `buffer.bin` (the buffer's rows as little-endian f64), each written to a temporary file and
 /// renamed, so a kill never leaves a torn checkpoint.
-pub fn save(state: &TrainState, dir: &std::path::Path) -> Result<()> {
+pub fn save<T: Real>(state: &TrainState<T>, dir: &std::path::Path) -> Result<()> {
     let tmp = dir.join("buffer.bin.tmp");
     let used = state.buffer.len.max(state.buffer.next) * state.buffer.row();
     let bytes: Vec<u8> = state.buffer.data[..used.min(state.buffer.data.len())]
@@ -488,13 +553,28 @@ pub fn save(state: &TrainState, dir: &std::path::Path) -> Result<()> {
 }
 
 /// Reads a checkpoint written by [`save`]; None if there is none.
-pub fn load(dir: &std::path::Path) -> Result<Option<TrainState>> {
+pub fn load<T: Real>(dir: &std::path::Path) -> Result<Option<TrainState<T>>> {
     let sj = dir.join("state.json");
     if !sj.exists() {
         return Ok(None);
     }
     let text = std::fs::read_to_string(&sj).map_err(|e| Error::io("read", &sj, e))?;
-    let mut st: TrainState = serde_json::from_str(&text).map_err(|e| Error::Config {
+    #[derive(Deserialize)]
+    struct Head {
+        precision: String,
+    }
+    let head: Head = serde_json::from_str(&text).map_err(|e| Error::Config {
+        path: sj.display().to_string(),
+        message: e.to_string(),
+    })?;
+    if head.precision != T::NAME {
+        return Err(Error::range(
+            "ddpg.precision",
+            T::NAME,
+            format!("{} (the checkpoint in {})", head.precision, dir.display()),
+        ));
+    }
+    let mut st: TrainState<T> = serde_json::from_str(&text).map_err(|e| Error::Config {
         path: sj.display().to_string(),
         message: e.to_string(),
     })?;

@@ -8,12 +8,107 @@
 //! For a batch X (B × n_in): Z = X Wᵀ + 1bᵀ, A = σ(Z) (the output layer's A is scaled by
 //! `out_scale`). Backward from dA: dZ = dA ∘ σ'(Z), dW = dZᵀX, db = 1ᵀdZ, dX = dZ W.
 //! Checked against central finite differences by proptest (tests/nn.rs).
+//!
+//! Generic over the scalar ([`Real`]: `f64` or `f32`). The gradient checks run in f64; DDPG trains
+//! in either (`ddpg.precision`), f32 being what PyTorch and TensorFlow use by default.
 
 use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
 use rand::Rng;
 use rand_pcg::Pcg64;
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
+
+/// The scalar of a network: `f64` or `f32`.
+pub trait Real:
+    faer::traits::RealField
+    + faer::traits::ComplexField
+    + faer::traits::Conjugate<Canonical = Self>
+    + Copy
+    + Default
+    + PartialOrd
+    + std::fmt::Debug
+    + std::fmt::Display
+    + Serialize
+    + DeserializeOwned
+    + Send
+    + Sync
+    + std::ops::Add<Output = Self>
+    + std::ops::Sub<Output = Self>
+    + std::ops::Mul<Output = Self>
+    + std::ops::Div<Output = Self>
+    + std::ops::Neg<Output = Self>
+    + std::ops::AddAssign
+    + std::ops::SubAssign
+    + 'static
+{
+    /// 0.
+    const ZERO: Self;
+    /// 1.
+    const ONE: Self;
+    /// The name in configs and reports ("f64", "f32").
+    const NAME: &'static str;
+    /// Rounds an f64.
+    fn of(x: f64) -> Self;
+    /// Widens to f64.
+    fn f64(self) -> f64;
+    /// tanh.
+    fn tanh(self) -> Self;
+    /// exp.
+    fn exp(self) -> Self;
+    /// √.
+    fn sqrt(self) -> Self;
+    /// max (NaN-ignoring, as f64::max).
+    fn max(self, o: Self) -> Self;
+    /// NaN?
+    fn is_nan(self) -> bool;
+    /// Finite?
+    fn is_finite(self) -> bool;
+}
+
+macro_rules! real {
+    ($t:ty, $name:literal) => {
+        impl Real for $t {
+            const ZERO: Self = 0.0;
+            const ONE: Self = 1.0;
+            const NAME: &'static str = $name;
+            #[inline]
+            fn of(x: f64) -> Self {
+                x as $t
+            }
+            #[inline]
+            fn f64(self) -> f64 {
+                self as f64
+            }
+            #[inline]
+            fn tanh(self) -> Self {
+                <$t>::tanh(self)
+            }
+            #[inline]
+            fn exp(self) -> Self {
+                <$t>::exp(self)
+            }
+            #[inline]
+            fn sqrt(self) -> Self {
+                <$t>::sqrt(self)
+            }
+            #[inline]
+            fn max(self, o: Self) -> Self {
+                <$t>::max(self, o)
+            }
+            #[inline]
+            fn is_nan(self) -> bool {
+                <$t>::is_nan(self)
+            }
+            #[inline]
+            fn is_finite(self) -> bool {
+                <$t>::is_finite(self)
+            }
+        }
+    };
+}
+real!(f64, "f64");
+real!(f32, "f32");
 
 /// An activation function.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -31,7 +126,7 @@ pub enum Activation {
 
 impl Activation {
     #[inline]
-    fn f(self, z: f64) -> f64 {
+    fn f<T: Real>(self, z: T) -> T {
         match self {
             Activation::Identity => z,
             // f64::max would turn NaN into 0 and hide a diverged network.
@@ -39,27 +134,27 @@ impl Activation {
                 if z.is_nan() {
                     z
                 } else {
-                    z.max(0.0)
+                    z.max(T::ZERO)
                 }
             }
             Activation::Tanh => z.tanh(),
-            Activation::Sigmoid => 1.0 / (1.0 + (-z).exp()),
+            Activation::Sigmoid => T::ONE / (T::ONE + (-z).exp()),
         }
     }
-    /// σ'(z) given z and a = σ(z).
+    /// σ'(z) given a = σ(z) (for ReLU, z > 0 exactly when a > 0, also for NaN).
     #[inline]
-    fn df(self, z: f64, a: f64) -> f64 {
+    fn df<T: Real>(self, a: T) -> T {
         match self {
-            Activation::Identity => 1.0,
+            Activation::Identity => T::ONE,
             Activation::Relu => {
-                if z > 0.0 {
-                    1.0
+                if a > T::ZERO {
+                    T::ONE
                 } else {
-                    0.0
+                    T::ZERO
                 }
             }
-            Activation::Tanh => 1.0 - a * a,
-            Activation::Sigmoid => a * (1.0 - a),
+            Activation::Tanh => T::ONE - a * a,
+            Activation::Sigmoid => a * (T::ONE - a),
         }
     }
 }
@@ -79,36 +174,46 @@ pub struct Layer {
 
 /// A multilayer perceptron with flat parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Mlp {
+#[serde(bound = "")]
+pub struct Mlp<T: Real = f64> {
     /// The layers.
     pub layers: Vec<Layer>,
     /// The flat parameters.
-    pub params: Vec<f64>,
+    pub params: Vec<T>,
     /// The output is `out_scale`·σ(z) of the last layer.
-    pub out_scale: f64,
+    pub out_scale: T,
 }
 
 /// What a forward pass keeps for the backward pass.
-#[derive(Debug, Clone, Default)]
-pub struct Tape {
+#[derive(Debug, Clone)]
+pub struct Tape<T: Real = f64> {
     /// The batch size.
     pub batch: usize,
     /// acts[0] = input, acts[l+1] = output of layer l (before the output scale for the last).
-    acts: Vec<Vec<f64>>,
-    /// Pre-activations of each layer.
-    zs: Vec<Vec<f64>>,
+    /// σ' is computed from the activations, so the pre-activations are not kept.
+    acts: Vec<Vec<T>>,
     /// The scaled output.
-    pub out: Vec<f64>,
+    pub out: Vec<T>,
 }
 
-fn mat(s: &[f64], r: usize, c: usize) -> MatRef<'_, f64> {
+impl<T: Real> Default for Tape<T> {
+    fn default() -> Self {
+        Tape {
+            batch: 0,
+            acts: Vec::new(),
+            out: Vec::new(),
+        }
+    }
+}
+
+fn mat<T: Real>(s: &[T], r: usize, c: usize) -> MatRef<'_, T> {
     MatRef::from_row_major_slice(s, r, c)
 }
-fn mat_mut(s: &mut [f64], r: usize, c: usize) -> MatMut<'_, f64> {
+fn mat_mut<T: Real>(s: &mut [T], r: usize, c: usize) -> MatMut<'_, T> {
     MatMut::from_row_major_slice_mut(s, r, c)
 }
 
-impl Mlp {
+impl<T: Real> Mlp<T> {
     /// A network with layer sizes `sizes` (input first), `hidden` on the hidden layers and `out` on
     /// the last. Hidden weights ~ U(±1/√n_in) (Lillicrap et al. 2016, §7), last layer ~ U(±3e-3),
     /// biases likewise.
@@ -118,7 +223,7 @@ impl Mlp {
         out: Activation,
         out_scale: f64,
         rng: &mut Pcg64,
-    ) -> Mlp {
+    ) -> Mlp<T> {
         let mut layers = Vec::new();
         let mut params = Vec::new();
         for l in 0..sizes.len() - 1 {
@@ -136,13 +241,13 @@ impl Mlp {
                 offset: params.len(),
             });
             for _ in 0..n_out * n_in + n_out {
-                params.push(rng.random_range(-bound..bound));
+                params.push(T::of(rng.random_range(-bound..bound)));
             }
         }
         Mlp {
             layers,
             params,
-            out_scale,
+            out_scale: T::of(out_scale),
         }
     }
 
@@ -156,18 +261,18 @@ impl Mlp {
     }
 
     /// Forward pass of a batch (row-major, batch × n_in); the output is in `tape.out`.
-    pub fn forward<'t>(&self, x: &[f64], batch: usize, tape: &'t mut Tape) -> &'t [f64] {
+    pub fn forward<'t>(&self, x: &[T], batch: usize, tape: &'t mut Tape<T>) -> &'t [T] {
         let nl = self.layers.len();
         tape.batch = batch;
         tape.acts.resize(nl + 1, Vec::new());
-        tape.zs.resize(nl, Vec::new());
         tape.acts[0].clear();
         tape.acts[0].extend_from_slice(&x[..batch * self.n_in()]);
         for (l, ly) in self.layers.iter().enumerate() {
             let w = &self.params[ly.offset..ly.offset + ly.n_out * ly.n_in];
             let b =
                 &self.params[ly.offset + ly.n_out * ly.n_in..ly.offset + ly.n_out * (ly.n_in + 1)];
-            let z = &mut tape.zs[l];
+            let (head, tail) = tape.acts.split_at_mut(l + 1);
+            let z = &mut tail[0];
             z.clear();
             for _ in 0..batch {
                 z.extend_from_slice(b);
@@ -175,16 +280,17 @@ impl Mlp {
             matmul(
                 mat_mut(z, batch, ly.n_out),
                 Accum::Add,
-                mat(&tape.acts[l], batch, ly.n_in),
-                mat(w, ly.n_out, ly.n_in).transpose(),
-                1.0,
+                mat(&head[l], batch, ly.n_in),
+                MatRef::from_column_major_slice(w, ly.n_out, ly.n_in).transpose(),
+                T::ONE,
                 Par::Seq,
             );
-            let (head, tail) = tape.acts.split_at_mut(l + 1);
-            let _ = head;
-            let a = &mut tail[0];
-            a.clear();
-            a.extend(z.iter().map(|&v| ly.act.f(v)));
+            let act = ly.act;
+            if act != Activation::Identity {
+                for v in z.iter_mut() {
+                    *v = act.f(*v);
+                }
+            }
         }
         tape.out.clear();
         let s = self.out_scale;
@@ -196,65 +302,63 @@ impl Mlp {
     /// `dout` = d(loss)/d(out) (batch × n_out), and writes d(loss)/d(input) into `dinput` if given.
     pub fn backward(
         &self,
-        tape: &Tape,
-        dout: &[f64],
-        grad: &mut [f64],
-        dinput: Option<&mut [f64]>,
+        tape: &Tape<T>,
+        dout: &[T],
+        grad: &mut [T],
+        dinput: Option<&mut [T]>,
     ) {
         self.backward_impl(tape, dout, Some(grad), dinput)
     }
 
     /// d(loss)/d(input) only (no parameter gradient: what the actor's update needs of the critic).
-    pub fn backward_input(&self, tape: &Tape, dout: &[f64], dinput: &mut [f64]) {
+    pub fn backward_input(&self, tape: &Tape<T>, dout: &[T], dinput: &mut [T]) {
         self.backward_impl(tape, dout, None, Some(dinput))
     }
 
     fn backward_impl(
         &self,
-        tape: &Tape,
-        dout: &[f64],
-        grad: Option<&mut [f64]>,
-        dinput: Option<&mut [f64]>,
+        tape: &Tape<T>,
+        dout: &[T],
+        grad: Option<&mut [T]>,
+        dinput: Option<&mut [T]>,
     ) {
         let mut grad = grad;
         let batch = tape.batch;
         let nl = self.layers.len();
-        let mut da: Vec<f64> = dout.iter().map(|v| v * self.out_scale).collect();
+        let mut da: Vec<T> = dout.iter().map(|&v| v * self.out_scale).collect();
         let mut dinput = dinput;
         for l in (0..nl).rev() {
             let ly = &self.layers[l];
-            let z = &tape.zs[l];
             let a = &tape.acts[l + 1];
-            let dz: Vec<f64> = (0..z.len())
-                .map(|k| da[k] * ly.act.df(z[k], a[k]))
-                .collect();
+            let act = ly.act;
+            let dz: Vec<T> = da.iter().zip(a).map(|(&d, &a)| d * act.df(a)).collect();
             if let Some(grad) = grad.as_deref_mut() {
                 let (gw, gb) = grad[ly.offset..ly.offset + ly.n_out * (ly.n_in + 1)]
                     .split_at_mut(ly.n_out * ly.n_in);
                 matmul(
-                    mat_mut(gw, ly.n_out, ly.n_in),
+                    MatMut::from_column_major_slice_mut(gw, ly.n_out, ly.n_in),
                     Accum::Replace,
                     mat(&dz, batch, ly.n_out).transpose(),
                     mat(&tape.acts[l], batch, ly.n_in),
-                    1.0,
+                    T::ONE,
                     Par::Seq,
                 );
                 gb.copy_from_slice(&dz[..ly.n_out]);
                 for r in 1..batch {
                     for (g, d) in gb.iter_mut().zip(&dz[r * ly.n_out..(r + 1) * ly.n_out]) {
-                        *g += d;
+                        *g += *d;
                     }
                 }
             }
             if l > 0 || dinput.is_some() {
                 let w = &self.params[ly.offset..ly.offset + ly.n_out * ly.n_in];
-                let mut dx = vec![0.0; batch * ly.n_in];
+                let mut dx = vec![T::ZERO; batch * ly.n_in];
                 matmul(
                     mat_mut(&mut dx, batch, ly.n_in),
                     Accum::Replace,
                     mat(&dz, batch, ly.n_out),
-                    mat(w, ly.n_out, ly.n_in),
-                    1.0,
+                    MatRef::from_column_major_slice(w, ly.n_out, ly.n_in),
+                    T::ONE,
                     Par::Seq,
                 );
                 if l == 0 {
@@ -268,9 +372,10 @@ impl Mlp {
     }
 
     /// θ' ← τθ + (1 − τ)θ' (a soft target update, Algorithm 2).
-    pub fn soft_update_from(&mut self, source: &Mlp, tau: f64) {
-        for (t, s) in self.params.iter_mut().zip(&source.params) {
-            *t = tau * s + (1.0 - tau) * *t;
+    pub fn soft_update_from(&mut self, source: &Mlp<T>, tau: f64) {
+        let (a, b) = (T::of(tau), T::of(1.0 - tau));
+        for (t, &s) in self.params.iter_mut().zip(&source.params) {
+            *t = a * s + b * *t;
         }
     }
 
@@ -280,9 +385,44 @@ impl Mlp {
     }
 }
 
+/// Runs `f` with subnormal numbers flushed to zero (the FTZ and DAZ bits of x86-64's MXCSR) and
+/// restores the floating-point mode afterwards; elsewhere it just runs `f`.
+///
+/// Adam's moments decay geometrically where a gradient is zero (a dead ReLU), through the
+/// subnormal range, where each operation takes a microcode assist (about 100 cycles on Intel): in
+/// f32 that made the Adam pass half of a DDPG step. Flushing changes results only below the smallest
+/// normal number (1.2e-38 in f32, 2.2e-308 in f64); it is deterministic on a machine.
+#[inline]
+pub fn flush_subnormals<R>(f: impl FnOnce() -> R) -> R {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let mut old: u32 = 0;
+        // SAFETY: stmxcsr/ldmxcsr read and write the SSE control register only; the mode is
+        // restored before returning (also on a panic unwinding through here: see the guard).
+        unsafe { core::arch::asm!("stmxcsr [{}]", in(reg) &mut old, options(nostack)) };
+        struct Restore(u32);
+        impl Drop for Restore {
+            fn drop(&mut self) {
+                // SAFETY: as above.
+                unsafe { core::arch::asm!("ldmxcsr [{}]", in(reg) &self.0, options(nostack)) };
+            }
+        }
+        let _guard = Restore(old);
+        let new = old | 0x8040;
+        // SAFETY: as above.
+        unsafe { core::arch::asm!("ldmxcsr [{}]", in(reg) &new, options(nostack)) };
+        f()
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        f()
+    }
+}
+
 /// Adam (Kingma & Ba 2015) with β₁ = 0.9, β₂ = 0.999, ε = 1e-8.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Adam {
+#[serde(bound = "")]
+pub struct Adam<T: Real = f64> {
     /// The learning rate.
     pub lr: f64,
     /// β₁.
@@ -294,61 +434,122 @@ pub struct Adam {
     /// Steps taken.
     pub t: u64,
     /// First moments.
-    pub m: Vec<f64>,
+    pub m: Vec<T>,
     /// Second moments.
-    pub v: Vec<f64>,
+    pub v: Vec<T>,
 }
 
-impl Adam {
+impl<T: Real> Adam<T> {
     /// Adam for `n` parameters.
-    pub fn new(n: usize, lr: f64) -> Adam {
+    pub fn new(n: usize, lr: f64) -> Adam<T> {
         Adam {
             lr,
             beta1: 0.9,
             beta2: 0.999,
             eps: 1e-8,
             t: 0,
-            m: vec![0.0; n],
-            v: vec![0.0; n],
+            m: vec![T::ZERO; n],
+            v: vec![T::ZERO; n],
         }
     }
 
     /// One descent step for the gradient `g`, in the form of Kingma & Ba's §2 ("the efficiency of
     /// algorithm 1 can be improved"): θ ← θ − α_t·m/(√v + ε̂) with α_t = lr·√(1−β₂ᵗ)/(1−β₁ᵗ) and
     /// ε̂ = ε·√(1−β₂ᵗ), which equals lr·m̂/(√v̂ + ε) exactly in real arithmetic.
-    pub fn step(&mut self, params: &mut [f64], g: &[f64]) {
+    pub fn step(&mut self, params: &mut [T], g: &[T]) {
+        self.step_impl(params, g, None)
+    }
+
+    /// [`Adam::step`], then the soft update `target ← τ·params + (1 − τ)·target` in the same pass
+    /// over the parameters (the same bits as the two passes).
+    pub fn step_and_track(&mut self, params: &mut [T], g: &[T], target: &mut [T], tau: f64) {
+        assert_eq!(target.len(), params.len(), "target and params differ in size");
+        self.step_impl(params, g, Some((target, tau)))
+    }
+
+    fn step_impl(&mut self, params: &mut [T], g: &[T], track: Option<(&mut [T], f64)>) {
+        assert!(g.len() == params.len() && self.m.len() == params.len());
         self.t += 1;
         let (b1, b2) = (self.beta1, self.beta2);
         let t = self.t.min(i32::MAX as u64) as i32;
         let c1 = 1.0 - b1.powi(t);
         let c2 = (1.0 - b2.powi(t)).sqrt();
-        let (at, eh) = (self.lr * c2 / c1, self.eps * c2);
+        let (tau, target) = match track {
+            Some((t, tau)) => (tau, t),
+            None => (0.0, &mut [][..]),
+        };
+        let c = [b1, b2, self.lr * c2 / c1, self.eps * c2, tau, 1.0 - tau].map(T::of);
+        let (m, v) = (&mut self.m[..], &mut self.v[..]);
         #[cfg(target_arch = "x86_64")]
         {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU supports AVX-512F (checked just above).
+                unsafe { adam_avx512(params, g, m, v, target, c) };
+                return;
+            }
             if std::arch::is_x86_feature_detected!("avx2") {
                 // SAFETY: the CPU supports AVX2 (checked just above).
-                unsafe { adam_avx2(params, g, &mut self.m, &mut self.v, [b1, b2, at, eh]) };
+                unsafe { adam_avx2(params, g, m, v, target, c) };
                 return;
             }
         }
-        adam_kernel(params, g, &mut self.m, &mut self.v, [b1, b2, at, eh]);
+        adam_kernel(params, g, m, v, target, c);
     }
 }
 
 /// The Adam update loop. Rust never contracts a·b + c into an FMA, and sqrt and / are correctly
 /// rounded, so the AVX2 build of this loop gives the same bits as the baseline one.
+/// With a non-empty `target` it also applies the soft update (c[4] = τ, c[5] = 1 − τ).
 #[inline(always)]
-fn adam_kernel(params: &mut [f64], g: &[f64], m: &mut [f64], v: &mut [f64], c: [f64; 4]) {
-    let [b1, b2, at, eh] = c;
-    for (((p, gk), mk), vk) in params.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
-        *mk = b1 * *mk + (1.0 - b1) * gk;
-        *vk = b2 * *vk + (1.0 - b2) * gk * gk;
-        *p -= at * *mk / (vk.sqrt() + eh);
+fn adam_kernel<T: Real>(
+    params: &mut [T],
+    g: &[T],
+    m: &mut [T],
+    v: &mut [T],
+    target: &mut [T],
+    c: [T; 6],
+) {
+    let [b1, b2, at, eh, tau, keep] = c;
+    let (d1, d2) = (T::ONE - b1, T::ONE - b2);
+    let it = params.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut());
+    if target.is_empty() {
+        for (((p, &gk), mk), vk) in it {
+            *mk = b1 * *mk + d1 * gk;
+            *vk = b2 * *vk + d2 * gk * gk;
+            *p -= at * *mk / (vk.sqrt() + eh);
+        }
+    } else {
+        for ((((p, &gk), mk), vk), t) in it.zip(target.iter_mut()) {
+            *mk = b1 * *mk + d1 * gk;
+            *vk = b2 * *vk + d2 * gk * gk;
+            *p -= at * *mk / (vk.sqrt() + eh);
+            *t = tau * *p + keep * *t;
+        }
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn adam_avx2(params: &mut [f64], g: &[f64], m: &mut [f64], v: &mut [f64], c: [f64; 4]) {
-    adam_kernel(params, g, m, v, c)
+unsafe fn adam_avx2<T: Real>(
+    params: &mut [T],
+    g: &[T],
+    m: &mut [T],
+    v: &mut [T],
+    target: &mut [T],
+    c: [T; 6],
+) {
+    adam_kernel(params, g, m, v, target, c)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn adam_avx512<T: Real>(
+    params: &mut [T],
+    g: &[T],
+    m: &mut [T],
+    v: &mut [T],
+    target: &mut [T],
+    c: [T; 6],
+) {
+    adam_kernel(params, g, m, v, target, c)
 }
