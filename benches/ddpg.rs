@@ -29,18 +29,21 @@ fn bench_one<T: Real, S: ContinuousSimulator>(c: &mut Criterion, name: &str, sim
     let mut g = c.benchmark_group("ddpg_step");
     g.throughput(Throughput::Elements(1));
     let mut work = Workspace::<T>::default();
-    g.bench_function(BenchmarkId::new(format!("{name}/{}", T::NAME), "300x300"), |b| {
-        b.iter(|| {
-            update(
-                &mut st.agent,
-                &st.buffer,
-                &cfg,
-                sim.gamma(),
-                &mut st.rng,
-                &mut work,
-            )
-        })
-    });
+    g.bench_function(
+        BenchmarkId::new(format!("{name}/{}", T::NAME), "300x300"),
+        |b| {
+            b.iter(|| {
+                update(
+                    &mut st.agent,
+                    &st.buffer,
+                    &cfg,
+                    sim.gamma(),
+                    &mut st.rng,
+                    &mut work,
+                )
+            })
+        },
+    );
     g.finish();
 }
 

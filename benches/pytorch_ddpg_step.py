@@ -1,14 +1,23 @@
 """The same DDPG training step as benches/ddpg.rs, in PyTorch on one CPU thread, for comparison.
 
-Not run by CI (PyTorch is not a dependency). Usage: python3 benches/pytorch_ddpg_step.py
+Not run by CI (PyTorch is not a dependency).
+Usage: python3 benches/pytorch_ddpg_step.py [--dtype float32|float64] [--flush-denormal]
 Architecture as in mfrl: actor S -> 300 -> 300 -> A (ReLU, sigmoid or tanh), critic S+A -> 300 -> 300 -> 1,
-float64, batch 16, Adam lr 1e-4, soft update tau = 1e-3.
+batch 16, Adam lr 1e-4, soft update tau = 1e-3. float32 is PyTorch's default (and mfrl's); mfrl
+flushes subnormals in its update, which --flush-denormal does for PyTorch (torch.set_flush_denormal).
 """
+import argparse
 import time
 import torch
 
+ap = argparse.ArgumentParser()
+ap.add_argument("--dtype", default="float32", choices=["float32", "float64"])
+ap.add_argument("--flush-denormal", action="store_true")
+args = ap.parse_args()
 torch.set_num_threads(1)
-torch.set_default_dtype(torch.float64)
+torch.set_default_dtype(getattr(torch, args.dtype))
+if args.flush_denormal:
+    assert torch.set_flush_denormal(True)
 
 
 def mlp(n_in, n_out, out):
@@ -44,7 +53,7 @@ def bench(sd, ad, out, iters=2000):
     return dt
 
 
-print(f"torch {torch.__version__}, threads {torch.get_num_threads()}")
+print(f"torch {torch.__version__}, threads {torch.get_num_threads()}, {args.dtype}, flush {args.flush_denormal}")
 for name, sd, ad, out in [("cyber", 4, 4, torch.nn.Sigmoid()), ("swarm64", 64, 64, torch.nn.Tanh())]:
     dt = bench(sd, ad, out)
     print(f"{name}: {dt * 1e3:.3f} ms per step, {1 / dt:.0f} steps/s")

@@ -63,7 +63,8 @@ pub struct DdpgReport {
     pub episodes: usize,
     /// Seconds of this invocation's training.
     pub seconds: f64,
-    /// Environment steps (each with one update) per second in this invocation.
+    /// Decisions (each with one update and `action_repeat` simulator steps) per second in this
+    /// invocation.
     pub steps_per_second: f64,
     /// The initial distributions evaluated (cyber: the three reference ones; swarm: two Gaussians).
     pub inits: Vec<String>,
@@ -107,6 +108,14 @@ pub struct MfqComparison {
     pub updates: u64,
     /// (V* − V)/|V*| of the greedy policy on the true dynamics, per start.
     pub value_gap: Vec<f64>,
+}
+
+/// The action repeat of the run's config.
+fn cfg_repeat(file: &DdpgFile, model: &str) -> usize {
+    file.ddpg
+        .clone()
+        .unwrap_or_else(|| default_config(model))
+        .action_repeat
 }
 
 fn write(path: &Path, text: &str) -> Result<()> {
@@ -298,7 +307,7 @@ fn evaluate_cyber<T: Real>(
     }
     // MFQ with the same number of simulator calls.
     use crate::learn::mfq::{greedy, mfq, MfqSettings, Variant, Visit};
-    let calls = st.steps.max(1);
+    let calls = (st.steps * cfg_repeat(file, "cyber") as u64).max(1);
     for n in [4usize, 6, 8] {
         for variant in [Variant::Projected, Variant::Interpolated] {
             let grid = crate::simplex::SimplexGrid::new(n, 4)?;

@@ -275,3 +275,49 @@ fn cli_quick_cyber_and_resume() {
         assert!(a.join(f).exists(), "{f}");
     }
 }
+
+/// With `action_repeat = k` each stored transition is k simulator steps under the held action: the
+/// reward is Σ_{j<k} γʲ f̃_j and M' the state after k steps (recomputed here from the stored M, a).
+#[test]
+fn action_repeat_stores_k_step_transitions() {
+    let sim = RelaxedCyber::new(Cyber::default_model());
+    let cfg = DdpgConfig {
+        episodes: 1,
+        steps: 5,
+        action_repeat: 3,
+        ..small()
+    };
+    let mut s = init::<f32, _>(&sim, &cfg).unwrap();
+    train(&sim, &cfg, &mut s, 1, |_| Ok(()), |_| {}).unwrap();
+    assert_eq!(s.buffer.len, 5);
+    let (sd, ad) = (s.buffer.sd, s.buffer.ad);
+    let w = 2 * sd + ad + 1;
+    let mut rng = <rand_pcg::Pcg64 as rand::SeedableRng>::seed_from_u64(0);
+    let g = sim.gamma();
+    for i in 0..5 {
+        let row = &s.buffer.data[i * w..(i + 1) * w];
+        let (m, a) = (&row[..sd], &row[sd..sd + ad]);
+        let (mut cur, mut next) = (m.to_vec(), vec![0.0; sd]);
+        let (mut r, mut d) = (0.0, 1.0);
+        for _ in 0..3 {
+            r += d * sim.sample_step(&cur, a, &mut rng, &mut next);
+            d *= g;
+            std::mem::swap(&mut cur, &mut next);
+        }
+        assert_eq!(row[sd + ad].to_bits(), r.to_bits(), "reward of row {i}");
+        assert_eq!(bits(&row[sd + ad + 1..]), bits(&cur), "M' of row {i}");
+        if i > 0 {
+            // consecutive rows chain: this row's M is the previous row's M'
+            let prev = &s.buffer.data[(i - 1) * w..i * w];
+            assert_eq!(bits(&prev[sd + ad + 1..]), bits(m));
+        }
+    }
+    assert!(DdpgConfig {
+        action_repeat: 0,
+        ..small()
+    }
+    .check()
+    .unwrap_err()
+    .to_string()
+    .contains("ddpg.action_repeat"));
+}

@@ -176,7 +176,13 @@ fn adam_descends() {
 #[test]
 fn f32_network_agrees_with_f64() {
     let mut rng = Pcg64::seed_from_u64(11);
-    let n64: Mlp<f64> = Mlp::new(&[5, 20, 20, 3], Activation::Tanh, Activation::Tanh, 2.0, &mut rng);
+    let n64: Mlp<f64> = Mlp::new(
+        &[5, 20, 20, 3],
+        Activation::Tanh,
+        Activation::Tanh,
+        2.0,
+        &mut rng,
+    );
     let n32 = Mlp::<f32> {
         layers: n64.layers.clone(),
         params: n64.params.iter().map(|&p| p as f32).collect(),
@@ -192,12 +198,20 @@ fn f32_network_agrees_with_f64() {
     let o32 = n32.forward(&x, 4, &mut t32).to_vec();
     let o64 = n64.forward(&x64, 4, &mut t64).to_vec();
     for (a, b) in o32.iter().zip(&o64) {
-        assert!(rel(*a as f64, *b) < 1e-4 || (*a as f64 - b).abs() < 1e-6, "{a} vs {b}");
+        assert!(
+            rel(*a as f64, *b) < 1e-4 || (*a as f64 - b).abs() < 1e-6,
+            "{a} vs {b}"
+        );
     }
     let c = vec![1.0; 12];
     let mut g32 = vec![0.0f32; n32.params.len()];
     let mut g64 = vec![0.0f64; n64.params.len()];
-    n32.backward(&t32, &c.iter().map(|&v| v as f32).collect::<Vec<_>>(), &mut g32, None);
+    n32.backward(
+        &t32,
+        &c.iter().map(|&v| v as f32).collect::<Vec<_>>(),
+        &mut g32,
+        None,
+    );
     n64.backward(&t64, &c, &mut g64, None);
     let scale = g64.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     for (a, b) in g32.iter().zip(&g64) {

@@ -58,6 +58,12 @@ pub struct DdpgConfig {
     pub max_loss: f64,
     /// The networks' scalar: "f32" (default, as PyTorch and TensorFlow) or "f64".
     pub precision: Precision,
+    /// Each decision holds its action for this many simulator steps (1: Algorithm 2 as printed).
+    /// The transition stores the discounted reward sum over the k steps and the targets use γᵏ.
+    /// With a small Δt, Q(M, a) − V(M) = O(kΔt) (Tallec, Blier & Ollivier 2019, "Making deep
+    /// Q-learning methods robust to time discretization"), so k > 1 makes the action visible to
+    /// the critic.
+    pub action_repeat: usize,
 }
 
 /// The scalar the networks train in.
@@ -87,6 +93,7 @@ impl Default for DdpgConfig {
             seed: 0,
             max_loss: 1e8,
             precision: Precision::F32,
+            action_repeat: 1,
         }
     }
 }
@@ -100,6 +107,7 @@ impl DdpgConfig {
             ("ddpg.batch", self.batch),
             ("ddpg.buffer", self.buffer),
             ("ddpg.checkpoint_every", self.checkpoint_every),
+            ("ddpg.action_repeat", self.action_repeat),
         ] {
             if v == 0 {
                 return Err(Error::range(name, v, "≥ 1"));
@@ -227,7 +235,7 @@ pub struct TrainState<T: Real = f32> {
     pub rng: Pcg64,
     /// Episodes done.
     pub episode: usize,
-    /// Environment steps done.
+    /// Decisions done (each with one update; `action_repeat` simulator steps each).
     pub steps: u64,
     /// The curve.
     pub curve: Vec<CurvePoint>,
@@ -315,7 +323,12 @@ pub fn act<T: Real>(agent: &Agent<T>, m: &[f64]) -> Vec<f64> {
 
 fn act_with<T: Real>(agent: &Agent<T>, m: &[f64], t: &mut Tape<T>) -> Vec<f64> {
     let x: Vec<T> = m.iter().map(|&v| T::of(v)).collect();
-    agent.actor.forward(&x, 1, t).iter().map(|v| v.f64()).collect()
+    agent
+        .actor
+        .forward(&x, 1, t)
+        .iter()
+        .map(|v| v.f64())
+        .collect()
 }
 
 /// The configured precision must be the state's scalar.
@@ -455,8 +468,12 @@ where
     let (lo, hi) = sim.action_bounds();
     let sd = sim.state_dim();
     let std = cfg.noise_var.sqrt();
-    let g = sim.gamma();
+    let g1 = sim.gamma();
+    let k = cfg.action_repeat;
+    // the discount per decision
+    let g = g1.powi(k as i32);
     let mut next = vec![0.0; sd];
+    let mut cur = vec![0.0; sd];
     while state.episode < until.min(cfg.episodes) {
         let ep = state.episode;
         if cfg.reset_buffer_each_episode {
@@ -478,7 +495,13 @@ where
             for v in a.iter_mut() {
                 *v = (*v + std * normal(&mut state.rng)).clamp(lo, hi);
             }
-            let rwd = sim.sample_step(&m, &a, &mut state.rng, &mut next);
+            let mut rwd = sim.sample_step(&m, &a, &mut state.rng, &mut next);
+            let mut dk = 1.0;
+            for _ in 1..k {
+                dk *= g1;
+                std::mem::swap(&mut cur, &mut next);
+                rwd += dk * sim.sample_step(&cur, &a, &mut state.rng, &mut next);
+            }
             ret += disc * rwd;
             disc *= g;
             state.buffer.push(&m, &a, rwd, &next);
