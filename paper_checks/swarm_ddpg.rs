@@ -2,10 +2,13 @@
 //!
 //! **Claim.** After 3000 episodes on Gaussian initial distributions, DDPG drives them to the
 //! analytical stationary distribution and keeps them there with an approximation of the stationary
-//! control (paper Figure 3; the paper gives no numbers). **Ours.** `configs/ddpg-swarm.toml` (the
-//! paper's hyperparameters and episode count) on the oracle with N_p = 64; measured against the
-//! ergodic conic solver: the L¹ distance of the late distribution to m_h (target ≤ 0.05) and the
-//! long-run average reward against J_h (target within 2%), from two Gaussians. Quick version
+//! control (paper Figure 3; the paper gives no numbers). **Ours.** Two runs on the oracle with
+//! N_p = 64: `configs/ddpg-swarm.toml` (the paper's hyperparameters and episode count) and
+//! `configs/ddpg-swarm-tuned.toml` (actions held for 10 oracle steps, noise variance 0.2: the
+//! changes of proofs/ddpg.md D3); measured against the ergodic conic solver: the L¹ distance of the
+//! late distribution to m_h (target ≤ 0.05) and the long-run average reward against J_h (target
+//! within 2%), from two Gaussians. The check passes when the tuned run meets both targets; the
+//! paper-configuration run is reported beside it. Quick version
 //! (`cargo test`): N_p = 16, 40 short episodes; checks the direction only — the long-run average
 //! reward rises above the untrained actor's.
 
@@ -23,9 +26,15 @@ pub fn run(quick: bool) -> crate::Result<CheckResult> {
     let file = super::ddpg_config(if quick {
         include_str!("../configs/ddpg-swarm-quick.toml")
     } else {
-        include_str!("../configs/ddpg-swarm.toml")
+        include_str!("../configs/ddpg-swarm-tuned.toml")
     })?;
     let rep = ddpg_run("swarm", &file, &dir, false, None, false)?;
+    let paper = if quick {
+        None
+    } else {
+        let f = super::ddpg_config(include_str!("../configs/ddpg-swarm.toml"))?;
+        Some(ddpg_run("swarm", &f, &dir.join("paper"), false, None, false)?)
+    };
     let (pass, ours, tol) = if quick {
         let zero = ddpg_run(
             "swarm",
@@ -54,11 +63,14 @@ pub fn run(quick: bool) -> crate::Result<CheckResult> {
         (
             ok,
             format!(
-                "L¹ to m_h {:?}; average reward {:?} vs J_h {:.4}; control L² distance {:?}",
+                "tuned: L¹ to m_h {:?}; average reward {:?} vs J_h {:.4}; control L² distance {:?}. \
+                 Paper's hyperparameters: L¹ {:?}; average reward {:?}",
                 rep.l1_distance,
                 rep.final_values,
                 rep.reference_values.first().copied().unwrap_or(f64::NAN),
-                rep.control_l2_distance
+                rep.control_l2_distance,
+                paper.as_ref().map(|p| p.l1_distance.clone()).unwrap_or_default(),
+                paper.as_ref().map(|p| p.final_values.clone()).unwrap_or_default(),
             ),
             "L¹ ≤ 0.05; average reward within 2% of J_h",
         )
@@ -74,6 +86,6 @@ pub fn run(quick: bool) -> crate::Result<CheckResult> {
         ours,
         tolerance: tol.into(),
         pass,
-        detail: json!({"report": rep, "quick": quick}),
+        detail: json!({"report": rep, "paper_config_report": paper, "quick": quick}),
     })
 }

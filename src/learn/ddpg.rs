@@ -17,6 +17,12 @@
 //! initialisation with ±3e-3 on the last layer (Lillicrap et al. §7). Algorithm 2 as printed
 //! re-initialises the replay buffer at every episode; Lillicrap et al. keep one buffer for the whole
 //! run, which is the default here (`reset_buffer_each_episode = false`).
+//!
+//! Two settings go past the paper (both off or neutral by default except the precision): the
+//! networks train in f32 (`precision`, as PyTorch and TensorFlow do by default; f64 on request),
+//! with subnormal numbers flushed to zero inside the update ([`super::nn::flush_subnormals`]); and
+//! `action_repeat = k` holds each action for k simulator steps (default 1, Algorithm 2 as printed),
+//! which the swarm example needs at Δt = 0.01 (proofs/ddpg.md D3).
 
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
