@@ -33,7 +33,14 @@ pub fn run(quick: bool) -> crate::Result<CheckResult> {
         None
     } else {
         let f = super::ddpg_config(include_str!("../configs/ddpg-swarm.toml"))?;
-        Some(ddpg_run("swarm", &f, &dir.join("paper"), false, None, false)?)
+        Some(ddpg_run(
+            "swarm",
+            &f,
+            &dir.join("paper"),
+            false,
+            None,
+            false,
+        )?)
     };
     let (pass, ours, tol) = if quick {
         let zero = ddpg_run(

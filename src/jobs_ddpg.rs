@@ -9,7 +9,9 @@ use crate::error::{Error, Result};
 use crate::exact::ergodic::{solve_ergodic, ErgodicScheme};
 use crate::exact::reference::{Reference, ReferenceSettings};
 use crate::jobs::CYBER_INITS;
-use crate::learn::ddpg::{act, init, load, save, train, DdpgConfig, Precision, TrainState};
+use crate::learn::ddpg::{
+    act_final, init, load, save, train, DdpgConfig, FinalPolicy, Precision, TrainState,
+};
 use crate::learn::nn::Real;
 use crate::model::cyber::{Cyber, CyberParams, RelaxedCyber};
 use crate::model::swarm::{ergodic_control, SwarmParams, SwarmSim};
@@ -59,6 +61,8 @@ pub struct DdpgReport {
     pub model: String,
     /// The networks' scalar ("f32" or "f64").
     pub precision: String,
+    /// The policy evaluated: "actor" (π) or "target" (π').
+    pub final_policy: FinalPolicy,
     /// Episodes trained (in total, over resumes).
     pub episodes: usize,
     /// Seconds of this invocation's training.
@@ -108,6 +112,14 @@ pub struct MfqComparison {
     pub updates: u64,
     /// (V* − V)/|V*| of the greedy policy on the true dynamics, per start.
     pub value_gap: Vec<f64>,
+}
+
+/// The final policy of the run's config.
+fn final_policy(file: &DdpgFile, model: &str) -> FinalPolicy {
+    file.ddpg
+        .clone()
+        .unwrap_or_else(|| default_config(model))
+        .final_policy
 }
 
 /// The action repeat of the run's config.
@@ -261,7 +273,9 @@ fn evaluate_cyber<T: Real>(
     );
     let k20 = (20.0 / sim.dt()).round() as usize;
     let k10 = (10.0 / sim.dt()).round() as usize;
+    let which = final_policy(file, "cyber");
     let mut rep = empty(st, "cyber", secs, steps0, from);
+    rep.final_policy = which;
     let mut rng = <rand_pcg::Pcg64 as rand::SeedableRng>::seed_from_u64(0);
     for (k, init) in CYBER_INITS.iter().enumerate() {
         let mut m = init.to_vec();
@@ -269,7 +283,7 @@ fn evaluate_cyber<T: Real>(
         let (mut v, mut d) = (0.0, 1.0);
         let mut flow = vec![m.clone()];
         for t in 0..h.max(k20) {
-            let a = act(&st.agent, &m);
+            let a = act_final(&st.agent, which, &m);
             let rw = sim.sample_step(&m, &a, &mut rng, &mut out);
             if t < h {
                 v += d * rw;
@@ -358,7 +372,9 @@ fn evaluate_swarm<T: Real>(
     let steps = (t_end / sim.dt()).round().max(2.0) as usize;
     let h = oracle.h();
     let x = oracle.points();
+    let which = final_policy(file, "swarm");
     let mut rep = empty(st, "swarm", secs, steps0, from);
+    rep.final_policy = which;
     let mut rng = <rand_pcg::Pcg64 as rand::SeedableRng>::seed_from_u64(0);
     for (k, (mean, std)) in [(0.2, 0.1), (0.7, 0.05)].into_iter().enumerate() {
         let mut m = oracle.gaussian(mean, std)?;
@@ -366,14 +382,14 @@ fn evaluate_swarm<T: Real>(
         let mut rewards = Vec::with_capacity(steps);
         let mut snaps = vec![(0.0, m.clone())];
         for t in 0..steps {
-            let a = act(&st.agent, &m);
+            let a = act_final(&st.agent, which, &m);
             rewards.push(sim.sample_step(&m, &a, &mut rng, &mut out) / sim.dt());
             m.copy_from_slice(&out);
             if (t + 1) % (steps / 4).max(1) == 0 {
                 snaps.push(((t + 1) as f64 * sim.dt(), m.clone()));
             }
         }
-        let a = act(&st.agent, &m);
+        let a = act_final(&st.agent, which, &m);
         let avg = rewards[steps / 2..].iter().sum::<f64>() / (steps - steps / 2) as f64;
         rep.inits.push(format!("gaussian:{mean},{std}"));
         rep.l1_distance.push(
@@ -444,6 +460,7 @@ fn empty<T: Real>(
     DdpgReport {
         model: model.into(),
         precision: T::NAME.into(),
+        final_policy: FinalPolicy::Actor,
         episodes: st.episode,
         seconds: secs,
         steps_per_second: (st.steps - steps0) as f64 / secs.max(1e-12),

@@ -4,7 +4,9 @@
 
 use std::process::Command;
 
-use mfrl::learn::ddpg::{init, load, save, train, DdpgConfig, Precision, TrainState};
+use mfrl::learn::ddpg::{
+    act, act_final, init, load, save, train, DdpgConfig, FinalPolicy, Precision, TrainState,
+};
 use mfrl::learn::nn::Real;
 use mfrl::model::cyber::{Cyber, CyberParams, RelaxedCyber};
 use mfrl::model::swarm::{SwarmParams, SwarmSim};
@@ -320,4 +322,22 @@ fn action_repeat_stores_k_step_transitions() {
     .unwrap_err()
     .to_string()
     .contains("ddpg.action_repeat"));
+}
+
+/// `final_policy = "target"` evaluates π' (the target actor), "actor" evaluates π; after training
+/// they differ.
+#[test]
+fn final_policy_picks_the_network() {
+    let sim = RelaxedCyber::new(Cyber::default_model());
+    let cfg = small();
+    let mut s = init::<f32, _>(&sim, &cfg).unwrap();
+    train(&sim, &cfg, &mut s, 3, |_| Ok(()), |_| {}).unwrap();
+    let m = [0.25; 4];
+    let pi = act_final(&s.agent, FinalPolicy::Actor, &m);
+    let pit = act_final(&s.agent, FinalPolicy::Target, &m);
+    assert_eq!(bits(&pi), bits(&act(&s.agent, &m)));
+    let mut swapped = s.agent.clone();
+    std::mem::swap(&mut swapped.actor, &mut swapped.actor_target);
+    assert_eq!(bits(&pit), bits(&act(&swapped, &m)));
+    assert_ne!(bits(&pi), bits(&pit));
 }

@@ -70,6 +70,20 @@ pub struct DdpgConfig {
     /// Q-learning methods robust to time discretization"), so k > 1 makes the action visible to
     /// the critic.
     pub action_repeat: usize,
+    /// The policy a run reports and evaluates: "actor" (π, default) or "target" (π', the Polyak
+    /// average of the actor's recent iterates with weight τ, which smooths SGD's final-iterate
+    /// noise; Polyak & Juditsky 1992).
+    pub final_policy: FinalPolicy,
+}
+
+/// Which network is the learned policy at the end of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FinalPolicy {
+    /// π.
+    Actor,
+    /// π'.
+    Target,
 }
 
 /// The scalar the networks train in.
@@ -100,6 +114,7 @@ impl Default for DdpgConfig {
             max_loss: 1e8,
             precision: Precision::F32,
             action_repeat: 1,
+            final_policy: FinalPolicy::Actor,
         }
     }
 }
@@ -325,6 +340,19 @@ fn normal(rng: &mut Pcg64) -> f64 {
 /// π(M), the deterministic action.
 pub fn act<T: Real>(agent: &Agent<T>, m: &[f64]) -> Vec<f64> {
     act_with(agent, m, &mut Tape::default())
+}
+
+/// The final policy's action: π(M) or π'(M) as `which` says.
+pub fn act_final<T: Real>(agent: &Agent<T>, which: FinalPolicy, m: &[f64]) -> Vec<f64> {
+    let net = match which {
+        FinalPolicy::Actor => &agent.actor,
+        FinalPolicy::Target => &agent.actor_target,
+    };
+    let x: Vec<T> = m.iter().map(|&v| T::of(v)).collect();
+    net.forward(&x, 1, &mut Tape::default())
+        .iter()
+        .map(|v| v.f64())
+        .collect()
 }
 
 fn act_with<T: Real>(agent: &Agent<T>, m: &[f64], t: &mut Tape<T>) -> Vec<f64> {
