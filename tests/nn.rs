@@ -257,3 +257,29 @@ fn flush_subnormals_flushes_inside_only() {
     let after = std::hint::black_box(tiny) * std::hint::black_box(half);
     assert_eq!(after.to_bits(), outside.to_bits());
 }
+
+/// `backward_input_cols` gives the same bits as the matching columns of `backward_input`.
+#[test]
+fn input_gradient_of_some_columns() {
+    let mut rng = Pcg64::seed_from_u64(8);
+    let net: Mlp = Mlp::new(
+        &[7, 12, 9, 1],
+        Activation::Relu,
+        Activation::Identity,
+        1.0,
+        &mut rng,
+    );
+    let x: Vec<f64> = (0..5 * 7).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let mut t = Tape::default();
+    net.forward(&x, 5, &mut t);
+    let d = vec![0.2; 5];
+    let mut all = vec![0.0; 5 * 7];
+    net.backward_input(&t, &d, &mut all);
+    let mut some = vec![0.0; 5 * 3];
+    net.backward_input_cols(&t, &d, 4..7, &mut some);
+    for b in 0..5 {
+        for c in 0..3 {
+            assert_eq!(some[b * 3 + c].to_bits(), all[b * 7 + 4 + c].to_bits());
+        }
+    }
+}

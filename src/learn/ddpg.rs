@@ -461,11 +461,10 @@ fn update_impl<T: Real>(
     let qpi = agent.critic.forward(&xpi, nb, tq).to_vec();
     let actor_q = qpi.iter().map(|v| v.f64()).sum::<f64>() / nb as f64;
     let dout = vec![T::of(-1.0 / nb as f64); nb];
-    let mut dx = vec![T::ZERO; nb * (sd + ad)];
-    agent.critic.backward_input(tq, &dout, &mut dx);
-    let da: Vec<T> = (0..nb)
-        .flat_map(|i| dx[i * (sd + ad) + sd..(i + 1) * (sd + ad)].to_vec())
-        .collect();
+    let mut da = vec![T::ZERO; nb * ad];
+    agent
+        .critic
+        .backward_input_cols(tq, &dout, sd..sd + ad, &mut da);
     let ga = &mut work.ga;
     ga.resize(agent.actor.params.len(), T::ZERO); // overwritten by backward
     agent.actor.backward(ta, &da, ga, None);

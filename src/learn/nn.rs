@@ -303,12 +303,25 @@ impl<T: Real> Mlp<T> {
     /// Backward pass: writes d(loss)/d(params) into `grad` (same layout as `params`) given
     /// `dout` = d(loss)/d(out) (batch × n_out), and writes d(loss)/d(input) into `dinput` if given.
     pub fn backward(&self, tape: &Tape<T>, dout: &[T], grad: &mut [T], dinput: Option<&mut [T]>) {
-        self.backward_impl(tape, dout, Some(grad), dinput)
+        self.backward_impl(tape, dout, Some(grad), dinput, 0..self.n_in())
     }
 
     /// d(loss)/d(input) only (no parameter gradient: what the actor's update needs of the critic).
     pub fn backward_input(&self, tape: &Tape<T>, dout: &[T], dinput: &mut [T]) {
-        self.backward_impl(tape, dout, None, Some(dinput))
+        self.backward_impl(tape, dout, None, Some(dinput), 0..self.n_in())
+    }
+
+    /// d(loss)/d(input) for the input columns `cols` only, written as batch × cols.len() (the
+    /// critic's gradient in the action, without the state's columns).
+    pub fn backward_input_cols(
+        &self,
+        tape: &Tape<T>,
+        dout: &[T],
+        cols: std::ops::Range<usize>,
+        dinput: &mut [T],
+    ) {
+        assert!(cols.end <= self.n_in(), "columns out of range");
+        self.backward_impl(tape, dout, None, Some(dinput), cols)
     }
 
     fn backward_impl(
@@ -317,6 +330,7 @@ impl<T: Real> Mlp<T> {
         dout: &[T],
         grad: Option<&mut [T]>,
         dinput: Option<&mut [T]>,
+        cols: std::ops::Range<usize>,
     ) {
         let mut grad = grad;
         let batch = tape.batch;
@@ -327,7 +341,15 @@ impl<T: Real> Mlp<T> {
             let ly = &self.layers[l];
             let a = &tape.acts[l + 1];
             let act = ly.act;
-            let dz: Vec<T> = da.iter().zip(a).map(|(&d, &a)| d * act.df(a)).collect();
+            let dz: Vec<T> = match act {
+                Activation::Identity => da,
+                Activation::Relu => da
+                    .iter()
+                    .zip(a)
+                    .map(|(&d, &a)| if a > T::ZERO { d } else { T::ZERO })
+                    .collect(),
+                _ => da.iter().zip(a).map(|(&d, &a)| d * act.df(a)).collect(),
+            };
             if let Some(grad) = grad.as_deref_mut() {
                 let (gw, gb) = grad[ly.offset..ly.offset + ly.n_out * (ly.n_in + 1)]
                     .split_at_mut(ly.n_out * ly.n_in);
@@ -346,8 +368,8 @@ impl<T: Real> Mlp<T> {
                     }
                 }
             }
-            if l > 0 || dinput.is_some() {
-                let w = &self.params[ly.offset..ly.offset + ly.n_out * ly.n_in];
+            let w = &self.params[ly.offset..ly.offset + ly.n_out * ly.n_in];
+            if l > 0 {
                 let mut dx = vec![T::ZERO; batch * ly.n_in];
                 matmul(
                     mat_mut(&mut dx, batch, ly.n_in),
@@ -357,12 +379,22 @@ impl<T: Real> Mlp<T> {
                     T::ONE,
                     Par::Seq,
                 );
-                if l == 0 {
-                    if let Some(di) = dinput.as_deref_mut() {
-                        di[..dx.len()].copy_from_slice(&dx);
-                    }
-                }
                 da = dx;
+            } else if let Some(di) = dinput.as_deref_mut() {
+                // W is column-major, so the columns `cols` are one contiguous block
+                let nc = cols.len();
+                let wc = &w[cols.start * ly.n_out..cols.end * ly.n_out];
+                matmul(
+                    mat_mut(&mut di[..batch * nc], batch, nc),
+                    Accum::Replace,
+                    mat(&dz, batch, ly.n_out),
+                    MatRef::from_column_major_slice(wc, ly.n_out, nc),
+                    T::ONE,
+                    Par::Seq,
+                );
+                da = dz;
+            } else {
+                da = dz;
             }
         }
     }
