@@ -14,18 +14,27 @@ use crate::jobs_ddpg::run as ddpg_run;
 use crate::metrics::sup_distance;
 use crate::paper_checks::cyber_stationary::stationary_x;
 
-/// Runs the check (see the module docs).
+/// Runs the check (see the module docs) in a temporary folder.
 pub fn run(quick: bool) -> crate::Result<CheckResult> {
-    let dir = std::env::temp_dir().join(format!(
-        "mfrl-paper-cyber-ddpg-{}-{quick}",
-        std::process::id()
-    ));
+    run_in(quick, None)
+}
+
+/// Runs the check with its DDPG runs in `work` (checkpointed there, so that a rerun resumes), or
+/// in a temporary folder that is removed afterwards.
+pub fn run_in(quick: bool, work: Option<&std::path::Path>) -> crate::Result<CheckResult> {
+    let resume = work.is_some();
+    let dir = work.map(|w| w.to_path_buf()).unwrap_or_else(|| {
+        std::env::temp_dir().join(format!(
+            "mfrl-paper-cyber-ddpg-{}-{quick}",
+            std::process::id()
+        ))
+    });
     let file = super::ddpg_config(if quick {
         include_str!("../configs/ddpg-cyber-quick.toml")
     } else {
         include_str!("../configs/ddpg-cyber.toml")
     })?;
-    let rep = ddpg_run("cyber", &file, &dir, false, None, false)?;
+    let rep = ddpg_run("cyber", &file, &dir, resume, None, false)?;
     let x = stationary_x(&file.cyber);
     let target = [0.0, 0.0, x, 1.0 - x];
     let dist: Vec<f64> = rep
@@ -67,7 +76,9 @@ pub fn run(quick: bool) -> crate::Result<CheckResult> {
             "0.01 to μ* at t = 20; 1% of V*",
         )
     };
-    let _ = std::fs::remove_dir_all(&dir);
+    if !resume {
+        let _ = std::fs::remove_dir_all(&dir);
+    }
     Ok(CheckResult {
         name: "cyber_ddpg".into(),
         claim:

@@ -10,10 +10,10 @@ pub mod swarm_ddpg;
 pub mod swarm_ergodic;
 pub mod theorem2;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// The outcome of one paper check.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct CheckResult {
     /// The check's name (its file in paper_checks/).
     pub name: String,
@@ -41,16 +41,62 @@ fn ddpg_config(text: &str) -> crate::Result<crate::jobs_ddpg::DdpgFile> {
     })
 }
 
-/// Runs every check; `quick` selects the small versions used by `cargo test`.
-pub fn run_all(quick: bool) -> crate::Result<Vec<CheckResult>> {
-    Ok(vec![
-        cyber_stationary::run(quick)?,
-        swarm_ergodic::run(quick)?,
-        theorem2::run(quick)?,
-        corollary3::run(quick)?,
-        cyber_ddpg::run(quick)?,
-        swarm_ddpg::run(quick)?,
-    ])
+/// The checks in report order.
+pub const NAMES: [&str; 6] = [
+    "cyber_stationary",
+    "swarm_ergodic",
+    "theorem2",
+    "corollary3",
+    "cyber_ddpg",
+    "swarm_ddpg",
+];
+
+/// Runs every check (`quick`: the small versions used by `cargo test`), writing each result to `out/checks/NAME.json` as it finishes (atomically) and
+/// reusing the results already there, so a killed run loses at most the check in progress; the
+/// DDPG checks keep their checkpoints in `out/work/NAME` and resume from them.
+pub fn run_all_in(quick: bool, out: &std::path::Path) -> crate::Result<Vec<CheckResult>> {
+    let checks = out.join("checks");
+    std::fs::create_dir_all(&checks).map_err(|e| crate::Error::io("write", &checks, e))?;
+    let mut results = Vec::new();
+    for name in NAMES {
+        let path = checks.join(format!("{name}.json"));
+        let done = std::fs::read_to_string(&path)
+            .ok()
+            .and_then(|t| serde_json::from_str::<Saved>(&t).ok())
+            .filter(|s| s.quick == quick);
+        let r = match done {
+            Some(s) => s.result,
+            None => {
+                let work = out.join("work").join(name);
+                let r = match name {
+                    "cyber_stationary" => cyber_stationary::run(quick)?,
+                    "swarm_ergodic" => swarm_ergodic::run(quick)?,
+                    "theorem2" => theorem2::run(quick)?,
+                    "corollary3" => corollary3::run(quick)?,
+                    "cyber_ddpg" => cyber_ddpg::run_in(quick, Some(&work))?,
+                    _ => swarm_ddpg::run_in(quick, Some(&work))?,
+                };
+                let tmp = checks.join(format!("{name}.json.tmp"));
+                let text = serde_json::to_string_pretty(&Saved {
+                    quick,
+                    result: r.clone(),
+                })
+                .expect("results serialise");
+                std::fs::write(&tmp, text).map_err(|e| crate::Error::io("write", &tmp, e))?;
+                std::fs::rename(&tmp, &path).map_err(|e| crate::Error::io("write", &path, e))?;
+                r
+            }
+        };
+        results.push(r);
+    }
+    Ok(results)
+}
+
+/// A finished check on disk.
+#[derive(Serialize, Deserialize)]
+struct Saved {
+    quick: bool,
+    result: CheckResult,
 }
 
 /// The Markdown report of a set of results.

@@ -17,18 +17,27 @@ use serde_json::json;
 use super::CheckResult;
 use crate::jobs_ddpg::run as ddpg_run;
 
-/// Runs the check (see the module docs).
+/// Runs the check (see the module docs) in a temporary folder.
 pub fn run(quick: bool) -> crate::Result<CheckResult> {
-    let dir = std::env::temp_dir().join(format!(
-        "mfrl-paper-swarm-ddpg-{}-{quick}",
-        std::process::id()
-    ));
+    run_in(quick, None)
+}
+
+/// Runs the check with its DDPG runs in `work` (checkpointed there, so that a rerun resumes), or
+/// in a temporary folder that is removed afterwards.
+pub fn run_in(quick: bool, work: Option<&std::path::Path>) -> crate::Result<CheckResult> {
+    let resume = work.is_some();
+    let dir = work.map(|w| w.to_path_buf()).unwrap_or_else(|| {
+        std::env::temp_dir().join(format!(
+            "mfrl-paper-swarm-ddpg-{}-{quick}",
+            std::process::id()
+        ))
+    });
     let file = super::ddpg_config(if quick {
         include_str!("../configs/ddpg-swarm-quick.toml")
     } else {
         include_str!("../configs/ddpg-swarm-tuned.toml")
     })?;
-    let rep = ddpg_run("swarm", &file, &dir, false, None, false)?;
+    let rep = ddpg_run("swarm", &file, &dir, resume, None, false)?;
     let paper = if quick {
         None
     } else {
@@ -82,7 +91,9 @@ pub fn run(quick: bool) -> crate::Result<CheckResult> {
             "L¹ ≤ 0.05; average reward within 2% of J_h",
         )
     };
-    let _ = std::fs::remove_dir_all(&dir);
+    if !resume {
+        let _ = std::fs::remove_dir_all(&dir);
+    }
     Ok(CheckResult {
         name: "swarm_ddpg".into(),
         claim:

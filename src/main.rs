@@ -654,8 +654,8 @@ fn run(cli: Cli) -> Result<()> {
             });
         }
         Cmd::PaperChecks { json, quick, out } => {
-            let results = mfrl::paper_checks::run_all(quick)?;
             std::fs::create_dir_all(&out).map_err(|e| Error::io("write", &out, e))?;
+            let results = mfrl::paper_checks::run_all_in(quick, &out)?;
             let md = mfrl::paper_checks::markdown(&results);
             let jpath = out.join("report.json");
             let mpath = out.join("report.md");

@@ -104,6 +104,23 @@ fn paper_checks_writes_reports() {
     let o = json(&["paper-checks", "--quick", "--out", dir.to_str().unwrap()]);
     assert_eq!(o["failed"], 0, "{o}");
     assert!(dir.join("report.md").exists() && dir.join("report.json").exists());
+    // each check was written as it finished; a rerun reuses them (here: a marked result is kept)
+    let saved = dir.join("checks").join("theorem2.json");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&saved).unwrap()).unwrap();
+    v["result"]["ours"] = "reused".into();
+    std::fs::write(&saved, v.to_string()).unwrap();
+    let o = json(&["paper-checks", "--quick", "--out", dir.to_str().unwrap()]);
+    let t2 = o["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"] == "theorem2")
+        .unwrap()
+        .clone();
+    assert_eq!(t2["ours"], "reused");
+    // the DDPG checks' checkpoints are there for a killed run to resume from
+    assert!(dir.join("work/cyber_ddpg/state.json").exists());
 }
 
 #[test]
