@@ -381,11 +381,16 @@ fn evaluate_swarm<T: Real>(
         let mut out = vec![0.0; m.len()];
         let mut rewards = Vec::with_capacity(steps);
         let mut snaps = vec![(0.0, m.clone())];
+        let snap_at: Vec<usize> = [0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0]
+            .iter()
+            .map(|f| ((f * steps as f64).round() as usize).max(1))
+            .collect();
         for t in 0..steps {
             let a = act_final(&st.agent, which, &m);
             rewards.push(sim.sample_step(&m, &a, &mut rng, &mut out) / sim.dt());
             m.copy_from_slice(&out);
-            if (t + 1) % (steps / 4).max(1) == 0 {
+            // snapshots at 1, 2, 5, 10, 20, 50 and 100% of the horizon: the transient is fast
+            if snap_at.contains(&(t + 1)) {
                 snaps.push(((t + 1) as f64 * sim.dt(), m.clone()));
             }
         }

@@ -60,7 +60,23 @@ pub fn line_plot(
         .draw()
         .map_err(|e| err(e.to_string()))?;
     for (k, s) in series.iter().enumerate() {
-        let color = Palette99::pick(k).to_rgba();
+        // ten well-separated colours (matplotlib's tab10), then plotters' palette
+        const TAB10: [(u8, u8, u8); 10] = [
+            (31, 119, 180),
+            (255, 127, 14),
+            (44, 160, 44),
+            (214, 39, 40),
+            (148, 103, 189),
+            (140, 86, 75),
+            (227, 119, 194),
+            (127, 127, 127),
+            (188, 189, 34),
+            (23, 190, 207),
+        ];
+        let color = match TAB10.get(k) {
+            Some(&(r, g, b)) => RGBColor(r, g, b).to_rgba(),
+            None => Palette99::pick(k).to_rgba(),
+        };
         chart
             .draw_series(LineSeries::new(
                 s.points.iter().cloned(),
