@@ -18,11 +18,12 @@
 //! re-initialises the replay buffer at every episode; Lillicrap et al. keep one buffer for the whole
 //! run, which is the default here (`reset_buffer_each_episode = false`).
 //!
-//! Two settings go past the paper (both off or neutral by default except the precision): the
-//! networks train in f32 (`precision`, as PyTorch and TensorFlow do by default; f64 on request),
-//! with subnormal numbers flushed to zero inside the update ([`super::nn::flush_subnormals`]); and
-//! `action_repeat = k` holds each action for k simulator steps (default 1, Algorithm 2 as printed),
-//! which the swarm example needs at Δt = 0.01 (proofs/ddpg.md D3).
+//! Three settings go past the paper. The networks train in f32 by default (`precision`, as
+//! PyTorch and TensorFlow do; "f64" on request), with subnormal numbers flushed to zero inside the
+//! update ([`super::nn::flush_subnormals`]). `action_repeat = k` holds each action for k simulator
+//! steps (default 1, Algorithm 2 as printed), and `final_policy = "target"` reports the target
+//! actor π' instead of π (default "actor"); the swarm example needs both at Δt = 0.01
+//! (proofs/ddpg.md D3, configs/ddpg-swarm-tuned.toml).
 
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
