@@ -2,7 +2,7 @@
 //!
 //! **Claim.** The control learned by DDPG drives the three initial distributions to
 //! μ_10 = (0, 0, 0.4376, 0.5624) (paper Figure 2). **Ours.** DDPG (Algorithm 2, the paper's
-//! hyperparameters, `configs/ddpg-cyber.toml`) on the relaxed model ã ∈ [0,1]^4: the flow at t = 20
+//! hyperparameters, `configs/ddpg-cyber.toml`) on the relaxed model ã ∈ \[0,1\]^4: the flow at t = 20
 //! within 0.01 of μ* (sup norm) and the discounted value within 1% of the reference V* (relative),
 //! from each start. Quick version (`cargo test`): 40 short episodes with small networks; checks the
 //! direction only — the mean relative value gap falls below half of the untrained actor's.

@@ -1,6 +1,6 @@
 //! The crate's one error type.
 //!
-//! Bad input is an [`Error`] that names the parameter, the value and the allowed range. Not
+//! Bad input is an [`Error`](enum@Error) that names the parameter, the value and the allowed range. Not
 //! converging is never an error: it is a status inside a report.
 
 use thiserror::Error;

@@ -13,7 +13,7 @@
 //!   (μ̌, ã), solved by clarabel (its status and duality gap go in the report).
 //!
 //! Their Bellman residuals are computed by [`crate::metrics`], which rebuilds the transitions from the
-//! model instead of reading these tables. [`reference`] builds the reference for the true Q on the
+//! model instead of reading these tables. [`reference`](mod@reference) builds the reference for the true Q on the
 //! continuous simplex.
 
 pub mod ergodic;

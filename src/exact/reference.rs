@@ -212,7 +212,7 @@ impl<'a, M: MeanFieldModel> InterpolatedPolicy<'a, M> {
         arg
     }
 
-    /// I[W](μ), the interpolated fine-grid value.
+    /// I\[W\](μ), the interpolated fine-grid value.
     pub fn value(&self, mu: &[f64]) -> f64 {
         self.grid.interpolate(&self.values, mu)
     }

@@ -24,7 +24,7 @@
 //! Δt·f̃(μ_t) with f̃(μ) = −[k_D μ(DI, DS) + k_I μ(DI, UI)] at the distribution before the step;
 //! the discount per step is γ = discount^Δt (default discount 0.5 per unit of time).
 //!
-//! The relaxed action ã ∈ [0,1]^4 (switching at rate λ·ã(x)) is available through
+//! The relaxed action ã ∈ \[0,1\]^4 (switching at rate λ·ã(x)) is available through
 //! [`Cyber::step_relaxed`] for continuous-action learners.
 
 use serde::{Deserialize, Serialize};
@@ -231,7 +231,7 @@ impl Cyber {
         &self.v_h
     }
 
-    /// The generator R(μ, a) for switching intensities `a` ∈ [0,1]^4 and v_H = `v_h`, row-major.
+    /// The generator R(μ, a) for switching intensities `a` ∈ \[0,1\]^4 and v_H = `v_h`, row-major.
     pub fn generator(&self, mu: &[f64], a: &[f64], v_h: f64) -> [[f64; 4]; 4] {
         let p = &self.p;
         let mut r = [[0.0; 4]; 4];
@@ -250,7 +250,7 @@ impl Cyber {
         r
     }
 
-    /// One step with switching intensities `a` ∈ [0,1]^4 (the relaxed action) under noise outcome `e`.
+    /// One step with switching intensities `a` ∈ \[0,1\]^4 (the relaxed action) under noise outcome `e`.
     #[inline]
     pub fn step_relaxed(&self, mu: &[f64], a: &[f64], e: usize, out: &mut [f64]) {
         match self.p.scheme {
@@ -382,7 +382,7 @@ impl MeanFieldModel for Cyber {
     }
 }
 
-/// The relaxed cyber model as a continuous-action simulator: ã ∈ [0,1]^4 switches at rate λ·ã(x);
+/// The relaxed cyber model as a continuous-action simulator: ã ∈ \[0,1\]^4 switches at rate λ·ã(x);
 /// the common noise is sampled; initial distributions are uniform on the simplex. The model itself
 /// is out of reach.
 pub struct RelaxedCyber {

@@ -345,7 +345,7 @@ impl Swarm {
     }
 }
 
-/// Solves the cyclic tridiagonal system lower[i]·x[i−1] + diag[i]·x[i] + upper[i]·x[i+1] = rhs[i]
+/// Solves the cyclic tridiagonal system lower\[i\]·x\[i−1\] + diag\[i\]·x\[i\] + upper\[i\]·x\[i+1\] = rhs\[i\]
 /// (indices mod n) by the Thomas algorithm with the Sherman–Morrison correction. Needs a
 /// diagonally dominant matrix (true for I − ΔtL).
 pub fn cyclic_tridiagonal(lower: &[f64], diag: &[f64], upper: &[f64], rhs: &[f64], x: &mut [f64]) {
