@@ -41,6 +41,25 @@ fn ddpg_config(text: &str) -> crate::Result<crate::jobs_ddpg::DdpgFile> {
     })
 }
 
+/// Where a DDPG check trains: `work` (checkpointed there, so that a rerun resumes: the bool is
+/// true) or a fresh temporary folder that [`ddpg_done`] removes.
+fn ddpg_dir(name: &str, quick: bool, work: Option<&std::path::Path>) -> (std::path::PathBuf, bool) {
+    match work {
+        Some(w) => (w.to_path_buf(), true),
+        None => (
+            std::env::temp_dir().join(format!("mfrl-paper-{name}-{}-{quick}", std::process::id())),
+            false,
+        ),
+    }
+}
+
+/// Removes a DDPG check's temporary folder (a `work` folder is kept for resuming).
+fn ddpg_done(dir: &std::path::Path, resume: bool) {
+    if !resume {
+        let _ = std::fs::remove_dir_all(dir);
+    }
+}
+
 /// The checks in report order.
 pub const NAMES: [&str; 6] = [
     "cyber_stationary",

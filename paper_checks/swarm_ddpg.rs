@@ -25,13 +25,7 @@ pub fn run(quick: bool) -> crate::Result<CheckResult> {
 /// Runs the check with its DDPG runs in `work` (checkpointed there, so that a rerun resumes), or
 /// in a temporary folder that is removed afterwards.
 pub fn run_in(quick: bool, work: Option<&std::path::Path>) -> crate::Result<CheckResult> {
-    let resume = work.is_some();
-    let dir = work.map(|w| w.to_path_buf()).unwrap_or_else(|| {
-        std::env::temp_dir().join(format!(
-            "mfrl-paper-swarm-ddpg-{}-{quick}",
-            std::process::id()
-        ))
-    });
+    let (dir, resume) = super::ddpg_dir("swarm-ddpg", quick, work);
     let file = super::ddpg_config(if quick {
         include_str!("../configs/ddpg-swarm-quick.toml")
     } else {
@@ -91,9 +85,7 @@ pub fn run_in(quick: bool, work: Option<&std::path::Path>) -> crate::Result<Chec
             "L¹ ≤ 0.05; average reward within 2% of J_h",
         )
     };
-    if !resume {
-        let _ = std::fs::remove_dir_all(&dir);
-    }
+    super::ddpg_done(&dir, resume);
     Ok(CheckResult {
         name: "swarm_ddpg".into(),
         claim:

@@ -114,20 +114,9 @@ pub struct MfqComparison {
     pub value_gap: Vec<f64>,
 }
 
-/// The final policy of the run's config.
-fn final_policy(file: &DdpgFile, model: &str) -> FinalPolicy {
-    file.ddpg
-        .clone()
-        .unwrap_or_else(|| default_config(model))
-        .final_policy
-}
-
-/// The action repeat of the run's config.
-fn cfg_repeat(file: &DdpgFile, model: &str) -> usize {
-    file.ddpg
-        .clone()
-        .unwrap_or_else(|| default_config(model))
-        .action_repeat
+/// The run's hyperparameters: the file's `[ddpg]`, or the model's defaults.
+fn effective_config(file: &DdpgFile, model: &str) -> DdpgConfig {
+    file.ddpg.clone().unwrap_or_else(|| default_config(model))
 }
 
 fn write(path: &Path, text: &str) -> Result<()> {
@@ -173,7 +162,7 @@ pub fn run(
     stop_after: Option<usize>,
     progress: bool,
 ) -> Result<DdpgReport> {
-    let cfg = file.ddpg.clone().unwrap_or_else(|| default_config(model));
+    let cfg = effective_config(file, model);
     cfg.check()?;
     match cfg.precision {
         Precision::F32 => run_as::<f32>(model, file, &cfg, dir, resume, stop_after, progress),
@@ -273,7 +262,7 @@ fn evaluate_cyber<T: Real>(
     );
     let k20 = (20.0 / sim.dt()).round() as usize;
     let k10 = (10.0 / sim.dt()).round() as usize;
-    let which = final_policy(file, "cyber");
+    let which = effective_config(file, "cyber").final_policy;
     let mut rep = empty(st, "cyber", secs, steps0, from);
     rep.final_policy = which;
     let mut rng = <rand_pcg::Pcg64 as rand::SeedableRng>::seed_from_u64(0);
@@ -321,7 +310,7 @@ fn evaluate_cyber<T: Real>(
     }
     // MFQ with the same number of simulator calls.
     use crate::learn::mfq::{greedy, mfq, MfqSettings, Variant, Visit};
-    let calls = (st.steps * cfg_repeat(file, "cyber") as u64).max(1);
+    let calls = (st.steps * effective_config(file, "cyber").action_repeat as u64).max(1);
     for n in [4usize, 6, 8] {
         for variant in [Variant::Projected, Variant::Interpolated] {
             let grid = crate::simplex::SimplexGrid::new(n, 4)?;
@@ -372,7 +361,7 @@ fn evaluate_swarm<T: Real>(
     let steps = (t_end / sim.dt()).round().max(2.0) as usize;
     let h = oracle.h();
     let x = oracle.points();
-    let which = final_policy(file, "swarm");
+    let which = effective_config(file, "swarm").final_policy;
     let mut rep = empty(st, "swarm", secs, steps0, from);
     rep.final_policy = which;
     let mut rng = <rand_pcg::Pcg64 as rand::SeedableRng>::seed_from_u64(0);

@@ -315,6 +315,14 @@ fn action_repeat_stores_k_step_transitions() {
         }
     }
     assert!(DdpgConfig {
+        action_repeat: 2_000_000,
+        ..small()
+    }
+    .check()
+    .unwrap_err()
+    .to_string()
+    .contains("1..=1000000"));
+    assert!(DdpgConfig {
         action_repeat: 0,
         ..small()
     }

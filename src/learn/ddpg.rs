@@ -135,6 +135,13 @@ impl DdpgConfig {
                 return Err(Error::range(name, v, "≥ 1"));
             }
         }
+        if self.action_repeat > 1_000_000 {
+            return Err(Error::range(
+                "ddpg.action_repeat",
+                self.action_repeat,
+                "1..=1000000",
+            ));
+        }
         check_positive("ddpg.actor_lr", self.actor_lr)?;
         check_positive("ddpg.critic_lr", self.critic_lr)?;
         check_open("ddpg.tau", self.tau, 0.0, 1.0 + 1e-12)?;
