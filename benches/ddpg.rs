@@ -48,7 +48,7 @@ fn bench_one<T: Real, S: ContinuousSimulator>(c: &mut Criterion, name: &str, sim
 }
 
 fn ddpg_step(c: &mut Criterion) {
-    let cyber = RelaxedCyber::new(Cyber::default_model());
+    let cyber = RelaxedCyber::new(Cyber::default_model()).unwrap();
     let swarm = SwarmSim::new(SwarmParams::default().build().unwrap());
     bench_one::<f32, _>(c, "cyber", &cyber);
     bench_one::<f64, _>(c, "cyber", &cyber);

@@ -11,7 +11,7 @@ use serde_json::json;
 use super::CheckResult;
 use crate::exact::reference::ReferenceSettings;
 use crate::model::cyber::Cyber;
-use crate::theory::checks::{corollary3, CheckSettings, Context};
+use crate::theory::checks::{corollary3, learn_on, CheckSettings, Context};
 
 /// Runs the check; `quick`: n = 4, 300 episodes; full: n = 8, 3000 episodes.
 pub fn run(quick: bool) -> crate::Result<CheckResult> {
@@ -25,13 +25,14 @@ pub fn run(quick: bool) -> crate::Result<CheckResult> {
     };
     let s = CheckSettings {
         n,
-        episodes,
         reference,
         sample_random: 20,
         ..CheckSettings::default()
     };
     let taus = [0.1, 1.0, 10.0, 100.0, 1000.0];
-    let r = corollary3(&Context::build(&model, &s)?, &taus);
+    let (learner, budget) = super::theorem2::mfq_on(&model, n, episodes)?;
+    let learned = learn_on(&model, &learner, budget, 0)?;
+    let r = corollary3(&Context::build(&model, &s)?, &learned, &taus)?;
     let pass = r.taus.iter().all(|l| l.holds);
     let informative = r.taus.iter().filter(|l| l.bound < 2f64.sqrt()).count();
     Ok(CheckResult {

@@ -10,7 +10,7 @@
 use serde_json::json;
 
 use super::CheckResult;
-use crate::jobs_ddpg::run as ddpg_run;
+use crate::learn::ddpg_runner::run as ddpg_run;
 use crate::metrics::sup_distance;
 use crate::paper_checks::cyber_stationary::stationary_x;
 
@@ -28,7 +28,7 @@ pub fn run_in(quick: bool, work: Option<&std::path::Path>) -> crate::Result<Chec
     } else {
         include_str!("../configs/ddpg-cyber.toml")
     })?;
-    let rep = ddpg_run("cyber", &file, &dir, resume, None, false)?;
+    let rep = ddpg_run(&file, &dir, resume, None, false)?;
     let x = stationary_x(&file.cyber);
     let target = [0.0, 0.0, x, 1.0 - x];
     let dist: Vec<f64> = rep
@@ -38,14 +38,7 @@ pub fn run_in(quick: bool, work: Option<&std::path::Path>) -> crate::Result<Chec
         .collect();
     let mean_gap = rep.value_gap.iter().sum::<f64>() / 3.0;
     let (pass, ours, tol) = if quick {
-        let zero = ddpg_run(
-            "cyber",
-            &file,
-            &dir.join("untrained"),
-            false,
-            Some(0),
-            false,
-        )?;
+        let zero = ddpg_run(&file, &dir.join("untrained"), false, Some(0), false)?;
         let g0 = zero.value_gap.iter().sum::<f64>() / 3.0;
         (
             mean_gap < 0.5 * g0,

@@ -13,10 +13,10 @@
 use serde_json::json;
 
 use super::CheckResult;
+use crate::eval::policy_flow;
 use crate::exact::reference::{Reference, ReferenceSettings};
-use crate::jobs::{rollout_with, CYBER_INITS};
 use crate::metrics::sup_distance;
-use crate::model::cyber::{Cyber, CyberParams};
+use crate::model::cyber::{Cyber, CyberParams, CYBER_INITS};
 use crate::model::MeanFieldModel;
 
 /// x, the positive root of β_UU x² + (q_rec^U + v_H q_inf^U − β_UU) x − v_H q_inf^U = 0; with the
@@ -52,10 +52,11 @@ pub fn run(quick: bool) -> crate::Result<CheckResult> {
     let mut worst10: f64 = 0.0;
     let mut worst20: f64 = 0.0;
     for init in CYBER_INITS {
-        let rep = rollout_with(&model, "reference", |m| r.policy.action(m), &init, 20.0);
+        let steps = (20.0 / model.dt()).round() as usize;
+        let (flow, _, _) = policy_flow(&model, &r, &init, steps)?;
         let at = |t: f64| {
             let k = (t / model.dt()).round() as usize;
-            rep.flow[k].clone()
+            flow[k].clone()
         };
         let (m10, m20) = (at(10.0), at(20.0));
         let (e10, e20) = (sup_distance(&m10, &target), sup_distance(&m20, &target));

@@ -34,11 +34,8 @@ pub struct CheckResult {
 }
 
 /// Parses a built-in DDPG config (the files in configs/, included at compile time).
-fn ddpg_config(text: &str) -> crate::Result<crate::jobs_ddpg::DdpgFile> {
-    toml::from_str(text).map_err(|e| crate::Error::Config {
-        path: "configs/ (built in)".into(),
-        message: e.to_string(),
-    })
+fn ddpg_config(text: &str) -> crate::Result<crate::config::Config> {
+    crate::config::Config::from_toml(text, "configs/ (built in)")
 }
 
 /// Where a DDPG check trains: `work` (checkpointed there, so that a rerun resumes: the bool is
@@ -135,4 +132,18 @@ pub fn markdown(results: &[CheckResult]) -> String {
         ));
     }
     s
+}
+
+/// Writes `out/report.md` and `out/report.json` for `results`; returns the Markdown.
+pub fn write_reports(results: &[CheckResult], out: &std::path::Path) -> crate::Result<String> {
+    let md = markdown(results);
+    let jpath = out.join("report.json");
+    let mpath = out.join("report.md");
+    std::fs::write(
+        &jpath,
+        serde_json::to_string_pretty(results).expect("reports serialise"),
+    )
+    .map_err(|e| crate::Error::io("write", &jpath, e))?;
+    std::fs::write(&mpath, &md).map_err(|e| crate::Error::io("write", &mpath, e))?;
+    Ok(md)
 }

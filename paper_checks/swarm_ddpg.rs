@@ -15,7 +15,7 @@
 use serde_json::json;
 
 use super::CheckResult;
-use crate::jobs_ddpg::run as ddpg_run;
+use crate::learn::ddpg_runner::run as ddpg_run;
 
 /// Runs the check (see the module docs) in a temporary folder.
 pub fn run(quick: bool) -> crate::Result<CheckResult> {
@@ -31,29 +31,15 @@ pub fn run_in(quick: bool, work: Option<&std::path::Path>) -> crate::Result<Chec
     } else {
         include_str!("../configs/ddpg-swarm-tuned.toml")
     })?;
-    let rep = ddpg_run("swarm", &file, &dir, resume, None, false)?;
+    let rep = ddpg_run(&file, &dir, resume, None, false)?;
     let paper = if quick {
         None
     } else {
         let f = super::ddpg_config(include_str!("../configs/ddpg-swarm.toml"))?;
-        Some(ddpg_run(
-            "swarm",
-            &f,
-            &dir.join("paper"),
-            false,
-            None,
-            false,
-        )?)
+        Some(ddpg_run(&f, &dir.join("paper"), false, None, false)?)
     };
     let (pass, ours, tol) = if quick {
-        let zero = ddpg_run(
-            "swarm",
-            &file,
-            &dir.join("untrained"),
-            false,
-            Some(0),
-            false,
-        )?;
+        let zero = ddpg_run(&file, &dir.join("untrained"), false, Some(0), false)?;
         let ok = rep
             .final_values
             .iter()

@@ -10,8 +10,34 @@ use serde_json::json;
 
 use super::CheckResult;
 use crate::exact::reference::ReferenceSettings;
+use crate::learn::mfq::{MfqLearner, MfqSettings};
 use crate::model::cyber::Cyber;
-use crate::theory::checks::{theorem2, CheckSettings, Context};
+use crate::model::MeanFieldModel;
+use crate::theory::checks::{learn_on, theorem2, CheckSettings, Context};
+
+/// MFQ with the defaults (κ = 0.75, exploring starts, projected target) on Š_n for `episodes`
+/// episodes: the learner and its budget of simulator calls.
+pub fn mfq_on(
+    model: &dyn MeanFieldModel,
+    n: usize,
+    episodes: usize,
+) -> crate::Result<(MfqLearner, u64)> {
+    let grid = crate::simplex::SimplexGrid::new(n, model.n_states())?;
+    let l = MfqLearner::new(
+        n,
+        MfqSettings {
+            kappa: 0.75,
+            episodes,
+            seed: 0,
+            visit: Default::default(),
+            variant: Default::default(),
+        },
+    )?;
+    Ok((
+        l,
+        episodes as u64 * (grid.size() * model.n_feedbacks()) as u64,
+    ))
+}
 
 /// Runs the check; `quick`: n ∈ {3, 4}, 300 episodes; full: n ∈ {4, 8, 12}, 3000 episodes.
 pub fn run(quick: bool) -> crate::Result<CheckResult> {
@@ -42,12 +68,13 @@ pub fn run(quick: bool) -> crate::Result<CheckResult> {
     for &n in ns {
         let s = CheckSettings {
             n,
-            episodes,
             reference: reference.clone(),
             sample_random: if quick { 40 } else { 200 },
             ..CheckSettings::default()
         };
-        let r = theorem2(&Context::build(&model, &s)?);
+        let (learner, budget) = mfq_on(&model, n, episodes)?;
+        let learned = learn_on(&model, &learner, budget, 0)?;
+        let r = theorem2(&Context::build(&model, &s)?, &learned)?;
         pass &= r.holds && r.steps.iter().all(|st| st.holds) && r.all_certified;
         worst = worst.max(r.slack);
         cases.push(

@@ -1,5 +1,8 @@
-//! Configs in TOML. Every section and field is optional and has a documented default; unknown
-//! fields are rejected, so a typo is an error rather than a silent default.
+//! Configs in TOML, and the one rule that resolves the effective config of every command:
+//! **defaults < config file < command-line flags**.
+//!
+//! Every section and field is optional and has a documented default; unknown fields are rejected,
+//! so a typo is an error rather than a silent default.
 //!
 //! ```toml
 //! model = "cyber"
@@ -12,6 +15,8 @@
 //! prob = [0.5, 0.5]
 //! [reference]        # see exact::reference::ReferenceSettings
 //! fine_grid = 40
+//! [ddpg]             # see learn::ddpg::DdpgConfig (mfrl ddpg)
+//! episodes = 300
 //! ```
 
 use std::path::Path;
@@ -20,21 +25,69 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::exact::reference::ReferenceSettings;
-use crate::model::cyber::CyberParams;
-use crate::model::swarm::SwarmParams;
+use crate::learn::ddpg::DdpgConfig;
+use crate::model::cyber::{CyberParams, Scheme};
+use crate::model::swarm::{FpScheme, SwarmParams};
+
+/// The built-in models.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ModelName {
+    /// The cyber-security model (paper §4, Example 1).
+    #[default]
+    Cyber,
+    /// The swarm-motion oracle (paper §4, Example 2).
+    Swarm,
+}
+
+impl ModelName {
+    /// Parses "cyber" or "swarm".
+    pub fn parse(s: &str) -> Result<Self> {
+        match s {
+            "cyber" => Ok(ModelName::Cyber),
+            "swarm" => Ok(ModelName::Swarm),
+            _ => Err(Error::unknown("model", s, "cyber, swarm")),
+        }
+    }
+
+    /// Its name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ModelName::Cyber => "cyber",
+            ModelName::Swarm => "swarm",
+        }
+    }
+}
 
 /// A whole config file.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Config {
-    /// The model's name ("cyber" or "swarm"); the CLI's `--model` overrides it.
-    pub model: Option<String>,
+    /// The model (default cyber); the CLI's `--model` overrides it.
+    pub model: Option<ModelName>,
     /// The cyber model's parameters.
     pub cyber: CyberParams,
     /// The swarm oracle's parameters.
     pub swarm: SwarmParams,
     /// The reference solver's settings.
     pub reference: ReferenceSettings,
+    /// DDPG's hyperparameters (`mfrl ddpg`; default: the paper's for the model).
+    pub ddpg: Option<DdpgConfig>,
+    /// The swarm DDPG evaluation horizon, in units of time (default 5).
+    pub eval_time: Option<f64>,
+}
+
+/// The command-line flags that override a config.
+#[derive(Debug, Clone, Default)]
+pub struct Overrides {
+    /// `--model`.
+    pub model: Option<String>,
+    /// `--dt` (of the effective model).
+    pub dt: Option<f64>,
+    /// `--gamma` (of the effective model).
+    pub gamma: Option<f64>,
+    /// `--scheme` (cyber: euler | expm; swarm: implicit | explicit).
+    pub scheme: Option<String>,
 }
 
 impl Config {
@@ -50,5 +103,66 @@ impl Config {
     pub fn load(path: &Path) -> Result<Config> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io("read", path, e))?;
         Config::from_toml(&text, &path.display().to_string())
+    }
+
+    /// The effective config: defaults, then the file (if any), then the flags.
+    pub fn resolve(file: Option<&Path>, flags: &Overrides) -> Result<Config> {
+        let mut cfg = match file {
+            Some(p) => Config::load(p)?,
+            None => Config::default(),
+        };
+        if let Some(m) = &flags.model {
+            cfg.model = Some(ModelName::parse(m)?);
+        }
+        match cfg.model_name() {
+            ModelName::Cyber => {
+                if let Some(dt) = flags.dt {
+                    cfg.cyber.dt = dt;
+                }
+                if let Some(g) = flags.gamma {
+                    cfg.cyber.gamma = Some(g);
+                }
+                if let Some(s) = &flags.scheme {
+                    cfg.cyber.scheme = match s.as_str() {
+                        "euler" => Scheme::Euler,
+                        "expm" => Scheme::Expm,
+                        _ => return Err(Error::unknown("scheme", s, "euler, expm")),
+                    };
+                }
+            }
+            ModelName::Swarm => {
+                if let Some(dt) = flags.dt {
+                    cfg.swarm.dt = dt;
+                }
+                if let Some(g) = flags.gamma {
+                    cfg.swarm.gamma = Some(g);
+                }
+                if let Some(s) = &flags.scheme {
+                    cfg.swarm.scheme = match s.as_str() {
+                        "implicit" => FpScheme::Implicit,
+                        "explicit" => FpScheme::Explicit,
+                        _ => return Err(Error::unknown("scheme", s, "implicit, explicit")),
+                    };
+                }
+            }
+        }
+        Ok(cfg)
+    }
+
+    /// The effective model (cyber when none is named).
+    pub fn model_name(&self) -> ModelName {
+        self.model.unwrap_or_default()
+    }
+
+    /// The cyber model, checked; an error naming the model if the config is for another one.
+    pub fn cyber_model(&self) -> Result<crate::model::cyber::Cyber> {
+        match self.model_name() {
+            ModelName::Cyber => self.cyber.build(),
+            other => Err(Error::unknown(
+                "model",
+                other.as_str(),
+                "cyber (this command needs a finite model)",
+            )),
+        }
     }
 }

@@ -4,13 +4,26 @@
 //! Mean-Field MDP and Mean-Field Q-Learning* (2019), and measures it:
 //!
 //! * [`model`]: the mean-field MDP on the simplex (paper eq. (4)–(6), (9)) with a finite common
-//!   noise, as a known model and as a simulator; the cyber-security model of Example 1.
+//!   noise, as a known model and as a simulator; policies; the cyber-security model of Example 1,
+//!   the swarm oracle of Example 2, seeded random models.
 //! * [`simplex`]: the grid Š_n, its exact projection Proj_Š, its covering radius ε_S (assumption
-//!   (A3)), barycentric interpolation.
+//!   (A3)), barycentric interpolation, uniform sampling of the simplex.
+//! * [`bellman`]: the one Bellman backup (eq. (8)–(10)), the one greedy choice and its tie rule,
+//!   the one rollout, shared by every solver and evaluator.
 //! * [`exact`]: value iteration, policy iteration (faer sparse LU) and the linear program (clarabel)
-//!   for the projected problem (eq. (10)); a certified reference for the true V and Q.
+//!   for the projected problem (eq. (10)); a certified reference for the true V and Q; the ergodic
+//!   swarm solver.
+//! * [`learn`]: the [`learn::Learner`] trait and the learners: MFQ (Algorithm 1), DDPG
+//!   (Algorithm 2) with its network core, two floor baselines.
+//! * [`eval`]: the harness that scores any learner against the certified reference
+//!   (`q_error`, `policy_gap_abs`, `policy_gap_rel`), rollouts, `mfrl bench-learners`.
+//! * [`theory`]: the constants of (A1)–(A3) and (B), and the checks of Theorem 2 and Corollary 3
+//!   for any learner's Q-table.
+//! * [`sweep`]: parameter sweeps of those checks (parallel, resumable, shardable) and their report.
 //! * [`metrics`]: Bellman residuals and distances, computed apart from the solvers they judge.
-//! * [`config`]: TOML configs with documented defaults.
+//! * [`config`]: TOML configs with documented defaults and the one rule defaults < file < flags.
+//! * [`plot`]: the one SVG style of every report; [`run_info`]: `run.json`; [`resources`]:
+//!   memory checks before allocation.
 //! * [`paper_checks`]: one check per numerical claim of the paper, and their runner.
 //!
 //! Conventions: f64 throughout; randomness is a seeded [`rand_pcg::Pcg64`] passed in (same seed,
@@ -25,17 +38,19 @@
 #![warn(missing_docs)]
 #![deny(clippy::float_cmp)]
 
+pub mod bellman;
 pub mod config;
 pub mod error;
+pub mod eval;
 pub mod exact;
-pub mod jobs;
-pub mod jobs_ddpg;
 pub mod learn;
 pub mod metrics;
 pub mod model;
 #[path = "../paper_checks/mod.rs"]
 pub mod paper_checks;
 pub mod plot;
+pub mod resources;
+pub mod run_info;
 pub mod simplex;
 pub mod sweep;
 pub mod theory;

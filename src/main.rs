@@ -1,18 +1,21 @@
-//! The `mfrl` command line. Every subcommand takes `--json` (one JSON object on stdout) and
-//! `--config FILE` (TOML, see `mfrl::config`); flags override the config. Bad input exits with
-//! code 2 and a message naming the parameter and its allowed range.
+//! The `mfrl` command line: glue only. Each subcommand parses its flags, resolves one effective
+//! config by one rule (defaults < `--config FILE` < flags, [`mfrl::config::Config::resolve`]),
+//! calls one library function and prints its report (`--json`: one JSON object on stdout).
+//! Bad input exits with code 2 and a message naming the parameter and its allowed range.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 use serde::Serialize;
 
-use mfrl::config::Config;
+use mfrl::config::{Config, ModelName, Overrides};
 use mfrl::error::{Error, Result};
-use mfrl::exact::ergodic::{solve_ergodic, ErgodicScheme};
-use mfrl::jobs::{self, CYBER_INITS};
-use mfrl::model::cyber::{Cyber, Scheme};
+use mfrl::eval::EvalSettings;
+use mfrl::exact::SolverName;
+use mfrl::learn::mfq::{MfqSettings, Variant, Visit};
+use mfrl::learn::LearnerArgs;
+use mfrl::run_info::RunInfo;
 
 #[derive(Parser)]
 #[command(
@@ -33,7 +36,7 @@ struct Common {
     /// A TOML config (see the README); flags override it.
     #[arg(long, global = true)]
     config: Option<PathBuf>,
-    /// The model (cyber).
+    /// The model (cyber; swarm for rollout).
     #[arg(long)]
     model: Option<String>,
     /// Δt, the time step (cyber: default 0.2).
@@ -42,9 +45,23 @@ struct Common {
     /// γ per step (default: 0.5 per unit of time, γ = 0.5^Δt).
     #[arg(long, allow_negative_numbers = true)]
     gamma: Option<f64>,
-    /// Time stepping: euler (default) or expm.
+    /// Time stepping: euler (default) or expm (cyber); implicit or explicit (swarm).
     #[arg(long)]
     scheme: Option<String>,
+}
+
+impl Common {
+    fn resolve(&self) -> Result<Config> {
+        Config::resolve(
+            self.config.as_deref(),
+            &Overrides {
+                model: self.model.clone(),
+                dt: self.dt,
+                gamma: self.gamma,
+                scheme: self.scheme.clone(),
+            },
+        )
+    }
 }
 
 #[derive(Args, Clone)]
@@ -65,7 +82,7 @@ struct LearnArgs {
     #[arg(long, default_value = "exploring-starts")]
     visit: String,
     /// ε of the trajectory's ε-greedy exploration.
-    #[arg(long, default_value_t = 0.3)]
+    #[arg(long, default_value_t = 0.3, allow_negative_numbers = true)]
     epsilon: f64,
     /// Steps between restarts of the trajectory.
     #[arg(long, default_value_t = 50)]
@@ -75,31 +92,32 @@ struct LearnArgs {
     seed: u64,
 }
 
-fn learn_settings(l: &LearnArgs) -> Result<mfrl::learn::mfq::MfqSettings> {
-    use mfrl::learn::mfq::{MfqSettings, Variant, Visit};
-    let visit = match l.visit.as_str() {
-        "exploring-starts" => Visit::ExploringStarts,
-        "trajectory" => Visit::Trajectory {
-            epsilon: l.epsilon,
-            restart: l.restart,
-        },
-        other => {
-            return Err(Error::unknown(
-                "visit",
-                other,
-                "exploring-starts, trajectory",
-            ))
-        }
-    };
-    let s = MfqSettings {
-        kappa: l.kappa,
-        episodes: l.episodes,
-        seed: l.seed,
-        visit,
-        variant: Variant::parse(&l.variant)?,
-    };
-    s.check()?;
-    Ok(s)
+impl LearnArgs {
+    fn settings(&self) -> Result<MfqSettings> {
+        let visit = match self.visit.as_str() {
+            "exploring-starts" => Visit::ExploringStarts,
+            "trajectory" => Visit::Trajectory {
+                epsilon: self.epsilon,
+                restart: self.restart,
+            },
+            other => {
+                return Err(Error::unknown(
+                    "visit",
+                    other,
+                    "exploring-starts, trajectory",
+                ))
+            }
+        };
+        let s = MfqSettings {
+            kappa: self.kappa,
+            episodes: self.episodes,
+            seed: self.seed,
+            visit,
+            variant: Variant::parse(&self.variant)?,
+        };
+        s.check()?;
+        Ok(s)
+    }
 }
 
 fn parse_list(name: &str, s: &str) -> Result<Vec<f64>> {
@@ -110,6 +128,20 @@ fn parse_list(name: &str, s: &str) -> Result<Vec<f64>> {
                 .ok()
                 .filter(|v| v.is_finite() && *v > 0.0)
                 .ok_or_else(|| Error::range(name, s, "comma-separated positive numbers"))
+        })
+        .collect()
+}
+
+fn parse_init(s: &str) -> Result<Vec<f64>> {
+    s.split(',')
+        .map(|t| {
+            t.trim().parse::<f64>().map_err(|_| {
+                Error::range(
+                    "init",
+                    s,
+                    "comma-separated numbers, e.g. 0.25,0.25,0.25,0.25",
+                )
+            })
         })
         .collect()
 }
@@ -127,7 +159,7 @@ enum Cmd {
         #[arg(long, default_value = "all")]
         solver: String,
     },
-    /// The certified reference V* on the continuous simplex at the three reference distributions.
+    /// The certified reference V* on the continuous simplex at the model's standard distributions.
     Reference {
         #[command(flatten)]
         common: Common,
@@ -184,7 +216,7 @@ enum Cmd {
         #[arg(long, default_value_t = 20)]
         gap_sample: usize,
     },
-    /// Check Theorem 2 or Corollary 3 numerically.
+    /// Check Theorem 2 or Corollary 3 numerically on a learner's Q-table.
     Check {
         /// theorem2 or corollary3.
         which: String,
@@ -192,6 +224,9 @@ enum Cmd {
         common: Common,
         #[command(flatten)]
         learn: LearnArgs,
+        /// The tabular learner whose table is checked (mfq, mfq-projected, mfq-interpolated).
+        #[arg(long, default_value = "mfq")]
+        learner: String,
         /// Uniform random points in the sample S.
         #[arg(long, default_value_t = 200)]
         sample: usize,
@@ -213,6 +248,9 @@ enum Cmd {
         /// Run part K of M (K/M).
         #[arg(long, default_value = "1/1")]
         shard: String,
+        /// The tabular learner whose table is checked (default: the config's, else mfq).
+        #[arg(long)]
+        learner: Option<String>,
     },
     /// Join sweep shards into one report.
     Merge {
@@ -231,9 +269,9 @@ enum Cmd {
         /// Print one JSON object on stdout instead of text.
         #[arg(long)]
         json: bool,
-        /// cyber or swarm.
-        #[arg(long, default_value = "cyber")]
-        model: String,
+        /// cyber or swarm (default: the config's, else cyber).
+        #[arg(long)]
+        model: Option<String>,
         /// A TOML config: [ddpg] hyperparameters and the model's section (see configs/).
         #[arg(long)]
         config: Option<PathBuf>,
@@ -246,6 +284,27 @@ enum Cmd {
         /// Stop after this many episodes in total (resume later with --resume).
         #[arg(long)]
         stop_after: Option<usize>,
+    },
+    /// Every learner on every model of a suite at a common budget, scored against the exact solution.
+    BenchLearners {
+        /// Print one JSON object on stdout instead of text.
+        #[arg(long)]
+        json: bool,
+        /// standard or quick (under a minute).
+        #[arg(long, default_value = "standard")]
+        suite: String,
+        /// Comma-separated learners (default: all that apply to each model).
+        #[arg(long)]
+        learners: Option<String>,
+        /// The top budget B of simulator calls (the ladder is B/100, B/10, B).
+        #[arg(long)]
+        budget: Option<u64>,
+        /// Seeds 0..K.
+        #[arg(long)]
+        seeds: Option<usize>,
+        /// The output folder (reused: finished runs are skipped).
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Run every check in paper_checks/ and write DIR/report.md and DIR/report.json.
     PaperChecks {
@@ -261,69 +320,44 @@ enum Cmd {
     },
 }
 
-fn load_config(c: &Common) -> Result<Config> {
-    let mut cfg = match &c.config {
-        Some(p) => Config::load(p)?,
-        None => Config::default(),
-    };
-    if let Some(m) = &c.model {
-        cfg.model = Some(m.clone());
-    }
-    if let Some(dt) = c.dt {
-        cfg.cyber.dt = dt;
-    }
-    if let Some(g) = c.gamma {
-        cfg.cyber.gamma = Some(g);
-    }
-    if let Some(s) = &c.scheme {
-        cfg.cyber.scheme = match s.as_str() {
-            "euler" => Scheme::Euler,
-            "expm" => Scheme::Expm,
-            _ => return Err(Error::unknown("scheme", s, "euler, expm")),
-        };
-    }
-    Ok(cfg)
-}
-
-fn cyber_model(cfg: &Config) -> Result<Cyber> {
-    match cfg.model.as_deref().unwrap_or("cyber") {
-        "cyber" => cfg.cyber.build(),
-        other => Err(Error::unknown(
-            "model",
-            other,
-            "cyber (swarm: ergodic, rollout)",
-        )),
-    }
-}
-
-fn parse_init(s: &str) -> Result<Vec<f64>> {
-    s.split(',')
-        .map(|t| {
-            t.trim().parse::<f64>().map_err(|_| {
-                Error::range(
-                    "init",
-                    s,
-                    "comma-separated numbers, e.g. 0.25,0.25,0.25,0.25",
-                )
-            })
-        })
-        .collect()
-}
-
-fn emit<T: Serialize>(json: bool, value: &T, text: impl FnOnce(&T) -> String) {
+fn emit<T: Serialize + std::fmt::Display>(json: bool, value: &T) {
     if json {
         println!(
             "{}",
             serde_json::to_string_pretty(value).expect("reports serialise")
         );
     } else {
-        print!("{}", text(value));
+        print!("{value}");
     }
 }
 
-fn fmt_vec(v: &[f64]) -> String {
-    let parts: Vec<String> = v.iter().map(|x| format!("{x:.4}")).collect();
-    format!("({})", parts.join(", "))
+fn emit_json<T: Serialize>(json: bool, value: &T, text: impl FnOnce() -> String) {
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(value).expect("reports serialise")
+        );
+    } else {
+        print!("{}", text());
+    }
+}
+
+/// Runs `f` with `DIR/run.json` written before (status running) and after (ok or the error).
+fn with_run_info<T>(
+    dir: &Path,
+    config: serde_json::Value,
+    seed: Option<u64>,
+    f: impl FnOnce() -> Result<T>,
+) -> Result<T> {
+    let cmd: Vec<String> = std::env::args().skip(1).collect();
+    let info = RunInfo::start(dir, cmd, config, seed)?;
+    let r = f();
+    info.finish(dir, r.as_ref().map(|_| ()).map_err(|e| e.to_string()))?;
+    r
+}
+
+fn to_json<T: Serialize>(v: &T) -> serde_json::Value {
+    serde_json::to_value(v).expect("configs serialise")
 }
 
 fn run(cli: Cli) -> Result<()> {
@@ -333,59 +367,23 @@ fn run(cli: Cli) -> Result<()> {
             grid,
             solver,
         } => {
-            let cfg = load_config(&common)?;
-            let model = cyber_model(&cfg)?;
-            let which = jobs::parse_solvers(&solver)?;
-            let inits: Vec<Vec<f64>> = CYBER_INITS.iter().map(|m| m.to_vec()).collect();
-            let rep = jobs::solve(&model, grid, &which, &inits)?;
-            emit(common.json, &rep, |r| {
-                let mut s = format!(
-                    "projected cyber problem on Š_{} ({} points, ε_S = {:.4}), γ = {:.6}\n",
-                    r.grid.n, r.grid.size, r.grid.eps_s, r.gamma
-                );
-                for (name, e) in &r.solvers {
-                    s += &format!(
-                        "  {name}: {:?}, {} iterations, residual {:.2e}, {:.3} s\n",
-                        e.report.status, e.iterations, e.residual, e.seconds
-                    );
-                }
-                s += &format!("  max disagreement {:.2e}\n", r.max_disagreement);
-                for p in &r.points {
-                    s += &format!(
-                        "  V̌(Proj {}) = {:.8}, action {:?}\n",
-                        fmt_vec(&p.init),
-                        p.value,
-                        p.action
-                    );
-                }
-                s
-            });
+            let cfg = common.resolve()?;
+            let model = cfg.cyber_model()?;
+            let which = SolverName::parse_list(&solver)?;
+            let inits = mfrl::model::MeanFieldModel::standard_starts(&model);
+            emit(
+                common.json,
+                &mfrl::exact::solve::solve(&model, grid, &which, &inits)?,
+            );
         }
         Cmd::Reference { common, grid } => {
-            let cfg = load_config(&common)?;
-            let model = cyber_model(&cfg)?;
-            let inits: Vec<Vec<f64>> = CYBER_INITS.iter().map(|m| m.to_vec()).collect();
-            let rep = jobs::reference(&model, &cfg.reference, &inits, grid)?;
-            emit(common.json, &rep, |r| {
-                let c = &r.certificate;
-                let mut s = format!(
-                    "reference ({}): residual {:.2e} on {} sample points, bound {:.2e}, {:.2} s\n",
-                    c.label, c.residual, c.sample_size, c.bound, c.seconds
-                );
-                for p in &r.points {
-                    s += &format!(
-                        "  V*{} = {:.10} (+{:.1e}), action {:?}; projected Š_{}: {:.10} (gap {:+.2e})\n",
-                        fmt_vec(&p.init),
-                        p.value,
-                        p.bound,
-                        p.action,
-                        r.projected_grid,
-                        p.projected_value,
-                        p.projected_gap
-                    );
-                }
-                s
-            });
+            let cfg = common.resolve()?;
+            let model = cfg.cyber_model()?;
+            let inits = mfrl::model::MeanFieldModel::standard_starts(&model);
+            emit(
+                common.json,
+                &mfrl::exact::reference::reference_report(&model, &cfg.reference, &inits, grid)?,
+            );
         }
         Cmd::Rollout {
             common,
@@ -394,50 +392,33 @@ fn run(cli: Cli) -> Result<()> {
             init,
             horizon,
         } => {
-            let cfg = load_config(&common)?;
-            if cfg.model.as_deref() == Some("swarm") {
+            let cfg = common.resolve()?;
+            if cfg.model_name() == ModelName::Swarm {
                 if policy != "ergodic" && policy != "reference" {
                     return Err(Error::unknown("policy", &policy, "ergodic (swarm)"));
                 }
-                let mut sp = cfg.swarm.clone();
-                if let Some(dt) = common.dt {
-                    sp.dt = dt;
-                }
-                if let Some(g) = common.gamma {
-                    sp.gamma = Some(g);
-                }
-                let model = sp.build()?;
-                let init = jobs::swarm_init(&model, init.as_deref().unwrap_or("gaussian:0.5,0.1"))?;
-                let rep = jobs::rollout_swarm(&model, &init, horizon)?;
-                emit(common.json, &rep, |r| {
-                    let mut s = format!(
-                        "swarm, ergodic control, value {:.8}, J_h = {:.8}\n",
-                        r.value, r.ergodic_value
-                    );
-                    let stride = (r.flow.len() / 10).max(1);
-                    for k in (0..r.flow.len()).step_by(stride) {
-                        s += &format!(
-                            "  t = {:6.2}: L1 distance to the ergodic density {:.3e}\n",
-                            r.times[k], r.distance_l1[k]
-                        );
-                    }
-                    s
-                });
+                let model = cfg.swarm.build()?;
+                let init = mfrl::eval::rollout::swarm_init(
+                    &model,
+                    init.as_deref().unwrap_or("gaussian:0.5,0.1"),
+                )?;
+                emit(
+                    common.json,
+                    &mfrl::eval::rollout::rollout_swarm(&model, &init, horizon)?,
+                );
                 return Ok(());
             }
-            let model = cyber_model(&cfg)?;
+            let model = cfg.cyber_model()?;
             let init = parse_init(init.as_deref().unwrap_or("0.25,0.25,0.25,0.25"))?;
-            let rep = jobs::rollout_cyber(&model, &policy, grid, &cfg.reference, &init, horizon)?;
-            emit(common.json, &rep, |r| {
-                let mut s = format!("policy {}, value {:.10}\n", r.policy, r.value);
-                let stride = (r.flow.len() / 10).max(1);
-                for (k, (t, m)) in r.times.iter().zip(&r.flow).enumerate() {
-                    if k % stride == 0 || k + 1 == r.flow.len() {
-                        s += &format!("  t = {t:6.2}: {}\n", fmt_vec(m));
-                    }
-                }
-                s
-            });
+            let rep = mfrl::eval::rollout::rollout_named(
+                &model,
+                &policy,
+                grid,
+                &cfg.reference,
+                &init,
+                horizon,
+            )?;
+            emit(common.json, &rep);
         }
         Cmd::Ergodic {
             json,
@@ -447,25 +428,28 @@ fn run(cli: Cli) -> Result<()> {
             out,
             discounted,
         } => {
-            let cfg = match &config {
-                Some(p) => Config::load(p)?,
-                None => Config::default(),
-            };
+            use mfrl::exact::ergodic::{solve_ergodic, ErgodicScheme};
+            let cfg = Config::resolve(config.as_deref(), &Overrides::default())?;
             let scheme = ErgodicScheme::parse(&scheme)?;
-            let rep = solve_ergodic(grid, cfg.swarm.sigma, scheme)?;
-            if let Some(dir) = &out {
-                write_ergodic(dir, &rep)?;
-            }
+            let solve = || solve_ergodic(grid, cfg.swarm.sigma, scheme);
+            let rep = match &out {
+                Some(dir) => with_run_info(dir, to_json(&cfg), None, || {
+                    let r = solve()?;
+                    r.write_outputs(dir)?;
+                    Ok(r)
+                })?,
+                None => solve()?,
+            };
             if let Some(list) = discounted {
                 let rhos: Vec<f64> = parse_list("discounted", &list)?;
                 let params = mfrl::model::swarm::SwarmParams {
                     n_p: grid,
                     ..cfg.swarm.clone()
                 };
-                let lines = jobs::discounted_vs_ergodic(&params, &rhos)?;
+                let lines = mfrl::eval::rollout::discounted_vs_ergodic(&params, &rhos)?;
                 let mut v = serde_json::to_value(&rep).expect("reports serialise");
                 v["discounted"] = serde_json::to_value(&lines).expect("reports serialise");
-                emit(json, &v, |_| {
+                emit_json(json, &v, || {
                     let mut s = format!("J_h = {:.10}\n", rep.value);
                     for l in &lines {
                         s += &format!(
@@ -477,110 +461,63 @@ fn run(cli: Cli) -> Result<()> {
                 });
                 return Ok(());
             }
-            emit(json, &rep, |r| {
-                format!(
-                    "ergodic swarm, N = {}, {:?}: {} in {} iterations, {:.3} s\n  J_h = {:.10} (J* = ln I0(2) = {:.10}, error {:+.3e})\n  HJB constant {:.10} (J_h − 1 = {:.10})\n  max |m − μ| = {:.3e}, max |a − 2π cos 2πx| = {:.3e}\n",
-                    r.n, r.scheme, r.status, r.iterations, r.seconds, r.value, mfrl::model::swarm::J_STAR, r.value_err, r.hjb_constant, r.value - 1.0, r.max_err_m, r.max_err_a
-                )
-            });
+            emit(json, &rep);
         }
         Cmd::Mfq {
             common,
             learn,
             gap_sample,
         } => {
-            let cfg = load_config(&common)?;
-            let model = cyber_model(&cfg)?;
-            let settings = learn_settings(&learn)?;
-            let inits: Vec<Vec<f64>> = CYBER_INITS.iter().map(|m| m.to_vec()).collect();
-            let rep = jobs::mfq_report(
-                &model,
-                learn.grid,
-                &settings,
-                &cfg.reference,
-                &inits,
+            let cfg = common.resolve()?;
+            let model = cfg.cyber_model()?;
+            let eval = EvalSettings {
+                reference: cfg.reference.clone(),
                 gap_sample,
-            )?;
-            emit(common.json, &rep, |r| {
-                let mut s = format!(
-                    "MFQ ({:?}) on Š_{}: {} episodes, {} updates, {:.3e} updates/s\n  ε = ‖Q̌_N − Q̌‖∞ = {:.4e}\n  policy gap: mean {:.3e}, max {:.3e} over {} μ₀\n",
-                    r.variant, r.grid.n, r.episodes, r.updates, r.updates_per_second, r.eps,
-                    r.policy_gap.mean_sample_gap, r.policy_gap.max_sample_gap, r.policy_gap.sample_size
-                );
-                for g in &r.policy_gap.points {
-                    s += &format!(
-                        "  {}: V^π = {:.6}, V* = {:.6}, gap {:.3e}\n",
-                        fmt_vec(&g.init),
-                        g.value,
-                        g.reference,
-                        g.gap
-                    );
-                }
-                s
-            });
+                ..EvalSettings::default()
+            };
+            emit(
+                common.json,
+                &mfrl::eval::mfq_report(&model, learn.grid, &learn.settings()?, &eval)?,
+            );
         }
         Cmd::Check {
             which,
             common,
             learn,
+            learner,
             sample,
             tau,
         } => {
-            use mfrl::theory::checks::{corollary3, theorem2, CheckSettings, Context};
-            let cfg = load_config(&common)?;
-            let model = cyber_model(&cfg)?;
-            let ls = learn_settings(&learn)?;
+            use mfrl::theory::checks::{corollary3, learn_on, theorem2, CheckSettings, Context};
+            let cfg = common.resolve()?;
+            let model = cfg.cyber_model()?;
+            let ms = learn.settings()?;
             let settings = CheckSettings {
                 n: learn.grid,
-                kappa: ls.kappa,
-                episodes: ls.episodes,
-                seed: ls.seed,
-                variant: ls.variant,
-                visit: ls.visit,
+                seed: ms.seed,
                 sample_random: sample,
                 reference: cfg.reference.clone(),
             };
-            match which.as_str() {
-                "theorem2" => {
-                    let ctx = Context::build(&model, &settings)?;
-                    let rep = theorem2(&ctx);
-                    emit(common.json, &rep, |r| {
-                        let mut s = format!(
-                            "Theorem 2 on Š_{} (γ = {:.4}, κ = {}, N_epi = {}): lhs {:.4e} vs ε' = {:.4e}: {} (slack {:.3})\n  ε = {:.4e}\n",
-                            r.n, r.gamma, r.kappa, r.episodes, r.lhs, r.eps_prime,
-                            if r.holds { "holds" } else { "FAILS" }, r.slack, r.eps
-                        );
-                        for (k, c) in &r.constants {
-                            s += &format!("  {k} = {:.6} ({})\n", c.value, c.label);
-                        }
-                        for st in &r.steps {
-                            s += &format!(
-                                "  {}: {:.4e} ≤ {:.4e}: {}\n",
-                                st.name, st.lhs, st.bound, st.holds
-                            );
-                        }
-                        s
-                    });
-                }
-                "corollary3" => {
-                    let taus = parse_list("tau", &tau)?;
-                    let ctx = Context::build(&model, &settings)?;
-                    let rep = corollary3(&ctx, &taus);
-                    emit(common.json, &rep, |r| {
-                        let mut s = format!(
-                            "Corollary 3: K_A = {:.4e}, ε' = {:.4e}; {}\n",
-                            r.k_a, r.eps_prime, r.note
-                        );
-                        for l in &r.taus {
-                            s += &format!(
-                                "  τ = {}: {:.4e} ≤ {:.4e}: {}\n",
-                                l.tau, l.lhs, l.bound, l.holds
-                            );
-                        }
-                        s
-                    });
-                }
+            let taus = match which.as_str() {
+                "theorem2" => vec![],
+                "corollary3" => parse_list("tau", &tau)?,
                 other => return Err(Error::unknown("check", other, "theorem2, corollary3")),
+            };
+            let args = LearnerArgs {
+                n: learn.grid,
+                mfq: ms.clone(),
+                ddpg: Default::default(),
+            };
+            let l = mfrl::learn::builtin(&learner, &args)?;
+            let pairs = mfrl::simplex::SimplexGrid::new(learn.grid, 4)?.size() as u64
+                * mfrl::model::MeanFieldModel::n_feedbacks(&model) as u64;
+            let budget = (ms.episodes as u64).saturating_mul(pairs);
+            let ctx = Context::build(&model, &settings)?;
+            let learned = learn_on(&model, l.as_ref(), budget, ms.seed)?;
+            if which == "theorem2" {
+                emit(common.json, &theorem2(&ctx, &learned)?);
+            } else {
+                emit(common.json, &corollary3(&ctx, &learned, &taus)?);
             }
         }
         Cmd::Sweep {
@@ -588,30 +525,23 @@ fn run(cli: Cli) -> Result<()> {
             config,
             out,
             shard,
+            learner,
         } => {
-            let cfg = mfrl::sweep::SweepConfig::load(&config)?;
+            let mut cfg = mfrl::sweep::SweepConfig::load(&config)?;
+            if let Some(l) = learner {
+                cfg.sweep.learner = l;
+            }
             let shard = mfrl::sweep::parse_shard(&shard)?;
-            let rep = mfrl::sweep::run(&cfg, &out, shard, true)?;
-            emit(json, &rep, |r| {
-                let mut s = format!(
-                    "{} points in this shard: {} already done, {} run; {} rows in {}\n",
-                    r.points,
-                    r.skipped,
-                    r.ran,
-                    r.rows,
-                    r.out.display()
-                );
-                for e in &r.errors {
-                    s += &format!("  error: {e}\n");
-                }
-                s
-            });
+            let rep = with_run_info(&out, to_json(&cfg), None, || {
+                mfrl::sweep::run(&cfg, &out, shard, true)
+            })?;
+            emit(json, &rep);
         }
         Cmd::Merge { dirs, out, json } => {
             let out = out.unwrap_or_else(|| dirs[0].clone());
             let n = mfrl::sweep::merge(&dirs, &out)?;
             let v = serde_json::json!({"rows": n, "out": out.display().to_string()});
-            emit(json, &v, |_| {
+            emit_json(json, &v, || {
                 format!("{n} rows merged into {}\n", out.display())
             });
         }
@@ -623,48 +553,64 @@ fn run(cli: Cli) -> Result<()> {
             resume,
             stop_after,
         } => {
-            let file: mfrl::jobs_ddpg::DdpgFile = match &config {
-                Some(p) => {
-                    let text = std::fs::read_to_string(p).map_err(|e| Error::io("read", p, e))?;
-                    toml::from_str(&text).map_err(|e| Error::Config {
-                        path: p.display().to_string(),
-                        message: e.to_string(),
-                    })?
-                }
-                None => Default::default(),
+            let cfg = Config::resolve(
+                config.as_deref(),
+                &Overrides {
+                    model,
+                    ..Overrides::default()
+                },
+            )?;
+            let seed = mfrl::learn::ddpg_runner::effective_config(&cfg).seed;
+            let rep = with_run_info(&out, to_json(&cfg), Some(seed), || {
+                mfrl::learn::ddpg_runner::run(&cfg, &out, resume, stop_after, !json)
+            })?;
+            emit(json, &rep);
+        }
+        Cmd::BenchLearners {
+            json,
+            suite,
+            learners,
+            budget,
+            seeds,
+            out,
+        } => {
+            use mfrl::eval::bench::{BenchOptions, Suite};
+            let suite = Suite::parse(&suite)?;
+            let opts = BenchOptions {
+                suite,
+                learners: learners.map(|l| l.split(',').map(|s| s.trim().to_string()).collect()),
+                budget,
+                seeds: seeds.unwrap_or(if suite == Suite::Quick { 2 } else { 3 }),
             };
-            let model = file
-                .model
-                .clone()
-                .filter(|_| model == "cyber" && config.is_some())
-                .unwrap_or(model);
-            let rep = mfrl::jobs_ddpg::run(&model, &file, &out, resume, stop_after, !json)?;
-            emit(json, &rep, |r| {
+            let rep = with_run_info(&out, to_json(&opts), None, || {
+                mfrl::eval::bench::run(&opts, &out, !json)
+            })?;
+            emit_json(json, &rep, || {
                 let mut s = format!(
-                    "DDPG on {}: {} episodes ({} resumed), {:.1} s, {:.0} steps/s\n",
-                    r.model, r.episodes, r.resumed_from, r.seconds, r.steps_per_second
+                    "{} runs ({} already done) into {}\n",
+                    rep.ran,
+                    rep.skipped,
+                    rep.out.display()
                 );
-                for k in 0..r.inits.len() {
+                for r in &rep.rows {
                     s += &format!(
-                        "  {}: value {:.6} vs reference {:.6} (gap {:+.3e})\n",
-                        r.inits[k], r.final_values[k], r.reference_values[k], r.value_gap[k]
+                        "  {:16} {:18} gap {:+.3e} (rel {:+.3e}), q_error {}, {:.0} calls\n",
+                        r.model,
+                        r.learner,
+                        r.policy_gap_abs,
+                        r.policy_gap_rel,
+                        r.q_error.map_or("—".into(), |q| format!("{q:.3e}")),
+                        r.calls
                     );
                 }
                 s
             });
         }
         Cmd::PaperChecks { json, quick, out } => {
-            std::fs::create_dir_all(&out).map_err(|e| Error::io("write", &out, e))?;
-            let results = mfrl::paper_checks::run_all_in(quick, &out)?;
-            let md = mfrl::paper_checks::markdown(&results);
-            let jpath = out.join("report.json");
-            let mpath = out.join("report.md");
-            std::fs::write(
-                &jpath,
-                serde_json::to_string_pretty(&results).expect("reports serialise"),
-            )
-            .map_err(|e| Error::io("write", &jpath, e))?;
-            std::fs::write(&mpath, &md).map_err(|e| Error::io("write", &mpath, e))?;
+            let results = with_run_info(&out, serde_json::json!({"quick": quick}), None, || {
+                mfrl::paper_checks::run_all_in(quick, &out)
+            })?;
+            let md = mfrl::paper_checks::write_reports(&results, &out)?;
             let passed = results.iter().filter(|r| r.pass).count();
             let summary = serde_json::json!({
                 "checks": results,
@@ -672,7 +618,7 @@ fn run(cli: Cli) -> Result<()> {
                 "failed": results.len() - passed,
                 "out": out.display().to_string(),
             });
-            emit(json, &summary, |_| {
+            emit_json(json, &summary, || {
                 format!(
                     "{md}\n{passed} of {} checks pass; written to {}\n",
                     results.len(),
@@ -682,53 +628,6 @@ fn run(cli: Cli) -> Result<()> {
         }
     }
     Ok(())
-}
-
-fn write_ergodic(dir: &std::path::Path, r: &mfrl::exact::ergodic::ErgodicReport) -> Result<()> {
-    use mfrl::model::swarm::{ergodic_control, ergodic_density};
-    use mfrl::plot::{line_plot, Series};
-    std::fs::create_dir_all(dir).map_err(|e| Error::io("write", dir, e))?;
-    let mut d = String::from("x,m,mu_exact\n");
-    let mut c = String::from("x,a,a_exact\n");
-    for i in 0..r.n {
-        d += &format!("{},{},{}\n", r.x[i], r.m[i], ergodic_density(r.x[i]));
-        c += &format!("{},{},{}\n", r.x[i], r.a[i], ergodic_control(r.x[i]));
-    }
-    for (name, text) in [("density.csv", &d), ("control.csv", &c)] {
-        let p = dir.join(name);
-        std::fs::write(&p, text).map_err(|e| Error::io("write", &p, e))?;
-    }
-    let pts = |v: &[f64]| {
-        r.x.iter()
-            .cloned()
-            .zip(v.iter().cloned())
-            .collect::<Vec<_>>()
-    };
-    let fine: Vec<f64> = (0..=400).map(|k| k as f64 / 400.0).collect();
-    let exact = |f: fn(f64) -> f64| fine.iter().map(|&x| (x, f(x))).collect::<Vec<_>>();
-    line_plot(
-        &dir.join("ergodic.svg"),
-        &format!("ergodic swarm, N = {} ({:?})", r.n, r.scheme),
-        "x",
-        &[
-            Series {
-                name: "density m_h",
-                points: pts(&r.m),
-            },
-            Series {
-                name: "explicit μ",
-                points: exact(ergodic_density),
-            },
-            Series {
-                name: "control a_h",
-                points: pts(&r.a),
-            },
-            Series {
-                name: "2π cos 2πx",
-                points: exact(ergodic_control),
-            },
-        ],
-    )
 }
 
 fn main() -> ExitCode {

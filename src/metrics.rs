@@ -1,93 +1,82 @@
-//! Metrics that judge solvers from outside: Bellman residuals, distances, samples of the simplex.
+//! Metrics that judge solvers from outside: Bellman residuals and distances.
 //!
-//! Nothing here reads a solver's tables: the projected Bellman residual rebuilds Φ̌ = Proj ∘ Φ from
-//! the model itself, so a bug in [`crate::exact::ProjectedMdp`] shows up as a residual.
+//! **Independence.** Nothing here reads a solver's tables: the projected Bellman residual rebuilds
+//! Φ̌ = Proj ∘ Φ from the model itself (the model's step, then the grid's projection), so a bug in
+//! building [`crate::exact::ProjectedMdp`] shows up as a residual. The arithmetic of one backup is
+//! the crate's one [`crate::bellman::backup`], applied here to these freshly computed transitions.
+//! Every reduction is NaN-propagating ([`crate::bellman::nan_max`]): a NaN value gives a NaN
+//! residual, never 0.
 
-use rand::Rng;
-use rand_pcg::Pcg64;
 use rayon::prelude::*;
 
+use crate::bellman::{model_greedy, nan_max};
 use crate::model::MeanFieldModel;
-use crate::simplex::{SimplexGrid, MAX_STATES};
+use crate::simplex::SimplexGrid;
 
 /// ‖T̂V − V‖∞ for the projected problem on `grid`, T̂ the Bellman operator of eq. (10), computed from
 /// the model (not from any table).
-pub fn projected_bellman_residual<M: MeanFieldModel>(
+pub fn projected_bellman_residual<M: MeanFieldModel + ?Sized>(
     model: &M,
     grid: &SimplexGrid,
     v: &[f64],
 ) -> f64 {
-    let d = model.n_states();
-    let probs = model.noise_probs();
-    let g = model.gamma();
-    (0..grid.size())
+    let per_point: Vec<f64> = (0..grid.size())
         .into_par_iter()
         .map(|i| {
             let mu = grid.point(i);
-            let mut out = [0.0; MAX_STATES];
-            let mut best = f64::NEG_INFINITY;
-            for j in 0..model.n_feedbacks() {
-                let mut ev = 0.0;
-                for (e, p) in probs.iter().enumerate() {
-                    model.step(&mu, j, e, &mut out[..d]);
-                    ev += p * v[grid.project_rank(&out[..d])];
-                }
-                best = best.max(model.reward(&mu, j) + g * ev);
-            }
-            (best - v[i]).abs()
-        })
-        .reduce(|| 0.0, f64::max)
-}
-
-/// The sup over `points` of |T V(μ) − V(μ)| for the *true* (unprojected) Bellman operator of
-/// eq. (8), with `v` any function of μ. Returns the sup and the index of the point attaining it.
-pub fn true_bellman_residual<M, V>(model: &M, v: V, points: &[Vec<f64>]) -> (f64, usize)
-where
-    M: MeanFieldModel,
-    V: Fn(&[f64]) -> f64 + Sync,
-{
-    let d = model.n_states();
-    let probs = model.noise_probs();
-    let g = model.gamma();
-    points
-        .par_iter()
-        .enumerate()
-        .map(|(idx, mu)| {
-            let mut out = [0.0; MAX_STATES];
-            let mut best = f64::NEG_INFINITY;
-            for j in 0..model.n_feedbacks() {
-                let mut ev = 0.0;
-                for (e, p) in probs.iter().enumerate() {
-                    model.step(mu, j, e, &mut out[..d]);
-                    ev += p * v(&out[..d]);
-                }
-                best = best.max(model.reward(mu, j) + g * ev);
-            }
-            ((best - v(mu)).abs(), idx)
-        })
-        .reduce(|| (0.0, 0), |a, b| if b.0 > a.0 { b } else { a })
-}
-
-/// The sup-norm distance between two vectors of the same length.
-pub fn sup_distance(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max)
-}
-
-/// A uniform random point of the simplex on `d` states (Dirichlet(1, …, 1): normalised
-/// exponentials).
-pub fn uniform_simplex(d: usize, rng: &mut Pcg64) -> Vec<f64> {
-    let mut x: Vec<f64> = (0..d)
-        .map(|_| {
-            let u: f64 = rng.random();
-            -(1.0 - u).ln()
+            let (_, tv) = model_greedy(model, &mu, |nu| v[grid.project_rank(nu)]);
+            (tv - v[i]).abs()
         })
         .collect();
-    let s: f64 = x.iter().sum();
-    for v in x.iter_mut() {
-        *v /= s;
+    sup_of(per_point)
+}
+
+/// |T V(μ) − V(μ)| for the *true* (unprojected) Bellman operator of eq. (8) at one μ, V any function
+/// of μ.
+pub fn true_bellman_residual_at<M, V>(model: &M, v: &V, mu: &[f64]) -> f64
+where
+    M: MeanFieldModel + ?Sized,
+    V: Fn(&[f64]) -> f64,
+{
+    let (_, tv) = model_greedy(model, mu, v);
+    (tv - v(mu)).abs()
+}
+
+/// The sup over `points` of |T V(μ) − V(μ)| for the true Bellman operator of eq. (8), with `v`
+/// any function of μ. Returns the sup and the index of the point attaining it (NaN and the first
+/// NaN point if any residual is NaN).
+pub fn true_bellman_residual<M, V>(model: &M, v: V, points: &[Vec<f64>]) -> (f64, usize)
+where
+    M: MeanFieldModel + ?Sized,
+    V: Fn(&[f64]) -> f64 + Sync,
+{
+    let res: Vec<f64> = points
+        .par_iter()
+        .map(|mu| true_bellman_residual_at(model, &v, mu))
+        .collect();
+    let mut best = (0.0, 0);
+    for (i, &r) in res.iter().enumerate() {
+        if r.is_nan() {
+            return (f64::NAN, i);
+        }
+        if r > best.0 {
+            best = (r, i);
+        }
     }
-    x
+    best
+}
+
+/// The sup-norm distance between two vectors of the same length (NaN if either holds a NaN).
+pub fn sup_distance(a: &[f64], b: &[f64]) -> f64 {
+    sup_of(a.iter().zip(b).map(|(x, y)| (x - y).abs()))
+}
+
+/// The sup of non-negative numbers: 0 for none, NaN if any is NaN.
+pub fn sup_of(values: impl IntoIterator<Item = f64>) -> f64 {
+    let m = nan_max(values);
+    if m.is_nan() {
+        m
+    } else {
+        m.max(0.0)
+    }
 }

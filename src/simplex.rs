@@ -318,6 +318,23 @@ pub fn covering_radius(n: usize, d: usize) -> f64 {
     (r * (df - r) / df).sqrt() / n as f64
 }
 
+/// A uniform random point of the simplex on `d` states (Dirichlet(1, …, 1): normalised
+/// exponentials), from the seeded RNG.
+pub fn uniform_simplex(d: usize, rng: &mut rand_pcg::Pcg64) -> Vec<f64> {
+    use rand::Rng;
+    let mut x: Vec<f64> = (0..d)
+        .map(|_| {
+            let u: f64 = rng.random();
+            -(1.0 - u).ln()
+        })
+        .collect();
+    let s: f64 = x.iter().sum();
+    for v in x.iter_mut() {
+        *v /= s;
+    }
+    x
+}
+
 /// Euclidean distance between two distributions (the metric d_𝕊 of the paper).
 pub fn dist(a: &[f64], b: &[f64]) -> f64 {
     a.iter()

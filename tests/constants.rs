@@ -3,11 +3,11 @@
 //! the reference V (proofs/theorem2.md T1–T3).
 
 use mfrl::exact::reference::{Reference, ReferenceSettings};
-use mfrl::metrics::uniform_simplex;
 use mfrl::model::cyber::{CommonNoise, Cyber, CyberParams};
 use mfrl::model::random::RandomModel;
 use mfrl::model::MeanFieldModel;
 use mfrl::simplex::dist;
+use mfrl::simplex::uniform_simplex;
 use mfrl::theory::constants::{lipschitz_f, lipschitz_phi, lipschitz_v};
 use rand::SeedableRng;
 use rand_pcg::Pcg64;

@@ -3,9 +3,37 @@
 //! ‖softmax_τ(x) − argmaxe(x)‖₂ ≤ 2n e^{−τδ} (C2).
 
 use mfrl::exact::reference::ReferenceSettings;
+use mfrl::learn::mfq::{MfqLearner, MfqSettings};
 use mfrl::model::cyber::CyberParams;
 use mfrl::model::random::RandomModel;
-use mfrl::theory::checks::{argmaxe, corollary3, row_gap, softmax, CheckSettings, Context};
+use mfrl::model::MeanFieldModel;
+use mfrl::theory::checks::{
+    argmaxe, corollary3, learn_on, row_gap, softmax, CheckSettings, Context, Corollary3Report,
+};
+
+/// Corollary 3 for MFQ (κ = 0.75, exploring starts, projected target) after `episodes` episodes.
+fn check_mfq<M: MeanFieldModel>(
+    m: &M,
+    s: &CheckSettings,
+    episodes: usize,
+    seed: u64,
+) -> Corollary3Report {
+    let ctx = Context::build(m, s).unwrap();
+    let pairs = (ctx.grid.size() * m.n_feedbacks()) as u64;
+    let l = MfqLearner::new(
+        s.n,
+        MfqSettings {
+            kappa: 0.75,
+            episodes,
+            seed,
+            visit: Default::default(),
+            variant: Default::default(),
+        },
+    )
+    .unwrap();
+    let learned = learn_on(m, &l, episodes as u64 * pairs, seed).unwrap();
+    corollary3(&ctx, &learned, &TAUS).unwrap()
+}
 use proptest::prelude::*;
 
 const TAUS: [f64; 5] = [0.1, 1.0, 10.0, 100.0, 1000.0];
@@ -33,13 +61,11 @@ fn cyber_corollary3() {
     let m = CyberParams::default().build().unwrap();
     let s = CheckSettings {
         n: 4,
-        episodes: 500,
         reference: quick_reference(),
         sample_random: 20,
         ..CheckSettings::default()
     };
-    let ctx = Context::build(&m, &s).unwrap();
-    let r = corollary3(&ctx, &TAUS);
+    let r = check_mfq(&m, &s, 500, 0);
     // Faces of the simplex carry states with no mass, whose action is irrelevant: exact ties, so
     // (B) fails as stated (proofs/corollary3.md C3).
     assert!(!r.assumption_b_as_stated && r.tied_points > 0);
@@ -56,8 +82,8 @@ proptest! {
     #[test]
     fn random_models(seed in 0u64..10_000, d in 2usize..=3, noise in any::<bool>()) {
         let m = RandomModel::new(seed, d, 0.8, noise).unwrap();
-        let s = CheckSettings { n: 4, episodes: 200, seed, reference: quick_reference(), sample_random: 10, ..CheckSettings::default() };
-        let r = corollary3(&Context::build(&m, &s).unwrap(), &TAUS);
+        let s = CheckSettings { n: 4, seed, reference: quick_reference(), sample_random: 10 };
+        let r = check_mfq(&m, &s, 200, seed);
         for l in &r.taus {
             prop_assert!(l.lhs.is_finite() && l.bound.is_finite());
             prop_assert!(l.holds, "τ = {}: {} > {}", l.tau, l.lhs, l.bound);

@@ -1,9 +1,9 @@
 //! The cyber model: the step is stochastic, the exponential scheme is exact for the frozen
 //! generator, the reward is the paper's f̃, γ = 0.5^Δt.
 
-use mfrl::metrics::uniform_simplex;
 use mfrl::model::cyber::{Cyber, CyberParams, Scheme, DI, DS, UI, US};
 use mfrl::model::{decode_feedback, encode_feedback, MeanFieldModel, Sampled, Simulator};
+use mfrl::simplex::uniform_simplex;
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
 

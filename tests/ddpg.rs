@@ -77,7 +77,7 @@ fn resume_matches<T: Real, S: ContinuousSimulator>(sim: &S, name: &str) {
 
 #[test]
 fn resume_gives_the_same_bits_cyber() {
-    let sim = RelaxedCyber::new(Cyber::default_model());
+    let sim = RelaxedCyber::new(Cyber::default_model()).unwrap();
     resume_matches::<f32, _>(&sim, "cyber");
     resume_matches::<f64, _>(&sim, "cyber");
 }
@@ -85,7 +85,7 @@ fn resume_gives_the_same_bits_cyber() {
 /// A checkpoint written in f32 does not load as f64: the error names `ddpg.precision`.
 #[test]
 fn checkpoint_of_another_precision_is_refused() {
-    let sim = RelaxedCyber::new(Cyber::default_model());
+    let sim = RelaxedCyber::new(Cyber::default_model()).unwrap();
     let cfg = small();
     let st: TrainState<f32> = init(&sim, &cfg).unwrap();
     let dir = tmp("precision");
@@ -117,7 +117,7 @@ fn resume_gives_the_same_bits_swarm() {
 
 #[test]
 fn same_seed_same_bits_other_seed_differs() {
-    let sim = RelaxedCyber::new(Cyber::default_model());
+    let sim = RelaxedCyber::new(Cyber::default_model()).unwrap();
     let run = |seed| {
         let cfg = DdpgConfig { seed, ..small() };
         let mut s = init::<f32, _>(&sim, &cfg).unwrap();
@@ -132,7 +132,7 @@ fn same_seed_same_bits_other_seed_differs() {
 /// stops the run with an error that names the episode and the quantity, not a silent NaN policy.
 #[test]
 fn nan_stops_the_run_with_the_episode() {
-    let sim = RelaxedCyber::new(Cyber::default_model());
+    let sim = RelaxedCyber::new(Cyber::default_model()).unwrap();
     let cfg = small();
     let mut s = init(&sim, &cfg).unwrap();
     train(&sim, &cfg, &mut s, 2, |_| Ok(()), |_| {}).unwrap();
@@ -148,7 +148,7 @@ fn nan_stops_the_run_with_the_episode() {
 
 #[test]
 fn bad_hyperparameters() {
-    let sim = RelaxedCyber::new(Cyber::default_model());
+    let sim = RelaxedCyber::new(Cyber::default_model()).unwrap();
     for cfg in [
         DdpgConfig {
             batch: 0,
@@ -282,7 +282,7 @@ fn cli_quick_cyber_and_resume() {
 /// reward is Σ_{j<k} γʲ f̃_j and M' the state after k steps (recomputed here from the stored M, a).
 #[test]
 fn action_repeat_stores_k_step_transitions() {
-    let sim = RelaxedCyber::new(Cyber::default_model());
+    let sim = RelaxedCyber::new(Cyber::default_model()).unwrap();
     let cfg = DdpgConfig {
         episodes: 1,
         steps: 5,
@@ -336,7 +336,7 @@ fn action_repeat_stores_k_step_transitions() {
 /// they differ.
 #[test]
 fn final_policy_picks_the_network() {
-    let sim = RelaxedCyber::new(Cyber::default_model());
+    let sim = RelaxedCyber::new(Cyber::default_model()).unwrap();
     let cfg = small();
     let mut s = init::<f32, _>(&sim, &cfg).unwrap();
     train(&sim, &cfg, &mut s, 3, |_| Ok(()), |_| {}).unwrap();

@@ -4,7 +4,6 @@
 
 use mfrl::config::Config;
 use mfrl::exact::reference::ReferenceSettings;
-use mfrl::jobs_ddpg::DdpgFile;
 use mfrl::learn::ddpg::DdpgConfig;
 use mfrl::model::cyber::CyberParams;
 use mfrl::model::swarm::SwarmParams;
@@ -39,6 +38,6 @@ fn readme_configs_parse_and_show_the_defaults() {
     assert_eq!(cyber, CyberParams::default());
     assert_eq!(cfg.swarm, SwarmParams::default());
     assert_eq!(cfg.reference, ReferenceSettings::default());
-    let file: DdpgFile = toml::from_str(&blocks[1]).unwrap();
+    let file = Config::from_toml(&blocks[1], "README.md").unwrap();
     assert_eq!(file.ddpg.unwrap(), DdpgConfig::default());
 }

@@ -2,8 +2,8 @@
 //! a deliberately coarse candidate against a fine one), and no admissible policy beats it.
 
 use mfrl::exact::reference::{certify, rollout_value, Reference, ReferenceSettings};
-use mfrl::jobs::CYBER_INITS;
 use mfrl::model::cyber::Cyber;
+use mfrl::model::cyber::CYBER_INITS;
 use mfrl::model::MeanFieldModel;
 
 fn small(fine: usize) -> ReferenceSettings {
@@ -20,7 +20,10 @@ fn small(fine: usize) -> ReferenceSettings {
 fn cyber_reference_is_tight() {
     let m = Cyber::default_model();
     let r = Reference::build(&m, &small(24)).unwrap();
-    assert_eq!(r.certificate.label, "exact_rollout");
+    assert_eq!(
+        r.certificate.label,
+        mfrl::exact::reference::CertificateLabel::ExactRollout
+    );
     assert!(r.certificate.bound < 1e-9, "{:?}", r.certificate);
 }
 
@@ -53,7 +56,7 @@ fn certificate_bounds_the_error_of_poor_policies() {
     let h = fine.certificate.horizon;
     let mut rng = <rand_pcg::Pcg64 as rand::SeedableRng>::seed_from_u64(11);
     let pts: Vec<Vec<f64>> = (0..30)
-        .map(|_| mfrl::metrics::uniform_simplex(4, &mut rng))
+        .map(|_| mfrl::simplex::uniform_simplex(4, &mut rng))
         .collect();
     let mut nontrivial = 0;
     for j in [0usize, 3, 12, 15] {

@@ -1,7 +1,7 @@
 //! The grid Š_n: rank/unrank, the projection against brute force, the covering radius against a
 //! brute-force maximisation, and barycentric interpolation (proofs/projection.md).
 
-use mfrl::metrics::uniform_simplex;
+use mfrl::simplex::uniform_simplex;
 use mfrl::simplex::{covering_radius, dist, SimplexGrid};
 use proptest::prelude::*;
 use rand::SeedableRng;

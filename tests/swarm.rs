@@ -1,7 +1,7 @@
 //! The swarm oracle and the ergodic conic solver (issue: Swarm).
 
+use mfrl::eval::rollout::discounted_vs_ergodic;
 use mfrl::exact::ergodic::{solve_ergodic, ErgodicScheme};
-use mfrl::jobs::discounted_vs_ergodic;
 use mfrl::model::swarm::{
     cyclic_tridiagonal, ergodic_control, Drift, FpScheme, SwarmParams, J_STAR,
 };

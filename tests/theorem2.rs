@@ -4,17 +4,43 @@
 //! added to each left side (proofs/theorem2.md).
 
 use mfrl::exact::reference::ReferenceSettings;
+use mfrl::learn::mfq::{MfqLearner, MfqSettings};
 use mfrl::model::cyber::{CommonNoise, CyberParams};
 use mfrl::model::random::RandomModel;
-use mfrl::theory::checks::{theorem2, CheckSettings, Context, Theorem2Report};
+use mfrl::model::MeanFieldModel;
+use mfrl::theory::checks::{learn_on, theorem2, CheckSettings, Context, Theorem2Report};
 use proptest::prelude::*;
+
+/// Theorem 2 for MFQ (κ = 0.75, exploring starts, projected target) after `episodes` episodes.
+fn check_mfq<M: MeanFieldModel>(
+    m: &M,
+    s: &CheckSettings,
+    episodes: usize,
+    seed: u64,
+) -> Theorem2Report {
+    let ctx = Context::build(m, s).unwrap();
+    let pairs = (ctx.grid.size() * m.n_feedbacks()) as u64;
+    let l = MfqLearner::new(
+        s.n,
+        MfqSettings {
+            kappa: 0.75,
+            episodes,
+            seed,
+            visit: Default::default(),
+            variant: Default::default(),
+        },
+    )
+    .unwrap();
+    let learned = learn_on(m, &l, episodes as u64 * pairs, seed).unwrap();
+    theorem2(&ctx, &learned).unwrap()
+}
 
 fn assert_report(r: &Theorem2Report, tag: &str) {
     assert!(
         r.lhs.is_finite() && r.eps.is_finite() && r.eps_prime.is_finite(),
         "{tag}: {r:?}"
     );
-    for c in r.constants.values() {
+    for (_, c) in r.constants.all() {
         assert!(c.value.is_finite() && c.value >= 0.0, "{tag}: {c:?}");
     }
     for s in &r.steps {
@@ -44,12 +70,11 @@ fn cyber_without_noise() {
     for n in [3, 4, 6] {
         let s = CheckSettings {
             n,
-            episodes: 300,
             reference: quick_reference(),
             sample_random: 80,
             ..CheckSettings::default()
         };
-        let r = theorem2(&Context::build(&m, &s).unwrap());
+        let r = check_mfq(&m, &s, 300, 0);
         assert_report(&r, &format!("cyber n={n}"));
         assert!(
             r.all_certified,
@@ -72,12 +97,11 @@ fn cyber_with_common_noise() {
     let m = p.build().unwrap();
     let s = CheckSettings {
         n: 3,
-        episodes: 300,
         reference: quick_reference(),
         sample_random: 40,
         ..CheckSettings::default()
     };
-    let r = theorem2(&Context::build(&m, &s).unwrap());
+    let r = check_mfq(&m, &s, 300, 0);
     assert_report(&r, "cyber with noise n=3");
 }
 
@@ -88,12 +112,11 @@ fn eps_decreases_with_episodes() {
     let eps = |e| {
         let s = CheckSettings {
             n: 4,
-            episodes: e,
             reference: quick_reference(),
             sample_random: 10,
             ..CheckSettings::default()
         };
-        Context::build(&m, &s).unwrap().eps
+        check_mfq(&m, &s, e, 0).eps
     };
     let (a, b) = (eps(100), eps(3000));
     assert!(b < 0.5 * a, "ε(100) = {a}, ε(3000) = {b}");
@@ -107,8 +130,8 @@ proptest! {
     fn random_models(seed in 0u64..10_000, d in 2usize..=4, noise in any::<bool>(), gamma in 0.5f64..0.9) {
         let m = RandomModel::new(seed, d, gamma, noise).unwrap();
         let n = if d == 4 { 3 } else { 5 };
-        let s = CheckSettings { n, episodes: 200, seed, reference: quick_reference(), sample_random: 40, ..CheckSettings::default() };
-        let r = theorem2(&Context::build(&m, &s).unwrap());
+        let s = CheckSettings { n, seed, reference: quick_reference(), sample_random: 40 };
+        let r = check_mfq(&m, &s, 200, seed);
         assert_report(&r, &format!("random seed={seed} d={d} noise={noise} γ={gamma}"));
     }
 }

@@ -251,3 +251,81 @@ pub fn solve_ergodic(n: usize, sigma: f64, scheme: ErgodicScheme) -> Result<Ergo
         a: ctrl,
     })
 }
+
+impl std::fmt::Display for ErgodicReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "ergodic swarm, N = {}, {:?}: {} in {} iterations, {:.3} s",
+            self.n, self.scheme, self.status, self.iterations, self.seconds
+        )?;
+        writeln!(
+            f,
+            "  J_h = {:.10} (J* = ln I0(2) = {:.10}, error {:+.3e})",
+            self.value, J_STAR, self.value_err
+        )?;
+        writeln!(
+            f,
+            "  HJB constant {:.10} (J_h − 1 = {:.10})",
+            self.hjb_constant,
+            self.value - 1.0
+        )?;
+        writeln!(
+            f,
+            "  max |m − μ| = {:.3e}, max |a − 2π cos 2πx| = {:.3e}",
+            self.max_err_m, self.max_err_a
+        )
+    }
+}
+
+impl ErgodicReport {
+    /// Writes `density.csv`, `control.csv` and `ergodic.svg` into `dir`.
+    pub fn write_outputs(&self, dir: &std::path::Path) -> Result<()> {
+        use crate::plot::{line_plot, Series};
+        std::fs::create_dir_all(dir).map_err(|e| Error::io("write", dir, e))?;
+        let mut d = String::from("x,m,mu_exact\n");
+        let mut c = String::from("x,a,a_exact\n");
+        for i in 0..self.m.len() {
+            d += &format!(
+                "{},{},{}\n",
+                self.x[i],
+                self.m[i],
+                ergodic_density(self.x[i])
+            );
+            c += &format!(
+                "{},{},{}\n",
+                self.x[i],
+                self.a[i],
+                ergodic_control(self.x[i])
+            );
+        }
+        for (name, text) in [("density.csv", &d), ("control.csv", &c)] {
+            let p = dir.join(name);
+            std::fs::write(&p, text).map_err(|e| Error::io("write", &p, e))?;
+        }
+        let pts = |v: &[f64]| {
+            self.x
+                .iter()
+                .cloned()
+                .zip(v.iter().cloned())
+                .collect::<Vec<_>>()
+        };
+        let fine: Vec<f64> = (0..=400).map(|k| k as f64 / 400.0).collect();
+        let exact = |f: fn(f64) -> f64| fine.iter().map(|&x| (x, f(x))).collect::<Vec<_>>();
+        line_plot(
+            &dir.join("ergodic.svg"),
+            &format!(
+                "ergodic swarm (N = {}, {:?}): the solver's density and control against the explicit solution",
+                self.n, self.scheme
+            ),
+            "x (position on the torus)",
+            "density m(x); velocity a(x)",
+            &[
+                Series::data("density m_h", pts(&self.m)),
+                Series::line("explicit μ = e^{2 sin 2πx}/I₀(2)", exact(ergodic_density)),
+                Series::data("control a_h", pts(&self.a)),
+                Series::line("2π cos 2πx", exact(ergodic_control)),
+            ],
+        )
+    }
+}

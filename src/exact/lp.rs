@@ -14,7 +14,7 @@ use clarabel::solver::{
 };
 use serde::Serialize;
 
-use super::{ProjectedMdp, Solution, Status};
+use super::{ProjectedMdp, Solution, SolverName, Status};
 
 /// What clarabel reports about its solve.
 #[derive(Debug, Clone, Serialize)]
@@ -82,7 +82,7 @@ pub fn linear_program(mdp: &ProjectedMdp, tol: f64) -> Solution {
         Ok(s) => s,
         Err(e) => {
             return Solution {
-                solver: "lp".into(),
+                solver: SolverName::Lp,
                 values: vec![f64::NAN; n],
                 policy: vec![0; n],
                 iterations: 0,
@@ -103,22 +103,9 @@ pub fn linear_program(mdp: &ProjectedMdp, tol: f64) -> Solution {
         _ => Status::Failed,
     };
     let values = sol.x.clone();
-    let policy = (0..n)
-        .map(|i| {
-            let mut arg = 0;
-            let mut best = f64::NEG_INFINITY;
-            for j in 0..nj {
-                let qv = mdp.q_value(&values, i, j);
-                if qv > best {
-                    best = qv;
-                    arg = j;
-                }
-            }
-            arg
-        })
-        .collect();
+    let policy = mdp.greedy_policy(&values);
     Solution {
-        solver: "lp".into(),
+        solver: SolverName::Lp,
         policy,
         iterations: sol.iterations as usize,
         seconds: start.elapsed().as_secs_f64(),

@@ -13,18 +13,21 @@
 //!   (μ̌, ã), solved by clarabel (its status and duality gap go in the report).
 //!
 //! Their Bellman residuals are computed by [`crate::metrics`], which rebuilds the transitions from the
-//! model instead of reading these tables. [`reference`](mod@reference) builds the reference for the true Q on the
-//! continuous simplex.
+//! model instead of reading these tables. [`solve`] runs them side by side and reports their
+//! disagreement; [`reference`](mod@reference) builds the reference for the true Q on the continuous
+//! simplex; [`ergodic`] solves the swarm example's ergodic problem.
 
 pub mod ergodic;
 pub mod lp;
 pub mod pi;
 pub mod reference;
+pub mod solve;
 pub mod vi;
 
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
+use crate::bellman::{backup, greedy};
 use crate::error::{Error, Result};
 use crate::model::MeanFieldModel;
 use crate::simplex::{SimplexGrid, MAX_STATES};
@@ -48,7 +51,7 @@ pub struct ProjectedMdp {
 
 impl ProjectedMdp {
     /// Tabulates `model` on `grid`.
-    pub fn build<M: MeanFieldModel>(model: &M, grid: SimplexGrid) -> Result<Self> {
+    pub fn build<M: MeanFieldModel + ?Sized>(model: &M, grid: SimplexGrid) -> Result<Self> {
         let d = model.n_states();
         if grid.dim() != d {
             return Err(Error::range(
@@ -103,34 +106,39 @@ impl ProjectedMdp {
         self.probs.len()
     }
 
-    /// Q(i, j) = f̃(μ̌_i, j) + γ Σ_e p_e V(next(i, j, e)).
+    /// Q(i, j) = f̃(μ̌_i, j) + γ Σ_e p_e V(next(i, j, e)): [`backup`] on the table.
     #[inline]
     pub fn q_value(&self, v: &[f64], i: usize, j: usize) -> f64 {
         let k = self.probs.len();
         let base = (i * self.n_feedbacks + j) * k;
-        let mut ev = 0.0;
-        for e in 0..k {
-            ev += self.probs[e] * v[self.next[base + e] as usize];
-        }
-        self.reward[i * self.n_feedbacks + j] + self.gamma * ev
+        backup(
+            self.reward[i * self.n_feedbacks + j],
+            self.gamma,
+            &self.probs,
+            |e| v[self.next[base + e] as usize],
+        )
     }
 
-    /// One sweep of the Bellman operator: `out` = T v and `policy` = the greedy feedback (first
-    /// maximiser in index order).
+    /// The greedy feedback of `v` at grid point `i` and its value ([`greedy`]'s tie rule).
+    #[inline]
+    pub fn greedy_at(&self, v: &[f64], i: usize) -> (usize, f64) {
+        greedy(self.n_feedbacks, |j| self.q_value(v, i, j))
+    }
+
+    /// One sweep of the Bellman operator: `out` = T v and `policy` = the greedy feedback.
     pub fn bellman_sweep(&self, v: &[f64], out: &mut [f64], policy: &mut [usize]) {
         for i in 0..self.n_points() {
-            let mut best = f64::NEG_INFINITY;
-            let mut arg = 0;
-            for j in 0..self.n_feedbacks {
-                let q = self.q_value(v, i, j);
-                if q > best {
-                    best = q;
-                    arg = j;
-                }
-            }
+            let (arg, best) = self.greedy_at(v, i);
             out[i] = best;
             policy[i] = arg;
         }
+    }
+
+    /// The greedy policy of `v` at every grid point.
+    pub fn greedy_policy(&self, v: &[f64]) -> Vec<usize> {
+        (0..self.n_points())
+            .map(|i| self.greedy_at(v, i).0)
+            .collect()
     }
 
     /// The table Q(i, j) for all i, j (row-major, |Š| × |Ã|) for a value vector v.
@@ -146,7 +154,7 @@ impl ProjectedMdp {
 }
 
 /// Whether a solver reached its stopping rule.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Status {
     /// The stopping rule was met.
@@ -159,11 +167,54 @@ pub enum Status {
     ReducedAccuracy,
 }
 
+/// The exact solvers of the projected problem.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SolverName {
+    /// Value iteration.
+    Vi,
+    /// Policy iteration.
+    Pi,
+    /// The linear program.
+    Lp,
+}
+
+impl SolverName {
+    /// Every solver, in report order.
+    pub const ALL: [SolverName; 3] = [SolverName::Vi, SolverName::Pi, SolverName::Lp];
+
+    /// Its name in configs, flags and reports.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SolverName::Vi => "vi",
+            SolverName::Pi => "pi",
+            SolverName::Lp => "lp",
+        }
+    }
+
+    /// Parses "vi", "pi", "lp" or "all" into a list of solvers.
+    pub fn parse_list(s: &str) -> Result<Vec<SolverName>> {
+        match s {
+            "vi" => Ok(vec![SolverName::Vi]),
+            "pi" => Ok(vec![SolverName::Pi]),
+            "lp" => Ok(vec![SolverName::Lp]),
+            "all" => Ok(SolverName::ALL.to_vec()),
+            _ => Err(Error::unknown("solver", s, "vi, pi, lp, all")),
+        }
+    }
+}
+
+impl std::fmt::Display for SolverName {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// What an exact solver returns: the values and the greedy policy, with the solver's own evidence.
 #[derive(Debug, Clone, Serialize)]
 pub struct Solution {
-    /// "vi", "pi" or "lp".
-    pub solver: String,
+    /// Which solver.
+    pub solver: SolverName,
     /// V̌ on the grid, by rank.
     #[serde(skip)]
     pub values: Vec<f64>,

@@ -2,8 +2,8 @@
 //!
 //! Evaluation solves (I − γP_π)V = r_π, where P_π is the |Š| × |Š| transition matrix of the
 //! projected dynamics under π averaged over the common noise (a sparse matrix with at most K entries
-//! a row); improvement takes the greedy policy, keeping the current action unless another is better
-//! by more than 1e-13·(1 + |Q|) (which rules out cycling between ties). Stops when the policy is
+//! a row); improvement takes the greedy feedback ([`crate::bellman::greedy`]) where it beats the
+//! current one by more than 1e-13·(1 + |Q|) (which rules out cycling between ties). Stops when the policy is
 //! stable: then V = T V up to the LU's rounding.
 
 use std::time::Instant;
@@ -12,7 +12,7 @@ use faer::linalg::solvers::Solve;
 use faer::sparse::{SparseColMat, Triplet};
 use faer::Mat;
 
-use super::{ProjectedMdp, Solution, Status};
+use super::{ProjectedMdp, Solution, SolverName, Status};
 
 /// V^π for the policy `policy` (feedback index per grid point) by one sparse LU solve.
 pub fn evaluate(mdp: &ProjectedMdp, policy: &[usize]) -> Result<Vec<f64>, String> {
@@ -46,18 +46,8 @@ pub fn evaluate(mdp: &ProjectedMdp, policy: &[usize]) -> Result<Vec<f64>, String
 pub fn policy_iteration(mdp: &ProjectedMdp, max_iter: usize) -> Solution {
     let start = Instant::now();
     let n = mdp.n_points();
-    let nj = mdp.n_feedbacks;
     let zero = vec![0.0; n];
-    let mut policy: Vec<usize> = (0..n)
-        .map(|i| {
-            (0..nj)
-                .max_by(|&a, &b| {
-                    mdp.q_value(&zero, i, a)
-                        .total_cmp(&mdp.q_value(&zero, i, b))
-                })
-                .unwrap_or(0)
-        })
-        .collect();
+    let mut policy = mdp.greedy_policy(&zero);
     let mut it = 0;
     let mut values = zero;
     let mut status = Status::MaxIterations;
@@ -74,17 +64,11 @@ pub fn policy_iteration(mdp: &ProjectedMdp, max_iter: usize) -> Solution {
         it += 1;
         let mut changed = false;
         for (i, pol) in policy.iter_mut().enumerate() {
+            // the greedy feedback replaces the current one only if strictly better by more than
+            // 1e-13·(1 + |Q|): LU rounding cannot make two policies alternate
             let current = mdp.q_value(&values, i, *pol);
-            let mut best = current;
-            let mut arg = *pol;
-            for j in 0..nj {
-                let q = mdp.q_value(&values, i, j);
-                if q > best + 1e-13 * (1.0 + best.abs()) {
-                    best = q;
-                    arg = j;
-                }
-            }
-            if arg != *pol {
+            let (arg, best) = mdp.greedy_at(&values, i);
+            if arg != *pol && best > current + 1e-13 * (1.0 + current.abs()) {
                 *pol = arg;
                 changed = true;
             }
@@ -95,7 +79,7 @@ pub fn policy_iteration(mdp: &ProjectedMdp, max_iter: usize) -> Solution {
         }
     }
     Solution {
-        solver: "pi".into(),
+        solver: SolverName::Pi,
         values,
         policy,
         iterations: it,

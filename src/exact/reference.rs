@@ -30,10 +30,12 @@ use rand_pcg::Pcg64;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
-use crate::metrics::{true_bellman_residual, uniform_simplex};
-use crate::model::{decode_feedback, MeanFieldModel};
-use crate::simplex::{SimplexGrid, MAX_STATES};
+use super::Status;
+use crate::bellman::{backup, greedy, model_greedy, model_q, rollout};
+use crate::error::{check_distribution, Error, Result};
+use crate::metrics::true_bellman_residual;
+use crate::model::{decode_feedback, Feedback, MeanFieldModel, Policy};
+use crate::simplex::{uniform_simplex, SimplexGrid, MAX_STATES};
 
 /// Settings of the reference (TOML `[reference]`); every field has a default.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -51,9 +53,24 @@ pub struct ReferenceSettings {
     pub mc_paths: usize,
     /// Truncation of the rollout: γ^H·C_f/(1−γ) below this (default 1e-12).
     pub truncation: f64,
-    /// "auto" (default: rollout without common noise, interpolated with it), "rollout" or
-    /// "interpolated".
-    pub method: String,
+    /// How V* is represented (default auto: rollout without common noise, interpolated with it).
+    pub method: ReferenceMethod,
+    /// The largest number of semi-Lagrangian sweeps on the fine grid (default 100 000); reaching it
+    /// is a status in the certificate, not a silent stop.
+    pub max_sweeps: usize,
+}
+
+/// How the reference represents V*.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ReferenceMethod {
+    /// Rollout without common noise, interpolated with it.
+    #[default]
+    Auto,
+    /// V^π of the candidate policy by rollout (Monte-Carlo with common noise).
+    Rollout,
+    /// The interpolated fine-grid value W, certified as a function.
+    Interpolated,
 }
 
 impl Default for ReferenceSettings {
@@ -65,7 +82,8 @@ impl Default for ReferenceSettings {
             seed: 0,
             mc_paths: 32,
             truncation: 1e-12,
-            method: "auto".into(),
+            method: ReferenceMethod::Auto,
+            max_sweeps: 100_000,
         }
     }
 }
@@ -86,12 +104,8 @@ impl ReferenceSettings {
         if self.mc_paths < 2 {
             return Err(Error::range("reference.mc_paths", self.mc_paths, "≥ 2"));
         }
-        if !["auto", "rollout", "interpolated"].contains(&self.method.as_str()) {
-            return Err(Error::unknown(
-                "reference.method",
-                &self.method,
-                "auto, rollout, interpolated",
-            ));
+        if self.max_sweeps == 0 {
+            return Err(Error::range("reference.max_sweeps", 0, "≥ 1"));
         }
         if !(self.truncation > 0.0 && self.truncation < 1.0) {
             return Err(Error::range(
@@ -108,19 +122,23 @@ impl ReferenceSettings {
 type InterpRow = (Vec<(u32, f64)>, Vec<f64>);
 
 /// The candidate policy: greedy with respect to the interpolated fine-grid value W.
-pub struct InterpolatedPolicy<'a, M> {
+pub struct InterpolatedPolicy<'a, M: ?Sized> {
     model: &'a M,
     grid: SimplexGrid,
     /// W on the fine grid, by rank.
     pub values: Vec<f64>,
     /// Sweeps of the semi-Lagrangian iteration.
     pub iterations: usize,
+    /// Converged (γ/(1−γ)·‖W_k − W_{k−1}‖∞ ≤ 1e-12) or stopped at `max_sweeps`.
+    pub status: Status,
+    /// The certified bound γ/(1−γ)·‖W_k − W_{k−1}‖∞ on the distance to the fixed point at the stop.
+    pub stop_bound: f64,
 }
 
-impl<'a, M: MeanFieldModel> InterpolatedPolicy<'a, M> {
-    /// Semi-Lagrangian value iteration on Š_m to a certified 1e-12.
+impl<'a, M: MeanFieldModel + ?Sized> InterpolatedPolicy<'a, M> {
+    /// Semi-Lagrangian value iteration on Š_m to a certified 1e-12, at most `max_sweeps` sweeps.
     #[allow(clippy::needless_range_loop)]
-    pub fn build(model: &'a M, m: usize) -> Result<Self> {
+    pub fn build(model: &'a M, m: usize, max_sweeps: usize) -> Result<Self> {
         let d = model.n_states();
         let grid = SimplexGrid::new(m, d)?;
         let nj = model.n_feedbacks();
@@ -153,63 +171,54 @@ impl<'a, M: MeanFieldModel> InterpolatedPolicy<'a, M> {
         let mut v = vec![0.0; n];
         let mut next = vec![0.0; n];
         let mut iterations = 0;
-        loop {
+        let (status, stop_bound) = loop {
             let mut diff: f64 = 0.0;
             for i in 0..n {
                 let (tab, rew) = &rows[i];
-                let mut best = f64::NEG_INFINITY;
-                for j in 0..nj {
-                    let mut ev = 0.0;
-                    for e in 0..k {
+                let (_, best) = greedy(nj, |j| {
+                    backup(rew[j], g, &probs, |e| {
                         let base = (j * k + e) * d;
-                        let mut iv = 0.0;
-                        for &(r, x) in &tab[base..base + d] {
-                            iv += x * v[r as usize];
-                        }
-                        ev += probs[e] * iv;
-                    }
-                    best = best.max(rew[j] + g * ev);
-                }
+                        tab[base..base + d]
+                            .iter()
+                            .map(|&(r, x)| x * v[r as usize])
+                            .sum()
+                    })
+                });
                 next[i] = best;
-                diff = diff.max((best - v[i]).abs());
+                let dv = (best - v[i]).abs();
+                diff = if dv.is_nan() { dv } else { diff.max(dv) };
             }
             std::mem::swap(&mut v, &mut next);
             iterations += 1;
-            if g / (1.0 - g) * diff <= 1e-12 || iterations >= 100_000 {
-                break;
+            let bound = g / (1.0 - g) * diff;
+            if bound <= 1e-12 {
+                break (Status::Converged, bound);
             }
-        }
+            if bound.is_nan() {
+                break (Status::Failed, bound);
+            }
+            if iterations >= max_sweeps {
+                break (Status::MaxIterations, bound);
+            }
+        };
         Ok(InterpolatedPolicy {
             model,
             grid,
             values: v,
             iterations,
+            status,
+            stop_bound,
         })
     }
 
-    /// π(μ): the first maximiser of f̃(μ, ã) + γ E I[W](Φ^ã(μ)).
+    /// π(μ): the greedy feedback of f̃(μ, ã) + γ E I[W](Φ^ã(μ)) (first maximiser).
     pub fn action(&self, mu: &[f64]) -> usize {
-        let m = self.model;
-        let d = m.n_states();
-        let probs = m.noise_probs();
-        let mut out = [0.0; MAX_STATES];
-        let mut w = Vec::with_capacity(d);
-        let mut best = f64::NEG_INFINITY;
-        let mut arg = 0;
-        for j in 0..m.n_feedbacks() {
-            let mut ev = 0.0;
-            for (e, p) in probs.iter().enumerate() {
-                m.step(mu, j, e, &mut out[..d]);
-                self.grid.interpolate_into(&out[..d], &mut w);
-                ev += p * w.iter().map(|&(r, x)| x * self.values[r]).sum::<f64>();
-            }
-            let q = m.reward(mu, j) + m.gamma() * ev;
-            if q > best {
-                best = q;
-                arg = j;
-            }
-        }
-        arg
+        let mut w = Vec::with_capacity(self.model.n_states());
+        model_greedy(self.model, mu, |nu| {
+            self.grid.interpolate_into(nu, &mut w);
+            w.iter().map(|&(r, x)| x * self.values[r]).sum::<f64>()
+        })
+        .0
     }
 
     /// I\[W\](μ), the interpolated fine-grid value.
@@ -223,9 +232,9 @@ impl<'a, M: MeanFieldModel> InterpolatedPolicy<'a, M> {
     }
 }
 
-/// The discounted value of a stationary policy from μ₀ along the unprojected dynamics, truncated at
-/// `horizon` steps. With common noise, a Monte-Carlo mean over `paths` seeded paths; returns
-/// (value, standard error), the error 0 without noise.
+/// The discounted value of a stationary feedback policy from μ₀ along the unprojected dynamics,
+/// truncated at `horizon` steps ([`crate::bellman::rollout`]). With common noise, a Monte-Carlo
+/// mean over `paths` seeded paths; returns (value, standard error), the error 0 without noise.
 pub fn rollout_value<M, P>(
     model: &M,
     policy: P,
@@ -235,40 +244,48 @@ pub fn rollout_value<M, P>(
     seed: u64,
 ) -> (f64, f64)
 where
-    M: MeanFieldModel,
+    M: MeanFieldModel + ?Sized,
     P: Fn(&[f64]) -> usize,
 {
-    let d = model.n_states();
     let probs = model.noise_probs();
-    let g = model.gamma();
     let one_path = |rng: Option<&mut Pcg64>| {
-        let mut mu = [0.0; MAX_STATES];
-        mu[..d].copy_from_slice(mu0);
-        let mut out = [0.0; MAX_STATES];
-        let mut disc = 1.0;
-        let mut acc = 0.0;
         let mut rng = rng;
-        for _ in 0..horizon {
-            let j = policy(&mu[..d]);
-            acc += disc * model.reward(&mu[..d], j);
-            let e = match rng.as_deref_mut() {
-                None => 0,
-                Some(r) => crate::model::sample_outcome(probs, r),
-            };
-            model.step(&mu[..d], j, e, &mut out[..d]);
-            mu[..d].copy_from_slice(&out[..d]);
-            disc *= g;
-        }
-        acc
+        rollout(
+            mu0,
+            horizon,
+            model.gamma(),
+            |_, mu, out| {
+                let j = policy(mu);
+                let e = match rng.as_deref_mut() {
+                    None => 0,
+                    Some(r) => crate::model::sample_outcome(probs, r),
+                };
+                model.step(mu, j, e, out);
+                model.reward(mu, j)
+            },
+            |_, _| {},
+        )
     };
     if probs.len() == 1 {
         return (one_path(None), 0.0);
     }
     let mut rng = Pcg64::seed_from_u64(seed);
     let vals: Vec<f64> = (0..paths).map(|_| one_path(Some(&mut rng))).collect();
-    let mean = vals.iter().sum::<f64>() / paths as f64;
-    let var = vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (paths - 1) as f64;
-    (mean, (var / paths as f64).sqrt())
+    mean_and_se(&vals)
+}
+
+/// The mean of `vals` and its standard error s/√n (0 for fewer than two values).
+pub fn mean_and_se(vals: &[f64]) -> (f64, f64) {
+    let n = vals.len();
+    if n == 0 {
+        return (f64::NAN, f64::NAN);
+    }
+    let mean = vals.iter().sum::<f64>() / n as f64;
+    if n < 2 {
+        return (mean, 0.0);
+    }
+    let var = vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+    (mean, (var / n as f64).sqrt())
 }
 
 /// The truncation horizon H: the least H with γ^H·C_f/(1−γ) < `eps`.
@@ -302,10 +319,25 @@ pub struct Certificate {
     /// The bound on ‖V̂ − V*‖∞ for the computed V̂: with δ = truncation_error + 3·max_std_error,
     /// (residual + (1+γ)δ)/(1−γ) + δ.
     pub bound: f64,
-    /// "exact_rollout" without common noise, "monte_carlo" with it.
-    pub label: String,
+    /// How the reference value is computed.
+    pub label: CertificateLabel,
+    /// Whether the candidate's fine-grid iteration converged (a candidate stopped early is still
+    /// certified by the residual, but reported).
+    pub fine_status: Status,
     /// Seconds spent.
     pub seconds: f64,
+}
+
+/// How a certified value is computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CertificateLabel {
+    /// V^π by exact (truncated) rollout, no common noise.
+    ExactRollout,
+    /// V^π by Monte-Carlo rollouts over the common noise (3 standard errors in the bound).
+    MonteCarlo,
+    /// The interpolated fine-grid value W itself.
+    InterpolatedValue,
 }
 
 /// The residual's sample: every point of Š_{sample_grid} and `sample_random` uniform points.
@@ -323,7 +355,7 @@ fn sample_points(settings: &ReferenceSettings, d: usize) -> Result<Vec<Vec<f64>>
 /// the true Bellman residual on the sample described in the module docs.
 pub fn certify<M, P>(model: &M, policy: P, settings: &ReferenceSettings) -> Result<Certificate>
 where
-    M: MeanFieldModel,
+    M: MeanFieldModel + ?Sized,
     P: Fn(&[f64]) -> usize + Sync,
 {
     settings.check()?;
@@ -361,11 +393,11 @@ where
         max_std_error,
         bound,
         label: if noisy {
-            "monte_carlo"
+            CertificateLabel::MonteCarlo
         } else {
-            "exact_rollout"
-        }
-        .into(),
+            CertificateLabel::ExactRollout
+        },
+        fine_status: Status::Converged,
         seconds: start.elapsed().as_secs_f64(),
     })
 }
@@ -374,7 +406,7 @@ where
 /// expectation over the common noise taken exactly and the sup over the sample of the module docs.
 pub fn certify_function<M, W>(model: &M, w: W, settings: &ReferenceSettings) -> Result<Certificate>
 where
-    M: MeanFieldModel,
+    M: MeanFieldModel + ?Sized,
     W: Fn(&[f64]) -> f64 + Sync,
 {
     settings.check()?;
@@ -392,13 +424,14 @@ where
         truncation_error: 0.0,
         max_std_error: 0.0,
         bound: residual / (1.0 - model.gamma()),
-        label: "interpolated_value".into(),
+        label: CertificateLabel::InterpolatedValue,
+        fine_status: Status::Converged,
         seconds: start.elapsed().as_secs_f64(),
     })
 }
 
 /// The reference: candidate policy, exact evaluation and its certificate.
-pub struct Reference<'a, M> {
+pub struct Reference<'a, M: ?Sized> {
     /// The candidate policy.
     pub policy: InterpolatedPolicy<'a, M>,
     /// The settings used.
@@ -409,22 +442,23 @@ pub struct Reference<'a, M> {
     interpolated: bool,
 }
 
-impl<'a, M: MeanFieldModel> Reference<'a, M> {
+impl<'a, M: MeanFieldModel + ?Sized> Reference<'a, M> {
     /// Builds the candidate and certifies it (see the module docs).
     pub fn build(model: &'a M, settings: &ReferenceSettings) -> Result<Self> {
         settings.check()?;
         let start = Instant::now();
-        let policy = InterpolatedPolicy::build(model, settings.fine_grid)?;
-        let interpolated = match settings.method.as_str() {
-            "rollout" => false,
-            "interpolated" => true,
-            _ => model.noise_probs().len() > 1,
+        let policy = InterpolatedPolicy::build(model, settings.fine_grid, settings.max_sweeps)?;
+        let interpolated = match settings.method {
+            ReferenceMethod::Rollout => false,
+            ReferenceMethod::Interpolated => true,
+            ReferenceMethod::Auto => model.noise_probs().len() > 1,
         };
         let mut certificate = if interpolated {
             certify_function(model, |x| policy.value(x), settings)?
         } else {
             certify(model, |x| policy.action(x), settings)?
         };
+        certificate.fine_status = policy.status;
         certificate.seconds = start.elapsed().as_secs_f64();
         let horizon = certificate.horizon;
         Ok(Reference {
@@ -454,15 +488,12 @@ impl<'a, M: MeanFieldModel> Reference<'a, M> {
 
     /// Q(μ, ã) = f̃(μ, ã) + γ E V^π(Φ^ã(μ)), within γ·bound of the true Q.
     pub fn q(&self, mu: &[f64], feedback: usize) -> f64 {
-        let m = self.policy.model;
-        let d = m.n_states();
-        let mut out = vec![0.0; d];
-        let mut ev = 0.0;
-        for (e, p) in m.noise_probs().iter().enumerate() {
-            m.step(mu, feedback, e, &mut out);
-            ev += p * self.value(&out).0;
-        }
-        m.reward(mu, feedback) + m.gamma() * ev
+        model_q(self.policy.model, mu, feedback, |nu| self.value(nu).0)
+    }
+
+    /// The model the reference was built for.
+    pub fn model(&self) -> &'a M {
+        self.policy.model
     }
 
     /// The bound on |Q_ref − Q| (γ times the value bound).
@@ -476,5 +507,114 @@ impl<'a, M: MeanFieldModel> Reference<'a, M> {
         let mut a = vec![0; m.n_states()];
         decode_feedback(self.policy.action(mu), m.n_actions(), &mut a);
         a
+    }
+}
+
+impl<M: MeanFieldModel + ?Sized> Policy for Reference<'_, M> {
+    fn feedback(&self, mu: &[f64]) -> Feedback {
+        Feedback::Index(self.policy.action(mu))
+    }
+}
+
+/// A reference point: V* within `bound`.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReferencePoint {
+    /// μ₀.
+    pub init: Vec<f64>,
+    /// The reference V*(μ₀) (V^π of the certified candidate).
+    pub value: f64,
+    /// The certified bound: V^π(μ₀) ≤ V*(μ₀) ≤ V^π(μ₀) + bound (up to the sampling of the sup).
+    pub bound: f64,
+    /// The candidate's feedback at μ₀, per state.
+    pub action: Vec<usize>,
+    /// The Monte-Carlo standard error (0 without common noise).
+    pub std_error: f64,
+    /// V̌(Proj μ₀) of the projected problem on the grid `projected_grid`.
+    pub projected_value: f64,
+    /// projected_value − value: how far the projected problem is from the true one here.
+    pub projected_gap: f64,
+}
+
+/// `mfrl reference`.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReferenceReport {
+    /// γ per step.
+    pub gamma: f64,
+    /// The reference points.
+    pub points: Vec<ReferencePoint>,
+    /// The certificate.
+    pub certificate: Certificate,
+    /// The settings.
+    pub settings: ReferenceSettings,
+    /// Resolution of the projected problem compared against.
+    pub projected_grid: usize,
+    /// Sweeps of the fine-grid semi-Lagrangian iteration.
+    pub fine_iterations: usize,
+}
+
+/// Builds the reference and evaluates it at `inits`; compares with the projected problem on Š_n
+/// (solved by value iteration).
+pub fn reference_report<M: MeanFieldModel + ?Sized>(
+    model: &M,
+    settings: &ReferenceSettings,
+    inits: &[Vec<f64>],
+    projected_grid: usize,
+) -> Result<ReferenceReport> {
+    let d = model.n_states();
+    for (i, mu) in inits.iter().enumerate() {
+        check_distribution(&format!("init[{i}]"), mu, d)?;
+    }
+    let grid = SimplexGrid::new(projected_grid, d)?;
+    let r = Reference::build(model, settings)?;
+    let mdp = super::ProjectedMdp::build(model, grid.clone())?;
+    let vhat = super::solve::run_solver(&mdp, super::SolverName::Vi).values;
+    let points = inits
+        .iter()
+        .map(|mu| {
+            let (value, se) = r.value(mu);
+            let pv = vhat[grid.project_rank(mu)];
+            ReferencePoint {
+                init: mu.clone(),
+                value,
+                bound: r.certificate.bound,
+                action: r.action(mu),
+                std_error: se,
+                projected_value: pv,
+                projected_gap: pv - value,
+            }
+        })
+        .collect();
+    Ok(ReferenceReport {
+        gamma: model.gamma(),
+        points,
+        certificate: r.certificate.clone(),
+        settings: settings.clone(),
+        projected_grid,
+        fine_iterations: r.policy.iterations,
+    })
+}
+
+impl std::fmt::Display for ReferenceReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let c = &self.certificate;
+        writeln!(
+            f,
+            "reference ({:?}): residual {:.2e} on {} sample points, bound {:.2e}, {:.2} s",
+            c.label, c.residual, c.sample_size, c.bound, c.seconds
+        )?;
+        for p in &self.points {
+            writeln!(
+                f,
+                "  V*{} = {:.10} (+{:.1e}), action {:?}; projected Š_{}: {:.10} (gap {:+.2e})",
+                super::solve::fmt_vec(&p.init),
+                p.value,
+                p.bound,
+                p.action,
+                self.projected_grid,
+                p.projected_value,
+                p.projected_gap
+            )?;
+        }
+        Ok(())
     }
 }

@@ -5,7 +5,7 @@
 
 use std::time::Instant;
 
-use super::{ProjectedMdp, Solution, Status};
+use super::{ProjectedMdp, Solution, SolverName, Status};
 
 /// Value iteration on the projected problem, stopping when the certified bound is ≤ `tol` or after
 /// `max_iter` sweeps.
@@ -22,20 +22,20 @@ pub fn value_iteration(mdp: &ProjectedMdp, tol: f64, max_iter: usize) -> Solutio
     while it < max_iter {
         mdp.bellman_sweep(&v, &mut next, &mut policy);
         it += 1;
-        let diff = v
-            .iter()
-            .zip(&next)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
+        let diff = crate::bellman::nan_max(v.iter().zip(&next).map(|(a, b)| (a - b).abs()));
         std::mem::swap(&mut v, &mut next);
         bound = factor * diff;
         if bound <= tol {
             status = Status::Converged;
             break;
         }
+        if bound.is_nan() {
+            status = Status::Failed;
+            break;
+        }
     }
     Solution {
-        solver: "vi".into(),
+        solver: SolverName::Vi,
         values: v,
         policy,
         iterations: it,

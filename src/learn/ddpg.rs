@@ -97,6 +97,25 @@ pub enum Precision {
     F64,
 }
 
+impl Precision {
+    /// The precision of the scalar `T`.
+    pub fn of<T: Real>() -> Precision {
+        if T::NAME == "f32" {
+            Precision::F32
+        } else {
+            Precision::F64
+        }
+    }
+
+    /// "f32" or "f64".
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Precision::F32 => "f32",
+            Precision::F64 => "f64",
+        }
+    }
+}
+
 impl Default for DdpgConfig {
     fn default() -> Self {
         DdpgConfig {
@@ -268,8 +287,12 @@ pub struct TrainState<T: Real = f32> {
     pub steps: u64,
     /// The curve.
     pub curve: Vec<CurvePoint>,
-    /// The networks' scalar ("f32" or "f64"), checked when a checkpoint is loaded.
-    pub precision: String,
+    /// The networks' scalar, checked when a checkpoint is loaded.
+    pub precision: Precision,
+    /// The file of this checkpoint's replay buffer (written before `state.json`, which names it,
+    /// so that a state and its buffer always come from the same episode).
+    #[serde(default = "default_buffer_file", skip_serializing)]
+    pub buffer_file: String,
     /// Reused buffers.
     #[serde(skip)]
     pub work: Workspace<T>,
@@ -291,7 +314,10 @@ fn output_of(bounds: (f64, f64)) -> Result<(Activation, f64)> {
 }
 
 /// A fresh state for `sim` and `cfg`.
-pub fn init<T: Real, S: ContinuousSimulator>(sim: &S, cfg: &DdpgConfig) -> Result<TrainState<T>> {
+pub fn init<T: Real, S: ContinuousSimulator + ?Sized>(
+    sim: &S,
+    cfg: &DdpgConfig,
+) -> Result<TrainState<T>> {
     cfg.check()?;
     check_precision::<T>(cfg)?;
     let (sd, ad) = (sim.state_dim(), sim.action_dim());
@@ -333,7 +359,8 @@ pub fn init<T: Real, S: ContinuousSimulator>(sim: &S, cfg: &DdpgConfig) -> Resul
         episode: 0,
         steps: 0,
         curve: Vec::new(),
-        precision: T::NAME.into(),
+        precision: Precision::of::<T>(),
+        buffer_file: default_buffer_file(),
         work: Workspace::default(),
     })
 }
@@ -373,14 +400,18 @@ fn act_with<T: Real>(agent: &Agent<T>, m: &[f64], t: &mut Tape<T>) -> Vec<f64> {
         .collect()
 }
 
+fn default_buffer_file() -> String {
+    "buffer.bin".into()
+}
+
 /// The configured precision must be the state's scalar.
 fn check_precision<T: Real>(cfg: &DdpgConfig) -> Result<()> {
-    let want = match cfg.precision {
-        Precision::F32 => "f32",
-        Precision::F64 => "f64",
-    };
-    if want != T::NAME {
-        return Err(Error::range("ddpg.precision", want, T::NAME));
+    if cfg.precision != Precision::of::<T>() {
+        return Err(Error::range(
+            "ddpg.precision",
+            cfg.precision.as_str(),
+            T::NAME,
+        ));
     }
     Ok(())
 }
@@ -500,7 +531,7 @@ pub fn train<R, S, C, K>(
 ) -> Result<()>
 where
     R: Real,
-    S: ContinuousSimulator,
+    S: ContinuousSimulator + ?Sized,
     C: FnMut(&TrainState<R>) -> Result<()>,
     K: FnMut(&TrainState<R>),
 {
@@ -592,27 +623,48 @@ where
     Ok(())
 }
 
-/// Writes a checkpoint: `state.json` (networks, optimisers, RNG, curve; floats round-trip exactly)
-/// and `buffer.bin` (the buffer's rows as little-endian f64), each written to a temporary file and
-/// renamed, so a kill never leaves a torn checkpoint.
+/// Writes a checkpoint: the buffer's rows as little-endian f64 in `buffer-<episode>.bin`, then
+/// `state.json` (networks, optimisers, RNG, curve; floats round-trip exactly), which names that
+/// buffer file. Each is written to a temporary file and renamed, the buffer first, so a kill at any
+/// point leaves the previous pair or the new one, never a state with another episode's buffer;
+/// older buffer files are removed afterwards.
 pub fn save<T: Real>(state: &TrainState<T>, dir: &std::path::Path) -> Result<()> {
-    let tmp = dir.join("buffer.bin.tmp");
+    let name = format!("buffer-{}.bin", state.episode);
+    let tmp = dir.join(format!("{name}.tmp"));
     let used = state.buffer.len.max(state.buffer.next) * state.buffer.row();
     let bytes: Vec<u8> = state.buffer.data[..used.min(state.buffer.data.len())]
         .iter()
         .flat_map(|v| v.to_le_bytes())
         .collect();
     std::fs::write(&tmp, bytes).map_err(|e| Error::io("write", &tmp, e))?;
+    std::fs::rename(&tmp, dir.join(&name)).map_err(|e| Error::io("write", dir.join(&name), e))?;
+    #[derive(Serialize)]
+    #[serde(bound = "")]
+    struct Head<'a, T: Real> {
+        #[serde(flatten)]
+        state: &'a TrainState<T>,
+        buffer_file: &'a str,
+    }
+    let head = Head {
+        state,
+        buffer_file: &name,
+    };
     let tmpj = dir.join("state.json.tmp");
     std::fs::write(
         &tmpj,
-        serde_json::to_string(state).expect("state serialises"),
+        serde_json::to_string(&head).expect("state serialises"),
     )
     .map_err(|e| Error::io("write", &tmpj, e))?;
-    std::fs::rename(&tmp, dir.join("buffer.bin"))
-        .map_err(|e| Error::io("write", dir.join("buffer.bin"), e))?;
     std::fs::rename(&tmpj, dir.join("state.json"))
         .map_err(|e| Error::io("write", dir.join("state.json"), e))?;
+    if let Ok(entries) = std::fs::read_dir(dir) {
+        for e in entries.flatten() {
+            let f = e.file_name().to_string_lossy().to_string();
+            if f != name && f.starts_with("buffer") && f.ends_with(".bin") {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
     Ok(())
 }
 
@@ -625,25 +677,37 @@ pub fn load<T: Real>(dir: &std::path::Path) -> Result<Option<TrainState<T>>> {
     let text = std::fs::read_to_string(&sj).map_err(|e| Error::io("read", &sj, e))?;
     #[derive(Deserialize)]
     struct Head {
-        precision: String,
+        precision: Precision,
     }
-    let head: Head = serde_json::from_str(&text).map_err(|e| Error::Config {
+    let bad = |e: serde_json::Error| Error::Config {
         path: sj.display().to_string(),
         message: e.to_string(),
-    })?;
-    if head.precision != T::NAME {
+    };
+    let head: Head = serde_json::from_str(&text).map_err(bad)?;
+    if head.precision != Precision::of::<T>() {
         return Err(Error::range(
             "ddpg.precision",
             T::NAME,
-            format!("{} (the checkpoint in {})", head.precision, dir.display()),
+            format!(
+                "{} (the checkpoint in {})",
+                head.precision.as_str(),
+                dir.display()
+            ),
         ));
     }
-    let mut st: TrainState<T> = serde_json::from_str(&text).map_err(|e| Error::Config {
-        path: sj.display().to_string(),
-        message: e.to_string(),
-    })?;
-    let bp = dir.join("buffer.bin");
+    let mut st: TrainState<T> = serde_json::from_str(&text).map_err(bad)?;
+    let bp = dir.join(&st.buffer_file);
     let bytes = std::fs::read(&bp).map_err(|e| Error::io("read", &bp, e))?;
+    let want = st.buffer.len.max(st.buffer.next) * st.buffer.row() * 8;
+    if bytes.len() != want {
+        return Err(Error::Config {
+            path: bp.display().to_string(),
+            message: format!(
+                "the buffer has {} bytes, the state in state.json expects {want}",
+                bytes.len()
+            ),
+        });
+    }
     let mut data: Vec<f64> = bytes
         .chunks_exact(8)
         .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
@@ -651,4 +715,129 @@ pub fn load<T: Real>(dir: &std::path::Path) -> Result<Option<TrainState<T>>> {
     data.resize(st.buffer.cap * st.buffer.row(), 0.0);
     st.buffer.data = data;
     Ok(Some(st))
+}
+
+/// A trained network as a policy: the feedback is the network's output (a relaxed feedback or a
+/// velocity field).
+pub struct NetPolicy<T: Real> {
+    /// The network (the actor or its Polyak-averaged target).
+    pub net: super::nn::Mlp<T>,
+}
+
+impl<T: Real> crate::model::Policy for NetPolicy<T> {
+    fn feedback(&self, mu: &[f64]) -> crate::model::Feedback {
+        let x: Vec<T> = mu.iter().map(|&v| T::of(v)).collect();
+        crate::model::Feedback::Vector(
+            self.net
+                .forward(&x, 1, &mut Tape::default())
+                .iter()
+                .map(|v| v.f64())
+                .collect(),
+        )
+    }
+}
+
+/// The final policy of a training state, as `which` says.
+pub fn final_policy<T: Real>(agent: &Agent<T>, which: FinalPolicy) -> NetPolicy<T> {
+    NetPolicy {
+        net: match which {
+            FinalPolicy::Actor => agent.actor.clone(),
+            FinalPolicy::Target => agent.actor_target.clone(),
+        },
+    }
+}
+
+/// DDPG as a [`crate::learn::Learner`] on a continuous-action simulator: a budget of B calls runs
+/// ⌊B / (steps·action_repeat)⌋ episodes of the config (whose `episodes` the budget overrides)
+/// from a fresh state, without checkpoints (`mfrl ddpg` is the checkpointed runner).
+#[derive(Debug, Clone)]
+pub struct DdpgLearner {
+    /// The hyperparameters (checked at construction).
+    pub cfg: DdpgConfig,
+}
+
+impl DdpgLearner {
+    /// Checks the config.
+    pub fn new(cfg: DdpgConfig) -> Result<Self> {
+        cfg.check()?;
+        Ok(DdpgLearner { cfg })
+    }
+
+    fn per_episode(&self) -> u64 {
+        (self.cfg.steps * self.cfg.action_repeat) as u64
+    }
+
+    fn learn_as<T: Real>(
+        &self,
+        sim: &dyn ContinuousSimulator,
+        episodes: usize,
+        seed: u64,
+    ) -> Result<crate::learn::Learned> {
+        let cfg = DdpgConfig {
+            episodes,
+            seed,
+            precision: Precision::of::<T>(),
+            ..self.cfg.clone()
+        };
+        let start = std::time::Instant::now();
+        let mut st = init::<T, _>(sim, &cfg)?;
+        train(sim, &cfg, &mut st, episodes, |_| Ok(()), |_| {})?;
+        let per = self.per_episode();
+        Ok(crate::learn::Learned {
+            policy: Box::new(final_policy(&st.agent, cfg.final_policy)),
+            q_table: None,
+            report: crate::learn::TrainingReport {
+                learner: "ddpg".into(),
+                calls: st.steps * cfg.action_repeat as u64,
+                updates: st.steps,
+                seconds: start.elapsed().as_secs_f64(),
+                curve_label: "episode return (with exploration noise)".into(),
+                curve: st
+                    .curve
+                    .iter()
+                    .map(|c| crate::learn::CurvePoint {
+                        calls: (c.episode as u64 + 1) * per,
+                        value: c.ret,
+                    })
+                    .collect(),
+                details: serde_json::json!({"episodes": episodes, "precision": cfg.precision,
+                    "final_policy": cfg.final_policy, "last_critic_loss": st.curve.last().map(|c| c.critic_loss)}),
+            },
+        })
+    }
+}
+
+impl crate::learn::Learner for DdpgLearner {
+    fn name(&self) -> String {
+        "ddpg".into()
+    }
+    fn env_kind(&self) -> crate::learn::EnvKind {
+        crate::learn::EnvKind::Continuous
+    }
+    fn min_budget(&self, _env: crate::learn::Env<'_>) -> u64 {
+        self.per_episode()
+    }
+    fn learn(
+        &self,
+        env: crate::learn::Env<'_>,
+        budget: u64,
+        seed: u64,
+    ) -> Result<crate::learn::Learned> {
+        let crate::learn::Env::Continuous(sim) = env else {
+            return Err(crate::learn::wrong_env("ddpg", env.kind()));
+        };
+        let per = self.per_episode();
+        if budget < per {
+            return Err(crate::learn::budget_too_small(
+                budget,
+                per,
+                "one episode: steps × action_repeat",
+            ));
+        }
+        let episodes = (budget / per) as usize;
+        match self.cfg.precision {
+            Precision::F32 => self.learn_as::<f32>(sim, episodes, seed),
+            Precision::F64 => self.learn_as::<f64>(sim, episodes, seed),
+        }
+    }
 }

@@ -24,8 +24,12 @@ use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 use serde::{Deserialize, Serialize};
 
+use super::{
+    budget_too_small, wrong_env, CurvePoint, Env, EnvKind, Learned, Learner, QTable, TrainingReport,
+};
+use crate::bellman::{greedy as argmax, greedy_row};
 use crate::error::{check_open, Error, Result};
-use crate::model::Simulator;
+use crate::model::{Feedback, Policy, Simulator};
 use crate::simplex::{SimplexGrid, Weighted, MAX_STATES};
 
 /// How pairs are visited.
@@ -101,7 +105,7 @@ impl MfqSettings {
 }
 
 /// What MFQ returns.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct MfqResult {
     /// The learned table Q̌_N, row-major |Š| × |Ã|.
     #[serde(skip)]
@@ -118,10 +122,18 @@ pub struct MfqResult {
     pub covering_time: Option<u64>,
     /// Pairs never visited.
     pub unvisited: usize,
+    /// Exploring starts: sup over Š of the change of max_ã Q̌ during each episode (thinned to at
+    /// most 256 points); trajectory: the fraction of pairs visited, every |Š|·|Ã| updates.
+    #[serde(skip)]
+    pub curve: Vec<CurvePoint>,
 }
 
 /// Runs MFQ on `grid` through the simulator `sim` (the known model is out of reach).
-pub fn mfq<S: Simulator>(sim: &S, grid: &SimplexGrid, s: &MfqSettings) -> Result<MfqResult> {
+pub fn mfq<S: Simulator + ?Sized>(
+    sim: &S,
+    grid: &SimplexGrid,
+    s: &MfqSettings,
+) -> Result<MfqResult> {
     s.check()?;
     let d = sim.n_states();
     if grid.dim() != d {
@@ -154,15 +166,24 @@ pub fn mfq<S: Simulator>(sim: &S, grid: &SimplexGrid, s: &MfqSettings) -> Result
     };
     let covering_time;
     let unvisited;
+    let mut curve = Vec::new();
+    let thin = s.episodes.div_ceil(256).max(1);
+    let keep = |t: usize| (t + 1) % thin == 0 || t + 1 == s.episodes;
     match s.visit {
         Visit::ExploringStarts => {
             let mut order: Vec<u32> = (0..pairs as u32).collect();
             for t in 0..s.episodes {
+                let mut change: f64 = 0.0;
                 for i in 0..np {
-                    vmax[i] = q[i * nj..(i + 1) * nj]
-                        .iter()
-                        .cloned()
-                        .fold(f64::NEG_INFINITY, f64::max);
+                    let v = greedy_row(&q[i * nj..(i + 1) * nj]).1;
+                    change = change.max((v - vmax[i]).abs());
+                    vmax[i] = v;
+                }
+                if t > 0 && keep(t - 1) {
+                    curve.push(CurvePoint {
+                        calls: t as u64 * pairs as u64,
+                        value: change,
+                    });
                 }
                 // Fisher–Yates with the seeded RNG.
                 for k in (1..pairs).rev() {
@@ -187,6 +208,13 @@ pub fn mfq<S: Simulator>(sim: &S, grid: &SimplexGrid, s: &MfqSettings) -> Result
                 }
                 updates += pairs as u64;
             }
+            let change = (0..np)
+                .map(|i| (greedy_row(&q[i * nj..(i + 1) * nj]).1 - vmax[i]).abs())
+                .fold(0.0, f64::max);
+            curve.push(CurvePoint {
+                calls: updates,
+                value: change,
+            });
             covering_time = Some(pairs as u64);
             unvisited = 0;
         }
@@ -204,26 +232,18 @@ pub fn mfq<S: Simulator>(sim: &S, grid: &SimplexGrid, s: &MfqSettings) -> Result
                 let j = if rng.random::<f64>() < epsilon {
                     rng.random_range(0..nj)
                 } else {
-                    (0..nj).fold(0, |b, k| if row[k] > row[b] { k } else { b })
+                    greedy_row(row).0
                 };
                 let p = i * nj + j;
                 let mu = &pts[i * d..(i + 1) * d];
                 let f = sim.sample_step(mu, j, &mut rng, &mut out[..d]);
                 let next = grid.project_rank(&out[..d]);
                 let tv = match s.variant {
-                    Variant::Projected => q[next * nj..(next + 1) * nj]
-                        .iter()
-                        .cloned()
-                        .fold(f64::NEG_INFINITY, f64::max),
+                    Variant::Projected => greedy_row(&q[next * nj..(next + 1) * nj]).1,
                     Variant::Interpolated => {
                         grid.interpolate_into(&out[..d], &mut w);
                         w.iter()
-                            .map(|&(r, x)| {
-                                x * q[r * nj..(r + 1) * nj]
-                                    .iter()
-                                    .cloned()
-                                    .fold(f64::NEG_INFINITY, f64::max)
-                            })
+                            .map(|&(r, x)| x * greedy_row(&q[r * nj..(r + 1) * nj]).1)
                             .sum()
                     }
                 };
@@ -238,6 +258,12 @@ pub fn mfq<S: Simulator>(sim: &S, grid: &SimplexGrid, s: &MfqSettings) -> Result
                 q[p] = (1.0 - alpha) * q[p] + alpha * (f + g * tv);
                 updates += 1;
                 i = next;
+                if updates % pairs as u64 == 0 && keep((updates / pairs as u64) as usize - 1) {
+                    curve.push(CurvePoint {
+                        calls: updates,
+                        value: 1.0 - unseen as f64 / pairs as f64,
+                    });
+                }
             }
             covering_time = cover;
             unvisited = unseen;
@@ -252,23 +278,142 @@ pub fn mfq<S: Simulator>(sim: &S, grid: &SimplexGrid, s: &MfqSettings) -> Result
         updates_per_second: updates as f64 / seconds.max(1e-12),
         covering_time,
         unvisited,
+        curve,
     })
 }
 
 /// The greedy feedback of a table at μ: projected (the row of Proj μ) or interpolated
-/// (Σ_k w_k Q̌(μ̌_k, ·)); first maximiser.
+/// (Σ_k w_k Q̌(μ̌_k, ·)), with the tie rule of [`crate::bellman::greedy`].
 pub fn greedy(q: &[f64], nj: usize, grid: &SimplexGrid, variant: Variant, mu: &[f64]) -> usize {
     match variant {
         Variant::Projected => {
             let i = grid.project_rank(mu);
-            let row = &q[i * nj..(i + 1) * nj];
-            (0..nj).fold(0, |b, k| if row[k] > row[b] { k } else { b })
+            greedy_row(&q[i * nj..(i + 1) * nj]).0
         }
         Variant::Interpolated => {
             let mut w = Vec::with_capacity(grid.dim());
             grid.interpolate_into(mu, &mut w);
-            let val = |k: usize| w.iter().map(|&(r, x)| x * q[r * nj + k]).sum::<f64>();
-            (0..nj).fold(0, |b, k| if val(k) > val(b) { k } else { b })
+            argmax(nj, |k| {
+                w.iter().map(|&(r, x)| x * q[r * nj + k]).sum::<f64>()
+            })
+            .0
         }
+    }
+}
+
+/// The greedy policy of a Q-table on its grid (projected or interpolated reading).
+pub struct TablePolicy {
+    /// The table.
+    pub table: QTable,
+    /// How the table is read off the grid.
+    pub variant: Variant,
+}
+
+impl Policy for TablePolicy {
+    fn feedback(&self, mu: &[f64]) -> Feedback {
+        let t = &self.table;
+        Feedback::Index(greedy(&t.values, t.n_feedbacks, &t.grid, self.variant, mu))
+    }
+}
+
+/// MFQ as a [`Learner`]: the grid resolution and [`MfqSettings`] (whose `episodes` the budget
+/// overrides: a budget of B calls runs ⌊B / (|Š|·|Ã|)⌋ episodes).
+#[derive(Debug, Clone)]
+pub struct MfqLearner {
+    /// Grid resolution n.
+    pub n: usize,
+    /// The settings (checked at construction).
+    pub settings: MfqSettings,
+}
+
+impl MfqLearner {
+    /// Checks the settings.
+    pub fn new(n: usize, settings: MfqSettings) -> Result<Self> {
+        if n == 0 {
+            return Err(Error::range("grid.n", n, "n ≥ 1"));
+        }
+        settings.check()?;
+        Ok(MfqLearner { n, settings })
+    }
+
+    fn pairs(&self, sim: &dyn Simulator) -> Result<u64> {
+        let grid = SimplexGrid::new(self.n, sim.n_states())?;
+        Ok(grid.size() as u64 * sim.n_feedbacks() as u64)
+    }
+}
+
+impl Learner for MfqLearner {
+    fn name(&self) -> String {
+        let v = match self.settings.variant {
+            Variant::Projected => "mfq-projected",
+            Variant::Interpolated => "mfq-interpolated",
+        };
+        match self.settings.visit {
+            Visit::ExploringStarts => v.into(),
+            Visit::Trajectory { .. } => format!("{v}-trajectory"),
+        }
+    }
+    fn env_kind(&self) -> EnvKind {
+        EnvKind::Finite
+    }
+    fn min_budget(&self, env: Env<'_>) -> u64 {
+        match env {
+            Env::Finite(sim) => self.pairs(sim).unwrap_or(u64::MAX),
+            Env::Continuous(_) => u64::MAX,
+        }
+    }
+    fn learn(&self, env: Env<'_>, budget: u64, seed: u64) -> Result<Learned> {
+        let Env::Finite(sim) = env else {
+            return Err(wrong_env(&self.name(), env.kind()));
+        };
+        let grid = SimplexGrid::new(self.n, sim.n_states())?;
+        let pairs = self.pairs(sim)?;
+        if budget < pairs {
+            return Err(budget_too_small(
+                budget,
+                pairs,
+                "one episode: |Š|·|Ã| Q-updates",
+            ));
+        }
+        let settings = MfqSettings {
+            episodes: (budget / pairs) as usize,
+            seed,
+            ..self.settings.clone()
+        };
+        let r = mfq(sim, &grid, &settings)?;
+        let report = TrainingReport {
+            learner: self.name(),
+            calls: r.updates,
+            updates: r.updates,
+            seconds: r.seconds,
+            curve_label: match self.settings.visit {
+                Visit::ExploringStarts => "sup change of max Q per episode".into(),
+                Visit::Trajectory { .. } => "fraction of pairs visited".into(),
+            },
+            curve: r.curve.clone(),
+            details: {
+                let mut d = serde_json::to_value(&r).expect("reports serialise");
+                d["kappa"] = self.settings.kappa.into();
+                d["seed"] = seed.into();
+                d["grid"] = self.n.into();
+                d
+            },
+        };
+        Ok(Learned {
+            q_table: Some(QTable {
+                grid: grid.clone(),
+                n_feedbacks: sim.n_feedbacks(),
+                values: r.q.clone(),
+            }),
+            policy: Box::new(TablePolicy {
+                table: QTable {
+                    grid,
+                    n_feedbacks: sim.n_feedbacks(),
+                    values: r.q,
+                },
+                variant: self.settings.variant,
+            }),
+            report,
+        })
     }
 }

@@ -1,5 +1,170 @@
-//! Model-free learners: they reach a model only through [`crate::model::Simulator`].
+//! Model-free learners behind one trait: each reaches a model only through a simulator
+//! ([`crate::model::Simulator`] or [`crate::model::ContinuousSimulator`]), spends a budget of
+//! simulator calls, and returns a [`Learned`]: a [`Policy`] every evaluator can roll out, its
+//! Q-table on its grid when it has one (for the theorem checks of [`crate::theory`]), and its own
+//! [`TrainingReport`]. How well it learned is measured elsewhere, by [`crate::eval`], against the
+//! certified reference.
+//!
+//! * [`mfq`]: MFQ (paper §3, Algorithm 1), projected or interpolated target.
+//! * [`ddpg`]: DDPG for mean-field control (Algorithm 2) on a continuous-action simulator, with
+//!   [`nn`] its network core and [`ddpg_runner`] the checkpointed training runs of `mfrl ddpg`.
+//! * [`baselines`]: two floor baselines, the uniformly random feedback and the best constant
+//!   feedback found by successive halving.
+//!
+//! **Adding an algorithm** is one implementation of [`Learner`] (see `examples/new_learner.rs`).
 
+pub mod baselines;
 pub mod ddpg;
+pub mod ddpg_runner;
 pub mod mfq;
 pub mod nn;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::model::{ContinuousSimulator, Policy, Simulator};
+use crate::simplex::SimplexGrid;
+
+/// The simulator a learner is handed: finite feedbacks, or continuous actions.
+#[derive(Clone, Copy)]
+pub enum Env<'a> {
+    /// A finite-feedback simulator (ã ∈ Ã by index).
+    Finite(&'a dyn Simulator),
+    /// A continuous-action simulator (a vector in a box).
+    Continuous(&'a dyn ContinuousSimulator),
+}
+
+/// Which kind of simulator a learner needs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EnvKind {
+    /// [`Env::Finite`].
+    Finite,
+    /// [`Env::Continuous`].
+    Continuous,
+}
+
+impl Env<'_> {
+    /// Its kind.
+    pub fn kind(&self) -> EnvKind {
+        match self {
+            Env::Finite(_) => EnvKind::Finite,
+            Env::Continuous(_) => EnvKind::Continuous,
+        }
+    }
+}
+
+/// A learned Q-table on the learner's grid: `values[i·|Ã| + j]` = Q̌_N(μ̌_i, ã_j).
+#[derive(Debug, Clone)]
+pub struct QTable {
+    /// The grid Š_n of the table.
+    pub grid: SimplexGrid,
+    /// |Ã|.
+    pub n_feedbacks: usize,
+    /// Row-major |Š| × |Ã|.
+    pub values: Vec<f64>,
+}
+
+/// One point of a learning curve: simulator calls so far and whatever the learner tracks there.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CurvePoint {
+    /// Simulator calls so far.
+    pub calls: u64,
+    /// The tracked quantity (named by [`TrainingReport::curve_label`]).
+    pub value: f64,
+}
+
+/// What a learner says about its own training (not a measure of quality: see [`crate::eval`]).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TrainingReport {
+    /// The learner's name.
+    pub learner: String,
+    /// Simulator calls spent (≤ the budget).
+    pub calls: u64,
+    /// Parameter updates (Q-updates, gradient steps).
+    pub updates: u64,
+    /// Wall-clock seconds of training.
+    pub seconds: f64,
+    /// What the curve tracks (e.g. "mean |ΔQ| per episode", "episode return").
+    pub curve_label: String,
+    /// The learning curve.
+    pub curve: Vec<CurvePoint>,
+    /// Learner-specific details (episodes, covering time, …).
+    pub details: serde_json::Value,
+}
+
+/// What a learner returns.
+pub struct Learned {
+    /// The learned policy.
+    pub policy: Box<dyn Policy>,
+    /// Its Q-table on its grid, for tabular learners.
+    pub q_table: Option<QTable>,
+    /// Its training report.
+    pub report: TrainingReport,
+}
+
+/// A model-free learner: validated settings inside, a simulator and a budget of calls in, a
+/// [`Learned`] out.
+pub trait Learner: Sync {
+    /// The name used in reports and on the command line.
+    fn name(&self) -> String;
+    /// The simulator it needs.
+    fn env_kind(&self) -> EnvKind;
+    /// The smallest budget it can use on `env` (e.g. one exploring-starts episode), if any.
+    fn min_budget(&self, _env: Env<'_>) -> u64 {
+        0
+    }
+    /// Learns through `env` with at most `budget` simulator calls; `seed` drives all its
+    /// randomness (same seed, same bits).
+    fn learn(&self, env: Env<'_>, budget: u64, seed: u64) -> Result<Learned>;
+}
+
+/// The error for a learner handed the wrong kind of simulator.
+pub fn wrong_env(learner: &str, got: EnvKind) -> Error {
+    Error::unknown(
+        "simulator kind",
+        &format!("{got:?} for learner {learner}"),
+        match got {
+            EnvKind::Finite => "a continuous-action simulator",
+            EnvKind::Continuous => "a finite-feedback simulator",
+        },
+    )
+}
+
+/// The error for a budget below what a learner needs.
+pub fn budget_too_small(budget: u64, min: u64, why: &str) -> Error {
+    Error::range("budget", budget, format!("≥ {min} simulator calls ({why})"))
+}
+
+/// What the built-in learners are built from (the CLI's flags).
+#[derive(Debug, Clone)]
+pub struct LearnerArgs {
+    /// Grid resolution of tabular learners.
+    pub n: usize,
+    /// MFQ's settings (κ, visits, target; `episodes` and `seed` are set per run).
+    pub mfq: mfq::MfqSettings,
+    /// DDPG's hyperparameters.
+    pub ddpg: ddpg::DdpgConfig,
+}
+
+/// The names [`builtin`] knows.
+pub const BUILTIN: &str = "mfq, mfq-projected, mfq-interpolated, random, best-constant, ddpg";
+
+/// A built-in learner by name: `mfq` (the target of `args.mfq.variant`), `mfq-projected`,
+/// `mfq-interpolated`, `random`, `best-constant`, `ddpg`.
+pub fn builtin(name: &str, args: &LearnerArgs) -> Result<Box<dyn Learner>> {
+    use mfq::{MfqLearner, MfqSettings, Variant};
+    let with = |v: Variant| MfqSettings {
+        variant: v,
+        ..args.mfq.clone()
+    };
+    Ok(match name {
+        "mfq" => Box::new(MfqLearner::new(args.n, args.mfq.clone())?),
+        "mfq-projected" => Box::new(MfqLearner::new(args.n, with(Variant::Projected))?),
+        "mfq-interpolated" => Box::new(MfqLearner::new(args.n, with(Variant::Interpolated))?),
+        "random" => Box::new(baselines::RandomFeedback { n: args.n }),
+        "best-constant" => Box::new(baselines::BestConstant),
+        "ddpg" => Box::new(ddpg::DdpgLearner::new(args.ddpg.clone())?),
+        other => return Err(Error::unknown("learner", other, BUILTIN)),
+    })
+}

@@ -24,13 +24,13 @@
 //! Δt·f̃(μ_t) with f̃(μ) = −[k_D μ(DI, DS) + k_I μ(DI, UI)] at the distribution before the step;
 //! the discount per step is γ = discount^Δt (default discount 0.5 per unit of time).
 //!
-//! The relaxed action ã ∈ \[0,1\]^4 (switching at rate λ·ã(x)) is available through
-//! [`Cyber::step_relaxed`] for continuous-action learners.
+//! The relaxed action ã ∈ \[0,1\]^4 (switching at rate λ·ã(x)) is available through the
+//! [`RelaxedModel`] view for continuous-action learners ([`RelaxedCyber`]).
 
 use serde::{Deserialize, Serialize};
 
 use crate::error::{check_nonneg, check_open, check_positive, Error, Result};
-use crate::model::{check_noise, MeanFieldModel};
+use crate::model::{check_noise, MeanFieldModel, Relaxed, RelaxedModel};
 
 /// Index of DI.
 pub const DI: usize = 0;
@@ -380,51 +380,36 @@ impl MeanFieldModel for Cyber {
     fn state_names(&self) -> Vec<String> {
         ["DI", "DS", "UI", "US"].map(String::from).to_vec()
     }
-}
-
-/// The relaxed cyber model as a continuous-action simulator: ã ∈ \[0,1\]^4 switches at rate λ·ã(x);
-/// the common noise is sampled; initial distributions are uniform on the simplex. The model itself
-/// is out of reach.
-pub struct RelaxedCyber {
-    model: Cyber,
-}
-
-impl RelaxedCyber {
-    /// Wraps a cyber model.
-    pub fn new(model: Cyber) -> Self {
-        RelaxedCyber { model }
+    fn reward_range(&self) -> (f64, f64) {
+        // every cost is ≥ 0 and f̃ is linear in μ: 0 at US, −Δt(k_D + k_I) at DI
+        (-self.reward_bound(), 0.0)
+    }
+    fn standard_starts(&self) -> Vec<Vec<f64>> {
+        CYBER_INITS.iter().map(|m| m.to_vec()).collect()
+    }
+    fn relaxed(&self) -> Option<&dyn RelaxedModel> {
+        Some(self)
     }
 }
 
-impl crate::model::ContinuousSimulator for RelaxedCyber {
-    fn state_dim(&self) -> usize {
-        4
+/// The three reference initial distributions of the cyber example (paper §4, Figure 2; Carmona &
+/// Delarue Vol. I §7.2.3): (¼,¼,¼,¼), (1,0,0,0), (0,0,0,1).
+pub const CYBER_INITS: [[f64; 4]; 3] = [
+    [0.25, 0.25, 0.25, 0.25],
+    [1.0, 0.0, 0.0, 0.0],
+    [0.0, 0.0, 0.0, 1.0],
+];
+
+impl RelaxedModel for Cyber {
+    #[inline]
+    fn step_relaxed(&self, mu: &[f64], a: &[f64], e: usize, out: &mut [f64]) {
+        Cyber::step_relaxed(self, mu, a, e, out)
     }
-    fn action_dim(&self) -> usize {
-        4
-    }
-    fn action_bounds(&self) -> (f64, f64) {
-        (0.0, 1.0)
-    }
-    fn gamma(&self) -> f64 {
-        self.model.gamma
-    }
-    fn dt(&self) -> f64 {
-        self.model.p.dt
-    }
-    fn sample_step(&self, m: &[f64], a: &[f64], rng: &mut rand_pcg::Pcg64, out: &mut [f64]) -> f64 {
-        let a = [
-            a[0].clamp(0.0, 1.0),
-            a[1].clamp(0.0, 1.0),
-            a[2].clamp(0.0, 1.0),
-            a[3].clamp(0.0, 1.0),
-        ];
-        let e = crate::model::sample_outcome(&self.model.prob, rng);
-        let r = self.model.p.dt * self.model.running_reward(m);
-        self.model.step_relaxed(m, &a, e, out);
-        r
-    }
-    fn sample_initial(&self, rng: &mut rand_pcg::Pcg64) -> Vec<f64> {
-        crate::metrics::uniform_simplex(4, rng)
+    fn reward_relaxed(&self, mu: &[f64], _a: &[f64]) -> f64 {
+        self.p.dt * self.running_reward(mu)
     }
 }
+
+/// The relaxed cyber model as a continuous-action simulator (ã ∈ \[0,1\]^4 switches at rate
+/// λ·ã(x)): [`Relaxed`] over [`Cyber`].
+pub type RelaxedCyber = Relaxed<Cyber>;

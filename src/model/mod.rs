@@ -12,6 +12,10 @@
 //!   implementation over a known model is [`Sampled`], whose field is private: a learner generic over
 //!   `S: Simulator` cannot reach the known model.
 //!
+//! A learner's result is a [`Policy`]: a map μ ↦ ã that every evaluator can roll out, whether it
+//! returns a feedback index ([`Feedback::Index`]) or a relaxed feedback (per-state intensities,
+//! [`Feedback::Vector`], for continuous-action learners on a model with a [`RelaxedModel`] view).
+//!
 //! **Order of Ã.** A feedback map is a per-state action list ã = (ã(0), …, ã(|S|−1)); its index is
 //! the base-|A| number with the *first* state as the most significant digit,
 //! j = Σ_x ã(x)·|A|^{|S|−1−x}. For the cyber model (|A| = 2, states DI, DS, UI, US) index 0b1010 = 10
@@ -20,6 +24,8 @@
 pub mod cyber;
 pub mod random;
 pub mod swarm;
+
+use serde::{Deserialize, Serialize};
 
 use rand::Rng;
 use rand_pcg::Pcg64;
@@ -80,6 +86,92 @@ pub trait MeanFieldModel: Sync {
     fn state_names(&self) -> Vec<String> {
         (0..self.n_states()).map(|i| format!("s{i}")).collect()
     }
+    /// Bounds (lo, hi) on f̃ over the simplex and Ã, lo ≤ f̃ ≤ hi: the range behind the trivial
+    /// bound (hi − lo)/(1 − γ) on |Q̌_N − Q| for any tables in range (default ±C_f).
+    fn reward_range(&self) -> (f64, f64) {
+        let c = self.reward_bound();
+        (-c, c)
+    }
+    /// The initial distributions at which reports evaluate policies (default: the centre of the
+    /// simplex and its vertices; the cyber model uses the paper's three).
+    fn standard_starts(&self) -> Vec<Vec<f64>> {
+        let d = self.n_states();
+        let mut v = vec![vec![1.0 / d as f64; d]];
+        for k in 0..d {
+            let mut e = vec![0.0; d];
+            e[k] = 1.0;
+            v.push(e);
+        }
+        v
+    }
+    /// The relaxed view (intensities in \[0,1\]^S), when the model has one.
+    fn relaxed(&self) -> Option<&dyn RelaxedModel> {
+        None
+    }
+}
+
+/// The known model seen through references and boxes, so that solvers take `&dyn MeanFieldModel`
+/// as readily as a concrete model.
+macro_rules! forward_model {
+    ($($t:ty),*) => {$(
+        impl<M: MeanFieldModel + ?Sized> MeanFieldModel for $t {
+            fn n_states(&self) -> usize { (**self).n_states() }
+            fn n_actions(&self) -> usize { (**self).n_actions() }
+            fn n_feedbacks(&self) -> usize { (**self).n_feedbacks() }
+            fn noise_probs(&self) -> &[f64] { (**self).noise_probs() }
+            fn gamma(&self) -> f64 { (**self).gamma() }
+            #[inline]
+            fn step(&self, mu: &[f64], feedback: usize, e: usize, out: &mut [f64]) {
+                (**self).step(mu, feedback, e, out)
+            }
+            #[inline]
+            fn reward(&self, mu: &[f64], feedback: usize) -> f64 { (**self).reward(mu, feedback) }
+            fn reward_bound(&self) -> f64 { (**self).reward_bound() }
+            fn reward_range(&self) -> (f64, f64) { (**self).reward_range() }
+            fn is_quadratic(&self) -> bool { (**self).is_quadratic() }
+            fn dt(&self) -> f64 { (**self).dt() }
+            fn state_names(&self) -> Vec<String> { (**self).state_names() }
+            fn standard_starts(&self) -> Vec<Vec<f64>> { (**self).standard_starts() }
+            fn relaxed(&self) -> Option<&dyn RelaxedModel> { (**self).relaxed() }
+        }
+    )*};
+}
+forward_model!(&M, Box<M>);
+
+/// The relaxed view of a model with two actions per state: a feedback is a vector a ∈ \[0,1\]^S of
+/// intensities of action 1 (for the cyber model, the switching rate λ·a(x)), the action space of
+/// continuous-action learners such as DDPG (paper §4, Example 1 with DDPG).
+pub trait RelaxedModel: Sync {
+    /// Φ^{a,e}(μ) for intensities `a` ∈ \[0,1\]^S and noise outcome `e`, into `out`.
+    fn step_relaxed(&self, mu: &[f64], a: &[f64], e: usize, out: &mut [f64]);
+    /// f̃(μ, a) of one step for intensities `a`.
+    fn reward_relaxed(&self, mu: &[f64], a: &[f64]) -> f64;
+}
+
+/// A feedback chosen by a [`Policy`] at μ.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Feedback {
+    /// A feedback map ã ∈ Ã by its index (see the module docs for the order).
+    Index(usize),
+    /// A relaxed or continuous feedback: per-state intensities in \[0,1\] for a [`RelaxedModel`],
+    /// or a velocity per histogram point for the swarm oracle.
+    Vector(Vec<f64>),
+}
+
+/// A stationary feedback policy μ ↦ ã: what every learner returns and every evaluator rolls out.
+pub trait Policy: Send + Sync {
+    /// The feedback at μ.
+    fn feedback(&self, mu: &[f64]) -> Feedback;
+}
+
+/// The policy that plays one feedback everywhere.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ConstantPolicy(pub usize);
+
+impl Policy for ConstantPolicy {
+    fn feedback(&self, _mu: &[f64]) -> Feedback {
+        Feedback::Index(self.0)
+    }
 }
 
 /// One sampled transition of the mean-field MDP: what a model-free learner may see.
@@ -115,6 +207,60 @@ pub trait ContinuousSimulator: Sync {
     fn sample_step(&self, m: &[f64], a: &[f64], rng: &mut Pcg64, out: &mut [f64]) -> f64;
     /// A random initial distribution.
     fn sample_initial(&self, rng: &mut Pcg64) -> Vec<f64>;
+}
+
+/// The simulator view of a model's relaxed dynamics ([`RelaxedModel`]): actions in \[0,1\]^S (clipped),
+/// the common noise sampled, initial distributions uniform on the simplex. The model itself is out
+/// of reach of the learner.
+pub struct Relaxed<M> {
+    model: M,
+}
+
+impl<M: MeanFieldModel> Relaxed<M> {
+    /// Wraps `model`, which must have a relaxed view.
+    pub fn new(model: M) -> crate::Result<Self> {
+        if model.relaxed().is_none() {
+            return Err(crate::Error::unknown(
+                "relaxed model",
+                "this model",
+                "a model with a relaxed (continuous-action) view, such as cyber",
+            ));
+        }
+        Ok(Relaxed { model })
+    }
+}
+
+impl<M: MeanFieldModel> ContinuousSimulator for Relaxed<M> {
+    fn state_dim(&self) -> usize {
+        self.model.n_states()
+    }
+    fn action_dim(&self) -> usize {
+        self.model.n_states()
+    }
+    fn action_bounds(&self) -> (f64, f64) {
+        (0.0, 1.0)
+    }
+    fn gamma(&self) -> f64 {
+        self.model.gamma()
+    }
+    fn dt(&self) -> f64 {
+        self.model.dt()
+    }
+    fn sample_step(&self, m: &[f64], a: &[f64], rng: &mut Pcg64, out: &mut [f64]) -> f64 {
+        let d = self.model.n_states();
+        let mut ac = [0.0; crate::simplex::MAX_STATES];
+        for (c, &x) in ac.iter_mut().zip(a) {
+            *c = x.clamp(0.0, 1.0);
+        }
+        let rel = self.model.relaxed().expect("checked at construction");
+        let e = sample_outcome(self.model.noise_probs(), rng);
+        let r = rel.reward_relaxed(m, &ac[..d]);
+        rel.step_relaxed(m, &ac[..d], e, out);
+        r
+    }
+    fn sample_initial(&self, rng: &mut Pcg64) -> Vec<f64> {
+        crate::simplex::uniform_simplex(self.model.n_states(), rng)
+    }
 }
 
 /// The simulator view of a known model: samples the common noise, hides the model.

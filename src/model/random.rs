@@ -5,13 +5,14 @@
 //! (u and β scaled by ½), s_e a common-noise factor ({0.5, 1.5} with probability ½ each, or none);
 //! one step is the Euler step μ + Δt μR with Δt = ½ / (the largest exit rate), so the step is
 //! stochastic. The reward is f̃(μ, ã) = Σ_x μ_x r(x, ã(x)) − c₂ Σ_x μ_x², r ∈ [−1, 0), c₂ ∈ [0, ½):
-//! both Φ and f̃ are quadratic in μ.
+//! both Φ and f̃ are quadratic in μ. The relaxed view takes ã(i) ∈ \[0,1\] in the same formulas
+//! (the reward interpolates r(x, 0) and r(x, 1)), so DDPG can run on these models too.
 
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 
 use crate::error::{check_open, Error, Result};
-use crate::model::MeanFieldModel;
+use crate::model::{MeanFieldModel, RelaxedModel};
 
 /// A random model (see the module docs).
 #[derive(Debug, Clone)]
@@ -76,6 +77,46 @@ impl RandomModel {
 }
 
 #[allow(clippy::needless_range_loop)]
+impl RandomModel {
+    /// The Euler step with per-state intensities `a` ∈ \[0,1\]^d of action 1 (a feedback index is
+    /// the 0/1 vertex of this cube).
+    fn step_with(&self, mu: &[f64], a: &[f64], e: usize, out: &mut [f64]) {
+        let d = self.d;
+        out[..d].copy_from_slice(&mu[..d]);
+        for i in 0..d {
+            for j in 0..d {
+                if i == j {
+                    continue;
+                }
+                let mut rate = self.scales[e] * self.c[i * d + j] + a[i] * self.u[i * d + j];
+                for k in 0..d {
+                    rate += self.beta[(i * d + j) * d + k] * mu[k];
+                }
+                let flow = self.dt * mu[i] * rate;
+                out[i] -= flow;
+                out[j] += flow;
+            }
+        }
+    }
+
+    fn reward_with(&self, mu: &[f64], a: &[f64]) -> f64 {
+        let mut f = 0.0;
+        for x in 0..self.d {
+            let r = (1.0 - a[x]) * self.r[x * 2] + a[x] * self.r[x * 2 + 1];
+            f += mu[x] * r - self.c2 * mu[x] * mu[x];
+        }
+        f
+    }
+
+    fn intensities(&self, feedback: usize) -> [f64; 4] {
+        let mut a = [0.0; 4];
+        for (i, v) in a.iter_mut().enumerate().take(self.d) {
+            *v = ((feedback >> (self.d - 1 - i)) & 1) as f64;
+        }
+        a
+    }
+}
+
 impl MeanFieldModel for RandomModel {
     fn n_states(&self) -> usize {
         self.d
@@ -90,37 +131,31 @@ impl MeanFieldModel for RandomModel {
         self.gamma
     }
     fn step(&self, mu: &[f64], feedback: usize, e: usize, out: &mut [f64]) {
-        let d = self.d;
-        out[..d].copy_from_slice(&mu[..d]);
-        for i in 0..d {
-            let ai = ((feedback >> (d - 1 - i)) & 1) as f64;
-            for j in 0..d {
-                if i == j {
-                    continue;
-                }
-                let mut rate = self.scales[e] * self.c[i * d + j] + ai * self.u[i * d + j];
-                for k in 0..d {
-                    rate += self.beta[(i * d + j) * d + k] * mu[k];
-                }
-                let flow = self.dt * mu[i] * rate;
-                out[i] -= flow;
-                out[j] += flow;
-            }
-        }
+        self.step_with(mu, &self.intensities(feedback), e, out)
     }
     fn reward(&self, mu: &[f64], feedback: usize) -> f64 {
-        let d = self.d;
-        let mut f = 0.0;
-        for x in 0..d {
-            let a = (feedback >> (d - 1 - x)) & 1;
-            f += mu[x] * self.r[x * 2 + a] - self.c2 * mu[x] * mu[x];
-        }
-        f
+        self.reward_with(mu, &self.intensities(feedback))
     }
     fn reward_bound(&self) -> f64 {
         1.0 + self.c2
     }
+    fn reward_range(&self) -> (f64, f64) {
+        // r ∈ [−1, 0) and −c₂Σμ² ∈ [−c₂, 0]
+        (-1.0 - self.c2, 0.0)
+    }
     fn is_quadratic(&self) -> bool {
         true
+    }
+    fn relaxed(&self) -> Option<&dyn RelaxedModel> {
+        Some(self)
+    }
+}
+
+impl RelaxedModel for RandomModel {
+    fn step_relaxed(&self, mu: &[f64], a: &[f64], e: usize, out: &mut [f64]) {
+        self.step_with(mu, a, e, out)
+    }
+    fn reward_relaxed(&self, mu: &[f64], a: &[f64]) -> f64 {
+        self.reward_with(mu, a)
     }
 }

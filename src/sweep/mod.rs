@@ -21,9 +21,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::exact::reference::ReferenceSettings;
-use crate::learn::mfq::{Variant, Visit};
+use crate::learn::mfq::{MfqSettings, Variant, Visit};
+use crate::learn::{builtin, LearnerArgs};
 use crate::model::cyber::{CommonNoise, CyberParams};
-use crate::theory::checks::{corollary3, theorem2, CheckSettings, Context};
+use crate::simplex::SimplexGrid;
+use crate::theory::checks::{corollary3, learn_on, theorem2, CheckSettings, Context, StepId};
 
 /// The lists to sweep over (`[sweep]` in the config).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -49,6 +51,8 @@ pub struct SweepGrid {
     pub sample_random: usize,
     /// Softmax temperatures for Corollary 3.
     pub taus: Vec<f64>,
+    /// The tabular learner whose table is checked (default mfq; `mfrl sweep --learner` overrides).
+    pub learner: String,
 }
 
 impl Default for SweepGrid {
@@ -64,6 +68,7 @@ impl Default for SweepGrid {
             noise_v_h: vec![0.3, 0.9],
             sample_random: 50,
             taus: vec![1.0, 10.0, 100.0],
+            learner: "mfq".into(),
         }
     }
 }
@@ -240,6 +245,24 @@ pub struct SweepRow {
     pub steps_hold: bool,
     /// Whether every constant was certified.
     pub all_certified: bool,
+    /// The learner.
+    #[serde(default)]
+    pub learner: String,
+    /// ε' below the trivial bound: the theorem could have failed here.
+    #[serde(default)]
+    pub informative: bool,
+    /// Step 2's bound below the trivial bound.
+    #[serde(default)]
+    pub step2_informative: bool,
+    /// Step 3's bound below the trivial bound.
+    #[serde(default)]
+    pub step3_informative: bool,
+    /// The trivial bound (max f̃ − min f̃)/(1 − γ).
+    #[serde(default)]
+    pub trivial_bound: f64,
+    /// The number of τ whose Corollary 3 bound is below √2.
+    #[serde(default)]
+    pub corollary3_informative: usize,
     /// L_V and its label.
     pub l_v: f64,
     /// "certified" or "estimated".
@@ -266,41 +289,58 @@ pub fn run_point(cfg: &SweepConfig, p: &SweepPoint) -> Result<SweepRow> {
     let model = p.model(cfg)?;
     let settings = CheckSettings {
         n: p.n,
-        kappa: p.kappa,
-        episodes: p.episodes,
         seed: p.seed,
-        variant: p.variant,
-        visit: Visit::ExploringStarts,
         sample_random: cfg.sweep.sample_random,
         reference: cfg.reference.clone(),
     };
+    let args = LearnerArgs {
+        n: p.n,
+        mfq: MfqSettings {
+            kappa: p.kappa,
+            episodes: p.episodes,
+            seed: p.seed,
+            visit: Visit::ExploringStarts,
+            variant: p.variant,
+        },
+        ddpg: Default::default(),
+    };
+    let learner = builtin(&cfg.sweep.learner, &args)?;
+    let pairs = SimplexGrid::new(p.n, 4)?.size() as u64 * 16;
     let ctx = Context::build(&model, &settings)?;
-    let t2 = theorem2(&ctx);
-    let c3 = corollary3(&ctx, &cfg.sweep.taus);
-    let lv = &t2.constants["L_V"];
+    let learned = learn_on(&model, learner.as_ref(), p.episodes as u64 * pairs, p.seed)?;
+    let t2 = theorem2(&ctx, &learned)?;
+    let c3 = corollary3(&ctx, &learned, &cfg.sweep.taus)?;
+    let lv = &t2.constants.l_v;
+    let (s2, s3) = (t2.step(StepId::Step2), t2.step(StepId::Step3));
     Ok(SweepRow {
         key: p.key(),
         point: *p,
-        eps_s: t2.constants["eps_S"].value,
+        eps_s: t2.constants.eps_s.value,
         eps: t2.eps,
         eps_prime: t2.eps_prime,
         lhs: t2.lhs,
         holds: t2.holds,
         slack: t2.slack,
-        step2_lhs: t2.steps[1].lhs,
-        step2_bound: t2.steps[1].bound,
-        step3_lhs: t2.steps[2].lhs,
-        step3_bound: t2.steps[2].bound,
+        step2_lhs: s2.lhs,
+        step2_bound: s2.bound,
+        step3_lhs: s3.lhs,
+        step3_bound: s3.bound,
         steps_hold: t2.steps.iter().all(|s| s.holds),
         all_certified: t2.all_certified,
+        learner: t2.learner.clone(),
+        informative: t2.informative,
+        step2_informative: s2.informative,
+        step3_informative: s3.informative,
+        trivial_bound: t2.trivial_bound,
+        corollary3_informative: c3.informative,
         l_v: lv.value,
-        l_v_label: lv.label.clone(),
-        l_phi: t2.constants["L_Phi"].value,
-        l_f: t2.constants["L_f"].value,
+        l_v_label: format!("{:?}", lv.label).to_lowercase(),
+        l_phi: t2.constants.l_phi.value,
+        l_f: t2.constants.l_f.value,
         k_a: c3.k_a,
         corollary3_holds: c3.taus.iter().all(|l| l.holds),
         corollary3_max_slack: c3.taus.iter().map(|l| l.slack).fold(0.0, f64::max),
-        updates_per_second: t2.mfq.updates_per_second,
+        updates_per_second: learned.report.updates as f64 / learned.report.seconds.max(1e-12),
         seconds: start.elapsed().as_secs_f64(),
     })
 }
@@ -317,17 +357,33 @@ pub fn parse_shard(s: &str) -> Result<(usize, usize)> {
     Ok((k, m))
 }
 
-/// Reads the finished rows of a sweep folder (a truncated last line, from a kill, is ignored).
+/// Reads the finished rows of a sweep folder. A truncated last line (a kill while writing) is
+/// dropped; a malformed line anywhere else is an error naming the file and the line.
 pub fn read_rows(dir: &Path) -> Result<Vec<SweepRow>> {
     let path = dir.join("results.jsonl");
     if !path.exists() {
         return Ok(Vec::new());
     }
     let text = std::fs::read_to_string(&path).map_err(|e| Error::io("read", &path, e))?;
-    Ok(text
-        .lines()
-        .filter_map(|l| serde_json::from_str::<SweepRow>(l).ok())
-        .collect())
+    let complete = text.ends_with('\n');
+    let lines: Vec<&str> = text.lines().collect();
+    let mut rows = Vec::with_capacity(lines.len());
+    for (k, l) in lines.iter().enumerate() {
+        if l.trim().is_empty() {
+            continue;
+        }
+        match serde_json::from_str::<SweepRow>(l) {
+            Ok(r) => rows.push(r),
+            Err(_) if k + 1 == lines.len() && !complete => {} // the line a kill cut short
+            Err(e) => {
+                return Err(Error::Config {
+                    path: path.display().to_string(),
+                    message: format!("line {}: {e}", k + 1),
+                })
+            }
+        }
+    }
+    Ok(rows)
 }
 
 /// What a run did.
@@ -347,6 +403,24 @@ pub struct RunSummary {
     pub out: PathBuf,
 }
 
+impl std::fmt::Display for RunSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "{} points in this shard: {} already done, {} run; {} rows in {}",
+            self.points,
+            self.skipped,
+            self.ran,
+            self.rows,
+            self.out.display()
+        )?;
+        for e in &self.errors {
+            writeln!(f, "  error: {e}")?;
+        }
+        Ok(())
+    }
+}
+
 /// Runs the sweep (or one shard of it) into `dir`, resuming, and rewrites the report.
 pub fn run(
     cfg: &SweepConfig,
@@ -356,11 +430,12 @@ pub fn run(
 ) -> Result<RunSummary> {
     cfg.check()?;
     std::fs::create_dir_all(dir).map_err(|e| Error::io("write", dir, e))?;
-    std::fs::write(
-        dir.join("config.toml"),
-        toml::to_string(cfg).unwrap_or_default(),
-    )
-    .map_err(|e| Error::io("write", dir.join("config.toml"), e))?;
+    let text = toml::to_string(cfg).map_err(|e| Error::Config {
+        path: dir.join("config.toml").display().to_string(),
+        message: format!("the sweep config does not serialise: {e}"),
+    })?;
+    std::fs::write(dir.join("config.toml"), text)
+        .map_err(|e| Error::io("write", dir.join("config.toml"), e))?;
     let finished = read_rows(dir)?;
     let path = dir.join("results.jsonl");
     // A kill can leave a partial last line: rewrite the file with the complete rows only, so the
@@ -404,12 +479,19 @@ pub fn run(
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let errors = Mutex::new(Vec::new());
+    let write_error: Mutex<Option<Error>> = Mutex::new(None);
     todo.par_iter().for_each(|p| {
+        if write_error.lock().expect("no panics while held").is_some() {
+            return;
+        }
         match run_point(cfg, p) {
             Ok(row) => {
                 let line = serde_json::to_string(&row).expect("rows serialise");
                 let mut f = file.lock().expect("no panics while held");
-                let _ = writeln!(f, "{line}").and_then(|_| f.flush());
+                if let Err(e) = writeln!(f, "{line}").and_then(|_| f.flush()) {
+                    *write_error.lock().expect("no panics while held") =
+                        Some(Error::io("write", &path, e));
+                }
             }
             Err(e) => errors
                 .lock()
@@ -419,6 +501,9 @@ pub fn run(
         bar.inc(1);
     });
     bar.finish_and_clear();
+    if let Some(e) = write_error.into_inner().expect("no panics while held") {
+        return Err(e);
+    }
     let rows = read_rows(dir)?;
     report::write_report(dir, &rows)?;
     Ok(RunSummary {

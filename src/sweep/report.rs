@@ -1,12 +1,12 @@
-//! The sweep report: results.csv, results.json, report.md and SVG plots (log–log axes are drawn
-//! as log10 of the values).
+//! The sweep report: results.csv, results.json, report.md and SVG plots (log–log axes with decade
+//! labels, [`crate::plot`]).
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
 use super::SweepRow;
 use crate::error::{Error, Result};
-use crate::plot::{line_plot, Series};
+use crate::plot::{draw, Figure, Series};
 
 /// The least-squares slope of log y against log x (None with fewer than two distinct x).
 pub fn loglog_slope(points: &[(f64, f64)]) -> Option<f64> {
@@ -32,16 +32,24 @@ fn write(path: &Path, text: &str) -> Result<()> {
     std::fs::write(path, text).map_err(|e| Error::io("write", path, e))
 }
 
-fn log10_series(name: &str, pts: &[(f64, f64)]) -> Series<'static> {
-    let name: &'static str = Box::leak(name.to_string().into_boxed_str());
-    Series {
-        name,
-        points: pts
-            .iter()
-            .filter(|(x, y)| *x > 0.0 && *y > 0.0)
-            .map(|(x, y)| (x.log10(), y.log10()))
-            .collect(),
-    }
+fn loglog(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: Vec<Series>,
+) -> Result<()> {
+    draw(
+        path,
+        &Figure {
+            title: title.into(),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            x_log: true,
+            y_log: true,
+            series,
+        },
+    )
 }
 
 /// Writes every output file of the report for `rows`.
@@ -97,14 +105,15 @@ pub fn write_report(dir: &Path, rows: &[SweepRow]) -> Result<()> {
         loglog_slope(&bnd_pts),
         loglog_slope(&s3_pts),
     );
-    line_plot(
+    loglog(
         &dir.join("error_vs_eps_s.svg"),
-        &format!("Theorem 2 at N_epi = {emax}: log10 error and bound vs log10 ε_S"),
-        "log10 ε_S",
-        &[
-            log10_series("sup |Q̌_N(Proj μ) − Q(μ)| (+ ref. error)", &lhs_pts),
-            log10_series("ε'", &bnd_pts),
-            log10_series("step 3: |Q(Proj μ) − Q(μ)|", &s3_pts),
+        &format!("Theorem 2 at N_epi = {emax}: measured error and the bound ε' against ε_S"),
+        "covering radius ε_S",
+        "error (sup over μ, ã)",
+        vec![
+            Series::data("sup |Q̌_N(Proj μ) − Q(μ)| (+ ref. error)", lhs_pts.clone()),
+            Series::data("ε'", bnd_pts.clone()),
+            Series::data("step 3: |Q(Proj μ) − Q(μ)|", s3_pts.clone()),
         ],
     )?;
     // 2. ε against N_epi for each κ (mean over the other parameters).
@@ -132,13 +141,14 @@ pub fn write_report(dir: &Path, rows: &[SweepRow]) -> Result<()> {
             slope.map_or("—".into(), |s| format!("{:.3}", -s)),
             kappa / 2.0
         ));
-        series.push(log10_series(&format!("κ = {kappa}"), &pts));
+        series.push(Series::data(format!("κ = {kappa}"), pts));
     }
-    line_plot(
+    loglog(
         &dir.join("eps_vs_episodes.svg"),
-        "log10 ε against log10 N_epi, per κ",
-        "log10 N_epi",
-        &series,
+        "ε = ‖Q̌_N − Q̌‖∞ against the number of episodes, per κ",
+        "episodes N_epi",
+        "ε",
+        series,
     )?;
     // 3. slack over (γ, ε_S).
     let mut by_g: BTreeMap<u64, BTreeMap<u64, f64>> = BTreeMap::new();
@@ -154,14 +164,15 @@ pub fn write_report(dir: &Path, rows: &[SweepRow]) -> Result<()> {
         .iter()
         .map(|(g, m)| {
             let pts: Vec<(f64, f64)> = m.iter().map(|(e, s)| (f64::from_bits(*e), *s)).collect();
-            log10_series(&format!("γ = {}", f64::from_bits(*g)), &pts)
+            Series::data(format!("γ = {}", f64::from_bits(*g)), pts)
         })
         .collect();
-    line_plot(
+    loglog(
         &dir.join("slack.svg"),
-        "log10 slack lhs/ε' against log10 ε_S, per γ",
-        "log10 ε_S",
-        &series,
+        "Theorem 2's slack lhs/ε' against ε_S, per γ",
+        "covering radius ε_S",
+        "lhs / ε'",
+        series,
     )?;
     // Markdown.
     let fails: Vec<&SweepRow> = rows

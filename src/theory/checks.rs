@@ -1,10 +1,11 @@
-//! The checks of Theorem 2 and Corollary 3 (paper §3; proofs in appendix C), each step on its own.
+//! The checks of Theorem 2 and Corollary 3 (paper §3; proofs in appendix C), each step on its own,
+//! for the Q-table of any tabular learner ([`crate::learn::Learned`] with a [`QTable`]).
 //!
-//! For (n, γ, κ, N_epi, seed) a [`Context`] runs MFQ through the simulator, solves the projected
-//! problem exactly (policy iteration), builds the certified reference Q ([`crate::exact::reference`])
-//! and the constants ([`super::constants`]). Then:
+//! A [`Context`] holds what does not depend on the learner: the exact projected Q̌ (policy
+//! iteration), the certified reference Q ([`crate::exact::reference`]) on Š_n and on a sample S, and
+//! the constants ([`super::constants`]). Then, for a learned table Q̌_N:
 //!
-//! * **Theorem 2**: lhs = sup over a sample S of |Q̌_N(Proj μ, ã) − Q(μ, ã)| + ρ_Q, against
+//! * **Theorem 2**: lhs = sup over S of |Q̌_N(Proj μ, ã) − Q(μ, ã)| + ρ_Q, against
 //!   ε' = ε + [γ(2−γ)/(1−γ)·L_V(1+L_Φ) + L_f̃]·ε_S, with ε = ‖Q̌_N − Q̌‖∞ measured and ρ_Q the
 //!   reference's own error bound on Q (added, never subtracted). S holds every point of Š_n, the
 //!   finer grid Š_{2n} (when it has at most 1500 points), up to 200 deep holes of Š_n (where the
@@ -16,6 +17,11 @@
 //! * **Step 3**: sup over S of |Q(Proj μ, ã) − Q(μ, ã)| + 2ρ_Q ≤ (L_f̃ + γL_V L_Φ)·ε_S.
 //! * **Corollary 3**: for each τ and every μ̌ ∈ Š_n,
 //!   ‖softmax_τ(Q̌_N(μ̌, ·)) − argmaxe(Q(μ̌, ·))‖₂ ≤ τε' + 2|Ã|e^{−τK_A}.
+//!
+//! **Informative.** Any two tables with values in [min f̃, max f̃]/(1−γ) differ by at most the
+//! *trivial bound* (max f̃ − min f̃)/(1−γ) (for Corollary 3: √2, the largest ℓ2 distance between two
+//! distributions). A bound at or above it holds whatever the code computes, so every check reports
+//! `informative` = bound < trivial bound; a pass that is not informative says nothing.
 
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
@@ -25,28 +31,20 @@ use serde::{Deserialize, Serialize};
 use super::constants::{lipschitz_f, lipschitz_phi, lipschitz_v, Constant, Constants};
 use crate::error::{Error, Result};
 use crate::exact::reference::{Reference, ReferenceSettings};
-use crate::exact::{pi, ProjectedMdp};
-use crate::learn::mfq::{mfq, MfqResult, MfqSettings, Variant, Visit};
-use crate::metrics::{sup_distance, uniform_simplex};
+use crate::exact::{pi, ProjectedMdp, Status};
+use crate::learn::{Env, Learned, Learner, QTable, TrainingReport};
+use crate::metrics::sup_distance;
 use crate::model::{MeanFieldModel, Sampled};
-use crate::simplex::SimplexGrid;
+use crate::simplex::{uniform_simplex, SimplexGrid};
 
-/// Settings of a theorem check.
+/// Settings of a theorem check (what does not depend on the learner).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct CheckSettings {
-    /// Grid resolution n.
+    /// Grid resolution n (the learner's table must be on Š_n).
     pub n: usize,
-    /// κ.
-    pub kappa: f64,
-    /// N_epi.
-    pub episodes: usize,
-    /// Seed of MFQ and of the sample.
+    /// Seed of the sample S and of the L_V estimate.
     pub seed: u64,
-    /// MFQ's target.
-    pub variant: Variant,
-    /// MFQ's visits.
-    pub visit: Visit,
     /// Uniform random points in the sample S.
     pub sample_random: usize,
     /// The reference's settings.
@@ -57,11 +55,7 @@ impl Default for CheckSettings {
     fn default() -> Self {
         CheckSettings {
             n: 4,
-            kappa: 0.75,
-            episodes: 1000,
             seed: 0,
-            variant: Variant::Projected,
-            visit: Visit::ExploringStarts,
             sample_random: 200,
             reference: ReferenceSettings {
                 fine_grid: 24,
@@ -73,10 +67,24 @@ impl Default for CheckSettings {
     }
 }
 
+/// The steps of the proof of Theorem 2 (appendix C).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum StepId {
+    /// ‖Q̌_N − Q̌‖∞ ≤ ε.
+    Step1,
+    /// ‖Q̌ − Q‖∞ on Š ≤ γ/(1−γ)·L_V(1+L_Φ)·ε_S.
+    Step2,
+    /// |Q(Proj μ, ã) − Q(μ, ã)| ≤ (L_f̃ + γL_V L_Φ)·ε_S.
+    Step3,
+}
+
 /// One step of a proof, checked.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Step {
-    /// Its name.
+    /// Which step.
+    pub id: StepId,
+    /// Its statement.
     pub name: String,
     /// The measured left side (reference error added).
     pub lhs: f64,
@@ -86,21 +94,25 @@ pub struct Step {
     pub holds: bool,
     /// lhs / bound.
     pub slack: f64,
+    /// bound < the trivial bound (see the module docs): the step could have failed.
+    pub informative: bool,
 }
 
-fn step(name: &str, lhs: f64, bound: f64) -> Step {
+fn step(id: StepId, name: &str, lhs: f64, bound: f64, trivial: f64) -> Step {
     Step {
+        id,
         name: name.into(),
         lhs,
         bound,
         holds: lhs <= bound,
         slack: lhs / bound,
+        informative: bound < trivial,
     }
 }
 
-/// Everything the checks need, computed once.
-pub struct Context<'a, M> {
-    /// The model (for the reference; MFQ saw only its simulator).
+/// Everything the checks need that does not depend on the learner, computed once.
+pub struct Context<'a, M: ?Sized> {
+    /// The model (for the exact solution and the reference; a learner sees only its simulator).
     pub model: &'a M,
     /// The settings.
     pub settings: CheckSettings,
@@ -108,8 +120,8 @@ pub struct Context<'a, M> {
     pub grid: SimplexGrid,
     /// The exact projected Q̌ (|Š| × |Ã|).
     pub q_exact: Vec<f64>,
-    /// MFQ's table and report.
-    pub learned: MfqResult,
+    /// Whether policy iteration converged (the checks are reported either way, with this status).
+    pub exact_status: Status,
     /// The reference.
     pub reference: Reference<'a, M>,
     /// Q_ref on Š_n × Ã.
@@ -120,77 +132,67 @@ pub struct Context<'a, M> {
     pub q_ref_sample: Vec<f64>,
     /// The constants.
     pub constants: Constants,
-    /// ε = ‖Q̌_N − Q̌‖∞.
-    pub eps: f64,
-    /// ε'.
-    pub eps_prime: f64,
+    /// The trivial bound (max f̃ − min f̃)/(1 − γ) on any difference of two Q-tables in range.
+    pub trivial_bound: f64,
 }
 
-fn q_rows<M: MeanFieldModel>(r: &Reference<'_, M>, pts: &[Vec<f64>], nj: usize) -> Vec<f64> {
+fn q_rows<M: MeanFieldModel + ?Sized>(
+    r: &Reference<'_, M>,
+    pts: &[Vec<f64>],
+    nj: usize,
+) -> Vec<f64> {
     pts.par_iter()
         .flat_map_iter(|mu| (0..nj).map(move |j| r.q(mu, j)))
         .collect()
 }
 
-impl<'a, M: MeanFieldModel> Context<'a, M> {
-    /// Runs MFQ (through [`Sampled`]), the exact solver, the reference and the constants.
-    pub fn build(model: &'a M, settings: &CheckSettings) -> Result<Self>
-    where
-        M: Clone,
-    {
+/// The sample S of the module docs for Š_n on d states.
+pub fn theorem2_sample(
+    grid: &SimplexGrid,
+    seed: u64,
+    sample_random: usize,
+) -> Result<Vec<Vec<f64>>> {
+    let (n, d) = (grid.n(), grid.dim());
+    let mut sample: Vec<Vec<f64>> = (0..grid.size()).map(|i| grid.point(i)).collect();
+    if let Ok(fine) = SimplexGrid::new(2 * n, d) {
+        if fine.size() <= 1500 {
+            sample.extend((0..fine.size()).map(|i| fine.point(i)));
+        }
+    }
+    let r = n.min(d / 2);
+    if n > r {
+        let base = SimplexGrid::new(n - r, d)?;
+        let stride = base.size().div_ceil(200).max(1);
+        let mut k = vec![0u32; d];
+        for i in (0..base.size()).step_by(stride) {
+            base.unrank_into(i, &mut k);
+            let b: Vec<usize> = k.iter().map(|&x| x as usize).collect();
+            sample.extend(grid.deep_hole(&b));
+        }
+    } else {
+        sample.extend(grid.deep_hole(&vec![0; d]));
+    }
+    let mut rng = Pcg64::seed_from_u64(seed ^ 0x5eed);
+    for _ in 0..sample_random {
+        sample.push(uniform_simplex(d, &mut rng));
+    }
+    Ok(sample)
+}
+
+impl<'a, M: MeanFieldModel + ?Sized> Context<'a, M> {
+    /// Solves the projected problem exactly, builds the reference, the sample and the constants.
+    pub fn build(model: &'a M, settings: &CheckSettings) -> Result<Self> {
         let d = model.n_states();
         let nj = model.n_feedbacks();
         let grid = SimplexGrid::new(settings.n, d)?;
-        let mfq_settings = MfqSettings {
-            kappa: settings.kappa,
-            episodes: settings.episodes,
-            seed: settings.seed,
-            visit: settings.visit,
-            variant: settings.variant,
-        };
-        mfq_settings.check()?;
         let mdp = ProjectedMdp::build(model, grid.clone())?;
         let exact = pi::policy_iteration(&mdp, 10_000);
-        if exact.status != crate::exact::Status::Converged {
-            return Err(Error::range(
-                "policy iteration",
-                format!("{:?}", exact.status),
-                "converged (raise the iteration limit)",
-            ));
-        }
         let q_exact = mdp.q_table(&exact.values);
-        let learned = mfq(&Sampled::new(model.clone()), &grid, &mfq_settings)?;
-        let eps = sup_distance(&learned.q, &q_exact);
         let reference = Reference::build(model, &settings.reference)?;
         let grid_pts: Vec<Vec<f64>> = (0..grid.size()).map(|i| grid.point(i)).collect();
         let q_ref_grid = q_rows(&reference, &grid_pts, nj);
-        // The sample S.
-        let mut sample = grid_pts.clone();
-        let n = settings.n;
-        if let Ok(fine) = SimplexGrid::new(2 * n, d) {
-            if fine.size() <= 1500 {
-                sample.extend((0..fine.size()).map(|i| fine.point(i)));
-            }
-        }
-        let r = n.min(d / 2);
-        if n > r {
-            let base = SimplexGrid::new(n - r, d)?;
-            let stride = base.size().div_ceil(200).max(1);
-            let mut k = vec![0u32; d];
-            for i in (0..base.size()).step_by(stride) {
-                base.unrank_into(i, &mut k);
-                let b: Vec<usize> = k.iter().map(|&x| x as usize).collect();
-                sample.extend(grid.deep_hole(&b));
-            }
-        } else {
-            sample.extend(grid.deep_hole(&vec![0; d]));
-        }
-        let mut rng = Pcg64::seed_from_u64(settings.seed ^ 0x5eed);
-        for _ in 0..settings.sample_random {
-            sample.push(uniform_simplex(d, &mut rng));
-        }
+        let sample = theorem2_sample(&grid, settings.seed, settings.sample_random)?;
         let q_ref_sample = q_rows(&reference, &sample, nj);
-        // Constants.
         let g = model.gamma();
         let lf = lipschitz_f(model);
         let lphi = lipschitz_phi(model);
@@ -217,47 +219,62 @@ impl<'a, M: MeanFieldModel> Context<'a, M> {
                 .fold(0.0, f64::max)
         });
         let eps_s = grid.eps_s();
-        let eps_prime =
-            eps + (g * (2.0 - g) / (1.0 - g) * lv.value * (1.0 + lphi.value) + lf.value) * eps_s;
-        let mut constants = Constants::new();
-        constants.insert("L_f".into(), lf);
-        constants.insert("L_Phi".into(), lphi);
-        constants.insert("L_V".into(), lv);
-        constants.insert(
-            "eps_S".into(),
-            Constant::new(
-                eps_s,
-                true,
-                "√(r(d−r)/d)/n, r = min(n, ⌊d/2⌋) (proofs/projection.md)",
-            ),
-        );
-        constants.insert(
-            "gamma".into(),
-            Constant::new(g, true, "the model's discount per step"),
-        );
+        let (lo, hi) = model.reward_range();
         Ok(Context {
             model,
             settings: settings.clone(),
             grid,
             q_exact,
-            learned,
+            exact_status: exact.status,
             reference,
             q_ref_grid,
             sample,
             q_ref_sample,
-            constants,
-            eps,
-            eps_prime,
+            constants: Constants {
+                l_f: lf,
+                l_phi: lphi,
+                l_v: lv,
+                eps_s: Constant::new(
+                    eps_s,
+                    true,
+                    "√(r(d−r)/d)/n, r = min(n, ⌊d/2⌋) (proofs/projection.md)",
+                ),
+                gamma: Constant::new(g, true, "the model's discount per step"),
+            },
+            trivial_bound: (hi - lo) / (1.0 - g),
         })
     }
 
-    fn c(&self, name: &str) -> f64 {
-        self.constants[name].value
+    /// ε' − ε = [γ(2−γ)/(1−γ)·L_V(1+L_Φ) + L_f̃]·ε_S.
+    pub fn eps_s_part(&self) -> f64 {
+        let c = &self.constants;
+        let g = c.gamma.value;
+        (g * (2.0 - g) / (1.0 - g) * c.l_v.value * (1.0 + c.l_phi.value) + c.l_f.value)
+            * c.eps_s.value
+    }
+
+    /// The learner's table, checked against this context's grid.
+    fn table<'l>(&self, learned: &'l Learned) -> Result<&'l QTable> {
+        let t = learned.q_table.as_ref().ok_or_else(|| {
+            Error::unknown(
+                "learner",
+                &learned.report.learner,
+                "a tabular learner (the theorem checks need a Q-table)",
+            )
+        })?;
+        if t.grid.n() != self.grid.n() || t.grid.dim() != self.grid.dim() {
+            return Err(Error::range(
+                "learner grid",
+                t.grid.n(),
+                format!("the check's grid n = {}", self.grid.n()),
+            ));
+        }
+        Ok(t)
     }
 }
 
 /// The report of the Theorem 2 check.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Theorem2Report {
     /// sup_S |Q̌_N(Proj μ, ã) − Q(μ, ã)| + ρ_Q.
     pub lhs: f64,
@@ -269,83 +286,139 @@ pub struct Theorem2Report {
     pub holds: bool,
     /// lhs / ε'.
     pub slack: f64,
+    /// ε' < the trivial bound: the theorem could have failed here.
+    pub informative: bool,
+    /// The trivial bound (max f̃ − min f̃)/(1 − γ).
+    pub trivial_bound: f64,
     /// The constants with their labels.
     pub constants: Constants,
-    /// Steps 1–3 of the proof.
+    /// Steps 1–3 of the proof (in order; see [`Theorem2Report::step`]).
     pub steps: Vec<Step>,
     /// ρ_Q, the reference's bound on Q, added to every left side.
     pub reference_q_bound: f64,
     /// |S|.
     pub sample_size: usize,
-    /// n, γ, κ, N_epi, seed.
+    /// n.
     pub n: usize,
     /// γ per step.
     pub gamma: f64,
-    /// κ.
-    pub kappa: f64,
-    /// N_epi.
-    pub episodes: usize,
-    /// The seed.
-    pub seed: u64,
-    /// MFQ's run.
-    pub mfq: MfqResult,
+    /// κ (MFQ learners).
+    pub kappa: Option<f64>,
+    /// N_epi (MFQ learners).
+    pub episodes: Option<usize>,
+    /// The learner's seed.
+    pub seed: Option<u64>,
+    /// The learner.
+    pub learner: String,
+    /// MFQ's run (its training details; for other learners, theirs).
+    pub mfq: serde_json::Value,
+    /// The learner's training report.
+    pub training: TrainingReport,
     /// Whether every constant used is certified (else the check is only as good as the estimates).
     pub all_certified: bool,
+    /// Whether the exact projected solve converged.
+    pub exact_status: Status,
 }
 
-/// Checks Theorem 2 and each step of its proof on a built context.
-pub fn theorem2<M: MeanFieldModel>(ctx: &Context<'_, M>) -> Theorem2Report {
+impl Theorem2Report {
+    /// The step `id`.
+    pub fn step(&self, id: StepId) -> &Step {
+        self.steps
+            .iter()
+            .find(|s| s.id == id)
+            .expect("every report has the three steps")
+    }
+}
+
+fn detail<T: serde::de::DeserializeOwned>(r: &TrainingReport, key: &str) -> Option<T> {
+    r.details
+        .get(key)
+        .and_then(|v| serde_json::from_value(v.clone()).ok())
+}
+
+/// Checks Theorem 2 and each step of its proof for the learner's table.
+pub fn theorem2<M: MeanFieldModel + ?Sized>(
+    ctx: &Context<'_, M>,
+    learned: &Learned,
+) -> Result<Theorem2Report> {
+    let t = ctx.table(learned)?;
     let nj = ctx.model.n_feedbacks();
     let g = ctx.model.gamma();
     let rho = ctx.reference.q_bound();
-    let (lf, lphi, lv, es) = (ctx.c("L_f"), ctx.c("L_Phi"), ctx.c("L_V"), ctx.c("eps_S"));
+    let c = &ctx.constants;
+    let (lf, lphi, lv, es) = (c.l_f.value, c.l_phi.value, c.l_v.value, c.eps_s.value);
+    let eps = sup_distance(&t.values, &ctx.q_exact);
+    let eps_prime = eps + ctx.eps_s_part();
     let mut lhs: f64 = 0.0;
     let mut s3: f64 = 0.0;
     for (k, mu) in ctx.sample.iter().enumerate() {
         let i = ctx.grid.project_rank(mu);
         for j in 0..nj {
             let qref = ctx.q_ref_sample[k * nj + j];
-            lhs = lhs.max((ctx.learned.q[i * nj + j] - qref).abs());
-            s3 = s3.max((ctx.q_ref_grid[i * nj + j] - qref).abs());
+            lhs = crate::bellman::nan_max([lhs, (t.values[i * nj + j] - qref).abs()]);
+            s3 = crate::bellman::nan_max([s3, (ctx.q_ref_grid[i * nj + j] - qref).abs()]);
         }
     }
     let s2 = sup_distance(&ctx.q_exact, &ctx.q_ref_grid);
     let lhs = lhs + rho;
+    let triv = ctx.trivial_bound;
     let steps = vec![
         step(
+            StepId::Step1,
             "step 1: ‖Q̌_N − Q̌‖∞ ≤ ε (ε is this measured value)",
-            ctx.eps,
-            ctx.eps,
+            eps,
+            eps,
+            triv,
         ),
         step(
+            StepId::Step2,
             "step 2: ‖Q̌ − Q‖∞ on Š ≤ γ/(1−γ)·L_V(1+L_Φ)·ε_S",
             s2 + rho,
             g / (1.0 - g) * lv * (1.0 + lphi) * es,
+            triv,
         ),
         step(
+            StepId::Step3,
             "step 3: |Q(Proj μ, ã) − Q(μ, ã)| ≤ (L_f̃ + γL_V L_Φ)·ε_S",
             s3 + 2.0 * rho,
             (lf + g * lv * lphi) * es,
+            triv,
         ),
     ];
-    Theorem2Report {
+    let r = &learned.report;
+    Ok(Theorem2Report {
         lhs,
-        eps: ctx.eps,
-        eps_prime: ctx.eps_prime,
-        holds: lhs <= ctx.eps_prime,
-        slack: lhs / ctx.eps_prime,
-        all_certified: ctx.constants.values().all(|c| c.certified()),
-        constants: ctx.constants.clone(),
+        eps,
+        eps_prime,
+        holds: lhs <= eps_prime,
+        slack: lhs / eps_prime,
+        informative: eps_prime < triv,
+        trivial_bound: triv,
+        all_certified: c.all_certified(),
+        constants: c.clone(),
         steps,
         reference_q_bound: rho,
         sample_size: ctx.sample.len(),
         n: ctx.settings.n,
         gamma: g,
-        kappa: ctx.settings.kappa,
-        episodes: ctx.settings.episodes,
-        seed: ctx.settings.seed,
-        mfq: ctx.learned.clone(),
-    }
+        kappa: detail(r, "kappa"),
+        episodes: detail(r, "episodes"),
+        seed: detail(r, "seed"),
+        learner: r.learner.clone(),
+        mfq: r.details.clone(),
+        training: r.clone(),
+        exact_status: ctx.exact_status,
+    })
+}
+
+/// Runs `learner` through the simulator of `model` with `budget` calls and `seed`.
+pub fn learn_on<M: MeanFieldModel + ?Sized>(
+    model: &M,
+    learner: &dyn Learner,
+    budget: u64,
+    seed: u64,
+) -> Result<Learned> {
+    learner.learn(Env::Finite(&Sampled::new(model)), budget, seed)
 }
 
 /// softmax_τ(x).
@@ -378,7 +451,7 @@ pub fn row_gap(x: &[f64], tol: f64) -> Option<f64> {
 }
 
 /// One τ of the Corollary 3 check.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct TauLine {
     /// τ.
     pub tau: f64,
@@ -390,12 +463,14 @@ pub struct TauLine {
     pub holds: bool,
     /// lhs / bound.
     pub slack: f64,
+    /// bound < √2 (the largest ℓ2 distance between two distributions): it could have failed.
+    pub informative: bool,
     /// The worst μ̌.
     pub worst_point: Vec<f64>,
 }
 
 /// The report of the Corollary 3 check.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Corollary3Report {
     /// One line per τ.
     pub taus: Vec<TauLine>,
@@ -410,15 +485,23 @@ pub struct Corollary3Report {
     pub tie_tolerance: f64,
     /// ε' from Theorem 2.
     pub eps_prime: f64,
+    /// The number of τ whose bound is informative.
+    pub informative: usize,
     /// What is checked when (B) fails as stated.
     pub note: String,
 }
 
-/// Checks Corollary 3 for each τ.
-pub fn corollary3<M: MeanFieldModel>(ctx: &Context<'_, M>, taus: &[f64]) -> Corollary3Report {
+/// Checks Corollary 3 for each τ with the learner's table.
+pub fn corollary3<M: MeanFieldModel + ?Sized>(
+    ctx: &Context<'_, M>,
+    learned: &Learned,
+    taus: &[f64],
+) -> Result<Corollary3Report> {
+    let t = ctx.table(learned)?;
     let nj = ctx.model.n_feedbacks();
     let tol = 2.0 * ctx.reference.q_bound() + 1e-12;
     let np = ctx.grid.size();
+    let eps_prime = sup_distance(&t.values, &ctx.q_exact) + ctx.eps_s_part();
     let mut tied = 0;
     let mut k_a = f64::INFINITY;
     for i in 0..np {
@@ -431,12 +514,12 @@ pub fn corollary3<M: MeanFieldModel>(ctx: &Context<'_, M>, taus: &[f64]) -> Coro
             k_a = k_a.min(gp);
         }
     }
-    let lines = taus
+    let lines: Vec<TauLine> = taus
         .iter()
         .map(|&tau| {
             let mut worst = (0.0, 0usize);
             for i in 0..np {
-                let s = softmax(&ctx.learned.q[i * nj..(i + 1) * nj], tau);
+                let s = softmax(&t.values[i * nj..(i + 1) * nj], tau);
                 let a = argmaxe(&ctx.q_ref_grid[i * nj..(i + 1) * nj], tol);
                 let dist = s
                     .iter()
@@ -444,28 +527,30 @@ pub fn corollary3<M: MeanFieldModel>(ctx: &Context<'_, M>, taus: &[f64]) -> Coro
                     .map(|(x, y)| (x - y).powi(2))
                     .sum::<f64>()
                     .sqrt();
-                if dist > worst.0 {
+                if dist > worst.0 || dist.is_nan() {
                     worst = (dist, i);
                 }
             }
-            let bound = tau * ctx.eps_prime + 2.0 * nj as f64 * (-tau * k_a).exp();
+            let bound = tau * eps_prime + 2.0 * nj as f64 * (-tau * k_a).exp();
             TauLine {
                 tau,
                 lhs: worst.0,
                 bound,
                 holds: worst.0 <= bound,
                 slack: worst.0 / bound,
+                informative: bound < std::f64::consts::SQRT_2,
                 worst_point: ctx.grid.point(worst.1),
             }
         })
         .collect();
-    Corollary3Report {
+    Ok(Corollary3Report {
+        informative: lines.iter().filter(|l| l.informative).count(),
         taus: lines,
         k_a,
         assumption_b_as_stated: tied == 0,
         tied_points: tied,
         tie_tolerance: tol,
-        eps_prime: ctx.eps_prime,
+        eps_prime,
         note: if tied == 0 {
             "(B) holds as stated".into()
         } else {
@@ -474,5 +559,72 @@ pub fn corollary3<M: MeanFieldModel>(ctx: &Context<'_, M>, taus: &[f64]) -> Coro
                  checked instead with K_A = the gap to the best strictly smaller value, which is what the proof's Lemma 7 uses with argmaxe"
             )
         },
+    })
+}
+
+impl std::fmt::Display for Theorem2Report {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "Theorem 2 on Š_{} (γ = {:.4}, learner {}): lhs {:.4e} vs ε' = {:.4e}: {}{} (slack {:.3})",
+            self.n,
+            self.gamma,
+            self.learner,
+            self.lhs,
+            self.eps_prime,
+            if self.holds { "holds" } else { "FAILS" },
+            if self.informative {
+                ""
+            } else {
+                ", vacuous here (ε' ≥ the trivial bound)"
+            },
+            self.slack
+        )?;
+        writeln!(
+            f,
+            "  ε = {:.4e}, trivial bound {:.4e}",
+            self.eps, self.trivial_bound
+        )?;
+        for (k, c) in self.constants.all() {
+            writeln!(f, "  {k} = {:.6} ({:?})", c.value, c.label)?;
+        }
+        for st in &self.steps {
+            writeln!(
+                f,
+                "  {}: {:.4e} ≤ {:.4e}: {}{}",
+                st.name,
+                st.lhs,
+                st.bound,
+                st.holds,
+                if st.informative { "" } else { " (vacuous)" }
+            )?;
+        }
+        Ok(())
+    }
+}
+
+impl std::fmt::Display for Corollary3Report {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "Corollary 3: K_A = {:.4e}, ε' = {:.4e}; {}",
+            self.k_a, self.eps_prime, self.note
+        )?;
+        for l in &self.taus {
+            writeln!(
+                f,
+                "  τ = {}: {:.4e} ≤ {:.4e}: {}{}",
+                l.tau,
+                l.lhs,
+                l.bound,
+                l.holds,
+                if l.informative {
+                    ""
+                } else {
+                    " (vacuous: bound ≥ √2)"
+                }
+            )?;
+        }
+        Ok(())
     }
 }

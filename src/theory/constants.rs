@@ -15,20 +15,28 @@
 //! * **ε_S** (A3): exact, [`crate::simplex::covering_radius`].
 //! * **K_A** (B): measured from the reference Q on Š.
 
-use std::collections::BTreeMap;
-
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::model::MeanFieldModel;
 use crate::simplex::MAX_STATES;
 
+/// Whether a constant is proved or measured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ConstantLabel {
+    /// An upper bound with a proof in proofs/ and a test.
+    Certified,
+    /// A measurement (no proof that it bounds the true constant).
+    Estimated,
+}
+
 /// A constant with its label.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Constant {
     /// Its value.
     pub value: f64,
-    /// "certified" or "estimated".
-    pub label: String,
+    /// Certified or estimated.
+    pub label: ConstantLabel,
     /// How it was obtained.
     pub how: String,
 }
@@ -38,13 +46,17 @@ impl Constant {
     pub fn new(value: f64, certified: bool, how: impl Into<String>) -> Self {
         Constant {
             value,
-            label: if certified { "certified" } else { "estimated" }.into(),
+            label: if certified {
+                ConstantLabel::Certified
+            } else {
+                ConstantLabel::Estimated
+            },
             how: how.into(),
         }
     }
     /// Whether it is certified.
     pub fn certified(&self) -> bool {
-        self.label == "certified"
+        self.label == ConstantLabel::Certified
     }
 }
 
@@ -85,7 +97,7 @@ fn vertex(d: usize, k: usize) -> Vec<f64> {
 }
 
 /// L_Φ (see the module docs).
-pub fn lipschitz_phi<M: MeanFieldModel>(model: &M) -> Constant {
+pub fn lipschitz_phi<M: MeanFieldModel + ?Sized>(model: &M) -> Constant {
     let d = model.n_states();
     let basis = tangent_basis(d);
     let h = 1e-3;
@@ -122,7 +134,7 @@ pub fn lipschitz_phi<M: MeanFieldModel>(model: &M) -> Constant {
 }
 
 /// L_f̃ (see the module docs).
-pub fn lipschitz_f<M: MeanFieldModel>(model: &M) -> Constant {
+pub fn lipschitz_f<M: MeanFieldModel + ?Sized>(model: &M) -> Constant {
     let d = model.n_states();
     let basis = tangent_basis(d);
     let h = 1e-3;
@@ -175,5 +187,40 @@ pub fn lipschitz_v(
     }
 }
 
-/// All constants by name, as reports print them.
-pub type Constants = BTreeMap<String, Constant>;
+/// The constants of Theorem 2, by name (serialised under the names reports print: `L_f`,
+/// `L_Phi`, `L_V`, `eps_S`, `gamma`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Constants {
+    /// L_f̃ (A1).
+    #[serde(rename = "L_f")]
+    pub l_f: Constant,
+    /// L_Φ (A1).
+    #[serde(rename = "L_Phi")]
+    pub l_phi: Constant,
+    /// L_V (A2).
+    #[serde(rename = "L_V")]
+    pub l_v: Constant,
+    /// ε_S (A3).
+    #[serde(rename = "eps_S")]
+    pub eps_s: Constant,
+    /// γ.
+    pub gamma: Constant,
+}
+
+impl Constants {
+    /// Every constant with its printed name.
+    pub fn all(&self) -> [(&'static str, &Constant); 5] {
+        [
+            ("L_f", &self.l_f),
+            ("L_Phi", &self.l_phi),
+            ("L_V", &self.l_v),
+            ("eps_S", &self.eps_s),
+            ("gamma", &self.gamma),
+        ]
+    }
+
+    /// Whether every constant is certified.
+    pub fn all_certified(&self) -> bool {
+        self.all().iter().all(|(_, c)| c.certified())
+    }
+}

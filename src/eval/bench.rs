@@ -1,0 +1,650 @@
+//! `mfrl bench-learners`: every learner on every model of a suite at a common budget of
+//! simulator calls, scored by the harness ([`super::Harness`]).
+//!
+//! Each (model, learner, budget, seed) is one task; its [`SeedResult`] is appended to
+//! `DIR/results.jsonl` as soon as it finishes, and a rerun skips the tasks already there. Budgets
+//! form a ladder B/100, B/10, B (below a learner's minimum, e.g. one MFQ episode, a rung is left
+//! out); the tables of `report.md` are at B, and `policy_gap.svg` plots the gap against the calls
+//! spent at every rung, with 95% intervals over seeds.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::{aggregate, EvalSettings, Harness, LearnerReport, Problem, SeedResult};
+use crate::error::{Error, Result};
+use crate::exact::reference::ReferenceSettings;
+use crate::learn::ddpg::DdpgConfig;
+use crate::learn::mfq::{MfqSettings, Variant, Visit};
+use crate::learn::{builtin, Env, EnvKind, Learner, LearnerArgs};
+use crate::model::cyber::{CommonNoise, Cyber, CyberParams};
+use crate::model::random::RandomModel;
+use crate::model::swarm::{SwarmParams, SwarmSim};
+use crate::model::{MeanFieldModel, Relaxed, Sampled};
+use crate::plot::{draw, Figure, Series};
+
+/// The suites.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Suite {
+    /// The full suite (tens of minutes).
+    Standard,
+    /// Small grids, budgets and networks: under a minute; what the tests use.
+    Quick,
+}
+
+impl Suite {
+    /// Parses "standard" or "quick".
+    pub fn parse(s: &str) -> Result<Self> {
+        match s {
+            "standard" => Ok(Suite::Standard),
+            "quick" => Ok(Suite::Quick),
+            _ => Err(Error::unknown("suite", s, "standard, quick")),
+        }
+    }
+}
+
+/// The options of a run.
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchOptions {
+    /// The suite.
+    pub suite: Suite,
+    /// The learners (default: every built-in learner that applies to each model).
+    pub learners: Option<Vec<String>>,
+    /// The top budget B of simulator calls (default: the suite's).
+    pub budget: Option<u64>,
+    /// Seeds 0..K.
+    pub seeds: usize,
+}
+
+/// A model of the suite and how learners are set up on it.
+pub struct SuiteModel {
+    /// The name in reports.
+    pub name: String,
+    /// The finite model, or None for the swarm.
+    pub finite: Option<Box<dyn MeanFieldModel>>,
+    /// The swarm oracle's parameters (for the swarm entry).
+    pub swarm: Option<SwarmParams>,
+    /// Grid resolution of tabular learners.
+    pub n: usize,
+    /// DDPG's hyperparameters here.
+    pub ddpg: DdpgConfig,
+    /// The default top budget.
+    pub budget: u64,
+    /// The built-in learners run here by default.
+    pub learners: Vec<&'static str>,
+}
+
+fn cyber_noise() -> Result<Cyber> {
+    CyberParams {
+        common_noise: Some(CommonNoise {
+            v_h: vec![0.3, 0.9],
+            prob: vec![0.5, 0.5],
+        }),
+        ..CyberParams::default()
+    }
+    .build()
+}
+
+const FINITE: [&str; 5] = [
+    "mfq-projected",
+    "mfq-interpolated",
+    "ddpg",
+    "random",
+    "best-constant",
+];
+const TABULAR: [&str; 4] = [
+    "mfq-projected",
+    "mfq-interpolated",
+    "random",
+    "best-constant",
+];
+
+/// The models of a suite.
+pub fn suite_models(suite: Suite) -> Result<Vec<SuiteModel>> {
+    let quick = suite == Suite::Quick;
+    let small_net = DdpgConfig {
+        hidden: vec![32, 32],
+        steps: 100,
+        buffer: 10_000,
+        checkpoint_every: 1_000_000,
+        ..DdpgConfig::default()
+    };
+    let net = if quick {
+        small_net.clone()
+    } else {
+        DdpgConfig {
+            checkpoint_every: 1_000_000,
+            ..DdpgConfig::default()
+        }
+    };
+    let swarm_ddpg = if quick {
+        DdpgConfig {
+            steps: 50,
+            hidden: vec![32, 32],
+            buffer: 2000,
+            actor_lr: 1e-3,
+            critic_lr: 1e-3,
+            checkpoint_every: 1_000_000,
+            ..DdpgConfig::default()
+        }
+    } else {
+        // the tuned swarm hyperparameters (proofs/ddpg.md D3) at this budget
+        DdpgConfig {
+            steps: 50,
+            action_repeat: 10,
+            noise_var: 0.2,
+            batch: 64,
+            final_policy: crate::learn::ddpg::FinalPolicy::Target,
+            checkpoint_every: 1_000_000,
+            ..DdpgConfig::default()
+        }
+    };
+    let b = |q: u64, s: u64| if quick { q } else { s };
+    Ok(vec![
+        SuiteModel {
+            name: "cyber".into(),
+            finite: Some(Box::new(Cyber::default_model())),
+            swarm: None,
+            n: if quick { 4 } else { 8 },
+            ddpg: net.clone(),
+            budget: b(56_000, 300_000),
+            learners: FINITE.to_vec(),
+        },
+        SuiteModel {
+            name: "cyber-noise".into(),
+            finite: Some(Box::new(cyber_noise()?)),
+            swarm: None,
+            n: if quick { 3 } else { 6 },
+            ddpg: net.clone(),
+            budget: b(32_000, 300_000),
+            learners: FINITE.to_vec(),
+        },
+        SuiteModel {
+            name: "random-1".into(),
+            finite: Some(Box::new(RandomModel::new(1, 3, 0.8, false)?)),
+            swarm: None,
+            n: if quick { 4 } else { 8 },
+            ddpg: net.clone(),
+            budget: b(12_000, 300_000),
+            learners: TABULAR.to_vec(),
+        },
+        SuiteModel {
+            name: "random-2-noise".into(),
+            finite: Some(Box::new(RandomModel::new(2, 4, 0.8, true)?)),
+            swarm: None,
+            n: if quick { 2 } else { 6 },
+            ddpg: net,
+            budget: b(16_000, 300_000),
+            learners: TABULAR.to_vec(),
+        },
+        SuiteModel {
+            name: if quick { "swarm-16" } else { "swarm-64" }.into(),
+            finite: None,
+            swarm: Some(SwarmParams {
+                n_p: if quick { 16 } else { 64 },
+                ..SwarmParams::default()
+            }),
+            n: 0,
+            ddpg: swarm_ddpg,
+            budget: b(2_000, 300_000),
+            learners: vec!["ddpg"],
+        },
+    ])
+}
+
+/// The evaluation settings of a suite.
+pub fn suite_eval(suite: Suite) -> EvalSettings {
+    match suite {
+        Suite::Quick => EvalSettings {
+            reference: ReferenceSettings {
+                fine_grid: 16,
+                sample_grid: 4,
+                sample_random: 40,
+                ..ReferenceSettings::default()
+            },
+            gap_sample: 10,
+            mc_paths: 8,
+            swarm_eval_time: 1.0,
+            ..EvalSettings::default()
+        },
+        Suite::Standard => EvalSettings {
+            reference: ReferenceSettings {
+                fine_grid: 32,
+                sample_grid: 8,
+                sample_random: 300,
+                ..ReferenceSettings::default()
+            },
+            ..EvalSettings::default()
+        },
+    }
+}
+
+/// One task's key (skipped on a rerun when present).
+fn key(model: &str, learner: &str, budget: u64, seed: u64) -> String {
+    format!("{model}|{learner}|{budget}|{seed}")
+}
+
+/// A row of `--json`: one (model, learner) at the top budget.
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchRow {
+    /// The model.
+    pub model: String,
+    /// The learner.
+    pub learner: String,
+    /// The budget B.
+    pub budget: u64,
+    /// Seeds measured.
+    pub seeds: usize,
+    /// Mean simulator calls.
+    pub calls: f64,
+    /// Mean training seconds.
+    pub seconds: f64,
+    /// Mean sup |Q̌_N − Q̌| (null without a table).
+    pub q_error: Option<f64>,
+    /// Its 95% interval.
+    pub q_error_ci95: Option<[f64; 2]>,
+    /// Mean absolute policy gap.
+    pub policy_gap_abs: f64,
+    /// Its 95% interval.
+    pub policy_gap_abs_ci95: Option<[f64; 2]>,
+    /// Mean relative policy gap.
+    pub policy_gap_rel: f64,
+    /// Its 95% interval.
+    pub policy_gap_rel_ci95: Option<[f64; 2]>,
+    /// The reference's own bound.
+    pub reference_bound: f64,
+}
+
+impl From<&LearnerReport> for BenchRow {
+    fn from(r: &LearnerReport) -> Self {
+        BenchRow {
+            model: r.model.clone(),
+            learner: r.learner.clone(),
+            budget: r.budget,
+            seeds: r.seeds,
+            calls: r.calls,
+            seconds: r.seconds,
+            q_error: r.q_error,
+            q_error_ci95: r.q_error_ci95,
+            policy_gap_abs: r.policy_gap_abs,
+            policy_gap_abs_ci95: r.policy_gap_abs_ci95,
+            policy_gap_rel: r.policy_gap_rel,
+            policy_gap_rel_ci95: r.policy_gap_rel_ci95,
+            reference_bound: r.reference_bound,
+        }
+    }
+}
+
+/// What a run did.
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchSummary {
+    /// The suite.
+    pub suite: Suite,
+    /// One row per (model, learner) at the top budget.
+    pub rows: Vec<BenchRow>,
+    /// Every (model, learner, budget).
+    pub curve_rows: Vec<BenchRow>,
+    /// Tasks run now.
+    pub ran: usize,
+    /// Tasks found finished in the folder.
+    pub skipped: usize,
+    /// (model, learner, budget) left out, with why.
+    pub left_out: Vec<String>,
+    /// The output folder.
+    pub out: PathBuf,
+}
+
+/// Reads the finished tasks of a folder (a truncated last line from a kill is dropped).
+pub fn read_results(dir: &Path) -> Result<Vec<SeedResult>> {
+    let path = dir.join("results.jsonl");
+    if !path.exists() {
+        return Ok(vec![]);
+    }
+    let text = std::fs::read_to_string(&path).map_err(|e| Error::io("read", &path, e))?;
+    let complete = text.ends_with('\n');
+    let lines: Vec<&str> = text.lines().collect();
+    let mut out = Vec::new();
+    for (k, l) in lines.iter().enumerate() {
+        match serde_json::from_str::<SeedResult>(l) {
+            Ok(r) => out.push(r),
+            Err(_) if k + 1 == lines.len() && !complete => {}
+            Err(e) => {
+                return Err(Error::Config {
+                    path: path.display().to_string(),
+                    message: format!("line {}: {e}", k + 1),
+                })
+            }
+        }
+    }
+    Ok(out)
+}
+
+struct Task<'h, 'a> {
+    harness: &'h Harness<'a>,
+    learner: Box<dyn Learner>,
+    name: String,
+    budget: u64,
+    seed: u64,
+}
+
+/// Runs the suite into `dir` (resuming), then writes `results.csv`, `report.md` and
+/// `policy_gap.svg` from every finished task.
+pub fn run(opts: &BenchOptions, dir: &Path, progress: bool) -> Result<BenchSummary> {
+    if opts.seeds == 0 {
+        return Err(Error::range("seeds", 0, "≥ 1"));
+    }
+    if let Some(0) = opts.budget {
+        return Err(Error::range("budget", 0, "≥ 1 simulator call"));
+    }
+    let models = suite_models(opts.suite)?;
+    if let Some(ls) = &opts.learners {
+        for l in ls {
+            if !FINITE.contains(&l.as_str()) {
+                return Err(Error::unknown("learner", l, &FINITE.join(", ")));
+            }
+        }
+    }
+    std::fs::create_dir_all(dir).map_err(|e| Error::io("write", dir, e))?;
+    let path = dir.join("results.jsonl");
+    let mut finished = read_results(dir)?;
+    // rewrite without a truncated last line, so that appends start on a fresh line
+    let clean: String = finished
+        .iter()
+        .map(|r| serde_json::to_string(r).expect("serialises") + "\n")
+        .collect();
+    std::fs::write(&path, clean).map_err(|e| Error::io("write", &path, e))?;
+    let done: BTreeSet<String> = finished
+        .iter()
+        .map(|r| key(&r.model, &r.learner, r.budget, r.seed))
+        .collect();
+    let eval = suite_eval(opts.suite);
+    let harnesses: Vec<(Harness<'_>, &SuiteModel)> = models
+        .iter()
+        .map(|m| {
+            let problem = match (&m.finite, &m.swarm) {
+                (Some(f), _) => Problem::Finite {
+                    name: m.name.clone(),
+                    model: f.as_ref(),
+                },
+                (None, Some(p)) => Problem::Swarm {
+                    name: m.name.clone(),
+                    oracle: p.build()?,
+                },
+                (None, None) => unreachable!("every suite model is finite or the swarm"),
+            };
+            Ok((Harness::new(problem, &eval)?, m))
+        })
+        .collect::<Result<_>>()?;
+    let mut tasks = Vec::new();
+    let mut left_out = Vec::new();
+    let mut skipped = 0;
+    for (h, m) in &harnesses {
+        let args = LearnerArgs {
+            n: m.n.max(1),
+            mfq: MfqSettings {
+                kappa: 0.75,
+                episodes: 1,
+                seed: 0,
+                visit: Visit::ExploringStarts,
+                variant: Variant::Projected,
+            },
+            ddpg: m.ddpg.clone(),
+        };
+        let names: Vec<String> = match &opts.learners {
+            Some(ls) => ls.clone(),
+            None => m.learners.iter().map(|s| s.to_string()).collect(),
+        };
+        let top = opts.budget.unwrap_or(m.budget);
+        for name in &names {
+            let learner = builtin(name, &args)?;
+            if !h.supports(learner.as_ref()) {
+                left_out.push(format!("{} / {name}: does not apply", m.name));
+                continue;
+            }
+            let min = min_budget(h, learner.as_ref())?;
+            for budget in [top / 100, top / 10, top] {
+                if budget == 0 || budget < min {
+                    left_out.push(format!(
+                        "{} / {name} / {budget}: below the learner's minimum of {min} calls",
+                        m.name
+                    ));
+                    continue;
+                }
+                for seed in 0..opts.seeds as u64 {
+                    if done.contains(&key(&m.name, name, budget, seed)) {
+                        skipped += 1;
+                        continue;
+                    }
+                    tasks.push(Task {
+                        harness: h,
+                        learner: builtin(name, &args)?,
+                        name: name.clone(),
+                        budget,
+                        seed,
+                    });
+                }
+            }
+        }
+    }
+    let bar = if progress {
+        ProgressBar::new(tasks.len() as u64)
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {elapsed} elapsed, eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let file = std::fs::OpenOptions::new()
+        .append(true)
+        .open(&path)
+        .map_err(|e| Error::io("write", &path, e))?;
+    let file = Mutex::new(file);
+    let results: Vec<Result<SeedResult>> = tasks
+        .par_iter()
+        .map(|t| {
+            let r = t.harness.measure_seed(t.learner.as_ref(), t.budget, t.seed);
+            if let Ok(r) = &r {
+                let line = serde_json::to_string(r).expect("serialises");
+                let mut f = file.lock().expect("no panics while held");
+                writeln!(f, "{line}")
+                    .and_then(|_| f.flush())
+                    .map_err(|e| Error::io("write", &path, e))?;
+            }
+            bar.inc(1);
+            r.map_err(|e| {
+                Error::range(
+                    "bench-learners run",
+                    format!(
+                        "{} / {} / {} / seed {}",
+                        t.harness.problem().name(),
+                        t.name,
+                        t.budget,
+                        t.seed
+                    ),
+                    format!("a run that succeeds: {e}"),
+                )
+            })
+        })
+        .collect();
+    bar.finish_and_clear();
+    let ran = results.len();
+    for r in results {
+        finished.push(r?);
+    }
+    let (rows, curve_rows) = write_report(dir, &finished, &harnesses)?;
+    Ok(BenchSummary {
+        suite: opts.suite,
+        rows,
+        curve_rows,
+        ran,
+        skipped,
+        left_out,
+        out: dir.to_path_buf(),
+    })
+}
+
+fn min_budget(h: &Harness<'_>, l: &dyn Learner) -> Result<u64> {
+    Ok(match h.problem() {
+        Problem::Finite { model, .. } => match l.env_kind() {
+            EnvKind::Finite => l.min_budget(Env::Finite(&Sampled::new(*model))),
+            EnvKind::Continuous => l.min_budget(Env::Continuous(&Relaxed::new(*model)?)),
+        },
+        Problem::Swarm { oracle, .. } => {
+            l.min_budget(Env::Continuous(&SwarmSim::new(oracle.clone())))
+        }
+    })
+}
+
+fn fmt_ci(mean: Option<f64>, ci: Option<[f64; 2]>) -> String {
+    match (mean, ci) {
+        (None, _) => "—".into(),
+        (Some(m), Some([lo, hi])) => format!("{m:.3e} [{lo:.2e}, {hi:.2e}]"),
+        (Some(m), None) => format!("{m:.3e}"),
+    }
+}
+
+/// Writes results.csv, report.md and policy_gap.svg; returns the top-budget rows and all rows.
+fn write_report(
+    dir: &Path,
+    results: &[SeedResult],
+    harnesses: &[(Harness<'_>, &SuiteModel)],
+) -> Result<(Vec<BenchRow>, Vec<BenchRow>)> {
+    let mut groups: BTreeMap<(String, String, u64), Vec<SeedResult>> = BTreeMap::new();
+    for r in results {
+        groups
+            .entry((r.model.clone(), r.learner.clone(), r.budget))
+            .or_default()
+            .push(r.clone());
+    }
+    let reports: Vec<LearnerReport> = groups.values().filter_map(|v| aggregate(v)).collect();
+    let mut csv = String::from("model,learner,budget,seeds,calls,seconds,q_error,q_error_lo,q_error_hi,policy_gap_abs,policy_gap_abs_lo,policy_gap_abs_hi,policy_gap_rel,policy_gap_rel_lo,policy_gap_rel_hi,reference_bound\n");
+    let f = |x: Option<f64>| x.map_or(String::new(), |v| v.to_string());
+    let lo = |c: Option<[f64; 2]>| c.map_or(String::new(), |c| c[0].to_string());
+    let hi = |c: Option<[f64; 2]>| c.map_or(String::new(), |c| c[1].to_string());
+    for r in &reports {
+        csv += &format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            r.model,
+            r.learner,
+            r.budget,
+            r.seeds,
+            r.calls,
+            r.seconds,
+            f(r.q_error),
+            lo(r.q_error_ci95),
+            hi(r.q_error_ci95),
+            r.policy_gap_abs,
+            lo(r.policy_gap_abs_ci95),
+            hi(r.policy_gap_abs_ci95),
+            r.policy_gap_rel,
+            lo(r.policy_gap_rel_ci95),
+            hi(r.policy_gap_rel_ci95),
+            r.reference_bound
+        );
+    }
+    let p = dir.join("results.csv");
+    std::fs::write(&p, csv).map_err(|e| Error::io("write", &p, e))?;
+    // top budget per (model, learner)
+    let mut top: BTreeMap<(String, String), &LearnerReport> = BTreeMap::new();
+    for r in &reports {
+        let e = top.entry((r.model.clone(), r.learner.clone())).or_insert(r);
+        if r.budget > e.budget {
+            *e = r;
+        }
+    }
+    let mut md = String::from("# Learners against the certified reference\n\n");
+    md += "Each learner sees only a simulator and spends the budget of simulator calls; the harness \
+           (`src/eval/`) measures it against the exact solution: `q_error` = sup|Q̌_N − Q̌| on the \
+           learner's grid (tabular learners), `policy gap` = V*(μ₀) − V^π(μ₀) on the true dynamics \
+           averaged over uniform μ₀ (finite models; relative: divided by |V*|), or J_h − the long-run \
+           average reward (swarm). Mean over seeds with a 95% t-interval. A gap below the reference's \
+           bound cannot be told from 0.\n\n";
+    for (h, m) in harnesses {
+        let name = h.problem().name();
+        let rows: Vec<&&LearnerReport> = top
+            .iter()
+            .filter(|(k, _)| k.0 == name)
+            .map(|(_, v)| v)
+            .collect();
+        if rows.is_empty() {
+            continue;
+        }
+        md += &format!(
+            "## {name}\n\n{}\n\n| learner | budget | q_error | policy_gap_abs | policy_gap_rel | calls | seconds | reference bound |\n| --- | --- | --- | --- | --- | --- | --- | --- |\n",
+            match &m.finite {
+                Some(f) => format!("{} states, |Ã| = {}, γ = {:.4}, {} noise outcomes; tabular learners on Š_{}.", f.n_states(), f.n_feedbacks(), f.gamma(), f.noise_probs().len(), m.n),
+                None => "the swarm oracle; the gap is J_h − the long-run average reward.".into(),
+            }
+        );
+        let mut rows = rows;
+        rows.sort_by(|a, b| a.policy_gap_abs.total_cmp(&b.policy_gap_abs));
+        for r in rows {
+            md += &format!(
+                "| {} | {} | {} | {} | {} | {:.0} | {:.3} | {:.1e} |\n",
+                r.learner,
+                r.budget,
+                fmt_ci(r.q_error, r.q_error_ci95),
+                fmt_ci(Some(r.policy_gap_abs), r.policy_gap_abs_ci95),
+                fmt_ci(Some(r.policy_gap_rel), r.policy_gap_rel_ci95),
+                r.calls,
+                r.seconds,
+                r.reference_bound
+            );
+        }
+        md += "\n";
+        // the gap against the calls spent, per learner
+        let mut series = Vec::new();
+        let mut by_learner: BTreeMap<&str, Vec<&LearnerReport>> = BTreeMap::new();
+        for r in reports.iter().filter(|r| r.model == name) {
+            by_learner.entry(&r.learner).or_default().push(r);
+        }
+        for (l, mut rs) in by_learner {
+            rs.sort_by_key(|r| r.budget);
+            let mut s = Series::data(
+                l,
+                rs.iter()
+                    .map(|r| (r.calls.max(1.0), r.policy_gap_abs))
+                    .collect(),
+            );
+            s.intervals = rs
+                .iter()
+                .filter_map(|r| {
+                    r.policy_gap_abs_ci95
+                        .map(|c| (r.calls.max(1.0), c[0], c[1]))
+                })
+                .collect();
+            series.push(s);
+        }
+        let svg = format!(
+            "policy_gap_{}.svg",
+            name.replace(|c: char| !c.is_ascii_alphanumeric(), "_")
+        );
+        draw(
+            &dir.join(&svg),
+            &Figure {
+                title: format!(
+                    "{name}: policy gap against simulator calls (mean, 95% interval over seeds)"
+                ),
+                x_label: "simulator calls".into(),
+                y_label: "policy gap V* − V^π (absolute)".into(),
+                x_log: true,
+                y_log: false,
+                series,
+            },
+        )?;
+        md += &format!("![policy gap against calls]({svg})\n\n");
+    }
+    let p = dir.join("report.md");
+    std::fs::write(&p, md).map_err(|e| Error::io("write", &p, e))?;
+    Ok((
+        top.values().map(|r| BenchRow::from(*r)).collect(),
+        reports.iter().map(BenchRow::from).collect(),
+    ))
+}

@@ -1,0 +1,752 @@
+//! The evaluation harness: the single place where a learner is judged, with one definition of
+//! each figure. Evaluation uses the known model and the certified reference, never anything the
+//! learner reports about itself.
+//!
+//! For a finite model (paper §2, eq. (4)–(9)):
+//! * `q_error` = sup over Š × Ã of |Q̌_N − Q̌|, on the learner's own grid, where it has a table;
+//!   Q̌ is the exact projected Q of eq. (10) (policy iteration);
+//! * `policy_gap_abs` = V*(μ₀) − V^π(μ₀), with V^π the value of the learned policy on the *true*
+//!   (unprojected) dynamics and V* the certified reference ([`crate::exact::reference`]);
+//!   `policy_gap_rel` = that divided by |V*(μ₀)|. Both are reported at the model's standard starts
+//!   and averaged over a seeded uniform sample of the simplex; the rows' figures are the sample
+//!   averages. The reference's own bound is reported beside each gap (`reference_bound`): a gap
+//!   below it is not distinguishable from 0.
+//!
+//! For the swarm oracle (paper §4, Example 2): the long-run average reward of the learned control
+//! against J_h of the ergodic solver (`policy_gap_abs` = J_h − average, `policy_gap_rel` divided
+//! by J_h) and the L¹ distance of the late distribution to m_h ([`swarm`]).
+//!
+//! Over seeds: the mean and a 95% Student-t interval ([`stats`]).
+
+pub mod bench;
+pub mod rollout;
+pub mod stats;
+pub mod swarm;
+
+use std::sync::Mutex;
+use std::time::Instant;
+
+use rand::SeedableRng;
+use rand_pcg::Pcg64;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::bellman::rollout;
+use crate::error::{Error, Result};
+use crate::exact::reference::{mean_and_se, truncation_horizon, Reference, ReferenceSettings};
+use crate::exact::{pi, ProjectedMdp, Status};
+use crate::learn::{Env, EnvKind, Learned, Learner, TrainingReport};
+use crate::metrics::sup_distance;
+use crate::model::swarm::{Swarm, SwarmSim};
+use crate::model::{sample_outcome, Feedback, MeanFieldModel, Policy, Relaxed, Sampled};
+use crate::simplex::{uniform_simplex, SimplexGrid};
+use stats::{summarise, Summary};
+
+/// How policies are evaluated.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EvalSettings {
+    /// The certified reference's settings.
+    pub reference: ReferenceSettings,
+    /// Uniform μ₀ in the policy-gap sample (seeded).
+    pub gap_sample: usize,
+    /// Monte-Carlo paths of V^π with common noise.
+    pub mc_paths: usize,
+    /// Seed of the sample and of the Monte-Carlo paths.
+    pub seed: u64,
+    /// The truncation of V^π's rollouts: γ^H·C_f/(1−γ) below this.
+    pub truncation: f64,
+    /// The swarm's evaluation horizon in units of time.
+    pub swarm_eval_time: f64,
+}
+
+impl Default for EvalSettings {
+    fn default() -> Self {
+        EvalSettings {
+            reference: ReferenceSettings::default(),
+            gap_sample: 20,
+            mc_paths: 32,
+            seed: 0,
+            truncation: 1e-12,
+            swarm_eval_time: 5.0,
+        }
+    }
+}
+
+impl EvalSettings {
+    /// Checks the settings.
+    pub fn check(&self) -> Result<()> {
+        self.reference.check()?;
+        if self.mc_paths < 2 {
+            return Err(Error::range("eval.mc_paths", self.mc_paths, "≥ 2"));
+        }
+        if !(self.truncation > 0.0 && self.truncation < 1.0) {
+            return Err(Error::range("eval.truncation", self.truncation, "(0, 1)"));
+        }
+        crate::error::check_positive("eval.swarm_eval_time", self.swarm_eval_time)?;
+        Ok(())
+    }
+}
+
+/// One step of a finite model under a feedback: index feedbacks through the model, vector
+/// feedbacks through its relaxed view (an error if it has none). Returns the reward.
+pub fn apply_feedback<M: MeanFieldModel + ?Sized>(
+    model: &M,
+    mu: &[f64],
+    fb: &Feedback,
+    e: usize,
+    out: &mut [f64],
+) -> Result<f64> {
+    match fb {
+        Feedback::Index(j) => {
+            if *j >= model.n_feedbacks() {
+                return Err(Error::range(
+                    "policy feedback",
+                    j,
+                    format!("0..{}", model.n_feedbacks()),
+                ));
+            }
+            model.step(mu, *j, e, out);
+            Ok(model.reward(mu, *j))
+        }
+        Feedback::Vector(a) => {
+            let rel = model.relaxed().ok_or_else(|| {
+                Error::unknown(
+                    "policy feedback",
+                    "a relaxed (vector) feedback",
+                    "feedback indices: this model has no relaxed view",
+                )
+            })?;
+            if a.len() != model.n_states() {
+                return Err(Error::range(
+                    "policy feedback length",
+                    a.len(),
+                    format!("{} (one intensity per state)", model.n_states()),
+                ));
+            }
+            let ac: Vec<f64> = a.iter().map(|x| x.clamp(0.0, 1.0)).collect();
+            rel.step_relaxed(mu, &ac, e, out);
+            Ok(rel.reward_relaxed(mu, &ac))
+        }
+    }
+}
+
+/// V^π(μ₀) of `policy` on the true dynamics, truncated at `horizon` steps: exact without common
+/// noise; with it, the mean over `paths` seeded noise paths and its standard error.
+pub fn policy_value<M: MeanFieldModel + ?Sized>(
+    model: &M,
+    policy: &dyn Policy,
+    mu0: &[f64],
+    horizon: usize,
+    paths: usize,
+    seed: u64,
+) -> Result<(f64, f64)> {
+    let probs = model.noise_probs();
+    let one = |rng: Option<&mut Pcg64>| -> Result<f64> {
+        let mut rng = rng;
+        let mut err = None;
+        let v = rollout(
+            mu0,
+            horizon,
+            model.gamma(),
+            |_, mu, out| {
+                if err.is_some() {
+                    out.copy_from_slice(mu);
+                    return 0.0;
+                }
+                let e = rng.as_deref_mut().map_or(0, |r| sample_outcome(probs, r));
+                match apply_feedback(model, mu, &policy.feedback(mu), e, out) {
+                    Ok(r) => r,
+                    Err(x) => {
+                        err = Some(x);
+                        out.copy_from_slice(mu);
+                        0.0
+                    }
+                }
+            },
+            |_, _| {},
+        );
+        match err {
+            Some(e) => Err(e),
+            None => Ok(v),
+        }
+    };
+    if probs.len() == 1 {
+        return Ok((one(None)?, 0.0));
+    }
+    let mut rng = Pcg64::seed_from_u64(seed);
+    let vals: Vec<f64> = (0..paths)
+        .map(|_| one(Some(&mut rng)))
+        .collect::<Result<_>>()?;
+    Ok(mean_and_se(&vals))
+}
+
+/// The flow μ_0, …, μ_T of `policy` on the true dynamics with noise outcome 0 at every step (the
+/// model without common noise), with the feedback used at each step.
+pub fn policy_flow<M: MeanFieldModel + ?Sized>(
+    model: &M,
+    policy: &dyn Policy,
+    mu0: &[f64],
+    steps: usize,
+) -> Result<(Vec<Vec<f64>>, Vec<Feedback>, f64)> {
+    let mut flow = Vec::with_capacity(steps + 1);
+    let mut fbs = Vec::with_capacity(steps);
+    let mut err = None;
+    let v = rollout(
+        mu0,
+        steps,
+        model.gamma(),
+        |_, mu, out| {
+            let fb = policy.feedback(mu);
+            let r = match apply_feedback(model, mu, &fb, 0, out) {
+                Ok(r) => r,
+                Err(x) => {
+                    err.get_or_insert(x);
+                    out.copy_from_slice(mu);
+                    0.0
+                }
+            };
+            fbs.push(fb);
+            r
+        },
+        |_, mu| flow.push(mu.to_vec()),
+    );
+    match err {
+        Some(e) => Err(e),
+        None => Ok((flow, fbs, v)),
+    }
+}
+
+/// One start of the policy gap.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct GapLine {
+    /// μ₀.
+    pub init: Vec<f64>,
+    /// V^π(μ₀) of the learned policy on the true (unprojected) dynamics.
+    pub value: f64,
+    /// The reference V*(μ₀).
+    pub reference: f64,
+    /// V*(μ₀) − V^π(μ₀), absolute (≥ 0 up to the reference's bound and the Monte-Carlo error).
+    pub gap: f64,
+    /// gap / |V*(μ₀)| (NaN where |V*(μ₀)| < 1e-12).
+    pub gap_rel: f64,
+    /// The Monte-Carlo standard error of V^π (0 without common noise).
+    pub std_error: f64,
+}
+
+/// The policy gap of one policy (the harness's one definition).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct PolicyGap {
+    /// At the model's standard starts.
+    pub points: Vec<GapLine>,
+    /// The mean absolute gap over `sample_size` uniform μ₀ (seeded).
+    pub mean_sample_gap: f64,
+    /// The largest absolute gap over the sample.
+    pub max_sample_gap: f64,
+    /// The mean relative gap over the sample.
+    pub mean_sample_gap_rel: f64,
+    /// The sample size.
+    pub sample_size: usize,
+    /// The reference's bound on V* (a gap below it is not distinguishable from 0).
+    pub reference_bound: f64,
+    /// The largest Monte-Carlo standard error of V^π over the points (0 without common noise).
+    pub max_std_error: f64,
+}
+
+fn rel_gap(gap: f64, reference: f64) -> f64 {
+    if reference.abs() < 1e-12 {
+        f64::NAN
+    } else {
+        gap / reference.abs()
+    }
+}
+
+/// The policy gap of `policy` against `reference` at `starts` and over `sample_size` uniform μ₀
+/// drawn from `settings.seed`.
+pub fn policy_gap<M: MeanFieldModel + ?Sized>(
+    reference: &Reference<'_, M>,
+    policy: &dyn Policy,
+    starts: &[Vec<f64>],
+    settings: &EvalSettings,
+) -> Result<PolicyGap> {
+    let model = reference.model();
+    let h = truncation_horizon(model.gamma(), model.reward_bound(), settings.truncation);
+    let line = |mu: &Vec<f64>| -> Result<GapLine> {
+        let (v, se) = policy_value(model, policy, mu, h, settings.mc_paths, settings.seed)?;
+        let (rv, _) = reference.value(mu);
+        Ok(GapLine {
+            init: mu.clone(),
+            value: v,
+            reference: rv,
+            gap: rv - v,
+            gap_rel: rel_gap(rv - v, rv),
+            std_error: se,
+        })
+    };
+    let points: Vec<GapLine> = starts.par_iter().map(line).collect::<Result<_>>()?;
+    let mut rng = Pcg64::seed_from_u64(settings.seed ^ 0x6a9);
+    let d = model.n_states();
+    let sample: Vec<Vec<f64>> = (0..settings.gap_sample)
+        .map(|_| uniform_simplex(d, &mut rng))
+        .collect();
+    let lines: Vec<GapLine> = sample.par_iter().map(line).collect::<Result<_>>()?;
+    let n = lines.len().max(1) as f64;
+    let rels: Vec<f64> = lines
+        .iter()
+        .map(|l| l.gap_rel)
+        .filter(|x| !x.is_nan())
+        .collect();
+    Ok(PolicyGap {
+        mean_sample_gap: lines.iter().map(|l| l.gap).sum::<f64>() / n,
+        max_sample_gap: lines.iter().map(|l| l.gap).fold(0.0, f64::max),
+        mean_sample_gap_rel: rels.iter().sum::<f64>() / rels.len().max(1) as f64,
+        sample_size: lines.len(),
+        reference_bound: reference.certificate.bound,
+        max_std_error: points
+            .iter()
+            .chain(&lines)
+            .map(|l| l.std_error)
+            .fold(0.0, f64::max),
+        points,
+    })
+}
+
+/// A problem the harness can score learners on.
+pub enum Problem<'a> {
+    /// A finite-state model (its simulator, and its relaxed simulator when it has one).
+    Finite {
+        /// The name in reports.
+        name: String,
+        /// The known model (for evaluation only).
+        model: &'a (dyn MeanFieldModel + 'a),
+    },
+    /// The swarm oracle (continuous learners only).
+    Swarm {
+        /// The name in reports.
+        name: String,
+        /// The oracle.
+        oracle: Swarm,
+    },
+}
+
+impl Problem<'_> {
+    /// Its name.
+    pub fn name(&self) -> &str {
+        match self {
+            Problem::Finite { name, .. } | Problem::Swarm { name, .. } => name,
+        }
+    }
+}
+
+/// The measurement of one learner on one problem with one seed.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SeedResult {
+    /// The problem.
+    pub model: String,
+    /// The learner.
+    pub learner: String,
+    /// The budget of simulator calls it was given.
+    pub budget: u64,
+    /// The seed.
+    pub seed: u64,
+    /// Simulator calls spent.
+    pub calls: u64,
+    /// Training seconds (the learner's own clock).
+    pub seconds: f64,
+    /// Seconds of evaluation.
+    pub eval_seconds: f64,
+    /// sup |Q̌_N − Q̌| on the learner's grid (None without a table).
+    pub q_error: Option<f64>,
+    /// The absolute gap (sample mean for finite models; J_h − average reward for the swarm).
+    pub policy_gap_abs: f64,
+    /// The relative gap.
+    pub policy_gap_rel: f64,
+    /// The reference's own bound (finite: the certificate's bound on V*; swarm: the ergodic
+    /// solver's duality gap).
+    pub reference_bound: f64,
+    /// Finite models: the gap at the standard starts and over the sample.
+    pub policy_gap: Option<PolicyGap>,
+    /// The swarm: the evaluation of the learned control.
+    pub swarm: Option<swarm::SwarmEvaluation>,
+    /// The learner's own report.
+    pub training: TrainingReport,
+}
+
+/// The summary of one learner on one problem over seeds.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct LearnerReport {
+    /// The problem.
+    pub model: String,
+    /// The learner.
+    pub learner: String,
+    /// The budget of simulator calls.
+    pub budget: u64,
+    /// Seeds measured.
+    pub seeds: usize,
+    /// Mean simulator calls.
+    pub calls: f64,
+    /// Mean training seconds.
+    pub seconds: f64,
+    /// Mean q_error (None without a table).
+    pub q_error: Option<f64>,
+    /// Its 95% interval over seeds.
+    pub q_error_ci95: Option<[f64; 2]>,
+    /// Mean absolute policy gap.
+    pub policy_gap_abs: f64,
+    /// Its 95% interval over seeds.
+    pub policy_gap_abs_ci95: Option<[f64; 2]>,
+    /// Mean relative policy gap.
+    pub policy_gap_rel: f64,
+    /// Its 95% interval over seeds.
+    pub policy_gap_rel_ci95: Option<[f64; 2]>,
+    /// The reference's own bound.
+    pub reference_bound: f64,
+    /// Each seed.
+    pub per_seed: Vec<SeedResult>,
+}
+
+/// Aggregates seed results of one (problem, learner, budget).
+pub fn aggregate(results: &[SeedResult]) -> Option<LearnerReport> {
+    let first = results.first()?;
+    let col = |f: &dyn Fn(&SeedResult) -> f64| -> Summary {
+        summarise(&results.iter().map(f).collect::<Vec<_>>())
+    };
+    let q = results.iter().all(|r| r.q_error.is_some());
+    let qs = col(&|r| r.q_error.unwrap_or(f64::NAN));
+    let ga = col(&|r| r.policy_gap_abs);
+    let gr = col(&|r| r.policy_gap_rel);
+    Some(LearnerReport {
+        model: first.model.clone(),
+        learner: first.learner.clone(),
+        budget: first.budget,
+        seeds: results.len(),
+        calls: col(&|r| r.calls as f64).mean,
+        seconds: col(&|r| r.seconds).mean,
+        q_error: q.then_some(qs.mean),
+        q_error_ci95: if q { qs.ci95 } else { None },
+        policy_gap_abs: ga.mean,
+        policy_gap_abs_ci95: ga.ci95,
+        policy_gap_rel: gr.mean,
+        policy_gap_rel_ci95: gr.ci95,
+        reference_bound: results
+            .iter()
+            .map(|r| r.reference_bound)
+            .fold(0.0, f64::max),
+        per_seed: results.to_vec(),
+    })
+}
+
+/// The harness for one problem: it builds the reference once and caches the exact Q̌ per grid.
+pub struct Harness<'a> {
+    problem: Problem<'a>,
+    settings: EvalSettings,
+    reference: Option<Reference<'a, dyn MeanFieldModel + 'a>>,
+    ergodic: Option<crate::exact::ergodic::ErgodicReport>,
+    exact_q: Mutex<Vec<(usize, Vec<f64>, Status)>>,
+}
+
+impl<'a> Harness<'a> {
+    /// Builds the reference (finite) or the ergodic solution (swarm) for `problem`.
+    pub fn new(problem: Problem<'a>, settings: &EvalSettings) -> Result<Self> {
+        settings.check()?;
+        let (reference, ergodic) = match &problem {
+            Problem::Finite { model, .. } => {
+                (Some(Reference::build(*model, &settings.reference)?), None)
+            }
+            Problem::Swarm { oracle, .. } => (
+                None,
+                Some(crate::exact::ergodic::solve_ergodic(
+                    oracle.n_p(),
+                    oracle.params().sigma,
+                    crate::exact::ergodic::ErgodicScheme::Centred,
+                )?),
+            ),
+        };
+        Ok(Harness {
+            problem,
+            settings: settings.clone(),
+            reference,
+            ergodic,
+            exact_q: Mutex::new(Vec::new()),
+        })
+    }
+
+    /// The problem.
+    pub fn problem(&self) -> &Problem<'a> {
+        &self.problem
+    }
+
+    /// The certified reference (finite problems).
+    pub fn reference(&self) -> Option<&Reference<'a, dyn MeanFieldModel + 'a>> {
+        self.reference.as_ref()
+    }
+
+    /// Whether `learner` applies to this problem (a continuous learner on a finite model needs a
+    /// relaxed view; tabular learners do not apply to the swarm).
+    pub fn supports(&self, learner: &dyn Learner) -> bool {
+        match (&self.problem, learner.env_kind()) {
+            (Problem::Finite { .. }, EnvKind::Finite) => true,
+            (Problem::Finite { model, .. }, EnvKind::Continuous) => model.relaxed().is_some(),
+            (Problem::Swarm { .. }, EnvKind::Continuous) => true,
+            (Problem::Swarm { .. }, EnvKind::Finite) => false,
+        }
+    }
+
+    /// The exact projected Q̌ on Š_n (policy iteration), cached.
+    fn exact_q(
+        &self,
+        model: &dyn MeanFieldModel,
+        grid: &SimplexGrid,
+    ) -> Result<(Vec<f64>, Status)> {
+        if let Some((_, q, s)) = self
+            .exact_q
+            .lock()
+            .expect("no panics while held")
+            .iter()
+            .find(|(n, _, _)| *n == grid.n())
+        {
+            return Ok((q.clone(), *s));
+        }
+        let mdp = ProjectedMdp::build(model, grid.clone())?;
+        let sol = pi::policy_iteration(&mdp, 10_000);
+        let q = mdp.q_table(&sol.values);
+        self.exact_q
+            .lock()
+            .expect("no panics while held")
+            .push((grid.n(), q.clone(), sol.status));
+        Ok((q, sol.status))
+    }
+
+    /// Runs `learner` with `budget` calls and `seed` and measures what it learned.
+    pub fn measure_seed(
+        &self,
+        learner: &dyn Learner,
+        budget: u64,
+        seed: u64,
+    ) -> Result<SeedResult> {
+        let learned = match &self.problem {
+            Problem::Finite { model, .. } => match learner.env_kind() {
+                EnvKind::Finite => learner.learn(Env::Finite(&Sampled::new(*model)), budget, seed)?,
+                EnvKind::Continuous => {
+                    learner.learn(Env::Continuous(&Relaxed::new(*model)?), budget, seed)?
+                }
+            },
+            Problem::Swarm { oracle, .. } => match learner.env_kind() {
+                EnvKind::Continuous => learner.learn(
+                    Env::Continuous(&SwarmSim::new(oracle.clone())),
+                    budget,
+                    seed,
+                )?,
+                EnvKind::Finite => {
+                    return Err(Error::unknown(
+                        "learner",
+                        &learner.name(),
+                        "a continuous-action learner for the swarm (tabular learners need a finite model)",
+                    ))
+                }
+            },
+        };
+        self.score(learner.name(), budget, seed, learned)
+    }
+
+    /// Scores an already learned result (the figures of the module docs).
+    pub fn score(
+        &self,
+        learner: String,
+        budget: u64,
+        seed: u64,
+        learned: Learned,
+    ) -> Result<SeedResult> {
+        let start = Instant::now();
+        let mut out = SeedResult {
+            model: self.problem.name().to_string(),
+            learner,
+            budget,
+            seed,
+            calls: learned.report.calls,
+            seconds: learned.report.seconds,
+            eval_seconds: 0.0,
+            q_error: None,
+            policy_gap_abs: f64::NAN,
+            policy_gap_rel: f64::NAN,
+            reference_bound: f64::NAN,
+            policy_gap: None,
+            swarm: None,
+            training: learned.report.clone(),
+        };
+        match &self.problem {
+            Problem::Finite { model, .. } => {
+                let r = self.reference.as_ref().expect("built for finite problems");
+                if let Some(t) = &learned.q_table {
+                    let (q, _) = self.exact_q(*model, &t.grid)?;
+                    out.q_error = Some(sup_distance(&t.values, &q));
+                }
+                let gap = policy_gap(
+                    r,
+                    learned.policy.as_ref(),
+                    &model.standard_starts(),
+                    &self.settings,
+                )?;
+                out.policy_gap_abs = gap.mean_sample_gap;
+                out.policy_gap_rel = gap.mean_sample_gap_rel;
+                out.reference_bound = gap.reference_bound;
+                out.policy_gap = Some(gap);
+            }
+            Problem::Swarm { oracle, .. } => {
+                let erg = self.ergodic.as_ref().expect("built for the swarm");
+                let ev = swarm::evaluate(
+                    oracle,
+                    erg,
+                    learned.policy.as_ref(),
+                    self.settings.swarm_eval_time,
+                )?;
+                let avg = ev.final_values.iter().sum::<f64>() / ev.final_values.len().max(1) as f64;
+                out.policy_gap_abs = erg.value - avg;
+                out.policy_gap_rel = (erg.value - avg) / erg.value.abs();
+                out.reference_bound = erg.duality_gap;
+                out.swarm = Some(ev);
+            }
+        }
+        out.eval_seconds = start.elapsed().as_secs_f64();
+        Ok(out)
+    }
+
+    /// Runs and measures `learner` for each seed, and summarises.
+    pub fn measure(
+        &self,
+        learner: &dyn Learner,
+        budget: u64,
+        seeds: &[u64],
+    ) -> Result<LearnerReport> {
+        let results: Vec<SeedResult> = seeds
+            .iter()
+            .map(|&s| self.measure_seed(learner, budget, s))
+            .collect::<Result<_>>()?;
+        aggregate(&results).ok_or_else(|| Error::range("seeds", 0, "at least one seed"))
+    }
+}
+
+/// `measure(model, learner, budget, seeds)`: builds a harness for `problem` and measures.
+pub fn measure(
+    problem: Problem<'_>,
+    learner: &dyn Learner,
+    budget: u64,
+    seeds: &[u64],
+    settings: &EvalSettings,
+) -> Result<LearnerReport> {
+    Harness::new(problem, settings)?.measure(learner, budget, seeds)
+}
+
+/// `mfrl mfq`: MFQ through the simulator, measured by the harness.
+#[derive(Debug, Clone, Serialize)]
+pub struct MfqReport {
+    /// ε = ‖Q̌_N − Q̌‖∞ against the exact projected Q̌ (policy iteration): the harness's `q_error`.
+    pub eps: f64,
+    /// Episodes.
+    pub episodes: usize,
+    /// Q-updates (simulator calls).
+    pub updates: u64,
+    /// Updates per second.
+    pub updates_per_second: f64,
+    /// The covering time of (A4), measured.
+    pub covering_time: Option<u64>,
+    /// The value gap of the learned greedy policy on the true dynamics.
+    pub policy_gap: PolicyGap,
+    /// The greedy feedback at the model's standard starts, with Q̌_N there.
+    pub points: Vec<crate::exact::solve::PointValue>,
+    /// The variant.
+    pub variant: crate::learn::mfq::Variant,
+    /// The grid.
+    pub grid: crate::exact::solve::GridInfo,
+    /// κ.
+    pub kappa: f64,
+    /// The seed.
+    pub seed: u64,
+}
+
+/// Runs MFQ with `settings` on Š_n through the simulator of `model` and measures it.
+pub fn mfq_report(
+    model: &dyn MeanFieldModel,
+    n: usize,
+    settings: &crate::learn::mfq::MfqSettings,
+    eval: &EvalSettings,
+) -> Result<MfqReport> {
+    use crate::learn::mfq::{MfqLearner, MfqResult};
+    let grid = SimplexGrid::new(n, model.n_states())?;
+    let learner = MfqLearner::new(n, settings.clone())?;
+    let pairs = (grid.size() * model.n_feedbacks()) as u64;
+    let budget = (settings.episodes as u64)
+        .checked_mul(pairs)
+        .ok_or_else(|| Error::range("episodes", settings.episodes, "episodes × |Š|·|Ã| < 2⁶⁴"))?;
+    let harness = Harness::new(
+        Problem::Finite {
+            name: "model".into(),
+            model,
+        },
+        eval,
+    )?;
+    let learned = learner.learn(Env::Finite(&Sampled::new(model)), budget, settings.seed)?;
+    let table = learned.q_table.clone().expect("MFQ has a table");
+    let points = model
+        .standard_starts()
+        .iter()
+        .map(|mu| {
+            let i = grid.project_rank(mu);
+            let Feedback::Index(j) = learned.policy.feedback(mu) else {
+                unreachable!("MFQ plays feedback indices")
+            };
+            crate::exact::solve::PointValue {
+                init: mu.clone(),
+                value: table.values[i * model.n_feedbacks() + j],
+                action: crate::exact::solve::actions_of(j, model),
+            }
+        })
+        .collect();
+    let r = harness.score(learner.name(), budget, settings.seed, learned)?;
+    let m: MfqResult =
+        serde_json::from_value(r.training.details.clone()).map_err(|e| Error::Config {
+            path: "MFQ report".into(),
+            message: e.to_string(),
+        })?;
+    Ok(MfqReport {
+        eps: r.q_error.expect("MFQ has a table"),
+        episodes: m.episodes,
+        updates: m.updates,
+        updates_per_second: m.updates_per_second,
+        covering_time: m.covering_time,
+        policy_gap: r.policy_gap.expect("finite problem"),
+        points,
+        variant: settings.variant,
+        grid: crate::exact::solve::GridInfo::of(&grid),
+        kappa: settings.kappa,
+        seed: settings.seed,
+    })
+}
+
+impl std::fmt::Display for MfqReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "MFQ ({:?}) on Š_{}: {} episodes, {} updates, {:.3e} updates/s",
+            self.variant, self.grid.n, self.episodes, self.updates, self.updates_per_second
+        )?;
+        writeln!(f, "  ε = ‖Q̌_N − Q̌‖∞ = {:.4e}", self.eps)?;
+        let g = &self.policy_gap;
+        writeln!(
+            f,
+            "  policy gap: mean {:.3e} (relative {:.3e}), max {:.3e} over {} μ₀; reference bound {:.1e}",
+            g.mean_sample_gap, g.mean_sample_gap_rel, g.max_sample_gap, g.sample_size, g.reference_bound
+        )?;
+        for l in &g.points {
+            writeln!(
+                f,
+                "  {}: V^π = {:.6}, V* = {:.6}, gap {:.3e}",
+                crate::exact::solve::fmt_vec(&l.init),
+                l.value,
+                l.reference,
+                l.gap
+            )?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,311 @@
+//! `mfrl rollout`: the flow of a policy on the unprojected dynamics (finite models), or of the
+//! ergodic control on the swarm oracle, and the swarm's discounted-against-ergodic comparison.
+
+use serde::Serialize;
+
+use super::policy_flow;
+use super::swarm::VelocityField;
+use crate::bellman::rollout;
+use crate::error::{check_distribution, Error, Result};
+use crate::exact::ergodic::{solve_ergodic, ErgodicScheme};
+use crate::metrics::sup_distance;
+use crate::model::swarm::{Swarm, SwarmParams};
+use crate::model::{decode_feedback, Feedback, MeanFieldModel, Policy};
+
+/// `mfrl rollout` (finite models).
+#[derive(Debug, Clone, Serialize)]
+pub struct RolloutReport {
+    /// The policy's name.
+    pub policy: String,
+    /// Times t = 0, Δt, …, T.
+    pub times: Vec<f64>,
+    /// The distribution at each time.
+    pub flow: Vec<Vec<f64>>,
+    /// The feedback used at each step (per-state actions), one fewer than `flow`.
+    pub actions: Vec<Vec<usize>>,
+    /// Σ_t γ^t f̃(μ_t, ã_t) over the steps taken.
+    pub value: f64,
+}
+
+/// The number of steps of `horizon` units of time, round(T/Δt), after checking T.
+pub fn horizon_steps(horizon: f64, dt: f64) -> Result<usize> {
+    if !(horizon >= 0.0 && horizon.is_finite()) {
+        return Err(Error::range(
+            "horizon",
+            horizon,
+            "[0, ∞), finite (units of time)",
+        ));
+    }
+    let steps = (horizon / dt).round();
+    if steps > u32::MAX as f64 {
+        return Err(Error::range(
+            "horizon",
+            horizon,
+            format!(
+                "at most {} units of time ({} steps of Δt = {dt})",
+                u32::MAX as f64 * dt,
+                u32::MAX
+            ),
+        ));
+    }
+    Ok(steps as usize)
+}
+
+/// Rolls out any policy on a finite model from `init` for `horizon` units of time (noise outcome
+/// 0 at every step: the model without common noise).
+pub fn rollout_report<M: MeanFieldModel + ?Sized>(
+    model: &M,
+    name: &str,
+    policy: &dyn Policy,
+    init: &[f64],
+    horizon: f64,
+) -> Result<RolloutReport> {
+    let d = model.n_states();
+    check_distribution("init", init, d)?;
+    let steps = horizon_steps(horizon, model.dt())?;
+    crate::resources::check_memory(
+        "horizon",
+        horizon,
+        (steps as u64 + 1) * (2 * d as u64 + 1) * 8,
+        "the flow and actions it prints",
+    )?;
+    let (flow, fbs, value) = policy_flow(model, policy, init, steps)?;
+    let actions = fbs
+        .iter()
+        .map(|fb| match fb {
+            Feedback::Index(j) => {
+                let mut a = vec![0; d];
+                decode_feedback(*j, model.n_actions(), &mut a);
+                a
+            }
+            Feedback::Vector(v) => v.iter().map(|x| x.round() as usize).collect(),
+        })
+        .collect();
+    Ok(RolloutReport {
+        policy: name.into(),
+        times: (0..=steps).map(|t| t as f64 * model.dt()).collect(),
+        flow,
+        actions,
+        value,
+    })
+}
+
+/// The policies `mfrl rollout` knows for a finite model: `reference` (the certified reference's
+/// candidate) or `projected` (the greedy policy of the exact projected solution on Š_grid, applied at
+/// Proj μ).
+pub fn rollout_named<M: MeanFieldModel + ?Sized>(
+    model: &M,
+    policy: &str,
+    grid: usize,
+    reference: &crate::exact::reference::ReferenceSettings,
+    init: &[f64],
+    horizon: f64,
+) -> Result<RolloutReport> {
+    check_distribution("init", init, model.n_states())?;
+    horizon_steps(horizon, model.dt())?;
+    match policy {
+        "reference" => {
+            let r = crate::exact::reference::Reference::build(model, reference)?;
+            rollout_report(model, policy, &r, init, horizon)
+        }
+        "projected" => {
+            let p = projected_policy(model, grid)?;
+            rollout_report(model, policy, &p, init, horizon)
+        }
+        other => Err(Error::unknown("policy", other, "reference, projected")),
+    }
+}
+
+/// The greedy policy of the exact projected solution on Š_n (value iteration), read at Proj μ.
+pub fn projected_policy<M: MeanFieldModel + ?Sized>(
+    model: &M,
+    n: usize,
+) -> Result<crate::learn::mfq::TablePolicy> {
+    use crate::exact::{solve::run_solver, ProjectedMdp, SolverName};
+    let g = crate::simplex::SimplexGrid::new(n, model.n_states())?;
+    let mdp = ProjectedMdp::build(model, g.clone())?;
+    let values = run_solver(&mdp, SolverName::Vi).values;
+    Ok(crate::learn::mfq::TablePolicy {
+        table: crate::learn::QTable {
+            grid: g,
+            n_feedbacks: mdp.n_feedbacks,
+            values: mdp.q_table(&values),
+        },
+        variant: crate::learn::mfq::Variant::Projected,
+    })
+}
+
+impl std::fmt::Display for RolloutReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(f, "policy {}, value {:.10}", self.policy, self.value)?;
+        let stride = (self.flow.len() / 10).max(1);
+        for (k, (t, m)) in self.times.iter().zip(&self.flow).enumerate() {
+            if k % stride == 0 || k + 1 == self.flow.len() {
+                writeln!(f, "  t = {t:6.2}: {}", crate::exact::solve::fmt_vec(m))?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// `mfrl rollout --model swarm`: the flow of the oracle under a stationary velocity field.
+#[derive(Debug, Clone, Serialize)]
+pub struct SwarmRolloutReport {
+    /// The policy's name.
+    pub policy: String,
+    /// Times t = 0, Δt, …, T.
+    pub times: Vec<f64>,
+    /// The density at each time.
+    pub flow: Vec<Vec<f64>>,
+    /// L¹ distance h·Σ|M_t − m_h| to the ergodic density of the solver, at each time.
+    pub distance_l1: Vec<f64>,
+    /// Sup distance to the ergodic density, at each time.
+    pub distance_sup: Vec<f64>,
+    /// Σ_t γ^t r_t over the steps taken.
+    pub value: f64,
+    /// The ergodic value J_h of the solver on the same grid.
+    pub ergodic_value: f64,
+}
+
+/// Parses an initial density: `gaussian:MEAN,STD` or `ergodic` (the explicit density).
+pub fn swarm_init(model: &Swarm, spec: &str) -> Result<Vec<f64>> {
+    if spec == "ergodic" {
+        return Ok(model.ergodic_histogram());
+    }
+    let bad = || Error::range("init", spec, "gaussian:MEAN,STD (STD > 0) or ergodic");
+    let rest = spec.strip_prefix("gaussian:").ok_or_else(bad)?;
+    let parts: Vec<f64> = rest
+        .split(',')
+        .map(|t| t.trim().parse::<f64>().map_err(|_| bad()))
+        .collect::<Result<_>>()?;
+    if parts.len() != 2 {
+        return Err(bad());
+    }
+    model.gaussian(parts[0], parts[1])
+}
+
+/// Rolls the oracle out from `init` for `horizon` units of time under the ergodic solver's control
+/// (centred scheme, same grid).
+pub fn rollout_swarm(model: &Swarm, init: &[f64], horizon: f64) -> Result<SwarmRolloutReport> {
+    model.check_density("init", init)?;
+    let steps = horizon_steps(horizon, model.dt())?;
+    crate::resources::check_memory(
+        "horizon",
+        horizon,
+        (steps as u64 + 1) * (model.n_p() as u64 + 3) * 8,
+        "the flow it prints",
+    )?;
+    let erg = solve_ergodic(model.n_p(), model.params().sigma, ErgodicScheme::Centred)?;
+    let policy = VelocityField(erg.a.clone());
+    let h = model.h();
+    let mut rep = SwarmRolloutReport {
+        policy: "ergodic".into(),
+        times: Vec::with_capacity(steps + 1),
+        flow: Vec::with_capacity(steps + 1),
+        distance_l1: Vec::with_capacity(steps + 1),
+        distance_sup: Vec::with_capacity(steps + 1),
+        value: 0.0,
+        ergodic_value: erg.value,
+    };
+    rep.value = rollout(
+        init,
+        steps,
+        model.gamma(),
+        |_, m, out| {
+            let Feedback::Vector(a) = policy.feedback(m) else {
+                unreachable!("a velocity field")
+            };
+            let r = model.reward(m, &a);
+            model.step(m, &a, out);
+            r
+        },
+        |t, m| {
+            rep.times.push(t as f64 * model.dt());
+            rep.flow.push(m.to_vec());
+            rep.distance_l1.push(
+                h * m
+                    .iter()
+                    .zip(&erg.m)
+                    .map(|(a, b)| (a - b).abs())
+                    .sum::<f64>(),
+            );
+            rep.distance_sup.push(sup_distance(m, &erg.m));
+        },
+    );
+    Ok(rep)
+}
+
+impl std::fmt::Display for SwarmRolloutReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "swarm, ergodic control, value {:.8}, J_h = {:.8}",
+            self.value, self.ergodic_value
+        )?;
+        let stride = (self.flow.len() / 10).max(1);
+        for k in (0..self.flow.len()).step_by(stride) {
+            writeln!(
+                f,
+                "  t = {:6.2}: L1 distance to the ergodic density {:.3e}",
+                self.times[k], self.distance_l1[k]
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// One line of the discounted-versus-ergodic comparison.
+#[derive(Debug, Clone, Serialize)]
+pub struct DiscountedLine {
+    /// The discount per unit of time ρ (γ = ρ^Δt per step).
+    pub discount: f64,
+    /// (1−γ)/Δt · V_γ from the ergodic density under the ergodic control.
+    pub scaled_value: f64,
+    /// The same from the wrapped Gaussian of mean 0.2 and standard deviation 0.1 (the transient
+    /// costs weigh (1−γ) of their sum, so this tends to J_h only as γ → 1).
+    pub scaled_value_from_gaussian: f64,
+    /// J_h.
+    pub ergodic_value: f64,
+}
+
+/// (1−γ)/Δt·V_γ against J_h for each discount per unit of time, started at the solver's ergodic
+/// density (truncated where γ^H < 1e-10).
+pub fn discounted_vs_ergodic(
+    params: &SwarmParams,
+    discounts: &[f64],
+) -> Result<Vec<DiscountedLine>> {
+    let erg = solve_ergodic(params.n_p, params.sigma, ErgodicScheme::Centred)?;
+    discounts
+        .iter()
+        .map(|&rho| {
+            let p = SwarmParams {
+                discount: rho,
+                gamma: None,
+                ..params.clone()
+            };
+            let model = p.build()?;
+            let g = model.gamma();
+            let steps = (1e-10f64.ln() / g.ln()).ceil() as usize;
+            let value_from = |m: Vec<f64>| {
+                let v = rollout(
+                    &m,
+                    steps,
+                    g,
+                    |_, m, out| {
+                        let r = model.reward(m, &erg.a);
+                        model.step(m, &erg.a, out);
+                        r
+                    },
+                    |_, _| {},
+                );
+                (1.0 - g) / model.dt() * v
+            };
+            Ok(DiscountedLine {
+                discount: rho,
+                scaled_value: value_from(erg.m.clone()),
+                scaled_value_from_gaussian: value_from(model.gaussian(0.2, 0.1)?),
+                ergodic_value: erg.value,
+            })
+        })
+        .collect()
+}
