@@ -63,7 +63,7 @@ pub fn run(quick: bool) -> crate::Result<CheckResult> {
         name: "swarm_ergodic".into(),
         claim: "a(x) = 2π cos(2πx), μ ∝ e^{2 sin(2πx)} is the ergodic solution (σ = 1)".into(),
         section: "§4 Example 2".into(),
-        paper_value: "a = 2π cos(2πx), μ = e^{2 sin 2πx}/Z; J* = ln I₀(2) = 0.8239935 (DESIGN.md)".into(),
+        paper_value: "a = 2π cos(2πx), μ = e^{2 sin 2πx}/Z; J* = ln I₀(2) = 0.8239935 (proofs/swarm_ergodic.md S1)".into(),
         ours: summary.join("; "),
         tolerance: "order ≥ 1.8 centred, ≥ 0.8 upwind; N = 64: 5e-3 in m, a; 2e-2 in J; dual = J_h − 1 to 1e-6".into(),
         pass,

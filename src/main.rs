@@ -497,6 +497,7 @@ fn run(cli: Cli) -> Result<()> {
                 seed: ms.seed,
                 sample_random: sample,
                 reference: cfg.reference.clone(),
+                ..CheckSettings::default()
             };
             let taus = match which.as_str() {
                 "theorem2" => vec![],

@@ -365,7 +365,7 @@ mod tests {
 
     #[test]
     fn size_is_binomial() {
-        // C(30+3, 3) = 5456 (the n = 30 cyber grid).
+        // C(30+3, 3) = 5456 (stars and bars: 30 units in 4 states).
         assert_eq!(SimplexGrid::new(30, 4).unwrap().size(), 5456);
     }
 }

@@ -1,4 +1,4 @@
-//! The CLI contract of the Core issue: field names and shapes of `solve`, `reference`, `rollout`
+//! The CLI contract: field names and shapes of `solve`, `reference`, `rollout`
 //! and `paper-checks`, and that the numbers printed are the library's.
 
 use std::process::Command;
@@ -127,6 +127,10 @@ fn paper_checks_writes_reports() {
 fn ergodic_contract() {
     let dir = std::env::temp_dir().join(format!("mfrl-erg-{}", std::process::id()));
     let o = json(&["ergodic", "--grid", "32", "--out", dir.to_str().unwrap()]);
+    assert!(
+        dir.join("run.json").exists(),
+        "every --out run writes run.json"
+    );
     assert_eq!(o["status"], "Solved");
     for f in [
         "iterations",
@@ -138,7 +142,7 @@ fn ergodic_contract() {
     ] {
         assert!(o[f].as_f64().is_some(), "{f}");
     }
-    for f in ["density.csv", "control.csv", "ergodic.svg"] {
+    for f in ["density.csv", "control.csv", "ergodic.svg", "run.json"] {
         assert!(dir.join(f).exists(), "{f}");
     }
     let o = json(&["ergodic", "--grid", "32", "--scheme", "upwind"]);
@@ -184,4 +188,148 @@ fn swarm_bad_input_exits_2() {
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
         assert!(!err.contains("panicked"));
     }
+}
+
+fn tmpdir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("mfrl-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// `bench-learners --suite quick`: the JSON rows carry every figure with its interval, the files are
+/// written, `run.json` records the run, and a rerun resumes (runs nothing new, same rows).
+#[test]
+fn bench_learners_quick_contract_and_resume() {
+    let dir = tmpdir("bench");
+    let o = json(&[
+        "bench-learners",
+        "--suite",
+        "quick",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    let rows = o["rows"].as_array().unwrap();
+    assert!(rows.len() >= 15, "{} rows", rows.len());
+    for r in rows {
+        for f in [
+            "model",
+            "learner",
+            "seeds",
+            "calls",
+            "seconds",
+            "q_error",
+            "policy_gap_abs",
+            "policy_gap_rel",
+            "policy_gap_abs_ci95",
+            "policy_gap_rel_ci95",
+            "q_error_ci95",
+            "reference_bound",
+        ] {
+            assert!(r.get(f).is_some(), "{f} in {r}");
+        }
+        // a tabular learner has a q_error, the others null
+        let tabular = r["learner"].as_str().unwrap().starts_with("mfq");
+        assert_eq!(r["q_error"].is_number(), tabular, "{r}");
+    }
+    for f in [
+        "results.jsonl",
+        "results.csv",
+        "report.md",
+        "policy_gap_cyber.svg",
+        "run.json",
+    ] {
+        assert!(dir.join(f).exists(), "{f}");
+    }
+    let info: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).unwrap()).unwrap();
+    assert_eq!(info["status"], "ok");
+    assert_eq!(info["version"], env!("CARGO_PKG_VERSION"));
+    assert!(info["cpu_features"].is_array() && info["finished"].is_number());
+    let again = json(&[
+        "bench-learners",
+        "--suite",
+        "quick",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(again["ran"], 0);
+    assert_eq!(again["rows"], o["rows"]);
+}
+
+/// One rule for every subcommand: defaults < config file < flags. A file naming the swarm loses to
+/// an explicit `--model cyber`, and a file's γ loses to `--gamma`.
+#[test]
+fn command_line_wins_over_the_config_file() {
+    let dir = tmpdir("precedence");
+    std::fs::create_dir_all(&dir).unwrap();
+    let f = dir.join("c.toml");
+    std::fs::write(&f, "model = \"swarm\"\n[cyber]\ngamma = 0.5\n").unwrap();
+    let o = json(&[
+        "solve",
+        "--model",
+        "cyber",
+        "--config",
+        f.to_str().unwrap(),
+        "--grid",
+        "3",
+        "--solver",
+        "pi",
+    ]);
+    assert!(
+        (o["gamma"].as_f64().unwrap() - 0.5).abs() < 1e-15,
+        "the file's γ applies"
+    );
+    let o = json(&[
+        "solve",
+        "--model",
+        "cyber",
+        "--config",
+        f.to_str().unwrap(),
+        "--grid",
+        "3",
+        "--solver",
+        "pi",
+        "--gamma",
+        "0.9",
+    ]);
+    assert!(
+        (o["gamma"].as_f64().unwrap() - 0.9).abs() < 1e-15,
+        "the flag's γ wins"
+    );
+    // without --model, the file's swarm is the model, and solve says it needs a finite model
+    let out = Command::new(env!("CARGO_BIN_EXE_mfrl"))
+        .args(["solve", "--config", f.to_str().unwrap(), "--grid", "3"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("finite model"));
+}
+
+/// `check theorem2 --learner` takes a built-in tabular learner, and refuses one without a table.
+#[test]
+fn check_takes_a_learner() {
+    let o = json(&[
+        "check",
+        "theorem2",
+        "--grid",
+        "3",
+        "--episodes",
+        "20",
+        "--learner",
+        "mfq-interpolated",
+        "--sample",
+        "10",
+    ]);
+    assert_eq!(o["learner"], "mfq-interpolated");
+    assert!(o["steps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|s| s["id"].is_string()));
+    let out = Command::new(env!("CARGO_BIN_EXE_mfrl"))
+        .args(["check", "theorem2", "--grid", "3", "--learner", "random"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("Q-table"));
 }

@@ -82,7 +82,7 @@ proptest! {
     #[test]
     fn random_models(seed in 0u64..10_000, d in 2usize..=3, noise in any::<bool>()) {
         let m = RandomModel::new(seed, d, 0.8, noise).unwrap();
-        let s = CheckSettings { n: 4, seed, reference: quick_reference(), sample_random: 10 };
+        let s = CheckSettings { n: 4, seed, reference: quick_reference(), sample_random: 10, ..CheckSettings::default() };
         let r = check_mfq(&m, &s, 200, seed);
         for l in &r.taus {
             prop_assert!(l.lhs.is_finite() && l.bound.is_finite());

@@ -349,3 +349,31 @@ fn final_policy_picks_the_network() {
     assert_eq!(bits(&pit), bits(&act(&swapped, &m)));
     assert_ne!(bits(&pi), bits(&pit));
 }
+
+/// A checkpoint's state and buffer are a pair: a kill after the new buffer is written but before the
+/// new state.json leaves the previous state, which still loads with its own buffer; a state whose
+/// buffer file is missing or truncated is refused with the file named.
+#[test]
+fn checkpoint_pair_is_atomic() {
+    let sim = RelaxedCyber::new(Cyber::default_model()).unwrap();
+    let cfg = small();
+    let dir = tmp("pair");
+    let mut s = init::<f32, _>(&sim, &cfg).unwrap();
+    train(&sim, &cfg, &mut s, 2, |_| Ok(()), |_| {}).unwrap();
+    save(&s, &dir).unwrap();
+    assert!(dir.join("buffer-2.bin").exists());
+    // the next checkpoint's buffer lands, then the process dies before state.json is renamed
+    train(&sim, &cfg, &mut s, 4, |_| Ok(()), |_| {}).unwrap();
+    std::fs::write(dir.join("buffer-4.bin"), vec![0u8; 16]).unwrap();
+    let back = load::<f32>(&dir).unwrap().unwrap();
+    assert_eq!(back.episode, 2);
+    assert_eq!(back.buffer_file, "buffer-2.bin");
+    // a torn buffer is refused
+    std::fs::write(dir.join("buffer-2.bin"), vec![0u8; 16]).unwrap();
+    let e = load::<f32>(&dir).unwrap_err().to_string();
+    assert!(e.contains("buffer-2.bin"), "{e}");
+    // saving again writes a consistent pair and removes stale buffers
+    save(&s, &dir).unwrap();
+    assert_eq!(load::<f32>(&dir).unwrap().unwrap().episode, 4);
+    assert!(!dir.join("buffer-2.bin").exists());
+}

@@ -84,3 +84,22 @@ fn certificate_bounds_the_error_of_poor_policies() {
         "the poor policies should be measurably suboptimal"
     );
 }
+
+/// The fine-grid iteration's sweep limit is a status in the certificate, never a silent stop; the
+/// certificate of the early candidate still bounds its value (its residual is larger).
+#[test]
+fn sweep_limit_is_reported() {
+    let m = Cyber::default_model();
+    let s = ReferenceSettings {
+        max_sweeps: 3,
+        ..small(12)
+    };
+    let r = Reference::build(&m, &s).unwrap();
+    assert_eq!(
+        r.certificate.fine_status,
+        mfrl::exact::Status::MaxIterations
+    );
+    assert_eq!(r.policy.iterations, 3);
+    let full = Reference::build(&m, &small(12)).unwrap();
+    assert_eq!(full.certificate.fine_status, mfrl::exact::Status::Converged);
+}

@@ -1,4 +1,4 @@
-//! VI = PI = LP on the projected cyber problem (issue: Core, item 5): three independent methods,
+//! VI = PI = LP on the projected cyber problem (paper eq. (10)): three independent methods,
 //! agreement in sup norm to 1e-8, with and without common noise, for n = 5, 10, 20, 30. The
 //! residuals come from `metrics`, which rebuilds the transitions from the model.
 
@@ -92,4 +92,14 @@ fn vertices_on_the_coarsest_grid() {
     ] {
         assert!((v[r] - val).abs() < 1e-12, "vertex {r}: {} vs {val}", v[r]);
     }
+}
+
+/// An empty solver list is bad input, not a panic.
+#[test]
+fn no_solver_is_an_error() {
+    let m = CyberParams::default().build().unwrap();
+    let e = mfrl::exact::solve::solve(&m, 3, &[], &[])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("solver") && e.contains("at least one"), "{e}");
 }

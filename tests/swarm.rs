@@ -1,4 +1,4 @@
-//! The swarm oracle and the ergodic conic solver (issue: Swarm).
+//! The swarm oracle and the ergodic conic solver (paper §4, Example 2; proofs/swarm_ergodic.md).
 
 use mfrl::eval::rollout::discounted_vs_ergodic;
 use mfrl::exact::ergodic::{solve_ergodic, ErgodicScheme};
@@ -130,7 +130,7 @@ fn flow_converges_in_dt() {
     assert!(d1 / d2 >= 1.6, "{d1} {d2}");
 }
 
-/// At N = 64 (centred) the errors are below 5e-3 in m and a and 2e-2 in J (issue targets).
+/// At N = 64 (centred) the errors are below 5e-3 in m and a and 2e-2 in J (the scheme's O(h²) error at h = 1/64: proofs/swarm_ergodic.md S3 measures 4.49e-3, 4.99e-3 and 1.11e-2).
 #[test]
 fn ergodic_at_64() {
     let r = solve_ergodic(64, 1.0, ErgodicScheme::Centred).unwrap();

@@ -124,3 +124,19 @@ fn shipped_configs_parse() {
         assert!(!c.points().is_empty(), "{f}");
     }
 }
+
+/// A malformed line in the middle of results.jsonl is an error naming the file and the line (only a
+/// truncated last line, from a kill, is dropped).
+#[test]
+fn malformed_result_lines_are_errors() {
+    let cfg = tiny();
+    let dir = tmp("malformed");
+    run(&cfg, &dir, (1, 1), false).unwrap();
+    let text = std::fs::read_to_string(dir.join("results.jsonl")).unwrap();
+    let mut lines: Vec<&str> = text.lines().collect();
+    lines.insert(1, "{not json");
+    std::fs::write(dir.join("results.jsonl"), lines.join("\n") + "\n").unwrap();
+    let e = read_rows(&dir).unwrap_err().to_string();
+    assert!(e.contains("results.jsonl") && e.contains("line 2"), "{e}");
+    assert!(run(&cfg, &dir, (1, 1), false).is_err());
+}

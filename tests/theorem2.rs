@@ -130,8 +130,25 @@ proptest! {
     fn random_models(seed in 0u64..10_000, d in 2usize..=4, noise in any::<bool>(), gamma in 0.5f64..0.9) {
         let m = RandomModel::new(seed, d, gamma, noise).unwrap();
         let n = if d == 4 { 3 } else { 5 };
-        let s = CheckSettings { n, seed, reference: quick_reference(), sample_random: 40 };
+        let s = CheckSettings { n, seed, reference: quick_reference(), sample_random: 40, ..CheckSettings::default() };
         let r = check_mfq(&m, &s, 200, seed);
         assert_report(&r, &format!("random seed={seed} d={d} noise={noise} γ={gamma}"));
     }
+}
+
+/// A projected solve stopped before convergence is a status in the report, not an error: the check
+/// still runs and says so.
+#[test]
+fn unconverged_exact_solve_is_a_status() {
+    let m = CyberParams::default().build().unwrap();
+    let s = CheckSettings {
+        n: 3,
+        reference: quick_reference(),
+        sample_random: 5,
+        exact_max_iter: 1,
+        ..CheckSettings::default()
+    };
+    let r = check_mfq(&m, &s, 20, 0);
+    assert_eq!(r.exact_status, mfrl::exact::Status::MaxIterations);
+    assert!(r.lhs.is_finite());
 }

@@ -292,6 +292,7 @@ pub fn run_point(cfg: &SweepConfig, p: &SweepPoint) -> Result<SweepRow> {
         seed: p.seed,
         sample_random: cfg.sweep.sample_random,
         reference: cfg.reference.clone(),
+        ..CheckSettings::default()
     };
     let args = LearnerArgs {
         n: p.n,

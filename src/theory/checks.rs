@@ -49,6 +49,8 @@ pub struct CheckSettings {
     pub sample_random: usize,
     /// The reference's settings.
     pub reference: ReferenceSettings,
+    /// Policy iteration's evaluation limit for the exact Q̌ (reaching it is `exact_status`).
+    pub exact_max_iter: usize,
 }
 
 impl Default for CheckSettings {
@@ -57,6 +59,7 @@ impl Default for CheckSettings {
             n: 4,
             seed: 0,
             sample_random: 200,
+            exact_max_iter: 10_000,
             reference: ReferenceSettings {
                 fine_grid: 24,
                 sample_grid: 6,
@@ -186,7 +189,7 @@ impl<'a, M: MeanFieldModel + ?Sized> Context<'a, M> {
         let nj = model.n_feedbacks();
         let grid = SimplexGrid::new(settings.n, d)?;
         let mdp = ProjectedMdp::build(model, grid.clone())?;
-        let exact = pi::policy_iteration(&mdp, 10_000);
+        let exact = pi::policy_iteration(&mdp, settings.exact_max_iter);
         let q_exact = mdp.q_table(&exact.values);
         let reference = Reference::build(model, &settings.reference)?;
         let grid_pts: Vec<Vec<f64>> = (0..grid.size()).map(|i| grid.point(i)).collect();

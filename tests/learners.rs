@@ -1,0 +1,207 @@
+//! The Learner trait and the harness: a learner written outside the crate (examples/new_learner.rs)
+//! is measured and its table checked like MFQ's; the floor baselines behave as specified; the
+//! harness's figures agree with independent computations.
+
+#[path = "../examples/new_learner.rs"]
+mod new_learner;
+
+use mfrl::eval::{EvalSettings, Harness, Problem};
+use mfrl::exact::reference::ReferenceSettings;
+use mfrl::learn::baselines::{BestConstant, RandomFeedback};
+use mfrl::learn::mfq::{MfqLearner, MfqSettings, Variant};
+use mfrl::learn::{Env, Learner};
+use mfrl::model::cyber::Cyber;
+use mfrl::model::{Feedback, MeanFieldModel, Sampled};
+use mfrl::theory::checks::{learn_on, theorem2, CheckSettings, Context};
+
+fn quick_eval() -> EvalSettings {
+    EvalSettings {
+        reference: ReferenceSettings {
+            fine_grid: 16,
+            sample_grid: 4,
+            sample_random: 40,
+            ..ReferenceSettings::default()
+        },
+        gap_sample: 10,
+        ..EvalSettings::default()
+    }
+}
+
+/// The example learner runs through the harness on the quick suite beside MFQ, with every figure
+/// finite and its calls equal to the budget.
+#[test]
+fn example_learner_is_measured_beside_mfq() {
+    let rows = new_learner::compare_on_quick_suite(&[0]).unwrap();
+    assert_eq!(rows.len(), 4, "the quick suite's four finite models");
+    for (sarsa, mfq) in &rows {
+        assert_eq!(sarsa.learner, "softmax-sarsa");
+        assert_eq!(mfq.learner, "mfq-projected");
+        assert!((sarsa.calls - sarsa.budget as f64).abs() < 0.5);
+        assert!(sarsa.q_error.unwrap().is_finite() && sarsa.policy_gap_abs.is_finite());
+    }
+}
+
+/// Theorem 2 takes any learner's table: the example's SARSA table is checked, and the check's ε is
+/// the harness's q_error (two routes to sup|Q̌_N − Q̌|).
+#[test]
+fn theorem_checks_take_any_tabular_learner() {
+    let m = Cyber::default_model();
+    let n = 4;
+    let learner = new_learner::SoftmaxSarsa {
+        n,
+        tau: 50.0,
+        alpha: 0.1,
+        restart: 50,
+    };
+    let settings = CheckSettings {
+        n,
+        sample_random: 20,
+        reference: quick_eval().reference,
+        ..CheckSettings::default()
+    };
+    let ctx = Context::build(&m, &settings).unwrap();
+    let learned = learn_on(&m, &learner, 20_000, 3).unwrap();
+    let r = theorem2(&ctx, &learned).unwrap();
+    assert_eq!(r.learner, "softmax-sarsa");
+    let h = Harness::new(
+        Problem::Finite {
+            name: "cyber".into(),
+            model: &m,
+        },
+        &quick_eval(),
+    )
+    .unwrap();
+    let scored = h
+        .score(
+            "softmax-sarsa".into(),
+            20_000,
+            3,
+            learn_on(&m, &learner, 20_000, 3).unwrap(),
+        )
+        .unwrap();
+    assert!(
+        (scored.q_error.unwrap() - r.eps).abs() < 1e-12,
+        "{} vs {}",
+        scored.q_error.unwrap(),
+        r.eps
+    );
+    // a learner without a table is refused with an error naming it
+    let e = theorem2(&ctx, &learn_on(&m, &BestConstant, 10_000, 0).unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("best-constant") && e.contains("Q-table"), "{e}");
+}
+
+/// On the cyber model the reference's optimal feedback is the constant (1, 1, 0, 0) = index 12 at
+/// the standard starts (`mfrl reference`), so the best constant found from the simulator must be
+/// that feedback and its gap must be within the reference's bound; the random floor is far worse.
+#[test]
+fn baselines_on_cyber() {
+    let m = Cyber::default_model();
+    let sim = Sampled::new(&m);
+    let l = BestConstant.learn(Env::Finite(&sim), 20_000, 0).unwrap();
+    assert_eq!(l.policy.feedback(&[0.25; 4]), Feedback::Index(0b1100));
+    assert!(l.report.calls <= 20_000 && l.report.calls > 10_000);
+    let h = Harness::new(
+        Problem::Finite {
+            name: "cyber".into(),
+            model: &m,
+        },
+        &quick_eval(),
+    )
+    .unwrap();
+    let best = h.measure_seed(&BestConstant, 20_000, 0).unwrap();
+    assert!(
+        best.policy_gap_abs.abs() <= best.reference_bound + 1e-12,
+        "{}",
+        best.policy_gap_abs
+    );
+    let rnd = h.measure(&RandomFeedback { n: 4 }, 0, &[0, 1, 2]).unwrap();
+    assert!(
+        rnd.policy_gap_abs > 0.05,
+        "random feedback: {}",
+        rnd.policy_gap_abs
+    );
+    assert_eq!(rnd.calls, 0.0);
+    // below its minimum budget the best-constant search is refused, naming the budget
+    let e = BestConstant
+        .learn(Env::Finite(&sim), 10, 0)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("budget"), "{e}");
+}
+
+/// The random floor: same seed, same table; another seed, another table.
+#[test]
+fn random_feedback_is_seeded() {
+    let m = Cyber::default_model();
+    let sim = Sampled::new(&m);
+    let pick = |seed| {
+        let l = RandomFeedback { n: 5 }
+            .learn(Env::Finite(&sim), 0, seed)
+            .unwrap();
+        let g = mfrl::simplex::SimplexGrid::new(5, 4).unwrap();
+        (0..g.size())
+            .map(|i| l.policy.feedback(&g.point(i)))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(pick(1), pick(1));
+    assert_ne!(pick(1), pick(2));
+}
+
+/// The harness's MFQ measurement: q_error equals an independent sup over the exact projected Q̌
+/// (tabulated here by value iteration, not policy iteration), and the gap at each start equals
+/// V* − V^π recomputed by rolling the greedy policy out with the crate's reference rollout.
+#[test]
+fn harness_figures_match_independent_computations() {
+    use mfrl::exact::reference::{rollout_value, truncation_horizon, Reference};
+    use mfrl::exact::{vi, ProjectedMdp};
+    let m = Cyber::default_model();
+    let l = MfqLearner::new(
+        4,
+        MfqSettings {
+            kappa: 0.75,
+            episodes: 1,
+            seed: 0,
+            visit: Default::default(),
+            variant: Variant::Projected,
+        },
+    )
+    .unwrap();
+    let h = Harness::new(
+        Problem::Finite {
+            name: "cyber".into(),
+            model: &m,
+        },
+        &quick_eval(),
+    )
+    .unwrap();
+    let r = h.measure_seed(&l, 560 * 50, 0).unwrap();
+    let learned = l
+        .learn(Env::Finite(&Sampled::new(&m)), 560 * 50, 0)
+        .unwrap();
+    let g = mfrl::simplex::SimplexGrid::new(4, 4).unwrap();
+    let mdp = ProjectedMdp::build(&m, g).unwrap();
+    let q = mdp.q_table(&vi::value_iteration(&mdp, 1e-13, 1_000_000).values);
+    let t = learned.q_table.as_ref().unwrap();
+    let sup = t
+        .values
+        .iter()
+        .zip(&q)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    // VI stops within a certified 1e-13 of PI's solution; Q inherits γ times that
+    assert!((r.q_error.unwrap() - sup).abs() < 1e-12);
+    let reference = Reference::build(&m, &quick_eval().reference).unwrap();
+    let hz = truncation_horizon(m.gamma(), m.reward_bound(), 1e-12);
+    for line in &r.policy_gap.as_ref().unwrap().points {
+        let pol = |mu: &[f64]| match learned.policy.feedback(mu) {
+            Feedback::Index(j) => j,
+            Feedback::Vector(_) => unreachable!(),
+        };
+        let (v, _) = rollout_value(&m, pol, &line.init, hz, 2, 0);
+        let want = reference.value(&line.init).0 - v;
+        assert!((line.gap - want).abs() < 1e-12, "{} vs {want}", line.gap);
+    }
+}
