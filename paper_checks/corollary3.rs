@@ -4,7 +4,9 @@
 //! Ours: [`crate::theory::checks::corollary3`] on the cyber model. Assumption (B) fails as stated
 //! (exact ties where a state has no mass); K_A is then the gap to the best strictly smaller value,
 //! as the proof's Lemma 7 uses it with argmaxe (proofs/corollary3.md). Also reported: whether the
-//! bound is informative (below √2, the largest possible distance between two distributions).
+//! bound is informative (below √2, the largest possible distance between two distributions); on
+//! the cyber model it is not, at any τ (proofs/corollary3.md C4–C5), so the check reports "holds,
+//! vacuous here".
 
 use serde_json::json;
 
@@ -34,7 +36,7 @@ pub fn run(quick: bool) -> crate::Result<CheckResult> {
     let learned = learn_on(&model, &learner, budget, 0)?;
     let r = corollary3(&Context::build(&model, &s)?, &learned, &taus)?;
     let pass = r.taus.iter().all(|l| l.holds);
-    let informative = r.taus.iter().filter(|l| l.bound < 2f64.sqrt()).count();
+    let informative = r.informative;
     Ok(CheckResult {
         name: "corollary3".into(),
         claim: "‖softmax_τ(Q̌_N(μ̌,·)) − argmaxe(Q(μ̌,·))‖₂ ≤ τε' + 2|Ã|e^{−τK_A}".into(),
@@ -46,6 +48,7 @@ pub fn run(quick: bool) -> crate::Result<CheckResult> {
         ),
         tolerance: "none (bound must hold)".into(),
         pass,
+        informative: Some(informative > 0),
         detail: json!({"report": r, "quick": quick}),
     })
 }

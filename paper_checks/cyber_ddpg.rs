@@ -74,6 +74,7 @@ pub fn run_in(quick: bool, work: Option<&std::path::Path>) -> crate::Result<Chec
         ours,
         tolerance: tol.into(),
         pass,
+        informative: None,
         detail: json!({"report": rep, "x": x, "distance_t20": dist, "quick": quick}),
     })
 }

@@ -76,6 +76,7 @@ pub fn run(quick: bool) -> crate::Result<CheckResult> {
         ),
         tolerance: "5e-3 at t = 10, 1e-4 at t = 20 (sup norm)".into(),
         pass,
+        informative: None,
         detail: json!({"x": x, "cases": cases, "reference_bound": r.certificate.bound, "quick": quick}),
     })
 }

@@ -29,6 +29,10 @@ pub struct CheckResult {
     pub tolerance: String,
     /// Whether the check passes.
     pub pass: bool,
+    /// For a bound: whether it is informative (below the trivial bound that any input in range
+    /// satisfies); a pass that is not informative is reported as "holds, vacuous here".
+    #[serde(default)]
+    pub informative: Option<bool>,
     /// Extra detail (numbers per case).
     pub detail: serde_json::Value,
 }
@@ -128,7 +132,11 @@ pub fn markdown(results: &[CheckResult]) -> String {
             esc(&r.paper_value),
             esc(&r.ours),
             esc(&r.tolerance),
-            if r.pass { "pass" } else { "**FAIL**" }
+            match (r.pass, r.informative) {
+                (false, _) => "**FAIL**",
+                (true, Some(false)) => "holds, vacuous here",
+                (true, _) => "pass",
+            }
         ));
     }
     s

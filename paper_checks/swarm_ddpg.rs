@@ -82,6 +82,7 @@ pub fn run_in(quick: bool, work: Option<&std::path::Path>) -> crate::Result<Chec
         ours,
         tolerance: tol.into(),
         pass,
+        informative: None,
         detail: json!({"report": rep, "paper_config_report": paper, "quick": quick}),
     })
 }

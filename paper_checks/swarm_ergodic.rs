@@ -67,6 +67,7 @@ pub fn run(quick: bool) -> crate::Result<CheckResult> {
         ours: summary.join("; "),
         tolerance: "order ≥ 1.8 centred, ≥ 0.8 upwind; N = 64: 5e-3 in m, a; 2e-2 in J; dual = J_h − 1 to 1e-6".into(),
         pass,
+        informative: None,
         detail: json!({"table": table, "quick": quick}),
     })
 }

@@ -39,13 +39,15 @@ pub fn mfq_on(
     ))
 }
 
-/// Runs the check; `quick`: n ∈ {3, 4}, 300 episodes; full: n ∈ {4, 8, 12}, 3000 episodes.
+/// Runs the check; `quick`: n ∈ {4, 16}, 1000 episodes; full: n ∈ {4, 8, 16, 24}, 3000 episodes.
+/// On the cyber model the bound is vacuous below n ≈ 16 (ε' ≥ the trivial bound 1.236, see
+/// proofs/theorem2.md T6): those grids are run and reported as vacuous, the others must hold.
 pub fn run(quick: bool) -> crate::Result<CheckResult> {
     let model = Cyber::default_model();
     let (ns, episodes): (&[usize], usize) = if quick {
-        (&[3, 4], 300)
+        (&[4, 16], 1000)
     } else {
-        (&[4, 8, 12], 3000)
+        (&[4, 8, 16, 24], 3000)
     };
     let reference = if quick {
         ReferenceSettings {
@@ -65,6 +67,7 @@ pub fn run(quick: bool) -> crate::Result<CheckResult> {
     let mut pass = true;
     let mut cases = Vec::new();
     let mut worst: f64 = 0.0;
+    let mut informative = Vec::new();
     for &n in ns {
         let s = CheckSettings {
             n,
@@ -75,11 +78,15 @@ pub fn run(quick: bool) -> crate::Result<CheckResult> {
         let (learner, budget) = mfq_on(&model, n, episodes)?;
         let learned = learn_on(&model, &learner, budget, 0)?;
         let r = theorem2(&Context::build(&model, &s)?, &learned)?;
-        pass &= r.holds && r.steps.iter().all(|st| st.holds) && r.all_certified;
-        worst = worst.max(r.slack);
+        pass &= r.holds && r.steps.iter().all(|st| st.holds) && r.all_certified && r.audits_hold;
+        if r.informative {
+            worst = worst.max(r.slack);
+            informative.push(n);
+        }
         cases.push(
             json!({"n": n, "lhs": r.lhs, "eps": r.eps, "eps_prime": r.eps_prime, "slack": r.slack,
-            "steps": r.steps, "all_certified": r.all_certified}),
+            "informative": r.informative, "trivial_bound": r.trivial_bound,
+            "steps": r.steps, "all_certified": r.all_certified, "audits": r.audits}),
         );
     }
     Ok(CheckResult {
@@ -88,10 +95,11 @@ pub fn run(quick: bool) -> crate::Result<CheckResult> {
         section: "§3 Theorem 2; appendix C".into(),
         paper_value: "ε' = ε + [γ(2−γ)/(1−γ) L_V(1+L_Φ) + L_f̃] ε_S".into(),
         ours: format!(
-            "holds on n ∈ {ns:?} at N_epi = {episodes}; largest slack lhs/ε' = {worst:.3}"
+            "holds on n ∈ {ns:?} at N_epi = {episodes}; informative (ε' below the trivial bound) on n ∈ {informative:?}, vacuous on the others; largest slack lhs/ε' where informative = {worst:.3}"
         ),
         tolerance: "none (bound must hold; certified constants)".into(),
         pass,
+        informative: Some(!informative.is_empty()),
         detail: json!({"cases": cases, "quick": quick}),
     })
 }

@@ -320,25 +320,26 @@ enum Cmd {
     },
 }
 
+/// Writes to stdout; a closed pipe (`mfrl … | head`) ends the output quietly instead of panicking.
+fn out(text: &str) {
+    use std::io::Write;
+    let mut o = std::io::stdout().lock();
+    let _ = o.write_all(text.as_bytes()).and_then(|_| o.flush());
+}
+
 fn emit<T: Serialize + std::fmt::Display>(json: bool, value: &T) {
     if json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(value).expect("reports serialise")
-        );
+        out(&(serde_json::to_string_pretty(value).expect("reports serialise") + "\n"));
     } else {
-        print!("{value}");
+        out(&value.to_string());
     }
 }
 
 fn emit_json<T: Serialize>(json: bool, value: &T, text: impl FnOnce() -> String) {
     if json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(value).expect("reports serialise")
-        );
+        out(&(serde_json::to_string_pretty(value).expect("reports serialise") + "\n"));
     } else {
-        print!("{}", text());
+        out(&text());
     }
 }
 
@@ -562,6 +563,12 @@ fn run(cli: Cli) -> Result<()> {
                 },
             )?;
             let seed = mfrl::learn::ddpg_runner::effective_config(&cfg).seed;
+            if resume && !mfrl::learn::ddpg_runner::has_checkpoint(&out) {
+                eprintln!(
+                    "note: --resume: no checkpoint in {}, starting a fresh run",
+                    out.display()
+                );
+            }
             let rep = with_run_info(&out, to_json(&cfg), Some(seed), || {
                 mfrl::learn::ddpg_runner::run(&cfg, &out, resume, stop_after, !json)
             })?;
@@ -613,15 +620,20 @@ fn run(cli: Cli) -> Result<()> {
             })?;
             let md = mfrl::paper_checks::write_reports(&results, &out)?;
             let passed = results.iter().filter(|r| r.pass).count();
+            let vacuous = results
+                .iter()
+                .filter(|r| r.pass && r.informative == Some(false))
+                .count();
             let summary = serde_json::json!({
                 "checks": results,
                 "passed": passed,
+                "vacuous": vacuous,
                 "failed": results.len() - passed,
                 "out": out.display().to_string(),
             });
             emit_json(json, &summary, || {
                 format!(
-                    "{md}\n{passed} of {} checks pass; written to {}\n",
+                    "{md}\n{passed} of {} checks pass ({vacuous} of them vacuous here); written to {}\n",
                     results.len(),
                     out.display()
                 )

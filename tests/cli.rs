@@ -61,12 +61,31 @@ fn reference_contract() {
         "--config",
         cfg.to_str().unwrap(),
     ]);
+    // the numbers printed are the library's for the same settings
+    let settings = mfrl::exact::reference::ReferenceSettings {
+        fine_grid: 16,
+        sample_grid: 4,
+        sample_random: 50,
+        ..Default::default()
+    };
+    let m = mfrl::model::cyber::Cyber::default_model();
+    let r = mfrl::exact::reference::Reference::build(&m, &settings).unwrap();
     for p in o["points"].as_array().unwrap() {
-        assert!(p["value"].as_f64().unwrap() <= 0.0);
+        let init: Vec<f64> = p["init"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        assert_eq!(
+            p["value"].as_f64().unwrap().to_bits(),
+            r.value(&init).0.to_bits()
+        );
         assert!(p["bound"].as_f64().unwrap() < 1e-9);
         assert_eq!(p["action"].as_array().unwrap().len(), 4);
-        assert_eq!(p["init"].as_array().unwrap().len(), 4);
     }
+    // regression pin (proofs/reference.md R2, measured with the default reference): V*(0,0,0,1)
+    assert!((o["points"][2]["value"].as_f64().unwrap() + 0.1263489758).abs() < 1e-9);
 }
 
 #[test]
@@ -95,7 +114,23 @@ fn rollout_contract() {
             .sum();
         assert!((s - 1.0).abs() < 1e-12);
     }
-    assert!(o["value"].as_f64().unwrap() < 0.0);
+    // the printed value is Σ_t γ^t f̃(μ_t) along the printed flow (f̃ independent of the action)
+    let g = 0.5f64.powf(0.2);
+    let want: f64 = flow
+        .iter()
+        .take(flow.len() - 1)
+        .enumerate()
+        .map(|(t, m)| {
+            let m: Vec<f64> = m
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect();
+            -0.2 * g.powi(t as i32) * (0.3 * (m[0] + m[1]) + 0.5 * (m[0] + m[2]))
+        })
+        .sum();
+    assert!((o["value"].as_f64().unwrap() - want).abs() < 1e-15);
 }
 
 #[test]

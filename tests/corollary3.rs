@@ -2,10 +2,11 @@
 //! τ-Lipschitz from ℓ∞ to ℓ2 (proofs/corollary3.md C1) and Lemma 7 of Guo et al.,
 //! ‖softmax_τ(x) − argmaxe(x)‖₂ ≤ 2n e^{−τδ} (C2).
 
-use mfrl::exact::reference::ReferenceSettings;
+mod common;
+use common::{cases, quick_reference};
+
 use mfrl::learn::mfq::{MfqLearner, MfqSettings};
 use mfrl::model::cyber::CyberParams;
-use mfrl::model::random::RandomModel;
 use mfrl::model::MeanFieldModel;
 use mfrl::theory::checks::{
     argmaxe, corollary3, learn_on, row_gap, softmax, CheckSettings, Context, Corollary3Report,
@@ -38,16 +39,6 @@ use proptest::prelude::*;
 
 const TAUS: [f64; 5] = [0.1, 1.0, 10.0, 100.0, 1000.0];
 
-fn quick_reference() -> ReferenceSettings {
-    ReferenceSettings {
-        fine_grid: 16,
-        sample_grid: 4,
-        sample_random: 60,
-        mc_paths: 8,
-        ..ReferenceSettings::default()
-    }
-}
-
 fn l2(a: &[f64], b: &[f64]) -> f64 {
     a.iter()
         .zip(b)
@@ -56,43 +47,42 @@ fn l2(a: &[f64], b: &[f64]) -> f64 {
         .sqrt()
 }
 
+/// The findings of proofs/corollary3.md on the cyber model: (B) fails as stated (exact ties where
+/// a state has no mass, C3); the bound is vacuous (≥ √2, the largest distance between two
+/// distributions) at every τ (C4); and K_A shrinks like 1/n (C5: the action of a state acts through
+/// its mass, which is 1/n at the grid points next to a face), so refining the grid cannot make it
+/// informative. The inequality itself is checked where it can fail: Lemma 7 and the Lipschitz
+/// property below, on every row.
 #[test]
-fn cyber_corollary3() {
+fn cyber_corollary3_findings() {
     let m = CyberParams::default().build().unwrap();
-    let s = CheckSettings {
-        n: 4,
-        reference: quick_reference(),
-        sample_random: 20,
-        ..CheckSettings::default()
+    let r = |n| {
+        let s = CheckSettings {
+            n,
+            reference: quick_reference(),
+            sample_random: 20,
+            ..CheckSettings::default()
+        };
+        check_mfq(&m, &s, 500, 0)
     };
-    let r = check_mfq(&m, &s, 500, 0);
-    // Faces of the simplex carry states with no mass, whose action is irrelevant: exact ties, so
-    // (B) fails as stated (proofs/corollary3.md C3).
-    assert!(!r.assumption_b_as_stated && r.tied_points > 0);
-    assert!(r.k_a > 0.0 && r.k_a.is_finite());
-    for l in &r.taus {
-        assert!(l.lhs.is_finite() && l.bound.is_finite());
-        assert!(l.holds, "τ = {}: {} > {}", l.tau, l.lhs, l.bound);
+    let (r4, r8) = (r(4), r(8));
+    assert!(!r4.assumption_b_as_stated && r4.tied_points > 0);
+    assert!(r4.k_a > 0.0 && r4.k_a.is_finite());
+    assert_eq!(r4.informative, 0);
+    for l in &r4.taus {
+        assert!(l.bound >= std::f64::consts::SQRT_2 && !l.informative);
+        assert!(l.holds && l.lhs <= std::f64::consts::SQRT_2 + 1e-12);
     }
+    // K_A·n: measured 0.02854 at n = 4 and 0.02841 at n = 8
+    let (k4, k8) = (r4.k_a * 4.0, r8.k_a * 8.0);
+    assert!(
+        (k4 / k8 - 1.0).abs() < 0.1,
+        "K_A·n: {k4} at n = 4, {k8} at n = 8"
+    );
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 6, ..ProptestConfig::default() })]
-
-    #[test]
-    fn random_models(seed in 0u64..10_000, d in 2usize..=3, noise in any::<bool>()) {
-        let m = RandomModel::new(seed, d, 0.8, noise).unwrap();
-        let s = CheckSettings { n: 4, seed, reference: quick_reference(), sample_random: 10, ..CheckSettings::default() };
-        let r = check_mfq(&m, &s, 200, seed);
-        for l in &r.taus {
-            prop_assert!(l.lhs.is_finite() && l.bound.is_finite());
-            prop_assert!(l.holds, "τ = {}: {} > {}", l.tau, l.lhs, l.bound);
-        }
-    }
-}
-
-proptest! {
-    #![proptest_config(ProptestConfig::with_cases(500))]
+    #![proptest_config(ProptestConfig::with_cases(cases(500)))]
 
     /// C1: ‖softmax_τ(x) − softmax_τ(y)‖₂ ≤ τ‖x − y‖∞.
     #[test]

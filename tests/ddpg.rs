@@ -377,3 +377,131 @@ fn checkpoint_pair_is_atomic() {
     assert_eq!(load::<f32>(&dir).unwrap().unwrap().episode, 4);
     assert!(!dir.join("buffer-2.bin").exists());
 }
+
+/// A resume with a hyperparameter that changes the trajectory is refused, naming the field and
+/// both values; a longer `episodes` is what resuming is for and is accepted.
+#[test]
+fn resume_with_other_hyperparameters_is_refused() {
+    let sim = RelaxedCyber::new(Cyber::default_model()).unwrap();
+    let cfg = small();
+    let mut s = init::<f32, _>(&sim, &cfg).unwrap();
+    train(&sim, &cfg, &mut s, 2, |_| Ok(()), |_| {}).unwrap();
+    let other = DdpgConfig {
+        batch: 32,
+        ..small()
+    };
+    let e = train(&sim, &other, &mut s, 4, |_| Ok(()), |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("ddpg.batch") && e.contains("32") && e.contains("16"),
+        "{e}"
+    );
+    let e = train(
+        &sim,
+        &DdpgConfig { seed: 9, ..small() },
+        &mut s,
+        4,
+        |_| Ok(()),
+        |_| {},
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("ddpg.seed"), "{e}");
+    let longer = DdpgConfig {
+        episodes: 10,
+        ..small()
+    };
+    train(&sim, &longer, &mut s, 3, |_| Ok(()), |_| {}).unwrap();
+    assert_eq!(s.episode, 3);
+}
+
+/// Through the CLI: a checkpoint resumed with another model parameter is refused naming it, and
+/// `--resume` with no checkpoint says so on stderr and starts fresh.
+#[test]
+fn cli_resume_checks() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let cfgp = format!("{root}/configs/ddpg-cyber-quick.toml");
+    let dir = tmp("cli-resume");
+    let run = |extra: &[&str], cfg: &str| {
+        Command::new(env!("CARGO_BIN_EXE_mfrl"))
+            .args([
+                "ddpg",
+                "--config",
+                cfg,
+                "--out",
+                dir.to_str().unwrap(),
+                "--json",
+            ])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let out = run(&["--resume", "--stop-after", "2"], &cfgp);
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no checkpoint"));
+    let other = dir.join("other.toml");
+    let text = std::fs::read_to_string(&cfgp).unwrap() + "[cyber]\nlambda = 0.7\n";
+    std::fs::write(&other, text).unwrap();
+    let out = run(&["--resume"], other.to_str().unwrap());
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cyber.lambda"));
+}
+
+/// The three divergence branches, each reached and reported with the episode and the quantity: a
+/// finite critic loss above `max_loss`; a NaN actor output; non-finite parameters at the end of an
+/// episode (an infinite step size: the first update's loss is finite, its step is not).
+#[test]
+fn divergence_branches() {
+    let sim = RelaxedCyber::new(Cyber::default_model()).unwrap();
+    let cfg = DdpgConfig {
+        max_loss: 1e-30,
+        ..small()
+    };
+    let mut s = init::<f64, _>(
+        &sim,
+        &DdpgConfig {
+            precision: Precision::F64,
+            ..cfg.clone()
+        },
+    )
+    .unwrap();
+    let e = train(
+        &sim,
+        &DdpgConfig {
+            precision: Precision::F64,
+            ..cfg
+        },
+        &mut s,
+        6,
+        |_| Ok(()),
+        |_| {},
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("critic loss") && e.contains("episode 0"), "{e}");
+    assert!(!e.contains("NaN"), "a finite loss above max_loss: {e}");
+    let cfg = small();
+    let mut s = init::<f32, _>(&sim, &cfg).unwrap();
+    let last = s.agent.actor.params.len() - 1;
+    s.agent.actor.params[last] = f32::NAN;
+    let e = train(&sim, &cfg, &mut s, 6, |_| Ok(()), |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("actor output") && e.contains("episode 0"), "{e}");
+    let cfg = DdpgConfig {
+        steps: 1,
+        batch: 1,
+        actor_lr: 1e300,
+        critic_lr: 1e300,
+        ..small()
+    };
+    let mut s = init::<f32, _>(&sim, &cfg).unwrap();
+    let e = train(&sim, &cfg, &mut s, 6, |_| Ok(()), |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("network parameters") && e.contains("episode 0"),
+        "{e}"
+    );
+}

@@ -1,6 +1,9 @@
 //! The grid Š_n: rank/unrank, the projection against brute force, the covering radius against a
 //! brute-force maximisation, and barycentric interpolation (proofs/projection.md).
 
+mod common;
+use common::cases;
+
 use mfrl::simplex::uniform_simplex;
 use mfrl::simplex::{covering_radius, dist, SimplexGrid};
 use proptest::prelude::*;
@@ -26,7 +29,7 @@ fn arb_simplex(d: usize) -> impl Strategy<Value = Vec<f64>> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(256))]
+    #![proptest_config(ProptestConfig::with_cases(cases(256)))]
 
     /// Proj_Š(μ) is a Euclidean nearest grid point (brute force over all of Š_n).
     #[test]

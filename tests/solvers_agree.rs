@@ -1,10 +1,14 @@
-//! VI = PI = LP on the projected cyber problem (paper eq. (10)): three independent methods,
-//! agreement in sup norm to 1e-8, with and without common noise, for n = 5, 10, 20, 30. The
-//! residuals come from `metrics`, which rebuilds the transitions from the model.
+//! VI = PI = LP on the projected cyber problem (paper eq. (10)): three methods, with and without
+//! common noise, for n = 5, 10, 20, 30, agreeing within tolerances derived from their own
+//! certificates (not chosen): for any V, ‖V − V̌‖∞ ≤ ‖T̂V − V‖∞/(1−γ) (T̂ a γ-contraction), and VI
+//! reports a certified bound on its distance to V̌. The residuals come from `metrics`, which
+//! rebuilds the transitions from the model; `tests/projected_tables.rs` checks the tables
+//! themselves against an independent construction.
 
 use mfrl::exact::{lp, pi, vi, ProjectedMdp, Status};
 use mfrl::metrics::{projected_bellman_residual, sup_distance};
 use mfrl::model::cyber::{CommonNoise, CyberParams};
+use mfrl::model::MeanFieldModel;
 use mfrl::simplex::SimplexGrid;
 
 fn check(noise: bool, n: usize) {
@@ -29,13 +33,30 @@ fn check(noise: bool, n: usize) {
         l.lp
     );
     let tag = format!("noise={noise} n={n}");
-    assert!(sup_distance(&v.values, &q.values) < 1e-8, "{tag}: VI vs PI");
-    assert!(sup_distance(&v.values, &l.values) < 1e-8, "{tag}: VI vs LP");
-    assert!(sup_distance(&q.values, &l.values) < 1e-8, "{tag}: PI vs LP");
-    for (name, s) in [("vi", &v), ("pi", &q), ("lp", &l)] {
-        let r = projected_bellman_residual(&m, &grid, &s.values);
-        assert!(r < 1e-9, "{tag}: {name} residual {r}");
-    }
+    let g = m.gamma();
+    let res = |s: &mfrl::exact::Solution| projected_bellman_residual(&m, &grid, &s.values);
+    let (rv, rq, rl) = (res(&v), res(&q), res(&l));
+    // PI's values solve the linear system of a stable policy exactly up to the LU's rounding
+    // (measured ≤ 2.2e-16 at every n here; 1e-14 is 50 ulps of the values' scale)
+    assert!(rq < 1e-14, "{tag}: PI residual {rq}");
+    // VI: |T̂V − V| ≤ |T̂V − T̂V̌| + |V̌ − V| ≤ (1 + γ)·(its certified bound)
+    let vb = v.error_bound.unwrap();
+    assert!(
+        vb <= 1e-12 && rv <= (1.0 + g) * vb,
+        "{tag}: VI residual {rv}, bound {vb}"
+    );
+    // each distance within the sum of the two solutions' certified distances to V̌
+    let d_pi = rq / (1.0 - g);
+    let d_lp = rl / (1.0 - g);
+    let close = |a: &[f64], b: &[f64], tol: f64, what: &str| {
+        let d = sup_distance(a, b);
+        assert!(d <= tol, "{tag}: {what} {d} > {tol}");
+    };
+    close(&v.values, &q.values, vb + d_pi + 1e-15, "VI vs PI");
+    close(&v.values, &l.values, vb + d_lp + 1e-15, "VI vs LP");
+    close(&q.values, &l.values, d_pi + d_lp + 1e-15, "PI vs LP");
+    // and the LP is accurate: measured residuals ≤ 1.8e-13 (clarabel at tolerance 1e-10)
+    assert!(rl < 1e-12, "{tag}: LP residual {rl}");
 }
 
 #[test]

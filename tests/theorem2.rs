@@ -1,9 +1,12 @@
 //! Theorem 2 (paper §3) checked numerically, with each step of its proof (appendix C), on the
-//! cyber model at small n and on seeded random finite models (proptest). Every quantity must be
-//! finite and every bound must hold with the measured quantities; the reference's own error is
-//! added to each left side (proofs/theorem2.md).
+//! cyber model and on seeded random finite models (proptest), at grids where the bound is below the
+//! trivial bound (so a wrong table could fail it) and with every constant certified. Every
+//! quantity must be finite, every bound must hold with the measured quantities, every ingredient
+//! audit must hold; the reference's own error is added to each left side (proofs/theorem2.md).
 
-use mfrl::exact::reference::ReferenceSettings;
+mod common;
+use common::{cases, quick_reference};
+
 use mfrl::learn::mfq::{MfqLearner, MfqSettings};
 use mfrl::model::cyber::{CommonNoise, CyberParams};
 use mfrl::model::random::RandomModel;
@@ -48,41 +51,59 @@ fn assert_report(r: &Theorem2Report, tag: &str) {
         assert!(s.holds, "{tag}: {} fails: {} > {}", s.name, s.lhs, s.bound);
     }
     assert!(
+        r.audits_hold,
+        "{tag}: an ingredient audit fails: {:?}",
+        r.audits
+    );
+    assert!(
         r.holds,
         "{tag}: Theorem 2 fails: {} > ε' = {}",
         r.lhs, r.eps_prime
     );
 }
 
-fn quick_reference() -> ReferenceSettings {
-    ReferenceSettings {
-        fine_grid: 16,
-        sample_grid: 4,
-        sample_random: 60,
-        mc_paths: 8,
-        ..ReferenceSettings::default()
+/// Asserts the report could have failed: ε' and the bounds of steps 2 and 3 are below the trivial
+/// bound (max f̃ − min f̃)/(1−γ) that any two tables in range satisfy, and every constant is
+/// certified (none estimated from the reference it bounds).
+fn assert_informative(r: &Theorem2Report, tag: &str) {
+    assert!(
+        r.all_certified,
+        "{tag}: an estimated constant: {:?}",
+        r.constants
+    );
+    assert!(
+        r.informative,
+        "{tag}: ε' = {} ≥ trivial {}",
+        r.eps_prime, r.trivial_bound
+    );
+    for s in r.steps.iter().skip(1) {
+        assert!(
+            s.informative,
+            "{tag}: {} vacuous: {} ≥ {}",
+            s.name, s.bound, r.trivial_bound
+        );
     }
 }
 
+/// On the cyber model ε' − ε = 14.36·ε_S with the certified constants (proofs/theorem2.md T1–T2:
+/// L_f̃ = 0.116619, L_Φ = 1.005393, L_V = 0.934789, γ = 0.5^0.2), against the trivial bound
+/// 0.16/(1−γ) = 1.236: at n = 4 no table can fail the theorem (vacuous, and reported so); at
+/// n = 16 it can (measured: ε' = 0.94 after 1000 episodes, lhs 0.12).
 #[test]
 fn cyber_without_noise() {
     let m = CyberParams::default().build().unwrap();
-    for n in [3, 4, 6] {
-        let s = CheckSettings {
-            n,
-            reference: quick_reference(),
-            sample_random: 80,
-            ..CheckSettings::default()
-        };
-        let r = check_mfq(&m, &s, 300, 0);
-        assert_report(&r, &format!("cyber n={n}"));
-        assert!(
-            r.all_certified,
-            "with the defaults γL_Φ < 1, so L_V is certified too"
-        );
-        // the learner is measured: ε is positive and below the trivial 2·max|Q| bound
-        assert!(r.eps > 0.0 && r.eps < 2.0 * 0.16 / (1.0 - r.gamma));
-    }
+    let s = |n| CheckSettings {
+        n,
+        reference: quick_reference(),
+        sample_random: 80,
+        ..CheckSettings::default()
+    };
+    let coarse = check_mfq(&m, &s(4), 300, 0);
+    assert!(!coarse.informative && coarse.eps_prime - coarse.eps > coarse.trivial_bound);
+    assert!(((coarse.eps_prime - coarse.eps) * 4.0 - 14.36).abs() < 0.01);
+    let r = check_mfq(&m, &s(16), 1000, 0);
+    assert_report(&r, "cyber n=16");
+    assert_informative(&r, "cyber n=16");
 }
 
 #[test]
@@ -96,13 +117,14 @@ fn cyber_with_common_noise() {
     };
     let m = p.build().unwrap();
     let s = CheckSettings {
-        n: 3,
+        n: 16,
         reference: quick_reference(),
         sample_random: 40,
         ..CheckSettings::default()
     };
-    let r = check_mfq(&m, &s, 300, 0);
-    assert_report(&r, "cyber with noise n=3");
+    let r = check_mfq(&m, &s, 1000, 0);
+    assert_report(&r, "cyber with noise n=16");
+    assert_informative(&r, "cyber with noise n=16");
 }
 
 /// ε shrinks with more episodes (the learner converges to the exact projected Q̌).
@@ -122,17 +144,37 @@ fn eps_decreases_with_episodes() {
     assert!(b < 0.5 * a, "ε(100) = {a}, ε(3000) = {b}");
 }
 
-proptest! {
-    #![proptest_config(ProptestConfig { cases: 8, ..ProptestConfig::default() })]
+/// The smallest n whose ε_S part of ε' is below half the trivial bound, with the certified
+/// constants of the model (so that the check is informative whenever ε is below the other half).
+fn informative_n<M: MeanFieldModel>(m: &M) -> usize {
+    use mfrl::theory::constants::{lipschitz_f, lipschitz_phi, lipschitz_v};
+    let g = m.gamma();
+    let (lf, lp) = (lipschitz_f(m), lipschitz_phi(m));
+    let lv = lipschitz_v(g, &lf, &lp, || f64::NAN);
+    let k = g * (2.0 - g) / (1.0 - g) * lv.value * (1.0 + lp.value) + lf.value;
+    let (lo, hi) = m.reward_range();
+    let triv = (hi - lo) / (1.0 - g);
+    (1..)
+        .find(|&n| k * mfrl::simplex::covering_radius(n, m.n_states()) < 0.5 * triv)
+        .expect("ε_S → 0")
+}
 
-    /// Random models: 2–4 states, 2 actions, mean-field interaction, with and without common noise.
+proptest! {
+    #![proptest_config(ProptestConfig { cases: cases(8), ..ProptestConfig::default() })]
+
+    /// Random models: 2–4 states, 2 actions, mean-field interaction, with and without common noise,
+    /// at the grid where the check is informative; L_Φ < 1 for these models (proofs/theorem2.md T2),
+    /// so every constant is certified, which is asserted.
     #[test]
-    fn random_models(seed in 0u64..10_000, d in 2usize..=4, noise in any::<bool>(), gamma in 0.5f64..0.9) {
+    fn random_models(seed in 0u64..10_000, d in 2usize..=4, noise in any::<bool>(), gamma in 0.5f64..0.8) {
         let m = RandomModel::new(seed, d, gamma, noise).unwrap();
-        let n = if d == 4 { 3 } else { 5 };
+        let n = informative_n(&m);
+        prop_assume!(mfrl::simplex::SimplexGrid::new(n, d).unwrap().size() <= 1000);
         let s = CheckSettings { n, seed, reference: quick_reference(), sample_random: 40, ..CheckSettings::default() };
-        let r = check_mfq(&m, &s, 200, seed);
-        assert_report(&r, &format!("random seed={seed} d={d} noise={noise} γ={gamma}"));
+        let r = check_mfq(&m, &s, 300, seed);
+        let tag = format!("random seed={seed} d={d} noise={noise} γ={gamma} n={n}");
+        assert_report(&r, &tag);
+        assert_informative(&r, &tag);
     }
 }
 

@@ -52,6 +52,17 @@ pub struct ProjectedMdp {
 impl ProjectedMdp {
     /// Tabulates `model` on `grid`.
     pub fn build<M: MeanFieldModel + ?Sized>(model: &M, grid: SimplexGrid) -> Result<Self> {
+        Self::build_with_projection(model, grid, |g, mu| g.project_rank(mu))
+    }
+
+    /// Tabulates `model` on `grid` with another projection `project(grid, μ)` → rank (the checks
+    /// of the tables use it to show they catch a wrong projection; [`ProjectedMdp::build`] uses
+    /// [`SimplexGrid::project_rank`]).
+    pub fn build_with_projection<M, P>(model: &M, grid: SimplexGrid, project: P) -> Result<Self>
+    where
+        M: MeanFieldModel + ?Sized,
+        P: Fn(&SimplexGrid, &[f64]) -> usize + Sync,
+    {
         let d = model.n_states();
         if grid.dim() != d {
             return Err(Error::range(
@@ -74,7 +85,7 @@ impl ProjectedMdp {
                     rew.push(model.reward(&mu, j));
                     for e in 0..k {
                         model.step(&mu, j, e, &mut out[..d]);
-                        next.push(grid.project_rank(&out[..d]) as u32);
+                        next.push(project(&grid, &out[..d]) as u32);
                     }
                 }
                 (next, rew)

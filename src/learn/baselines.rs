@@ -92,17 +92,15 @@ impl BestConstant {
     }
 }
 
+/// The discounted return of the constant feedback `j` from μ₀ over `steps` simulator calls.
 fn one_return(sim: &dyn Simulator, j: usize, mu0: &[f64], steps: u64, rng: &mut Pcg64) -> f64 {
-    let g = sim.gamma();
-    let mut cur = mu0.to_vec();
-    let mut next = vec![0.0; mu0.len()];
-    let (mut acc, mut disc) = (0.0, 1.0);
-    for _ in 0..steps {
-        acc += disc * sim.sample_step(&cur, j, rng, &mut next);
-        disc *= g;
-        std::mem::swap(&mut cur, &mut next);
-    }
-    acc
+    crate::bellman::rollout(
+        mu0,
+        steps as usize,
+        sim.gamma(),
+        |_, mu, out| sim.sample_step(mu, j, rng, out),
+        |_, _| {},
+    )
 }
 
 impl Learner for BestConstant {

@@ -140,6 +140,37 @@ impl Default for DdpgConfig {
 }
 
 impl DdpgConfig {
+    /// The first field, among those that change the trajectory (all but `episodes`,
+    /// `checkpoint_every`, `max_loss` and `final_policy`), where `self` and `other` differ: its name
+    /// and both values.
+    pub fn trajectory_mismatch(
+        &self,
+        other: &DdpgConfig,
+    ) -> Option<(&'static str, String, String)> {
+        macro_rules! cmp {
+            ($($f:ident),*) => {$(
+                if self.$f != other.$f {
+                    return Some((concat!("ddpg.", stringify!($f)), format!("{:?}", self.$f), format!("{:?}", other.$f)));
+                }
+            )*};
+        }
+        cmp!(
+            steps,
+            batch,
+            actor_lr,
+            critic_lr,
+            tau,
+            noise_var,
+            hidden,
+            buffer,
+            reset_buffer_each_episode,
+            seed,
+            precision,
+            action_repeat
+        );
+        None
+    }
+
     /// Checks every field.
     pub fn check(&self) -> Result<()> {
         for (name, v) in [
@@ -293,6 +324,14 @@ pub struct TrainState<T: Real = f32> {
     /// so that a state and its buffer always come from the same episode).
     #[serde(default = "default_buffer_file", skip_serializing)]
     pub buffer_file: String,
+    /// The hyperparameters the run was started with; a resume with a different value of one that
+    /// changes the trajectory is refused ([`DdpgConfig::trajectory_mismatch`]).
+    #[serde(default)]
+    pub config: Option<DdpgConfig>,
+    /// The simulator's parameters (the model's config section), set by the runner; a resume on
+    /// another model is refused.
+    #[serde(default)]
+    pub model_config: serde_json::Value,
     /// Reused buffers.
     #[serde(skip)]
     pub work: Workspace<T>,
@@ -361,6 +400,8 @@ pub fn init<T: Real, S: ContinuousSimulator + ?Sized>(
         curve: Vec::new(),
         precision: Precision::of::<T>(),
         buffer_file: default_buffer_file(),
+        config: Some(cfg.clone()),
+        model_config: serde_json::Value::Null,
         work: Workspace::default(),
     })
 }
@@ -537,6 +578,15 @@ where
 {
     cfg.check()?;
     check_precision::<R>(cfg)?;
+    if let Some(rec) = &state.config {
+        if let Some((field, now, was)) = cfg.trajectory_mismatch(rec) {
+            return Err(Error::range(
+                field,
+                now,
+                format!("{was}, the value this state (checkpoint) was trained with; a resumed run must keep it"),
+            ));
+        }
+    }
     let (lo, hi) = sim.action_bounds();
     let sd = sim.state_dim();
     let std = cfg.noise_var.sqrt();

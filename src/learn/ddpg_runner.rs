@@ -149,7 +149,7 @@ fn curve_outputs<T: Real>(dir: &Path, st: &TrainState<T>) -> Result<()> {
 
 /// Trains (or resumes) and evaluates the model of `cfg`. `stop_after` ends training after that
 /// many episodes in total (a later `resume` continues). `resume` without a checkpoint in `dir`
-/// starts fresh and says so on stderr.
+/// starts fresh (the CLI says so on stderr: [`has_checkpoint`]).
 pub fn run(
     cfg: &Config,
     dir: &Path,
@@ -178,22 +178,53 @@ fn run_as<T: Real>(
         ModelName::Cyber => {
             let known = cfg.cyber.build()?;
             let sim: RelaxedCyber = Relaxed::new(known.clone())?;
+            let section = serde_json::json!({"cyber": cfg.cyber});
             let (st, secs, steps0, from) =
-                train_loop::<T, _>(&sim, dc, dir, resume, stop_after, progress)?;
+                train_loop::<T, _>(&sim, &section, dc, dir, resume, stop_after, progress)?;
             evaluate_cyber(&known, &st, cfg, dc, dir, secs, steps0, from)
         }
         ModelName::Swarm => {
             let oracle = cfg.swarm.build()?;
             let sim = SwarmSim::new(oracle.clone());
+            let section = serde_json::json!({"swarm": cfg.swarm});
             let (st, secs, steps0, from) =
-                train_loop::<T, _>(&sim, dc, dir, resume, stop_after, progress)?;
+                train_loop::<T, _>(&sim, &section, dc, dir, resume, stop_after, progress)?;
             evaluate_swarm(&oracle, &st, cfg, dc, dir, secs, steps0, from)
         }
     }
 }
 
+/// The first key path where two JSON values differ (`section.field`).
+fn first_difference(a: &serde_json::Value, b: &serde_json::Value, path: &str) -> Option<String> {
+    match (a, b) {
+        (serde_json::Value::Object(x), serde_json::Value::Object(y)) => {
+            for (k, v) in x {
+                let p = if path.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{path}.{k}")
+                };
+                match y.get(k) {
+                    Some(w) => {
+                        if let Some(d) = first_difference(v, w, &p) {
+                            return Some(d);
+                        }
+                    }
+                    None => return Some(p),
+                }
+            }
+            y.keys()
+                .find(|k| !x.contains_key(*k))
+                .map(|k| format!("{path}.{k}"))
+        }
+        _ => (a != b).then(|| path.to_string()),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
 fn train_loop<T: Real, S: ContinuousSimulator>(
     sim: &S,
+    section: &serde_json::Value,
     cfg: &DdpgConfig,
     dir: &Path,
     resume: bool,
@@ -202,15 +233,20 @@ fn train_loop<T: Real, S: ContinuousSimulator>(
 ) -> Result<(TrainState<T>, f64, u64, usize)> {
     let mut st = match (resume, load(dir)?) {
         (true, Some(s)) => s,
-        (true, None) => {
-            eprintln!(
-                "note: --resume: no checkpoint in {}, starting a fresh run",
-                dir.display()
-            );
-            init(sim, cfg)?
-        }
         _ => init(sim, cfg)?,
     };
+    if st.model_config.is_null() {
+        st.model_config = section.clone();
+    } else if let Some(field) = first_difference(section, &st.model_config, "") {
+        return Err(Error::range(
+            &field,
+            "the config's value",
+            format!(
+                "the value the checkpoint in {} was trained with (a resumed run must keep the model)",
+                dir.display()
+            ),
+        ));
+    }
     if st.buffer.sd != sim.state_dim() || st.buffer.ad != sim.action_dim() {
         return Err(Error::range(
             "checkpoint",
@@ -234,6 +270,11 @@ fn train_loop<T: Real, S: ContinuousSimulator>(
     }
     curve_outputs(dir, &st)?;
     Ok((st, start.elapsed().as_secs_f64(), steps0, from))
+}
+
+/// Whether `dir` holds a checkpoint to resume from.
+pub fn has_checkpoint(dir: &Path) -> bool {
+    dir.join("state.json").exists()
 }
 
 fn state_series(names: &[String], flow: &[Vec<f64>], dt: f64) -> Vec<Series> {

@@ -321,6 +321,10 @@ pub struct Theorem2Report {
     pub all_certified: bool,
     /// Whether the exact projected solve converged.
     pub exact_status: Status,
+    /// The audits of the ingredients (L_Φ, L_f̃, ε_S) against independent measurements.
+    pub audits: Vec<super::audit::Audit>,
+    /// Whether every audit holds (if not, `holds` rests on a wrong ingredient).
+    pub audits_hold: bool,
 }
 
 impl Theorem2Report {
@@ -339,10 +343,35 @@ fn detail<T: serde::de::DeserializeOwned>(r: &TrainingReport, key: &str) -> Opti
         .and_then(|v| serde_json::from_value(v.clone()).ok())
 }
 
-/// Checks Theorem 2 and each step of its proof for the learner's table.
+/// Checks Theorem 2 and each step of its proof for the learner's table, with ε the measured
+/// ‖Q̌_N − Q̌‖∞ (see [`theorem2_with`]).
 pub fn theorem2<M: MeanFieldModel + ?Sized>(
     ctx: &Context<'_, M>,
     learned: &Learned,
+) -> Result<Theorem2Report> {
+    theorem2_with(ctx, learned, None)
+}
+
+/// The audits of the context's constants (see [`super::audit`]).
+pub fn ingredient_audits<M: MeanFieldModel + ?Sized>(
+    ctx: &Context<'_, M>,
+) -> Vec<super::audit::Audit> {
+    use super::audit::{covering_audit, lipschitz_f_audit, lipschitz_phi_audit};
+    let c = &ctx.constants;
+    vec![
+        lipschitz_phi_audit(ctx.model, c.l_phi.value, 2000, ctx.settings.seed ^ 0xa1),
+        lipschitz_f_audit(ctx.model, c.l_f.value, 2000, ctx.settings.seed ^ 0xa2),
+        covering_audit(&ctx.grid, c.eps_s.value, 200, ctx.settings.seed ^ 0xa3),
+    ]
+}
+
+/// Theorem 2 with a claimed ε (e.g. from the rate (11)): step 1 checks the measured
+/// ‖Q̌_N − Q̌‖∞ against it and ε' is built from it. With `None`, ε is the measured value and step 1
+/// holds by construction.
+pub fn theorem2_with<M: MeanFieldModel + ?Sized>(
+    ctx: &Context<'_, M>,
+    learned: &Learned,
+    claimed_eps: Option<f64>,
 ) -> Result<Theorem2Report> {
     let t = ctx.table(learned)?;
     let nj = ctx.model.n_feedbacks();
@@ -350,7 +379,8 @@ pub fn theorem2<M: MeanFieldModel + ?Sized>(
     let rho = ctx.reference.q_bound();
     let c = &ctx.constants;
     let (lf, lphi, lv, es) = (c.l_f.value, c.l_phi.value, c.l_v.value, c.eps_s.value);
-    let eps = sup_distance(&t.values, &ctx.q_exact);
+    let measured = sup_distance(&t.values, &ctx.q_exact);
+    let eps = claimed_eps.unwrap_or(measured);
     let eps_prime = eps + ctx.eps_s_part();
     let mut lhs: f64 = 0.0;
     let mut s3: f64 = 0.0;
@@ -368,8 +398,12 @@ pub fn theorem2<M: MeanFieldModel + ?Sized>(
     let steps = vec![
         step(
             StepId::Step1,
-            "step 1: ‖Q̌_N − Q̌‖∞ ≤ ε (ε is this measured value)",
-            eps,
+            if claimed_eps.is_some() {
+                "step 1: ‖Q̌_N − Q̌‖∞ ≤ ε (ε claimed)"
+            } else {
+                "step 1: ‖Q̌_N − Q̌‖∞ ≤ ε (ε is this measured value)"
+            },
+            measured,
             eps,
             triv,
         ),
@@ -389,7 +423,10 @@ pub fn theorem2<M: MeanFieldModel + ?Sized>(
         ),
     ];
     let r = &learned.report;
+    let audits = ingredient_audits(ctx);
     Ok(Theorem2Report {
+        audits_hold: audits.iter().all(|a| a.holds),
+        audits,
         lhs,
         eps,
         eps_prime,
