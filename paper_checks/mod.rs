@@ -62,8 +62,9 @@ fn ddpg_done(dir: &std::path::Path, resume: bool) {
 }
 
 /// The checks in report order.
-pub const NAMES: [&str; 6] = [
+pub const NAMES: [&str; 7] = [
     "cyber_stationary",
+    "cyber_mu10",
     "swarm_ergodic",
     "theorem2",
     "corollary3",
@@ -89,7 +90,8 @@ pub fn run_all_in(quick: bool, out: &std::path::Path) -> crate::Result<Vec<Check
             None => {
                 let work = out.join("work").join(name);
                 let r = match name {
-                    "cyber_stationary" => cyber_stationary::run(quick)?,
+                    "cyber_stationary" => cyber_stationary::run(quick)?.remove(0),
+                    "cyber_mu10" => cyber_stationary::run(quick)?.remove(1),
                     "swarm_ergodic" => swarm_ergodic::run(quick)?,
                     "theorem2" => theorem2::run(quick)?,
                     "corollary3" => corollary3::run(quick)?,

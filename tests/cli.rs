@@ -137,7 +137,16 @@ fn rollout_contract() {
 fn paper_checks_writes_reports() {
     let dir = std::env::temp_dir().join(format!("mfrl-pc-{}", std::process::id()));
     let o = json(&["paper-checks", "--quick", "--out", dir.to_str().unwrap()]);
-    assert_eq!(o["failed"], 0, "{o}");
+    // one known finding fails (the paper's μ_10 is the limit, not the flow at t = 10:
+    // proofs/cyber_stationary.md C2); every other check passes
+    assert_eq!(o["failed"], 1, "{o}");
+    let failing: Vec<&Value> = o["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["pass"] == false)
+        .collect();
+    assert_eq!(failing[0]["name"], "cyber_mu10");
     assert!(dir.join("report.md").exists() && dir.join("report.json").exists());
     // each check was written as it finished; a rerun reuses them (here: a marked result is kept)
     let saved = dir.join("checks").join("theorem2.json");

@@ -1,9 +1,13 @@
 //! The quick versions of the paper checks (paper_checks/): each must pass.
 
+/// The limit passes; the paper's μ_10 at t = 10 fails at its own precision — the finding of
+/// proofs/cyber_stationary.md C2, asserted so that it stays visible (it would pass only if the flow
+/// reached μ* by t = 10, which the exponential rate 0.84 per step of C1 rules out at 4 decimals).
 #[test]
 fn cyber_stationary_quick() {
     let r = mfrl::paper_checks::cyber_stationary::run(true).unwrap();
-    assert!(r.pass, "{}: {}", r.name, r.detail);
+    assert!(r[0].pass, "{}: {}", r[0].name, r[0].detail);
+    assert!(!r[1].pass && r[1].name == "cyber_mu10", "{}: {}", r[1].ours, r[1].detail);
 }
 
 /// x is the positive root of 0.3x² + 0.28x − 0.18 = 0 (proofs/cyber_stationary.md).
@@ -11,7 +15,8 @@ fn cyber_stationary_quick() {
 fn stationary_root() {
     let x = mfrl::paper_checks::cyber_stationary::stationary_x(&Default::default());
     assert!((0.3 * x * x + 0.28 * x - 0.18).abs() < 1e-15 && x > 0.0);
-    assert!((x - 0.4376).abs() < 1e-4);
+    // the paper's four decimals: 0.4376 is x rounded
+    assert!((x - 0.4376).abs() < 5e-5);
 }
 
 #[test]

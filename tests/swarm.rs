@@ -130,18 +130,20 @@ fn flow_converges_in_dt() {
     assert!(d1 / d2 >= 1.6, "{d1} {d2}");
 }
 
-/// At N = 64 (centred) the errors are below 5e-3 in m and a and 2e-2 in J (the scheme's O(h²) error at h = 1/64: proofs/swarm_ergodic.md S3 measures 4.49e-3, 4.99e-3 and 1.11e-2).
+/// Regression pin (not a theorem check): the centred scheme's errors at N = 64 against the explicit
+/// solution, measured 4.48654e-3 in m, 4.98578e-3 in a and −1.107365e-2 in J (proofs/swarm_ergodic.md
+/// S3). They are the discretisation's, so a change of the scheme moves them; the solver's own
+/// accuracy is 1e-8 or better, far below the 1e-5 relative tolerance of the pin (the pinned digits).
 #[test]
-fn ergodic_at_64() {
+fn ergodic_at_64_pin() {
     let r = solve_ergodic(64, 1.0, ErgodicScheme::Centred).unwrap();
     assert_eq!(r.status, "Solved");
-    assert!(
-        r.max_err_m < 5e-3 && r.max_err_a < 5e-3,
-        "{} {}",
-        r.max_err_m,
-        r.max_err_a
-    );
-    assert!((r.value - J_STAR).abs() < 2e-2);
+    let pin = |got: f64, want: f64, what: &str| {
+        assert!((got / want - 1.0).abs() < 1e-5, "{what}: {got} vs pin {want}");
+    };
+    pin(r.max_err_m, 4.48654e-3, "max |m − μ|");
+    pin(r.max_err_a, 4.98578e-3, "max |a − 2π cos|");
+    pin(r.value - J_STAR, -1.107365e-2, "J_h − J*");
     assert!(r.duality_gap < 1e-8);
 }
 
@@ -192,15 +194,17 @@ fn discounted_values_match_ergodic_with_centred_drift() {
     for l in &lines {
         assert!((l.scaled_value - l.ergodic_value).abs() < 1e-6, "{l:?}");
     }
-    // From a Gaussian the transient weighs (1−γ) of its sum: the gap to J_h shrinks as ρ → 1.
-    let gaps: Vec<f64> = lines
+    // From a Gaussian the transient's excess Σ_t (r_t − J_h) is finite (the flow converges
+    // geometrically), so (1−γ)/Δt·V_γ − J_h = (1−γ)/Δt·Σ_t γ^t (r_t − J_h) is first order in
+    // 1 − γ = 1 − ρ^Δt ≈ −Δt·ln ρ: the gap divided by −ln ρ tends to a constant (measured 10.7,
+    // 10.9, 10.9 for ρ = 0.5, 0.9, 0.99).
+    let scaled: Vec<f64> = lines
         .iter()
-        .map(|l| (l.scaled_value_from_gaussian - l.ergodic_value).abs())
+        .map(|l| (l.scaled_value_from_gaussian - l.ergodic_value) / -l.discount.ln())
         .collect();
-    assert!(
-        gaps[0] > gaps[1] && gaps[1] > gaps[2] && gaps[2] < 5e-3,
-        "{gaps:?}"
-    );
+    for w in scaled.windows(2) {
+        assert!((w[0] / w[1] - 1.0).abs() < 0.05, "{scaled:?}");
+    }
 }
 
 /// The centred-drift oracle keeps the explicit pair stationary to O(h²): order ≥ 1.8.
