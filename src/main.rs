@@ -198,6 +198,13 @@ enum Cmd {
         /// centred or upwind.
         #[arg(long, default_value = "centred")]
         scheme: String,
+        /// conic (clarabel, both schemes) or newton (the optimality system, centred).
+        #[arg(long, default_value = "conic")]
+        method: String,
+        /// The conic program's Fokker–Planck rows: flux (default) or laplacian (the first version,
+        /// wrong from N = 4096 on and flagged by the checks; kept for proofs/swarm_ergodic.md S5).
+        #[arg(long, default_value = "flux")]
+        form: String,
         /// Write density.csv, control.csv and ergodic.svg here.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -426,13 +433,28 @@ fn run(cli: Cli) -> Result<()> {
             config,
             grid,
             scheme,
+            method,
+            form,
             out,
             discounted,
         } => {
-            use mfrl::exact::ergodic::{solve_ergodic, ErgodicScheme};
+            use mfrl::exact::ergodic::{
+                solve_conic, solve_ergodic_with, ConicForm, ErgodicMethod, ErgodicScheme,
+            };
             let cfg = Config::resolve(config.as_deref(), &Overrides::default())?;
             let scheme = ErgodicScheme::parse(&scheme)?;
-            let solve = || solve_ergodic(grid, cfg.swarm.sigma, scheme);
+            let method = ErgodicMethod::parse(&method)?;
+            let form = match form.as_str() {
+                "flux" => ConicForm::Flux,
+                "laplacian" => ConicForm::Laplacian,
+                other => return Err(Error::unknown("form", other, "flux, laplacian")),
+            };
+            let solve = || match (method, form) {
+                (ErgodicMethod::Conic, ConicForm::Laplacian) => {
+                    solve_conic(grid, cfg.swarm.sigma, scheme, form)
+                }
+                _ => solve_ergodic_with(grid, cfg.swarm.sigma, scheme, method),
+            };
             let rep = match &out {
                 Some(dir) => with_run_info(dir, to_json(&cfg), None, || {
                     let r = solve()?;
@@ -460,9 +482,11 @@ fn run(cli: Cli) -> Result<()> {
                     }
                     s
                 });
+                warn_inaccurate(rep.accuracy_warning());
                 return Ok(());
             }
             emit(json, &rep);
+            warn_inaccurate(rep.accuracy_warning());
         }
         Cmd::Mfq {
             common,
@@ -643,9 +667,21 @@ fn run(cli: Cli) -> Result<()> {
     Ok(())
 }
 
+/// Set when a report's a-posteriori checks fail: the process then exits with code 3.
+static INACCURATE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Prints a report's accuracy warning on stderr and marks the exit code 3.
+fn warn_inaccurate(warning: Option<String>) {
+    if let Some(w) = warning {
+        eprintln!("{w}");
+        INACCURATE.store(true, std::sync::atomic::Ordering::SeqCst);
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli) {
+        Ok(()) if INACCURATE.load(std::sync::atomic::Ordering::SeqCst) => ExitCode::from(3),
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");

@@ -7,7 +7,12 @@
 fn cyber_stationary_quick() {
     let r = mfrl::paper_checks::cyber_stationary::run(true).unwrap();
     assert!(r[0].pass, "{}: {}", r[0].name, r[0].detail);
-    assert!(!r[1].pass && r[1].name == "cyber_mu10", "{}: {}", r[1].ours, r[1].detail);
+    assert!(
+        !r[1].pass && r[1].name == "cyber_mu10",
+        "{}: {}",
+        r[1].ours,
+        r[1].detail
+    );
 }
 
 /// x is the positive root of 0.3x² + 0.28x − 0.18 = 0 (proofs/cyber_stationary.md).

@@ -18,6 +18,7 @@
 //! simplex; [`ergodic`] solves the swarm example's ergodic problem.
 
 pub mod ergodic;
+pub mod ergodic_newton;
 pub mod lp;
 pub mod pi;
 pub mod reference;
