@@ -1,10 +1,11 @@
 //! Criterion benchmarks of the swarm example: one oracle step (steps/s) at N_p = 64 and 256, and
-//! the ergodic conic solve at N = 64, 256 and 1024 (seconds).
+//! the ergodic solve over N: the conic program at N = 64 … 4096, Newton at N = 64 … 65 536
+//! (seconds, checks included).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use std::hint::black_box;
 
-use mfrl::exact::ergodic::{solve_ergodic, ErgodicScheme};
+use mfrl::exact::ergodic::{solve_ergodic, solve_ergodic_with, ErgodicMethod, ErgodicScheme};
 use mfrl::model::swarm::{ergodic_control, SwarmParams};
 
 fn oracle_step(c: &mut Criterion) {
@@ -30,9 +31,16 @@ fn oracle_step(c: &mut Criterion) {
 fn ergodic(c: &mut Criterion) {
     let mut g = c.benchmark_group("ergodic_solve");
     g.sample_size(10);
-    for n in [64usize, 256, 1024] {
-        g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, &n| {
+    for n in [64usize, 256, 1024, 4096] {
+        g.bench_with_input(BenchmarkId::new("conic", n), &n, |b, &n| {
             b.iter(|| solve_ergodic(n, 1.0, ErgodicScheme::Centred).unwrap())
+        });
+    }
+    for n in [64usize, 1024, 4096, 16384, 65536] {
+        g.bench_with_input(BenchmarkId::new("newton", n), &n, |b, &n| {
+            b.iter(|| {
+                solve_ergodic_with(n, 1.0, ErgodicScheme::Centred, ErgodicMethod::Newton).unwrap()
+            })
         });
     }
     g.finish();
