@@ -73,6 +73,16 @@ pub fn run(quick: bool) -> crate::Result<CheckResult> {
             n,
             reference: reference.clone(),
             sample_random: if quick { 40 } else { 200 },
+            sup: if quick {
+                crate::supremum::SupSettings {
+                    starts: 2,
+                    max_evals: 80,
+                    ..Default::default()
+                }
+            } else {
+                Default::default()
+            },
+            certify_grid_max: if quick { 0 } else { 1000 },
             ..CheckSettings::default()
         };
         let (learner, budget) = mfq_on(&model, n, episodes)?;

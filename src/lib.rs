@@ -49,9 +49,11 @@ pub mod model;
 #[path = "../paper_checks/mod.rs"]
 pub mod paper_checks;
 pub mod plot;
+pub mod progress;
 pub mod resources;
 pub mod run_info;
 pub mod simplex;
+pub mod supremum;
 pub mod sweep;
 pub mod theory;
 

@@ -368,7 +368,29 @@ fn to_json<T: Serialize>(v: &T) -> serde_json::Value {
     serde_json::to_value(v).expect("configs serialise")
 }
 
+impl Cmd {
+    /// Whether the subcommand prints JSON.
+    fn json(&self) -> bool {
+        match self {
+            Cmd::Solve { common, .. }
+            | Cmd::Reference { common, .. }
+            | Cmd::Rollout { common, .. }
+            | Cmd::Mfq { common, .. }
+            | Cmd::Check { common, .. } => common.json,
+            Cmd::Ergodic { json, .. }
+            | Cmd::Sweep { json, .. }
+            | Cmd::Merge { json, .. }
+            | Cmd::Ddpg { json, .. }
+            | Cmd::BenchLearners { json, .. }
+            | Cmd::PaperChecks { json, .. } => *json,
+        }
+    }
+}
+
 fn run(cli: Cli) -> Result<()> {
+    use std::io::IsTerminal;
+    // progress bars on stderr, except with --json when stderr is not a terminal
+    mfrl::progress::enable(!cli.cmd.json() || std::io::stderr().is_terminal());
     match cli.cmd {
         Cmd::Solve {
             common,

@@ -5,6 +5,8 @@
 #[path = "../examples/new_learner.rs"]
 mod new_learner;
 
+mod common;
+use common::light_sup;
 use mfrl::eval::{EvalSettings, Harness, Problem};
 use mfrl::exact::reference::ReferenceSettings;
 use mfrl::learn::baselines::{BestConstant, RandomFeedback};
@@ -57,6 +59,8 @@ fn theorem_checks_take_any_tabular_learner() {
         n,
         sample_random: 20,
         reference: quick_eval().reference,
+        sup: light_sup(),
+        certify_grid_max: 0,
         ..CheckSettings::default()
     };
     let ctx = Context::build(&m, &settings).unwrap();

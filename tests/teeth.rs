@@ -3,7 +3,7 @@
 //! (proofs/theorem2.md T7 names each one beside the step it attacks).
 
 mod common;
-use common::quick_reference;
+use common::{light_sup, quick_reference};
 
 use mfrl::exact::reference::Reference;
 use mfrl::learn::mfq::{MfqLearner, MfqSettings};
@@ -21,6 +21,8 @@ fn cyber16(m: &Cyber) -> (Context<'_, Cyber>, Learned) {
         n: 16,
         reference: quick_reference(),
         sample_random: 40,
+        sup: light_sup(),
+        certify_grid_max: 0,
         ..CheckSettings::default()
     };
     let ctx = Context::build(m, &s).unwrap();

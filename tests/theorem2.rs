@@ -5,7 +5,7 @@
 //! audit must hold; the reference's own error is added to each left side (proofs/theorem2.md).
 
 mod common;
-use common::{cases, quick_reference};
+use common::{cases, light_sup, quick_reference};
 
 use mfrl::learn::mfq::{MfqLearner, MfqSettings};
 use mfrl::model::cyber::{CommonNoise, CyberParams};
@@ -96,6 +96,8 @@ fn cyber_without_noise() {
         n,
         reference: quick_reference(),
         sample_random: 80,
+        sup: light_sup(),
+        certify_grid_max: 0,
         ..CheckSettings::default()
     };
     let coarse = check_mfq(&m, &s(4), 300, 0);
@@ -120,6 +122,8 @@ fn cyber_with_common_noise() {
         n: 16,
         reference: quick_reference(),
         sample_random: 40,
+        sup: light_sup(),
+        certify_grid_max: 0,
         ..CheckSettings::default()
     };
     let r = check_mfq(&m, &s, 1000, 0);
@@ -136,6 +140,8 @@ fn eps_decreases_with_episodes() {
             n: 4,
             reference: quick_reference(),
             sample_random: 10,
+            sup: light_sup(),
+            certify_grid_max: 0,
             ..CheckSettings::default()
         };
         check_mfq(&m, &s, e, 0).eps
@@ -170,7 +176,7 @@ proptest! {
         let m = RandomModel::new(seed, d, gamma, noise).unwrap();
         let n = informative_n(&m);
         prop_assume!(mfrl::simplex::SimplexGrid::new(n, d).unwrap().size() <= 1000);
-        let s = CheckSettings { n, seed, reference: quick_reference(), sample_random: 40, ..CheckSettings::default() };
+        let s = CheckSettings { n, seed, reference: quick_reference(), sample_random: 40, sup: light_sup(), certify_grid_max: 0, ..CheckSettings::default() };
         let r = check_mfq(&m, &s, 300, seed);
         let tag = format!("random seed={seed} d={d} noise={noise} γ={gamma} n={n}");
         assert_report(&r, &tag);
@@ -188,9 +194,43 @@ fn unconverged_exact_solve_is_a_status() {
         reference: quick_reference(),
         sample_random: 5,
         exact_max_iter: 1,
+        sup: light_sup(),
+        certify_grid_max: 0,
         ..CheckSettings::default()
     };
     let r = check_mfq(&m, &s, 20, 0);
     assert_eq!(r.exact_status, mfrl::exact::Status::MaxIterations);
     assert!(r.lhs.is_finite());
+}
+
+/// Every sup over μ is a maximisation: on the cyber model at n = 4 the sample finds step 3's left
+/// side 0.094 (the sample's point values before the reference error), the climb finds a point with
+/// more than 0.11 (measured 0.1297), and the certified upper bound on the whole simplex (a Lipschitz
+/// bound on each cell from Q on Š_16, proofs/theorem2.md T8) lies between the maximised value and the
+/// bound 0.234, so step 3 is proved, not only measured. The same order holds for the main left side.
+#[test]
+fn sups_are_maximised() {
+    let m = CyberParams::default().build().unwrap();
+    let s = CheckSettings {
+        n: 4,
+        reference: quick_reference(),
+        sample_random: 80,
+        ..CheckSettings::default()
+    };
+    let r = check_mfq(&m, &s, 300, 0);
+    let s3 = r.step(mfrl::theory::checks::StepId::Step3);
+    let rho2 = 2.0 * r.reference_q_bound;
+    let (sampled, upper) = (s3.lhs_sampled.unwrap() - rho2, s3.lhs_upper.unwrap() - rho2);
+    assert!(
+        sampled < 0.1 && s3.lhs - rho2 > 0.11,
+        "sampled {sampled}, maximised {}",
+        s3.lhs
+    );
+    assert!(
+        s3.lhs <= s3.lhs_upper.unwrap() && upper < s3.bound,
+        "{s3:?}"
+    );
+    assert_eq!(s3.certified, Some(true));
+    assert!(r.lhs_sampled <= r.lhs && r.lhs <= r.lhs_upper.unwrap());
+    assert_eq!(r.certified, Some(true));
 }

@@ -289,7 +289,16 @@ pub fn policy_gap<M: MeanFieldModel + ?Sized>(
     let sample: Vec<Vec<f64>> = (0..settings.gap_sample)
         .map(|_| uniform_simplex(d, &mut rng))
         .collect();
-    let lines: Vec<GapLine> = sample.par_iter().map(line).collect::<Result<_>>()?;
+    let bar = crate::progress::bar(sample.len() as u64, "policy gap: V^π on the sample");
+    let lines: Vec<GapLine> = sample
+        .par_iter()
+        .map(|mu| {
+            let l = line(mu);
+            bar.inc(1);
+            l
+        })
+        .collect::<Result<_>>()?;
+    bar.finish_and_clear();
     let n = lines.len().max(1) as f64;
     let rels: Vec<f64> = lines
         .iter()

@@ -285,7 +285,18 @@ pub fn discounted_vs_ergodic(
             };
             let model = p.build()?;
             let g = model.gamma();
-            let steps = (1e-10f64.ln() / g.ln()).ceil() as usize;
+            let steps = (1e-10f64.ln() / g.ln()).ceil();
+            if !(steps <= 1e7) {
+                return Err(Error::range(
+                    "discounted",
+                    rho,
+                    format!(
+                        "a discount per unit of time whose rollout (to γ^H < 1e-10) takes at most 1e7 steps of Δt = {}: this one needs {steps:.1e}",
+                        model.dt()
+                    ),
+                ));
+            }
+            let steps = steps as usize;
             let value_from = |m: Vec<f64>| {
                 let v = rollout(
                     &m,

@@ -75,6 +75,12 @@ impl ProjectedMdp {
         let nj = model.n_feedbacks();
         let probs = model.noise_probs().to_vec();
         let k = probs.len();
+        crate::resources::check_memory(
+            "grid.n",
+            grid.n(),
+            grid.size() as u64 * nj as u64 * (4 * k as u64 + 8) * 2,
+            "the projected tables (|Š|·|Ã| rows of K successors and a reward)",
+        )?;
         let rows: Vec<(Vec<u32>, Vec<f64>)> = (0..grid.size())
             .into_par_iter()
             .map(|i| {
@@ -177,6 +183,8 @@ pub enum Status {
     Failed,
     /// The solver stopped with reduced accuracy (clarabel's AlmostSolved).
     ReducedAccuracy,
+    /// Not run: its iteration budget could not be enough (see the solution's `message`).
+    Skipped,
 }
 
 /// The exact solvers of the projected problem.

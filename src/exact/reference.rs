@@ -1,9 +1,10 @@
 //! A certified reference for the true V and Q on the continuous simplex (what Theorem 2 compares
 //! against).
 //!
-//! 1. **Candidate policy.** Semi-Lagrangian value iteration on a fine grid Š_m with barycentric
-//!    interpolation: W(μ̌) = max_ã f̃(μ̌, ã) + γ E I[W](Φ^{ã,e⁰}(μ̌)), I the Freudenthal interpolant
-//!    (a γ-contraction, since I averages). The candidate is π(μ) = argmax_ã f̃(μ, ã) +
+//! 1. **Candidate policy.** The semi-Lagrangian problem on a fine grid Š_m with barycentric
+//!    interpolation, W(μ̌) = max_ã f̃(μ̌, ã) + γ E I[W](Φ^{ã,e⁰}(μ̌)), I the Freudenthal interpolant
+//!    (a γ-contraction, since I averages), solved by policy iteration (sparse LU), whose cost does
+//!    not grow like 1/(1−γ). The candidate is π(μ) = argmax_ã f̃(μ, ã) +
 //!    γ E I[W](Φ^ã(μ)) at any μ of the simplex (first maximiser).
 //! 2. **Evaluation.** V^π(μ) by rollout of the *unprojected* dynamics, truncated at the horizon H
 //!    with γ^H·C_f/(1−γ) < `truncation` (the tail is added to the bound). Without common noise the
@@ -11,10 +12,12 @@
 //!    standard error (three standard errors are added to the bound, labelled `monte_carlo`).
 //! 3. **Certificate.** V^π ≤ V* (π is admissible), and for the true Bellman operator T of eq. (8),
 //!    ‖V^π − V*‖∞ ≤ ‖TV^π − V^π‖∞/(1−γ) (appendix A: T is a γ-contraction with fixed point V*).
-//!    The residual is measured by [`crate::metrics::true_bellman_residual`] on a sample of the
-//!    simplex: every point of the grid Š_{sample_grid} (vertices, faces and interior) and
-//!    `sample_random` uniform points (Dirichlet(1), seeded). The sup over the sample stands for the
-//!    sup over the simplex: this is the one step that is sampled, not proved.
+//!    The residual is measured by [`crate::metrics::true_bellman_residual_at`] on a sample of the
+//!    simplex — every point of the grid Š_{sample_grid} (vertices, faces and interior) and
+//!    `sample_random` uniform points (Dirichlet(1), seeded) — and then maximised from the sample's
+//!    best points ([`crate::supremum`]). The maximised sup stands for the sup over the simplex: this
+//!    is the one step that is searched, not proved (V^π jumps where π switches, so no Lipschitz
+//!    bound extends it).
 //!
 //! Q(μ, ã) = f̃(μ, ã) + γ E V^π(Φ^ã(μ)) then has error at most γ·bound.
 //!
@@ -33,7 +36,6 @@ use serde::{Deserialize, Serialize};
 use super::Status;
 use crate::bellman::{backup, greedy, model_greedy, model_q, rollout};
 use crate::error::{check_distribution, Error, Result};
-use crate::metrics::true_bellman_residual;
 use crate::model::{decode_feedback, Feedback, MeanFieldModel, Policy};
 use crate::simplex::{uniform_simplex, SimplexGrid, MAX_STATES};
 
@@ -55,9 +57,12 @@ pub struct ReferenceSettings {
     pub truncation: f64,
     /// How V* is represented (default auto: rollout without common noise, interpolated with it).
     pub method: ReferenceMethod,
-    /// The largest number of semi-Lagrangian sweeps on the fine grid (default 100 000); reaching it
+    /// The largest number of policy evaluations of the fine-grid problem (default 200); reaching it
     /// is a status in the certificate, not a silent stop.
     pub max_sweeps: usize,
+    /// The local maximisation of the Bellman residual from the sample's best points (default two
+    /// starts, 60 evaluations each).
+    pub sup: crate::supremum::SupSettings,
 }
 
 /// How the reference represents V*.
@@ -83,7 +88,13 @@ impl Default for ReferenceSettings {
             mc_paths: 32,
             truncation: 1e-12,
             method: ReferenceMethod::Auto,
-            max_sweeps: 100_000,
+            max_sweeps: 200,
+            sup: crate::supremum::SupSettings {
+                starts: 2,
+                first_step: 0.04,
+                min_step: 1e-7,
+                max_evals: 60,
+            },
         }
     }
 }
@@ -121,6 +132,47 @@ impl ReferenceSettings {
 /// Per fine-grid point: the interpolation weights of every successor, and the rewards.
 type InterpRow = (Vec<(u32, f64)>, Vec<f64>);
 
+/// V of a fixed policy on the interpolated fine-grid problem, by one sparse LU (faer).
+fn evaluate_interpolated(
+    rows: &[InterpRow],
+    probs: &[f64],
+    g: f64,
+    d: usize,
+    k: usize,
+    policy: &[usize],
+) -> Option<Vec<f64>> {
+    use faer::linalg::solvers::Solve;
+    use faer::sparse::{SparseColMat, Triplet};
+    let n = rows.len();
+    let mut trips = Vec::with_capacity(n * (k * d + 1));
+    let mut row: Vec<(usize, f64)> = Vec::with_capacity(k * d + 1);
+    for (i, &j) in policy.iter().enumerate() {
+        row.clear();
+        row.push((i, 1.0));
+        let tab = &rows[i].0;
+        for (e, p) in probs.iter().enumerate() {
+            let base = (j * k + e) * d;
+            for &(r, x) in &tab[base..base + d] {
+                if x == 0.0 {
+                    continue;
+                }
+                let val = -g * p * x;
+                match row.iter_mut().find(|(c, _)| *c == r as usize) {
+                    Some(entry) => entry.1 += val,
+                    None => row.push((r as usize, val)),
+                }
+            }
+        }
+        trips.extend(row.iter().map(|&(c, v)| Triplet::new(i, c, v)));
+    }
+    let a = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &trips).ok()?;
+    let lu = a.sp_lu().ok()?;
+    let mut rhs = faer::Mat::<f64>::from_fn(n, 1, |i, _| rows[i].1[policy[i]]);
+    lu.solve_in_place(rhs.as_mut());
+    let v: Vec<f64> = (0..n).map(|i| rhs[(i, 0)]).collect();
+    v.iter().all(|x| x.is_finite()).then_some(v)
+}
+
 /// The candidate policy: greedy with respect to the interpolated fine-grid value W.
 pub struct InterpolatedPolicy<'a, M: ?Sized> {
     model: &'a M,
@@ -129,14 +181,16 @@ pub struct InterpolatedPolicy<'a, M: ?Sized> {
     pub values: Vec<f64>,
     /// Sweeps of the semi-Lagrangian iteration.
     pub iterations: usize,
-    /// Converged (γ/(1−γ)·‖W_k − W_{k−1}‖∞ ≤ 1e-12) or stopped at `max_sweeps`.
+    /// Converged (the policy is stable) or stopped at `max_sweeps` evaluations.
     pub status: Status,
-    /// The certified bound γ/(1−γ)·‖W_k − W_{k−1}‖∞ on the distance to the fixed point at the stop.
+    /// ‖TW − W‖∞/(1 − γ) at the stop: a bound on the distance to the interpolated problem's fixed
+    /// point.
     pub stop_bound: f64,
 }
 
 impl<'a, M: MeanFieldModel + ?Sized> InterpolatedPolicy<'a, M> {
-    /// Semi-Lagrangian value iteration on Š_m to a certified 1e-12, at most `max_sweeps` sweeps.
+    /// The semi-Lagrangian problem on Š_m solved by policy iteration, at most `max_sweeps`
+    /// evaluations.
     #[allow(clippy::needless_range_loop)]
     pub fn build(model: &'a M, m: usize, max_sweeps: usize) -> Result<Self> {
         let d = model.n_states();
@@ -144,6 +198,12 @@ impl<'a, M: MeanFieldModel + ?Sized> InterpolatedPolicy<'a, M> {
         let nj = model.n_feedbacks();
         let probs = model.noise_probs().to_vec();
         let k = probs.len();
+        crate::resources::check_memory(
+            "reference.fine_grid",
+            m,
+            grid.size() as u64 * nj as u64 * (k as u64 * d as u64 * 16 + 8) * 2,
+            "the fine grid's interpolation tables",
+        )?;
         // Per (i, j, e): d (rank, weight) pairs, padded with weight 0.
         let rows: Vec<InterpRow> = (0..grid.size())
             .into_par_iter()
@@ -168,38 +228,62 @@ impl<'a, M: MeanFieldModel + ?Sized> InterpolatedPolicy<'a, M> {
             .collect();
         let g = model.gamma();
         let n = grid.size();
-        let mut v = vec![0.0; n];
-        let mut next = vec![0.0; n];
+        // Q(i, j) of the interpolated problem for values v
+        let q_of = |v: &[f64], i: usize, j: usize| {
+            let (tab, rew) = &rows[i];
+            backup(rew[j], g, &probs, |e| {
+                let base = (j * k + e) * d;
+                tab[base..base + d]
+                    .iter()
+                    .map(|&(r, x)| x * v[r as usize])
+                    .sum()
+            })
+        };
+        // Policy iteration: its cost does not grow like 1/(1−γ) (value iteration's does, which made
+        // γ near 1 hang): evaluation by one sparse LU of (I − γ Σ_e p_e I_e^π) W = r_π, improvement
+        // by the greedy feedback where it beats the current one by more than 1e-13·(1 + |Q|).
+        let zero = vec![0.0; n];
+        let mut policy: Vec<usize> = (0..n)
+            .map(|i| greedy(nj, |j| q_of(&zero, i, j)).0)
+            .collect();
+        let mut v = zero;
         let mut iterations = 0;
-        let (status, stop_bound) = loop {
-            let mut diff: f64 = 0.0;
-            for i in 0..n {
-                let (tab, rew) = &rows[i];
-                let (_, best) = greedy(nj, |j| {
-                    backup(rew[j], g, &probs, |e| {
-                        let base = (j * k + e) * d;
-                        tab[base..base + d]
-                            .iter()
-                            .map(|&(r, x)| x * v[r as usize])
-                            .sum()
-                    })
-                });
-                next[i] = best;
-                let dv = (best - v[i]).abs();
-                diff = if dv.is_nan() { dv } else { diff.max(dv) };
-            }
-            std::mem::swap(&mut v, &mut next);
+        let bar = crate::progress::bar(
+            max_sweeps.min(1000) as u64,
+            "reference: policy iteration on the fine grid",
+        );
+        let status = loop {
+            v = match evaluate_interpolated(&rows, &probs, g, d, k, &policy) {
+                Some(v) => v,
+                None => break Status::Failed,
+            };
             iterations += 1;
-            let bound = g / (1.0 - g) * diff;
-            if bound <= 1e-12 {
-                break (Status::Converged, bound);
+            bar.inc(1);
+            let mut changed = false;
+            for (i, pol) in policy.iter_mut().enumerate() {
+                let current = q_of(&v, i, *pol);
+                let (arg, best) = greedy(nj, |j| q_of(&v, i, j));
+                if arg != *pol && best > current + 1e-13 * (1.0 + current.abs()) {
+                    *pol = arg;
+                    changed = true;
+                }
             }
-            if bound.is_nan() {
-                break (Status::Failed, bound);
+            if !changed {
+                break Status::Converged;
             }
             if iterations >= max_sweeps {
-                break (Status::MaxIterations, bound);
+                break Status::MaxIterations;
             }
+        };
+        bar.finish_and_clear();
+        // the distance to the interpolated problem's fixed point: ‖TW − W‖∞/(1 − γ)
+        let res =
+            crate::metrics::sup_of((0..n).map(|i| (greedy(nj, |j| q_of(&v, i, j)).1 - v[i]).abs()));
+        let stop_bound = res / (1.0 - g);
+        let status = if status == Status::Converged && stop_bound.is_nan() {
+            Status::Failed
+        } else {
+            status
         };
         Ok(InterpolatedPolicy {
             model,
@@ -300,8 +384,11 @@ pub fn truncation_horizon(gamma: f64, reward_bound: f64, eps: f64) -> usize {
 /// The certificate of the reference.
 #[derive(Debug, Clone, Serialize)]
 pub struct Certificate {
-    /// sup over the sample of |TV^π − V^π|.
+    /// sup over the simplex of |TV^π − V^π|: the sample's maximum, then climbed from its best
+    /// points ([`crate::supremum`]).
     pub residual: f64,
+    /// The same over the sample alone.
+    pub residual_sampled: f64,
     /// The sample point where the residual is largest.
     pub worst_point: Vec<f64>,
     /// The number of sample points (grid + random).
@@ -324,6 +411,8 @@ pub struct Certificate {
     /// Whether the candidate's fine-grid iteration converged (a candidate stopped early is still
     /// certified by the residual, but reported).
     pub fine_status: Status,
+    /// Why the route differs from the default, when it does.
+    pub note: Option<String>,
     /// Seconds spent.
     pub seconds: f64,
 }
@@ -338,6 +427,24 @@ pub enum CertificateLabel {
     MonteCarlo,
     /// The interpolated fine-grid value W itself.
     InterpolatedValue,
+}
+
+/// sup over μ of |TV(μ) − V(μ)|: on the sample, then climbed ([`crate::supremum`]).
+fn maximised_residual<M, V>(
+    model: &M,
+    v: &V,
+    points: &[Vec<f64>],
+    s: &crate::supremum::SupSettings,
+) -> crate::supremum::Supremum
+where
+    M: MeanFieldModel + ?Sized,
+    V: Fn(&[f64]) -> f64 + Sync,
+{
+    crate::supremum::maximise(
+        |mu| crate::metrics::true_bellman_residual_at(model, v, mu),
+        points,
+        s,
+    )
 }
 
 /// The residual's sample: every point of Š_{sample_grid} and `sample_random` uniform points.
@@ -377,14 +484,16 @@ where
         }
         v
     };
-    let (residual, worst) = true_bellman_residual(model, value, &points);
+    let sup = maximised_residual(model, &value, &points, &settings.sup);
+    let (residual, worst) = (sup.value, sup.argmax.clone());
     let max_std_error = *max_se.lock().expect("no panics while held");
     // With δ = truncation + 3 SE ≥ sup|V̂ − V^π|: |TV^π − V^π| ≤ residual + (1+γ)δ.
     let delta = trunc + 3.0 * max_std_error;
     let bound = (residual + (1.0 + g) * delta) / (1.0 - g) + delta;
     Ok(Certificate {
         residual,
-        worst_point: points[worst].clone(),
+        residual_sampled: sup.sampled,
+        worst_point: worst,
         sample_size: points.len(),
         sample_grid: settings.sample_grid,
         sample_random: settings.sample_random,
@@ -398,6 +507,7 @@ where
             CertificateLabel::ExactRollout
         },
         fine_status: Status::Converged,
+        note: None,
         seconds: start.elapsed().as_secs_f64(),
     })
 }
@@ -413,22 +523,28 @@ where
     let start = Instant::now();
     let d = model.n_states();
     let points = sample_points(settings, d)?;
-    let (residual, worst) = true_bellman_residual(model, w, &points);
+    let sup = maximised_residual(model, &w, &points, &settings.sup);
     Ok(Certificate {
-        residual,
-        worst_point: points[worst].clone(),
+        residual: sup.value,
+        residual_sampled: sup.sampled,
+        bound: sup.value / (1.0 - model.gamma()),
+        worst_point: sup.argmax,
         sample_size: points.len(),
         sample_grid: settings.sample_grid,
         sample_random: settings.sample_random,
         horizon: 0,
         truncation_error: 0.0,
         max_std_error: 0.0,
-        bound: residual / (1.0 - model.gamma()),
         label: CertificateLabel::InterpolatedValue,
         fine_status: Status::Converged,
+        note: None,
         seconds: start.elapsed().as_secs_f64(),
     })
 }
+
+/// The longest rollout the `auto` method uses (γ^H·C_f/(1−γ) < truncation); beyond it (γ close
+/// to 1) the reference is the interpolated value, whose cost does not grow like 1/(1−γ).
+pub const ROLLOUT_MAX_HORIZON: usize = 20_000;
 
 /// The reference: candidate policy, exact evaluation and its certificate.
 pub struct Reference<'a, M: ?Sized> {
@@ -448,10 +564,27 @@ impl<'a, M: MeanFieldModel + ?Sized> Reference<'a, M> {
         settings.check()?;
         let start = Instant::now();
         let policy = InterpolatedPolicy::build(model, settings.fine_grid, settings.max_sweeps)?;
+        let horizon = truncation_horizon(model.gamma(), model.reward_bound(), settings.truncation);
         let interpolated = match settings.method {
-            ReferenceMethod::Rollout => false,
+            ReferenceMethod::Rollout => {
+                // every residual evaluation rolls out |Ã| + 1 flows of H steps
+                let work = horizon as f64
+                    * (model.n_feedbacks() + 1) as f64
+                    * (sample_points(settings, model.n_states())?.len() as f64);
+                if work > 1e11 {
+                    return Err(Error::range(
+                        "reference.method",
+                        "rollout",
+                        format!(
+                            "auto or interpolated at γ = {}: the rollouts need H = {horizon} steps each, about {work:.1e} steps in all",
+                            model.gamma()
+                        ),
+                    ));
+                }
+                false
+            }
             ReferenceMethod::Interpolated => true,
-            ReferenceMethod::Auto => model.noise_probs().len() > 1,
+            ReferenceMethod::Auto => model.noise_probs().len() > 1 || horizon > ROLLOUT_MAX_HORIZON,
         };
         let mut certificate = if interpolated {
             certify_function(model, |x| policy.value(x), settings)?
@@ -459,6 +592,15 @@ impl<'a, M: MeanFieldModel + ?Sized> Reference<'a, M> {
             certify(model, |x| policy.action(x), settings)?
         };
         certificate.fine_status = policy.status;
+        if interpolated
+            && settings.method == ReferenceMethod::Auto
+            && model.noise_probs().len() == 1
+        {
+            certificate.note = Some(format!(
+                "γ = {}: exact rollouts would need H = {horizon} steps (more than {ROLLOUT_MAX_HORIZON}), so the reference is the interpolated value, certified by its residual over (1 − γ)",
+                model.gamma()
+            ));
+        }
         certificate.seconds = start.elapsed().as_secs_f64();
         let horizon = certificate.horizon;
         Ok(Reference {

@@ -82,11 +82,60 @@ pub struct SolveReport {
     pub max_disagreement: f64,
     /// V̌(Proj μ₀) and the greedy feedback there, for the model's standard μ₀.
     pub points: Vec<PointValue>,
+    /// The a-posteriori check of each solver that ran: its Bellman residual (metrics, from the
+    /// model) against (1 − γ)·10⁻⁹·max(1, ‖V‖∞), i.e. its certified distance to V̌
+    /// (residual/(1 − γ)) within nine significant digits of the values.
+    pub checks: BTreeMap<String, crate::metrics::Check>,
+    /// Whether every check holds.
+    pub accurate: bool,
 }
 
-/// Runs one solver on the tabulated problem.
+impl SolveReport {
+    /// A warning naming the solvers whose residual fails its check.
+    pub fn accuracy_warning(&self) -> Option<String> {
+        let bad: Vec<&str> = self
+            .checks
+            .iter()
+            .filter(|(_, c)| !c.ok)
+            .map(|(k, _)| k.as_str())
+            .collect();
+        (!bad.is_empty()).then(|| {
+            format!(
+                "warning: the projected solution is inaccurate: failed {}",
+                bad.join(", ")
+            )
+        })
+    }
+}
+
+/// The sweeps value iteration needs from V₀ = 0 to its certified stop at `tol`: ‖V_k − V_{k−1}‖ ≤
+/// (1 + γ)γ^{k−1}·C with C = max|f̃|/(1 − γ), so k ≈ ln(tol(1 − γ)/((1 + γ)γC))/ln γ + 1.
+pub fn vi_sweeps_needed(mdp: &ProjectedMdp, tol: f64) -> f64 {
+    let g = mdp.gamma;
+    let c = crate::bellman::nan_max(mdp.reward.iter().map(|r| r.abs())).max(1e-300) / (1.0 - g);
+    ((tol * (1.0 - g) / ((1.0 + g) * g * c)).ln() / g.ln()).max(0.0) + 1.0
+}
+
+/// Runs one solver on the tabulated problem. Value iteration is skipped (status `skipped`, with
+/// the reason) when its certified stop needs more than [`VI_MAX_ITER`] sweeps (γ close to 1):
+/// policy iteration and the LP do not slow down like 1/(1 − γ).
 pub fn run_solver(mdp: &ProjectedMdp, s: SolverName) -> Solution {
     match s {
+        SolverName::Vi if vi_sweeps_needed(mdp, VI_TOL) > VI_MAX_ITER as f64 => Solution {
+            solver: SolverName::Vi,
+            values: vec![f64::NAN; mdp.n_points()],
+            policy: vec![0; mdp.n_points()],
+            iterations: 0,
+            seconds: 0.0,
+            status: super::Status::Skipped,
+            error_bound: None,
+            lp: None,
+            message: Some(format!(
+                "γ = {}: value iteration needs about {:.1e} sweeps to its certified stop, more than {VI_MAX_ITER}; policy iteration and the LP solve this problem",
+                mdp.gamma,
+                vi_sweeps_needed(mdp, VI_TOL)
+            )),
+        },
         SolverName::Vi => vi::value_iteration(mdp, VI_TOL, VI_MAX_ITER),
         SolverName::Pi => pi::policy_iteration(mdp, PI_MAX_ITER),
         SolverName::Lp => lp::linear_program(mdp, LP_TOL),
@@ -133,14 +182,29 @@ pub fn solve<M: MeanFieldModel + ?Sized>(
         );
         sols.push(sol);
     }
+    let ran: Vec<&Solution> = sols
+        .iter()
+        .filter(|s| s.status != super::Status::Skipped)
+        .collect();
+    let Some(first) = ran.first().copied() else {
+        return Err(Error::range(
+            "solver",
+            "vi",
+            format!(
+                "pi, lp or all at γ = {}: {}",
+                model.gamma(),
+                sols[0].message.clone().unwrap_or_default()
+            ),
+        ));
+    };
     let mut max_dis: f64 = 0.0;
+    let sols: Vec<&Solution> = ran.clone();
     for a in 0..sols.len() {
         for b in a + 1..sols.len() {
             let dis = sup_distance(&sols[a].values, &sols[b].values);
             max_dis = if dis.is_nan() { dis } else { max_dis.max(dis) };
         }
     }
-    let first = &sols[0];
     let points = inits
         .iter()
         .map(|mu| {
@@ -152,13 +216,32 @@ pub fn solve<M: MeanFieldModel + ?Sized>(
             }
         })
         .collect();
+    let g = model.gamma();
+    let checks: BTreeMap<String, crate::metrics::Check> = out
+        .iter()
+        .filter(|(_, e)| e.report.status != super::Status::Skipped)
+        .map(|(name, e)| {
+            let scale = crate::metrics::sup_of(e.report.values.iter().map(|v| v.abs())).max(1.0);
+            let tol = (1.0 - g) * 1e-9 * scale;
+            (
+                format!("bellman_{name}"),
+                crate::metrics::Check {
+                    value: e.residual,
+                    tolerance: tol,
+                    ok: e.residual <= tol,
+                },
+            )
+        })
+        .collect();
     Ok(SolveReport {
         grid: GridInfo::of(&grid),
-        gamma: model.gamma(),
+        gamma: g,
         noise_outcomes: model.noise_probs().len(),
         solvers: out,
         max_disagreement: max_dis,
         points,
+        accurate: checks.values().all(|c| c.ok),
+        checks,
     })
 }
 

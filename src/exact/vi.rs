@@ -19,7 +19,11 @@ pub fn value_iteration(mdp: &ProjectedMdp, tol: f64, max_iter: usize) -> Solutio
     let mut bound = f64::INFINITY;
     let mut it = 0;
     let mut status = Status::MaxIterations;
+    let bar = crate::progress::bar(max_iter as u64, "value iteration: sweeps (of the limit)");
     while it < max_iter {
+        if it % 1000 == 999 {
+            bar.inc(1000);
+        }
         mdp.bellman_sweep(&v, &mut next, &mut policy);
         it += 1;
         let diff = crate::bellman::nan_max(v.iter().zip(&next).map(|(a, b)| (a - b).abs()));
@@ -34,6 +38,7 @@ pub fn value_iteration(mdp: &ProjectedMdp, tol: f64, max_iter: usize) -> Solutio
             break;
         }
     }
+    bar.finish_and_clear();
     Solution {
         solver: SolverName::Vi,
         values: v,

@@ -360,6 +360,12 @@ pub fn init<T: Real, S: ContinuousSimulator + ?Sized>(
     cfg.check()?;
     check_precision::<T>(cfg)?;
     let (sd, ad) = (sim.state_dim(), sim.action_dim());
+    crate::resources::check_memory(
+        "ddpg.buffer",
+        cfg.buffer,
+        cfg.buffer as u64 * (2 * sd + ad + 1) as u64 * 8 * 2,
+        "the replay buffer (and its checkpoint copy)",
+    )?;
     let (out, scale) = output_of(sim.action_bounds())?;
     let mut rng = Pcg64::seed_from_u64(cfg.seed);
     let mut sizes_a = vec![sd];

@@ -146,6 +146,12 @@ pub fn mfq<S: Simulator + ?Sized>(
     let np = grid.size();
     let nj = sim.n_feedbacks();
     let pairs = np * nj;
+    crate::resources::check_memory(
+        "grid.n",
+        grid.n(),
+        pairs as u64 * 12 + np as u64 * (d as u64 + 1) * 8,
+        "MFQ's table",
+    )?;
     let g = sim.gamma();
     let pts = grid.points_flat();
     let mut rng = Pcg64::seed_from_u64(s.seed);
@@ -172,7 +178,9 @@ pub fn mfq<S: Simulator + ?Sized>(
     match s.visit {
         Visit::ExploringStarts => {
             let mut order: Vec<u32> = (0..pairs as u32).collect();
+            let bar = crate::progress::bar(s.episodes as u64, "MFQ episodes");
             for t in 0..s.episodes {
+                bar.inc(1);
                 let mut change: f64 = 0.0;
                 for i in 0..np {
                     let v = greedy_row(&q[i * nj..(i + 1) * nj]).1;
@@ -208,6 +216,7 @@ pub fn mfq<S: Simulator + ?Sized>(
                 }
                 updates += pairs as u64;
             }
+            bar.finish_and_clear();
             let change = (0..np)
                 .map(|i| (greedy_row(&q[i * nj..(i + 1) * nj]).1 - vmax[i]).abs())
                 .fold(0.0, f64::max);

@@ -74,7 +74,7 @@ impl Default for SweepGrid {
 }
 
 /// A sweep config file.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SweepConfig {
     /// The lists.
@@ -83,6 +83,26 @@ pub struct SweepConfig {
     pub cyber: CyberParams,
     /// The reference's settings.
     pub reference: ReferenceSettings,
+    /// The local maximisation of the sups over μ (default: 2 starts, 80 evaluations each).
+    pub sup: crate::supremum::SupSettings,
+    /// Certified upper bounds on the sups where Š_{4n} has at most this many points (default 0: off).
+    pub certify_grid_max: usize,
+}
+
+impl Default for SweepConfig {
+    fn default() -> Self {
+        SweepConfig {
+            sweep: SweepGrid::default(),
+            cyber: CyberParams::default(),
+            reference: ReferenceSettings::default(),
+            sup: crate::supremum::SupSettings {
+                starts: 2,
+                max_evals: 80,
+                ..Default::default()
+            },
+            certify_grid_max: 0,
+        }
+    }
 }
 
 impl SweepConfig {
@@ -227,8 +247,17 @@ pub struct SweepRow {
     pub eps: f64,
     /// ε'.
     pub eps_prime: f64,
-    /// The Theorem 2 left side.
+    /// The Theorem 2 left side (maximised).
     pub lhs: f64,
+    /// The Theorem 2 left side on the sample alone.
+    #[serde(default)]
+    pub lhs_sampled: f64,
+    /// A certified upper bound on the left side, when computed.
+    #[serde(default)]
+    pub lhs_upper: Option<f64>,
+    /// Step 3's left side on the sample alone.
+    #[serde(default)]
+    pub step3_lhs_sampled: f64,
     /// lhs ≤ ε'.
     pub holds: bool,
     /// lhs / ε'.
@@ -292,6 +321,8 @@ pub fn run_point(cfg: &SweepConfig, p: &SweepPoint) -> Result<SweepRow> {
         seed: p.seed,
         sample_random: cfg.sweep.sample_random,
         reference: cfg.reference.clone(),
+        sup: cfg.sup,
+        certify_grid_max: cfg.certify_grid_max,
         ..CheckSettings::default()
     };
     let args = LearnerArgs {
@@ -320,6 +351,9 @@ pub fn run_point(cfg: &SweepConfig, p: &SweepPoint) -> Result<SweepRow> {
         eps: t2.eps,
         eps_prime: t2.eps_prime,
         lhs: t2.lhs,
+        lhs_sampled: t2.lhs_sampled,
+        lhs_upper: t2.lhs_upper,
+        step3_lhs_sampled: s3.lhs_sampled.unwrap_or(f64::NAN),
         holds: t2.holds,
         slack: t2.slack,
         step2_lhs: s2.lhs,

@@ -51,6 +51,11 @@ pub struct CheckSettings {
     pub reference: ReferenceSettings,
     /// Policy iteration's evaluation limit for the exact Q̌ (reaching it is `exact_status`).
     pub exact_max_iter: usize,
+    /// The local maximisation of every sup over μ ([`crate::supremum`]).
+    pub sup: crate::supremum::SupSettings,
+    /// The certified upper bounds on the sups are computed when the fine grid Š_{4n} has at most
+    /// this many points (they need the reference Q on every point of it).
+    pub certify_grid_max: usize,
 }
 
 impl Default for CheckSettings {
@@ -60,6 +65,8 @@ impl Default for CheckSettings {
             seed: 0,
             sample_random: 200,
             exact_max_iter: 10_000,
+            sup: crate::supremum::SupSettings::default(),
+            certify_grid_max: 1000,
             reference: ReferenceSettings {
                 fine_grid: 24,
                 sample_grid: 6,
@@ -99,6 +106,16 @@ pub struct Step {
     pub slack: f64,
     /// bound < the trivial bound (see the module docs): the step could have failed.
     pub informative: bool,
+    /// For a sup over μ: the sample's value (`lhs` is the maximised one, ≥ it).
+    pub lhs_sampled: Option<f64>,
+    /// For a sup over μ: a certified upper bound (see [`Theorem2Report::lhs_upper`]).
+    pub lhs_upper: Option<f64>,
+    /// lhs_upper ≤ bound: the step is proved, not only measured (None without an upper bound).
+    pub certified: Option<bool>,
+    /// The reference's own error in the left side (ρ_Q or 2ρ_Q) is at least the bound: the step
+    /// can be neither confirmed nor refuted with this reference (a failure is then not a finding).
+    #[serde(default)]
+    pub inconclusive: bool,
 }
 
 fn step(id: StepId, name: &str, lhs: f64, bound: f64, trivial: f64) -> Step {
@@ -110,6 +127,24 @@ fn step(id: StepId, name: &str, lhs: f64, bound: f64, trivial: f64) -> Step {
         holds: lhs <= bound,
         slack: lhs / bound,
         informative: bound < trivial,
+        lhs_sampled: None,
+        lhs_upper: None,
+        certified: None,
+        inconclusive: false,
+    }
+}
+
+impl Step {
+    fn with_reference_error(mut self, err: f64) -> Self {
+        self.inconclusive = err >= self.bound;
+        self
+    }
+
+    fn with_sup(mut self, sampled: f64, upper: Option<f64>) -> Self {
+        self.lhs_sampled = Some(sampled);
+        self.lhs_upper = upper;
+        self.certified = upper.map(|u| u <= self.bound);
+        self
     }
 }
 
@@ -279,8 +314,18 @@ impl<'a, M: MeanFieldModel + ?Sized> Context<'a, M> {
 /// The report of the Theorem 2 check.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Theorem2Report {
-    /// sup_S |Q̌_N(Proj μ, ã) − Q(μ, ã)| + ρ_Q.
+    /// sup over μ of max_ã |Q̌_N(Proj μ, ã) − Q(μ, ã)| + ρ_Q: the sample's maximum, then climbed
+    /// ([`crate::supremum`]).
     pub lhs: f64,
+    /// The same over the sample S alone.
+    pub lhs_sampled: f64,
+    /// A certified upper bound on the sup (when the fine grid Š_{4n} is small enough and every
+    /// constant is certified): for every μ there is ν ∈ Š_{4n} within δ = ε_S(4n), and Proj μ is
+    /// within ε_S + δ of ν, so |Q̌_N(Proj μ) − Q(μ)| ≤ max over grid points μ̌ within ε_S + δ of ν of
+    /// |Q̌_N(μ̌) − Q_ref(ν)| + L_Q·δ + ρ_Q with L_Q = L_f̃ + γL_V L_Φ (proofs/theorem2.md T8).
+    pub lhs_upper: Option<f64>,
+    /// Where the maximised left side is attained.
+    pub argmax: Vec<f64>,
     /// ε = ‖Q̌_N − Q̌‖∞.
     pub eps: f64,
     /// ε'.
@@ -291,6 +336,11 @@ pub struct Theorem2Report {
     pub slack: f64,
     /// ε' < the trivial bound: the theorem could have failed here.
     pub informative: bool,
+    /// lhs_upper ≤ ε': the inequality is proved on the whole simplex, not only measured (None
+    /// without an upper bound).
+    pub certified: Option<bool>,
+    /// ρ_Q ≥ ε': the reference is too coarse to confirm or refute the theorem here.
+    pub inconclusive: bool,
     /// The trivial bound (max f̃ − min f̃)/(1 − γ).
     pub trivial_bound: f64,
     /// The constants with their labels.
@@ -352,6 +402,53 @@ pub fn theorem2<M: MeanFieldModel + ?Sized>(
     theorem2_with(ctx, learned, None)
 }
 
+/// The certified upper bounds on the two sups of Theorem 2 (without the reference's error),
+/// [`Theorem2Report::lhs_upper`]: None when Š_{4n} has more than `certify_grid_max` points or a
+/// constant is estimated.
+fn certified_uppers<M: MeanFieldModel + ?Sized>(
+    ctx: &Context<'_, M>,
+    table: &[f64],
+) -> Option<(f64, f64)> {
+    let c = &ctx.constants;
+    if !c.all_certified() {
+        return None;
+    }
+    let (n, d) = (ctx.grid.n(), ctx.grid.dim());
+    let fine = SimplexGrid::new(4 * n, d).ok()?;
+    if fine.size() > ctx.settings.certify_grid_max {
+        return None;
+    }
+    let nj = ctx.model.n_feedbacks();
+    let g = c.gamma.value;
+    let l_q = c.l_f.value + g * c.l_v.value * c.l_phi.value;
+    let delta = fine.eps_s();
+    let radius = c.eps_s.value + delta;
+    let grid_pts: Vec<Vec<f64>> = (0..ctx.grid.size()).map(|i| ctx.grid.point(i)).collect();
+    let per_point: Vec<(f64, f64)> = (0..fine.size())
+        .into_par_iter()
+        .map(|r| {
+            let nu = fine.point(r);
+            let q_nu: Vec<f64> = (0..nj).map(|j| ctx.reference.q(&nu, j)).collect();
+            let (mut a, mut b) = (0.0f64, 0.0f64);
+            for (i, mu) in grid_pts.iter().enumerate() {
+                if crate::simplex::dist(mu, &nu) <= radius + 1e-12 {
+                    for j in 0..nj {
+                        a = crate::bellman::nan_max([a, (table[i * nj + j] - q_nu[j]).abs()]);
+                        b = crate::bellman::nan_max([
+                            b,
+                            (ctx.q_ref_grid[i * nj + j] - q_nu[j]).abs(),
+                        ]);
+                    }
+                }
+            }
+            (a, b)
+        })
+        .collect();
+    let a = crate::bellman::nan_max(per_point.iter().map(|p| p.0));
+    let b = crate::bellman::nan_max(per_point.iter().map(|p| p.1));
+    Some((a + l_q * delta, b + l_q * delta))
+}
+
 /// The audits of the context's constants (see [`super::audit`]).
 pub fn ingredient_audits<M: MeanFieldModel + ?Sized>(
     ctx: &Context<'_, M>,
@@ -382,18 +479,34 @@ pub fn theorem2_with<M: MeanFieldModel + ?Sized>(
     let measured = sup_distance(&t.values, &ctx.q_exact);
     let eps = claimed_eps.unwrap_or(measured);
     let eps_prime = eps + ctx.eps_s_part();
-    let mut lhs: f64 = 0.0;
-    let mut s3: f64 = 0.0;
-    for (k, mu) in ctx.sample.iter().enumerate() {
-        let i = ctx.grid.project_rank(mu);
-        for j in 0..nj {
-            let qref = ctx.q_ref_sample[k * nj + j];
-            lhs = crate::bellman::nan_max([lhs, (t.values[i * nj + j] - qref).abs()]);
-            s3 = crate::bellman::nan_max([s3, (ctx.q_ref_grid[i * nj + j] - qref).abs()]);
-        }
-    }
+    // the two sups over μ: on the sample (with the precomputed Q_ref), then climbed
+    let sampled = |table: &[f64]| -> Vec<f64> {
+        (0..ctx.sample.len())
+            .map(|k| {
+                let i = ctx.grid.project_rank(&ctx.sample[k]);
+                crate::bellman::nan_max(
+                    (0..nj).map(|j| (table[i * nj + j] - ctx.q_ref_sample[k * nj + j]).abs()),
+                )
+            })
+            .collect()
+    };
+    let sup_of_table = |table: &[f64]| {
+        let f = |mu: &[f64]| {
+            let i = ctx.grid.project_rank(mu);
+            crate::bellman::nan_max(
+                (0..nj).map(|j| (table[i * nj + j] - ctx.reference.q(mu, j)).abs()),
+            )
+        };
+        crate::supremum::maximise_from(f, &ctx.sample, &sampled(table), &ctx.settings.sup)
+    };
+    let main = sup_of_table(&t.values);
+    let third = sup_of_table(&ctx.q_ref_grid);
+    let (upper_main, upper_s3) = match certified_uppers(ctx, &t.values) {
+        Some((a, b)) => (Some(a + rho), Some(b + 2.0 * rho)),
+        None => (None, None),
+    };
     let s2 = sup_distance(&ctx.q_exact, &ctx.q_ref_grid);
-    let lhs = lhs + rho;
+    let lhs = main.value + rho;
     let triv = ctx.trivial_bound;
     let steps = vec![
         step(
@@ -413,14 +526,17 @@ pub fn theorem2_with<M: MeanFieldModel + ?Sized>(
             s2 + rho,
             g / (1.0 - g) * lv * (1.0 + lphi) * es,
             triv,
-        ),
+        )
+        .with_reference_error(rho),
         step(
             StepId::Step3,
             "step 3: |Q(Proj μ, ã) − Q(μ, ã)| ≤ (L_f̃ + γL_V L_Φ)·ε_S",
-            s3 + 2.0 * rho,
+            third.value + 2.0 * rho,
             (lf + g * lv * lphi) * es,
             triv,
-        ),
+        )
+        .with_sup(third.sampled + 2.0 * rho, upper_s3)
+        .with_reference_error(2.0 * rho),
     ];
     let r = &learned.report;
     let audits = ingredient_audits(ctx);
@@ -428,6 +544,11 @@ pub fn theorem2_with<M: MeanFieldModel + ?Sized>(
         audits_hold: audits.iter().all(|a| a.holds),
         audits,
         lhs,
+        lhs_sampled: main.sampled + rho,
+        lhs_upper: upper_main,
+        argmax: main.argmax.clone(),
+        certified: upper_main.map(|u| u <= eps_prime),
+        inconclusive: rho >= eps_prime,
         eps,
         eps_prime,
         holds: lhs <= eps_prime,
@@ -606,13 +727,17 @@ impl std::fmt::Display for Theorem2Report {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(
             f,
-            "Theorem 2 on Š_{} (γ = {:.4}, learner {}): lhs {:.4e} vs ε' = {:.4e}: {}{} (slack {:.3})",
+            "Theorem 2 on Š_{} (γ = {}, learner {}): lhs {:.4e} vs ε' = {:.4e}: {}{} (slack {:.3})",
             self.n,
             self.gamma,
             self.learner,
             self.lhs,
             self.eps_prime,
-            if self.holds { "holds" } else { "FAILS" },
+            match (self.holds, self.inconclusive) {
+                (true, _) => "holds",
+                (false, true) => "inconclusive (the reference's error ρ_Q is at least ε')",
+                (false, false) => "FAILS",
+            },
             if self.informative {
                 ""
             } else {
@@ -635,7 +760,13 @@ impl std::fmt::Display for Theorem2Report {
                 st.name,
                 st.lhs,
                 st.bound,
-                st.holds,
+                if st.holds {
+                    "holds"
+                } else if st.inconclusive {
+                    "inconclusive (the reference's error is at least the bound)"
+                } else {
+                    "FAILS"
+                },
                 if st.informative { "" } else { " (vacuous)" }
             )?;
         }

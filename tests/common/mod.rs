@@ -22,3 +22,13 @@ pub fn quick_reference() -> ReferenceSettings {
         ..ReferenceSettings::default()
     }
 }
+
+/// A light local maximisation of the sups (two starts, 80 evaluations each), for the tests that
+/// are not about the maximisation itself; `tests/theorem2.rs::sups_are_maximised` tests it.
+pub fn light_sup() -> mfrl::supremum::SupSettings {
+    mfrl::supremum::SupSettings {
+        starts: 2,
+        max_evals: 80,
+        ..Default::default()
+    }
+}
