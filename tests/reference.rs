@@ -85,13 +85,13 @@ fn certificate_bounds_the_error_of_poor_policies() {
     );
 }
 
-/// The fine-grid iteration's sweep limit is a status in the certificate, never a silent stop; the
-/// certificate of the early candidate still bounds its value (its residual is larger).
+/// The fine-grid iteration's limit is a status in the certificate, never a silent stop: one policy
+/// evaluation leaves the myopic policy unimproved (measured: policy iteration needs 2 here).
 #[test]
 fn sweep_limit_is_reported() {
     let m = Cyber::default_model();
     let s = ReferenceSettings {
-        max_sweeps: 3,
+        max_sweeps: 1,
         ..small(12)
     };
     let r = Reference::build(&m, &s).unwrap();
@@ -99,7 +99,7 @@ fn sweep_limit_is_reported() {
         r.certificate.fine_status,
         mfrl::exact::Status::MaxIterations
     );
-    assert_eq!(r.policy.iterations, 3);
+    assert_eq!(r.policy.iterations, 1);
     let full = Reference::build(&m, &small(12)).unwrap();
     assert_eq!(full.certificate.fine_status, mfrl::exact::Status::Converged);
 }
