@@ -75,9 +75,16 @@ pub type Result<T> = std::result::Result<T, Error>;
 impl Error {
     /// An [`Error::OutOfRange`] for `param` = `value`, allowed `range`.
     pub fn range(param: &str, value: impl std::fmt::Display, range: impl Into<String>) -> Self {
+        let mut value = value.to_string();
+        // a huge or tiny number printed in full is unreadable: 1e300, not 300 digits
+        if value.len() > 24 {
+            if let Ok(x) = value.parse::<f64>() {
+                value = format!("{x:e}");
+            }
+        }
         Error::OutOfRange {
             param: param.to_string(),
-            value: value.to_string(),
+            value,
             range: range.into(),
         }
     }

@@ -192,6 +192,17 @@ impl CyberParams {
             }
             None => (vec![p.v_h], vec![1.0]),
         };
+        if p.scheme == Scheme::Expm && p.dt * p.max_exit_rate() > 1e6 {
+            return Err(Error::range(
+                "cyber.dt",
+                p.dt,
+                format!(
+                    "(0, {:.6e}] for the exponential scheme (its uniformization takes ⌈qΔt⌉ sub-steps, q = {:.6} the largest exit rate; at most 10⁶)",
+                    1e6 / p.max_exit_rate(),
+                    p.max_exit_rate()
+                ),
+            ));
+        }
         if p.scheme == Scheme::Euler {
             let dt_max = 1.0 / p.max_exit_rate();
             if p.dt > dt_max {
