@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Mutation testing of the numerical core (cargo mutants; .cargo/mutants.toml; proofs/mutation.md).
+# Each scope runs the tests that exercise it, so that a mutant costs seconds, not the whole suite:
+#   scripts/mutants.sh [SCOPE...]      (default: every scope; results in mutants.out-SCOPE/)
+# Needs `cargo install cargo-mutants`. About two hours on 2 cores for all scopes.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export PROPTEST_RNG_SEED=20261214
+run() {
+  local scope=$1; shift
+  local files=(); local tests=()
+  while [ "$1" != "--" ]; do files+=(--file "$1"); shift; done; shift
+  tests=("$@")
+  cargo mutants --in-place --profile mutants --baseline skip --timeout 300 "${files[@]}" \
+    --output "mutants.out-$scope" -- "${tests[@]}" || true
+}
+scopes=("${@:-simplex bellman exact metrics theory mfq nn}")
+for s in ${scopes[@]}; do
+  case $s in
+    simplex) run simplex src/simplex.rs src/supremum.rs -- --lib --test simplex --test projected_tables ;;
+    bellman) run bellman src/bellman.rs -- --lib --test projected_tables --test reference ;;
+    exact)   run exact src/exact/mod.rs src/exact/vi.rs src/exact/pi.rs src/exact/lp.rs -- --test solvers_agree --test projected_tables ;;
+    metrics) run metrics src/metrics.rs -- --test solvers_agree --test ergodic --test teeth ;;
+    theory)  run theory src/theory/constants.rs src/theory/audit.rs src/theory/checks.rs -- --test theorem2 --test teeth --test constants --test corollary3 ;;
+    mfq)     run mfq src/learn/mfq.rs -- --test mfq --test learners ;;
+    nn)      run nn src/learn/nn.rs -- --test nn --test ddpg ;;
+  esac
+done
