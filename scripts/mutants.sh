@@ -8,21 +8,22 @@ cd "$(dirname "$0")/.."
 export PROPTEST_RNG_SEED=20261214
 run() {
   local scope=$1; shift
-  local files=(); local tests=()
+  local files=(); local targets=()
   while [ "$1" != "--" ]; do files+=(--file "$1"); shift; done; shift
-  tests=("$@")
+  # the test targets go to both the build and the test phase, so that a mutant rebuilds only them
+  for t in "$@"; do targets+=("--cargo-arg=$t"); done
   cargo mutants --in-place --profile mutants --baseline skip --timeout 300 "${files[@]}" \
-    --output "mutants.out-$scope" -- "${tests[@]}" || true
+    "${targets[@]}" --output "mutants.out-$scope" || true
 }
 scopes=("${@:-simplex bellman exact metrics theory mfq nn}")
 for s in ${scopes[@]}; do
   case $s in
-    simplex) run simplex src/simplex.rs src/supremum.rs -- --lib --test simplex --test projected_tables ;;
-    bellman) run bellman src/bellman.rs -- --lib --test projected_tables --test reference ;;
-    exact)   run exact src/exact/mod.rs src/exact/vi.rs src/exact/pi.rs src/exact/lp.rs -- --test solvers_agree --test projected_tables ;;
-    metrics) run metrics src/metrics.rs -- --test solvers_agree --test ergodic --test teeth ;;
-    theory)  run theory src/theory/constants.rs src/theory/audit.rs src/theory/checks.rs -- --test theorem2 --test teeth --test constants --test corollary3 ;;
-    mfq)     run mfq src/learn/mfq.rs -- --test mfq --test learners ;;
-    nn)      run nn src/learn/nn.rs -- --test nn --test ddpg ;;
+    simplex) run simplex src/simplex.rs src/supremum.rs -- --lib --test=simplex --test=projected_tables ;;
+    bellman) run bellman src/bellman.rs -- --lib --test=projected_tables --test=reference ;;
+    exact)   run exact src/exact/mod.rs src/exact/vi.rs src/exact/pi.rs src/exact/lp.rs -- --test=solvers_agree --test=projected_tables ;;
+    metrics) run metrics src/metrics.rs -- --test=solvers_agree --test=ergodic --test=teeth ;;
+    theory)  run theory src/theory/constants.rs src/theory/audit.rs src/theory/checks.rs -- --test=theorem2 --test=teeth --test=constants --test=corollary3 ;;
+    mfq)     run mfq src/learn/mfq.rs -- --test=mfq --test=learners ;;
+    nn)      run nn src/learn/nn.rs -- --test=nn --test=ddpg ;;
   esac
 done

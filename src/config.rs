@@ -5,7 +5,7 @@
 //! so a typo is an error rather than a silent default.
 //!
 //! ```toml
-//! model = "cyber"
+//! model = "cyber"    # or: model_file = "../models/sis.toml" (relative to this file)
 //! [cyber]            # see model::cyber::CyberParams for every field and its default
 //! dt = 0.2
 //! discount = 0.5     # per unit of time; gamma = discount^dt per step
@@ -19,14 +19,16 @@
 //! episodes = 300
 //! ```
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::exact::reference::ReferenceSettings;
 use crate::learn::ddpg::DdpgConfig;
+use crate::model::any::FiniteModel;
 use crate::model::cyber::{CyberParams, Scheme};
+use crate::model::declared::{Declared, DeclaredOverrides};
 use crate::model::swarm::{FpScheme, SwarmParams};
 
 /// The built-in models.
@@ -65,6 +67,12 @@ impl ModelName {
 pub struct Config {
     /// The model (default cyber); the CLI's `--model` overrides it.
     pub model: Option<ModelName>,
+    /// A declared model file (models/*.toml) instead of `model`; a relative path is taken from
+    /// the config file's folder. The CLI's `--model-file` overrides it, `--model` clears it.
+    pub model_file: Option<PathBuf>,
+    /// `--dt`, `--gamma`, `--scheme` for a declared model (not part of a config file).
+    #[serde(skip)]
+    pub declared: DeclaredOverrides,
     /// The cyber model's parameters.
     pub cyber: CyberParams,
     /// The swarm oracle's parameters.
@@ -82,6 +90,8 @@ pub struct Config {
 pub struct Overrides {
     /// `--model`.
     pub model: Option<String>,
+    /// `--model-file`.
+    pub model_file: Option<PathBuf>,
     /// `--dt` (of the effective model).
     pub dt: Option<f64>,
     /// `--gamma` (of the effective model).
@@ -108,11 +118,51 @@ impl Config {
     /// The effective config: defaults, then the file (if any), then the flags.
     pub fn resolve(file: Option<&Path>, flags: &Overrides) -> Result<Config> {
         let mut cfg = match file {
-            Some(p) => Config::load(p)?,
+            Some(p) => {
+                let mut c = Config::load(p)?;
+                if let Some(f) = &c.model_file {
+                    if f.is_relative() {
+                        c.model_file = Some(p.parent().unwrap_or(Path::new(".")).join(f));
+                    }
+                }
+                c
+            }
             None => Config::default(),
         };
+        if flags.model.is_some() && flags.model_file.is_some() {
+            return Err(Error::range(
+                "model-file",
+                flags.model_file.as_ref().expect("checked").display(),
+                "not with --model: give a built-in model or a model file",
+            ));
+        }
         if let Some(m) = &flags.model {
             cfg.model = Some(ModelName::parse(m)?);
+            cfg.model_file = None;
+        }
+        if let Some(f) = &flags.model_file {
+            cfg.model_file = Some(f.clone());
+            cfg.model = None;
+        }
+        if cfg.model_file.is_some() {
+            if cfg.model.is_some() {
+                return Err(Error::Config {
+                    path: file.map_or("(flags)".into(), |p| p.display().to_string()),
+                    message: "`model` and `model_file` both given: choose one".into(),
+                });
+            }
+            cfg.declared = DeclaredOverrides {
+                dt: flags.dt,
+                gamma: flags.gamma,
+                scheme: match flags.scheme.as_deref() {
+                    None => None,
+                    Some("euler") => Some(Scheme::Euler),
+                    Some("expm") => Some(Scheme::Expm),
+                    Some(s) => return Err(Error::unknown("scheme", s, "euler, expm")),
+                },
+                noise_probs: None,
+            };
+            return Ok(cfg);
         }
         match cfg.model_name() {
             ModelName::Cyber => {
@@ -154,8 +204,27 @@ impl Config {
         self.model.unwrap_or_default()
     }
 
+    /// The finite model of the config: the declared model file if one is named, else the cyber
+    /// model; an error naming the model for the swarm oracle.
+    pub fn finite_model(&self) -> Result<FiniteModel> {
+        match &self.model_file {
+            Some(f) => Ok(FiniteModel::Declared(Declared::load_with(
+                f,
+                &self.declared,
+            )?)),
+            None => Ok(FiniteModel::Cyber(self.cyber_model()?)),
+        }
+    }
+
     /// The cyber model, checked; an error naming the model if the config is for another one.
     pub fn cyber_model(&self) -> Result<crate::model::cyber::Cyber> {
+        if let Some(f) = &self.model_file {
+            return Err(Error::unknown(
+                "model",
+                &f.display().to_string(),
+                "cyber or swarm (this command does not take a model file)",
+            ));
+        }
         match self.model_name() {
             ModelName::Cyber => self.cyber.build(),
             other => Err(Error::unknown(

@@ -47,6 +47,16 @@ pub enum Error {
         /// The parser's message.
         message: String,
     },
+    /// A model file (models/*.toml) that is malformed or declares an invalid model, with the key.
+    #[error("model file {path}: `{key}`: {message}")]
+    Model {
+        /// The file.
+        path: String,
+        /// The key (e.g. `dynamics.rate.S.I`), or the section.
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
     /// A training run that diverged (a NaN or exploding quantity), with where.
     #[error("training diverged at episode {episode}: {quantity} = {value}")]
     Diverged {

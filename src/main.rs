@@ -39,6 +39,9 @@ struct Common {
     /// The model (cyber; swarm for rollout).
     #[arg(long)]
     model: Option<String>,
+    /// A declared model (models/*.toml, see the README's "Define a model") instead of --model.
+    #[arg(long)]
+    model_file: Option<PathBuf>,
     /// Δt, the time step (cyber: default 0.2).
     #[arg(long, allow_negative_numbers = true)]
     dt: Option<f64>,
@@ -56,6 +59,7 @@ impl Common {
             self.config.as_deref(),
             &Overrides {
                 model: self.model.clone(),
+                model_file: self.model_file.clone(),
                 dt: self.dt,
                 gamma: self.gamma,
                 scheme: self.scheme.clone(),
@@ -132,6 +136,31 @@ fn parse_list(name: &str, s: &str) -> Result<Vec<f64>> {
         .collect()
 }
 
+/// The model under the noise law of `--eval-noise` (comma-separated probabilities), if given.
+fn eval_model(
+    model: &mfrl::model::any::FiniteModel,
+    spec: Option<&str>,
+) -> Result<Option<mfrl::model::any::FiniteModel>> {
+    let Some(spec) = spec else { return Ok(None) };
+    let probs: Vec<f64> = spec
+        .split(',')
+        .map(|t| {
+            t.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite() && (0.0..=1.0).contains(v))
+                .ok_or_else(|| {
+                    Error::range(
+                        "eval-noise",
+                        spec,
+                        "comma-separated probabilities in [0, 1] summing to 1",
+                    )
+                })
+        })
+        .collect::<Result<_>>()?;
+    model.with_noise_probs(&probs).map(Some)
+}
+
 fn parse_init(s: &str) -> Result<Vec<f64>> {
     s.split(',')
         .map(|t| {
@@ -158,6 +187,13 @@ enum Cmd {
         /// vi, pi, lp or all.
         #[arg(long, default_value = "all")]
         solver: String,
+        /// `all`: add `table`, every grid point's value, action and action parameters.
+        #[arg(long)]
+        values: Option<String>,
+        /// Evaluate the greedy policy under other probabilities of the same noise outcomes
+        /// (comma separated): `eval_value` beside each value.
+        #[arg(long)]
+        eval_noise: Option<String>,
     },
     /// The certified reference V* on the continuous simplex at the model's standard distributions.
     Reference {
@@ -183,6 +219,10 @@ enum Cmd {
         /// The horizon T in units of time.
         #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
         horizon: f64,
+        /// Also evaluate the policy under other probabilities of the same noise outcomes (comma
+        /// separated): `eval_value` beside `nominal_value`.
+        #[arg(long)]
+        eval_noise: Option<String>,
     },
     /// The ergodic swarm problem as a conic program (clarabel); `--out DIR` writes CSV and SVG.
     Ergodic {
@@ -396,19 +436,30 @@ fn run(cli: Cli) -> Result<()> {
             common,
             grid,
             solver,
+            values,
+            eval_noise,
         } => {
             let cfg = common.resolve()?;
-            let model = cfg.cyber_model()?;
+            let values_all = match values.as_deref() {
+                None | Some("none") => false,
+                Some("all") => true,
+                Some(other) => return Err(Error::unknown("values", other, "all, none")),
+            };
+            let model = cfg.finite_model()?;
             let which = SolverName::parse_list(&solver)?;
+            let eval = eval_model(&model, eval_noise.as_deref())?;
             let inits = mfrl::model::MeanFieldModel::standard_starts(&model);
-            emit(
-                common.json,
-                &mfrl::exact::solve::solve(&model, grid, &which, &inits)?,
-            );
+            let opts = mfrl::exact::solve::SolveOptions {
+                values_all,
+                eval_model: eval.as_ref().map(|m| m as &dyn mfrl::model::MeanFieldModel),
+            };
+            let rep = mfrl::exact::solve::solve_with(&model, grid, &which, &inits, &opts)?;
+            emit(common.json, &rep);
+            warn_inaccurate(rep.accuracy_warning());
         }
         Cmd::Reference { common, grid } => {
             let cfg = common.resolve()?;
-            let model = cfg.cyber_model()?;
+            let model = cfg.finite_model()?;
             let inits = mfrl::model::MeanFieldModel::standard_starts(&model);
             emit(
                 common.json,
@@ -421,9 +472,17 @@ fn run(cli: Cli) -> Result<()> {
             grid,
             init,
             horizon,
+            eval_noise,
         } => {
             let cfg = common.resolve()?;
-            if cfg.model_name() == ModelName::Swarm {
+            if cfg.model_name() == ModelName::Swarm && cfg.model_file.is_none() {
+                if eval_noise.is_some() {
+                    return Err(Error::unknown(
+                        "flag",
+                        "--eval-noise",
+                        "flags of a finite model: the swarm oracle has no common noise",
+                    ));
+                }
                 if policy != "ergodic" && policy != "reference" {
                     return Err(Error::unknown("policy", &policy, "ergodic (swarm)"));
                 }
@@ -438,8 +497,12 @@ fn run(cli: Cli) -> Result<()> {
                 );
                 return Ok(());
             }
-            let model = cfg.cyber_model()?;
-            let init = parse_init(init.as_deref().unwrap_or("0.25,0.25,0.25,0.25"))?;
+            let model = cfg.finite_model()?;
+            let init = match init.as_deref() {
+                Some(s) => parse_init(s)?,
+                None => mfrl::model::MeanFieldModel::standard_starts(&model)[0].clone(),
+            };
+            let eval = eval_model(&model, eval_noise.as_deref())?;
             let rep = mfrl::eval::rollout::rollout_named(
                 &model,
                 &policy,
@@ -447,6 +510,7 @@ fn run(cli: Cli) -> Result<()> {
                 &cfg.reference,
                 &init,
                 horizon,
+                eval.as_ref().map(|m| m as &dyn mfrl::model::MeanFieldModel),
             )?;
             emit(common.json, &rep);
         }
@@ -516,7 +580,7 @@ fn run(cli: Cli) -> Result<()> {
             gap_sample,
         } => {
             let cfg = common.resolve()?;
-            let model = cfg.cyber_model()?;
+            let model = cfg.finite_model()?;
             let eval = EvalSettings {
                 reference: cfg.reference.clone(),
                 gap_sample,
@@ -537,7 +601,7 @@ fn run(cli: Cli) -> Result<()> {
         } => {
             use mfrl::theory::checks::{corollary3, learn_on, theorem2, CheckSettings, Context};
             let cfg = common.resolve()?;
-            let model = cfg.cyber_model()?;
+            let model = cfg.finite_model()?;
             let ms = learn.settings()?;
             let settings = CheckSettings {
                 n: learn.grid,
@@ -557,7 +621,8 @@ fn run(cli: Cli) -> Result<()> {
                 ddpg: Default::default(),
             };
             let l = mfrl::learn::builtin(&learner, &args)?;
-            let pairs = mfrl::simplex::SimplexGrid::new(learn.grid, 4)?.size() as u64
+            let d = mfrl::model::MeanFieldModel::n_states(&model);
+            let pairs = mfrl::simplex::SimplexGrid::new(learn.grid, d)?.size() as u64
                 * mfrl::model::MeanFieldModel::n_feedbacks(&model) as u64;
             let budget = (ms.episodes as u64).saturating_mul(pairs);
             let ctx = Context::build(&model, &settings)?;
@@ -608,6 +673,13 @@ fn run(cli: Cli) -> Result<()> {
                     ..Overrides::default()
                 },
             )?;
+            if let Some(f) = &cfg.model_file {
+                return Err(Error::unknown(
+                    "model",
+                    &f.display().to_string(),
+                    "cyber, swarm: DDPG needs a continuous-action view, which a model file does not declare",
+                ));
+            }
             let seed = mfrl::learn::ddpg_runner::effective_config(&cfg).seed;
             if resume && !mfrl::learn::ddpg_runner::has_checkpoint(&out) {
                 eprintln!(

@@ -708,6 +708,7 @@ pub fn mfq_report(
                 init: mu.clone(),
                 value: table.values[i * model.n_feedbacks() + j],
                 action: crate::exact::solve::actions_of(j, model),
+                eval_value: None,
             }
         })
         .collect();

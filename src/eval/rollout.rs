@@ -10,7 +10,7 @@ use crate::error::{check_distribution, Error, Result};
 use crate::exact::ergodic::{solve_ergodic, ErgodicScheme};
 use crate::metrics::sup_distance;
 use crate::model::swarm::{Swarm, SwarmParams};
-use crate::model::{decode_feedback, Feedback, MeanFieldModel, Policy};
+use crate::model::{Feedback, MeanFieldModel, Policy};
 
 /// `mfrl rollout` (finite models).
 #[derive(Debug, Clone, Serialize)]
@@ -25,6 +25,22 @@ pub struct RolloutReport {
     pub actions: Vec<Vec<usize>>,
     /// Σ_t γ^t f̃(μ_t, ã_t) over the steps taken.
     pub value: f64,
+    /// With `--eval-noise`: V^π(μ₀) of the policy under the model's own noise law (truncated at
+    /// the reference's tolerance; the mean over seeded noise paths with common noise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub nominal_value: Option<f64>,
+    /// Its Monte-Carlo standard error.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub nominal_std_error: Option<f64>,
+    /// With `--eval-noise`: V^π(μ₀) of the same policy under the other noise law.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub eval_value: Option<f64>,
+    /// Its Monte-Carlo standard error.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub eval_std_error: Option<f64>,
+    /// The other noise law's probabilities.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub eval_noise: Option<Vec<f64>>,
 }
 
 /// The number of steps of `horizon` units of time, round(T/Δt), after checking T.
@@ -75,7 +91,7 @@ pub fn rollout_report<M: MeanFieldModel + ?Sized>(
         .map(|fb| match fb {
             Feedback::Index(j) => {
                 let mut a = vec![0; d];
-                decode_feedback(*j, model.n_actions(), &mut a);
+                model.actions_of(*j, &mut a);
                 a
             }
             Feedback::Vector(v) => v.iter().map(|x| x.round() as usize).collect(),
@@ -87,12 +103,43 @@ pub fn rollout_report<M: MeanFieldModel + ?Sized>(
         flow,
         actions,
         value,
+        nominal_value: None,
+        nominal_std_error: None,
+        eval_value: None,
+        eval_std_error: None,
+        eval_noise: None,
     })
+}
+
+/// Adds to `rep` the expected value of `policy` from `init` under the model's noise law and under
+/// `eval`'s (the same model with other probabilities of the same outcomes).
+fn add_eval<M: MeanFieldModel + ?Sized>(
+    rep: &mut RolloutReport,
+    model: &M,
+    eval: &dyn MeanFieldModel,
+    policy: &dyn Policy,
+    init: &[f64],
+) -> Result<()> {
+    let s = super::EvalSettings::default();
+    let h = crate::exact::reference::truncation_horizon(
+        model.gamma(),
+        model.reward_bound().max(eval.reward_bound()),
+        s.truncation,
+    );
+    let (v, se) = super::policy_value(model, policy, init, h, s.mc_paths, s.seed)?;
+    let (ve, see) = super::policy_value(eval, policy, init, h, s.mc_paths, s.seed)?;
+    rep.nominal_value = Some(v);
+    rep.nominal_std_error = Some(se);
+    rep.eval_value = Some(ve);
+    rep.eval_std_error = Some(see);
+    rep.eval_noise = Some(eval.noise_probs().to_vec());
+    Ok(())
 }
 
 /// The policies `mfrl rollout` knows for a finite model: `reference` (the certified reference's
 /// candidate) or `projected` (the greedy policy of the exact projected solution on Š_grid, applied at
 /// Proj μ).
+/// With `eval` (`--eval-noise`), the report adds the policy's value under both noise laws.
 pub fn rollout_named<M: MeanFieldModel + ?Sized>(
     model: &M,
     policy: &str,
@@ -100,18 +147,22 @@ pub fn rollout_named<M: MeanFieldModel + ?Sized>(
     reference: &crate::exact::reference::ReferenceSettings,
     init: &[f64],
     horizon: f64,
+    eval: Option<&dyn MeanFieldModel>,
 ) -> Result<RolloutReport> {
     check_distribution("init", init, model.n_states())?;
     horizon_steps(horizon, model.dt())?;
+    let run = |p: &dyn Policy| -> Result<RolloutReport> {
+        let mut rep = rollout_report(model, policy, p, init, horizon)?;
+        if let Some(em) = eval {
+            add_eval(&mut rep, model, em, p, init)?;
+        }
+        Ok(rep)
+    };
     match policy {
-        "reference" => {
-            let r = crate::exact::reference::Reference::build(model, reference)?;
-            rollout_report(model, policy, &r, init, horizon)
-        }
-        "projected" => {
-            let p = projected_policy(model, grid)?;
-            rollout_report(model, policy, &p, init, horizon)
-        }
+        "reference" => run(&crate::exact::reference::Reference::build(
+            model, reference,
+        )?),
+        "projected" => run(&projected_policy(model, grid)?),
         other => Err(Error::unknown("policy", other, "reference, projected")),
     }
 }
@@ -138,6 +189,15 @@ pub fn projected_policy<M: MeanFieldModel + ?Sized>(
 impl std::fmt::Display for RolloutReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(f, "policy {}, value {:.10}", self.policy, self.value)?;
+        if let (Some(v), Some(ve)) = (self.nominal_value, self.eval_value) {
+            writeln!(
+                f,
+                "  expected value under the model's noise law {v:.10} (± {:.1e}), under {:?} {ve:.10} (± {:.1e})",
+                self.nominal_std_error.unwrap_or(0.0),
+                self.eval_noise.as_deref().unwrap_or(&[]),
+                self.eval_std_error.unwrap_or(0.0)
+            )?;
+        }
         let stride = (self.flow.len() / 10).max(1);
         for (k, (t, m)) in self.times.iter().zip(&self.flow).enumerate() {
             if k % stride == 0 || k + 1 == self.flow.len() {

@@ -36,7 +36,7 @@ use serde::{Deserialize, Serialize};
 use super::Status;
 use crate::bellman::{backup, greedy, model_greedy, model_q, rollout};
 use crate::error::{check_distribution, Error, Result};
-use crate::model::{decode_feedback, Feedback, MeanFieldModel, Policy};
+use crate::model::{Feedback, MeanFieldModel, Policy};
 use crate::simplex::{uniform_simplex, SimplexGrid, MAX_STATES};
 
 /// Settings of the reference (TOML `[reference]`); every field has a default.
@@ -647,7 +647,7 @@ impl<'a, M: MeanFieldModel + ?Sized> Reference<'a, M> {
     pub fn action(&self, mu: &[f64]) -> Vec<usize> {
         let m = self.policy.model;
         let mut a = vec![0; m.n_states()];
-        decode_feedback(self.policy.action(mu), m.n_actions(), &mut a);
+        m.actions_of(self.policy.action(mu), &mut a);
         a
     }
 }

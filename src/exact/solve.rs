@@ -9,7 +9,7 @@ use serde::Serialize;
 use super::{lp, pi, vi, ProjectedMdp, Solution, SolverName};
 use crate::error::{check_distribution, Error, Result};
 use crate::metrics::{projected_bellman_residual, sup_distance};
-use crate::model::{decode_feedback, MeanFieldModel};
+use crate::model::MeanFieldModel;
 use crate::simplex::SimplexGrid;
 
 /// Tolerance of value iteration's certified stop in `solve`.
@@ -65,6 +65,34 @@ pub struct PointValue {
     pub value: f64,
     /// The greedy feedback as per-state actions.
     pub action: Vec<usize>,
+    /// With `--eval-noise`: the value of the same (nominal) greedy policy under the other noise law.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub eval_value: Option<f64>,
+}
+
+/// One grid point of `solve --values all`.
+#[derive(Debug, Clone, Serialize)]
+pub struct TableEntry {
+    /// The grid point μ̌ (its coordinates, in the model's state order).
+    pub point: Vec<f64>,
+    /// V̌(μ̌), in the model's reward sign (Σγᵗf̃ with f̃ = −cost for a model given by a cost).
+    pub value: f64,
+    /// The greedy feedback: the option index of each state.
+    pub action: Vec<usize>,
+    /// The action parameters that feedback sets (`S.u` → its value).
+    pub params: BTreeMap<String, f64>,
+    /// With `--eval-noise`: the nominal greedy policy's value from μ̌ under the other noise law.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub eval_value: Option<f64>,
+}
+
+/// What `solve` adds to its report on request.
+#[derive(Default)]
+pub struct SolveOptions<'a> {
+    /// `--values all`: the table of every grid point.
+    pub values_all: bool,
+    /// `--eval-noise`: the model under another noise law, to evaluate the nominal greedy policy.
+    pub eval_model: Option<&'a (dyn MeanFieldModel + 'a)>,
 }
 
 /// `mfrl solve`.
@@ -88,6 +116,12 @@ pub struct SolveReport {
     pub checks: BTreeMap<String, crate::metrics::Check>,
     /// Whether every check holds.
     pub accurate: bool,
+    /// With `--eval-noise`: the other noise law's probabilities.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub eval_noise: Option<Vec<f64>>,
+    /// With `--values all`: every grid point (see [`TableEntry`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub table: Option<Vec<TableEntry>>,
 }
 
 impl SolveReport {
@@ -145,7 +179,7 @@ pub fn run_solver(mdp: &ProjectedMdp, s: SolverName) -> Solution {
 /// Per-state actions of feedback index `j`.
 pub fn actions_of(j: usize, model: &(impl MeanFieldModel + ?Sized)) -> Vec<usize> {
     let mut a = vec![0; model.n_states()];
-    decode_feedback(j, model.n_actions(), &mut a);
+    model.actions_of(j, &mut a);
     a
 }
 
@@ -156,6 +190,18 @@ pub fn solve<M: MeanFieldModel + ?Sized>(
     n: usize,
     solvers: &[SolverName],
     inits: &[Vec<f64>],
+) -> Result<SolveReport> {
+    solve_with(model, n, solvers, inits, &SolveOptions::default())
+}
+
+/// [`solve`] with the table of every grid point and/or the evaluation of the greedy policy under
+/// another noise law (exact policy evaluation on the same grid, [`super::pi::evaluate`]).
+pub fn solve_with<M: MeanFieldModel + ?Sized>(
+    model: &M,
+    n: usize,
+    solvers: &[SolverName],
+    inits: &[Vec<f64>],
+    opts: &SolveOptions<'_>,
 ) -> Result<SolveReport> {
     if solvers.is_empty() {
         return Err(Error::range("solver", "none", "at least one of vi, pi, lp"));
@@ -205,6 +251,27 @@ pub fn solve<M: MeanFieldModel + ?Sized>(
             max_dis = if dis.is_nan() { dis } else { max_dis.max(dis) };
         }
     }
+    let policy = mdp.greedy_policy(&first.values);
+    let eval_values: Option<Vec<f64>> = match opts.eval_model {
+        None => None,
+        Some(em) => {
+            if em.n_states() != d || em.n_feedbacks() != model.n_feedbacks() {
+                return Err(Error::range(
+                    "eval-noise",
+                    "another model",
+                    "the same model under other noise probabilities",
+                ));
+            }
+            let emdp = ProjectedMdp::build(em, grid.clone())?;
+            Some(super::pi::evaluate(&emdp, &policy).map_err(|m| {
+                Error::range(
+                    "eval-noise",
+                    "the policy evaluation",
+                    format!("a solvable system ({m})"),
+                )
+            })?)
+        }
+    };
     let points = inits
         .iter()
         .map(|mu| {
@@ -212,10 +279,22 @@ pub fn solve<M: MeanFieldModel + ?Sized>(
             PointValue {
                 init: mu.clone(),
                 value: first.values[i],
-                action: actions_of(mdp.greedy_at(&first.values, i).0, model),
+                action: actions_of(policy[i], model),
+                eval_value: eval_values.as_ref().map(|v| v[i]),
             }
         })
         .collect();
+    let table = opts.values_all.then(|| {
+        (0..grid.size())
+            .map(|i| TableEntry {
+                point: grid.point(i),
+                value: first.values[i],
+                action: actions_of(policy[i], model),
+                params: model.feedback_params(policy[i]).into_iter().collect(),
+                eval_value: eval_values.as_ref().map(|v| v[i]),
+            })
+            .collect()
+    });
     let g = model.gamma();
     let checks: BTreeMap<String, crate::metrics::Check> = out
         .iter()
@@ -242,6 +321,8 @@ pub fn solve<M: MeanFieldModel + ?Sized>(
         points,
         accurate: checks.values().all(|c| c.ok),
         checks,
+        eval_noise: opts.eval_model.map(|m| m.noise_probs().to_vec()),
+        table,
     })
 }
 
@@ -261,13 +342,36 @@ impl std::fmt::Display for SolveReport {
         }
         writeln!(f, "  max disagreement {:.2e}", self.max_disagreement)?;
         for p in &self.points {
-            writeln!(
+            write!(
                 f,
                 "  V̌(Proj {}) = {:.8}, action {:?}",
                 fmt_vec(&p.init),
                 p.value,
                 p.action
             )?;
+            match p.eval_value {
+                Some(v) => writeln!(f, "; under the other noise law {v:.8}")?,
+                None => writeln!(f)?,
+            }
+        }
+        if let Some(t) = &self.table {
+            writeln!(f, "  every grid point (point; value; action; params):")?;
+            for e in t {
+                let params: Vec<String> =
+                    e.params.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+                write!(
+                    f,
+                    "    {}; {:.10}; {:?}; {}",
+                    fmt_vec(&e.point),
+                    e.value,
+                    e.action,
+                    params.join(", ")
+                )?;
+                match e.eval_value {
+                    Some(v) => writeln!(f, "; eval {v:.10}")?,
+                    None => writeln!(f)?,
+                }
+            }
         }
         Ok(())
     }

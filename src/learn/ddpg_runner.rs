@@ -176,7 +176,8 @@ fn run_as<T: Real>(
     std::fs::create_dir_all(dir).map_err(|e| Error::io("write", dir, e))?;
     match cfg.model_name() {
         ModelName::Cyber => {
-            let known = cfg.cyber.build()?;
+            // a declared model has no relaxed (continuous-action) view: refuse it, never run cyber
+            let known = cfg.cyber_model()?;
             let sim: RelaxedCyber = Relaxed::new(known.clone())?;
             let section = serde_json::json!({"cyber": cfg.cyber});
             let (st, secs, steps0, from) =

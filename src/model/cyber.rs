@@ -30,7 +30,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{check_nonneg, check_open, check_positive, Error, Result};
-use crate::model::{check_noise, MeanFieldModel, Relaxed, RelaxedModel};
+use crate::model::{check_noise, uniformized_step, MeanFieldModel, Relaxed, RelaxedModel};
 
 /// Index of DI.
 pub const DI: usize = 0;
@@ -266,7 +266,9 @@ impl Cyber {
     pub fn step_relaxed(&self, mu: &[f64], a: &[f64], e: usize, out: &mut [f64]) {
         match self.p.scheme {
             Scheme::Euler => {
-                // μ + Δt μR written out flow by flow (the same sums as the generator's, fewer terms).
+                // μ + Δt μR written out flow by flow: for each state the inflows by source state,
+                // then the outflows by destination state, in index order (the order of a declared
+                // `rates` model, so that models/cyber.toml computes the same bits).
                 let p = &self.p;
                 let v = self.v_h[e];
                 let (di, ds, ui, us) = (mu[DI], mu[DS], mu[UI], mu[US]);
@@ -283,12 +285,12 @@ impl Cyber {
                 let dt = p.dt;
                 out[DI] = di + dt * (id + s2 - rd - s0);
                 out[DS] = ds + dt * (rd + s3 - id - s1);
-                out[UI] = ui + dt * (s0 + iu - ru - s2);
-                out[US] = us + dt * (s1 + ru - iu - s3);
+                out[UI] = ui + dt * (s0 + iu - s2 - ru);
+                out[US] = us + dt * (s1 + ru - s3 - iu);
             }
             Scheme::Expm => {
                 let r = self.generator(mu, a, self.v_h[e]);
-                uniformized_step(mu, &r, self.p.dt, out)
+                uniformized_step(&mu[..4], r.as_flattened(), self.p.dt, out)
             }
         }
     }
@@ -297,57 +299,6 @@ impl Cyber {
     pub fn running_reward(&self, mu: &[f64]) -> f64 {
         -(self.p.k_d * (mu[DI] + mu[DS]) + self.p.k_i * (mu[DI] + mu[UI]))
     }
-}
-
-/// μ e^{ΔtR}: uniformization with rate q ≥ max exit rate, split into sub-steps of qΔt ≤ 1 so that
-/// the Poisson weights never underflow. All terms are non-negative.
-fn uniformized_step(mu: &[f64], r: &[[f64; 4]; 4], dt: f64, out: &mut [f64]) {
-    let q = (0..4).map(|i| -r[i][i]).fold(0.0, f64::max);
-    let mut cur = [mu[0], mu[1], mu[2], mu[3]];
-    if q > 0.0 {
-        let sub = (q * dt).ceil().max(1.0) as usize;
-        let h = dt / sub as f64;
-        let qh = q * h;
-        // P = I + R/q, stochastic.
-        let mut pm = [[0.0; 4]; 4];
-        for i in 0..4 {
-            for j in 0..4 {
-                pm[i][j] = r[i][j] / q + if i == j { 1.0 } else { 0.0 };
-            }
-        }
-        for _ in 0..sub {
-            let mut term = cur;
-            let mut weight = (-qh).exp();
-            let mut acc = [0.0; 4];
-            let mut tail = 1.0 - weight;
-            for (a, t) in acc.iter_mut().zip(&term) {
-                *a = weight * t;
-            }
-            let mut k = 0usize;
-            while tail > 1e-17 && k < 200 {
-                k += 1;
-                let mut next = [0.0; 4];
-                for i in 0..4 {
-                    for j in 0..4 {
-                        next[j] += term[i] * pm[i][j];
-                    }
-                }
-                term = next;
-                weight *= qh / k as f64;
-                tail -= weight;
-                for (a, t) in acc.iter_mut().zip(&term) {
-                    *a += weight * t;
-                }
-            }
-            // Renormalise the truncated tail (≤ 1e-17 of the mass) onto the sum.
-            let s: f64 = acc.iter().sum();
-            for a in acc.iter_mut() {
-                *a /= s;
-            }
-            cur = acc;
-        }
-    }
-    out[..4].copy_from_slice(&cur);
 }
 
 impl MeanFieldModel for Cyber {
@@ -400,6 +351,14 @@ impl MeanFieldModel for Cyber {
     }
     fn relaxed(&self) -> Option<&dyn RelaxedModel> {
         Some(self)
+    }
+    fn feedback_params(&self, feedback: usize) -> Vec<(String, f64)> {
+        // ã(x) = 1: switch the protection level at rate λ (models/cyber.toml's `<state>.switch`)
+        ["DI", "DS", "UI", "US"]
+            .iter()
+            .enumerate()
+            .map(|(x, s)| (format!("{s}.switch"), ((feedback >> (3 - x)) & 1) as f64))
+            .collect()
     }
 }
 

@@ -21,7 +21,10 @@
 //! j = Σ_x ã(x)·|A|^{|S|−1−x}. For the cyber model (|A| = 2, states DI, DS, UI, US) index 0b1010 = 10
 //! means "switch in DI and in UI".
 
+pub mod any;
 pub mod cyber;
+pub mod declared;
+pub mod formula;
 pub mod random;
 pub mod swarm;
 
@@ -108,6 +111,101 @@ pub trait MeanFieldModel: Sync {
     fn relaxed(&self) -> Option<&dyn RelaxedModel> {
         None
     }
+    /// The per-state action (option index) of feedback `feedback`, into `out` (length |S|).
+    /// Default: the base-|A| digits, first state most significant ([`decode_feedback`]); a declared
+    /// model with a different number of options per state uses the mixed radix of its counts.
+    fn actions_of(&self, feedback: usize, out: &mut [usize]) {
+        decode_feedback(feedback, self.n_actions(), out)
+    }
+    /// The named action parameters that feedback `feedback` sets (declared models: `S.u` = its
+    /// value; default: `<state>.action` = the option index).
+    fn feedback_params(&self, feedback: usize) -> Vec<(String, f64)> {
+        let mut a = vec![0; self.n_states()];
+        self.actions_of(feedback, &mut a);
+        self.state_names()
+            .into_iter()
+            .zip(a)
+            .map(|(s, k)| (format!("{s}.action"), k as f64))
+            .collect()
+    }
+    /// Lipschitz bounds the model computes itself for a Φ or f̃ that is not quadratic (declared
+    /// models: interval arithmetic on the formulas' derivatives, proofs/theorem2.md T9); `None`:
+    /// [`crate::theory::constants`] uses its vertex method.
+    fn lipschitz_bounds(&self) -> Option<LipschitzBounds> {
+        None
+    }
+}
+
+/// L_Φ and L_f̃ as a model bounds them ([`MeanFieldModel::lipschitz_bounds`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LipschitzBounds {
+    /// The bound on L_Φ (max over ã of Σ_e p_e sup_μ ‖DΦ^{ã,e}(μ)|_T‖₂).
+    pub phi: f64,
+    /// Whether it is a proved upper bound.
+    pub phi_certified: bool,
+    /// How it was obtained.
+    pub phi_how: String,
+    /// The bound on L_f̃.
+    pub f: f64,
+    /// Whether it is a proved upper bound.
+    pub f_certified: bool,
+    /// How it was obtained.
+    pub f_how: String,
+}
+
+/// μ e^{ΔtR} for a generator R (row-major d × d, rows summing to 0): uniformization with rate
+/// q ≥ max exit rate, split into ⌈qΔt⌉ sub-steps of qΔt ≤ 1 so that the Poisson weights never
+/// underflow; the series of each sub-step is cut when its tail is below 1e-17 and the truncated
+/// mass renormalised. All terms are non-negative, so the result is stochastic to rounding.
+pub fn uniformized_step(mu: &[f64], r: &[f64], dt: f64, out: &mut [f64]) {
+    use crate::simplex::MAX_STATES;
+    let d = mu.len();
+    let q = (0..d).map(|i| -r[i * d + i]).fold(0.0, f64::max);
+    let mut cur = [0.0; MAX_STATES];
+    cur[..d].copy_from_slice(mu);
+    if q > 0.0 {
+        let sub = (q * dt).ceil().max(1.0) as usize;
+        let h = dt / sub as f64;
+        let qh = q * h;
+        // P = I + R/q, stochastic.
+        let mut pm = [0.0; MAX_STATES * MAX_STATES];
+        for i in 0..d {
+            for j in 0..d {
+                pm[i * d + j] = r[i * d + j] / q + if i == j { 1.0 } else { 0.0 };
+            }
+        }
+        for _ in 0..sub {
+            let mut term = cur;
+            let mut weight = (-qh).exp();
+            let mut acc = [0.0; MAX_STATES];
+            let mut tail = 1.0 - weight;
+            for (a, t) in acc[..d].iter_mut().zip(&term[..d]) {
+                *a = weight * t;
+            }
+            let mut k = 0usize;
+            while tail > 1e-17 && k < 200 {
+                k += 1;
+                let mut next = [0.0; MAX_STATES];
+                for i in 0..d {
+                    for j in 0..d {
+                        next[j] += term[i] * pm[i * d + j];
+                    }
+                }
+                term = next;
+                weight *= qh / k as f64;
+                tail -= weight;
+                for (a, t) in acc[..d].iter_mut().zip(&term[..d]) {
+                    *a += weight * t;
+                }
+            }
+            let s: f64 = acc[..d].iter().sum();
+            for a in acc[..d].iter_mut() {
+                *a /= s;
+            }
+            cur = acc;
+        }
+    }
+    out[..d].copy_from_slice(&cur[..d]);
 }
 
 /// The known model seen through references and boxes, so that solvers take `&dyn MeanFieldModel`
@@ -133,6 +231,9 @@ macro_rules! forward_model {
             fn state_names(&self) -> Vec<String> { (**self).state_names() }
             fn standard_starts(&self) -> Vec<Vec<f64>> { (**self).standard_starts() }
             fn relaxed(&self) -> Option<&dyn RelaxedModel> { (**self).relaxed() }
+            fn actions_of(&self, feedback: usize, out: &mut [usize]) { (**self).actions_of(feedback, out) }
+            fn feedback_params(&self, feedback: usize) -> Vec<(String, f64)> { (**self).feedback_params(feedback) }
+            fn lipschitz_bounds(&self) -> Option<LipschitzBounds> { (**self).lipschitz_bounds() }
         }
     )*};
 }

@@ -9,6 +9,9 @@
 //!   are exact for a quadratic map up to rounding (the third derivative vanishes). With common noise,
 //!   L_Φ = max_ã Σ_e p_e max_vertex ‖J_{ã,e}‖, which gives the expectation form of (A1) and the
 //!   recursion of L_V below. Otherwise the same numbers are labelled `estimated`.
+//!   A model that is not quadratic may bound them itself ([`MeanFieldModel::lipschitz_bounds`]:
+//!   a declared model by interval arithmetic on its formulas' derivatives over a box cover of the
+//!   simplex, proofs/theorem2.md T9), certified where that bound is finite.
 //! * **L_V** (A2): L_f̃/(1 − γL_Φ) when γL_Φ < 1 (for any control sequence adapted to the noise the
 //!   two flows separate by at most L_Φ^t in expectation; certified when L_f̃ and L_Φ are); else
 //!   estimated by finite differences of the reference V.
@@ -98,6 +101,11 @@ fn vertex(d: usize, k: usize) -> Vec<f64> {
 
 /// L_Φ (see the module docs).
 pub fn lipschitz_phi<M: MeanFieldModel + ?Sized>(model: &M) -> Constant {
+    if !model.is_quadratic() {
+        if let Some(b) = model.lipschitz_bounds() {
+            return Constant::new(b.phi, b.phi_certified, b.phi_how);
+        }
+    }
     let d = model.n_states();
     let basis = tangent_basis(d);
     let h = 1e-3;
@@ -135,6 +143,11 @@ pub fn lipschitz_phi<M: MeanFieldModel + ?Sized>(model: &M) -> Constant {
 
 /// L_f̃ (see the module docs).
 pub fn lipschitz_f<M: MeanFieldModel + ?Sized>(model: &M) -> Constant {
+    if !model.is_quadratic() {
+        if let Some(b) = model.lipschitz_bounds() {
+            return Constant::new(b.f, b.f_certified, b.f_how);
+        }
+    }
     let d = model.n_states();
     let basis = tangent_basis(d);
     let h = 1e-3;

@@ -1,0 +1,135 @@
+//! [`FiniteModel`]: the finite models a command can be given — the built-in cyber model
+//! (`--model cyber`) or a declared model (`--model-file FILE.toml`, [`super::declared`]) — behind
+//! one type, so that every solver, learner and check takes either without dynamic dispatch in the
+//! inner loops.
+
+use super::cyber::{CommonNoise, Cyber};
+use super::declared::Declared;
+use super::{LipschitzBounds, MeanFieldModel, RelaxedModel};
+use crate::error::{Error, Result};
+
+/// A finite model: built-in or declared.
+#[derive(Debug)]
+pub enum FiniteModel {
+    /// The cyber-security model (paper §4, Example 1).
+    Cyber(Cyber),
+    /// A model read from a TOML file.
+    Declared(Declared),
+}
+
+impl FiniteModel {
+    /// The model's name (cyber, or the file's `name`).
+    pub fn name(&self) -> &str {
+        match self {
+            FiniteModel::Cyber(_) => "cyber",
+            FiniteModel::Declared(m) => m.name(),
+        }
+    }
+
+    /// The same model under other probabilities `probs` of the same common-noise outcomes
+    /// (`--eval-noise`): an error when the model has no common noise or the length differs.
+    pub fn with_noise_probs(&self, probs: &[f64]) -> Result<FiniteModel> {
+        match self {
+            FiniteModel::Cyber(c) => {
+                let p = c.params();
+                let Some(n) = &p.common_noise else {
+                    return Err(Error::range(
+                        "eval-noise",
+                        format!("{probs:?}"),
+                        "nothing: this cyber model has no common noise (set [cyber.common_noise])",
+                    ));
+                };
+                if probs.len() != n.v_h.len() {
+                    return Err(Error::range(
+                        "eval-noise",
+                        probs.len(),
+                        format!("{} probabilities, one per value of v_H", n.v_h.len()),
+                    ));
+                }
+                let mut q = p.clone();
+                q.common_noise = Some(CommonNoise {
+                    v_h: n.v_h.clone(),
+                    prob: probs.to_vec(),
+                });
+                Ok(FiniteModel::Cyber(q.build().map_err(|e| {
+                    Error::range("eval-noise", format!("{probs:?}"), e.to_string())
+                })?))
+            }
+            FiniteModel::Declared(m) => {
+                if m.noise_probs().len() == 1 {
+                    return Err(Error::range(
+                        "eval-noise",
+                        format!("{probs:?}"),
+                        format!("nothing: {} declares no [noise]", m.origin()),
+                    ));
+                }
+                Ok(FiniteModel::Declared(m.with_noise_probs(probs)?))
+            }
+        }
+    }
+}
+
+macro_rules! each {
+    ($self:ident, $m:ident => $e:expr) => {
+        match $self {
+            FiniteModel::Cyber($m) => $e,
+            FiniteModel::Declared($m) => $e,
+        }
+    };
+}
+
+impl MeanFieldModel for FiniteModel {
+    fn n_states(&self) -> usize {
+        each!(self, m => m.n_states())
+    }
+    fn n_actions(&self) -> usize {
+        each!(self, m => m.n_actions())
+    }
+    fn n_feedbacks(&self) -> usize {
+        each!(self, m => m.n_feedbacks())
+    }
+    fn noise_probs(&self) -> &[f64] {
+        each!(self, m => m.noise_probs())
+    }
+    fn gamma(&self) -> f64 {
+        each!(self, m => m.gamma())
+    }
+    #[inline]
+    fn step(&self, mu: &[f64], feedback: usize, e: usize, out: &mut [f64]) {
+        each!(self, m => m.step(mu, feedback, e, out))
+    }
+    #[inline]
+    fn reward(&self, mu: &[f64], feedback: usize) -> f64 {
+        each!(self, m => m.reward(mu, feedback))
+    }
+    fn reward_bound(&self) -> f64 {
+        each!(self, m => m.reward_bound())
+    }
+    fn is_quadratic(&self) -> bool {
+        each!(self, m => m.is_quadratic())
+    }
+    fn dt(&self) -> f64 {
+        each!(self, m => MeanFieldModel::dt(m))
+    }
+    fn state_names(&self) -> Vec<String> {
+        each!(self, m => m.state_names())
+    }
+    fn reward_range(&self) -> (f64, f64) {
+        each!(self, m => m.reward_range())
+    }
+    fn standard_starts(&self) -> Vec<Vec<f64>> {
+        each!(self, m => m.standard_starts())
+    }
+    fn relaxed(&self) -> Option<&dyn RelaxedModel> {
+        each!(self, m => m.relaxed())
+    }
+    fn actions_of(&self, feedback: usize, out: &mut [usize]) {
+        each!(self, m => m.actions_of(feedback, out))
+    }
+    fn feedback_params(&self, feedback: usize) -> Vec<(String, f64)> {
+        each!(self, m => m.feedback_params(feedback))
+    }
+    fn lipschitz_bounds(&self) -> Option<LipschitzBounds> {
+        each!(self, m => m.lipschitz_bounds())
+    }
+}

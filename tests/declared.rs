@@ -1,0 +1,506 @@
+//! Declared models (models/*.toml, `mfrl::model::declared`): the shipped files against the
+//! built-in model and closed forms, every load-time error, and the parser on random input.
+
+use mfrl::exact::solve::solve;
+use mfrl::exact::SolverName;
+use mfrl::learn::mfq::{mfq, MfqSettings, Variant, Visit};
+use mfrl::model::cyber::Cyber;
+use mfrl::model::declared::Declared;
+use mfrl::model::{MeanFieldModel, Sampled};
+use mfrl::simplex::SimplexGrid;
+use mfrl::theory::constants::{lipschitz_f, lipschitz_phi};
+use proptest::prelude::*;
+
+fn path(name: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("models")
+        .join(name)
+}
+
+fn model_file(name: &str) -> Declared {
+    Declared::load(&path(name)).unwrap()
+}
+
+#[test]
+fn cyber_toml_steps_the_same_bits_as_the_built_in() {
+    let file = model_file("cyber.toml");
+    let cyber = Cyber::default_model();
+    assert_eq!(file.n_feedbacks(), 16);
+    assert_eq!(file.gamma().to_bits(), cyber.gamma().to_bits());
+    assert_eq!(file.standard_starts(), cyber.standard_starts());
+    let grid = SimplexGrid::new(10, 4).unwrap();
+    let (mut a, mut b) = ([0.0; 4], [0.0; 4]);
+    for r in 0..grid.size() {
+        let mu = grid.point(r);
+        for j in 0..16 {
+            file.step(&mu, j, 0, &mut a);
+            cyber.step(&mu, j, 0, &mut b);
+            assert_eq!(
+                a.map(f64::to_bits),
+                b.map(f64::to_bits),
+                "μ = {mu:?}, ã = {j}"
+            );
+            assert_eq!(
+                file.reward(&mu, j).to_bits(),
+                cyber.reward(&mu, j).to_bits()
+            );
+            assert_eq!(file.feedback_params(j), cyber.feedback_params(j));
+        }
+    }
+}
+
+#[test]
+fn cyber_toml_solves_to_the_built_in_values_at_n_10_and_20() {
+    let file = model_file("cyber.toml");
+    let cyber = Cyber::default_model();
+    for n in [10, 20] {
+        let inits = cyber.standard_starts();
+        let a = solve(&file, n, &[SolverName::Pi], &inits).unwrap();
+        let b = solve(&cyber, n, &[SolverName::Pi], &inits).unwrap();
+        let (va, vb) = (
+            &a.solvers[&SolverName::Pi].report.values,
+            &b.solvers[&SolverName::Pi].report.values,
+        );
+        assert_eq!(va.len(), SimplexGrid::new(n, 4).unwrap().size());
+        let worst = va
+            .iter()
+            .zip(vb)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            worst <= 1e-12,
+            "n = {n}: max |V_file − V_builtin| = {worst:e}"
+        );
+        for (p, q) in a.points.iter().zip(&b.points) {
+            assert_eq!(p.action, q.action);
+        }
+    }
+}
+
+#[test]
+fn cyber_toml_learns_the_same_q_table_bits() {
+    let grid = SimplexGrid::new(6, 4).unwrap();
+    let s = MfqSettings {
+        kappa: 0.75,
+        episodes: 20,
+        seed: 7,
+        visit: Visit::Trajectory {
+            epsilon: 0.3,
+            restart: 50,
+        },
+        variant: Variant::Projected,
+    };
+    let a = mfq(&Sampled::new(model_file("cyber.toml")), &grid, &s).unwrap();
+    let b = mfq(&Sampled::new(Cyber::default_model()), &grid, &s).unwrap();
+    assert_eq!(a.q.len(), b.q.len());
+    assert!(a
+        .q
+        .iter()
+        .zip(&b.q)
+        .all(|(x, y)| x.to_bits() == y.to_bits()));
+}
+
+#[test]
+fn cyber_toml_has_the_same_certified_constants() {
+    let file = model_file("cyber.toml");
+    let cyber = Cyber::default_model();
+    assert!(file.is_quadratic());
+    for (x, y) in [
+        (lipschitz_phi(&file), lipschitz_phi(&cyber)),
+        (lipschitz_f(&file), lipschitz_f(&cyber)),
+    ] {
+        assert!(x.certified() && y.certified());
+        assert!(
+            (x.value - y.value).abs() <= 1e-12,
+            "{} vs {}",
+            x.value,
+            y.value
+        );
+    }
+}
+
+/// A two-state map solved by hand: swapping the masses (u = 1, cost 0.1) or not, reward μ_A.
+/// V(x) = max(x/(1−γ), x − 0.1 + γ(1−x)/(1−γ)) for μ = (x, 1 − x): staying is optimal from
+/// x ≥ ½ (the second branch is then smaller), and from x < ½ one swap then staying. The swap
+/// maps Š_n onto itself, so the projected problem is the exact one.
+#[test]
+fn a_two_state_map_matches_its_closed_form() {
+    let text = r#"
+        name = "swap"
+        states = ["A", "B"]
+        gamma = 0.9
+        [actions]
+        A.u = [0, 1]
+        [dynamics]
+        kind = "map"
+        next.A = "a.A.u*mu.B + (1 - a.A.u)*mu.A"
+        next.B = "a.A.u*mu.A + (1 - a.A.u)*mu.B"
+        [reward]
+        reward = "mu.A - 0.1*a.A.u"
+    "#;
+    let m = Declared::from_toml(text, "swap.toml").unwrap();
+    let g: f64 = 0.9;
+    let n = 10;
+    let rep = solve(
+        &m,
+        n,
+        &[SolverName::Vi, SolverName::Pi, SolverName::Lp],
+        &[],
+    )
+    .unwrap();
+    let grid = SimplexGrid::new(n, 2).unwrap();
+    for (name, e) in &rep.solvers {
+        for (i, v) in e.report.values.iter().enumerate() {
+            let x = grid.point(i)[0];
+            let want = (x / (1.0 - g)).max(x - 0.1 + g * (1.0 - x) / (1.0 - g));
+            assert!(
+                (v - want).abs() < 1e-9,
+                "{name:?} at x = {x}: {v} vs {want}"
+            );
+        }
+    }
+    assert!(m.is_quadratic());
+}
+
+/// The kernel of models/systemic.toml written out by hand from its parameters.
+#[test]
+fn the_systemic_kernel_matches_an_explicit_transition_matrix() {
+    let m = model_file("systemic.toml");
+    assert_eq!(m.n_states(), 5);
+    assert_eq!(m.n_feedbacks(), 81);
+    assert_eq!(m.noise_probs(), &[0.9, 0.1]);
+    let (q, c, bail) = (0.2, 0.4, 0.1);
+    let shock = [0.0, 0.2];
+    let us = [0.0, 0.5, 1.0];
+    let mut rng = <rand_pcg::Pcg64 as rand::SeedableRng>::seed_from_u64(3);
+    let mut out = [0.0; 5];
+    for _ in 0..50 {
+        let mu = mfrl::simplex::uniform_simplex(5, &mut rng);
+        let mean = (mu[1] + 2.0 * mu[2] + 3.0 * mu[3] + 4.0 * mu[4]) / 4.0;
+        for j in 0..81 {
+            // mixed radix, first state most significant; L0 has one option
+            let u = [
+                0.0,
+                us[(j / 27) % 3],
+                us[(j / 9) % 3],
+                us[(j / 3) % 3],
+                us[j % 3],
+            ];
+            for (e, s) in shock.iter().enumerate() {
+                let mut p = [[0.0f64; 5]; 5];
+                p[0][0] = 1.0 - bail;
+                p[0][1] = bail;
+                for x in 1..5 {
+                    let level = x as f64 / 4.0;
+                    let down = q + s + c * u[x] * (level - mean).max(0.0);
+                    if x < 4 {
+                        let up = q + c * u[x] * (mean - level).max(0.0);
+                        p[x][x + 1] = up;
+                        p[x][x - 1] = down;
+                        p[x][x] = 1.0 - up - down;
+                    } else {
+                        let down = q + s + c * u[x] * (1.0 - mean);
+                        p[x][x - 1] = down;
+                        p[x][x] = 1.0 - down;
+                    }
+                }
+                m.step(&mu, j, e, &mut out);
+                for y in 0..5 {
+                    let want: f64 = (0..5).map(|x| mu[x] * p[x][y]).sum();
+                    assert!(
+                        (out[y] - want).abs() < 1e-14,
+                        "ã = {j}, e = {e}, y = {y}: {} vs {want}",
+                        out[y]
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// The SIS map's constants in closed form: along the tangent (1, −1)/√2 the infected mass
+/// g = keep·I + β·I·S·u has |dg| = |β·u·(I − S) − keep|·… so ‖DΦ|_T‖₂ = |βu(I − S) − keep|, largest
+/// at S = 1, u = 1: β + keep; L_Φ = Σ_e p_e (β_e + keep) = 1.578. The reward −I − ½S(1 − u) has
+/// tangent gradient (1 − ½(1 − u))/√2, largest at u = 1: 1/√2. (The clamp is never active.)
+#[test]
+fn sis_constants_are_certified_at_their_closed_forms() {
+    let m = model_file("sis.toml");
+    assert!(!m.is_quadratic(), "clamp makes Φ non-polynomial");
+    let lphi = lipschitz_phi(&m);
+    let lf = lipschitz_f(&m);
+    assert!(
+        lphi.certified() && lf.certified(),
+        "{} / {}",
+        lphi.how,
+        lf.how
+    );
+    let want = 0.1 * (0.5 + 0.7) + 0.8 * (0.81 + 0.7) + 0.1 * (1.8 + 0.7);
+    assert!(
+        lphi.value >= want - 1e-12 && lphi.value <= 1.01 * want,
+        "{} vs {want}",
+        lphi.value
+    );
+    let want_f = 0.5f64.sqrt();
+    assert!(
+        lf.value >= want_f - 1e-12 && lf.value <= 1.01 * want_f,
+        "{}",
+        lf.value
+    );
+}
+
+/// A comparison on μ makes the constants estimated, and the report names the formula.
+#[test]
+fn a_discontinuous_formula_makes_the_constant_estimated_and_is_named() {
+    let text = r#"
+        name = "threshold"
+        states = ["A", "B"]
+        gamma = 0.5
+        [dynamics]
+        kind = "kernel"
+        P.A.A = "0.5 + 0.4*(mu.A > 0.5)"
+        P.A.B = "0.5 - 0.4*(mu.A > 0.5)"
+        P.B.A = "0.3"
+        P.B.B = "0.7"
+        [reward]
+        reward = "mu.A"
+    "#;
+    let m = Declared::from_toml(text, "t.toml").unwrap();
+    let l = lipschitz_phi(&m);
+    assert!(!l.certified());
+    assert!(l.how.contains("dynamics.P.A.A"), "{}", l.how);
+    assert!(lipschitz_f(&m).certified());
+}
+
+fn err(text: &str) -> String {
+    Declared::from_toml(text, "bad.toml")
+        .unwrap_err()
+        .to_string()
+}
+
+const GOOD: &str = r#"
+name = "m"
+states = ["S", "I"]
+gamma = 0.5
+[params]
+k = 0.7
+[noise]
+prob = [0.5, 0.5]
+beta = [0.4, 0.8]
+[actions]
+S.u = [0.0, 1.0]
+[dynamics]
+kind = "kernel"
+P.S.S = "1 - beta*mu.I*a.S.u"
+P.S.I = "beta*mu.I*a.S.u"
+P.I.I = "k"
+P.I.S = "1 - k"
+[reward]
+cost = "mu.I"
+"#;
+
+#[test]
+fn the_template_of_the_error_tests_loads() {
+    let m = Declared::from_toml(GOOD, "good.toml").unwrap();
+    assert_eq!(
+        (m.n_states(), m.n_feedbacks(), m.noise_probs().len()),
+        (2, 2, 2)
+    );
+}
+
+#[test]
+fn every_load_error_names_the_file_the_key_and_the_reason() {
+    let cases: Vec<(String, &[&str])> = vec![
+        (
+            GOOD.replace("beta*mu.I*a.S.u\"\nP.I.I", "bta*mu.I*a.S.u\"\nP.I.I"),
+            &[
+                "bad.toml",
+                "dynamics.P.S.I",
+                "column 1",
+                "unknown name `bta`",
+            ],
+        ),
+        (
+            GOOD.replace("\"1 - k\"", "\"1 - (k\""),
+            &["dynamics.P.I.S", "column", "`)`"],
+        ),
+        (
+            GOOD.replace("beta = [0.4, 0.8]", "beta = [0.4, 0.8, 1.0]"),
+            &["noise.beta", "3 values", "2 outcomes"],
+        ),
+        (
+            GOOD.replace("prob = [0.5, 0.5]", "prob = [0.5, 0.6]"),
+            &["noise.prob", "sum to 1.1"],
+        ),
+        (
+            GOOD.replace("P.I.S = \"1 - k\"", "P.I.S = \"0.2\""),
+            &["dynamics.P.I", "row sums to 0.9", "check grid Š_8"],
+        ),
+        (
+            GOOD.replace("P.I.I = \"k\"", "P.I.I = \"k + 0.5 - mu.S\"")
+                .replace("\"1 - k\"", "\"0.5 - k + mu.S\""),
+            &[
+                "dynamics.P.I.S",
+                "negative probability",
+                "μ = (S = 0.0000, I = 1.0000)",
+            ],
+        ),
+        (
+            GOOD.replace("S.u = [0.0, 1.0]", "S.u = []"),
+            &["actions.S.u", "empty"],
+        ),
+        (
+            GOOD.replace("S.u = [0.0, 1.0]", "S.u = [0.0, 1.0]\nS.v = [1.0]"),
+            &["actions.S.v", "1 options", "same length"],
+        ),
+        (
+            GOOD.replace("gamma = 0.5", "gamma = 1.5"),
+            &["`gamma`", "(0, 1)"],
+        ),
+        (
+            GOOD.replace("kind = \"kernel\"", "kind = \"graph\""),
+            &["dynamics.kind", "map, kernel, rates"],
+        ),
+        (
+            GOOD.replace("[params]", "[parameters]"),
+            &["`parameters`", "unknown key"],
+        ),
+        (
+            GOOD.replace("cost = \"mu.I\"", "cost = \"1/mu.I\""),
+            &["reward.cost", "inf"],
+        ),
+        (
+            GOOD.replace("P.S.S", "P.X.S"),
+            &["dynamics.P.X", "not a state"],
+        ),
+        (GOOD.replace("name = \"m\"\n", ""), &["`name`", "missing"]),
+    ];
+    for (text, wants) in cases {
+        let e = err(&text);
+        for w in wants {
+            assert!(e.contains(w), "`{w}` not in: {e}");
+        }
+        assert!(
+            e.starts_with("model file bad.toml") || e.starts_with("malformed config bad.toml"),
+            "{e}"
+        );
+    }
+}
+
+#[test]
+fn a_map_that_leaves_the_simplex_is_refused_with_the_point() {
+    let text = r#"
+        name = "leak"
+        states = ["A", "B"]
+        gamma = 0.5
+        [dynamics]
+        kind = "map"
+        next.A = "0.9*mu.A"
+        next.B = "mu.B"
+        [reward]
+        reward = "mu.A"
+    "#;
+    let e = err(text);
+    assert!(
+        e.contains("dynamics.next")
+            && e.contains("sums to 0.9875")
+            && e.contains("μ = (A = 0.1250, B = 0.8750)"),
+        "{e}"
+    );
+    let e = err(&text
+        .replace("0.9*mu.A", "mu.A - 0.1")
+        .replace("\"mu.B\"", "\"mu.B + 0.1\""));
+    assert!(
+        e.contains("dynamics.next.A") && e.contains("negative entry"),
+        "{e}"
+    );
+}
+
+#[test]
+fn too_many_feedbacks_are_refused() {
+    let mut text = String::from("name = \"big\"\nstates = [");
+    let states: Vec<String> = (0..9).map(|i| format!("\"s{i}\"")).collect();
+    text += &states.join(", ");
+    text += "]\ngamma = 0.5\n[actions]\n";
+    for i in 0..9 {
+        text += &format!("s{i}.u = [0, 1, 2, 3]\n");
+    }
+    text += "[dynamics]\nkind = \"map\"\n";
+    for i in 0..9 {
+        text += &format!("next.s{i} = \"mu.s{i}\"\n");
+    }
+    text += "[reward]\nreward = \"0\"\n";
+    let e = err(&text);
+    assert!(
+        e.contains("`actions`") && e.contains("exceeds 65536"),
+        "{e}"
+    );
+}
+
+#[test]
+fn an_euler_step_beyond_the_largest_exit_rate_is_refused_with_the_largest_dt() {
+    let text = std::fs::read_to_string(path("cyber.toml"))
+        .unwrap()
+        .replace("dt = 0.2", "dt = 0.9");
+    let e = err(&text);
+    // the largest exit rate is DS's: v_H q_inf_D + max(β_DD, β_UD) + λ = 1.44, so Δt ≤ 1/1.44
+    assert!(
+        e.contains("dynamics.dt") && e.contains("(0, 0.694444]") && e.contains("DS"),
+        "{e}"
+    );
+    let e = err(&text.replace("rate.DI.DS = \"q_rec_D\"", "rate.DI.DS = \"q_rec_D - 0.6\""));
+    assert!(
+        e.contains("dynamics.rate.DI.DS") && e.contains("negative rate"),
+        "{e}"
+    );
+    let e = err(&text
+        .replace("rate.DI.DI", "x")
+        .replace("rate.DI.DS = \"q_rec_D\"", "rate.DI.DI = \"q_rec_D\""));
+    assert!(
+        e.contains("dynamics.rate.DI.DI") && e.contains("to itself"),
+        "{e}"
+    );
+}
+
+#[test]
+fn the_overrides_are_checked() {
+    use mfrl::model::declared::DeclaredOverrides;
+    let text = std::fs::read_to_string(path("cyber.toml")).unwrap();
+    let o = DeclaredOverrides {
+        dt: Some(0.1),
+        ..Default::default()
+    };
+    let m = Declared::from_toml_with(&text, "c.toml", &o).unwrap();
+    assert_eq!(m.gamma(), 0.5f64.powf(0.1));
+    let o = DeclaredOverrides {
+        noise_probs: Some(vec![0.5, 0.5]),
+        ..Default::default()
+    };
+    assert!(Declared::from_toml_with(&text, "c.toml", &o)
+        .unwrap_err()
+        .to_string()
+        .contains("eval-noise"));
+    let sis = model_file("sis.toml");
+    let other = sis.with_noise_probs(&[0.0, 0.0, 1.0]).unwrap();
+    assert_eq!(other.noise_probs(), &[0.0, 0.0, 1.0]);
+    assert!(sis.with_noise_probs(&[0.5, 0.6, 0.0]).is_err());
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 2000, .. ProptestConfig::default() })]
+    /// Random strings over the formula alphabet: the parser returns a program or an error, and
+    /// never panics; a program evaluates without panicking.
+    #[test]
+    fn the_parser_never_panics(src in "[-+*/^(), <=>0-9.eEmuaxSIkpclog_ ]{0,60}") {
+        let names = |n: &str| match n { "mu.S" => Some(0), "mu.I" => Some(1), "k" => Some(2), "a.S.u" => Some(3), _ => None };
+        if let Ok(e) = mfrl::model::formula::parse(&src, &names) {
+            let _ = e.compile().eval(&[0.3, 0.7, 0.5, 1.0]);
+            let _ = e.substitute(&[None, None, Some(0.5), Some(1.0)]).degree();
+        }
+    }
+
+    /// Any string as a whole model file: an error or a model, never a panic.
+    #[test]
+    fn a_model_file_never_panics(tail in "[ -~\n]{0,80}") {
+        let _ = Declared::from_toml(&format!("{GOOD}\n{tail}"), "fuzz.toml");
+    }
+}
