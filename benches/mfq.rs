@@ -31,5 +31,32 @@ fn mfq_updates(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, mfq_updates);
+/// The same episode on models/cyber.toml (the declared model computes the same bits; the issue's
+/// target is at least half the built-in's Q-updates per second).
+fn mfq_declared(c: &mut Criterion) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/cyber.toml");
+    let file = mfrl::model::declared::Declared::load(&path).unwrap();
+    let builtin = Sampled::new(Cyber::default_model());
+    let declared = Sampled::new(file);
+    let mut g = c.benchmark_group("mfq_cyber_declared_episode");
+    let n = 10usize;
+    let grid = SimplexGrid::new(n, 4).unwrap();
+    let s = MfqSettings {
+        kappa: 0.75,
+        episodes: 10,
+        seed: 0,
+        visit: Visit::ExploringStarts,
+        variant: Variant::Projected,
+    };
+    g.throughput(Throughput::Elements((10 * grid.size() * 16) as u64));
+    g.bench_with_input(BenchmarkId::new("builtin", n), &n, |b, _| {
+        b.iter(|| mfq(&builtin, &grid, &s).unwrap())
+    });
+    g.bench_with_input(BenchmarkId::new("declared", n), &n, |b, _| {
+        b.iter(|| mfq(&declared, &grid, &s).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(benches, mfq_updates, mfq_declared);
 criterion_main!(benches);

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Mutation testing of the numerical core (cargo mutants; .cargo/mutants.toml; proofs/mutation.md).
-# Each scope runs the tests that exercise it, so that a mutant costs seconds, not the whole suite:
+# Each scope runs only the tests that exercise it (not the whole suite):
 #   scripts/mutants.sh [SCOPE...]      (default: every scope; results in mutants.out-SCOPE/)
-# Needs `cargo install cargo-mutants`. About two hours on 2 cores for all scopes.
+# Needs `cargo install cargo-mutants`. Measured ≈ 40 s per mutant on 2 cores (301 mutants in the
+# simplex scope alone): many hours for all scopes; proofs/mutation.md has the sampled runs.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export PROPTEST_RNG_SEED=20261214

@@ -349,6 +349,10 @@ enum Cmd {
         /// Seeds 0..K.
         #[arg(long)]
         seeds: Option<usize>,
+        /// Run the tabular learners on this declared model instead of the suite's models
+        /// (repeatable).
+        #[arg(long)]
+        model_file: Vec<PathBuf>,
         /// The output folder (reused: finished runs are skipped).
         #[arg(long)]
         out: PathBuf,
@@ -698,6 +702,7 @@ fn run(cli: Cli) -> Result<()> {
             learners,
             budget,
             seeds,
+            model_file,
             out,
         } => {
             use mfrl::eval::bench::{BenchOptions, Suite};
@@ -707,7 +712,12 @@ fn run(cli: Cli) -> Result<()> {
                 learners: learners.map(|l| l.split(',').map(|s| s.trim().to_string()).collect()),
                 budget,
                 seeds: seeds.unwrap_or(if suite == Suite::Quick { 2 } else { 3 }),
+                model_files: model_file,
             };
+            // a bad model file is refused before anything is written
+            if !opts.model_files.is_empty() {
+                mfrl::eval::bench::file_models(suite, &opts.model_files)?;
+            }
             let rep = with_run_info(&out, to_json(&opts), None, || {
                 mfrl::eval::bench::run(&opts, &out, !json)
             })?;

@@ -134,3 +134,30 @@ fn tie_rule_lower_index_first() {
     let g = SimplexGrid::new(1, 2).unwrap();
     assert_eq!(g.project_checked(&[0.5, 0.5]).unwrap(), vec![1.0, 0.0]);
 }
+
+/// A grid whose size overflows 64 bits is refused by name, not wrapped into a small size (the
+/// size C(n+d−1, d−1) of n = 10⁹ on 16 states is about 10¹²⁰).
+#[test]
+fn huge_grids_are_refused() {
+    let e = SimplexGrid::new(1_000_000_000, 16).unwrap_err().to_string();
+    assert!(e.contains("grid.n"), "{e}");
+    // just over the cap (C(n+3, 3) > 5·10⁷ at n = 668) and just under it
+    assert!(SimplexGrid::new(667, 4).is_ok());
+    assert!(SimplexGrid::new(668, 4).is_err());
+}
+
+/// A deep hole needs a base of the right length and the right sum; either wrong is None.
+#[test]
+fn deep_hole_rejects_bad_bases() {
+    let g = SimplexGrid::new(5, 4).unwrap(); // r = 2: the base sums to 3
+    assert!(g.deep_hole(&[1, 1, 1, 0]).is_some());
+    assert!(g.deep_hole(&[1, 1, 1]).is_none(), "wrong length, right sum");
+    assert!(
+        g.deep_hole(&[1, 1, 1, 1]).is_none(),
+        "right length, wrong sum"
+    );
+    assert!(
+        g.deep_hole(&[1, 1, 0, 1, 0]).is_none(),
+        "wrong length, right sum"
+    );
+}

@@ -55,8 +55,11 @@ fn check(noise: bool, n: usize) {
     close(&v.values, &q.values, vb + d_pi + 1e-15, "VI vs PI");
     close(&v.values, &l.values, vb + d_lp + 1e-15, "VI vs LP");
     close(&q.values, &l.values, d_pi + d_lp + 1e-15, "PI vs LP");
-    // and the LP is accurate: measured residuals ≤ 1.8e-13 (clarabel at tolerance 1e-10)
-    assert!(rl < 1e-12, "{tag}: LP residual {rl}");
+    // and the LP is accurate to the tolerance clarabel was given (1e-10 on the gap and the
+    // feasibility): a wrong constraint matrix gives residuals of the rewards' scale. Measured
+    // ≤ 1.8e-13 on one machine and 1.2e-12 on another (the interior point's rounding depends on
+    // the CPU's vector paths), so the assertion is the solver's promise, not one machine's figure.
+    assert!(rl < 1e-10, "{tag}: LP residual {rl}");
 }
 
 #[test]

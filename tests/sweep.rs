@@ -140,3 +140,70 @@ fn malformed_result_lines_are_errors() {
     assert!(e.contains("results.jsonl") && e.contains("line 2"), "{e}");
     assert!(run(&cfg, &dir, (1, 1), false).is_err());
 }
+
+/// The model axis: the cyber model, a seeded random model and a model file (found relative to the
+/// config file) in one sweep. Every model gets its points, a cyber point keeps its key (so old
+/// results resume), the file's rows are checked on its own two states, and a rerun resumes.
+#[test]
+fn sweeps_over_models_and_model_files() {
+    let dir = tmp("models");
+    std::fs::create_dir_all(&dir).unwrap();
+    let sis = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models/sis.toml");
+    std::fs::copy(&sis, dir.join("sis.toml")).unwrap();
+    let text = r#"
+[sweep]
+models = ["cyber", "random:3:3", "sis.toml"]
+n = [2]
+gamma = [0.8]
+kappa = [0.75]
+episodes = [20]
+noise = [false]
+seeds = [0]
+variant = ["projected"]
+sample_random = 5
+taus = [1.0]
+[reference]
+fine_grid = 8
+sample_grid = 3
+sample_random = 10
+"#;
+    std::fs::write(dir.join("sweep.toml"), text).unwrap();
+    let cfg = SweepConfig::load(&dir.join("sweep.toml")).unwrap();
+    let out = dir.join("out");
+    run(&cfg, &out, (1, 1), false).unwrap();
+    let rows = read_rows(&out).unwrap();
+    assert_eq!(rows.len(), 3, "one point per model");
+    let model = |m: &str| rows.iter().find(|r| r.point.model == m).unwrap();
+    let cyber = model("cyber");
+    assert!(!cyber.key.contains("model="), "{}", cyber.key);
+    for m in ["random:3:3", "sis.toml"] {
+        let r = model(m);
+        assert!(r.key.starts_with(&format!("model={m} ")), "{}", r.key);
+        assert!(r.eps.is_finite() && r.eps_prime.is_finite() && r.lhs.is_finite());
+    }
+    // each row is on its model's simplex: ε_S = √(r(d−r)/d)/n with r = 1, n = 2 (d = 2 and d = 3)
+    let sis_row = model("sis.toml");
+    assert!(
+        (sis_row.eps_s - (0.5f64).sqrt() / 2.0).abs() < 1e-15,
+        "{}",
+        sis_row.eps_s
+    );
+    assert!((model("random:3:3").eps_s - (2.0f64 / 3.0).sqrt() / 2.0).abs() < 1e-15);
+    // a rerun finds every point done
+    run(&cfg, &out, (1, 1), false).unwrap();
+    assert_eq!(strip(read_rows(&out).unwrap()), strip(rows));
+    // a bad model entry names the key
+    let bad = text.replace("\"sis.toml\"", "\"nosuch.toml\"");
+    std::fs::write(dir.join("bad.toml"), bad).unwrap();
+    let e = SweepConfig::load(&dir.join("bad.toml"))
+        .and_then(|c| c.load_files().map(|_| ()))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("nosuch.toml"), "{e}");
+    let bad = text.replace("\"cyber\"", "\"cyberr\"");
+    std::fs::write(dir.join("bad2.toml"), bad).unwrap();
+    let e = SweepConfig::load(&dir.join("bad2.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("sweep.models"), "{e}");
+}

@@ -60,6 +60,41 @@ pub struct BenchOptions {
     pub budget: Option<u64>,
     /// Seeds 0..K.
     pub seeds: usize,
+    /// Declared models (`--model-file`): when given, the suite runs on these instead of its own.
+    #[serde(default)]
+    pub model_files: Vec<PathBuf>,
+}
+
+/// The suite entries of declared models: the tabular learners, a grid as fine as the suite's
+/// cyber grid allows for the same table size |Š_n|·|Ã|, and the cyber entry's budget.
+pub fn file_models(suite: Suite, files: &[PathBuf]) -> Result<Vec<SuiteModel>> {
+    let quick = suite == Suite::Quick;
+    let cap = if quick { 35 * 16 } else { 165 * 16 };
+    let mut out: Vec<SuiteModel> = Vec::new();
+    for f in files {
+        let m = crate::model::declared::Declared::load(f)?;
+        let mut n = 1;
+        while n < 64
+            && crate::simplex::SimplexGrid::new(n + 1, m.n_states())
+                .is_ok_and(|g| g.size() * m.n_feedbacks() <= cap)
+        {
+            n += 1;
+        }
+        let mut name = m.name().to_string();
+        if out.iter().any(|o| o.name == name) {
+            name = format!("{name}-{}", out.len() + 1);
+        }
+        out.push(SuiteModel {
+            name,
+            finite: Some(Box::new(m)),
+            swarm: None,
+            n,
+            ddpg: DdpgConfig::default(),
+            budget: if quick { 56_000 } else { 300_000 },
+            learners: TABULAR.to_vec(),
+        });
+    }
+    Ok(out)
 }
 
 /// A model of the suite and how learners are set up on it.
@@ -342,7 +377,11 @@ pub fn run(opts: &BenchOptions, dir: &Path, progress: bool) -> Result<BenchSumma
     if let Some(0) = opts.budget {
         return Err(Error::range("budget", 0, "≥ 1 simulator call"));
     }
-    let models = suite_models(opts.suite)?;
+    let models = if opts.model_files.is_empty() {
+        suite_models(opts.suite)?
+    } else {
+        file_models(opts.suite, &opts.model_files)?
+    };
     if let Some(ls) = &opts.learners {
         for l in ls {
             if !FINITE.contains(&l.as_str()) {

@@ -149,6 +149,8 @@ impl DdpgConfig {
     ) -> Option<(&'static str, String, String)> {
         macro_rules! cmp {
             ($($f:ident),*) => {$(
+                // exact: a resumed run must use the same bits
+                #[allow(clippy::float_cmp)]
                 if self.$f != other.$f {
                     return Some((concat!("ddpg.", stringify!($f)), format!("{:?}", self.$f), format!("{:?}", other.$f)));
                 }

@@ -5,6 +5,7 @@
 
 use super::cyber::{CommonNoise, Cyber};
 use super::declared::Declared;
+use super::random::RandomModel;
 use super::{LipschitzBounds, MeanFieldModel, RelaxedModel};
 use crate::error::{Error, Result};
 
@@ -15,6 +16,8 @@ pub enum FiniteModel {
     Cyber(Cyber),
     /// A model read from a TOML file.
     Declared(Declared),
+    /// A seeded random model (property tests, sweeps).
+    Random(RandomModel),
 }
 
 impl FiniteModel {
@@ -23,6 +26,7 @@ impl FiniteModel {
         match self {
             FiniteModel::Cyber(_) => "cyber",
             FiniteModel::Declared(m) => m.name(),
+            FiniteModel::Random(_) => "random",
         }
     }
 
@@ -65,6 +69,11 @@ impl FiniteModel {
                 }
                 Ok(FiniteModel::Declared(m.with_noise_probs(probs)?))
             }
+            FiniteModel::Random(_) => Err(Error::range(
+                "eval-noise",
+                format!("{probs:?}"),
+                "nothing: a random model's noise law is fixed",
+            )),
         }
     }
 }
@@ -74,6 +83,7 @@ macro_rules! each {
         match $self {
             FiniteModel::Cyber($m) => $e,
             FiniteModel::Declared($m) => $e,
+            FiniteModel::Random($m) => $e,
         }
     };
 }

@@ -150,7 +150,7 @@ struct Spec {
 }
 
 /// A declared model, compiled and checked (see the module docs).
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct Declared {
     spec: Spec,
     d: usize,
@@ -794,6 +794,17 @@ impl Declared {
     pub fn from_toml_with(text: &str, origin: &str, o: &DeclaredOverrides) -> Result<Declared> {
         let spec = Spec::parse(text, origin)?;
         Self::build(spec, o)
+    }
+
+    /// The same model with discount γ per step (the compiled programs, the checks and any
+    /// Lipschitz bounds already computed are shared: none depends on γ).
+    pub fn with_gamma(&self, gamma: f64) -> Result<Declared> {
+        crate::error::check_open("gamma", gamma, 0.0, 1.0)?;
+        let mut m = self.clone();
+        m.gamma = gamma;
+        m.spec.gamma = Some(gamma);
+        m.spec.discount = None;
+        Ok(m)
     }
 
     /// The same model under other probabilities of the same noise outcomes (`--eval-noise`).

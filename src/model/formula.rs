@@ -433,6 +433,8 @@ fn apply_bin(op: Bin, x: f64, y: f64) -> f64 {
 }
 
 fn apply_cmp(c: Cmp, x: f64, y: f64) -> f64 {
+    // the formula's comparison is exact by definition (`==` gives 1 only for equal numbers)
+    #[allow(clippy::float_cmp)]
     let b = match c {
         Cmp::Lt => x < y,
         Cmp::Le => x <= y,
@@ -975,6 +977,8 @@ impl Expr {
                 let (x, y) = (a.eval_dual(vars, wrt).v, b.eval_dual(vars, wrt).v);
                 let decided = |t: bool| IDual::constant(if t { 1.0 } else { 0.0 }, n);
                 let (lt, gt) = (x.hi < y.lo, x.lo > y.hi);
+                // exact: both intervals are the same single number
+                #[allow(clippy::float_cmp)]
                 let point_eq = x.lo == x.hi && y.lo == y.hi && x.lo == y.lo;
                 match c {
                     Cmp::Lt | Cmp::Ge if lt || x.lo >= y.hi => decided((*c == Cmp::Lt) == lt),

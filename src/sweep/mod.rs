@@ -23,7 +23,11 @@ use crate::error::{Error, Result};
 use crate::exact::reference::ReferenceSettings;
 use crate::learn::mfq::{MfqSettings, Variant, Visit};
 use crate::learn::{builtin, LearnerArgs};
+use crate::model::any::FiniteModel;
 use crate::model::cyber::{CommonNoise, CyberParams};
+use crate::model::declared::Declared;
+use crate::model::random::RandomModel;
+use crate::model::MeanFieldModel;
 use crate::simplex::SimplexGrid;
 use crate::theory::checks::{corollary3, learn_on, theorem2, CheckSettings, Context, StepId};
 
@@ -31,6 +35,11 @@ use crate::theory::checks::{corollary3, learn_on, theorem2, CheckSettings, Conte
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SweepGrid {
+    /// The models: `cyber` (the `[cyber]` section), `random:SEED` or `random:SEED:D` (a seeded
+    /// random model on D = 2..4 states, default 3, [`crate::model::random`]), or a model file
+    /// `….toml` (relative to the sweep config's folder). γ is set per point; the noise axis applies
+    /// to cyber and random models, a model file keeps its own noise law (one value of the axis).
+    pub models: Vec<String>,
     /// Grid resolutions n (ε_S = 1/n for the cyber model, n ≥ 2).
     pub n: Vec<usize>,
     /// γ per step.
@@ -58,6 +67,7 @@ pub struct SweepGrid {
 impl Default for SweepGrid {
     fn default() -> Self {
         SweepGrid {
+            models: vec!["cyber".into()],
             n: vec![2, 3, 4],
             gamma: vec![0.87],
             kappa: vec![0.75],
@@ -87,6 +97,12 @@ pub struct SweepConfig {
     pub sup: crate::supremum::SupSettings,
     /// Certified upper bounds on the sups where Š_{4n} has at most this many points (default 0: off).
     pub certify_grid_max: usize,
+    /// The folder model files are read from (the config's; not part of the file).
+    #[serde(skip)]
+    pub base_dir: PathBuf,
+    /// Whether each model file declares a common noise (filled by [`SweepConfig::check`]).
+    #[serde(skip)]
+    file_noise: std::sync::OnceLock<std::collections::BTreeMap<String, bool>>,
 }
 
 impl Default for SweepConfig {
@@ -101,7 +117,61 @@ impl Default for SweepConfig {
                 ..Default::default()
             },
             certify_grid_max: 0,
+            base_dir: PathBuf::from("."),
+            file_noise: std::sync::OnceLock::new(),
         }
+    }
+}
+
+/// A model named in `sweep.models`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ModelSpec {
+    /// The cyber model of the `[cyber]` section.
+    Cyber,
+    /// A seeded random model.
+    Random {
+        /// Its seed.
+        seed: u64,
+        /// Its number of states.
+        d: usize,
+    },
+    /// A model file.
+    File(PathBuf),
+}
+
+impl ModelSpec {
+    /// Parses `cyber`, `random:SEED[:D]` or `….toml`.
+    pub fn parse(s: &str) -> Result<ModelSpec> {
+        let bad = || {
+            Error::unknown(
+                "sweep.models entry",
+                s,
+                "cyber, random:SEED, random:SEED:D (D = 2..4), or a model file ending in .toml",
+            )
+        };
+        if s == "cyber" {
+            return Ok(ModelSpec::Cyber);
+        }
+        if let Some(rest) = s.strip_prefix("random:") {
+            let mut it = rest.split(':');
+            let seed: u64 = it.next().and_then(|x| x.parse().ok()).ok_or_else(bad)?;
+            let d: usize = match it.next() {
+                None => 3,
+                Some(x) => x
+                    .parse()
+                    .ok()
+                    .filter(|d| (2..=4).contains(d))
+                    .ok_or_else(bad)?,
+            };
+            if it.next().is_some() {
+                return Err(bad());
+            }
+            return Ok(ModelSpec::Random { seed, d });
+        }
+        if s.ends_with(".toml") {
+            return Ok(ModelSpec::File(PathBuf::from(s)));
+        }
+        Err(bad())
     }
 }
 
@@ -109,10 +179,11 @@ impl SweepConfig {
     /// Reads and checks a sweep config.
     pub fn load(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io("read", path, e))?;
-        let cfg: SweepConfig = toml::from_str(&text).map_err(|e| Error::Config {
+        let mut cfg: SweepConfig = toml::from_str(&text).map_err(|e| Error::Config {
             path: path.display().to_string(),
             message: e.to_string(),
         })?;
+        cfg.base_dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
         cfg.check()?;
         Ok(cfg)
     }
@@ -121,6 +192,7 @@ impl SweepConfig {
     pub fn check(&self) -> Result<()> {
         let s = &self.sweep;
         for (name, empty) in [
+            ("sweep.models", s.models.is_empty()),
             ("sweep.n", s.n.is_empty()),
             ("sweep.gamma", s.gamma.is_empty()),
             ("sweep.kappa", s.kappa.is_empty()),
@@ -153,32 +225,79 @@ impl SweepConfig {
             crate::error::check_positive("sweep.taus", t)?;
         }
         self.reference.check()?;
+        let mut files = std::collections::BTreeMap::new();
+        for m in &s.models {
+            if let ModelSpec::File(f) = ModelSpec::parse(m)? {
+                let d = Declared::load(&self.base_dir.join(f))?;
+                files.insert(m.clone(), d.noise_probs().len() > 1);
+            }
+        }
+        if self.file_noise.set(files.clone()).is_err() && self.file_noise.get() != Some(&files) {
+            return Err(Error::Config {
+                path: "sweep config".into(),
+                message: "the model files changed while the sweep was set up".into(),
+            });
+        }
         for p in self.points() {
-            p.model(self)?;
+            if !matches!(ModelSpec::parse(&p.model)?, ModelSpec::File(_)) {
+                p.model(self, None)?;
+            }
         }
         Ok(())
+    }
+
+    /// The model files' base models, loaded once (their Lipschitz bounds computed once).
+    pub fn load_files(&self) -> Result<std::collections::BTreeMap<String, Declared>> {
+        let mut out = std::collections::BTreeMap::new();
+        for m in &self.sweep.models {
+            if let ModelSpec::File(f) = ModelSpec::parse(m)? {
+                let d = Declared::load(&self.base_dir.join(f))?;
+                let _ = d.lipschitz_bounds();
+                out.insert(m.clone(), d);
+            }
+        }
+        Ok(out)
     }
 
     /// The points of the sweep, in a fixed order.
     pub fn points(&self) -> Vec<SweepPoint> {
         let s = &self.sweep;
         let mut out = Vec::new();
-        for &noise in &s.noise {
-            for &gamma in &s.gamma {
-                for &n in &s.n {
-                    for &kappa in &s.kappa {
-                        for &episodes in &s.episodes {
-                            for &variant in &s.variant {
-                                for &seed in &s.seeds {
-                                    out.push(SweepPoint {
-                                        n,
-                                        gamma,
-                                        kappa,
-                                        episodes,
-                                        noise,
-                                        seed,
-                                        variant,
-                                    });
+        for model in &s.models {
+            let files = self.file_noise.get_or_init(|| {
+                s.models
+                    .iter()
+                    .filter_map(|m| match ModelSpec::parse(m) {
+                        Ok(ModelSpec::File(f)) => Declared::load(&self.base_dir.join(f))
+                            .ok()
+                            .map(|d| (m.clone(), d.noise_probs().len() > 1)),
+                        _ => None,
+                    })
+                    .collect()
+            });
+            let noises: Vec<bool> = match files.get(model) {
+                Some(&has) => vec![has],
+                None if model.ends_with(".toml") => vec![false],
+                None => s.noise.clone(),
+            };
+            for &noise in &noises {
+                for &gamma in &s.gamma {
+                    for &n in &s.n {
+                        for &kappa in &s.kappa {
+                            for &episodes in &s.episodes {
+                                for &variant in &s.variant {
+                                    for &seed in &s.seeds {
+                                        out.push(SweepPoint {
+                                            model: model.clone(),
+                                            n,
+                                            gamma,
+                                            kappa,
+                                            episodes,
+                                            noise,
+                                            seed,
+                                            variant,
+                                        });
+                                    }
                                 }
                             }
                         }
@@ -190,9 +309,16 @@ impl SweepConfig {
     }
 }
 
+fn cyber_name() -> String {
+    "cyber".into()
+}
+
 /// One point of a sweep.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SweepPoint {
+    /// The model (an entry of `sweep.models`).
+    #[serde(default = "cyber_name")]
+    pub model: String,
     /// n.
     pub n: usize,
     /// γ per step.
@@ -212,25 +338,50 @@ pub struct SweepPoint {
 impl SweepPoint {
     /// A key that names the point (used to skip finished points).
     pub fn key(&self) -> String {
-        format!(
+        let k = format!(
             "n={} gamma={} kappa={} episodes={} noise={} seed={} variant={:?}",
             self.n, self.gamma, self.kappa, self.episodes, self.noise, self.seed, self.variant
-        )
+        );
+        // the cyber model's keys are those of sweeps from before the model axis
+        if self.model == "cyber" {
+            k
+        } else {
+            format!("model={} {k}", self.model)
+        }
     }
 
-    fn model(&self, cfg: &SweepConfig) -> Result<crate::model::cyber::Cyber> {
-        let mut p = cfg.cyber.clone();
-        p.gamma = Some(self.gamma);
-        p.common_noise = if self.noise {
-            let k = cfg.sweep.noise_v_h.len();
-            Some(CommonNoise {
-                v_h: cfg.sweep.noise_v_h.clone(),
-                prob: vec![1.0 / k as f64; k],
-            })
-        } else {
-            None
-        };
-        p.build()
+    /// The point's model: `files` holds the loaded model files ([`SweepConfig::load_files`]).
+    pub fn model(
+        &self,
+        cfg: &SweepConfig,
+        files: Option<&std::collections::BTreeMap<String, Declared>>,
+    ) -> Result<FiniteModel> {
+        match ModelSpec::parse(&self.model)? {
+            ModelSpec::Cyber => {
+                let mut p = cfg.cyber.clone();
+                p.gamma = Some(self.gamma);
+                p.common_noise = if self.noise {
+                    let k = cfg.sweep.noise_v_h.len();
+                    Some(CommonNoise {
+                        v_h: cfg.sweep.noise_v_h.clone(),
+                        prob: vec![1.0 / k as f64; k],
+                    })
+                } else {
+                    None
+                };
+                Ok(FiniteModel::Cyber(p.build()?))
+            }
+            ModelSpec::Random { seed, d } => Ok(FiniteModel::Random(RandomModel::new(
+                seed, d, self.gamma, self.noise,
+            )?)),
+            ModelSpec::File(f) => {
+                let base = match files.and_then(|m| m.get(&self.model)) {
+                    Some(b) => b.clone(),
+                    None => Declared::load(&cfg.base_dir.join(f))?,
+                };
+                Ok(FiniteModel::Declared(base.with_gamma(self.gamma)?))
+            }
+        }
     }
 }
 
@@ -300,8 +451,10 @@ pub struct SweepRow {
     pub l_phi: f64,
     /// L_f̃.
     pub l_f: f64,
-    /// K_A.
-    pub k_a: f64,
+    /// K_A, the smallest gap to a strictly worse feedback; None (∞) when no grid point has one
+    /// (every feedback ties everywhere, as on a coarse grid of a model whose action matters only
+    /// through a state with little mass): Corollary 3's second term is then 0.
+    pub k_a: Option<f64>,
     /// Whether Corollary 3 held for every τ.
     pub corollary3_holds: bool,
     /// The largest slack of Corollary 3 over τ.
@@ -314,8 +467,16 @@ pub struct SweepRow {
 
 /// Runs one point.
 pub fn run_point(cfg: &SweepConfig, p: &SweepPoint) -> Result<SweepRow> {
+    run_point_with(cfg, p, None)
+}
+
+fn run_point_with(
+    cfg: &SweepConfig,
+    p: &SweepPoint,
+    files: Option<&std::collections::BTreeMap<String, Declared>>,
+) -> Result<SweepRow> {
     let start = std::time::Instant::now();
-    let model = p.model(cfg)?;
+    let model = p.model(cfg, files)?;
     let settings = CheckSettings {
         n: p.n,
         seed: p.seed,
@@ -337,7 +498,7 @@ pub fn run_point(cfg: &SweepConfig, p: &SweepPoint) -> Result<SweepRow> {
         ddpg: Default::default(),
     };
     let learner = builtin(&cfg.sweep.learner, &args)?;
-    let pairs = SimplexGrid::new(p.n, 4)?.size() as u64 * 16;
+    let pairs = SimplexGrid::new(p.n, model.n_states())?.size() as u64 * model.n_feedbacks() as u64;
     let ctx = Context::build(&model, &settings)?;
     let learned = learn_on(&model, learner.as_ref(), p.episodes as u64 * pairs, p.seed)?;
     let t2 = theorem2(&ctx, &learned)?;
@@ -346,7 +507,7 @@ pub fn run_point(cfg: &SweepConfig, p: &SweepPoint) -> Result<SweepRow> {
     let (s2, s3) = (t2.step(StepId::Step2), t2.step(StepId::Step3));
     Ok(SweepRow {
         key: p.key(),
-        point: *p,
+        point: p.clone(),
         eps_s: t2.constants.eps_s.value,
         eps: t2.eps,
         eps_prime: t2.eps_prime,
@@ -372,7 +533,7 @@ pub fn run_point(cfg: &SweepConfig, p: &SweepPoint) -> Result<SweepRow> {
         l_v_label: format!("{:?}", lv.label).to_lowercase(),
         l_phi: t2.constants.l_phi.value,
         l_f: t2.constants.l_f.value,
-        k_a: c3.k_a,
+        k_a: c3.k_a.is_finite().then_some(c3.k_a),
         corollary3_holds: c3.taus.iter().all(|l| l.holds),
         corollary3_max_slack: c3.taus.iter().map(|l| l.slack).fold(0.0, f64::max),
         updates_per_second: learned.report.updates as f64 / learned.report.seconds.max(1e-12),
@@ -491,13 +652,14 @@ pub fn run(
         .iter()
         .enumerate()
         .filter(|(i, _)| i % shard.1 == shard.0 - 1)
-        .map(|(_, p)| *p)
+        .map(|(_, p)| p.clone())
         .collect();
     let todo: Vec<SweepPoint> = mine
         .iter()
         .filter(|p| !done.contains(&p.key()))
-        .copied()
+        .cloned()
         .collect();
+    let files = cfg.load_files()?;
     let file = std::fs::OpenOptions::new()
         .create(true)
         .append(true)
@@ -519,7 +681,7 @@ pub fn run(
         if write_error.lock().expect("no panics while held").is_some() {
             return;
         }
-        match run_point(cfg, p) {
+        match run_point_with(cfg, p, Some(&files)) {
             Ok(row) => {
                 let line = serde_json::to_string(&row).expect("rows serialise");
                 let mut f = file.lock().expect("no panics while held");

@@ -57,14 +57,14 @@ pub fn write_report(dir: &Path, rows: &[SweepRow]) -> Result<()> {
     let mut rows = rows.to_vec();
     rows.sort_by(|a, b| a.key.cmp(&b.key));
     // CSV
-    let mut csv = String::from("n,gamma,kappa,episodes,noise,seed,variant,eps_s,eps,eps_prime,lhs,holds,slack,step2_lhs,step2_bound,step3_lhs,step3_bound,steps_hold,all_certified,l_v,l_v_label,l_phi,l_f,k_a,corollary3_holds,corollary3_max_slack,updates_per_second,seconds\n");
+    let mut csv = String::from("model,n,gamma,kappa,episodes,noise,seed,variant,eps_s,eps,eps_prime,lhs,holds,slack,step2_lhs,step2_bound,step3_lhs,step3_bound,steps_hold,all_certified,l_v,l_v_label,l_phi,l_f,k_a,corollary3_holds,corollary3_max_slack,updates_per_second,seconds\n");
     for r in &rows {
         let p = &r.point;
         csv += &format!(
-            "{},{},{},{},{},{},{:?},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-            p.n, p.gamma, p.kappa, p.episodes, p.noise, p.seed, p.variant, r.eps_s, r.eps, r.eps_prime, r.lhs,
+            "{},{},{},{},{},{},{},{:?},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            p.model, p.n, p.gamma, p.kappa, p.episodes, p.noise, p.seed, p.variant, r.eps_s, r.eps, r.eps_prime, r.lhs,
             r.holds, r.slack, r.step2_lhs, r.step2_bound, r.step3_lhs, r.step3_bound, r.steps_hold,
-            r.all_certified, r.l_v, r.l_v_label, r.l_phi, r.l_f, r.k_a, r.corollary3_holds,
+            r.all_certified, r.l_v, r.l_v_label, r.l_phi, r.l_f, r.k_a.map_or("inf".to_string(), |k| k.to_string()), r.corollary3_holds,
             r.corollary3_max_slack, r.updates_per_second, r.seconds
         );
     }

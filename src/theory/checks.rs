@@ -636,7 +636,8 @@ pub struct Corollary3Report {
     /// One line per τ.
     pub taus: Vec<TauLine>,
     /// K_A: the smallest gap, over μ̌, between the best value and the best strictly smaller one
-    /// (ties within `tie_tolerance` count as maximisers, as argmaxe does).
+    /// (ties within `tie_tolerance` count as maximisers, as argmaxe does); +∞ (null in JSON) when
+    /// no grid point has a strictly smaller value.
     pub k_a: f64,
     /// Whether (B) holds as the paper states it (no ties: every non-maximiser is ≥ K_A below).
     pub assumption_b_as_stated: bool,
