@@ -498,9 +498,67 @@ proptest! {
         }
     }
 
+    /// The compiled program computes the same bits as the formula's tree (the fused
+    /// instructions and the inline shapes — affine, c·(x op y), a binary op of two leaves — keep
+    /// the tree's operations and their order), on random well-formed formulas and points.
+    #[test]
+    fn programs_compute_the_bits_of_the_tree(src in formula_strategy(), x in 0.0f64..1.0, u in 0.0f64..1.0) {
+        let names = |n: &str| match n { "mu.S" => Some(0), "mu.I" => Some(1), "k" => Some(2), "a.S.u" => Some(3), _ => None };
+        let e = mfrl::model::formula::parse(&src, &names).unwrap();
+        let env = [x, 1.0 - x, 0.7, u];
+        let (t, p) = (e.eval(&env), e.compile().eval(&env));
+        prop_assert!(t.to_bits() == p.to_bits() || (t.is_nan() && p.is_nan()), "{src}: tree {t}, program {p}");
+        let sub = e.substitute(&[None, None, Some(0.7), Some(u)]);
+        let (t, p) = (sub.eval(&env), sub.compile().eval(&env));
+        prop_assert!(t.to_bits() == p.to_bits() || (t.is_nan() && p.is_nan()), "{src} substituted: tree {t}, program {p}");
+    }
+
     /// Any string as a whole model file: an error or a model, never a panic.
     #[test]
     fn a_model_file_never_panics(tail in "[ -~\n]{0,80}") {
         let _ = Declared::from_toml(&format!("{GOOD}\n{tail}"), "fuzz.toml");
     }
+}
+
+/// Well-formed formulas over μ_S, μ_I, a parameter k and an action a.S.u, built from the whole
+/// grammar (so every instruction and every inline shape is reached).
+fn formula_strategy() -> impl Strategy<Value = String> {
+    let leaf = prop_oneof![
+        (0.0f64..3.0).prop_map(|c| format!("{c}")),
+        Just("mu.S".to_string()),
+        Just("mu.I".to_string()),
+        Just("k".to_string()),
+        Just("a.S.u".to_string()),
+    ];
+    leaf.prop_recursive(4, 24, 3, |inner| {
+        prop_oneof![
+            (
+                inner.clone(),
+                prop::sample::select(vec!["+", "-", "*", "/"]),
+                inner.clone()
+            )
+                .prop_map(|(a, o, b)| format!("({a} {o} {b})")),
+            (
+                inner.clone(),
+                prop::sample::select(vec!["+", "-", "*"]),
+                inner.clone()
+            )
+                .prop_map(|(a, o, b)| format!("{a} {o} {b}")),
+            inner.clone().prop_map(|a| format!("-({a})")),
+            (inner.clone(), 0i32..4).prop_map(|(a, k)| format!("({a})^{k}")),
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| format!("min({a}, {b})")),
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| format!("max({a}, {b})")),
+            inner.clone().prop_map(|a| format!("abs({a})")),
+            inner.clone().prop_map(|a| format!("clamp({a}, 0, 1)")),
+            inner.clone().prop_map(|a| format!("exp(-({a}))")),
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| format!("({a} < {b})")),
+            (
+                0.0f64..2.0,
+                prop::sample::select(vec!["mu.S", "mu.I"]),
+                prop::sample::select(vec!["+", "-"]),
+                prop::sample::select(vec!["mu.S", "mu.I", "k"])
+            )
+                .prop_map(|(c, v, o, w)| format!("{c}*({v} {o} {w})")),
+        ]
+    })
 }

@@ -169,6 +169,13 @@ pub struct Declared {
     /// Rates (Euler): for each state y, the formulas whose flow enters (true) or leaves (false) y,
     /// inflows by source then outflows by destination.
     plan: Vec<Vec<(usize, bool)>>,
+    /// The same plan flattened: (flow, inflow) entries, state y's in plan_flat[plan_at[y]..plan_at[y+1]].
+    plan_flat: Vec<(usize, f64)>,
+    plan_at: Vec<usize>,
+    /// Per (ã, e) of an Euler rates model: the flows whose rate is a constant, (flow, rate,
+    /// source), evaluated without dispatch; the others through their programs.
+    const_flows: Vec<Vec<(usize, f64, usize)>>,
+    var_flows: Vec<Vec<usize>>,
     quadratic: bool,
     /// The first formula (key) that is discontinuous in μ, if any.
     discontinuous: Option<String>,
@@ -934,6 +941,10 @@ impl Declared {
             rewards: Vec::new(),
             pairs: Vec::new(),
             plan: vec![Vec::new(); d],
+            plan_flat: Vec::new(),
+            plan_at: vec![0],
+            const_flows: Vec::new(),
+            var_flows: Vec::new(),
             quadratic: false,
             discontinuous: None,
             reward_range: (0.0, 0.0),
@@ -994,6 +1005,22 @@ impl Declared {
             })
             .collect();
         if self.spec.kind == Kind::Rates {
+            let nf = self.pairs.len();
+            self.const_flows.clear();
+            self.var_flows.clear();
+            for je in 0..nj * k {
+                let (mut c, mut v) = (Vec::new(), Vec::new());
+                for f in 0..nf {
+                    match self.progs[je * nf + f].shape {
+                        formula::Shape::Const(r) => c.push((f, r, self.pairs[f].0)),
+                        _ => v.push(f),
+                    }
+                }
+                self.const_flows.push(c);
+                self.var_flows.push(v);
+            }
+            self.plan_flat.clear();
+            self.plan_at = vec![0];
             for y in 0..self.d {
                 // inflows by source state, then outflows by destination state (pairs are sorted)
                 let mut p: Vec<(usize, bool)> = Vec::new();
@@ -1007,6 +1034,11 @@ impl Declared {
                         p.push((f, false));
                     }
                 }
+                self.plan_flat.extend(
+                    p.iter()
+                        .map(|&(f, inflow)| (f, if inflow { 1.0 } else { -1.0 })),
+                );
+                self.plan_at.push(self.plan_flat.len());
                 self.plan[y] = p;
             }
         }
@@ -1807,31 +1839,32 @@ impl MeanFieldModel for Declared {
                 }
             }
             Kind::Rates if self.spec.scheme == Scheme::Euler => {
-                let mut small = [0.0f64; 64];
+                let mut small = [0.0f64; 16];
                 let mut big = Vec::new();
-                let flow: &mut [f64] = if nf <= 64 {
+                let flow: &mut [f64] = if nf <= 16 {
                     &mut small[..nf]
                 } else {
                     big.resize(nf, 0.0);
                     &mut big
                 };
-                for ((fl, p), &(x, _)) in flow.iter_mut().zip(progs).zip(&self.pairs) {
-                    *fl = p.eval(mu) * mu[x];
+                let je = feedback * self.n_noise + e;
+                for &(f, r, x) in &self.const_flows[je] {
+                    flow[f] = r * mu[x];
+                }
+                for &f in &self.var_flows[je] {
+                    flow[f] = progs[f].eval(mu) * mu[self.pairs[f].0];
                 }
                 let dt = self.spec.dt;
-                for (y, plan) in self.plan.iter().enumerate() {
-                    let mut it = plan.iter();
-                    let mut acc = match it.next() {
-                        Some(&(f, true)) => flow[f],
-                        Some(&(f, false)) => -flow[f],
+                for y in 0..d {
+                    // ±flow by a sign factor: −1·x = −x and a + (−x) = a − x exactly, so the
+                    // bits are those of the branching sum, without the branches
+                    let plan = &self.plan_flat[self.plan_at[y]..self.plan_at[y + 1]];
+                    let mut acc = match plan.first() {
+                        Some(&(f, sg)) => sg * flow[f],
                         None => 0.0,
                     };
-                    for &(f, inflow) in it {
-                        if inflow {
-                            acc += flow[f];
-                        } else {
-                            acc -= flow[f];
-                        }
+                    for &(f, sg) in &plan[1.min(plan.len())..] {
+                        acc += sg * flow[f];
                     }
                     out[y] = mu[y] + dt * acc;
                 }

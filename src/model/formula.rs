@@ -423,6 +423,7 @@ fn apply_func(f: Func, a: &[f64]) -> f64 {
     }
 }
 
+#[inline(always)]
 fn apply_bin(op: Bin, x: f64, y: f64) -> f64 {
     match op {
         Bin::Add => x + y,
@@ -564,7 +565,25 @@ impl Expr {
         let mut depth = 0usize;
         let mut max = 0usize;
         self.emit(&mut ops, &mut depth, &mut max);
-        Program { ops, stack: max }
+        let affine = matches!(
+            ops.first(),
+            Some(Op::Const(_) | Op::Var(_) | Op::MulConstVar(..))
+        ) && ops[1..]
+            .iter()
+            .all(|o| matches!(o, Op::AddMulConstVar(..) | Op::SubMulConstVar(..)));
+        let shape = match ops.as_slice() {
+            [Op::Const(c)] => Shape::Const(*c),
+            [Op::Var(k)] => Shape::Var(*k),
+            [Op::MulConstVar(c, k)] => Shape::MulConstVar(*c, *k),
+            _ if affine => Shape::Affine,
+            [x, y, Op::Bin(b)] if leaf(x) && leaf(y) => Shape::BinLeaves(*b),
+            _ => Shape::General,
+        };
+        Program {
+            ops,
+            stack: max,
+            shape,
+        }
     }
 
     fn emit(&self, ops: &mut Vec<Op>, depth: &mut usize, max: &mut usize) {
@@ -580,6 +599,36 @@ impl Expr {
                 // a constant times a variable is the common case of a rate: one op
                 if let (Bin::Mul, Expr::Const(c), Expr::Var(k)) = (op, a.as_ref(), b.as_ref()) {
                     return push(ops, Op::MulConstVar(*c, *k), depth, max, 1);
+                }
+                // x ± c·μ_k (an affine formula, term by term): one op on the top, the same
+                // floating-point operations in the same order
+                if let (Bin::Add | Bin::Sub, Expr::Bin(Bin::Mul, c, v)) = (op, b.as_ref()) {
+                    if let (Expr::Const(c), Expr::Var(k)) = (c.as_ref(), v.as_ref()) {
+                        a.emit(ops, depth, max);
+                        let fused = if *op == Bin::Add {
+                            Op::AddMulConstVar(*c, *k)
+                        } else {
+                            Op::SubMulConstVar(*c, *k)
+                        };
+                        return push(ops, fused, depth, max, 0);
+                    }
+                }
+                // μ_i op μ_j: one op
+                if let (Expr::Var(i), Expr::Var(j)) = (a.as_ref(), b.as_ref()) {
+                    return push(ops, Op::VarVar(*op, *i, *j), depth, max, 1);
+                }
+                // c·(μ_i op μ_j): one op
+                if let (Bin::Mul, Expr::Const(c), Expr::Bin(inner, x, y)) =
+                    (op, a.as_ref(), b.as_ref())
+                {
+                    if let (Expr::Var(i), Expr::Var(j)) = (x.as_ref(), y.as_ref()) {
+                        return push(ops, Op::ScaledPair(*c, *inner, *i, *j), depth, max, 1);
+                    }
+                }
+                // c·(x): multiplication is commutative in IEEE arithmetic, so x·c has the same bits
+                if let (Bin::Mul, Expr::Const(c)) = (op, a.as_ref()) {
+                    b.emit(ops, depth, max);
+                    return push(ops, Op::MulConst(*c), depth, max, 0);
                 }
                 a.emit(ops, depth, max);
                 b.emit(ops, depth, max);
@@ -617,6 +666,16 @@ pub enum Op {
     Var(usize),
     /// Push c·env[k] (a fused constant times a variable).
     MulConstVar(f64, usize),
+    /// top ← top + c·env[k].
+    AddMulConstVar(f64, usize),
+    /// top ← top − c·env[k].
+    SubMulConstVar(f64, usize),
+    /// top ← c·top.
+    MulConst(f64),
+    /// Push env[i] op env[j].
+    VarVar(Bin, usize, usize),
+    /// Push c·(env[i] op env[j]).
+    ScaledPair(f64, Bin, usize, usize),
     /// Pop y, x; push x op y.
     Bin(Bin),
     /// Negate the top.
@@ -636,6 +695,46 @@ pub struct Program {
     pub ops: Vec<Op>,
     /// The stack depth it needs.
     pub stack: usize,
+    /// What the program is, decided once at compile time so that evaluation dispatches once.
+    pub shape: Shape,
+}
+
+/// An op that pushes one value and reads nothing from the stack.
+fn leaf(o: &Op) -> bool {
+    matches!(
+        o,
+        Op::Const(_) | Op::Var(_) | Op::MulConstVar(..) | Op::VarVar(..) | Op::ScaledPair(..)
+    )
+}
+
+/// The value a [`leaf`] op pushes.
+#[inline(always)]
+fn leaf_value(o: &Op, env: &[f64]) -> f64 {
+    match *o {
+        Op::Const(c) => c,
+        Op::Var(k) => env[k],
+        Op::MulConstVar(c, k) => c * env[k],
+        Op::VarVar(b, i, j) => apply_bin(b, env[i], env[j]),
+        Op::ScaledPair(c, b, i, j) => c * apply_bin(b, env[i], env[j]),
+        _ => unreachable!("a leaf op"),
+    }
+}
+
+/// The shape of a [`Program`]: the common small cases are evaluated inline.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Shape {
+    /// A constant.
+    Const(f64),
+    /// A variable.
+    Var(usize),
+    /// c·env[k].
+    MulConstVar(f64, usize),
+    /// c₀ ± c₁μ_i ± … (an accumulator, no stack).
+    Affine,
+    /// x op y with x and y single pushes (no stack).
+    BinLeaves(Bin),
+    /// Anything else (the stack machine).
+    General,
 }
 
 /// The largest stack a program may use ([`Expr::compile`] of a parsed formula stays below it: the
@@ -644,24 +743,60 @@ pub const MAX_STACK: usize = 160;
 
 impl Program {
     /// Runs the program on `env`.
-    #[inline]
+    #[inline(always)]
     pub fn eval(&self, env: &[f64]) -> f64 {
-        match self.ops.as_slice() {
-            [Op::Const(c)] => return *c,
-            [Op::Var(k)] => return env[*k],
-            [Op::MulConstVar(c, k)] => return c * env[*k],
-            _ => {}
+        match self.shape {
+            Shape::Const(c) => c,
+            Shape::Var(k) => env[k],
+            Shape::MulConstVar(c, k) => c * env[k],
+            Shape::Affine => self.eval_affine(env),
+            Shape::BinLeaves(b) => apply_bin(
+                b,
+                leaf_value(&self.ops[0], env),
+                leaf_value(&self.ops[1], env),
+            ),
+            Shape::General => self.eval_general(env),
         }
-        if self.stack <= 16 {
-            let mut st = [0.0f64; 16];
-            self.run(env, &mut st)
+    }
+
+    #[inline(always)]
+    fn eval_affine(&self, env: &[f64]) -> f64 {
+        let mut acc = match self.ops[0] {
+            Op::Const(c) => c,
+            Op::Var(k) => env[k],
+            Op::MulConstVar(c, k) => c * env[k],
+            _ => unreachable!("an affine program starts so"),
+        };
+        for o in &self.ops[1..] {
+            match *o {
+                Op::AddMulConstVar(c, k) => acc += c * env[k],
+                Op::SubMulConstVar(c, k) => acc -= c * env[k],
+                _ => unreachable!("an affine program continues so"),
+            }
+        }
+        acc
+    }
+
+    #[inline(never)]
+    fn eval_general(&self, env: &[f64]) -> f64 {
+        if self.stack <= 4 {
+            self.run_fixed::<4>(env)
+        } else if self.stack <= 16 {
+            self.run_fixed::<16>(env)
         } else {
             let mut st = vec![0.0f64; self.stack];
             self.run(env, &mut st)
         }
     }
 
-    #[inline]
+    /// The stack machine on a stack of N (≥ the program's depth) on the machine stack.
+    #[inline(always)]
+    fn run_fixed<const N: usize>(&self, env: &[f64]) -> f64 {
+        let mut st = [0.0f64; N];
+        self.run(env, &mut st)
+    }
+
+    #[inline(always)]
     fn run(&self, env: &[f64], st: &mut [f64]) -> f64 {
         let mut sp = 0usize;
         for op in &self.ops {
@@ -676,6 +811,17 @@ impl Program {
                 }
                 Op::MulConstVar(c, k) => {
                     st[sp] = c * env[k];
+                    sp += 1;
+                }
+                Op::AddMulConstVar(c, k) => st[sp - 1] += c * env[k],
+                Op::SubMulConstVar(c, k) => st[sp - 1] -= c * env[k],
+                Op::MulConst(c) => st[sp - 1] *= c,
+                Op::VarVar(b, i, j) => {
+                    st[sp] = apply_bin(b, env[i], env[j]);
+                    sp += 1;
+                }
+                Op::ScaledPair(c, b, i, j) => {
+                    st[sp] = c * apply_bin(b, env[i], env[j]);
                     sp += 1;
                 }
                 Op::Bin(b) => {
