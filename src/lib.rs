@@ -24,6 +24,8 @@
 //! * [`config`]: TOML configs with documented defaults and the one rule defaults < file < flags.
 //! * [`plot`]: the one SVG style of every report; [`run_info`]: `run.json`; [`resources`]:
 //!   memory checks before allocation.
+//! * [`population`]: the finite N-agent system the mean field approximates (exact multinomial
+//!   steps) and J^N against J.
 //! * [`paper_checks`]: one check per numerical claim of the paper, and their runner.
 //!
 //! Conventions: f64 throughout; randomness is a seeded [`rand_pcg::Pcg64`] passed in (same seed,
@@ -49,6 +51,7 @@ pub mod model;
 #[path = "../paper_checks/mod.rs"]
 pub mod paper_checks;
 pub mod plot;
+pub mod population;
 pub mod progress;
 pub mod resources;
 pub mod run_info;

@@ -224,6 +224,36 @@ enum Cmd {
         #[arg(long)]
         eval_noise: Option<String>,
     },
+    /// The finite population: N agents under a mean-field policy, J^N against J for each N.
+    Population {
+        #[command(flatten)]
+        common: Common,
+        /// reference, projected or constant:<feedback index>.
+        #[arg(long, default_value = "reference")]
+        policy: String,
+        /// The grid of the projected policy.
+        #[arg(long, default_value_t = 20)]
+        grid: usize,
+        /// The population sizes N, comma separated.
+        #[arg(long, default_value = "10,100,1000,10000,100000")]
+        agents: String,
+        /// Paths per N.
+        #[arg(long, default_value_t = 200)]
+        paths: usize,
+        /// The horizon T in units of time.
+        #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
+        horizon: f64,
+        /// The initial distribution, comma separated (default: the model's first standard start).
+        #[arg(long)]
+        init: Option<String>,
+        /// The seed of the paths.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Write rows.jsonl (one line per N as it finishes; a rerun resumes), population.csv and
+        /// population.svg here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// The ergodic swarm problem as a conic program (clarabel); `--out DIR` writes CSV and SVG.
     Ergodic {
         /// Print one JSON object on stdout instead of text.
@@ -419,6 +449,7 @@ impl Cmd {
             Cmd::Solve { common, .. }
             | Cmd::Reference { common, .. }
             | Cmd::Rollout { common, .. }
+            | Cmd::Population { common, .. }
             | Cmd::Mfq { common, .. }
             | Cmd::Check { common, .. } => common.json,
             Cmd::Ergodic { json, .. }
@@ -516,6 +547,89 @@ fn run(cli: Cli) -> Result<()> {
                 horizon,
                 eval.as_ref().map(|m| m as &dyn mfrl::model::MeanFieldModel),
             )?;
+            emit(common.json, &rep);
+        }
+        Cmd::Population {
+            common,
+            policy,
+            grid,
+            agents,
+            paths,
+            horizon,
+            init,
+            seed,
+            out,
+        } => {
+            let cfg = common.resolve()?;
+            if cfg.model_name() == ModelName::Swarm && cfg.model_file.is_none() {
+                return Err(Error::unknown(
+                    "model",
+                    "swarm",
+                    "a finite model (the swarm's particle system is not implemented yet)",
+                ));
+            }
+            let model = cfg.finite_model()?;
+            let agents: Vec<u64> = agents
+                .split(',')
+                .map(|t| {
+                    t.trim().parse::<u64>().map_err(|_| {
+                        Error::range(
+                            "agents",
+                            &agents,
+                            format!(
+                                "comma-separated integers 1 ≤ N ≤ {}",
+                                mfrl::population::MAX_AGENTS
+                            ),
+                        )
+                    })
+                })
+                .collect::<Result<_>>()?;
+            let init = match init.as_deref() {
+                Some(s) => parse_init(s)?,
+                None => mfrl::model::MeanFieldModel::standard_starts(&model)[0].clone(),
+            };
+            let settings = mfrl::population::PopulationSettings {
+                agents,
+                paths,
+                horizon,
+                seed,
+            };
+            mfrl::population::check_settings(&model, &init, &settings)?;
+            let pol: Box<dyn mfrl::model::Policy + '_> = match policy.as_str() {
+                "reference" => Box::new(mfrl::exact::reference::Reference::build(
+                    &model,
+                    &cfg.reference,
+                )?),
+                "projected" => Box::new(mfrl::eval::rollout::projected_policy(&model, grid)?),
+                other => match other.strip_prefix("constant:").map(|j| j.parse::<usize>()) {
+                    Some(Ok(j)) if j < mfrl::model::MeanFieldModel::n_feedbacks(&model) => {
+                        Box::new(mfrl::model::ConstantPolicy(j))
+                    }
+                    _ => {
+                        return Err(Error::unknown(
+                            "policy",
+                            other,
+                            &format!(
+                                "reference, projected or constant:J with 0 ≤ J < {}",
+                                mfrl::model::MeanFieldModel::n_feedbacks(&model)
+                            ),
+                        ))
+                    }
+                },
+            };
+            let rep = match &out {
+                None => mfrl::population::evaluate(
+                    &model,
+                    pol.as_ref(),
+                    &init,
+                    &settings,
+                    &[],
+                    &mut |_| Ok(()),
+                )?,
+                Some(dir) => with_run_info(dir, to_json(&settings), Some(seed), || {
+                    mfrl::population::run_to(dir, &model, pol.as_ref(), &init, &settings)
+                })?,
+            };
             emit(common.json, &rep);
         }
         Cmd::Ergodic {

@@ -114,7 +114,8 @@ fn range(vals: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
     }
     if log {
         let (a, b) = (lo.log10().floor(), hi.log10().ceil());
-        let b = if b <= a { a + 1.0 } else { b };
+        // at least two decades, so that a log axis always shows two decade labels
+        let a = if b - a < 2.0 { b - 2.0 } else { a };
         (10f64.powf(a), 10f64.powf(b))
     } else {
         let pad = if hi > lo {

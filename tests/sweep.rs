@@ -77,6 +77,7 @@ fn resume_after_a_kill() {
         "error_vs_eps_s.svg",
         "eps_vs_episodes.svg",
         "slack.svg",
+        "steps_cyber.svg",
     ] {
         assert!(killed.join(f).exists(), "{f}");
     }
@@ -206,4 +207,145 @@ sample_random = 10
         .unwrap_err()
         .to_string();
     assert!(e.contains("sweep.models"), "{e}");
+}
+
+fn rates_config() -> SweepConfig {
+    let text = r#"
+[sweep]
+n = [2, 3]
+gamma = [0.8]
+kappa = [0.75]
+episodes = [10, 30, 100]
+noise = [false]
+seeds = [0, 1]
+variant = ["projected"]
+sample_random = 5
+taus = [1.0, 10.0]
+[reference]
+fine_grid = 8
+sample_grid = 3
+sample_random = 10
+method = "interpolated"
+"#;
+    let cfg: SweepConfig = toml::from_str(text).unwrap();
+    cfg.check().unwrap();
+    cfg
+}
+
+/// The report is written from the numbers: its summary counts the rows' outcomes, and every SVG
+/// it draws contains its data series (one marker per point), its axis labels and log-axis decade
+/// labels (the structure, not the pixels).
+#[test]
+fn report_summary_and_plots_carry_the_data() {
+    let cfg = rates_config();
+    let dir = tmp("report");
+    run(&cfg, &dir, (1, 1), false).unwrap();
+    let rows = read_rows(&dir).unwrap();
+    assert_eq!(rows.len(), 12);
+    let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    let holds = rows.iter().filter(|r| r.holds).count();
+    let inf = rows.iter().filter(|r| r.informative).count();
+    let summary = md.lines().nth(2).unwrap();
+    assert!(
+        summary.starts_with("12 points on cyber (2 seeds each)"),
+        "{summary}"
+    );
+    assert!(
+        summary.contains(&format!(
+            "Theorem 2 held at {holds} of 12 points; {inf} were informative"
+        )),
+        "{summary}"
+    );
+    assert!(summary.contains("N_epi^(−r)"), "{summary}");
+    let svg = |f: &str| std::fs::read_to_string(dir.join(f)).unwrap();
+    let steps = svg("steps_cyber.svg");
+    for want in [
+        "covering radius ε_S",
+        "sup over μ, ã (units of reward)",
+        "theorem: lhs",
+        "theorem: ε&apos;",
+        "step 2: bound",
+        "step 3: |Q(Proj μ) − Q(μ)|",
+        "trivial bound",
+        "10⁰",
+    ] {
+        assert!(steps.contains(want), "steps_cyber.svg lacks {want:?}");
+    }
+    let eps = svg("eps_vs_episodes_cyber.svg");
+    for want in [
+        "episodes N_epi",
+        "ε (units of reward)",
+        "κ = 0.75",
+        "10¹",
+        "10²",
+    ] {
+        assert!(
+            eps.contains(want),
+            "eps_vs_episodes_cyber.svg lacks {want:?}"
+        );
+    }
+    // a marker per data point: two n × three N_epi, one series per (n, κ, noise)
+    assert!(eps.matches("<circle").count() >= 6, "markers");
+    let slack = svg("slack.svg");
+    assert!(slack.contains("lhs / ε&apos;") && slack.contains("cyber"));
+    let overview = svg("error_vs_eps_s.svg");
+    assert!(overview.contains("cyber: lhs") && overview.contains("cyber: ε&apos;"));
+    // the CSV has one line per point, with the informative flag
+    let csv = std::fs::read_to_string(dir.join("results.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 13);
+    assert!(csv.lines().next().unwrap().contains(",informative,"));
+}
+
+/// The Slurm array script, run as two array tasks (the variables Slurm sets), then `mfrl merge`:
+/// the same rows and the same report as the unsharded run (the lines that carry timings aside).
+#[test]
+fn slurm_shards_merge_to_the_unsharded_report() {
+    let cfg = rates_config();
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let dir = tmp("slurm");
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg_path = dir.join("sweep.toml");
+    std::fs::write(&cfg_path, toml::to_string(&cfg).unwrap()).unwrap();
+    let out = dir.join("out");
+    for k in [1, 2] {
+        let st = std::process::Command::new("bash")
+            .arg(root.join("scripts/sweep-slurm.sh"))
+            .arg(&cfg_path)
+            .arg(&out)
+            .env("MFRL", env!("CARGO_BIN_EXE_mfrl"))
+            .env("SLURM_ARRAY_TASK_ID", k.to_string())
+            .env("SLURM_ARRAY_TASK_MIN", "1")
+            .env("SLURM_ARRAY_TASK_COUNT", "2")
+            .status()
+            .unwrap();
+        assert!(st.success(), "task {k}");
+    }
+    let shards: Vec<PathBuf> = (1..=2)
+        .map(|k| out.join("shards").join(k.to_string()))
+        .collect();
+    assert!(
+        shards.iter().all(|s| !read_rows(s).unwrap().is_empty()),
+        "both shards ran points"
+    );
+    merge(&shards, &out).unwrap();
+    let whole = dir.join("whole");
+    run(&cfg, &whole, (1, 1), false).unwrap();
+    assert_eq!(
+        strip(read_rows(&out).unwrap()),
+        strip(read_rows(&whole).unwrap())
+    );
+    let timeless = |d: &PathBuf| -> Vec<String> {
+        std::fs::read_to_string(d.join("report.md"))
+            .unwrap()
+            .lines()
+            .map(|l| {
+                // the summary's first sentence carries the wall time
+                match l.find("). Theorem 2") {
+                    Some(i) if l.contains("wall time") => l[i..].to_string(),
+                    _ => l.to_string(),
+                }
+            })
+            .collect()
+    };
+    assert_eq!(timeless(&out), timeless(&whole));
 }

@@ -142,4 +142,7 @@ impl MeanFieldModel for FiniteModel {
     fn lipschitz_bounds(&self) -> Option<LipschitzBounds> {
         each!(self, m => m.lipschitz_bounds())
     }
+    fn agent_kernel(&self, mu: &[f64], feedback: usize, e: usize, out: &mut [f64]) -> bool {
+        each!(self, m => m.agent_kernel(mu, feedback, e, out))
+    }
 }

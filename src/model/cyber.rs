@@ -328,6 +328,22 @@ impl MeanFieldModel for Cyber {
     fn reward(&self, mu: &[f64], _feedback: usize) -> f64 {
         self.p.dt * self.running_reward(mu)
     }
+    fn agent_kernel(&self, mu: &[f64], feedback: usize, e: usize, out: &mut [f64]) -> bool {
+        let a = [
+            ((feedback >> 3) & 1) as f64,
+            ((feedback >> 2) & 1) as f64,
+            ((feedback >> 1) & 1) as f64,
+            (feedback & 1) as f64,
+        ];
+        let r = self.generator(mu, &a, self.v_h[e]);
+        crate::model::kernel_of_generator(
+            r.as_flattened(),
+            self.p.dt,
+            self.p.scheme == Scheme::Expm,
+            &mut out[..16],
+        );
+        true
+    }
     fn reward_bound(&self) -> f64 {
         // f̃ is linear in μ, so |f̃| is largest at a vertex: DI costs k_D + k_I.
         self.p.dt * (self.p.k_d + self.p.k_i).max(self.p.k_d).max(self.p.k_i)

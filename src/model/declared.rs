@@ -1948,6 +1948,39 @@ impl MeanFieldModel for Declared {
         }
         out
     }
+    fn agent_kernel(&self, mu: &[f64], feedback: usize, e: usize, out: &mut [f64]) -> bool {
+        let d = self.d;
+        let nf = self.pairs.len();
+        let base = (feedback * self.n_noise + e) * nf;
+        let progs = &self.progs[base..base + nf];
+        match self.spec.kind {
+            Kind::Map => false,
+            Kind::Kernel => {
+                out[..d * d].fill(0.0);
+                for (p, &(x, y)) in progs.iter().zip(&self.pairs) {
+                    out[x * d + y] = p.eval(mu);
+                }
+                true
+            }
+            Kind::Rates => {
+                let mut r = [0.0; MAX_STATES * MAX_STATES];
+                for (p, &(x, y)) in progs.iter().zip(&self.pairs) {
+                    r[x * d + y] = p.eval(mu);
+                }
+                for x in 0..d {
+                    let s: f64 = r[x * d..x * d + d].iter().sum();
+                    r[x * d + x] = -s;
+                }
+                super::kernel_of_generator(
+                    &r[..d * d],
+                    self.spec.dt,
+                    self.spec.scheme == Scheme::Expm,
+                    &mut out[..d * d],
+                );
+                true
+            }
+        }
+    }
     fn lipschitz_bounds(&self) -> Option<LipschitzBounds> {
         if self.quadratic {
             return None;

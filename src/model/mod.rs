@@ -134,6 +134,33 @@ pub trait MeanFieldModel: Sync {
     fn lipschitz_bounds(&self) -> Option<LipschitzBounds> {
         None
     }
+    /// The per-agent transition kernel P^{ã,e}(μ) into `out` (row-major |S| × |S|: row x is the
+    /// law of the next state of one agent in x) when Φ^{ã,e}(μ) = μP^{ã,e}(μ), the population of
+    /// a chain of agents (kernel and rates models, cyber, random models); false for a model whose
+    /// Φ is a population-level map, which has no N-agent system.
+    fn agent_kernel(&self, _mu: &[f64], _feedback: usize, _e: usize, _out: &mut [f64]) -> bool {
+        false
+    }
+}
+
+/// The kernel of one step of a continuous-time chain with generator `r` (row-major, rows sum
+/// to 0) over `dt`: I + dt·R (Euler) or exp(dt·R) row by row by uniformization.
+pub fn kernel_of_generator(r: &[f64], dt: f64, expm: bool, out: &mut [f64]) {
+    let d = (r.len() as f64).sqrt() as usize;
+    if expm {
+        let mut e = [0.0; crate::simplex::MAX_STATES];
+        for x in 0..d {
+            e[..d].fill(0.0);
+            e[x] = 1.0;
+            uniformized_step(&e[..d], r, dt, &mut out[x * d..(x + 1) * d]);
+        }
+    } else {
+        for x in 0..d {
+            for y in 0..d {
+                out[x * d + y] = if x == y { 1.0 } else { 0.0 } + dt * r[x * d + y];
+            }
+        }
+    }
 }
 
 /// L_Φ and L_f̃ as a model bounds them ([`MeanFieldModel::lipschitz_bounds`]).
@@ -234,6 +261,9 @@ macro_rules! forward_model {
             fn actions_of(&self, feedback: usize, out: &mut [usize]) { (**self).actions_of(feedback, out) }
             fn feedback_params(&self, feedback: usize) -> Vec<(String, f64)> { (**self).feedback_params(feedback) }
             fn lipschitz_bounds(&self) -> Option<LipschitzBounds> { (**self).lipschitz_bounds() }
+            fn agent_kernel(&self, mu: &[f64], feedback: usize, e: usize, out: &mut [f64]) -> bool {
+                (**self).agent_kernel(mu, feedback, e, out)
+            }
         }
     )*};
 }

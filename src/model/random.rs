@@ -136,6 +136,28 @@ impl MeanFieldModel for RandomModel {
     fn reward(&self, mu: &[f64], feedback: usize) -> f64 {
         self.reward_with(mu, &self.intensities(feedback))
     }
+    fn agent_kernel(&self, mu: &[f64], feedback: usize, e: usize, out: &mut [f64]) -> bool {
+        // the rates of step_with, as a generator; its step is the Euler step μ(I + Δt·R)
+        let (d, a) = (self.d, self.intensities(feedback));
+        let mut r = [0.0; 16];
+        for i in 0..d {
+            let mut exit = 0.0;
+            for j in 0..d {
+                if i == j {
+                    continue;
+                }
+                let mut rate = self.scales[e] * self.c[i * d + j] + a[i] * self.u[i * d + j];
+                for k in 0..d {
+                    rate += self.beta[(i * d + j) * d + k] * mu[k];
+                }
+                r[i * d + j] = rate;
+                exit += rate;
+            }
+            r[i * d + i] = -exit;
+        }
+        crate::model::kernel_of_generator(&r[..d * d], self.dt, false, &mut out[..d * d]);
+        true
+    }
     fn reward_bound(&self) -> f64 {
         1.0 + self.c2
     }

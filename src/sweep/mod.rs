@@ -83,12 +83,61 @@ impl Default for SweepGrid {
     }
 }
 
+/// An `[[also]]` block: the axes it gives replace those of `[sweep]`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Block {
+    /// Models.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub models: Option<Vec<String>>,
+    /// n.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub n: Option<Vec<usize>>,
+    /// γ per step.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gamma: Option<Vec<f64>>,
+    /// κ.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kappa: Option<Vec<f64>>,
+    /// N_epi.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub episodes: Option<Vec<usize>>,
+    /// Noise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub noise: Option<Vec<bool>>,
+    /// Seeds.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub seeds: Option<Vec<u64>>,
+    /// Variants.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub variant: Option<Vec<Variant>>,
+}
+
+impl Block {
+    fn apply(&self, base: &SweepGrid) -> SweepGrid {
+        let mut g = base.clone();
+        macro_rules! over {
+            ($($f:ident),*) => {$(
+                if let Some(v) = &self.$f {
+                    g.$f = v.clone();
+                }
+            )*};
+        }
+        over!(models, n, gamma, kappa, episodes, noise, seeds, variant);
+        g
+    }
+}
+
 /// A sweep config file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SweepConfig {
     /// The lists.
     pub sweep: SweepGrid,
+    /// Further blocks of points (`[[also]]`): each replaces some axes of `[sweep]` and adds its
+    /// grid of points (a point in two blocks runs once), so that one config can hold a design of
+    /// several sub-grids instead of one full factorial.
+    pub also: Vec<Block>,
     /// The base cyber model (γ and the noise are set per point).
     pub cyber: CyberParams,
     /// The reference's settings.
@@ -109,6 +158,7 @@ impl Default for SweepConfig {
     fn default() -> Self {
         SweepConfig {
             sweep: SweepGrid::default(),
+            also: Vec::new(),
             cyber: CyberParams::default(),
             reference: ReferenceSettings::default(),
             sup: crate::supremum::SupSettings {
@@ -190,7 +240,48 @@ impl SweepConfig {
 
     /// Checks every list before any work.
     pub fn check(&self) -> Result<()> {
-        let s = &self.sweep;
+        for (b, g) in self.grids().iter().enumerate() {
+            self.check_grid(g).map_err(|e| match (b, e) {
+                (0, e) => e,
+                (
+                    b,
+                    Error::OutOfRange {
+                        param,
+                        value,
+                        range,
+                    },
+                ) => Error::OutOfRange {
+                    param: format!("also[{b}].{}", param.trim_start_matches("sweep.")),
+                    value,
+                    range,
+                },
+                (_, e) => e,
+            })?;
+        }
+        self.check_files()
+    }
+
+    /// `[sweep]` and each `[[also]]` block applied to it.
+    pub fn grids(&self) -> Vec<SweepGrid> {
+        std::iter::once(self.sweep.clone())
+            .chain(self.also.iter().map(|b| b.apply(&self.sweep)))
+            .collect()
+    }
+
+    /// Every model named in any block.
+    fn all_models(&self) -> Vec<String> {
+        let mut v: Vec<String> = Vec::new();
+        for g in self.grids() {
+            for m in g.models {
+                if !v.contains(&m) {
+                    v.push(m);
+                }
+            }
+        }
+        v
+    }
+
+    fn check_grid(&self, s: &SweepGrid) -> Result<()> {
         for (name, empty) in [
             ("sweep.models", s.models.is_empty()),
             ("sweep.n", s.n.is_empty()),
@@ -224,9 +315,13 @@ impl SweepConfig {
         for &t in &s.taus {
             crate::error::check_positive("sweep.taus", t)?;
         }
+        Ok(())
+    }
+
+    fn check_files(&self) -> Result<()> {
         self.reference.check()?;
         let mut files = std::collections::BTreeMap::new();
-        for m in &s.models {
+        for m in &self.all_models() {
             if let ModelSpec::File(f) = ModelSpec::parse(m)? {
                 let d = Declared::load(&self.base_dir.join(f))?;
                 files.insert(m.clone(), d.noise_probs().len() > 1);
@@ -249,7 +344,7 @@ impl SweepConfig {
     /// The model files' base models, loaded once (their Lipschitz bounds computed once).
     pub fn load_files(&self) -> Result<std::collections::BTreeMap<String, Declared>> {
         let mut out = std::collections::BTreeMap::new();
-        for m in &self.sweep.models {
+        for m in &self.all_models() {
             if let ModelSpec::File(f) = ModelSpec::parse(m)? {
                 let d = Declared::load(&self.base_dir.join(f))?;
                 let _ = d.lipschitz_bounds();
@@ -261,12 +356,24 @@ impl SweepConfig {
 
     /// The points of the sweep, in a fixed order.
     pub fn points(&self) -> Vec<SweepPoint> {
-        let s = &self.sweep;
+        let mut out: Vec<SweepPoint> = Vec::new();
+        let mut seen = BTreeSet::new();
+        for g in self.grids() {
+            for p in self.grid_points(&g) {
+                if seen.insert(p.key()) {
+                    out.push(p);
+                }
+            }
+        }
+        out
+    }
+
+    fn grid_points(&self, s: &SweepGrid) -> Vec<SweepPoint> {
         let mut out = Vec::new();
+        let all = self.all_models();
         for model in &s.models {
             let files = self.file_noise.get_or_init(|| {
-                s.models
-                    .iter()
+                all.iter()
                     .filter_map(|m| match ModelSpec::parse(m) {
                         Ok(ModelSpec::File(f)) => Declared::load(&self.base_dir.join(f))
                             .ok()
@@ -385,6 +492,21 @@ impl SweepPoint {
     }
 }
 
+/// Corollary 3 at one τ of a sweep point.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TauRow {
+    /// τ.
+    pub tau: f64,
+    /// max over Š of ‖softmax_τ(Q̌_N) − argmaxe(Q)‖.
+    pub lhs: f64,
+    /// The bound τε' + 2|Ã|e^{−τK_A}.
+    pub bound: f64,
+    /// lhs ≤ bound.
+    pub holds: bool,
+    /// bound < √2 (the largest distance of two probability vectors).
+    pub informative: bool,
+}
+
 /// One finished point: the parameters and what the checks measured.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct SweepRow {
@@ -413,6 +535,12 @@ pub struct SweepRow {
     pub holds: bool,
     /// lhs / ε'.
     pub slack: f64,
+    /// Step 1's left side ‖Q̌_N − Q̌‖∞ and its bound ε (equal for a learner measured exactly).
+    #[serde(default)]
+    pub step1_lhs: f64,
+    /// Step 1's bound.
+    #[serde(default)]
+    pub step1_bound: f64,
     /// Step 2's left side and bound.
     pub step2_lhs: f64,
     /// Step 2's bound.
@@ -443,6 +571,9 @@ pub struct SweepRow {
     /// The number of τ whose Corollary 3 bound is below √2.
     #[serde(default)]
     pub corollary3_informative: usize,
+    /// Corollary 3 at each τ.
+    #[serde(default)]
+    pub corollary3: Vec<TauRow>,
     /// L_V and its label.
     pub l_v: f64,
     /// "certified" or "estimated".
@@ -461,8 +592,15 @@ pub struct SweepRow {
     pub corollary3_max_slack: f64,
     /// Q-updates per second of MFQ.
     pub updates_per_second: f64,
-    /// Seconds for the point.
+    /// Seconds for the point (with its share of the context it shares with its group).
     pub seconds: f64,
+    /// When the point finished (seconds since the Unix epoch; 0 in rows from before the field):
+    /// the report's wall time is the span of these.
+    #[serde(default)]
+    pub finished_at: f64,
+    /// The worker threads of the run that produced the row (the cores it used).
+    #[serde(default)]
+    pub threads: usize,
 }
 
 /// Runs one point.
@@ -477,7 +615,14 @@ fn run_point_with(
 ) -> Result<SweepRow> {
     let start = std::time::Instant::now();
     let model = p.model(cfg, files)?;
-    let settings = CheckSettings {
+    let ctx = Context::build(&model, &check_settings(cfg, p))?;
+    let mut row = check_point(cfg, p, &model, &ctx)?;
+    row.seconds = start.elapsed().as_secs_f64();
+    Ok(row)
+}
+
+fn check_settings(cfg: &SweepConfig, p: &SweepPoint) -> CheckSettings {
+    CheckSettings {
         n: p.n,
         seed: p.seed,
         sample_random: cfg.sweep.sample_random,
@@ -485,7 +630,57 @@ fn run_point_with(
         sup: cfg.sup,
         certify_grid_max: cfg.certify_grid_max,
         ..CheckSettings::default()
+    }
+}
+
+/// The points that share a check context: the same model, n, γ, noise and seed (the reference,
+/// the exact Q̌, the sample and the constants depend on nothing else), so it is built once.
+fn group_key(p: &SweepPoint) -> String {
+    format!("{} {} {} {} {}", p.model, p.n, p.gamma, p.noise, p.seed)
+}
+
+/// Runs points that share a [`group_key`]: the model and the check context are built once (the
+/// seconds of that are shared equally among the points), then each point learns and is checked;
+/// `done` receives each point's row, or its error message, as it finishes (an error building the
+/// context is every point's).
+fn run_group(
+    cfg: &SweepConfig,
+    points: &[SweepPoint],
+    files: Option<&std::collections::BTreeMap<String, Declared>>,
+    done: &mut dyn FnMut(&SweepPoint, std::result::Result<SweepRow, String>),
+) {
+    let Some(first) = points.first() else {
+        return;
     };
+    let start = std::time::Instant::now();
+    let model = match first.model(cfg, files) {
+        Ok(m) => m,
+        Err(e) => return points.iter().for_each(|p| done(p, Err(e.to_string()))),
+    };
+    let ctx = match Context::build(&model, &check_settings(cfg, first)) {
+        Ok(c) => c,
+        Err(e) => return points.iter().for_each(|p| done(p, Err(e.to_string()))),
+    };
+    let shared = start.elapsed().as_secs_f64() / points.len() as f64;
+    for p in points {
+        let t = std::time::Instant::now();
+        let row = check_point(cfg, p, &model, &ctx)
+            .map(|mut r| {
+                r.seconds = shared + t.elapsed().as_secs_f64();
+                r
+            })
+            .map_err(|e| e.to_string());
+        done(p, row);
+    }
+}
+
+/// Learns and checks one point in a built context.
+fn check_point(
+    cfg: &SweepConfig,
+    p: &SweepPoint,
+    model: &FiniteModel,
+    ctx: &Context<'_, FiniteModel>,
+) -> Result<SweepRow> {
     let args = LearnerArgs {
         n: p.n,
         mfq: MfqSettings {
@@ -499,12 +694,12 @@ fn run_point_with(
     };
     let learner = builtin(&cfg.sweep.learner, &args)?;
     let pairs = SimplexGrid::new(p.n, model.n_states())?.size() as u64 * model.n_feedbacks() as u64;
-    let ctx = Context::build(&model, &settings)?;
-    let learned = learn_on(&model, learner.as_ref(), p.episodes as u64 * pairs, p.seed)?;
-    let t2 = theorem2(&ctx, &learned)?;
-    let c3 = corollary3(&ctx, &learned, &cfg.sweep.taus)?;
+    let learned = learn_on(model, learner.as_ref(), p.episodes as u64 * pairs, p.seed)?;
+    let t2 = theorem2(ctx, &learned)?;
+    let c3 = corollary3(ctx, &learned, &cfg.sweep.taus)?;
     let lv = &t2.constants.l_v;
     let (s2, s3) = (t2.step(StepId::Step2), t2.step(StepId::Step3));
+    let s1 = t2.step(StepId::Step1);
     Ok(SweepRow {
         key: p.key(),
         point: p.clone(),
@@ -517,6 +712,8 @@ fn run_point_with(
         step3_lhs_sampled: s3.lhs_sampled.unwrap_or(f64::NAN),
         holds: t2.holds,
         slack: t2.slack,
+        step1_lhs: s1.lhs,
+        step1_bound: s1.bound,
         step2_lhs: s2.lhs,
         step2_bound: s2.bound,
         step3_lhs: s3.lhs,
@@ -529,6 +726,17 @@ fn run_point_with(
         step3_informative: s3.informative,
         trivial_bound: t2.trivial_bound,
         corollary3_informative: c3.informative,
+        corollary3: c3
+            .taus
+            .iter()
+            .map(|l| TauRow {
+                tau: l.tau,
+                lhs: l.lhs,
+                bound: l.bound,
+                holds: l.holds,
+                informative: l.informative,
+            })
+            .collect(),
         l_v: lv.value,
         l_v_label: format!("{:?}", lv.label).to_lowercase(),
         l_phi: t2.constants.l_phi.value,
@@ -537,7 +745,11 @@ fn run_point_with(
         corollary3_holds: c3.taus.iter().all(|l| l.holds),
         corollary3_max_slack: c3.taus.iter().map(|l| l.slack).fold(0.0, f64::max),
         updates_per_second: learned.report.updates as f64 / learned.report.seconds.max(1e-12),
-        seconds: start.elapsed().as_secs_f64(),
+        seconds: 0.0,
+        finished_at: std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0.0, |d| d.as_secs_f64()),
+        threads: rayon::current_num_threads(),
     })
 }
 
@@ -677,25 +889,38 @@ pub fn run(
     );
     let errors = Mutex::new(Vec::new());
     let write_error: Mutex<Option<Error>> = Mutex::new(None);
-    todo.par_iter().for_each(|p| {
+    // points that share a context run together, in the order of the config; groups in parallel
+    let mut groups: Vec<(String, Vec<SweepPoint>)> = Vec::new();
+    for p in &todo {
+        let g = group_key(p);
+        match groups.iter_mut().find(|(k, _)| *k == g) {
+            Some((_, v)) => v.push(p.clone()),
+            None => groups.push((g, vec![p.clone()])),
+        }
+    }
+    // the largest grids first, so the slowest groups do not start last
+    groups.sort_by_key(|(_, v)| std::cmp::Reverse(v[0].n));
+    groups.par_iter().for_each(|(_, pts)| {
         if write_error.lock().expect("no panics while held").is_some() {
             return;
         }
-        match run_point_with(cfg, p, Some(&files)) {
-            Ok(row) => {
-                let line = serde_json::to_string(&row).expect("rows serialise");
-                let mut f = file.lock().expect("no panics while held");
-                if let Err(e) = writeln!(f, "{line}").and_then(|_| f.flush()) {
-                    *write_error.lock().expect("no panics while held") =
-                        Some(Error::io("write", &path, e));
+        run_group(cfg, pts, Some(&files), &mut |p, r| {
+            match r {
+                Ok(row) => {
+                    let line = serde_json::to_string(&row).expect("rows serialise");
+                    let mut f = file.lock().expect("no panics while held");
+                    if let Err(e) = writeln!(f, "{line}").and_then(|_| f.flush()) {
+                        *write_error.lock().expect("no panics while held") =
+                            Some(Error::io("write", &path, e));
+                    }
                 }
+                Err(e) => errors
+                    .lock()
+                    .expect("no panics while held")
+                    .push(format!("{}: {e}", p.key())),
             }
-            Err(e) => errors
-                .lock()
-                .expect("no panics while held")
-                .push(format!("{}: {e}", p.key())),
-        }
-        bar.inc(1);
+            bar.inc(1);
+        });
     });
     bar.finish_and_clear();
     if let Some(e) = write_error.into_inner().expect("no panics while held") {

@@ -6,6 +6,7 @@ use std::path::Path;
 
 use super::SweepRow;
 use crate::error::{Error, Result};
+use crate::eval::stats::summarise;
 use crate::plot::{draw, Figure, Series};
 
 /// The least-squares slope of log y against log x (None with fewer than two distinct x).
@@ -52,20 +53,92 @@ fn loglog(
     )
 }
 
-/// Writes every output file of the report for `rows`.
+/// The median of the finite values (NaN when there are none).
+fn median(v: impl IntoIterator<Item = f64>) -> f64 {
+    let mut v: Vec<f64> = v.into_iter().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let m = v.len() / 2;
+    if v.len() % 2 == 1 {
+        v[m]
+    } else {
+        0.5 * (v[m - 1] + v[m])
+    }
+}
+
+/// (x, mean, min, max) over the rows of each x (the seeds and any other axis grouped in).
+fn by_x(
+    rows: &[&SweepRow],
+    x: impl Fn(&SweepRow) -> f64,
+    y: impl Fn(&SweepRow) -> f64,
+) -> Vec<(f64, f64, f64, f64)> {
+    let mut m: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
+    for r in rows {
+        m.entry(x(r).to_bits()).or_default().push(y(r));
+    }
+    m.into_iter()
+        .map(|(k, v)| {
+            let fin: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+            let mean = fin.iter().sum::<f64>() / fin.len().max(1) as f64;
+            let lo = fin.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = fin.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            (f64::from_bits(k), mean, lo, hi)
+        })
+        .collect()
+}
+
+/// A data series with its range over seeds as intervals.
+fn ranged(name: String, pts: &[(f64, f64, f64, f64)], dashed: bool) -> Series {
+    Series {
+        name,
+        points: pts.iter().map(|p| (p.0, p.1)).collect(),
+        intervals: pts.iter().map(|p| (p.0, p.2, p.3)).collect(),
+        markers: true,
+        dashed,
+    }
+}
+
+fn fmt3(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.3}")
+    } else {
+        "—".into()
+    }
+}
+
+fn e3(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.3e}")
+    } else {
+        "—".into()
+    }
+}
+
+/// A file-name-safe form of a model name.
+fn slug(m: &str) -> String {
+    let base = m.rsplit('/').next().unwrap_or(m).trim_end_matches(".toml");
+    base.chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect()
+}
+
+/// Writes every output file of the report for `rows`: results.csv, results.json, report.md
+/// (opening with a summary written from the numbers) and the SVG plots.
 pub fn write_report(dir: &Path, rows: &[SweepRow]) -> Result<()> {
     let mut rows = rows.to_vec();
     rows.sort_by(|a, b| a.key.cmp(&b.key));
     // CSV
-    let mut csv = String::from("model,n,gamma,kappa,episodes,noise,seed,variant,eps_s,eps,eps_prime,lhs,holds,slack,step2_lhs,step2_bound,step3_lhs,step3_bound,steps_hold,all_certified,l_v,l_v_label,l_phi,l_f,k_a,corollary3_holds,corollary3_max_slack,updates_per_second,seconds\n");
+    let mut csv = String::from("model,n,gamma,kappa,episodes,noise,seed,variant,eps_s,eps,eps_prime,lhs,holds,slack,informative,trivial_bound,step1_lhs,step1_bound,step2_lhs,step2_bound,step3_lhs,step3_bound,steps_hold,all_certified,l_v,l_v_label,l_phi,l_f,k_a,corollary3_holds,corollary3_max_slack,corollary3_informative,updates_per_second,seconds\n");
     for r in &rows {
         let p = &r.point;
         csv += &format!(
-            "{},{},{},{},{},{},{},{:?},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{:?},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             p.model, p.n, p.gamma, p.kappa, p.episodes, p.noise, p.seed, p.variant, r.eps_s, r.eps, r.eps_prime, r.lhs,
-            r.holds, r.slack, r.step2_lhs, r.step2_bound, r.step3_lhs, r.step3_bound, r.steps_hold,
+            r.holds, r.slack, r.informative, r.trivial_bound, r.step1_lhs, r.step1_bound, r.step2_lhs, r.step2_bound, r.step3_lhs, r.step3_bound, r.steps_hold,
             r.all_certified, r.l_v, r.l_v_label, r.l_phi, r.l_f, r.k_a.map_or("inf".to_string(), |k| k.to_string()), r.corollary3_holds,
-            r.corollary3_max_slack, r.updates_per_second, r.seconds
+            r.corollary3_max_slack, r.corollary3_informative, r.updates_per_second, r.seconds
         );
     }
     write(&dir.join("results.csv"), &csv)?;
@@ -79,144 +152,423 @@ pub fn write_report(dir: &Path, rows: &[SweepRow]) -> Result<()> {
             "# Sweep report\n\nNo finished points yet.\n",
         );
     }
-    // 1. error and bound against ε_S, at the largest N_epi, worst over the other parameters.
-    let emax = rows.iter().map(|r| r.point.episodes).max().unwrap_or(0);
-    let mut by_eps: BTreeMap<u64, (f64, f64, f64)> = BTreeMap::new();
-    for r in rows.iter().filter(|r| r.point.episodes == emax) {
-        let e = by_eps.entry(r.eps_s.to_bits()).or_insert((0.0, 0.0, 0.0));
-        e.0 = e.0.max(r.lhs);
-        e.1 = e.1.max(r.eps_prime);
-        e.2 = e.2.max(r.step3_lhs);
+    let all: Vec<&SweepRow> = rows.iter().collect();
+    let mut models: Vec<String> = Vec::new();
+    for r in &rows {
+        if !models.contains(&r.point.model) {
+            models.push(r.point.model.clone());
+        }
     }
-    let lhs_pts: Vec<(f64, f64)> = by_eps
+    let seeds: std::collections::BTreeSet<u64> = rows.iter().map(|r| r.point.seed).collect();
+    let n_pts = rows.len();
+    let holds = rows.iter().filter(|r| r.holds).count();
+    let inf: Vec<&SweepRow> = rows.iter().filter(|r| r.informative).collect();
+    let inf_holds = inf.iter().filter(|r| r.holds).count();
+    let steps_hold = rows.iter().filter(|r| r.steps_hold).count();
+    let tightest = inf
         .iter()
-        .map(|(k, v)| (f64::from_bits(*k), v.0))
-        .collect();
-    let bnd_pts: Vec<(f64, f64)> = by_eps
-        .iter()
-        .map(|(k, v)| (f64::from_bits(*k), v.1))
-        .collect();
-    let s3_pts: Vec<(f64, f64)> = by_eps
-        .iter()
-        .map(|(k, v)| (f64::from_bits(*k), v.2))
-        .collect();
-    let (sl, sb, s3) = (
-        loglog_slope(&lhs_pts),
-        loglog_slope(&bnd_pts),
-        loglog_slope(&s3_pts),
+        .copied()
+        .max_by(|a, b| a.slack.total_cmp(&b.slack));
+    let med_slack_inf = median(inf.iter().map(|r| r.slack));
+    let t2 = |r: &SweepRow| r.step2_lhs / r.step2_bound;
+    let t3 = |r: &SweepRow| r.step3_lhs / r.step3_bound;
+    let (m2, m3) = (
+        median(all.iter().map(|r| t2(r))),
+        median(all.iter().map(|r| t3(r))),
     );
+    let estimated: Vec<&SweepRow> = rows.iter().filter(|r| r.l_v_label != "certified").collect();
+    // the time: the span of the finish times and the sum of the points' times
+    let stamped: Vec<&SweepRow> = rows.iter().filter(|r| r.finished_at > 0.0).collect();
+    let wall = if stamped.is_empty() {
+        None
+    } else {
+        let end = stamped.iter().map(|r| r.finished_at).fold(0.0, f64::max);
+        let begin = stamped
+            .iter()
+            .map(|r| r.finished_at - r.seconds)
+            .fold(f64::INFINITY, f64::min);
+        Some(end - begin)
+    };
+    let threads = rows.iter().map(|r| r.threads).max().unwrap_or(0);
+    let point_seconds: f64 = rows.iter().map(|r| r.seconds).sum();
+    // the rates of ε in N_epi: per (model, n, γ, κ, noise, seed) series with at least three N_epi
+    type RateKey = (String, usize, u64, u64, bool);
+    let mut series: BTreeMap<(RateKey, u64), Vec<(f64, f64)>> = BTreeMap::new();
+    for r in &rows {
+        let p = &r.point;
+        series
+            .entry((
+                (
+                    p.model.clone(),
+                    p.n,
+                    p.gamma.to_bits(),
+                    p.kappa.to_bits(),
+                    p.noise,
+                ),
+                p.seed,
+            ))
+            .or_default()
+            .push((p.episodes as f64, r.eps));
+    }
+    let mut rates: BTreeMap<RateKey, Vec<f64>> = BTreeMap::new();
+    for ((k, _), pts) in &series {
+        if pts.len() >= 3 {
+            if let Some(sl) = loglog_slope(pts) {
+                rates.entry(k.clone()).or_default().push(-sl);
+            }
+        }
+    }
+    // Corollary 3 over τ
+    let mut taus: BTreeMap<u64, (usize, usize, usize, Vec<f64>, Vec<f64>)> = BTreeMap::new();
+    for r in &rows {
+        for l in &r.corollary3 {
+            let e = taus.entry(l.tau.to_bits()).or_default();
+            e.0 += 1;
+            e.1 += usize::from(l.holds);
+            e.2 += usize::from(l.informative);
+            e.3.push(l.lhs);
+            e.4.push(l.bound);
+        }
+    }
+    let c3_pairs: usize = taus.values().map(|t| t.0).sum();
+    let c3_inf: usize = taus.values().map(|t| t.2).sum();
+    let c3_holds: usize = taus.values().map(|t| t.1).sum();
+
+    // ---- the summary, from the numbers
+    let mut md =
+        String::from("# Theorem 2 and Corollary 3 across ε_S, γ, κ, N_epi and common noise\n\n");
+    md += &format!(
+        "{n_pts} points on {} ({} seed{} each){}. ",
+        models.join(", "),
+        seeds.len(),
+        if seeds.len() == 1 { "" } else { "s" },
+        match wall {
+            Some(w) => format!(
+                ", run in {:.1} minutes of wall time on {threads} core{} ({:.0} s of point time)",
+                w / 60.0,
+                if threads == 1 { "" } else { "s" },
+                point_seconds
+            ),
+            None => String::new(),
+        }
+    );
+    md += &format!(
+        "Theorem 2 held at {holds} of {n_pts} points; {} were informative (ε' below the trivial bound (max f̃ − min f̃)/(1 − γ), so the check could have failed) and it held at {inf_holds} of them",
+        inf.len()
+    );
+    if let Some(t) = tightest {
+        md += &format!(
+            ", tightest at {} with lhs/ε' = {:.3} (median {:.3} over the informative points)",
+            t.key, t.slack, med_slack_inf
+        );
+    }
+    md += &format!(
+        ". Every proof step held at {steps_hold} of {n_pts} points; step 2's left side is a median {:.1}% of its bound and step 3's {:.1}%, so the slack is carried by {}. ",
+        100.0 * m2,
+        100.0 * m3,
+        if m2 < m3 { "step 2 (the L_V(1+L_Φ) term)" } else { "step 3" }
+    );
+    if !rates.is_empty() {
+        let parts: Vec<String> = rates
+            .iter()
+            .map(|(k, v)| {
+                let s = summarise(v);
+                format!(
+                    "{} κ = {}{}: {:.2}",
+                    k.0,
+                    f64::from_bits(k.3),
+                    if k.4 { " with noise" } else { "" },
+                    s.mean
+                )
+            })
+            .collect();
+        md += &format!(
+            "ε = ‖Q̌_N − Q̌‖∞ decays like N_epi^(−r) with fitted r ({}), against κ/2 from the first term of the proof's (11). ",
+            parts.join("; ")
+        );
+    }
+    md += &format!(
+        "L_V was only estimated (γL_Φ ≥ 1) at {} points. Corollary 3 held at {c3_holds} of {c3_pairs} (point, τ) pairs, and its bound was informative (below √2) at {c3_inf}.\n\n",
+        estimated.len()
+    );
+    // ---- per model
+    md += "## Per model\n\n| model | points | informative | holds | holds (informative) | max lhs/ε' (informative) | median lhs/ε' (informative) | L_Φ | L_f̃ | L_V estimated at |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+    for m in &models {
+        let rs: Vec<&SweepRow> = rows.iter().filter(|r| &r.point.model == m).collect();
+        let ri: Vec<&&SweepRow> = rs.iter().filter(|r| r.informative).collect();
+        md += &format!(
+            "| {m} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            rs.len(),
+            ri.len(),
+            rs.iter().filter(|r| r.holds).count(),
+            ri.iter().filter(|r| r.holds).count(),
+            fmt3(ri.iter().map(|r| r.slack).fold(f64::NAN, f64::max)),
+            fmt3(median(ri.iter().map(|r| r.slack))),
+            fmt3(rs[0].l_phi),
+            fmt3(rs[0].l_f),
+            rs.iter().filter(|r| r.l_v_label != "certified").count()
+        );
+    }
+    md += "\n";
+    // ---- per step against ε_S, per model (plots: left side and bound side by side)
+    let emax = rows.iter().map(|r| r.point.episodes).max().unwrap_or(0);
+    md += &format!(
+        "## Each step of the proof against ε_S (N_epi = {emax}, all γ, noise and seeds)\n\n"
+    );
+    let mut images: Vec<String> = Vec::new();
+    md += "Tightness = left side / bound (1 = the bound is attained). Step 1 is ε itself (its bound is the measured ε). The intervals in the plots are the range over γ, noise and seeds.\n\n| model | n | ε_S | points | informative | step 2 tightness (median) | step 3 tightness (median) | lhs/ε' (median) |\n| --- | --- | --- | --- | --- | --- | --- | --- |\n";
+    for m in &models {
+        let rs: Vec<&SweepRow> = rows
+            .iter()
+            .filter(|r| &r.point.model == m && r.point.episodes == emax)
+            .collect();
+        if rs.is_empty() {
+            continue;
+        }
+        let mut ns: Vec<usize> = rs.iter().map(|r| r.point.n).collect();
+        ns.sort();
+        ns.dedup();
+        for n in &ns {
+            let rn: Vec<&&SweepRow> = rs.iter().filter(|r| r.point.n == *n).collect();
+            md += &format!(
+                "| {m} | {n} | {} | {} | {} | {} | {} | {} |\n",
+                fmt3(rn[0].eps_s),
+                rn.len(),
+                rn.iter().filter(|r| r.informative).count(),
+                fmt3(median(rn.iter().map(|r| t2(r)))),
+                fmt3(median(rn.iter().map(|r| t3(r)))),
+                fmt3(median(rn.iter().map(|r| r.slack)))
+            );
+        }
+        let x = |r: &SweepRow| r.eps_s;
+        let file = format!("steps_{}.svg", slug(m));
+        loglog(
+            &dir.join(&file),
+            &format!("Theorem 2 on {m}, step by step: measured left side (solid) and bound (dashed) against ε_S"),
+            "covering radius ε_S",
+            "sup over μ, ã (units of reward)",
+            vec![
+                ranged("theorem: lhs".into(), &by_x(&rs, x, |r| r.lhs), false),
+                ranged("theorem: ε'".into(), &by_x(&rs, x, |r| r.eps_prime), true),
+                ranged("step 2: ‖Q̌ − Q‖ on Š".into(), &by_x(&rs, x, |r| r.step2_lhs), false),
+                ranged("step 2: bound".into(), &by_x(&rs, x, |r| r.step2_bound), true),
+                ranged("step 3: |Q(Proj μ) − Q(μ)|".into(), &by_x(&rs, x, |r| r.step3_lhs), false),
+                ranged("step 3: bound".into(), &by_x(&rs, x, |r| r.step3_bound), true),
+                ranged("trivial bound".into(), &by_x(&rs, x, |r| r.trivial_bound), true),
+            ],
+        )?;
+        images.push(file);
+    }
+    md += "\n";
+    for f in &images {
+        md += &format!("![]({f})\n\n");
+    }
+    // the overview across models (the file names of earlier reports)
+    let overview: Vec<Series> = models
+        .iter()
+        .flat_map(|m| {
+            let rs: Vec<&SweepRow> = rows
+                .iter()
+                .filter(|r| &r.point.model == m && r.point.episodes == emax)
+                .collect();
+            [
+                ranged(
+                    format!("{m}: lhs"),
+                    &by_x(&rs, |r| r.eps_s, |r| r.lhs),
+                    false,
+                ),
+                ranged(
+                    format!("{m}: ε'"),
+                    &by_x(&rs, |r| r.eps_s, |r| r.eps_prime),
+                    true,
+                ),
+            ]
+        })
+        .collect();
     loglog(
         &dir.join("error_vs_eps_s.svg"),
-        &format!("Theorem 2 at N_epi = {emax}: measured error and the bound ε' against ε_S"),
+        &format!("Theorem 2 at N_epi = {emax}: the measured left side (solid) and the bound ε' (dashed) against ε_S, per model"),
         "covering radius ε_S",
-        "error (sup over μ, ã)",
-        vec![
-            Series::data("sup |Q̌_N(Proj μ) − Q(μ)| (+ ref. error)", lhs_pts.clone()),
-            Series::data("ε'", bnd_pts.clone()),
-            Series::data("step 3: |Q(Proj μ) − Q(μ)|", s3_pts.clone()),
-        ],
+        "sup over μ, ã (units of reward)",
+        overview,
     )?;
-    // 2. ε against N_epi for each κ (mean over the other parameters).
-    let mut by_k: BTreeMap<u64, BTreeMap<usize, (f64, usize)>> = BTreeMap::new();
+    let mut per_kappa: BTreeMap<(String, u64, bool), Vec<&SweepRow>> = BTreeMap::new();
     for r in &rows {
-        let e = by_k
-            .entry(r.point.kappa.to_bits())
+        per_kappa
+            .entry((
+                r.point.model.clone(),
+                r.point.kappa.to_bits(),
+                r.point.noise,
+            ))
             .or_default()
-            .entry(r.point.episodes)
-            .or_insert((0.0, 0));
-        e.0 += r.eps;
-        e.1 += 1;
+            .push(r);
     }
-    let mut rate_lines = Vec::new();
-    let mut series = Vec::new();
-    for (k, m) in &by_k {
-        let kappa = f64::from_bits(*k);
-        let pts: Vec<(f64, f64)> = m
-            .iter()
-            .map(|(e, (s, c))| (*e as f64, s / *c as f64))
-            .collect();
-        let slope = loglog_slope(&pts);
-        rate_lines.push(format!(
-            "| {kappa} | {} | {:.3} |",
-            slope.map_or("—".into(), |s| format!("{:.3}", -s)),
-            kappa / 2.0
-        ));
-        series.push(Series::data(format!("κ = {kappa}"), pts));
-    }
+    let kseries: Vec<Series> = per_kappa
+        .iter()
+        .map(|((m, k, noise), rs)| {
+            ranged(
+                format!(
+                    "{m}, κ = {}{}",
+                    f64::from_bits(*k),
+                    if *noise { ", noise" } else { "" }
+                ),
+                &by_x(rs, |r| r.point.episodes as f64, |r| r.eps),
+                *noise,
+            )
+        })
+        .collect();
     loglog(
         &dir.join("eps_vs_episodes.svg"),
-        "ε = ‖Q̌_N − Q̌‖∞ against the number of episodes, per κ",
+        "ε = ‖Q̌_N − Q̌‖∞ against N_epi, per model, κ and noise (range over the other axes)",
         "episodes N_epi",
-        "ε",
-        series,
+        "ε (units of reward)",
+        kseries,
     )?;
-    // 3. slack over (γ, ε_S).
-    let mut by_g: BTreeMap<u64, BTreeMap<u64, f64>> = BTreeMap::new();
-    for r in rows.iter().filter(|r| r.point.episodes == emax) {
-        let e = by_g
-            .entry(r.point.gamma.to_bits())
-            .or_default()
-            .entry(r.eps_s.to_bits())
-            .or_insert(0.0);
-        *e = e.max(r.slack);
+    md += "![](error_vs_eps_s.svg)\n\n";
+    // ---- against γ
+    md += &format!("## Against γ (N_epi = {emax}, all models, n, noise and seeds)\n\n| γ | points | informative | holds | L_V estimated | step 2 tightness (median) | step 3 tightness (median) | lhs/ε' (median) | lhs/ε' (median, informative) |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n");
+    let mut gs: Vec<f64> = rows.iter().map(|r| r.point.gamma).collect();
+    gs.sort_by(f64::total_cmp);
+    gs.dedup();
+    for g in &gs {
+        let rg: Vec<&SweepRow> = rows
+            .iter()
+            .filter(|r| r.point.gamma == *g && r.point.episodes == emax)
+            .collect();
+        if rg.is_empty() {
+            continue;
+        }
+        md += &format!(
+            "| {g} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            rg.len(),
+            rg.iter().filter(|r| r.informative).count(),
+            rg.iter().filter(|r| r.holds).count(),
+            rg.iter().filter(|r| r.l_v_label != "certified").count(),
+            fmt3(median(rg.iter().map(|r| t2(r)))),
+            fmt3(median(rg.iter().map(|r| t3(r)))),
+            fmt3(median(rg.iter().map(|r| r.slack))),
+            fmt3(median(rg.iter().filter(|r| r.informative).map(|r| r.slack)))
+        );
     }
-    let series: Vec<Series> = by_g
+    let fig: Vec<Series> = models
         .iter()
-        .map(|(g, m)| {
-            let pts: Vec<(f64, f64)> = m.iter().map(|(e, s)| (f64::from_bits(*e), *s)).collect();
-            Series::data(format!("γ = {}", f64::from_bits(*g)), pts)
+        .map(|m| {
+            let rs: Vec<&SweepRow> = rows
+                .iter()
+                .filter(|r| &r.point.model == m && r.point.episodes == emax)
+                .collect();
+            ranged(m.clone(), &by_x(&rs, |r| r.eps_s, |r| r.slack), false)
         })
         .collect();
     loglog(
         &dir.join("slack.svg"),
-        "Theorem 2's slack lhs/ε' against ε_S, per γ",
+        "Theorem 2's tightness lhs/ε' against ε_S, per model (range over γ, noise, seeds)",
         "covering radius ε_S",
         "lhs / ε'",
-        series,
+        fig,
     )?;
-    // Markdown.
+    md += "\n![](slack.svg)\n\n";
+    // ---- L_V estimated
+    let cert: Vec<&SweepRow> = rows.iter().filter(|r| r.l_v_label == "certified").collect();
+    md += "## When L_V is only estimated\n\n";
+    md += &format!(
+        "L_V = L_f̃/(1 − γL_Φ) is a certified constant only when γL_Φ < 1; otherwise the check uses an estimate from finite differences of the reference V* (labelled `estimated`), and ε' is then not a proved bound. Certified at {} points (median lhs/ε' {}; informative at {}), estimated at {} points (median lhs/ε' {}; informative at {}; holds at {}).\n\n",
+        cert.len(),
+        fmt3(median(cert.iter().map(|r| r.slack))),
+        cert.iter().filter(|r| r.informative).count(),
+        estimated.len(),
+        fmt3(median(estimated.iter().map(|r| r.slack))),
+        estimated.iter().filter(|r| r.informative).count(),
+        estimated.iter().filter(|r| r.holds).count()
+    );
+    // ---- rates
+    md += "## ε against N_epi, per κ, with and without common noise\n\n";
+    if rates.is_empty() {
+        md += "No series with three or more N_epi.\n\n";
+    } else {
+        md += "Fitted r in ε ∝ N_epi^(−r) per seed (least squares on log–log), mean and 95% interval over seeds; κ/2 is the rate the first term of the proof's (11) suggests (N ∝ ε^(−2/κ)).\n\n| model | n | γ | κ | noise | seeds | r (mean) | 95% interval | κ/2 |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+        for (k, v) in &rates {
+            let s = summarise(v);
+            md += &format!(
+                "| {} | {} | {} | {} | {} | {} | {:.3} | {} | {:.3} |\n",
+                k.0,
+                k.1,
+                f64::from_bits(k.2),
+                f64::from_bits(k.3),
+                k.4,
+                s.n,
+                s.mean,
+                s.ci95
+                    .map_or("—".into(), |c| format!("[{:.3}, {:.3}]", c[0], c[1])),
+                f64::from_bits(k.3) / 2.0
+            );
+        }
+        md += "\n";
+        let mut rate_models: Vec<String> = rates.keys().map(|k| k.0.clone()).collect();
+        rate_models.dedup();
+        for m in rate_models {
+            let mut fig = Vec::new();
+            for k in rates.keys().filter(|k| k.0 == m) {
+                let rs: Vec<&SweepRow> = rows
+                    .iter()
+                    .filter(|r| {
+                        let p = &r.point;
+                        p.model == k.0
+                            && p.n == k.1
+                            && p.gamma.to_bits() == k.2
+                            && p.kappa.to_bits() == k.3
+                            && p.noise == k.4
+                    })
+                    .collect();
+                fig.push(ranged(
+                    format!(
+                        "κ = {}{}",
+                        f64::from_bits(k.3),
+                        if k.4 { ", noise" } else { "" }
+                    ),
+                    &by_x(&rs, |r| r.point.episodes as f64, |r| r.eps),
+                    k.4,
+                ));
+            }
+            let file = format!("eps_vs_episodes_{}.svg", slug(&m));
+            loglog(
+                &dir.join(&file),
+                &format!("MFQ on {m}: ε = ‖Q̌_N − Q̌‖∞ against N_epi, per κ, without (solid) and with (dashed) common noise"),
+                "episodes N_epi",
+                "ε (units of reward)",
+                fig,
+            )?;
+            md += &format!("![]({file})\n\n");
+        }
+    }
+    // ---- Corollary 3
+    md += "## Corollary 3 across τ\n\nThe left side is max over Š of ‖softmax_τ(Q̌_N) − argmaxe(Q)‖; the bound τε' + 2|Ã|e^(−τK_A) is informative only below √2 (the largest distance of two probability vectors).\n\n| τ | points | holds | informative | median left side | median bound |\n| --- | --- | --- | --- | --- | --- |\n";
+    for (t, (n, h, i, l, b)) in &taus {
+        md += &format!(
+            "| {} | {n} | {h} | {i} | {} | {} |\n",
+            f64::from_bits(*t),
+            fmt3(median(l.iter().copied())),
+            e3(median(b.iter().copied()))
+        );
+    }
+    md += "\n";
+    // ---- failures
     let fails: Vec<&SweepRow> = rows
         .iter()
         .filter(|r| !r.holds || !r.steps_hold || !r.corollary3_holds)
         .collect();
-    let estimated = rows.iter().filter(|r| !r.all_certified).count();
-    let fmt = |s: Option<f64>| s.map_or("—".to_string(), |v| format!("{v:.3}"));
-    let mut md = format!(
-        "# Sweep report\n\n{} points; Theorem 2 holds at {}, every proof step at {}, Corollary 3 at {}. \
-         {} points use an estimated constant (L_V when γL_Φ ≥ 1).\n\n",
-        rows.len(),
-        rows.iter().filter(|r| r.holds).count(),
-        rows.iter().filter(|r| r.steps_hold).count(),
-        rows.iter().filter(|r| r.corollary3_holds).count(),
-        estimated
-    );
-    md += "## Error against ε_S (N_epi = max)\n\n![](error_vs_eps_s.svg)\n\n";
-    md += &format!(
-        "Fitted log–log slopes: error {}, ε' {}, step 3 {} (Theorem 2 predicts the ε_S part of ε' to be linear, slope 1 once ε is small).\n\n",
-        fmt(sl), fmt(sb), fmt(s3)
-    );
-    md += "## ε against N_epi\n\n![](eps_vs_episodes.svg)\n\n| κ | fitted rate (ε ∝ N^−rate) | κ/2 (the first term of (11): N ∝ ε^{−2/κ}) |\n| --- | --- | --- |\n";
-    md += &rate_lines.join("\n");
-    md += "\n\n## Slack over (γ, ε_S)\n\n![](slack.svg)\n\n";
     md += "## Failures\n\n";
     if fails.is_empty() {
         md += "None: every bound held with the measured quantities.\n\n";
     } else {
         for r in &fails {
             md += &format!(
-                "- {}: theorem {} (lhs {:.3e} vs ε' {:.3e}), steps {}, corollary 3 {}\n",
-                r.key, r.holds, r.lhs, r.eps_prime, r.steps_hold, r.corollary3_holds
+                "- {}: theorem {} (lhs {:.3e} vs ε' {:.3e}, informative {}), steps {}, corollary 3 {}\n",
+                r.key, r.holds, r.lhs, r.eps_prime, r.informative, r.steps_hold, r.corollary3_holds
             );
         }
         md += "\n";
     }
-    md += "## Points\n\n| n | γ | κ | N_epi | noise | seed | ε | ε' | lhs | slack | L_V | holds |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
-    for r in &rows {
-        let p = &r.point;
-        md += &format!(
-            "| {} | {} | {} | {} | {} | {} | {:.3e} | {:.3e} | {:.3e} | {:.3} | {:.3} ({}) | {} |\n",
-            p.n, p.gamma, p.kappa, p.episodes, p.noise, p.seed, r.eps, r.eps_prime, r.lhs, r.slack, r.l_v, r.l_v_label, r.holds
-        );
-    }
+    md += "Every point is in results.csv (one row per point, `informative` marked) and results.json.\n";
     write(&dir.join("report.md"), &md)
 }

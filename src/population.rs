@@ -1,0 +1,611 @@
+//! The finite population the mean field approximates: N agents, each in a state of S, under one
+//! feedback ã chosen by the planner from the *empirical* distribution μ^N_t (paper §2: the
+//! mean-field MDP is the N → ∞ limit of this system). At each step the common noise e is drawn once
+//! and shared; an agent in x moves by row x of the per-agent kernel P^{ã,e}(μ^N_t)
+//! ([`MeanFieldModel::agent_kernel`]); the reward is f̃(μ^N_t, ã).
+//!
+//! Agents in one state share one row, so the next counts are, per state x, a multinomial of the
+//! c_x agents there over the row: drawn exactly as a chain of binomials (rand_distr's BTPE
+//! binomial), O(|S|²) per step whatever N. `tests/population.rs` checks the law of the counts
+//! against a literal per-agent simulation and against the exact law.
+//!
+//! [`evaluate`] compares the N-agent value J^N with the mean-field value J of the same policy,
+//! path by path with common random numbers (the same noise outcomes drive both systems), for a
+//! list of N: the error J^N − J and its 95% interval, sup_t E‖μ^N_t − μ_t‖₁, and the fitted
+//! log–log slopes of the bias |J^N − J| and of the spread of J^N in N (expected −1 and −½ for
+//! smooth dynamics; proofs/population.md).
+
+use rand::SeedableRng;
+use rand_distr::{Binomial, Distribution};
+use rand_pcg::Pcg64;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{check_distribution, Error, Result};
+use crate::eval::stats::{summarise, t975};
+use crate::model::{sample_outcome, Feedback, MeanFieldModel, Policy};
+use crate::simplex::MAX_STATES;
+
+/// The largest population: counts stay exact in f64 (2⁵³) and the binomial's n in u64.
+pub const MAX_AGENTS: u64 = 1 << 50;
+
+/// The counts of N agents nearest to N·μ (largest remainders; they sum to N).
+pub fn counts_of(mu: &[f64], agents: u64) -> Vec<u64> {
+    let n = agents as f64;
+    let mut c: Vec<u64> = mu.iter().map(|m| (m * n).floor().max(0.0) as u64).collect();
+    let mut left = agents.saturating_sub(c.iter().sum());
+    let mut rem: Vec<(f64, usize)> = mu
+        .iter()
+        .enumerate()
+        .map(|(i, m)| (m * n - (m * n).floor(), i))
+        .collect();
+    // largest remainder first, lower index on ties
+    rem.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    for &(_, i) in rem.iter().cycle() {
+        if left == 0 {
+            break;
+        }
+        c[i] += 1;
+        left -= 1;
+    }
+    c
+}
+
+/// The N-agent system of a model: checked once, then stepped by [`Population::step`].
+pub struct Population<'a, M: ?Sized> {
+    model: &'a M,
+    agents: u64,
+}
+
+impl<'a, M: MeanFieldModel + ?Sized> Population<'a, M> {
+    /// N = `agents` agents of `model`; an error for N outside 1..=[`MAX_AGENTS`] or a model
+    /// without per-agent dynamics (a `map` model).
+    pub fn new(model: &'a M, agents: u64) -> Result<Self> {
+        if agents == 0 || agents > MAX_AGENTS {
+            return Err(Error::range(
+                "agents",
+                agents,
+                format!("1 ≤ N ≤ 2⁵⁰ = {MAX_AGENTS} (counts exact in floating point)"),
+            ));
+        }
+        let d = model.n_states();
+        let mut k = [0.0; MAX_STATES * MAX_STATES];
+        let centre = vec![1.0 / d as f64; d];
+        if !model.agent_kernel(&centre, 0, 0, &mut k[..d * d]) {
+            return Err(Error::unknown(
+                "model",
+                "a population-level map",
+                "a model of agents (kind kernel or rates, cyber, random): a `map` model gives the \
+                 next distribution of the population, not the moves of its agents, so it has no \
+                 N-agent system",
+            ));
+        }
+        Ok(Population { model, agents })
+    }
+
+    /// N.
+    pub fn agents(&self) -> u64 {
+        self.agents
+    }
+
+    /// One step from `counts` under feedback `feedback` and noise outcome `e`: the next counts
+    /// into `out`; returns the reward f̃(μ^N, ã) at the counts before the step.
+    pub fn step(
+        &self,
+        counts: &[u64],
+        feedback: usize,
+        e: usize,
+        rng: &mut Pcg64,
+        out: &mut [u64],
+    ) -> f64 {
+        let d = self.model.n_states();
+        let n = self.agents as f64;
+        let mut mu = [0.0; MAX_STATES];
+        for (m, &c) in mu.iter_mut().zip(counts) {
+            *m = c as f64 / n;
+        }
+        let mut k = [0.0; MAX_STATES * MAX_STATES];
+        self.model
+            .agent_kernel(&mu[..d], feedback, e, &mut k[..d * d]);
+        out[..d].fill(0);
+        for x in 0..d {
+            multinomial_into(counts[x], &k[x * d..(x + 1) * d], rng, &mut out[..d]);
+        }
+        self.model.reward(&mu[..d], feedback)
+    }
+}
+
+/// Adds a multinomial draw of `n` trials over the probabilities `row` to `out` (a chain of
+/// binomials: the count in y given the counts before it is Binomial(left, p_y / mass left)).
+/// Entries are clamped to [0, 1]: an Euler row may carry rounding of order 1e-17 below 0.
+pub fn multinomial_into(n: u64, row: &[f64], rng: &mut Pcg64, out: &mut [u64]) {
+    let mut left = n;
+    let mut mass = 1.0f64;
+    let last = row.len() - 1;
+    for (y, &p) in row.iter().enumerate() {
+        if left == 0 {
+            return;
+        }
+        if y == last {
+            out[y] += left;
+            return;
+        }
+        let p = p.clamp(0.0, 1.0);
+        let q = if mass > 0.0 {
+            (p / mass).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        let k = if q >= 1.0 {
+            left
+        } else if q <= 0.0 {
+            0
+        } else {
+            Binomial::new(left, q).expect("q in (0, 1)").sample(rng)
+        };
+        out[y] += k;
+        left -= k;
+        mass -= p;
+    }
+}
+
+/// Settings of [`evaluate`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PopulationSettings {
+    /// The population sizes N.
+    pub agents: Vec<u64>,
+    /// Paths per N.
+    pub paths: usize,
+    /// The horizon in units of time (round(T/Δt) steps).
+    pub horizon: f64,
+    /// The seed: path p of size N is seeded from (seed, N, p), the noise of path p from (seed, p).
+    pub seed: u64,
+}
+
+/// A slope with its 95% interval.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Slope {
+    /// The least-squares slope of log y against log N.
+    pub value: f64,
+    /// value ± t_{0.975, k−2}·(its standard error); None with fewer than three N.
+    pub ci95: Option<[f64; 2]>,
+}
+
+/// One population size.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PopulationRow {
+    /// N.
+    pub agents: u64,
+    /// J^N: the mean over paths of the discounted reward of the N-agent system.
+    pub value: f64,
+    /// Its standard error.
+    pub std_error: f64,
+    /// Its 95% interval.
+    pub ci95: [f64; 2],
+    /// J^N − J (the paired mean over paths).
+    pub error: f64,
+    /// The 95% interval of the error.
+    pub error_ci95: [f64; 2],
+    /// The standard deviation of J^N over paths (the spread).
+    pub spread: f64,
+    /// sup_t E‖μ^N_t − μ_t‖₁.
+    pub flow_l1: f64,
+    /// Paths.
+    pub paths: usize,
+    /// Seconds.
+    pub seconds: f64,
+}
+
+/// What [`evaluate`] measured.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PopulationReport {
+    /// J = V^π(μ₀) on the mean-field flow over the same horizon (the mean over the noise paths).
+    pub mean_field_value: f64,
+    /// One row per N.
+    pub rows: Vec<PopulationRow>,
+    /// The slope of |J^N − J| in N (expected about −1 for smooth dynamics).
+    pub bias_slope: Option<Slope>,
+    /// The slope of the spread of J^N in N (expected −½).
+    pub spread_slope: Option<Slope>,
+    /// Steps of the horizon.
+    pub steps: usize,
+    /// The initial distribution.
+    pub init: Vec<f64>,
+}
+
+fn seed_of(parts: &[u64]) -> u64 {
+    // splitmix64 over the parts: independent streams per (seed, N, path)
+    let mut h = 0x9e37_79b9_7f4a_7c15u64;
+    for &p in parts {
+        h ^= p
+            .wrapping_add(0x9e37_79b9_7f4a_7c15)
+            .wrapping_add(h << 6)
+            .wrapping_add(h >> 2);
+        let mut z = h;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        h = z ^ (z >> 31);
+    }
+    h
+}
+
+fn index_of(fb: Feedback, what: &str) -> Result<usize> {
+    match fb {
+        Feedback::Index(j) => Ok(j),
+        Feedback::Vector(_) => Err(Error::unknown(
+            "policy",
+            what,
+            "a policy of feedback indices (a finite model)",
+        )),
+    }
+}
+
+/// One path: (J^N, J, ‖μ^N_t − μ_t‖₁ for t = 0..steps).
+fn path<M: MeanFieldModel + ?Sized>(
+    pop: &Population<'_, M>,
+    policy: &dyn Policy,
+    init: &[f64],
+    steps: usize,
+    seed: u64,
+    p: u64,
+) -> Result<(f64, f64, Vec<f64>)> {
+    let m = pop.model;
+    let d = m.n_states();
+    let g = m.gamma();
+    let mut noise = Pcg64::seed_from_u64(seed_of(&[seed, p]));
+    let mut agents = Pcg64::seed_from_u64(seed_of(&[seed, pop.agents, p]));
+    let mut c = counts_of(init, pop.agents);
+    let mut c2 = vec![0u64; d];
+    let mut mu = init.to_vec();
+    let mut mu2 = vec![0.0; d];
+    let (mut jn, mut j, mut disc) = (0.0, 0.0, 1.0);
+    let mut l1 = Vec::with_capacity(steps + 1);
+    let n = pop.agents as f64;
+    let l1_of = |c: &[u64], mu: &[f64]| -> f64 {
+        c.iter()
+            .zip(mu)
+            .map(|(&ci, &m)| (ci as f64 / n - m).abs())
+            .sum()
+    };
+    for _ in 0..steps {
+        l1.push(l1_of(&c, &mu));
+        let e = sample_outcome(m.noise_probs(), &mut noise);
+        let emp: Vec<f64> = c.iter().map(|&ci| ci as f64 / n).collect();
+        let a_n = index_of(policy.feedback(&emp), "a vector feedback")?;
+        let a = index_of(policy.feedback(&mu), "a vector feedback")?;
+        jn += disc * pop.step(&c, a_n, e, &mut agents, &mut c2);
+        j += disc * m.reward(&mu, a);
+        m.step(&mu, a, e, &mut mu2);
+        std::mem::swap(&mut c, &mut c2);
+        std::mem::swap(&mut mu, &mut mu2);
+        disc *= g;
+    }
+    l1.push(l1_of(&c, &mu));
+    Ok((jn, j, l1))
+}
+
+/// J on noise path p alone (the same noise draws as [`path`]).
+fn mean_field_path<M: MeanFieldModel + ?Sized>(
+    m: &M,
+    policy: &dyn Policy,
+    init: &[f64],
+    steps: usize,
+    seed: u64,
+    p: u64,
+) -> Result<f64> {
+    let mut noise = Pcg64::seed_from_u64(seed_of(&[seed, p]));
+    let mut mu = init.to_vec();
+    let mut mu2 = vec![0.0; mu.len()];
+    let (mut j, mut disc) = (0.0, 1.0);
+    for _ in 0..steps {
+        let e = sample_outcome(m.noise_probs(), &mut noise);
+        let a = index_of(policy.feedback(&mu), "a vector feedback")?;
+        j += disc * m.reward(&mu, a);
+        m.step(&mu, a, e, &mut mu2);
+        std::mem::swap(&mut mu, &mut mu2);
+        disc *= m.gamma();
+    }
+    Ok(j)
+}
+
+/// The least-squares slope of log y on log x with its t-interval.
+pub fn fit_slope(points: &[(f64, f64)]) -> Option<Slope> {
+    let pts: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|(x, y)| *x > 0.0 && *y > 0.0 && y.is_finite())
+        .map(|(x, y)| (x.ln(), y.ln()))
+        .collect();
+    let k = pts.len();
+    if k < 2 {
+        return None;
+    }
+    let kf = k as f64;
+    let mx = pts.iter().map(|p| p.0).sum::<f64>() / kf;
+    let my = pts.iter().map(|p| p.1).sum::<f64>() / kf;
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    if sxx <= 0.0 {
+        return None;
+    }
+    let b = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>() / sxx;
+    let ci95 = (k >= 3).then(|| {
+        let a = my - b * mx;
+        let sse: f64 = pts.iter().map(|p| (p.1 - a - b * p.0).powi(2)).sum();
+        let se = (sse / (kf - 2.0) / sxx).sqrt();
+        let h = t975(k - 2) * se;
+        [b - h, b + h]
+    });
+    Some(Slope { value: b, ci95 })
+}
+
+/// Checks the settings (before any work).
+pub fn check_settings<M: MeanFieldModel + ?Sized>(
+    model: &M,
+    init: &[f64],
+    s: &PopulationSettings,
+) -> Result<usize> {
+    check_distribution("init", init, model.n_states())?;
+    if s.agents.is_empty() {
+        return Err(Error::range("agents", "[]", "a non-empty list of N ≥ 1"));
+    }
+    for &n in &s.agents {
+        Population::new(model, n)?;
+    }
+    if s.paths == 0 {
+        return Err(Error::range("paths", 0, "≥ 1"));
+    }
+    let steps = crate::eval::rollout::horizon_steps(s.horizon, model.dt())?;
+    crate::resources::check_memory(
+        "horizon",
+        s.horizon,
+        (steps as u64 + 1) * 8 * s.paths.min(1 << 20) as u64,
+        "the flow distances of every path",
+    )?;
+    Ok(steps)
+}
+
+/// J^N against J for each N of `s` (paths in parallel; the same bits for any number of threads).
+/// `done` receives each row as it finishes (for a resumable `--out`); rows already in `have` are
+/// reused, not recomputed.
+pub fn evaluate<M: MeanFieldModel + ?Sized>(
+    model: &M,
+    policy: &dyn Policy,
+    init: &[f64],
+    s: &PopulationSettings,
+    have: &[PopulationRow],
+    done: &mut dyn FnMut(&PopulationRow) -> Result<()>,
+) -> Result<PopulationReport> {
+    let steps = check_settings(model, init, s)?;
+    // the mean-field value over the same noise paths (the flow does not depend on N)
+    let mf: Vec<f64> = (0..s.paths as u64)
+        .into_par_iter()
+        .map(|p| mean_field_path(model, policy, init, steps, s.seed, p))
+        .collect::<Result<_>>()?;
+    let mean_field_value = summarise(&mf).mean;
+    let mut rows = Vec::new();
+    for &n in &s.agents {
+        if let Some(r) = have.iter().find(|r| r.agents == n && r.paths == s.paths) {
+            rows.push(r.clone());
+            continue;
+        }
+        let t = std::time::Instant::now();
+        let pop = Population::new(model, n)?;
+        let res: Vec<(f64, f64, Vec<f64>)> = (0..s.paths as u64)
+            .into_par_iter()
+            .map(|p| path(&pop, policy, init, steps, s.seed, p))
+            .collect::<Result<_>>()?;
+        let vals: Vec<f64> = res.iter().map(|r| r.0).collect();
+        let errs: Vec<f64> = res.iter().map(|r| r.0 - r.1).collect();
+        let sv = summarise(&vals);
+        let se_ = summarise(&errs);
+        let sd = if vals.len() > 1 {
+            (vals.iter().map(|v| (v - sv.mean).powi(2)).sum::<f64>() / (vals.len() - 1) as f64)
+                .sqrt()
+        } else {
+            0.0
+        };
+        let flow_l1 = (0..=steps)
+            .map(|t| res.iter().map(|r| r.2[t]).sum::<f64>() / res.len() as f64)
+            .fold(0.0, f64::max);
+        let row = PopulationRow {
+            agents: n,
+            value: sv.mean,
+            std_error: sd / (vals.len() as f64).sqrt(),
+            ci95: sv.ci95.unwrap_or([sv.mean, sv.mean]),
+            error: se_.mean,
+            error_ci95: se_.ci95.unwrap_or([se_.mean, se_.mean]),
+            spread: sd,
+            flow_l1,
+            paths: s.paths,
+            seconds: t.elapsed().as_secs_f64(),
+        };
+        done(&row)?;
+        rows.push(row);
+    }
+    let bias: Vec<(f64, f64)> = rows
+        .iter()
+        .map(|r| (r.agents as f64, r.error.abs()))
+        .collect();
+    let spread: Vec<(f64, f64)> = rows.iter().map(|r| (r.agents as f64, r.spread)).collect();
+    Ok(PopulationReport {
+        mean_field_value,
+        bias_slope: fit_slope(&bias),
+        spread_slope: fit_slope(&spread),
+        rows,
+        steps,
+        init: init.to_vec(),
+    })
+}
+
+impl std::fmt::Display for PopulationReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "mean-field value J = {:.10} over {} steps from {:?}",
+            self.mean_field_value, self.steps, self.init
+        )?;
+        writeln!(
+            f,
+            "{:>10} {:>14} {:>10} {:>12} {:>24} {:>10}",
+            "N", "J^N", "std err", "J^N − J", "95% interval", "flow L¹"
+        )?;
+        for r in &self.rows {
+            writeln!(
+                f,
+                "{:>10} {:>14.8} {:>10.2e} {:>12.3e} [{:>10.3e}, {:>10.3e}] {:>10.3e}",
+                r.agents,
+                r.value,
+                r.std_error,
+                r.error,
+                r.error_ci95[0],
+                r.error_ci95[1],
+                r.flow_l1
+            )?;
+        }
+        let sl = |s: &Option<Slope>| match s {
+            Some(Slope {
+                value,
+                ci95: Some(c),
+            }) => format!("{value:.3} [{:.3}, {:.3}]", c[0], c[1]),
+            Some(Slope { value, ci95: None }) => format!("{value:.3}"),
+            None => "—".into(),
+        };
+        writeln!(
+            f,
+            "slope of |J^N − J| in N: {} (expected ≈ −1); of the spread: {} (expected −½)",
+            sl(&self.bias_slope),
+            sl(&self.spread_slope)
+        )
+    }
+}
+
+/// [`evaluate`] into a folder: `rows.jsonl` (a line per N as it finishes; a rerun with the same
+/// settings reuses them), `population.csv`, `population.svg` (|J^N − J| and the spread against N,
+/// log–log) and `settings.json` (a rerun with other settings is refused, not mixed in).
+pub fn run_to<M: MeanFieldModel + ?Sized>(
+    dir: &std::path::Path,
+    model: &M,
+    policy: &dyn Policy,
+    init: &[f64],
+    s: &PopulationSettings,
+) -> Result<PopulationReport> {
+    use std::io::Write;
+    std::fs::create_dir_all(dir).map_err(|e| Error::io("write", dir, e))?;
+    let key = serde_json::json!({ "settings": s, "init": init });
+    let sp = dir.join("settings.json");
+    if sp.exists() {
+        let old: serde_json::Value = std::fs::read_to_string(&sp)
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .unwrap_or(serde_json::Value::Null);
+        // the list of N may grow; the rest must match
+        let strip = |v: &serde_json::Value| {
+            let mut v = v.clone();
+            if let Some(o) = v.get_mut("settings").and_then(|x| x.as_object_mut()) {
+                o.remove("agents");
+            }
+            v
+        };
+        if strip(&old) != strip(&key) {
+            return Err(Error::Config {
+                path: sp.display().to_string(),
+                message: format!(
+                    "the folder holds rows of other settings ({old}); use another --out"
+                ),
+            });
+        }
+    }
+    std::fs::write(
+        &sp,
+        serde_json::to_string_pretty(&key).expect("settings serialise"),
+    )
+    .map_err(|e| Error::io("write", &sp, e))?;
+    let rp = dir.join("rows.jsonl");
+    let have: Vec<PopulationRow> = match std::fs::read_to_string(&rp) {
+        Ok(t) => t
+            .lines()
+            .filter_map(|l| serde_json::from_str(l).ok())
+            .collect(),
+        Err(_) => Vec::new(),
+    };
+    let mut file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&rp)
+        .map_err(|e| Error::io("write", &rp, e))?;
+    let rep = evaluate(model, policy, init, s, &have, &mut |r| {
+        let line = serde_json::to_string(r).expect("rows serialise");
+        writeln!(file, "{line}")
+            .and_then(|_| file.flush())
+            .map_err(|e| Error::io("write", &rp, e))
+    })?;
+    let mut csv = String::from("agents,value,std_error,ci95_lo,ci95_hi,error,error_ci95_lo,error_ci95_hi,spread,flow_l1,paths,seconds\n");
+    for r in &rep.rows {
+        csv += &format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            r.agents,
+            r.value,
+            r.std_error,
+            r.ci95[0],
+            r.ci95[1],
+            r.error,
+            r.error_ci95[0],
+            r.error_ci95[1],
+            r.spread,
+            r.flow_l1,
+            r.paths,
+            r.seconds
+        );
+    }
+    let cp = dir.join("population.csv");
+    std::fs::write(&cp, csv).map_err(|e| Error::io("write", &cp, e))?;
+    use crate::plot::{draw, Figure, Series};
+    let bias = Series {
+        name: "|J^N − J| (95% interval of J^N − J)".into(),
+        points: rep
+            .rows
+            .iter()
+            .map(|r| (r.agents as f64, r.error.abs()))
+            .collect(),
+        intervals: rep
+            .rows
+            .iter()
+            .map(|r| {
+                let (a, b) = (r.error_ci95[0].abs(), r.error_ci95[1].abs());
+                let lo = if r.error_ci95[0] <= 0.0 && r.error_ci95[1] >= 0.0 {
+                    0.0
+                } else {
+                    a.min(b)
+                };
+                (r.agents as f64, lo, a.max(b))
+            })
+            .collect(),
+        markers: true,
+        dashed: false,
+    };
+    let spread = Series::data(
+        "spread of J^N over paths",
+        rep.rows
+            .iter()
+            .map(|r| (r.agents as f64, r.spread))
+            .collect(),
+    );
+    let l1 = Series::data(
+        "sup_t E‖μ^N_t − μ_t‖₁",
+        rep.rows
+            .iter()
+            .map(|r| (r.agents as f64, r.flow_l1))
+            .collect(),
+    );
+    draw(
+        &dir.join("population.svg"),
+        &Figure {
+            title: "N agents against the mean field: the error of J^N, its spread and the flow distance against N".into(),
+            x_label: "agents N".into(),
+            y_label: "units of reward (flow: L¹ distance)".into(),
+            x_log: true,
+            y_log: true,
+            series: vec![bias, spread, l1],
+        },
+    )?;
+    Ok(rep)
+}

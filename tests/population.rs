@@ -1,0 +1,366 @@
+//! The finite population: the multinomial step has the law of N agents moving one by one (a
+//! seeded χ² goodness-of-fit test against the exact law, for both), J^N approaches J, the same
+//! seed gives the same bits on any number of threads, and bad input is refused by name.
+
+use std::process::Command;
+
+use mfrl::model::cyber::CyberParams;
+use mfrl::model::declared::Declared;
+use mfrl::model::{ConstantPolicy, MeanFieldModel};
+use mfrl::population::{evaluate, multinomial_into, Population, PopulationSettings};
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64;
+
+/// The exact law of Σ_x Binomial(c_x, p_x) by convolution.
+fn law_of_sum(counts: &[u64], p: &[f64]) -> Vec<f64> {
+    let mut law = vec![1.0];
+    for (&c, &q) in counts.iter().zip(p) {
+        let c = c as usize;
+        let mut b = vec![0.0; c + 1];
+        if q <= 0.0 || q >= 1.0 {
+            // a point mass (0 · ln 0 would be NaN below)
+            b[if q <= 0.0 { 0 } else { c }] = 1.0;
+        }
+        for (k, bk) in b.iter_mut().enumerate().filter(|_| q > 0.0 && q < 1.0) {
+            let lc: f64 = (1..=c).map(|i| (i as f64).ln()).sum::<f64>()
+                - (1..=k).map(|i| (i as f64).ln()).sum::<f64>()
+                - (1..=c - k).map(|i| (i as f64).ln()).sum::<f64>();
+            *bk = (lc + k as f64 * q.ln() + (c - k) as f64 * (1.0 - q).ln()).exp();
+        }
+        let mut next = vec![0.0; law.len() + c];
+        for (i, a) in law.iter().enumerate() {
+            for (k, bk) in b.iter().enumerate() {
+                next[i + k] += a * bk;
+            }
+        }
+        law = next;
+    }
+    law
+}
+
+/// Pearson's χ² of `hist` (K draws) against `law`, cells with expected count < 5 pooled; returns
+/// (statistic, degrees of freedom).
+fn chi2(hist: &[u64], law: &[f64], draws: f64) -> (f64, usize) {
+    let (mut stat, mut cells) = (0.0, 0usize);
+    let (mut o, mut e) = (0.0, 0.0);
+    for (h, p) in hist.iter().zip(law) {
+        o += *h as f64;
+        e += p * draws;
+        if e >= 5.0 {
+            stat += (o - e).powi(2) / e;
+            cells += 1;
+            o = 0.0;
+            e = 0.0;
+        }
+    }
+    assert!(
+        e.is_finite() && stat.is_finite(),
+        "the law must be a probability vector"
+    );
+    if e > 0.0 {
+        stat += (o - e).powi(2) / e;
+        cells += 1;
+    } else {
+        assert!(o == 0.0, "draws where the law has no mass");
+    }
+    (stat, cells.saturating_sub(1))
+}
+
+/// The 0.999 quantile of χ²(k) (Wilson–Hilferty, accurate to a few percent for k ≥ 3).
+fn chi2_999(k: usize) -> f64 {
+    let k = k as f64;
+    let z = 3.090;
+    k * (1.0 - 2.0 / (9.0 * k) + z * (2.0 / (9.0 * k)).sqrt()).powi(3)
+}
+
+/// The count arriving in each state after one step from counts c = (6, 5, 4, 5) of the cyber model
+/// (feedback 9, at the empirical distribution): the multinomial route and a literal simulation of
+/// the 20 agents one by one, 20 000 draws each from fixed seeds, against the exact law (a sum of
+/// binomials, computed by convolution). The threshold is the 0.999 quantile of χ²: a correct
+/// sampler exceeds it with probability 0.001 for a random seed, and the seeds are fixed, so the test
+/// is deterministic; a sampler with a wrong conditional probability gives χ² in the thousands.
+#[test]
+fn multinomial_steps_have_the_law_of_agents_moving_one_by_one() {
+    let m = CyberParams::default().build().unwrap();
+    let counts = [6u64, 5, 4, 5];
+    let n = 20u64;
+    let mu: Vec<f64> = counts.iter().map(|&c| c as f64 / n as f64).collect();
+    let mut k = vec![0.0; 16];
+    assert!(m.agent_kernel(&mu, 9, 0, &mut k));
+    // the kernel is the model's step: μP = Φ(μ)
+    let mut phi = vec![0.0; 4];
+    m.step(&mu, 9, 0, &mut phi);
+    for y in 0..4 {
+        let mp: f64 = (0..4).map(|x| mu[x] * k[x * 4 + y]).sum();
+        assert!((mp - phi[y]).abs() < 1e-15, "μP ≠ Φ(μ) at {y}");
+    }
+    let pop = Population::new(&m, n).unwrap();
+    let draws = 20_000usize;
+    let mut rng = Pcg64::seed_from_u64(11);
+    let mut agent_rng = Pcg64::seed_from_u64(12);
+    let mut hist_multi = vec![vec![0u64; 21]; 4];
+    let mut hist_agents = vec![vec![0u64; 21]; 4];
+    let mut out = vec![0u64; 4];
+    for _ in 0..draws {
+        pop.step(&counts, 9, 0, &mut rng, &mut out);
+        assert_eq!(out.iter().sum::<u64>(), n);
+        for y in 0..4 {
+            hist_multi[y][out[y] as usize] += 1;
+        }
+        let mut lit = [0u64; 4];
+        for x in 0..4 {
+            for _ in 0..counts[x] {
+                let u: f64 = agent_rng.random();
+                let mut acc = 0.0;
+                let mut to = 3;
+                for y in 0..4 {
+                    acc += k[x * 4 + y];
+                    if u < acc {
+                        to = y;
+                        break;
+                    }
+                }
+                lit[to] += 1;
+            }
+        }
+        for y in 0..4 {
+            hist_agents[y][lit[y] as usize] += 1;
+        }
+    }
+    for y in 0..4 {
+        let col: Vec<f64> = (0..4).map(|x| k[x * 4 + y]).collect();
+        let law = law_of_sum(&counts, &col);
+        for (what, h) in [("multinomial", &hist_multi[y]), ("agents", &hist_agents[y])] {
+            let (s, df) = chi2(h, &law, draws as f64);
+            assert!(df >= 1);
+            assert!(
+                s < chi2_999(df.max(3)),
+                "{what}, state {y}: χ² = {s:.1} on {df} df"
+            );
+        }
+    }
+    // a sampler that forgets to condition on the mass left is caught by the same test
+    let mut wrong = vec![vec![0u64; 21]; 4];
+    let mut rng = Pcg64::seed_from_u64(13);
+    for _ in 0..draws {
+        let mut o = vec![0u64; 4];
+        for x in 0..4 {
+            let row = &k[x * 4..x * 4 + 4];
+            let mut left = counts[x];
+            for y in 0..3 {
+                let b = rand_distr::Binomial::new(left, row[y].clamp(0.0, 1.0)).unwrap();
+                let kk = rand_distr::Distribution::sample(&b, &mut rng);
+                o[y] += kk;
+                left -= kk;
+            }
+            o[3] += left;
+        }
+        for y in 0..4 {
+            wrong[y][o[y] as usize] += 1;
+        }
+    }
+    let worst = (0..4)
+        .map(|y| {
+            let col: Vec<f64> = (0..4).map(|x| k[x * 4 + y]).collect();
+            let (s, df) = chi2(&wrong[y], &law_of_sum(&counts, &col), draws as f64);
+            s / chi2_999(df.max(3))
+        })
+        .fold(0.0, f64::max);
+    assert!(
+        worst > 1.0,
+        "the wrong sampler passed every state (χ²/threshold ≤ {worst:.2})"
+    );
+    // and multinomial_into keeps the count at any size
+    let mut big = vec![0u64; 4];
+    multinomial_into(1 << 50, &k[..4], &mut Pcg64::seed_from_u64(1), &mut big);
+    assert_eq!(big.iter().sum::<u64>(), 1 << 50);
+}
+
+/// J^N → J on the cyber model under a constant feedback (smooth dynamics): at N = 10⁵ the mean
+/// field's value lies in the 95% interval of J^N − J's mean, the spread of J^N falls like N^(−½)
+/// (a fitted slope whose interval contains −½), and sup_t E‖μ^N − μ‖₁ falls with N.
+#[test]
+fn the_population_approaches_the_mean_field() {
+    let m = CyberParams::default().build().unwrap();
+    let s = PopulationSettings {
+        agents: vec![100, 1000, 10_000, 100_000],
+        paths: 100,
+        horizon: 10.0,
+        seed: 3,
+    };
+    let init = [0.25; 4];
+    let rep = evaluate(&m, &ConstantPolicy(5), &init, &s, &[], &mut |_| Ok(())).unwrap();
+    let last = rep.rows.last().unwrap();
+    assert!(
+        last.error_ci95[0] <= 0.0 && 0.0 <= last.error_ci95[1],
+        "J^N − J at N = 10⁵: {} {:?}",
+        last.error,
+        last.error_ci95
+    );
+    let sp = rep.spread_slope.unwrap();
+    let ci = sp.ci95.unwrap();
+    assert!(ci[0] <= -0.5 && -0.5 <= ci[1], "spread slope {sp:?}");
+    for w in rep.rows.windows(2) {
+        assert!(
+            w[1].flow_l1 < w[0].flow_l1,
+            "flow distance does not fall: {:?}",
+            rep.rows
+        );
+    }
+}
+
+/// Same seed, same bits, on one thread and on two (each path has its own seed).
+#[test]
+fn same_seed_same_bits_on_any_number_of_threads() {
+    let m = CyberParams::default().build().unwrap();
+    let s = PopulationSettings {
+        agents: vec![50, 5000],
+        paths: 16,
+        horizon: 4.0,
+        seed: 9,
+    };
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                evaluate(
+                    &m,
+                    &ConstantPolicy(3),
+                    &[0.1, 0.2, 0.3, 0.4],
+                    &s,
+                    &[],
+                    &mut |_| Ok(()),
+                )
+                .unwrap()
+            })
+    };
+    let (a, b) = (run(1), run(2));
+    assert_eq!(a.mean_field_value.to_bits(), b.mean_field_value.to_bits());
+    for (x, y) in a.rows.iter().zip(&b.rows) {
+        assert_eq!(
+            (x.value.to_bits(), x.flow_l1.to_bits()),
+            (y.value.to_bits(), y.flow_l1.to_bits())
+        );
+    }
+}
+
+/// A `map` model has no agents; N = 0 and N beyond 2⁵⁰ are refused by name.
+#[test]
+fn population_bad_input() {
+    let sis = Declared::load(std::path::Path::new("models/sis.toml")).unwrap();
+    let e = Population::new(&sis, 100).err().unwrap().to_string();
+    assert!(e.contains("map"), "{e}");
+    let m = CyberParams::default().build().unwrap();
+    assert!(Population::new(&m, 0)
+        .err()
+        .unwrap()
+        .to_string()
+        .contains("agents"));
+    assert!(Population::new(&m, (1 << 50) + 1)
+        .err()
+        .unwrap()
+        .to_string()
+        .contains("agents"));
+    // a kernel model has agents
+    let sys = Declared::load(std::path::Path::new("models/systemic.toml")).unwrap();
+    assert!(Population::new(&sys, 100).is_ok());
+    let cli = |args: &[&str]| {
+        let o = Command::new(env!("CARGO_BIN_EXE_mfrl"))
+            .args(args)
+            .output()
+            .unwrap();
+        (
+            o.status.code().unwrap_or(-1),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    for (args, needle) in [
+        (
+            vec!["population", "--model", "cyber", "--agents", "0"],
+            "agents",
+        ),
+        (
+            vec!["population", "--model", "cyber", "--agents", "10,x"],
+            "agents",
+        ),
+        (
+            vec!["population", "--model", "cyber", "--paths", "0"],
+            "paths",
+        ),
+        (vec!["population", "--model-file", "models/sis.toml"], "map"),
+        (
+            vec!["population", "--model", "cyber", "--policy", "constant:99"],
+            "policy",
+        ),
+        (
+            vec!["population", "--model", "cyber", "--horizon", "-1"],
+            "horizon",
+        ),
+    ] {
+        let (code, err) = cli(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(
+            err.contains(needle) && !err.contains("panicked"),
+            "{args:?}: {err}"
+        );
+    }
+}
+
+/// `mfrl population --json`: the contract's fields, and `--out` resumes (a rerun reuses the rows).
+#[test]
+fn population_contract_and_resume() {
+    let dir = std::env::temp_dir().join(format!("mfrl-pop-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let args = [
+        "population",
+        "--model",
+        "cyber",
+        "--policy",
+        "constant:0",
+        "--agents",
+        "10,100,1000",
+        "--paths",
+        "20",
+        "--horizon",
+        "2",
+        "--json",
+        "--out",
+    ];
+    let run = || {
+        let o = Command::new(env!("CARGO_BIN_EXE_mfrl"))
+            .args(args)
+            .arg(&dir)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let a = run();
+    assert!(a["mean_field_value"].as_f64().unwrap() < 0.0);
+    let rows = a["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 3);
+    for r in rows {
+        for f in ["agents", "value", "std_error", "error", "flow_l1"] {
+            assert!(r[f].is_number(), "{f}: {r}");
+        }
+        assert_eq!(r["ci95"].as_array().unwrap().len(), 2);
+    }
+    assert!(a["bias_slope"]["value"].is_number() && a["spread_slope"]["value"].is_number());
+    for f in ["rows.jsonl", "population.csv", "population.svg", "run.json"] {
+        assert!(dir.join(f).exists(), "{f}");
+    }
+    let b = run();
+    assert_eq!(
+        a["rows"], b["rows"],
+        "the rerun reuses the rows (their seconds included)"
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.join("rows.jsonl"))
+            .unwrap()
+            .lines()
+            .count(),
+        3
+    );
+}
