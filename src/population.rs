@@ -609,3 +609,47 @@ pub fn run_to<M: MeanFieldModel + ?Sized>(
     )?;
     Ok(rep)
 }
+
+/// The N-agent system as a [`Simulator`](crate::model::Simulator): at μ (which a learner passes
+/// as the empirical distribution it observed) the population is the N·μ agents nearest to it
+/// ([`counts_of`]); one call draws the common noise and the agents' moves and returns the next
+/// empirical distribution and f̃(μ^N, ã). A learner trained on it sees agents, not the mean field.
+pub struct PopulationSimulator<'a, M: ?Sized> {
+    pop: Population<'a, M>,
+}
+
+impl<'a, M: MeanFieldModel + ?Sized> PopulationSimulator<'a, M> {
+    /// The simulator of N = `agents` agents of `model`.
+    pub fn new(model: &'a M, agents: u64) -> Result<Self> {
+        Ok(PopulationSimulator {
+            pop: Population::new(model, agents)?,
+        })
+    }
+}
+
+impl<M: MeanFieldModel + ?Sized> crate::model::Simulator for PopulationSimulator<'_, M> {
+    fn n_states(&self) -> usize {
+        self.pop.model.n_states()
+    }
+    fn n_actions(&self) -> usize {
+        self.pop.model.n_actions()
+    }
+    fn n_feedbacks(&self) -> usize {
+        self.pop.model.n_feedbacks()
+    }
+    fn gamma(&self) -> f64 {
+        self.pop.model.gamma()
+    }
+    fn sample_step(&self, mu: &[f64], feedback: usize, rng: &mut Pcg64, out: &mut [f64]) -> f64 {
+        let d = self.n_states();
+        let c = counts_of(&mu[..d], self.pop.agents);
+        let e = sample_outcome(self.pop.model.noise_probs(), rng);
+        let mut next = [0u64; MAX_STATES];
+        let r = self.pop.step(&c, feedback, e, rng, &mut next[..d]);
+        let n = self.pop.agents as f64;
+        for (o, &k) in out[..d].iter_mut().zip(&next[..d]) {
+            *o = k as f64 / n;
+        }
+        r
+    }
+}
