@@ -551,6 +551,13 @@ pub struct SweepRow {
     pub step3_bound: f64,
     /// Whether every step held.
     pub steps_hold: bool,
+    /// The steps that failed only because the reference is too coarse to decide them (its error
+    /// ρ_Q is at least the step's bound): "1", "2", "3" joined by commas, empty if none.
+    #[serde(default)]
+    pub steps_inconclusive: String,
+    /// ρ_Q, the reference's bound on its error in Q (added to every left side).
+    #[serde(default)]
+    pub reference_q_bound: f64,
     /// Whether every constant was certified.
     pub all_certified: bool,
     /// The learner.
@@ -719,6 +726,15 @@ fn check_point(
         step3_lhs: s3.lhs,
         step3_bound: s3.bound,
         steps_hold: t2.steps.iter().all(|s| s.holds),
+        steps_inconclusive: t2
+            .steps
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| !s.holds && s.inconclusive)
+            .map(|(i, _)| (i + 1).to_string())
+            .collect::<Vec<_>>()
+            .join(","),
+        reference_q_bound: t2.reference_q_bound,
         all_certified: t2.all_certified,
         learner: t2.learner.clone(),
         informative: t2.informative,

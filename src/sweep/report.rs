@@ -124,6 +124,15 @@ fn slug(m: &str) -> String {
         .collect()
 }
 
+/// Whether a row refutes a proof step: the step's left side minus twice the reference's error in
+/// it (ρ_Q for step 2, 2ρ_Q for step 3: the left side is the measured value plus that error, the
+/// true value at least the measured value minus it) is still above the bound. Rows from before
+/// ρ_Q was recorded (ρ_Q = 0) are judged on the left side alone.
+fn refutes(r: &SweepRow) -> bool {
+    let rho = r.reference_q_bound;
+    (r.step2_lhs - 2.0 * rho > r.step2_bound) || (r.step3_lhs - 4.0 * rho > r.step3_bound)
+}
+
 /// Writes every output file of the report for `rows`: results.csv, results.json, report.md
 /// (opening with a summary written from the numbers) and the SVG plots.
 pub fn write_report(dir: &Path, rows: &[SweepRow]) -> Result<()> {
@@ -244,7 +253,7 @@ pub fn write_report(dir: &Path, rows: &[SweepRow]) -> Result<()> {
         if seeds.len() == 1 { "" } else { "s" },
         match wall {
             Some(w) => format!(
-                ", run in {:.1} minutes of wall time on {threads} core{} ({:.0} s of point time)",
+                ", run over {:.1} minutes of wall time from the first point's start to the last point's end, on {threads} core{} ({:.0} s of point time)",
                 w / 60.0,
                 if threads == 1 { "" } else { "s" },
                 point_seconds
@@ -262,8 +271,19 @@ pub fn write_report(dir: &Path, rows: &[SweepRow]) -> Result<()> {
             t.key, t.slack, med_slack_inf
         );
     }
+    // a failed step is refuted only if its left side without the reference's error (ρ_Q in
+    // step 2's, 2ρ_Q in step 3's) still exceeds the bound; otherwise it is not decided
+    let refuted = rows.iter().filter(|r| refutes(r)).count();
+    let inconclusive = n_pts - steps_hold - refuted;
     md += &format!(
-        ". Every proof step held at {steps_hold} of {n_pts} points; step 2's left side is a median {:.1}% of its bound and step 3's {:.1}%, so the slack is carried by {}. ",
+        ". Every proof step held at {steps_hold} of {n_pts} points{}; step 2's left side is a median {:.1}% of its bound and step 3's {:.1}%, so the slack is carried by {}. ",
+        if steps_hold == n_pts {
+            String::new()
+        } else {
+            format!(
+                " (at {inconclusive} a step is not decided: its left side exceeds its bound only by less than the reference's error ρ_Q in it; at {refuted} a step is refuted: it exceeds the bound even without that error)"
+            )
+        },
         100.0 * m2,
         100.0 * m3,
         if m2 < m3 { "step 2 (the L_V(1+L_Φ) term)" } else { "step 3" }
@@ -311,7 +331,15 @@ pub fn write_report(dir: &Path, rows: &[SweepRow]) -> Result<()> {
     }
     md += "\n";
     // ---- per step against ε_S, per model (plots: left side and bound side by side)
-    let emax = rows.iter().map(|r| r.point.episodes).max().unwrap_or(0);
+    // the N_epi of most points (the ε_S × γ design), not the largest (a rate block's)
+    let mut per_e: BTreeMap<usize, usize> = BTreeMap::new();
+    for r in &rows {
+        *per_e.entry(r.point.episodes).or_default() += 1;
+    }
+    let emax = per_e
+        .iter()
+        .max_by_key(|(e, c)| (**c, **e))
+        .map_or(0, |(e, _)| *e);
     md += &format!(
         "## Each step of the proof against ε_S (N_epi = {emax}, all γ, noise and seeds)\n\n"
     );
@@ -563,8 +591,30 @@ pub fn write_report(dir: &Path, rows: &[SweepRow]) -> Result<()> {
     } else {
         for r in &fails {
             md += &format!(
-                "- {}: theorem {} (lhs {:.3e} vs ε' {:.3e}, informative {}), steps {}, corollary 3 {}\n",
-                r.key, r.holds, r.lhs, r.eps_prime, r.informative, r.steps_hold, r.corollary3_holds
+                "- {}: theorem {} (lhs {:.3e} vs ε' {:.3e}, informative {}), steps {}{}, corollary 3 {}; ρ_Q = {:.3e}, L_V {} ({})\n",
+                r.key,
+                r.holds,
+                r.lhs,
+                r.eps_prime,
+                r.informative,
+                r.steps_hold,
+                if r.steps_hold {
+                    String::new()
+                } else if refutes(r) {
+                    " (refuted: above the bound even without the reference's error)".to_string()
+                } else {
+                    format!(
+                        " (not decided: step 2 {:.3e} / step 3 {:.3e} without the reference's error, bounds {:.3e} / {:.3e})",
+                        r.step2_lhs - 2.0 * r.reference_q_bound,
+                        r.step3_lhs - 4.0 * r.reference_q_bound,
+                        r.step2_bound,
+                        r.step3_bound
+                    )
+                },
+                r.corollary3_holds,
+                r.reference_q_bound,
+                fmt3(r.l_v),
+                r.l_v_label
             );
         }
         md += "\n";
