@@ -161,8 +161,12 @@ pub fn draw(path: &std::path::Path, fig: &Figure) -> Result<()> {
                 .label_style(("sans-serif", 13));
             let xf = |v: &f64| decade_label(*v);
             let yf = |v: &f64| decade_label(*v);
+            // a tick at zero computed as a difference of round numbers prints as 0, not 1e-17
+            let span = (y1 - y0).abs().max((x1 - x0).abs());
             let lin = |v: &f64| {
-                if v.abs() >= 1e4 || (v.abs() < 1e-3 && *v != 0.0) {
+                if v.abs() < 1e-12 * span.max(1e-300) {
+                    "0".to_string()
+                } else if v.abs() >= 1e4 || (v.abs() < 1e-3 && *v != 0.0) {
                     format!("{v:.1e}")
                 } else {
                     format!("{v:.3}")
