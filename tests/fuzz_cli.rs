@@ -344,6 +344,43 @@ fn cases(quick_ref: &str, ddpg_cfg: &str) -> Vec<Case> {
             ]),
         },
     ];
+    // the finite population: its sizes, paths, horizon and seed
+    let pop = vec![
+        "population",
+        "--policy",
+        "constant:3",
+        "--agents",
+        "10,100",
+        "--paths",
+        "2",
+        "--horizon",
+        "1",
+    ];
+    for (flag, values) in [
+        ("--horizon", floats.clone()),
+        ("--paths", ints.clone()),
+        ("--seed", ints.clone()),
+        (
+            "--agents",
+            f(&[
+                "0",
+                "1",
+                "-1",
+                "NaN",
+                "1e300",
+                "1125899906842625",
+                "1125899906842624",
+                "5,",
+                "",
+            ]),
+        ),
+    ] {
+        v.push(Case {
+            base: pop.clone(),
+            flag,
+            values,
+        });
+    }
     // every float flag also at a value just inside its range where one is documented
     v.push(Case {
         base: mfq.clone(),
