@@ -420,8 +420,15 @@ fn every_numeric_flag_exits_cleanly() {
                 args.push("--out".into());
                 args.push(tmp(&format!("out-{k}-{tried}")).to_str().unwrap().into());
             }
-            let (code, err, killed) = run(&args, Duration::from_secs(60));
+            let t = Instant::now();
+            // a hang is a run that never ends; the slowest legitimate run is `ergodic --grid
+            // 65536` (15 s here), so 120 s leaves room for a loaded CI machine
+            let (code, err, killed) = run(&args, Duration::from_secs(120));
             tried += 1;
+            let secs = t.elapsed().as_secs_f64();
+            if secs > 5.0 {
+                eprintln!("fuzz: slow run ({secs:.1} s): {args:?}");
+            }
             *codes.entry(format!("{code:?}")).or_insert(0) += 1;
             let ok = matches!(code, Some(0) | Some(2) | Some(3)) && !err.contains("panicked");
             if !ok || killed {
