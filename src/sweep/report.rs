@@ -461,7 +461,7 @@ pub fn write_report(dir: &Path, rows: &[SweepRow]) -> Result<()> {
     for g in &gs {
         let rg: Vec<&SweepRow> = rows
             .iter()
-            .filter(|r| r.point.gamma == *g && r.point.episodes == emax)
+            .filter(|r| r.point.gamma.to_bits() == g.to_bits() && r.point.episodes == emax)
             .collect();
         if rg.is_empty() {
             continue;
