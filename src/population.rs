@@ -186,7 +186,8 @@ pub struct PopulationRow {
     pub error: f64,
     /// The 95% interval of the error.
     pub error_ci95: [f64; 2],
-    /// The standard deviation of J^N over paths (the spread).
+    /// The spread: the standard deviation over paths of J^N − J (the N agents' fluctuation
+    /// around the mean field under the same noise; without common noise, that of J^N).
     pub spread: f64,
     /// sup_t E‖μ^N_t − μ_t‖₁.
     pub flow_l1: f64,
@@ -205,7 +206,7 @@ pub struct PopulationReport {
     pub rows: Vec<PopulationRow>,
     /// The slope of |J^N − J| in N (expected about −1 for smooth dynamics).
     pub bias_slope: Option<Slope>,
-    /// The slope of the spread of J^N in N (expected −½).
+    /// The slope of the spread (of J^N − J) in N (expected −½).
     pub spread_slope: Option<Slope>,
     /// Steps of the horizon.
     pub steps: usize,
@@ -397,12 +398,17 @@ pub fn evaluate<M: MeanFieldModel + ?Sized>(
         let errs: Vec<f64> = res.iter().map(|r| r.0 - r.1).collect();
         let sv = summarise(&vals);
         let se_ = summarise(&errs);
-        let sd = if vals.len() > 1 {
-            (vals.iter().map(|v| (v - sv.mean).powi(2)).sum::<f64>() / (vals.len() - 1) as f64)
-                .sqrt()
-        } else {
-            0.0
+        let sd_of = |v: &[f64], mean: f64| {
+            if v.len() > 1 {
+                (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+            } else {
+                0.0
+            }
         };
+        let sd = sd_of(&vals, sv.mean);
+        // the fluctuation of the N agents around the mean field driven by the same noise: with
+        // common noise J^N's own spread tends to that of J, this one to 0 like N^(−½)
+        let spread = sd_of(&errs, se_.mean);
         let flow_l1 = (0..=steps)
             .map(|t| res.iter().map(|r| r.2[t]).sum::<f64>() / res.len() as f64)
             .fold(0.0, f64::max);
@@ -413,7 +419,7 @@ pub fn evaluate<M: MeanFieldModel + ?Sized>(
             ci95: sv.ci95.unwrap_or([sv.mean, sv.mean]),
             error: se_.mean,
             error_ci95: se_.ci95.unwrap_or([se_.mean, se_.mean]),
-            spread: sd,
+            spread,
             flow_l1,
             paths: s.paths,
             seconds: t.elapsed().as_secs_f64(),
@@ -583,7 +589,7 @@ pub fn run_to<M: MeanFieldModel + ?Sized>(
         dashed: false,
     };
     let spread = Series::data(
-        "spread of J^N over paths",
+        "spread of J^N − J over paths",
         rep.rows
             .iter()
             .map(|r| (r.agents as f64, r.spread))
