@@ -32,7 +32,15 @@ pub const MAX_AGENTS: u64 = 1 << 50;
 /// The counts of N agents nearest to N·μ (largest remainders; they sum to N).
 pub fn counts_of(mu: &[f64], agents: u64) -> Vec<u64> {
     let n = agents as f64;
+    // μ on the simplex to the input check's tolerance: normalised, so the floors cannot exceed N
+    let total: f64 = mu.iter().map(|m| m.max(0.0)).sum();
+    let mu: Vec<f64> = mu.iter().map(|m| m.max(0.0) / total).collect();
     let mut c: Vec<u64> = mu.iter().map(|m| (m * n).floor().max(0.0) as u64).collect();
+    // rounding of m·N can still put the floors one over: take it from the largest count
+    while c.iter().sum::<u64>() > agents {
+        let i = (0..c.len()).max_by_key(|&i| c[i]).expect("d ≥ 2");
+        c[i] -= 1;
+    }
     let mut left = agents.saturating_sub(c.iter().sum());
     let mut rem: Vec<(f64, usize)> = mu
         .iter()
@@ -526,13 +534,29 @@ pub fn run_to<M: MeanFieldModel + ?Sized>(
     )
     .map_err(|e| Error::io("write", &sp, e))?;
     let rp = dir.join("rows.jsonl");
-    let have: Vec<PopulationRow> = match std::fs::read_to_string(&rp) {
-        Ok(t) => t
-            .lines()
-            .filter_map(|l| serde_json::from_str(l).ok())
-            .collect(),
-        Err(_) => Vec::new(),
-    };
+    // a truncated last line (a kill while writing) is dropped and the file rewritten without
+    // it; a malformed line anywhere else is an error naming the line
+    let mut have: Vec<PopulationRow> = Vec::new();
+    if let Ok(t) = std::fs::read_to_string(&rp) {
+        let lines: Vec<&str> = t.lines().collect();
+        for (k, l) in lines.iter().enumerate() {
+            match serde_json::from_str(l) {
+                Ok(r) => have.push(r),
+                Err(_) if k + 1 == lines.len() && !t.ends_with('\n') => {}
+                Err(e) => {
+                    return Err(Error::Config {
+                        path: rp.display().to_string(),
+                        message: format!("line {}: {e}", k + 1),
+                    })
+                }
+            }
+        }
+        let clean: String = have
+            .iter()
+            .map(|r| serde_json::to_string(r).expect("rows serialise") + "\n")
+            .collect();
+        std::fs::write(&rp, clean).map_err(|e| Error::io("write", &rp, e))?;
+    }
     let mut file = std::fs::OpenOptions::new()
         .create(true)
         .append(true)

@@ -356,12 +356,40 @@ fn population_contract_and_resume() {
         a["rows"], b["rows"],
         "the rerun reuses the rows (their seconds included)"
     );
+    let text = std::fs::read_to_string(dir.join("rows.jsonl")).unwrap();
+    assert_eq!(text.lines().count(), 3);
+    // a kill in the middle of the last line: that N is recomputed, the others reused, same bits
+    let lines: Vec<&str> = text.lines().collect();
+    let cut = format!(
+        "{}\n{}\n{}",
+        lines[0],
+        lines[1],
+        &lines[2][..lines[2].len() / 2]
+    );
+    std::fs::write(dir.join("rows.jsonl"), cut).unwrap();
+    let c = run();
+    assert_eq!(a["rows"][0], c["rows"][0]);
+    assert_eq!(a["rows"][2]["value"], c["rows"][2]["value"]);
     assert_eq!(
         std::fs::read_to_string(dir.join("rows.jsonl"))
             .unwrap()
             .lines()
             .count(),
         3
+    );
+    // a malformed line in the middle is an error naming the file and the line, exit 2
+    let text = std::fs::read_to_string(dir.join("rows.jsonl")).unwrap();
+    std::fs::write(dir.join("rows.jsonl"), format!("{{oops\n{text}")).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_mfrl"))
+        .args(args)
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("rows.jsonl") && err.contains("line 1"),
+        "{err}"
     );
 }
 
@@ -402,4 +430,92 @@ fn mfq_trains_on_agents() {
         big < 1.5 * mf && small > 1.25 * big,
         "mean field {mf}, 10⁶ agents {big}, 10 agents {small}"
     );
+}
+
+/// Every model with agents: the kernel's rows are probability vectors and μP^{ã,e}(μ) = Φ^{ã,e}(μ)
+/// (its own step) at random points, for every feedback and noise outcome — cyber (Euler and
+/// expm), a random model, a declared kernel model and a declared rates model. A kernel that is not
+/// the model's would move the agents by other dynamics than the mean field they approximate.
+#[test]
+fn every_agent_kernel_is_its_models_step() {
+    use mfrl::model::cyber::Scheme;
+    use mfrl::model::random::RandomModel;
+    let expm = CyberParams {
+        scheme: Scheme::Expm,
+        ..CyberParams::default()
+    }
+    .build()
+    .unwrap();
+    let models: Vec<(&str, Box<dyn MeanFieldModel>)> = vec![
+        ("cyber", Box::new(CyberParams::default().build().unwrap())),
+        ("cyber expm", Box::new(expm)),
+        (
+            "random",
+            Box::new(RandomModel::new(7, 4, 0.8, true).unwrap()),
+        ),
+        (
+            "systemic",
+            Box::new(Declared::load(std::path::Path::new("models/systemic.toml")).unwrap()),
+        ),
+        (
+            "seirs",
+            Box::new(Declared::load(std::path::Path::new("models/seirs.toml")).unwrap()),
+        ),
+    ];
+    let mut rng = Pcg64::seed_from_u64(5);
+    for (name, m) in &models {
+        let d = m.n_states();
+        let mut k = vec![0.0; d * d];
+        let mut phi = vec![0.0; d];
+        for _ in 0..20 {
+            let raw: Vec<f64> = (0..d).map(|_| rng.random::<f64>()).collect();
+            let s: f64 = raw.iter().sum();
+            let mu: Vec<f64> = raw.iter().map(|x| x / s).collect();
+            for j in 0..m.n_feedbacks() {
+                for e in 0..m.noise_probs().len() {
+                    assert!(m.agent_kernel(&mu, j, e, &mut k), "{name}");
+                    m.step(&mu, j, e, &mut phi);
+                    for x in 0..d {
+                        let row = &k[x * d..(x + 1) * d];
+                        assert!(
+                            row.iter().all(|p| *p >= -1e-15),
+                            "{name}: negative entry {row:?}"
+                        );
+                        assert!(
+                            (row.iter().sum::<f64>() - 1.0).abs() < 1e-13,
+                            "{name}: row {row:?}"
+                        );
+                    }
+                    for y in 0..d {
+                        let mp: f64 = (0..d).map(|x| mu[x] * k[x * d + y]).sum();
+                        assert!(
+                            (mp - phi[y]).abs() < 1e-13,
+                            "{name}: μP {mp} ≠ Φ {} at {y}",
+                            phi[y]
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The initial counts are N agents whatever μ is within the input check's tolerance of the
+/// simplex (a μ summing to 1 + 1e-10 must not give N + 1 agents), and the nearest ones.
+#[test]
+fn initial_counts_sum_to_n() {
+    use mfrl::population::counts_of;
+    assert_eq!(counts_of(&[0.25; 4], 10), vec![3, 3, 2, 2]);
+    for n in [1u64, 7, 10_000_000, 1 << 50] {
+        for mu in [[0.5 + 1e-10, 0.5], [0.5 - 1e-10, 0.5], [1.0, 0.0]] {
+            let c = counts_of(&mu, n);
+            assert_eq!(c.iter().sum::<u64>(), n, "{mu:?} at N = {n}: {c:?}");
+            for (ci, m) in c.iter().zip(mu) {
+                assert!(
+                    (*ci as f64 - m * n as f64).abs() <= 1.0 + 1e-9 * n as f64,
+                    "{c:?}"
+                );
+            }
+        }
+    }
 }

@@ -1495,6 +1495,21 @@ impl Declared {
         }
     }
 
+    /// The generator R(μ) of a `rates` model for one (ã, e): the programs' off-diagonal rates,
+    /// the diagonal minus their row sums (row-major, the first d² entries).
+    fn generator(&self, progs: &[Program], mu: &[f64]) -> [f64; MAX_STATES * MAX_STATES] {
+        let d = self.d;
+        let mut r = [0.0; MAX_STATES * MAX_STATES];
+        for (p, &(x, y)) in progs.iter().zip(&self.pairs) {
+            r[x * d + y] = p.eval(mu);
+        }
+        for x in 0..d {
+            let s: f64 = r[x * d..x * d + d].iter().sum();
+            r[x * d + x] = -s;
+        }
+        r
+    }
+
     fn compute_lipschitz(&self) -> LipschitzBounds {
         let d = self.d;
         let basis = tangent_basis(d);
@@ -1870,14 +1885,7 @@ impl MeanFieldModel for Declared {
                 }
             }
             Kind::Rates => {
-                let mut r = [0.0; MAX_STATES * MAX_STATES];
-                for (p, &(x, y)) in progs.iter().zip(&self.pairs) {
-                    r[x * d + y] = p.eval(mu);
-                }
-                for x in 0..d {
-                    let s: f64 = r[x * d..x * d + d].iter().sum();
-                    r[x * d + x] = -s;
-                }
+                let r = self.generator(progs, mu);
                 uniformized_step(&mu[..d], &r[..d * d], self.spec.dt, out);
             }
         }
@@ -1963,14 +1971,7 @@ impl MeanFieldModel for Declared {
                 true
             }
             Kind::Rates => {
-                let mut r = [0.0; MAX_STATES * MAX_STATES];
-                for (p, &(x, y)) in progs.iter().zip(&self.pairs) {
-                    r[x * d + y] = p.eval(mu);
-                }
-                for x in 0..d {
-                    let s: f64 = r[x * d..x * d + d].iter().sum();
-                    r[x * d + x] = -s;
-                }
+                let r = self.generator(progs, mu);
                 super::kernel_of_generator(
                     &r[..d * d],
                     self.spec.dt,

@@ -78,6 +78,17 @@ impl RandomModel {
 
 #[allow(clippy::needless_range_loop)]
 impl RandomModel {
+    /// The rate from i to j ≠ i at μ with intensities `a` under noise outcome `e`.
+    #[inline]
+    fn rate(&self, i: usize, j: usize, mu: &[f64], a: &[f64], e: usize) -> f64 {
+        let d = self.d;
+        let mut rate = self.scales[e] * self.c[i * d + j] + a[i] * self.u[i * d + j];
+        for k in 0..d {
+            rate += self.beta[(i * d + j) * d + k] * mu[k];
+        }
+        rate
+    }
+
     /// The Euler step with per-state intensities `a` ∈ \[0,1\]^d of action 1 (a feedback index is
     /// the 0/1 vertex of this cube).
     fn step_with(&self, mu: &[f64], a: &[f64], e: usize, out: &mut [f64]) {
@@ -88,10 +99,7 @@ impl RandomModel {
                 if i == j {
                     continue;
                 }
-                let mut rate = self.scales[e] * self.c[i * d + j] + a[i] * self.u[i * d + j];
-                for k in 0..d {
-                    rate += self.beta[(i * d + j) * d + k] * mu[k];
-                }
+                let rate = self.rate(i, j, mu, a, e);
                 let flow = self.dt * mu[i] * rate;
                 out[i] -= flow;
                 out[j] += flow;
@@ -146,10 +154,7 @@ impl MeanFieldModel for RandomModel {
                 if i == j {
                     continue;
                 }
-                let mut rate = self.scales[e] * self.c[i * d + j] + a[i] * self.u[i * d + j];
-                for k in 0..d {
-                    rate += self.beta[(i * d + j) * d + k] * mu[k];
-                }
+                let rate = self.rate(i, j, mu, &a, e);
                 r[i * d + j] = rate;
                 exit += rate;
             }
