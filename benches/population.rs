@@ -1,6 +1,8 @@
 //! Criterion benchmark of the finite population: one step of the cyber model's N-agent system
 //! (the multinomial route, O(|S|²) per step whatever N), in population steps per second, at
-//! N = 10³ and 10⁶.
+//! N = 10³ and 10⁶; and the swarm's particle system at N = 10⁵, in particle-steps per second
+//! (one sub-step of one particle: one normal draw, the interpolated drift — twice for Heun — and,
+//! with one sub-step per Δt, one histogram increment).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use rand::SeedableRng;
@@ -32,5 +34,35 @@ fn population_steps(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, population_steps);
+fn particle_steps(c: &mut Criterion) {
+    use mfrl::population::particles::{ParticleScheme, Particles};
+    let sw = mfrl::model::swarm::SwarmParams::default().build().unwrap();
+    let a: Vec<f64> = sw
+        .points()
+        .iter()
+        .map(|&x| mfrl::model::swarm::ergodic_control(x))
+        .collect();
+    let n = 100_000u64;
+    let mut g = c.benchmark_group("swarm_particle_step");
+    g.sample_size(20);
+    for (name, scheme) in [
+        ("euler", ParticleScheme::Euler),
+        ("heun", ParticleScheme::Heun),
+    ] {
+        let ps = Particles::new(&sw, n, 1).unwrap().with_scheme(scheme);
+        let mut rng = Pcg64::seed_from_u64(0);
+        let mut u = ps.sample(&sw.ergodic_histogram(), &mut rng).unwrap();
+        let mut hist = vec![0.0; sw.n_p()];
+        g.throughput(Throughput::Elements(n));
+        g.bench_function(BenchmarkId::new(name, n), |b| {
+            b.iter(|| {
+                ps.step(&mut u, &a, &mut rng, &mut hist).unwrap();
+                hist[0]
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, population_steps, particle_steps);
 criterion_main!(benches);

@@ -224,31 +224,39 @@ enum Cmd {
         #[arg(long)]
         eval_noise: Option<String>,
     },
-    /// The finite population: N agents under a mean-field policy, J^N against J for each N.
+    /// The finite population: N agents under a mean-field policy, J^N against J for each N (the
+    /// swarm: N particles under the ergodic control against J_h).
     Population {
         #[command(flatten)]
         common: Common,
-        /// reference, projected or constant:<feedback index>.
-        #[arg(long, default_value = "reference")]
-        policy: String,
+        /// reference, projected or constant:<feedback index>; the swarm: ergodic.
+        #[arg(long)]
+        policy: Option<String>,
         /// The grid of the projected policy.
         #[arg(long, default_value_t = 20)]
         grid: usize,
         /// The population sizes N, comma separated.
         #[arg(long, default_value = "10,100,1000,10000,100000")]
         agents: String,
-        /// Paths per N.
-        #[arg(long, default_value_t = 200)]
-        paths: usize,
-        /// The horizon T in units of time.
-        #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
-        horizon: f64,
-        /// The initial distribution, comma separated (default: the model's first standard start).
+        /// Paths per N (default 200; the swarm: 20).
+        #[arg(long)]
+        paths: Option<usize>,
+        /// The horizon T in units of time (default 10; the swarm: 2, averaged over [T/2, T]).
+        #[arg(long, allow_negative_numbers = true)]
+        horizon: Option<f64>,
+        /// The initial distribution, comma separated (default: the model's first standard start);
+        /// the swarm: ergodic (default) or gaussian:MEAN,STD.
         #[arg(long)]
         init: Option<String>,
         /// The seed of the paths.
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// The swarm: particle sub-steps per step Δt of the oracle.
+        #[arg(long, default_value_t = 4)]
+        substeps: usize,
+        /// The swarm: the particles' sub-step scheme, heun (weak order 2) or euler (Euler–Maruyama).
+        #[arg(long, default_value = "heun")]
+        particle_scheme: String,
         /// Write rows.jsonl (one line per N as it finishes; a rerun resumes), population.csv and
         /// population.svg here.
         #[arg(long)]
@@ -558,32 +566,30 @@ fn run(cli: Cli) -> Result<()> {
             horizon,
             init,
             seed,
+            substeps,
+            particle_scheme,
             out,
         } => {
             let cfg = common.resolve()?;
             if cfg.model_name() == ModelName::Swarm && cfg.model_file.is_none() {
-                return Err(Error::unknown(
-                    "model",
-                    "swarm",
-                    "a finite model (the swarm's particle system is not implemented yet)",
-                ));
+                return population_swarm(
+                    &cfg,
+                    common.json,
+                    policy.as_deref().unwrap_or("ergodic"),
+                    &agents,
+                    paths.unwrap_or(20),
+                    horizon.unwrap_or(2.0),
+                    init.as_deref().unwrap_or("ergodic"),
+                    seed,
+                    substeps,
+                    &particle_scheme,
+                    out.as_deref(),
+                );
             }
+            let (paths, horizon) = (paths.unwrap_or(200), horizon.unwrap_or(10.0));
+            let policy = policy.unwrap_or_else(|| "reference".into());
             let model = cfg.finite_model()?;
-            let agents: Vec<u64> = agents
-                .split(',')
-                .map(|t| {
-                    t.trim().parse::<u64>().map_err(|_| {
-                        Error::range(
-                            "agents",
-                            &agents,
-                            format!(
-                                "comma-separated integers 1 ≤ N ≤ {}",
-                                mfrl::population::MAX_AGENTS
-                            ),
-                        )
-                    })
-                })
-                .collect::<Result<_>>()?;
+            let agents = parse_agents(&agents, mfrl::population::MAX_AGENTS)?;
             let init = match init.as_deref() {
                 Some(s) => parse_init(s)?,
                 None => mfrl::model::MeanFieldModel::standard_starts(&model)[0].clone(),
@@ -882,6 +888,79 @@ fn run(cli: Cli) -> Result<()> {
             });
         }
     }
+    Ok(())
+}
+
+/// A comma-separated list of population sizes 1 ≤ N ≤ `max`.
+fn parse_agents(list: &str, max: u64) -> Result<Vec<u64>> {
+    list.split(',')
+        .map(|t| {
+            t.trim()
+                .parse::<u64>()
+                .ok()
+                .filter(|n| (1..=max).contains(n))
+                .ok_or_else(|| {
+                    Error::range(
+                        "agents",
+                        list,
+                        format!("comma-separated integers 1 ≤ N ≤ {max}"),
+                    )
+                })
+        })
+        .collect()
+}
+
+/// `mfrl population --model swarm`: N particles under the ergodic control against J_h.
+#[allow(clippy::too_many_arguments)]
+fn population_swarm(
+    cfg: &Config,
+    json: bool,
+    policy: &str,
+    agents: &str,
+    paths: usize,
+    horizon: f64,
+    init: &str,
+    seed: u64,
+    substeps: usize,
+    scheme: &str,
+    out: Option<&Path>,
+) -> Result<()> {
+    use mfrl::population::particles::{self, ParticleScheme, ParticleSettings};
+    if policy != "ergodic" {
+        return Err(Error::unknown(
+            "policy",
+            policy,
+            "ergodic (the swarm: the ergodic solver's control a_h)",
+        ));
+    }
+    let swarm = cfg.swarm.build()?;
+    let settings = ParticleSettings {
+        agents: parse_agents(agents, particles::MAX_PARTICLES)?,
+        paths,
+        horizon,
+        seed,
+        substeps,
+        scheme: ParticleScheme::parse(scheme)?,
+    };
+    let m0 = mfrl::eval::rollout::swarm_init(&swarm, init)?;
+    particles::check_settings(&swarm, &m0, &settings)?;
+    let erg = mfrl::exact::ergodic::solve_ergodic_with(
+        swarm.n_p(),
+        swarm.params().sigma,
+        mfrl::exact::ergodic::ErgodicScheme::Centred,
+        mfrl::exact::ergodic::ErgodicMethod::Newton,
+    )?;
+    warn_inaccurate(erg.accuracy_warning());
+    let pol = mfrl::eval::swarm::VelocityField(erg.a.clone());
+    let rep = match out {
+        None => particles::evaluate(&swarm, &erg, &pol, &m0, &settings, &[], &mut |_| Ok(()))?,
+        Some(dir) => with_run_info(dir, to_json(&settings), Some(seed), || {
+            mfrl::population::resumable(dir, &to_json(&settings), &m0, &mut |have, done| {
+                particles::evaluate(&swarm, &erg, &pol, &m0, &settings, have, done)
+            })
+        })?,
+    };
+    emit(json, &rep);
     Ok(())
 }
 

@@ -381,6 +381,37 @@ fn cases(quick_ref: &str, ddpg_cfg: &str) -> Vec<Case> {
             values,
         });
     }
+    // the swarm's particles: sizes, sub-steps, scheme and horizon
+    let particles = vec![
+        "population",
+        "--model",
+        "swarm",
+        "--agents",
+        "10,100",
+        "--paths",
+        "2",
+        "--horizon",
+        "0.1",
+    ];
+    for (flag, values) in [
+        ("--horizon", floats.clone()),
+        ("--substeps", ints.clone()),
+        (
+            "--agents",
+            f(&["0", "1", "-1", "NaN", "17179869184", "17179869185", "5,"]),
+        ),
+        ("--particle-scheme", f(&["heun", "euler", "rk4", ""])),
+        (
+            "--init",
+            f(&["ergodic", "gaussian:0.5,0", "gaussian:NaN,0.1", "x"]),
+        ),
+    ] {
+        v.push(Case {
+            base: particles.clone(),
+            flag,
+            values,
+        });
+    }
     // every float flag also at a value just inside its range where one is documented
     v.push(Case {
         base: mfq.clone(),

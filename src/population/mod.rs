@@ -15,6 +15,8 @@
 //! log–log slopes of the bias |J^N − J| and of the spread of J^N in N (expected −1 and −½ for
 //! smooth dynamics; proofs/population.md).
 
+pub mod particles;
+
 use rand::SeedableRng;
 use rand_distr::{Binomial, Distribution};
 use rand_pcg::Pcg64;
@@ -203,6 +205,14 @@ pub struct PopulationRow {
     pub paths: usize,
     /// Seconds.
     pub seconds: f64,
+    /// The swarm: the L¹ distance to m_h of the histogram averaged over the second half and over
+    /// the paths (the particle law's own distance, sampling noise averaged out).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub average_l1: Option<f64>,
+    /// The swarm: the Miller–Madow prediction −(N_p − 1)/(2N) of the histogram entropy's bias in
+    /// the average reward (particles independent under a control that does not depend on M).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub entropy_bias: Option<f64>,
 }
 
 /// What [`evaluate`] measured.
@@ -220,9 +230,12 @@ pub struct PopulationReport {
     pub steps: usize,
     /// The initial distribution.
     pub init: Vec<f64>,
+    /// The swarm's particle system: how it was run (then `mean_field_value` is J_h).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub particles: Option<particles::ParticleInfo>,
 }
 
-fn seed_of(parts: &[u64]) -> u64 {
+pub(crate) fn seed_of(parts: &[u64]) -> u64 {
     // splitmix64 over the parts: independent streams per (seed, N, path)
     let mut h = 0x9e37_79b9_7f4a_7c15u64;
     for &p in parts {
@@ -390,6 +403,14 @@ pub fn evaluate<M: MeanFieldModel + ?Sized>(
         .map(|p| mean_field_path(model, policy, init, steps, s.seed, p))
         .collect::<Result<_>>()?;
     let mean_field_value = summarise(&mf).mean;
+    let bar = crate::progress::bar(
+        s.agents
+            .iter()
+            .filter(|n| !have.iter().any(|r| r.agents == **n && r.paths == s.paths))
+            .count() as u64
+            * s.paths as u64,
+        "population paths",
+    );
     let mut rows = Vec::new();
     for &n in &s.agents {
         if let Some(r) = have.iter().find(|r| r.agents == n && r.paths == s.paths) {
@@ -400,23 +421,20 @@ pub fn evaluate<M: MeanFieldModel + ?Sized>(
         let pop = Population::new(model, n)?;
         let res: Vec<(f64, f64, Vec<f64>)> = (0..s.paths as u64)
             .into_par_iter()
-            .map(|p| path(&pop, policy, init, steps, s.seed, p))
+            .map(|p| {
+                let r = path(&pop, policy, init, steps, s.seed, p);
+                bar.inc(1);
+                r
+            })
             .collect::<Result<_>>()?;
         let vals: Vec<f64> = res.iter().map(|r| r.0).collect();
         let errs: Vec<f64> = res.iter().map(|r| r.0 - r.1).collect();
         let sv = summarise(&vals);
         let se_ = summarise(&errs);
-        let sd_of = |v: &[f64], mean: f64| {
-            if v.len() > 1 {
-                (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
-            } else {
-                0.0
-            }
-        };
-        let sd = sd_of(&vals, sv.mean);
+        let sd = std_dev(&vals, sv.mean);
         // the fluctuation of the N agents around the mean field driven by the same noise: with
         // common noise J^N's own spread tends to that of J, this one to 0 like N^(−½)
-        let spread = sd_of(&errs, se_.mean);
+        let spread = std_dev(&errs, se_.mean);
         let flow_l1 = (0..=steps)
             .map(|t| res.iter().map(|r| r.2[t]).sum::<f64>() / res.len() as f64)
             .fold(0.0, f64::max);
@@ -431,27 +449,53 @@ pub fn evaluate<M: MeanFieldModel + ?Sized>(
             flow_l1,
             paths: s.paths,
             seconds: t.elapsed().as_secs_f64(),
+            average_l1: None,
+            entropy_bias: None,
         };
         done(&row)?;
         rows.push(row);
     }
+    bar.finish_and_clear();
+    Ok(report_of(mean_field_value, rows, steps, init.to_vec()))
+}
+
+/// The sample standard deviation (0 for one value).
+pub(crate) fn std_dev(v: &[f64], mean: f64) -> f64 {
+    if v.len() > 1 {
+        (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+    } else {
+        0.0
+    }
+}
+
+/// The report of finished rows: the slopes fitted over them.
+pub(crate) fn report_of(
+    mean_field_value: f64,
+    rows: Vec<PopulationRow>,
+    steps: usize,
+    init: Vec<f64>,
+) -> PopulationReport {
     let bias: Vec<(f64, f64)> = rows
         .iter()
         .map(|r| (r.agents as f64, r.error.abs()))
         .collect();
     let spread: Vec<(f64, f64)> = rows.iter().map(|r| (r.agents as f64, r.spread)).collect();
-    Ok(PopulationReport {
+    PopulationReport {
         mean_field_value,
         bias_slope: fit_slope(&bias),
         spread_slope: fit_slope(&spread),
         rows,
         steps,
-        init: init.to_vec(),
-    })
+        init,
+        particles: None,
+    }
 }
 
 impl std::fmt::Display for PopulationReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if let Some(p) = &self.particles {
+            return p.fmt_report(self, f);
+        }
         writeln!(
             f,
             "mean-field value J = {:.10} over {} steps from {:?}",
@@ -502,9 +546,31 @@ pub fn run_to<M: MeanFieldModel + ?Sized>(
     init: &[f64],
     s: &PopulationSettings,
 ) -> Result<PopulationReport> {
+    let key = serde_json::to_value(s).expect("settings serialise");
+    resumable(dir, &key, init, &mut |have, done| {
+        evaluate(model, policy, init, s, have, done)
+    })
+}
+
+/// The rows of a population evaluation: what it has already and what it calls with each new row.
+pub type RowRun<'a> = dyn FnMut(
+        &[PopulationRow],
+        &mut dyn FnMut(&PopulationRow) -> Result<()>,
+    ) -> Result<PopulationReport>
+    + 'a;
+
+/// A resumable population evaluation into `dir` (see [`run_to`]): `settings` (with an `agents`
+/// list that may grow between runs) and `init` key the folder; `run` gets the rows already there
+/// and a callback that appends each new row to `rows.jsonl` as it finishes.
+pub fn resumable(
+    dir: &std::path::Path,
+    settings: &serde_json::Value,
+    init: &[f64],
+    run: &mut RowRun<'_>,
+) -> Result<PopulationReport> {
     use std::io::Write;
     std::fs::create_dir_all(dir).map_err(|e| Error::io("write", dir, e))?;
-    let key = serde_json::json!({ "settings": s, "init": init });
+    let key = serde_json::json!({ "settings": settings, "init": init });
     let sp = dir.join("settings.json");
     if sp.exists() {
         let old: serde_json::Value = std::fs::read_to_string(&sp)
@@ -562,16 +628,17 @@ pub fn run_to<M: MeanFieldModel + ?Sized>(
         .append(true)
         .open(&rp)
         .map_err(|e| Error::io("write", &rp, e))?;
-    let rep = evaluate(model, policy, init, s, &have, &mut |r| {
+    let rep = run(&have, &mut |r| {
         let line = serde_json::to_string(r).expect("rows serialise");
         writeln!(file, "{line}")
             .and_then(|_| file.flush())
             .map_err(|e| Error::io("write", &rp, e))
     })?;
-    let mut csv = String::from("agents,value,std_error,ci95_lo,ci95_hi,error,error_ci95_lo,error_ci95_hi,spread,flow_l1,paths,seconds\n");
+    let opt = |x: Option<f64>| x.map_or(String::new(), |v| v.to_string());
+    let mut csv = String::from("agents,value,std_error,ci95_lo,ci95_hi,error,error_ci95_lo,error_ci95_hi,spread,flow_l1,paths,seconds,average_l1,entropy_bias\n");
     for r in &rep.rows {
         csv += &format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             r.agents,
             r.value,
             r.std_error,
@@ -583,7 +650,9 @@ pub fn run_to<M: MeanFieldModel + ?Sized>(
             r.spread,
             r.flow_l1,
             r.paths,
-            r.seconds
+            r.seconds,
+            opt(r.average_l1),
+            opt(r.entropy_bias)
         );
     }
     let cp = dir.join("population.csv");
@@ -626,15 +695,34 @@ pub fn run_to<M: MeanFieldModel + ?Sized>(
             .map(|r| (r.agents as f64, r.flow_l1))
             .collect(),
     );
+    let mut series = vec![bias, spread, l1];
+    let swarm = rep.rows.iter().any(|r| r.entropy_bias.is_some());
+    if swarm {
+        series[2].name = "E‖M^N_T − m_h‖₁ (final histogram)".into();
+        let mut mm = Series::data(
+            "Miller–Madow |bias| (N_p − 1)/(2N)",
+            rep.rows
+                .iter()
+                .filter_map(|r| r.entropy_bias.map(|b| (r.agents as f64, b.abs())))
+                .collect(),
+        );
+        mm.dashed = true;
+        mm.markers = false;
+        series.push(mm);
+    }
     draw(
         &dir.join("population.svg"),
         &Figure {
-            title: "N agents against the mean field: the error of J^N, its spread and the flow distance against N".into(),
-            x_label: "agents N".into(),
+            title: if swarm {
+                "N particles against the ergodic solution: the error of J^N, its spread and the histogram's distance against N".into()
+            } else {
+                "N agents against the mean field: the error of J^N, its spread and the flow distance against N".into()
+            },
+            x_label: if swarm { "particles N" } else { "agents N" }.into(),
             y_label: "units of reward (flow: L¹ distance)".into(),
             x_log: true,
             y_log: true,
-            series: vec![bias, spread, l1],
+            series,
         },
     )?;
     Ok(rep)

@@ -1,0 +1,549 @@
+//! The swarm's particle system (paper §4, Example 2, as N agents): N particles X^k on the unit
+//! torus, dX = a(X) dt + σ dW, under a feedback control a = π(M^N_t) chosen by the planner from
+//! the particles' histogram M^N_t. The mean-field oracle ([`crate::model::swarm`]) is its N → ∞
+//! limit, discretised by finite differences; here each particle moves by Euler–Maruyama.
+//!
+//! * **Positions** are kept in grid units u = x·N_p ∈ [0, N_p). The velocity at a particle is the
+//!   linear interpolation of the control's values at the two grid points around it (periodic).
+//! * **One step of the oracle** (Δt) is `substeps` Euler–Maruyama steps of Δt/K for each particle:
+//!   one normal draw per sub-step; the histogram is taken after the last.
+//! * **The histogram** counts particles in the cell [x_i − h/2, x_i + h/2) of grid point x_i, so
+//!   M^N_i = count_i/(N·h) is a density on the oracle's points (h·ΣM^N = 1) and the oracle's reward
+//!   Δt·h·Σ[M(−½a² + φ) − M ln M] applies to it unchanged (its −M ln M needs a density, hence a
+//!   histogram).
+//! * **Initial positions** from a density m₀: the counts per cell are one multinomial
+//!   (N; h·m₀) and each particle is uniform in its cell, so the initial histogram is an exact
+//!   draw of N i.i.d. particles with cell masses h·m₀.
+//!
+//! Under a control that does not depend on M (the ergodic solver's a_h) the particles are
+//! independent, and the histogram's entropy term has the Miller–Madow bias
+//! E[−h·ΣM^N ln M^N] − (−h·Σ m ln m) = −(K − 1)/(2N) + O(N⁻²) per unit of time (K the cells with
+//! mass; G. Miller, "Note on the bias of information estimates", 1955), the N⁻¹ bias of the
+//! long-run average reward (proofs/population.md P5).
+
+use rand::Rng;
+use rand_distr::StandardNormal;
+use rand_pcg::Pcg64;
+
+use crate::error::{Error, Result};
+use crate::model::swarm::Swarm;
+
+/// The largest number of particles (positions are 8 bytes each; memory is also checked).
+pub const MAX_PARTICLES: u64 = 1 << 34;
+
+/// How a particle takes a sub-step of length δ (one normal draw Z either way).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ParticleScheme {
+    /// Euler–Maruyama: X + a(X)δ + σ√δ·Z (weak order 1).
+    Euler,
+    /// Stochastic Heun (default): X̄ = X + a(X)δ + σ√δ·Z, then X + ½(a(X) + a(X̄))δ + σ√δ·Z with
+    /// the same Z (weak order 2 for additive noise; Kloeden & Platen, *Numerical Solution of
+    /// Stochastic Differential Equations*, 1992, §15.1).
+    #[default]
+    Heun,
+}
+
+impl ParticleScheme {
+    /// Parses "euler" or "heun".
+    pub fn parse(s: &str) -> Result<Self> {
+        match s {
+            "euler" => Ok(ParticleScheme::Euler),
+            "heun" => Ok(ParticleScheme::Heun),
+            _ => Err(Error::unknown("particle-scheme", s, "heun, euler")),
+        }
+    }
+}
+
+/// The particle system of a swarm oracle.
+pub struct Particles<'a> {
+    swarm: &'a Swarm,
+    agents: usize,
+    substeps: usize,
+    scheme: ParticleScheme,
+}
+
+impl<'a> Particles<'a> {
+    /// N = `agents` particles of `swarm`, moved by `substeps` Euler–Maruyama steps per step of
+    /// the oracle; an error for N outside 1..=[`MAX_PARTICLES`] or substeps outside 1..=10⁴.
+    pub fn new(swarm: &'a Swarm, agents: u64, substeps: usize) -> Result<Self> {
+        if agents == 0 || agents > MAX_PARTICLES {
+            return Err(Error::range(
+                "agents",
+                agents,
+                format!("1 ≤ N ≤ 2³⁴ = {MAX_PARTICLES} particles"),
+            ));
+        }
+        if !(1..=10_000).contains(&substeps) {
+            return Err(Error::range("substeps", substeps, "1 ≤ K ≤ 10000"));
+        }
+        crate::resources::check_memory(
+            "agents",
+            agents,
+            agents * 8,
+            "the particles' positions (8 bytes each, per path in flight)",
+        )?;
+        Ok(Particles {
+            swarm,
+            agents: agents as usize,
+            substeps,
+            scheme: ParticleScheme::default(),
+        })
+    }
+
+    /// The same system with another sub-step scheme.
+    pub fn with_scheme(mut self, scheme: ParticleScheme) -> Self {
+        self.scheme = scheme;
+        self
+    }
+
+    /// N.
+    pub fn agents(&self) -> usize {
+        self.agents
+    }
+
+    /// The oracle.
+    pub fn swarm(&self) -> &Swarm {
+        self.swarm
+    }
+
+    /// N positions (grid units) drawn from the density `m0` (checked): multinomial counts per
+    /// cell, uniform inside each cell.
+    pub fn sample(&self, m0: &[f64], rng: &mut Pcg64) -> Result<Vec<f64>> {
+        self.swarm.check_density("init", m0)?;
+        Ok(self.sample_normalised(m0, rng))
+    }
+
+    /// [`Particles::sample`] from the cell masses max(m_i, 0)/Σ max(m_j, 0) (a learner's state
+    /// within rounding of a density); a non-finite entry counts as 0.
+    fn sample_normalised(&self, m0: &[f64], rng: &mut Pcg64) -> Vec<f64> {
+        let np = self.swarm.n_p();
+        let w = |m: f64| if m.is_finite() { m.max(0.0) } else { 0.0 };
+        let total: f64 = m0.iter().map(|&m| w(m)).sum();
+        let row: Vec<f64> = if total > 0.0 {
+            m0.iter().map(|&m| w(m) / total).collect()
+        } else {
+            vec![1.0 / np as f64; np]
+        };
+        let mut counts = vec![0u64; np];
+        super::multinomial_into(self.agents as u64, &row, rng, &mut counts);
+        let mut u = Vec::with_capacity(self.agents);
+        let npf = np as f64;
+        for (i, &c) in counts.iter().enumerate() {
+            for _ in 0..c {
+                let v = i as f64 - 0.5 + rng.random::<f64>();
+                u.push(if v < 0.0 { v + npf } else { v });
+            }
+        }
+        u
+    }
+
+    /// The histogram density of positions `u` into `out` (N_p entries, h·Σ = 1).
+    pub fn histogram(&self, u: &[f64], out: &mut [f64]) {
+        let np = self.swarm.n_p();
+        let mut counts = vec![0u64; np];
+        for &v in u {
+            counts[cell(v, np)] += 1;
+        }
+        let scale = np as f64 / u.len() as f64;
+        for (o, c) in out.iter_mut().zip(&counts) {
+            *o = *c as f64 * scale;
+        }
+    }
+
+    /// One step of the oracle's Δt under the velocity `a` (grid values, clipped to ±a_max): every
+    /// particle takes `substeps` Euler–Maruyama steps; the histogram of the new positions goes
+    /// into `hist`. A non-finite velocity is an error naming its entry.
+    pub fn step(&self, u: &mut [f64], a: &[f64], rng: &mut Pcg64, hist: &mut [f64]) -> Result<()> {
+        let np = self.swarm.n_p();
+        if a.len() != np {
+            return Err(Error::range(
+                "policy feedback length",
+                a.len(),
+                format!("{np} (one velocity per histogram point)"),
+            ));
+        }
+        if let Some((i, v)) = a.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(Error::range(
+                "policy feedback",
+                format!("entry {i} = {v}"),
+                "finite velocities",
+            ));
+        }
+        let p = self.swarm.params();
+        let npf = np as f64;
+        let dts = p.dt / self.substeps as f64;
+        // the drift in grid units per sub-step, with the periodic copy of point 0 at the end
+        let mut drift: Vec<f64> = a
+            .iter()
+            .map(|x| x.clamp(-p.a_max, p.a_max) * npf * dts)
+            .collect();
+        drift.push(drift[0]);
+        let slope: Vec<f64> = (0..np).map(|i| drift[i + 1] - drift[i]).collect();
+        let sd = p.sigma * npf * dts.sqrt();
+        let mut counts = vec![0u64; np];
+        // the interpolated drift at v ∈ [0, N_p): its left grid point and the fraction to the right
+        let b = |v: f64| {
+            let i = (v as usize).min(np - 1);
+            drift[i] + (v - i as f64) * slope[i]
+        };
+        let wrap = |mut v: f64| {
+            if !(0.0..npf).contains(&v) {
+                v -= npf * (v / npf).floor();
+                // rounding of a tiny negative v + N_p can give N_p itself
+                if v >= npf {
+                    v = 0.0;
+                }
+            }
+            v
+        };
+        let heun = self.scheme == ParticleScheme::Heun;
+        for x in u.iter_mut() {
+            let mut v = *x;
+            for _ in 0..self.substeps {
+                let z: f64 = rng.sample(StandardNormal);
+                let w = sd * z;
+                let b0 = b(v);
+                v = if heun {
+                    let pred = wrap(v + b0 + w);
+                    wrap(v + 0.5 * (b0 + b(pred)) + w)
+                } else {
+                    wrap(v + b0 + w)
+                };
+            }
+            *x = v;
+            counts[cell(v, np)] += 1;
+        }
+        let scale = npf / u.len() as f64;
+        for (o, c) in hist.iter_mut().zip(&counts) {
+            *o = *c as f64 * scale;
+        }
+        Ok(())
+    }
+}
+
+/// The histogram cell of grid point i holds [i − ½, i + ½) (grid units, periodic).
+#[inline]
+fn cell(v: f64, np: usize) -> usize {
+    let c = (v + 0.5) as usize;
+    if c >= np {
+        c - np
+    } else {
+        c
+    }
+}
+
+/// Settings of [`evaluate`].
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ParticleSettings {
+    /// The population sizes N.
+    pub agents: Vec<u64>,
+    /// Paths per N.
+    pub paths: usize,
+    /// The horizon in units of time (round(T/Δt) steps of the oracle).
+    pub horizon: f64,
+    /// The seed: path p of size N is seeded from (seed, N, p).
+    pub seed: u64,
+    /// Sub-steps per step of the oracle.
+    pub substeps: usize,
+    /// The sub-step scheme.
+    #[serde(default)]
+    pub scheme: ParticleScheme,
+}
+
+/// One path: (the long-run average reward over the second half of the horizon, the final
+/// histogram, the histogram averaged over the second half).
+pub fn particle_path(
+    ps: &Particles<'_>,
+    policy: &dyn crate::model::Policy,
+    m0: &[f64],
+    steps: usize,
+    rng: &mut Pcg64,
+) -> Result<(f64, Vec<f64>, Vec<f64>)> {
+    let sw = ps.swarm;
+    let np = sw.n_p();
+    let mut u = ps.sample(m0, rng)?;
+    let mut hist = vec![0.0; np];
+    ps.histogram(&u, &mut hist);
+    let mut next = vec![0.0; np];
+    let mut avg = vec![0.0; np];
+    let (mut sum, half) = (0.0, steps / 2);
+    for t in 0..steps {
+        let a = match policy.feedback(&hist) {
+            crate::model::Feedback::Vector(a) => a,
+            crate::model::Feedback::Index(_) => {
+                return Err(Error::unknown(
+                    "policy",
+                    "a feedback index",
+                    "a velocity field (vector feedback) for the swarm",
+                ))
+            }
+        };
+        if t >= half {
+            sum += sw.reward(&hist, &a) / sw.dt();
+            for (s, m) in avg.iter_mut().zip(&hist) {
+                *s += m;
+            }
+        }
+        ps.step(&mut u, &a, rng, &mut next)?;
+        std::mem::swap(&mut hist, &mut next);
+    }
+    let k = (steps - half) as f64;
+    for s in avg.iter_mut() {
+        *s /= k;
+    }
+    Ok((sum / k, hist, avg))
+}
+
+/// h·Σ|p − q|, the L¹ distance of two densities on the grid.
+pub fn l1(h: f64, p: &[f64], q: &[f64]) -> f64 {
+    h * p.iter().zip(q).map(|(a, b)| (a - b).abs()).sum::<f64>()
+}
+
+/// The N-particle swarm against the ergodic solution: for each N, the long-run average reward
+/// J^N of N particles (over the second half of the horizon, `paths` paths) against J_h, the L¹
+/// distance of the final histogram to m_h (`flow_l1`), and of the histogram averaged over time and
+/// paths (`average_l1`: the particle law's own distance, with the sampling noise averaged out);
+/// `entropy_bias` is the Miller–Madow prediction −(K − 1)/(2N) of the module docs. Paths run in
+/// parallel, each seeded from (seed, N, p): the same bits for any number of threads.
+pub fn evaluate(
+    swarm: &Swarm,
+    erg: &crate::exact::ergodic::ErgodicReport,
+    policy: &dyn crate::model::Policy,
+    m0: &[f64],
+    s: &ParticleSettings,
+    have: &[super::PopulationRow],
+    done: &mut dyn FnMut(&super::PopulationRow) -> Result<()>,
+) -> Result<super::PopulationReport> {
+    use rand::SeedableRng;
+    use rayon::prelude::*;
+    let steps = check_settings(swarm, m0, s)?;
+    let h = swarm.h();
+    let cells = m0.len() as f64;
+    let bar = crate::progress::bar(
+        s.agents
+            .iter()
+            .filter(|n| !have.iter().any(|r| r.agents == **n && r.paths == s.paths))
+            .count() as u64
+            * s.paths as u64,
+        "particle paths",
+    );
+    let mut rows = Vec::new();
+    for &n in &s.agents {
+        if let Some(r) = have.iter().find(|r| r.agents == n && r.paths == s.paths) {
+            rows.push(r.clone());
+            continue;
+        }
+        let t0 = std::time::Instant::now();
+        let ps = Particles::new(swarm, n, s.substeps)?.with_scheme(s.scheme);
+        let res: Vec<(f64, Vec<f64>, Vec<f64>)> = (0..s.paths as u64)
+            .into_par_iter()
+            .map(|p| {
+                let mut rng = Pcg64::seed_from_u64(super::seed_of(&[s.seed, n, p]));
+                let r = particle_path(&ps, policy, m0, steps, &mut rng);
+                bar.inc(1);
+                r
+            })
+            .collect::<Result<_>>()?;
+        let vals: Vec<f64> = res.iter().map(|r| r.0).collect();
+        let sv = crate::eval::stats::summarise(&vals);
+        let sd = super::std_dev(&vals, sv.mean);
+        let flow_l1 = res.iter().map(|r| l1(h, &r.1, &erg.m)).sum::<f64>() / res.len() as f64;
+        let mut mean_avg = vec![0.0; m0.len()];
+        for r in &res {
+            for (a, b) in mean_avg.iter_mut().zip(&r.2) {
+                *a += b / res.len() as f64;
+            }
+        }
+        let ci = sv.ci95.unwrap_or([sv.mean, sv.mean]);
+        let row = super::PopulationRow {
+            agents: n,
+            value: sv.mean,
+            std_error: sd / (vals.len() as f64).sqrt(),
+            ci95: ci,
+            error: sv.mean - erg.value,
+            error_ci95: [ci[0] - erg.value, ci[1] - erg.value],
+            spread: sd,
+            flow_l1,
+            paths: s.paths,
+            seconds: t0.elapsed().as_secs_f64(),
+            average_l1: Some(l1(h, &mean_avg, &erg.m)),
+            entropy_bias: Some(-(cells - 1.0) / (2.0 * n as f64)),
+        };
+        done(&row)?;
+        rows.push(row);
+    }
+    bar.finish_and_clear();
+    let mut rep = super::report_of(erg.value, rows, steps, m0.to_vec());
+    rep.particles = Some(ParticleInfo {
+        n_p: swarm.n_p(),
+        dt: swarm.dt(),
+        substeps: s.substeps,
+        scheme: s.scheme,
+        duality_gap: erg.duality_gap,
+    });
+    Ok(rep)
+}
+
+/// How a particle evaluation was run (in its report).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ParticleInfo {
+    /// N_p, the histogram's cells.
+    pub n_p: usize,
+    /// Δt of the oracle.
+    pub dt: f64,
+    /// Sub-steps per Δt.
+    pub substeps: usize,
+    /// The sub-step scheme.
+    pub scheme: ParticleScheme,
+    /// The ergodic solver's duality gap (J_h's own accuracy).
+    pub duality_gap: f64,
+}
+
+impl ParticleInfo {
+    pub(crate) fn fmt_report(
+        &self,
+        rep: &super::PopulationReport,
+        f: &mut std::fmt::Formatter<'_>,
+    ) -> std::fmt::Result {
+        writeln!(
+            f,
+            "J_h = {:.10} (ergodic solver, N_p = {}); particles: {:?}, {} sub-steps per Δt = {}, {} steps, average over the second half",
+            rep.mean_field_value, self.n_p, self.scheme, self.substeps, self.dt, rep.steps
+        )?;
+        writeln!(
+            f,
+            "{:>10} {:>12} {:>10} {:>12} {:>24} {:>12} {:>12} {:>12}",
+            "N",
+            "J^N",
+            "std err",
+            "J^N − J_h",
+            "95% interval",
+            "M-M bias",
+            "‖M^N_T−m_h‖₁",
+            "‖M̄−m_h‖₁"
+        )?;
+        for r in &rep.rows {
+            writeln!(
+                f,
+                "{:>10} {:>12.6} {:>10.2e} {:>12.3e} [{:>10.3e}, {:>10.3e}] {:>12.3e} {:>12.3e} {:>12.3e}",
+                r.agents,
+                r.value,
+                r.std_error,
+                r.error,
+                r.error_ci95[0],
+                r.error_ci95[1],
+                r.entropy_bias.unwrap_or(f64::NAN),
+                r.flow_l1,
+                r.average_l1.unwrap_or(f64::NAN)
+            )?;
+        }
+        let sl = |s: &Option<super::Slope>| match s {
+            Some(super::Slope {
+                value,
+                ci95: Some(c),
+            }) => format!("{value:.3} [{:.3}, {:.3}]", c[0], c[1]),
+            Some(super::Slope { value, ci95: None }) => format!("{value:.3}"),
+            None => "—".into(),
+        };
+        writeln!(
+            f,
+            "slope of |J^N − J_h| in N: {} (−1 while the entropy bias dominates; flat where the time step's bias does); of the spread: {} (expected −½)",
+            sl(&rep.bias_slope),
+            sl(&rep.spread_slope)
+        )
+    }
+}
+
+/// Checks the settings (before any work); returns the steps of the horizon.
+pub fn check_settings(swarm: &Swarm, m0: &[f64], s: &ParticleSettings) -> Result<usize> {
+    swarm.check_density("init", m0)?;
+    if s.agents.is_empty() {
+        return Err(Error::range("agents", "[]", "a non-empty list of N ≥ 1"));
+    }
+    for &n in &s.agents {
+        Particles::new(swarm, n, s.substeps)?;
+    }
+    if s.paths == 0 {
+        return Err(Error::range("paths", 0, "≥ 1"));
+    }
+    let steps = crate::eval::rollout::horizon_steps(s.horizon, swarm.dt())?;
+    if steps < 2 {
+        return Err(Error::range(
+            "horizon",
+            s.horizon,
+            format!(
+                "at least two steps of Δt = {} (the average is over the second half)",
+                swarm.dt()
+            ),
+        ));
+    }
+    // positions of the paths in flight (one per thread)
+    let threads = rayon::current_num_threads() as u64;
+    let top = s.agents.iter().copied().max().unwrap_or(1);
+    crate::resources::check_memory(
+        "agents",
+        top,
+        top.saturating_mul(8)
+            .saturating_mul(threads.min(s.paths as u64)),
+        "the positions of the paths in flight (8 bytes a particle, one path per thread)",
+    )?;
+    Ok(steps)
+}
+
+/// The N-particle swarm as a [`ContinuousSimulator`](crate::model::ContinuousSimulator): at a
+/// density M (the histogram a learner observed) N particles are drawn from it
+/// ([`Particles::sample`]), moved one step under the action, and their histogram returned with
+/// the reward at M. A learner trained on it sees particles, not the Fokker–Planck flow.
+pub struct ParticleSimulator<'a> {
+    ps: Particles<'a>,
+    oracle: crate::model::swarm::SwarmSim,
+}
+
+impl<'a> ParticleSimulator<'a> {
+    /// N = `agents` particles of `swarm`, moved as `mfrl population` moves them by default (four
+    /// Heun sub-steps per step of the oracle).
+    pub fn new(swarm: &'a Swarm, agents: u64) -> Result<Self> {
+        Ok(ParticleSimulator {
+            ps: Particles::new(swarm, agents, 4)?,
+            oracle: crate::model::swarm::SwarmSim::new(swarm.clone()),
+        })
+    }
+}
+
+impl crate::model::ContinuousSimulator for ParticleSimulator<'_> {
+    fn state_dim(&self) -> usize {
+        self.oracle.state_dim()
+    }
+    fn action_dim(&self) -> usize {
+        self.oracle.action_dim()
+    }
+    fn action_bounds(&self) -> (f64, f64) {
+        self.oracle.action_bounds()
+    }
+    fn gamma(&self) -> f64 {
+        self.oracle.gamma()
+    }
+    fn dt(&self) -> f64 {
+        self.oracle.dt()
+    }
+    fn sample_step(&self, m: &[f64], a: &[f64], rng: &mut Pcg64, out: &mut [f64]) -> f64 {
+        let sw = self.ps.swarm;
+        let r = sw.reward(m, a);
+        // a learner passes densities it got from this simulator (normalised again here); a
+        // non-finite action leaves the state where it is (and the reward is NaN, so it shows)
+        let mut u = self.ps.sample_normalised(m, rng);
+        if self.ps.step(&mut u, a, rng, out).is_err() {
+            out.copy_from_slice(m);
+        }
+        r
+    }
+    fn sample_initial(&self, rng: &mut Pcg64) -> Vec<f64> {
+        let m = self.oracle.sample_initial(rng);
+        // the learner starts from what N particles drawn from it show
+        let u = self.ps.sample_normalised(&m, rng);
+        let mut hist = vec![0.0; m.len()];
+        self.ps.histogram(&u, &mut hist);
+        hist
+    }
+}
