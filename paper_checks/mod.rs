@@ -6,6 +6,7 @@
 pub mod corollary3;
 pub mod cyber_ddpg;
 pub mod cyber_stationary;
+pub mod population;
 pub mod swarm_ddpg;
 pub mod swarm_ergodic;
 pub mod theorem2;
@@ -62,12 +63,13 @@ fn ddpg_done(dir: &std::path::Path, resume: bool) {
 }
 
 /// The checks in report order.
-pub const NAMES: [&str; 7] = [
+pub const NAMES: [&str; 8] = [
     "cyber_stationary",
     "cyber_mu10",
     "swarm_ergodic",
     "theorem2",
     "corollary3",
+    "population",
     "cyber_ddpg",
     "swarm_ddpg",
 ];
@@ -95,6 +97,7 @@ pub fn run_all_in(quick: bool, out: &std::path::Path) -> crate::Result<Vec<Check
                     "swarm_ergodic" => swarm_ergodic::run(quick)?,
                     "theorem2" => theorem2::run(quick)?,
                     "corollary3" => corollary3::run(quick)?,
+                    "population" => population::run(quick)?,
                     "cyber_ddpg" => cyber_ddpg::run_in(quick, Some(&work))?,
                     _ => swarm_ddpg::run_in(quick, Some(&work))?,
                 };

@@ -391,6 +391,10 @@ enum Cmd {
         /// (repeatable).
         #[arg(long)]
         model_file: Vec<PathBuf>,
+        /// Also train each learner on N agents for each N, comma separated (the N-agent system;
+        /// the swarm's particles), scored on the mean field beside its training on the mean field.
+        #[arg(long)]
+        population: Option<String>,
         /// The output folder (reused: finished runs are skipped).
         #[arg(long)]
         out: PathBuf,
@@ -823,9 +827,14 @@ fn run(cli: Cli) -> Result<()> {
             budget,
             seeds,
             model_file,
+            population,
             out,
         } => {
             use mfrl::eval::bench::{BenchOptions, Suite};
+            let population = match population.as_deref() {
+                None => vec![],
+                Some(l) => parse_agents(l, mfrl::population::MAX_AGENTS)?,
+            };
             let suite = Suite::parse(&suite)?;
             let opts = BenchOptions {
                 suite,
@@ -833,6 +842,7 @@ fn run(cli: Cli) -> Result<()> {
                 budget,
                 seeds: seeds.unwrap_or(if suite == Suite::Quick { 2 } else { 3 }),
                 model_files: model_file,
+                population,
             };
             // a bad model file is refused before anything is written
             if !opts.model_files.is_empty() {
@@ -850,9 +860,10 @@ fn run(cli: Cli) -> Result<()> {
                 );
                 for r in &rep.rows {
                     s += &format!(
-                        "  {:16} {:18} gap {:+.3e} (rel {:+.3e}), q_error {}, {:.0} calls\n",
+                        "  {:16} {:18} {:12} gap {:+.3e} (rel {:+.3e}), q_error {}, {:.0} calls\n",
                         r.model,
                         r.learner,
+                        r.agents.map_or("mean field".into(), |n| format!("N = {n}")),
                         r.policy_gap_abs,
                         r.policy_gap_rel,
                         r.q_error.map_or("—".into(), |q| format!("{q:.3e}")),

@@ -53,3 +53,10 @@ fn swarm_ddpg_quick() {
     let r = mfrl::paper_checks::swarm_ddpg::run(true).unwrap();
     assert!(r.pass, "{}", r.ours);
 }
+
+#[test]
+fn population_quick() {
+    let r = mfrl::paper_checks::population::run(true).unwrap();
+    assert!(r.pass, "{}", r.ours);
+    assert!(r.detail["part_a"] == true && r.detail["part_b"] == true);
+}

@@ -519,3 +519,134 @@ fn initial_counts_sum_to_n() {
         }
     }
 }
+
+/// The harness trains on N agents when asked and scores on the mean field: the seed result says
+/// it was trained on N; with 10 agents MFQ's table is not the one it learns on the mean field (the
+/// agents' noise moves it), and a model with no agents (a `map` model) or a continuous learner on
+/// a finite model is refused by name. `bench-learners --population` runs both beside each other.
+#[test]
+fn harness_trains_on_agents_and_scores_on_the_mean_field() {
+    use mfrl::eval::{EvalSettings, Harness, Problem};
+    let m = CyberParams::default().build().unwrap();
+    let eval = EvalSettings {
+        reference: mfrl::exact::reference::ReferenceSettings {
+            fine_grid: 16,
+            sample_grid: 4,
+            sample_random: 20,
+            ..Default::default()
+        },
+        gap_sample: 5,
+        ..EvalSettings::default()
+    };
+    let h = Harness::new(
+        Problem::Finite {
+            name: "cyber".into(),
+            model: &m,
+        },
+        &eval,
+    )
+    .unwrap();
+    let args = mfrl::learn::LearnerArgs {
+        n: 4,
+        mfq: mfq_settings(),
+        ddpg: Default::default(),
+    };
+    let l = mfrl::learn::builtin("mfq-interpolated", &args).unwrap();
+    let mf = h
+        .measure_seed_on(l.as_ref(), 35 * 16 * 20, 0, None)
+        .unwrap();
+    let ten = h
+        .measure_seed_on(l.as_ref(), 35 * 16 * 20, 0, Some(10))
+        .unwrap();
+    assert_eq!((mf.agents, ten.agents), (None, Some(10)));
+    assert_ne!(
+        mf.q_error.unwrap().to_bits(),
+        ten.q_error.unwrap().to_bits()
+    );
+    // both are scored against the same reference, on the mean field
+    assert_eq!(mf.reference_bound.to_bits(), ten.reference_bound.to_bits());
+    let ddpg = mfrl::learn::builtin("ddpg", &args).unwrap();
+    assert!(!h.supports_agents(ddpg.as_ref()));
+    let e = h
+        .measure_seed_on(ddpg.as_ref(), 100, 0, Some(10))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("N agents"), "{e}");
+    let sis = Declared::load(std::path::Path::new("models/sis.toml")).unwrap();
+    let hs = Harness::new(
+        Problem::Finite {
+            name: "sis".into(),
+            model: &sis,
+        },
+        &eval,
+    )
+    .unwrap();
+    assert!(!hs.supports_agents(l.as_ref()));
+}
+
+fn mfq_settings() -> mfrl::learn::mfq::MfqSettings {
+    mfrl::learn::mfq::MfqSettings {
+        kappa: 0.75,
+        episodes: 1,
+        seed: 0,
+        visit: mfrl::learn::mfq::Visit::ExploringStarts,
+        variant: mfrl::learn::mfq::Variant::Interpolated,
+    }
+}
+
+/// `bench-learners --population`: rows per N beside the mean field's, the continuous learner's
+/// population runs left out with the reason, a bad size refused (exit 2) before anything runs.
+#[test]
+fn bench_learners_population_contract() {
+    let dir = std::env::temp_dir().join(format!("mfrl-blpop-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let run = |extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_mfrl"))
+            .args([
+                "bench-learners",
+                "--suite",
+                "quick",
+                "--learners",
+                "mfq-interpolated,ddpg",
+                "--seeds",
+                "1",
+                "--budget",
+                "20000",
+                "--json",
+                "--out",
+            ])
+            .arg(&dir)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let bad = run(&["--population", "0"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("agents"));
+    let o = run(&["--population", "50"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rows = v["rows"].as_array().unwrap();
+    let cyber: Vec<&serde_json::Value> = rows
+        .iter()
+        .filter(|r| r["model"] == "cyber" && r["learner"] == "mfq-interpolated")
+        .collect();
+    let agents: Vec<&serde_json::Value> = cyber.iter().map(|r| &r["agents"]).collect();
+    assert!(agents.contains(&&serde_json::Value::Null) && agents.contains(&&serde_json::json!(50)));
+    assert!(rows
+        .iter()
+        .any(|r| r["model"] == "swarm-16" && r["learner"] == "ddpg" && r["agents"] == 50));
+    let left: Vec<String> = v["left_out"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s.as_str().unwrap().to_string())
+        .collect();
+    assert!(
+        left.iter().any(|s| s.contains("cyber / ddpg / N = 50")),
+        "{left:?}"
+    );
+    let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(md.contains("| trained on |") && md.contains("N = 50"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -63,6 +63,11 @@ pub struct BenchOptions {
     /// Declared models (`--model-file`): when given, the suite runs on these instead of its own.
     #[serde(default)]
     pub model_files: Vec<PathBuf>,
+    /// Population sizes (`--population`): each learner also trains on N agents for each N (the
+    /// N-agent system; the swarm's particles) and is scored on the mean field as always, beside
+    /// its training on the mean field at the same budget.
+    #[serde(default)]
+    pub population: Vec<u64>,
 }
 
 /// The suite entries of declared models: the tabular learners, a grid as fine as the suite's
@@ -261,8 +266,16 @@ pub fn suite_eval(suite: Suite) -> EvalSettings {
 }
 
 /// One task's key (skipped on a rerun when present).
-fn key(model: &str, learner: &str, budget: u64, seed: u64) -> String {
-    format!("{model}|{learner}|{budget}|{seed}")
+fn key(model: &str, learner: &str, budget: u64, seed: u64, agents: Option<u64>) -> String {
+    match agents {
+        None => format!("{model}|{learner}|{budget}|{seed}"),
+        Some(n) => format!("{model}|{learner}|{budget}|{seed}|N={n}"),
+    }
+}
+
+/// "the mean field" or "N = …".
+fn trained_on(agents: Option<u64>) -> String {
+    agents.map_or("mean field".into(), |n| format!("N = {n}"))
 }
 
 /// A row of `--json`: one (model, learner) at the top budget.
@@ -274,6 +287,8 @@ pub struct BenchRow {
     pub learner: String,
     /// The budget B.
     pub budget: u64,
+    /// Trained on N agents (null: on the mean field).
+    pub agents: Option<u64>,
     /// Seeds measured.
     pub seeds: usize,
     /// Mean simulator calls.
@@ -302,6 +317,7 @@ impl From<&LearnerReport> for BenchRow {
             model: r.model.clone(),
             learner: r.learner.clone(),
             budget: r.budget,
+            agents: r.agents,
             seeds: r.seeds,
             calls: r.calls,
             seconds: r.seconds,
@@ -366,6 +382,7 @@ struct Task<'h, 'a> {
     name: String,
     budget: u64,
     seed: u64,
+    agents: Option<u64>,
 }
 
 /// Runs the suite into `dir` (resuming), then writes `results.csv`, `report.md` and
@@ -400,7 +417,7 @@ pub fn run(opts: &BenchOptions, dir: &Path, progress: bool) -> Result<BenchSumma
     std::fs::write(&path, clean).map_err(|e| Error::io("write", &path, e))?;
     let done: BTreeSet<String> = finished
         .iter()
-        .map(|r| key(&r.model, &r.learner, r.budget, r.seed))
+        .map(|r| key(&r.model, &r.learner, r.budget, r.seed, r.agents))
         .collect();
     let eval = suite_eval(opts.suite);
     let harnesses: Vec<(Harness<'_>, &SuiteModel)> = models
@@ -420,6 +437,25 @@ pub fn run(opts: &BenchOptions, dir: &Path, progress: bool) -> Result<BenchSumma
             Ok((Harness::new(problem, &eval)?, m))
         })
         .collect::<Result<_>>()?;
+    // the population sizes are checked for every model before anything runs
+    for &n in &opts.population {
+        for (h, m) in &harnesses {
+            match h.problem() {
+                Problem::Finite { model, .. } => {
+                    if crate::population::Population::new(*model, 1).is_ok() {
+                        crate::population::Population::new(*model, n)?;
+                    }
+                }
+                Problem::Swarm { oracle, .. } => {
+                    crate::population::particles::Particles::new(oracle, n, 4)?;
+                }
+            }
+            let _ = m;
+        }
+    }
+    let pops: Vec<Option<u64>> = std::iter::once(None)
+        .chain(opts.population.iter().map(|&n| Some(n)))
+        .collect();
     let mut tasks = Vec::new();
     let mut left_out = Vec::new();
     let mut skipped = 0;
@@ -447,26 +483,39 @@ pub fn run(opts: &BenchOptions, dir: &Path, progress: bool) -> Result<BenchSumma
                 continue;
             }
             let min = min_budget(h, learner.as_ref())?;
-            for budget in [top / 100, top / 10, top] {
-                if budget == 0 || budget < min {
+            for &agents in &pops {
+                if agents.is_some() && !h.supports_agents(learner.as_ref()) {
                     left_out.push(format!(
-                        "{} / {name} / {budget}: below the learner's minimum of {min} calls",
-                        m.name
+                        "{} / {name} / {}: no N-agent simulator for it (a continuous learner on a finite model would need a relaxed N-agent system; a `map` model has no agents)",
+                        m.name,
+                        trained_on(agents)
                     ));
                     continue;
                 }
-                for seed in 0..opts.seeds as u64 {
-                    if done.contains(&key(&m.name, name, budget, seed)) {
-                        skipped += 1;
+                for budget in [top / 100, top / 10, top] {
+                    if budget == 0 || budget < min {
+                        if agents.is_none() {
+                            left_out.push(format!(
+                                "{} / {name} / {budget}: below the learner's minimum of {min} calls",
+                                m.name
+                            ));
+                        }
                         continue;
                     }
-                    tasks.push(Task {
-                        harness: h,
-                        learner: builtin(name, &args)?,
-                        name: name.clone(),
-                        budget,
-                        seed,
-                    });
+                    for seed in 0..opts.seeds as u64 {
+                        if done.contains(&key(&m.name, name, budget, seed, agents)) {
+                            skipped += 1;
+                            continue;
+                        }
+                        tasks.push(Task {
+                            harness: h,
+                            learner: builtin(name, &args)?,
+                            name: name.clone(),
+                            budget,
+                            seed,
+                            agents,
+                        });
+                    }
                 }
             }
         }
@@ -488,7 +537,9 @@ pub fn run(opts: &BenchOptions, dir: &Path, progress: bool) -> Result<BenchSumma
     let results: Vec<Result<SeedResult>> = tasks
         .par_iter()
         .map(|t| {
-            let r = t.harness.measure_seed(t.learner.as_ref(), t.budget, t.seed);
+            let r = t
+                .harness
+                .measure_seed_on(t.learner.as_ref(), t.budget, t.seed, t.agents);
             if let Ok(r) = &r {
                 let line = serde_json::to_string(r).expect("serialises");
                 let mut f = file.lock().expect("no panics while held");
@@ -501,11 +552,12 @@ pub fn run(opts: &BenchOptions, dir: &Path, progress: bool) -> Result<BenchSumma
                 Error::range(
                     "bench-learners run",
                     format!(
-                        "{} / {} / {} / seed {}",
+                        "{} / {} / {} / seed {} / trained on {}",
                         t.harness.problem().name(),
                         t.name,
                         t.budget,
-                        t.seed
+                        t.seed,
+                        trained_on(t.agents)
                     ),
                     format!("a run that succeeds: {e}"),
                 )
@@ -555,24 +607,25 @@ fn write_report(
     results: &[SeedResult],
     harnesses: &[(Harness<'_>, &SuiteModel)],
 ) -> Result<(Vec<BenchRow>, Vec<BenchRow>)> {
-    let mut groups: BTreeMap<(String, String, u64), Vec<SeedResult>> = BTreeMap::new();
+    let mut groups: BTreeMap<(String, String, u64, Option<u64>), Vec<SeedResult>> = BTreeMap::new();
     for r in results {
         groups
-            .entry((r.model.clone(), r.learner.clone(), r.budget))
+            .entry((r.model.clone(), r.learner.clone(), r.budget, r.agents))
             .or_default()
             .push(r.clone());
     }
     let reports: Vec<LearnerReport> = groups.values().filter_map(|v| aggregate(v)).collect();
-    let mut csv = String::from("model,learner,budget,seeds,calls,seconds,q_error,q_error_lo,q_error_hi,policy_gap_abs,policy_gap_abs_lo,policy_gap_abs_hi,policy_gap_rel,policy_gap_rel_lo,policy_gap_rel_hi,reference_bound\n");
+    let mut csv = String::from("model,learner,budget,agents,seeds,calls,seconds,q_error,q_error_lo,q_error_hi,policy_gap_abs,policy_gap_abs_lo,policy_gap_abs_hi,policy_gap_rel,policy_gap_rel_lo,policy_gap_rel_hi,reference_bound\n");
     let f = |x: Option<f64>| x.map_or(String::new(), |v| v.to_string());
     let lo = |c: Option<[f64; 2]>| c.map_or(String::new(), |c| c[0].to_string());
     let hi = |c: Option<[f64; 2]>| c.map_or(String::new(), |c| c[1].to_string());
     for r in &reports {
         csv += &format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             r.model,
             r.learner,
             r.budget,
+            r.agents.map_or(String::new(), |n| n.to_string()),
             r.seeds,
             r.calls,
             r.seconds,
@@ -591,9 +644,11 @@ fn write_report(
     let p = dir.join("results.csv");
     std::fs::write(&p, csv).map_err(|e| Error::io("write", &p, e))?;
     // top budget per (model, learner)
-    let mut top: BTreeMap<(String, String), &LearnerReport> = BTreeMap::new();
+    let mut top: BTreeMap<(String, String, Option<u64>), &LearnerReport> = BTreeMap::new();
     for r in &reports {
-        let e = top.entry((r.model.clone(), r.learner.clone())).or_insert(r);
+        let e = top
+            .entry((r.model.clone(), r.learner.clone(), r.agents))
+            .or_insert(r);
         if r.budget > e.budget {
             *e = r;
         }
@@ -616,18 +671,25 @@ fn write_report(
             continue;
         }
         md += &format!(
-            "## {name}\n\n{}\n\n| learner | budget | q_error | policy_gap_abs | policy_gap_rel | calls | seconds | reference bound |\n| --- | --- | --- | --- | --- | --- | --- | --- |\n",
+            "## {name}\n\n{}\n\n| learner | trained on | budget | q_error | policy_gap_abs | policy_gap_rel | calls | seconds | reference bound |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
             match &m.finite {
                 Some(f) => format!("{} states, |Ã| = {}, γ = {:.4}, {} noise outcomes; tabular learners on Š_{}.", f.n_states(), f.n_feedbacks(), f.gamma(), f.noise_probs().len(), m.n),
                 None => "the swarm oracle; the gap is J_h − the long-run average reward.".into(),
             }
         );
         let mut rows = rows;
-        rows.sort_by(|a, b| a.policy_gap_abs.total_cmp(&b.policy_gap_abs));
+        // the mean field first, then N agents by N; within each, best gap first
+        rows.sort_by(|a, b| {
+            a.agents
+                .map_or(0, |n| n + 1)
+                .cmp(&b.agents.map_or(0, |n| n + 1))
+                .then(a.policy_gap_abs.total_cmp(&b.policy_gap_abs))
+        });
         for r in rows {
             md += &format!(
-                "| {} | {} | {} | {} | {} | {:.0} | {:.3} | {:.1e} |\n",
+                "| {} | {} | {} | {} | {} | {} | {:.0} | {:.3} | {:.1e} |\n",
                 r.learner,
+                trained_on(r.agents),
                 r.budget,
                 fmt_ci(r.q_error, r.q_error_ci95),
                 fmt_ci(Some(r.policy_gap_abs), r.policy_gap_abs_ci95),
@@ -640,14 +702,18 @@ fn write_report(
         md += "\n";
         // the gap against the calls spent, per learner
         let mut series = Vec::new();
-        let mut by_learner: BTreeMap<&str, Vec<&LearnerReport>> = BTreeMap::new();
+        let mut by_learner: BTreeMap<String, Vec<&LearnerReport>> = BTreeMap::new();
         for r in reports.iter().filter(|r| r.model == name) {
-            by_learner.entry(&r.learner).or_default().push(r);
+            let label = match r.agents {
+                None => r.learner.clone(),
+                Some(n) => format!("{} (N = {n})", r.learner),
+            };
+            by_learner.entry(label).or_default().push(r);
         }
         for (l, mut rs) in by_learner {
             rs.sort_by_key(|r| r.budget);
             let mut s = Series::data(
-                l,
+                &l,
                 rs.iter()
                     .map(|r| (r.calls.max(1.0), r.policy_gap_abs))
                     .collect(),

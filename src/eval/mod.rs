@@ -358,6 +358,10 @@ pub struct SeedResult {
     pub budget: u64,
     /// The seed.
     pub seed: u64,
+    /// Trained on N agents (the N-agent system or the swarm's N particles) instead of the mean
+    /// field; scored on the mean field either way.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub agents: Option<u64>,
     /// Simulator calls spent.
     pub calls: u64,
     /// Training seconds (the learner's own clock).
@@ -390,6 +394,9 @@ pub struct LearnerReport {
     pub learner: String,
     /// The budget of simulator calls.
     pub budget: u64,
+    /// Trained on N agents (None: on the mean field).
+    #[serde(default)]
+    pub agents: Option<u64>,
     /// Seeds measured.
     pub seeds: usize,
     /// Mean simulator calls.
@@ -428,6 +435,7 @@ pub fn aggregate(results: &[SeedResult]) -> Option<LearnerReport> {
         model: first.model.clone(),
         learner: first.learner.clone(),
         budget: first.budget,
+        agents: first.agents,
         seeds: results.len(),
         calls: col(&|r| r.calls as f64).mean,
         seconds: col(&|r| r.seconds).mean,
@@ -533,6 +541,59 @@ impl<'a> Harness<'a> {
         budget: u64,
         seed: u64,
     ) -> Result<SeedResult> {
+        self.measure_seed_on(learner, budget, seed, None)
+    }
+
+    /// Whether `learner` can train on N agents here: tabular learners on a finite model of
+    /// agents (kernel or rates), continuous learners on the swarm's particles; a continuous
+    /// learner on a finite model would need a relaxed N-agent system, which the crate has not.
+    pub fn supports_agents(&self, learner: &dyn Learner) -> bool {
+        match (&self.problem, learner.env_kind()) {
+            (Problem::Finite { model, .. }, EnvKind::Finite) => {
+                crate::population::Population::new(*model, 1).is_ok()
+            }
+            (Problem::Swarm { .. }, EnvKind::Continuous) => true,
+            _ => false,
+        }
+    }
+
+    /// [`Harness::measure_seed`], the learner trained on `agents` = N agents when given (the
+    /// N-agent system [`crate::population::PopulationSimulator`], or for the swarm the particles
+    /// [`crate::population::particles::ParticleSimulator`]) and scored on the mean field as
+    /// always: how the policy gap depends on N.
+    pub fn measure_seed_on(
+        &self,
+        learner: &dyn Learner,
+        budget: u64,
+        seed: u64,
+        agents: Option<u64>,
+    ) -> Result<SeedResult> {
+        if let Some(n) = agents {
+            if !self.supports_agents(learner) {
+                return Err(Error::unknown(
+                    "learner",
+                    &learner.name(),
+                    "a tabular learner on a finite model of agents, or a continuous learner on the swarm (training on N agents)",
+                ));
+            }
+            let learned = match &self.problem {
+                Problem::Finite { model, .. } => learner.learn(
+                    Env::Finite(&crate::population::PopulationSimulator::new(*model, n)?),
+                    budget,
+                    seed,
+                )?,
+                Problem::Swarm { oracle, .. } => learner.learn(
+                    Env::Continuous(&crate::population::particles::ParticleSimulator::new(
+                        oracle, n,
+                    )?),
+                    budget,
+                    seed,
+                )?,
+            };
+            let mut r = self.score(learner.name(), budget, seed, learned)?;
+            r.agents = Some(n);
+            return Ok(r);
+        }
         let learned = match &self.problem {
             Problem::Finite { model, .. } => match learner.env_kind() {
                 EnvKind::Finite => learner.learn(Env::Finite(&Sampled::new(*model)), budget, seed)?,
@@ -572,6 +633,7 @@ impl<'a> Harness<'a> {
             learner,
             budget,
             seed,
+            agents: None,
             calls: learned.report.calls,
             seconds: learned.report.seconds,
             eval_seconds: 0.0,

@@ -215,6 +215,14 @@ pub struct PopulationRow {
     pub entropy_bias: Option<f64>,
 }
 
+impl PopulationRow {
+    /// The standard error of `error`, from its 95% interval.
+    pub fn std_error_of_error(&self) -> f64 {
+        let h = 0.5 * (self.error_ci95[1] - self.error_ci95[0]);
+        h / t975(self.paths.saturating_sub(1).max(1))
+    }
+}
+
 /// What [`evaluate`] measured.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PopulationReport {
@@ -222,8 +230,13 @@ pub struct PopulationReport {
     pub mean_field_value: f64,
     /// One row per N.
     pub rows: Vec<PopulationRow>,
-    /// The slope of |J^N − J| in N (expected about −1 for smooth dynamics).
+    /// The slope of |J^N − J| in N (expected about −1 for smooth dynamics): the power law
+    /// c·N^b fitted to the errors weighted by their standard errors ([`fit_power`]).
     pub bias_slope: Option<Slope>,
+    /// The unweighted least-squares slope of log|J^N − J| on log N ([`fit_slope`]; a point whose
+    /// error is near 0 by chance pulls it).
+    #[serde(default)]
+    pub bias_slope_loglog: Option<Slope>,
     /// The slope of the spread (of J^N − J) in N (expected −½).
     pub spread_slope: Option<Slope>,
     /// Steps of the horizon.
@@ -359,6 +372,72 @@ pub fn fit_slope(points: &[(f64, f64)]) -> Option<Slope> {
     Some(Slope { value: b, ci95 })
 }
 
+/// The power law e = c·N^b fitted to signed errors e_i with standard errors se_i (weighted least
+/// squares, the Monte-Carlo error being additive on e, not on log|e|): for each b the best c is
+/// linear, so χ²(b) = min_c Σ((e_i − c·N_i^b)/se_i)² is profiled over b ∈ [−4, 2] (a grid of 0.001,
+/// then refined). The interval is {b : χ²(b) ≤ χ²_min + 3.84·s²}, s² = max(1, χ²_min/(k − 2))
+/// (the profile-likelihood 95% interval, widened when the points scatter more than their errors
+/// say). Unlike a log–log fit of |e|, a point whose error is within its noise of 0 cannot pull
+/// the slope. None with fewer than three points or a zero standard error.
+pub fn fit_power(points: &[(f64, f64, f64)]) -> Option<Slope> {
+    let pts: Vec<(f64, f64, f64)> = points
+        .iter()
+        .copied()
+        .filter(|(n, e, se)| *n > 0.0 && e.is_finite() && se.is_finite() && *se > 0.0)
+        .collect();
+    if pts.len() < 3 || pts.len() < points.len() {
+        return None;
+    }
+    let chi2 = |b: f64| {
+        let (mut num, mut den) = (0.0, 0.0);
+        for &(n, e, se) in &pts {
+            let x = n.powf(b) / se;
+            num += x * e / se;
+            den += x * x;
+        }
+        let c = num / den;
+        pts.iter()
+            .map(|&(n, e, se)| ((e - c * n.powf(b)) / se).powi(2))
+            .sum::<f64>()
+    };
+    let grid: Vec<f64> = (0..=6000).map(|i| -4.0 + i as f64 * 1e-3).collect();
+    let vals: Vec<f64> = grid.iter().map(|&b| chi2(b)).collect();
+    let (imin, &min) = vals.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1))?;
+    // golden-section refinement inside the neighbouring grid cells
+    let (mut lo, mut hi) = (
+        grid[imin.saturating_sub(1)],
+        grid[(imin + 1).min(grid.len() - 1)],
+    );
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    for _ in 0..60 {
+        let (x1, x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
+        if chi2(x1) < chi2(x2) {
+            hi = x2;
+        } else {
+            lo = x1;
+        }
+    }
+    let b = 0.5 * (lo + hi);
+    let min = chi2(b).min(min);
+    let s2 = (min / (pts.len() - 2) as f64).max(1.0);
+    let cut = min + 3.84 * s2;
+    let inside: Vec<f64> = grid
+        .iter()
+        .zip(&vals)
+        .filter(|(_, v)| **v <= cut)
+        .map(|(g, _)| *g)
+        .collect();
+    let ci95 = match (inside.first(), inside.last()) {
+        // an interval that reaches the grid's end is unbounded there
+        (Some(&l), Some(&u)) => Some([
+            if l <= -4.0 { f64::NEG_INFINITY } else { l },
+            if u >= 2.0 { f64::INFINITY } else { u },
+        ]),
+        _ => None,
+    };
+    Some(Slope { value: b, ci95 })
+}
+
 /// Checks the settings (before any work).
 pub fn check_settings<M: MeanFieldModel + ?Sized>(
     model: &M,
@@ -480,9 +559,14 @@ pub(crate) fn report_of(
         .map(|r| (r.agents as f64, r.error.abs()))
         .collect();
     let spread: Vec<(f64, f64)> = rows.iter().map(|r| (r.agents as f64, r.spread)).collect();
+    let weighted: Vec<(f64, f64, f64)> = rows
+        .iter()
+        .map(|r| (r.agents as f64, r.error, r.std_error_of_error()))
+        .collect();
     PopulationReport {
         mean_field_value,
-        bias_slope: fit_slope(&bias),
+        bias_slope: fit_power(&weighted),
+        bias_slope_loglog: fit_slope(&bias),
         spread_slope: fit_slope(&spread),
         rows,
         steps,
