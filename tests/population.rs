@@ -522,8 +522,8 @@ fn initial_counts_sum_to_n() {
 
 /// The harness trains on N agents when asked and scores on the mean field: the seed result says
 /// it was trained on N; with 10 agents MFQ's table is not the one it learns on the mean field (the
-/// agents' noise moves it), and a model with no agents (a `map` model) or a continuous learner on
-/// a finite model is refused by name. `bench-learners --population` runs both beside each other.
+/// agents' noise moves it), and a model with no agents (a `map` model), or a continuous learner on
+/// a model whose relaxed view has none, is refused by name. `bench-learners --population` runs both beside each other.
 #[test]
 fn harness_trains_on_agents_and_scores_on_the_mean_field() {
     use mfrl::eval::{EvalSettings, Harness, Problem};
@@ -565,9 +565,21 @@ fn harness_trains_on_agents_and_scores_on_the_mean_field() {
     );
     // both are scored against the same reference, on the mean field
     assert_eq!(mf.reference_bound.to_bits(), ten.reference_bound.to_bits());
+    // DDPG trains on the relaxed view's agents here; a kernel model without a relaxed view has
+    // none, and a `map` model has no agents at all
     let ddpg = mfrl::learn::builtin("ddpg", &args).unwrap();
-    assert!(!h.supports_agents(ddpg.as_ref()));
-    let e = h
+    assert!(h.supports_agents(ddpg.as_ref()));
+    let systemic = Declared::load(std::path::Path::new("models/systemic.toml")).unwrap();
+    let hk = Harness::new(
+        Problem::Finite {
+            name: "systemic".into(),
+            model: &systemic,
+        },
+        &eval,
+    )
+    .unwrap();
+    assert!(hk.supports_agents(l.as_ref()) && !hk.supports_agents(ddpg.as_ref()));
+    let e = hk
         .measure_seed_on(ddpg.as_ref(), 100, 0, Some(10))
         .unwrap_err()
         .to_string();
@@ -594,8 +606,9 @@ fn mfq_settings() -> mfrl::learn::mfq::MfqSettings {
     }
 }
 
-/// `bench-learners --population`: rows per N beside the mean field's, the continuous learner's
-/// population runs left out with the reason, a bad size refused (exit 2) before anything runs.
+/// `bench-learners --population`: rows per N beside the mean field's for the tabular learner and
+/// for DDPG (on the relaxed cyber agents and the swarm's particles), a bad size refused (exit 2)
+/// before anything runs.
 #[test]
 fn bench_learners_population_contract() {
     let dir = std::env::temp_dir().join(format!("mfrl-blpop-{}", std::process::id()));
@@ -636,17 +649,66 @@ fn bench_learners_population_contract() {
     assert!(rows
         .iter()
         .any(|r| r["model"] == "swarm-16" && r["learner"] == "ddpg" && r["agents"] == 50));
-    let left: Vec<String> = v["left_out"]
-        .as_array()
-        .unwrap()
+    assert!(rows
         .iter()
-        .map(|s| s.as_str().unwrap().to_string())
-        .collect();
-    assert!(
-        left.iter().any(|s| s.contains("cyber / ddpg / N = 50")),
-        "{left:?}"
-    );
+        .any(|r| r["model"] == "cyber" && r["learner"] == "ddpg" && r["agents"] == 50));
     let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
     assert!(md.contains("| trained on |") && md.contains("N = 50"));
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The relaxed view's agents (DDPG on N agents): the kernel's rows are probability vectors and
+/// μP^{a,e}(μ) = Φ^{a,e}(μ) for random intensities a ∈ [0,1]^S (cyber, Euler and expm; a random
+/// model with noise); the simulator returns multiples of 1/N and the relaxed reward at the
+/// empirical distribution.
+#[test]
+fn relaxed_agent_kernels_are_their_models_relaxed_step() {
+    use mfrl::model::{ContinuousSimulator, RelaxedModel};
+    use mfrl::population::RelaxedPopulationSimulator;
+    let expm = CyberParams {
+        scheme: mfrl::model::cyber::Scheme::Expm,
+        ..CyberParams::default()
+    }
+    .build()
+    .unwrap();
+    let models: Vec<Box<dyn MeanFieldModel>> = vec![
+        Box::new(CyberParams::default().build().unwrap()),
+        Box::new(expm),
+        Box::new(mfrl::model::random::RandomModel::new(3, 4, 0.8, true).unwrap()),
+    ];
+    let mut rng = Pcg64::seed_from_u64(8);
+    for m in &models {
+        let d = m.n_states();
+        let rel: &dyn RelaxedModel = m.relaxed().unwrap();
+        for _ in 0..50 {
+            let mu = mfrl::simplex::uniform_simplex(d, &mut rng);
+            let a: Vec<f64> = (0..d).map(|_| rng.random::<f64>()).collect();
+            for e in 0..m.noise_probs().len() {
+                let mut k = vec![0.0; d * d];
+                assert!(rel.agent_kernel_relaxed(&mu, &a, e, &mut k));
+                let mut phi = vec![0.0; d];
+                rel.step_relaxed(&mu, &a, e, &mut phi);
+                for y in 0..d {
+                    let next: f64 = (0..d).map(|x| mu[x] * k[x * d + y]).sum();
+                    assert!((next - phi[y]).abs() < 1e-13, "{next} against {}", phi[y]);
+                }
+                for x in 0..d {
+                    let row = &k[x * d..(x + 1) * d];
+                    assert!(row.iter().all(|&p| p >= -1e-15));
+                    assert!((row.iter().sum::<f64>() - 1.0).abs() < 1e-13);
+                }
+            }
+        }
+        let sim = RelaxedPopulationSimulator::new(m.as_ref(), 40).unwrap();
+        let m0 = sim.sample_initial(&mut rng);
+        let a = vec![0.5; d];
+        let mut out = vec![0.0; d];
+        let r = sim.sample_step(&m0, &a, &mut rng, &mut out);
+        assert_eq!(r.to_bits(), rel.reward_relaxed(&m0, &a).to_bits());
+        for v in m0.iter().chain(&out) {
+            assert!((v * 40.0 - (v * 40.0).round()).abs() < 1e-9);
+        }
+    }
+    let sis = Declared::load(std::path::Path::new("models/sis.toml")).unwrap();
+    assert!(RelaxedPopulationSimulator::new(&sis, 10).is_err());
 }

@@ -486,7 +486,7 @@ pub fn run(opts: &BenchOptions, dir: &Path, progress: bool) -> Result<BenchSumma
             for &agents in &pops {
                 if agents.is_some() && !h.supports_agents(learner.as_ref()) {
                     left_out.push(format!(
-                        "{} / {name} / {}: no N-agent simulator for it (a continuous learner on a finite model would need a relaxed N-agent system; a `map` model has no agents)",
+                        "{} / {name} / {}: no N-agent simulator for it (a `map` model has no agents; a continuous learner needs a relaxed view with agents)",
                         m.name,
                         trained_on(agents)
                     ));

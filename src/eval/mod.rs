@@ -545,20 +545,25 @@ impl<'a> Harness<'a> {
     }
 
     /// Whether `learner` can train on N agents here: tabular learners on a finite model of
-    /// agents (kernel or rates), continuous learners on the swarm's particles; a continuous
-    /// learner on a finite model would need a relaxed N-agent system, which the crate has not.
+    /// agents (kernel or rates), continuous learners on a finite model whose relaxed view has
+    /// agents (cyber, the random models) and on the swarm's particles.
     pub fn supports_agents(&self, learner: &dyn Learner) -> bool {
         match (&self.problem, learner.env_kind()) {
             (Problem::Finite { model, .. }, EnvKind::Finite) => {
                 crate::population::Population::new(*model, 1).is_ok()
             }
+            (Problem::Finite { model, .. }, EnvKind::Continuous) => {
+                crate::population::RelaxedPopulationSimulator::new(*model, 1).is_ok()
+            }
             (Problem::Swarm { .. }, EnvKind::Continuous) => true,
-            _ => false,
+            (Problem::Swarm { .. }, EnvKind::Finite) => false,
         }
     }
 
     /// [`Harness::measure_seed`], the learner trained on `agents` = N agents when given (the
-    /// N-agent system [`crate::population::PopulationSimulator`], or for the swarm the particles
+    /// N-agent system [`crate::population::PopulationSimulator`], its relaxed view
+    /// [`crate::population::RelaxedPopulationSimulator`] for a continuous learner, or for the swarm
+    /// the particles
     /// [`crate::population::particles::ParticleSimulator`]) and scored on the mean field as
     /// always: how the policy gap depends on N.
     pub fn measure_seed_on(
@@ -573,15 +578,24 @@ impl<'a> Harness<'a> {
                 return Err(Error::unknown(
                     "learner",
                     &learner.name(),
-                    "a tabular learner on a finite model of agents, or a continuous learner on the swarm (training on N agents)",
+                    "a tabular learner on a finite model of agents, a continuous learner on a relaxed model of agents or on the swarm (training on N agents)",
                 ));
             }
             let learned = match &self.problem {
-                Problem::Finite { model, .. } => learner.learn(
-                    Env::Finite(&crate::population::PopulationSimulator::new(*model, n)?),
-                    budget,
-                    seed,
-                )?,
+                Problem::Finite { model, .. } => match learner.env_kind() {
+                    EnvKind::Finite => learner.learn(
+                        Env::Finite(&crate::population::PopulationSimulator::new(*model, n)?),
+                        budget,
+                        seed,
+                    )?,
+                    EnvKind::Continuous => learner.learn(
+                        Env::Continuous(&crate::population::RelaxedPopulationSimulator::new(
+                            *model, n,
+                        )?),
+                        budget,
+                        seed,
+                    )?,
+                },
                 Problem::Swarm { oracle, .. } => learner.learn(
                     Env::Continuous(&crate::population::particles::ParticleSimulator::new(
                         oracle, n,

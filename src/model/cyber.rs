@@ -242,6 +242,18 @@ impl Cyber {
         &self.v_h
     }
 
+    /// The per-agent kernel at switching intensities `a` ∈ \[0,1\]^4 and noise outcome `e`: the
+    /// generator's Euler or exponential step, as the step of the distribution.
+    fn kernel_with(&self, mu: &[f64], a: &[f64], e: usize, out: &mut [f64]) {
+        let r = self.generator(mu, a, self.v_h[e]);
+        crate::model::kernel_of_generator(
+            r.as_flattened(),
+            self.p.dt,
+            self.p.scheme == Scheme::Expm,
+            &mut out[..16],
+        );
+    }
+
     /// The generator R(μ, a) for switching intensities `a` ∈ \[0,1\]^4 and v_H = `v_h`, row-major.
     pub fn generator(&self, mu: &[f64], a: &[f64], v_h: f64) -> [[f64; 4]; 4] {
         let p = &self.p;
@@ -335,13 +347,7 @@ impl MeanFieldModel for Cyber {
             ((feedback >> 1) & 1) as f64,
             (feedback & 1) as f64,
         ];
-        let r = self.generator(mu, &a, self.v_h[e]);
-        crate::model::kernel_of_generator(
-            r.as_flattened(),
-            self.p.dt,
-            self.p.scheme == Scheme::Expm,
-            &mut out[..16],
-        );
+        self.kernel_with(mu, &a, e, out);
         true
     }
     fn reward_bound(&self) -> f64 {
@@ -393,6 +399,10 @@ impl RelaxedModel for Cyber {
     }
     fn reward_relaxed(&self, mu: &[f64], _a: &[f64]) -> f64 {
         self.p.dt * self.running_reward(mu)
+    }
+    fn agent_kernel_relaxed(&self, mu: &[f64], a: &[f64], e: usize, out: &mut [f64]) -> bool {
+        self.kernel_with(mu, a, e, out);
+        true
     }
 }
 

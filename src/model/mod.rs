@@ -277,6 +277,11 @@ pub trait RelaxedModel: Sync {
     fn step_relaxed(&self, mu: &[f64], a: &[f64], e: usize, out: &mut [f64]);
     /// f̃(μ, a) of one step for intensities `a`.
     fn reward_relaxed(&self, mu: &[f64], a: &[f64]) -> f64;
+    /// The per-agent kernel at intensities `a` (row-major |S| × |S| into `out`), with
+    /// μP = `step_relaxed`; false (the default) where the relaxed view has no agents.
+    fn agent_kernel_relaxed(&self, _mu: &[f64], _a: &[f64], _e: usize, _out: &mut [f64]) -> bool {
+        false
+    }
 }
 
 /// A feedback chosen by a [`Policy`] at μ.

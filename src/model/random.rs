@@ -116,6 +116,26 @@ impl RandomModel {
         f
     }
 
+    /// The per-agent kernel at intensities `a`: the rates of `step_with` as a generator, whose
+    /// Euler step μ(I + Δt·R) is `step_with`.
+    fn kernel_with(&self, mu: &[f64], a: &[f64], e: usize, out: &mut [f64]) {
+        let d = self.d;
+        let mut r = [0.0; 16];
+        for i in 0..d {
+            let mut exit = 0.0;
+            for j in 0..d {
+                if i == j {
+                    continue;
+                }
+                let rate = self.rate(i, j, mu, a, e);
+                r[i * d + j] = rate;
+                exit += rate;
+            }
+            r[i * d + i] = -exit;
+        }
+        crate::model::kernel_of_generator(&r[..d * d], self.dt, false, &mut out[..d * d]);
+    }
+
     fn intensities(&self, feedback: usize) -> [f64; 4] {
         let mut a = [0.0; 4];
         for (i, v) in a.iter_mut().enumerate().take(self.d) {
@@ -145,22 +165,7 @@ impl MeanFieldModel for RandomModel {
         self.reward_with(mu, &self.intensities(feedback))
     }
     fn agent_kernel(&self, mu: &[f64], feedback: usize, e: usize, out: &mut [f64]) -> bool {
-        // the rates of step_with, as a generator; its step is the Euler step μ(I + Δt·R)
-        let (d, a) = (self.d, self.intensities(feedback));
-        let mut r = [0.0; 16];
-        for i in 0..d {
-            let mut exit = 0.0;
-            for j in 0..d {
-                if i == j {
-                    continue;
-                }
-                let rate = self.rate(i, j, mu, &a, e);
-                r[i * d + j] = rate;
-                exit += rate;
-            }
-            r[i * d + i] = -exit;
-        }
-        crate::model::kernel_of_generator(&r[..d * d], self.dt, false, &mut out[..d * d]);
+        self.kernel_with(mu, &self.intensities(feedback), e, out);
         true
     }
     fn reward_bound(&self) -> f64 {
@@ -184,5 +189,9 @@ impl RelaxedModel for RandomModel {
     }
     fn reward_relaxed(&self, mu: &[f64], a: &[f64]) -> f64 {
         self.reward_with(mu, a)
+    }
+    fn agent_kernel_relaxed(&self, mu: &[f64], a: &[f64], e: usize, out: &mut [f64]) -> bool {
+        self.kernel_with(mu, a, e, out);
+        true
     }
 }

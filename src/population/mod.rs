@@ -377,7 +377,7 @@ pub fn fit_slope(points: &[(f64, f64)]) -> Option<Slope> {
 /// linear, so χ²(b) = min_c Σ((e_i − c·N_i^b)/se_i)² is profiled over b ∈ [−4, 2] (a grid of 0.001,
 /// then refined). The interval is {b : χ²(b) ≤ χ²_min + 3.84·s²}, s² = max(1, χ²_min/(k − 2))
 /// (the profile-likelihood 95% interval, widened when the points scatter more than their errors
-/// say). Unlike a log–log fit of |e|, a point whose error is within its noise of 0 cannot pull
+/// say); an interval end at −4 or 2 means unbounded on that side. Unlike a log–log fit of |e|, a point whose error is within its noise of 0 cannot pull
 /// the slope. None with fewer than three points or a zero standard error.
 pub fn fit_power(points: &[(f64, f64, f64)]) -> Option<Slope> {
     let pts: Vec<(f64, f64, f64)> = points
@@ -427,12 +427,9 @@ pub fn fit_power(points: &[(f64, f64, f64)]) -> Option<Slope> {
         .filter(|(_, v)| **v <= cut)
         .map(|(g, _)| *g)
         .collect();
+    // an end at −4 or 2 means the interval is unbounded on that side (kept finite for JSON)
     let ci95 = match (inside.first(), inside.last()) {
-        // an interval that reaches the grid's end is unbounded there
-        (Some(&l), Some(&u)) => Some([
-            if l <= -4.0 { f64::NEG_INFINITY } else { l },
-            if u >= 2.0 { f64::INFINITY } else { u },
-        ]),
+        (Some(&l), Some(&u)) => Some([l, u]),
         _ => None,
     };
     Some(Slope { value: b, ci95 })
@@ -853,5 +850,93 @@ impl<M: MeanFieldModel + ?Sized> crate::model::Simulator for PopulationSimulator
             *o = k as f64 / n;
         }
         r
+    }
+}
+
+/// The N-agent system of a model's relaxed view as a
+/// [`ContinuousSimulator`](crate::model::ContinuousSimulator) (for DDPG): the action is a vector
+/// of per-state intensities in \[0,1\] (clipped), each agent in x moves by row x of the relaxed
+/// per-agent kernel ([`crate::model::RelaxedModel::agent_kernel_relaxed`]) at the empirical
+/// distribution, and the reward is the relaxed reward there. Initial distributions: uniform on the
+/// simplex, rounded to N agents.
+pub struct RelaxedPopulationSimulator<'a, M: ?Sized> {
+    model: &'a M,
+    agents: u64,
+}
+
+impl<'a, M: MeanFieldModel + ?Sized> RelaxedPopulationSimulator<'a, M> {
+    /// N = `agents` agents of `model`'s relaxed view; an error if it has none or no agents.
+    pub fn new(model: &'a M, agents: u64) -> Result<Self> {
+        Population::new(model, agents)?;
+        let d = model.n_states();
+        let mut k = [0.0; MAX_STATES * MAX_STATES];
+        let ok = model.relaxed().is_some_and(|r| {
+            r.agent_kernel_relaxed(&vec![1.0 / d as f64; d], &vec![0.5; d], 0, &mut k[..d * d])
+        });
+        if !ok {
+            return Err(Error::unknown(
+                "model",
+                "a model without a relaxed N-agent system",
+                "a model whose relaxed view has per-agent kernels (cyber, the random models)",
+            ));
+        }
+        Ok(RelaxedPopulationSimulator { model, agents })
+    }
+}
+
+impl<M: MeanFieldModel + ?Sized> crate::model::ContinuousSimulator
+    for RelaxedPopulationSimulator<'_, M>
+{
+    fn state_dim(&self) -> usize {
+        self.model.n_states()
+    }
+    fn action_dim(&self) -> usize {
+        self.model.n_states()
+    }
+    fn action_bounds(&self) -> (f64, f64) {
+        (0.0, 1.0)
+    }
+    fn gamma(&self) -> f64 {
+        self.model.gamma()
+    }
+    fn dt(&self) -> f64 {
+        self.model.dt()
+    }
+    fn sample_step(&self, m: &[f64], a: &[f64], rng: &mut Pcg64, out: &mut [f64]) -> f64 {
+        let d = self.model.n_states();
+        let rel = self.model.relaxed().expect("checked at construction");
+        let mut ac = [0.0; MAX_STATES];
+        for (c, &x) in ac.iter_mut().zip(a) {
+            *c = if x.is_finite() {
+                x.clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+        }
+        let c = counts_of(&m[..d], self.agents);
+        let n = self.agents as f64;
+        let mut emp = [0.0; MAX_STATES];
+        for (e, &k) in emp.iter_mut().zip(&c) {
+            *e = k as f64 / n;
+        }
+        let e = sample_outcome(self.model.noise_probs(), rng);
+        let mut k = [0.0; MAX_STATES * MAX_STATES];
+        rel.agent_kernel_relaxed(&emp[..d], &ac[..d], e, &mut k[..d * d]);
+        let mut next = [0u64; MAX_STATES];
+        for x in 0..d {
+            multinomial_into(c[x], &k[x * d..(x + 1) * d], rng, &mut next[..d]);
+        }
+        for (o, &k) in out[..d].iter_mut().zip(&next[..d]) {
+            *o = k as f64 / n;
+        }
+        rel.reward_relaxed(&emp[..d], &ac[..d])
+    }
+    fn sample_initial(&self, rng: &mut Pcg64) -> Vec<f64> {
+        let d = self.model.n_states();
+        let m = crate::simplex::uniform_simplex(d, rng);
+        counts_of(&m, self.agents)
+            .iter()
+            .map(|&k| k as f64 / self.agents as f64)
+            .collect()
     }
 }
