@@ -391,6 +391,9 @@ enum Cmd {
         /// (repeatable).
         #[arg(long)]
         model_file: Vec<PathBuf>,
+        /// Only these models of the suite, comma separated (names as in the report).
+        #[arg(long)]
+        models: Option<String>,
         /// Also train each learner on N agents for each N, comma separated (the N-agent system;
         /// the swarm's particles), scored on the mean field beside its training on the mean field.
         #[arg(long)]
@@ -827,6 +830,7 @@ fn run(cli: Cli) -> Result<()> {
             budget,
             seeds,
             model_file,
+            models,
             population,
             out,
         } => {
@@ -842,12 +846,12 @@ fn run(cli: Cli) -> Result<()> {
                 budget,
                 seeds: seeds.unwrap_or(if suite == Suite::Quick { 2 } else { 3 }),
                 model_files: model_file,
+                models: models.map(|l| l.split(',').map(|s| s.trim().to_string()).collect()),
                 population,
             };
-            // a bad model file is refused before anything is written
-            if !opts.model_files.is_empty() {
-                mfrl::eval::bench::file_models(suite, &opts.model_files)?;
-            }
+            // bad options (a model file, a model name, a population size) are refused before
+            // anything is written
+            mfrl::eval::bench::check_options(&opts)?;
             let rep = with_run_info(&out, to_json(&opts), None, || {
                 mfrl::eval::bench::run(&opts, &out, !json)
             })?;

@@ -330,6 +330,21 @@ fn cases(quick_ref: &str, ddpg_cfg: &str) -> Vec<Case> {
             values: f(&["0", "1", "-1", "NaN", "1e300"]),
         },
         Case {
+            base: vec![
+                "bench-learners",
+                "--suite",
+                "quick",
+                "--learners",
+                "random",
+                "--budget",
+                "100",
+                "--seeds",
+                "1",
+            ],
+            flag: "--population",
+            values: f(&["0", "1", "-1", "NaN", "1e300", "17179869185", "5,", ""]),
+        },
+        Case {
             base: vec!["sweep", "--config", "configs/sweep-small.toml"],
             flag: "--shard",
             values: f(&[

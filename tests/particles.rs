@@ -197,3 +197,68 @@ fn particles_bad_input() {
         .to_string();
     assert!(msg.contains("horizon"), "{msg}");
 }
+
+/// `mfrl population --model swarm`: the contract's fields with the swarm's additions, `--out`
+/// written per N and resumed (a grown list of N reuses the finished rows bit for bit), other
+/// settings in the same folder refused (exit 2), and a finite policy name refused.
+#[test]
+fn swarm_population_cli_contract_and_resume() {
+    let dir = std::env::temp_dir().join(format!("mfrl-swarm-pop-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let run = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_mfrl"))
+            .args([
+                "population",
+                "--model",
+                "swarm",
+                "--paths",
+                "3",
+                "--horizon",
+                "0.2",
+                "--json",
+            ])
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let d = dir.to_str().unwrap();
+    let a = run(&["--agents", "100,1000", "--out", d]);
+    assert!(a.status.success(), "{}", String::from_utf8_lossy(&a.stderr));
+    let a: serde_json::Value = serde_json::from_slice(&a.stdout).unwrap();
+    assert!(a["mean_field_value"].as_f64().unwrap() > 0.8);
+    assert!(a["bias_slope"].is_object() || a["bias_slope"].is_null());
+    for r in a["rows"].as_array().unwrap() {
+        for k in [
+            "agents",
+            "value",
+            "std_error",
+            "ci95",
+            "error",
+            "flow_l1",
+            "average_l1",
+            "entropy_bias",
+        ] {
+            assert!(!r[k].is_null(), "{k} in {r}");
+        }
+    }
+    for f in [
+        "rows.jsonl",
+        "population.csv",
+        "population.svg",
+        "settings.json",
+    ] {
+        assert!(dir.join(f).exists(), "{f}");
+    }
+    let b = run(&["--agents", "100,1000,300", "--out", d]);
+    assert!(b.status.success(), "{}", String::from_utf8_lossy(&b.stderr));
+    let b: serde_json::Value = serde_json::from_slice(&b.stdout).unwrap();
+    assert_eq!(a["rows"][0]["value"], b["rows"][0]["value"]);
+    assert_eq!(a["rows"][1]["seconds"], b["rows"][1]["seconds"]);
+    assert_eq!(b["rows"].as_array().unwrap().len(), 3);
+    let c = run(&["--agents", "100", "--substeps", "2", "--out", d]);
+    assert_eq!(c.status.code(), Some(2));
+    let e = run(&["--agents", "100", "--policy", "reference"]);
+    assert_eq!(e.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&e.stderr).contains("ergodic"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -636,6 +636,11 @@ fn bench_learners_population_contract() {
     let bad = run(&["--population", "0"]);
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("agents"));
+    // more particles than the swarm allows: refused by the swarm, before anything is written
+    let bad = run(&["--population", "17179869185"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("agents"));
+    assert!(!dir.exists());
     let o = run(&["--population", "50"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();

@@ -63,6 +63,9 @@ pub struct BenchOptions {
     /// Declared models (`--model-file`): when given, the suite runs on these instead of its own.
     #[serde(default)]
     pub model_files: Vec<PathBuf>,
+    /// Only these models of the suite (`--models`, by their names in reports); default all.
+    #[serde(default)]
+    pub models: Option<Vec<String>>,
     /// Population sizes (`--population`): each learner also trains on N agents for each N (the
     /// N-agent system; the swarm's particles) and is scored on the mean field as always, beside
     /// its training on the mean field at the same budget.
@@ -385,20 +388,29 @@ struct Task<'h, 'a> {
     agents: Option<u64>,
 }
 
-/// Runs the suite into `dir` (resuming), then writes `results.csv`, `report.md` and
-/// `policy_gap.svg` from every finished task.
-pub fn run(opts: &BenchOptions, dir: &Path, progress: bool) -> Result<BenchSummary> {
+/// Checks the options before anything is written (seeds, budget, learners, models, population
+/// sizes against every model kept); returns the models of the run.
+pub fn check_options(opts: &BenchOptions) -> Result<Vec<SuiteModel>> {
     if opts.seeds == 0 {
         return Err(Error::range("seeds", 0, "≥ 1"));
     }
     if let Some(0) = opts.budget {
         return Err(Error::range("budget", 0, "≥ 1 simulator call"));
     }
-    let models = if opts.model_files.is_empty() {
+    let mut models = if opts.model_files.is_empty() {
         suite_models(opts.suite)?
     } else {
         file_models(opts.suite, &opts.model_files)?
     };
+    if let Some(keep) = &opts.models {
+        let names: Vec<String> = models.iter().map(|m| m.name.clone()).collect();
+        for k in keep {
+            if !names.contains(k) {
+                return Err(Error::unknown("models", k, &names.join(", ")));
+            }
+        }
+        models.retain(|m| keep.contains(&m.name));
+    }
     if let Some(ls) = &opts.learners {
         for l in ls {
             if !FINITE.contains(&l.as_str()) {
@@ -406,6 +418,28 @@ pub fn run(opts: &BenchOptions, dir: &Path, progress: bool) -> Result<BenchSumma
             }
         }
     }
+    for &n in &opts.population {
+        for m in &models {
+            match (&m.finite, &m.swarm) {
+                (Some(f), _) => {
+                    if crate::population::Population::new(f.as_ref(), 1).is_ok() {
+                        crate::population::Population::new(f.as_ref(), n)?;
+                    }
+                }
+                (None, Some(p)) => {
+                    crate::population::particles::Particles::new(&p.build()?, n, 4)?;
+                }
+                (None, None) => {}
+            }
+        }
+    }
+    Ok(models)
+}
+
+/// Runs the suite into `dir` (resuming), then writes `results.csv`, `report.md` and
+/// `policy_gap.svg` from every finished task.
+pub fn run(opts: &BenchOptions, dir: &Path, progress: bool) -> Result<BenchSummary> {
+    let models = check_options(opts)?;
     std::fs::create_dir_all(dir).map_err(|e| Error::io("write", dir, e))?;
     let path = dir.join("results.jsonl");
     let mut finished = read_results(dir)?;
@@ -437,22 +471,6 @@ pub fn run(opts: &BenchOptions, dir: &Path, progress: bool) -> Result<BenchSumma
             Ok((Harness::new(problem, &eval)?, m))
         })
         .collect::<Result<_>>()?;
-    // the population sizes are checked for every model before anything runs
-    for &n in &opts.population {
-        for (h, m) in &harnesses {
-            match h.problem() {
-                Problem::Finite { model, .. } => {
-                    if crate::population::Population::new(*model, 1).is_ok() {
-                        crate::population::Population::new(*model, n)?;
-                    }
-                }
-                Problem::Swarm { oracle, .. } => {
-                    crate::population::particles::Particles::new(oracle, n, 4)?;
-                }
-            }
-            let _ = m;
-        }
-    }
     let pops: Vec<Option<u64>> = std::iter::once(None)
         .chain(opts.population.iter().map(|&n| Some(n)))
         .collect();
