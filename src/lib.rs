@@ -25,7 +25,9 @@
 //! * [`plot`]: the one SVG style of every report; [`run_info`]: `run.json`; [`resources`]:
 //!   memory checks before allocation.
 //! * [`population`]: the finite N-agent system the mean field approximates (exact multinomial
-//!   steps) and J^N against J.
+//!   steps) and J^N against J, the agents as simulators learners train on (tabular, and the
+//!   relaxed view for DDPG); [`population::particles`]: the swarm's N particles on the torus
+//!   (Heun or Euler–Maruyama) under a feedback of their histogram, against the ergodic solution.
 //! * [`paper_checks`]: one check per numerical claim of the paper, and their runner.
 //!
 //! Conventions: f64 throughout; randomness is a seeded [`rand_pcg::Pcg64`] passed in (same seed,

@@ -14,6 +14,10 @@
 //! list of N: the error J^N − J and its 95% interval, sup_t E‖μ^N_t − μ_t‖₁, and the fitted
 //! log–log slopes of the bias |J^N − J| and of the spread of J^N in N (expected −1 and −½ for
 //! smooth dynamics; proofs/population.md).
+//!
+//! Learners train on agents through [`PopulationSimulator`] (a `Simulator`: tabular learners) and
+//! [`RelaxedPopulationSimulator`] (a `ContinuousSimulator` over the relaxed view: DDPG); the
+//! swarm's particle system is [`particles`].
 
 pub mod particles;
 
