@@ -1,12 +1,15 @@
 //! The swarm's particle system (paper §4, Example 2, as N agents): N particles X^k on the unit
 //! torus, dX = a(X) dt + σ dW, under a feedback control a = π(M^N_t) chosen by the planner from
 //! the particles' histogram M^N_t. The mean-field oracle ([`crate::model::swarm`]) is its N → ∞
-//! limit, discretised by finite differences; here each particle moves by Euler–Maruyama.
+//! limit, discretised by finite differences; here each particle moves by a stochastic Heun
+//! (default) or Euler–Maruyama scheme.
 //!
 //! * **Positions** are kept in grid units u = x·N_p ∈ [0, N_p). The velocity at a particle is the
 //!   linear interpolation of the control's values at the two grid points around it (periodic).
-//! * **One step of the oracle** (Δt) is `substeps` Euler–Maruyama steps of Δt/K for each particle:
-//!   one normal draw per sub-step; the histogram is taken after the last.
+//! * **One step of the oracle** (Δt) is K = `substeps` sub-steps of Δt/K for each particle, one
+//!   normal draw each ([`ParticleScheme`]); the histogram is taken after the last. Euler–Maruyama
+//!   at K = 1 is far off at the oracle's Δt = 0.01 (|a′|Δt = 0.39; the long-run reward is off by
+//!   −2.8); Heun at K = 4, the CLI's default, is within the noise of J_h (proofs/population.md P5).
 //! * **The histogram** counts particles in the cell [x_i − h/2, x_i + h/2) of grid point x_i, so
 //!   M^N_i = count_i/(N·h) is a density on the oracle's points (h·ΣM^N = 1) and the oracle's reward
 //!   Δt·h·Σ[M(−½a² + φ) − M ln M] applies to it unchanged (its −M ln M needs a density, hence a
