@@ -116,7 +116,7 @@ where
     maximise_from(f, sample, &vals, s)
 }
 
-/// [`maximise`] with the sample's values already computed (`vals[k]` = f(sample[k])).
+/// [`maximise`] with the sample's values already computed (`vals[k]` = f(`sample[k]`)).
 pub fn maximise_from<F>(f: F, sample: &[Vec<f64>], vals: &[f64], s: &SupSettings) -> Supremum
 where
     F: Fn(&[f64]) -> f64 + Sync,

@@ -664,17 +664,17 @@ pub enum Op {
     Const(f64),
     /// Push a variable.
     Var(usize),
-    /// Push c·env[k] (a fused constant times a variable).
+    /// Push c·env\[k\] (a fused constant times a variable).
     MulConstVar(f64, usize),
-    /// top ← top + c·env[k].
+    /// top ← top + c·env\[k\].
     AddMulConstVar(f64, usize),
-    /// top ← top − c·env[k].
+    /// top ← top − c·env\[k\].
     SubMulConstVar(f64, usize),
     /// top ← c·top.
     MulConst(f64),
-    /// Push env[i] op env[j].
+    /// Push env\[i\] op env\[j\].
     VarVar(Bin, usize, usize),
-    /// Push c·(env[i] op env[j]).
+    /// Push c·(env\[i\] op env\[j\]).
     ScaledPair(f64, Bin, usize, usize),
     /// Pop y, x; push x op y.
     Bin(Bin),
@@ -727,7 +727,7 @@ pub enum Shape {
     Const(f64),
     /// A variable.
     Var(usize),
-    /// c·env[k].
+    /// c·env\[k\].
     MulConstVar(f64, usize),
     /// c₀ ± c₁μ_i ± … (an accumulator, no stack).
     Affine,
