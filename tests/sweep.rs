@@ -142,6 +142,26 @@ fn malformed_result_lines_are_errors() {
     assert!(run(&cfg, &dir, (1, 1), false).is_err());
 }
 
+/// A row whose number was not finite (serde_json writes NaN and ±∞ as null) is read back on resume
+/// with NaN there, not refused: the sweep resumes and the report still writes.
+#[test]
+fn non_finite_row_values_survive_a_resume() {
+    let cfg = tiny();
+    let dir = tmp("nonfinite");
+    run(&cfg, &dir, (1, 1), false).unwrap();
+    let text = std::fs::read_to_string(dir.join("results.jsonl")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let mut v: serde_json::Value = serde_json::from_str(&lines[0]).unwrap();
+    v["eps_prime"] = serde_json::Value::Null;
+    v["corollary3"][0]["bound"] = serde_json::Value::Null;
+    lines[0] = serde_json::to_string(&v).unwrap();
+    std::fs::write(dir.join("results.jsonl"), lines.join("\n") + "\n").unwrap();
+    let rows = read_rows(&dir).unwrap();
+    assert!(rows[0].eps_prime.is_nan() && rows[0].corollary3[0].bound.is_nan());
+    assert!(rows[1].eps_prime.is_finite());
+    run(&cfg, &dir, (1, 1), false).unwrap();
+}
+
 /// The model axis: the cyber model, a seeded random model and a model file (found relative to the
 /// config file) in one sweep. Every model gets its points, a cyber point keeps its key (so old
 /// results resume), the file's rows are checked on its own two states, and a rerun resumes.

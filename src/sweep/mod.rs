@@ -492,14 +492,23 @@ impl SweepPoint {
     }
 }
 
+/// A JSON null read back as NaN: serde_json writes a non-finite f64 as null, and a row holding
+/// one must still be read when a sweep resumes (the value stays visibly not a number).
+fn f64_or_nan<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
 /// Corollary 3 at one τ of a sweep point.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct TauRow {
     /// τ.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub tau: f64,
     /// max over Š of ‖softmax_τ(Q̌_N) − argmaxe(Q)‖.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub lhs: f64,
     /// The bound τε' + 2|Ã|e^{−τK_A}.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub bound: f64,
     /// lhs ≤ bound.
     pub holds: bool,
@@ -515,39 +524,52 @@ pub struct SweepRow {
     /// The point.
     pub point: SweepPoint,
     /// ε_S.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub eps_s: f64,
     /// ε = ‖Q̌_N − Q̌‖∞.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub eps: f64,
     /// ε'.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub eps_prime: f64,
     /// The Theorem 2 left side (maximised).
+    #[serde(deserialize_with = "f64_or_nan")]
     pub lhs: f64,
     /// The Theorem 2 left side on the sample alone.
     #[serde(default)]
+    #[serde(deserialize_with = "f64_or_nan")]
     pub lhs_sampled: f64,
     /// A certified upper bound on the left side, when computed.
     #[serde(default)]
     pub lhs_upper: Option<f64>,
     /// Step 3's left side on the sample alone.
     #[serde(default)]
+    #[serde(deserialize_with = "f64_or_nan")]
     pub step3_lhs_sampled: f64,
     /// lhs ≤ ε'.
     pub holds: bool,
     /// lhs / ε'.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub slack: f64,
     /// Step 1's left side ‖Q̌_N − Q̌‖∞ and its bound ε (equal for a learner measured exactly).
     #[serde(default)]
+    #[serde(deserialize_with = "f64_or_nan")]
     pub step1_lhs: f64,
     /// Step 1's bound.
     #[serde(default)]
+    #[serde(deserialize_with = "f64_or_nan")]
     pub step1_bound: f64,
     /// Step 2's left side and bound.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub step2_lhs: f64,
     /// Step 2's bound.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub step2_bound: f64,
     /// Step 3's left side.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub step3_lhs: f64,
     /// Step 3's bound.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub step3_bound: f64,
     /// Whether every step held.
     pub steps_hold: bool,
@@ -557,6 +579,7 @@ pub struct SweepRow {
     pub steps_inconclusive: String,
     /// ρ_Q, the reference's bound on its error in Q (added to every left side).
     #[serde(default)]
+    #[serde(deserialize_with = "f64_or_nan")]
     pub reference_q_bound: f64,
     /// Whether every constant was certified.
     pub all_certified: bool,
@@ -574,6 +597,7 @@ pub struct SweepRow {
     pub step3_informative: bool,
     /// The trivial bound (max f̃ − min f̃)/(1 − γ).
     #[serde(default)]
+    #[serde(deserialize_with = "f64_or_nan")]
     pub trivial_bound: f64,
     /// The number of τ whose Corollary 3 bound is below √2.
     #[serde(default)]
@@ -582,12 +606,15 @@ pub struct SweepRow {
     #[serde(default)]
     pub corollary3: Vec<TauRow>,
     /// L_V and its label.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub l_v: f64,
     /// "certified" or "estimated".
     pub l_v_label: String,
     /// L_Φ.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub l_phi: f64,
     /// L_f̃.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub l_f: f64,
     /// K_A, the smallest gap to a strictly worse feedback; None (∞) when no grid point has one
     /// (every feedback ties everywhere, as on a coarse grid of a model whose action matters only
@@ -596,14 +623,18 @@ pub struct SweepRow {
     /// Whether Corollary 3 held for every τ.
     pub corollary3_holds: bool,
     /// The largest slack of Corollary 3 over τ.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub corollary3_max_slack: f64,
     /// Q-updates per second of MFQ.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub updates_per_second: f64,
     /// Seconds for the point (with its share of the context it shares with its group).
+    #[serde(deserialize_with = "f64_or_nan")]
     pub seconds: f64,
     /// When the point finished (seconds since the Unix epoch; 0 in rows from before the field):
     /// the report's wall time is the span of these.
     #[serde(default)]
+    #[serde(deserialize_with = "f64_or_nan")]
     pub finished_at: f64,
     /// The worker threads of the run that produced the row (the cores it used).
     #[serde(default)]
