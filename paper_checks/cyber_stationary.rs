@@ -40,12 +40,7 @@ pub fn stationary_x(p: &CyberParams) -> f64 {
 pub fn run(quick: bool) -> crate::Result<Vec<CheckResult>> {
     let model = Cyber::default_model();
     let settings = if quick {
-        ReferenceSettings {
-            fine_grid: 16,
-            sample_grid: 4,
-            sample_random: 40,
-            ..ReferenceSettings::default()
-        }
+        super::quick_reference()
     } else {
         ReferenceSettings::default()
     };

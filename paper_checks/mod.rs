@@ -38,6 +38,17 @@ pub struct CheckResult {
     pub detail: serde_json::Value,
 }
 
+/// The reference settings of the quick checks (as in `cargo test`): fine grid 16, a certificate
+/// sample of Š_4 and 40 random points.
+fn quick_reference() -> crate::exact::reference::ReferenceSettings {
+    crate::exact::reference::ReferenceSettings {
+        fine_grid: 16,
+        sample_grid: 4,
+        sample_random: 40,
+        ..Default::default()
+    }
+}
+
 /// Parses a built-in DDPG config (the files in configs/, included at compile time).
 fn ddpg_config(text: &str) -> crate::Result<crate::config::Config> {
     crate::config::Config::from_toml(text, "configs/ (built in)")

@@ -19,7 +19,7 @@
 //!   fitted to J^N − J with their standard errors ([`crate::population::fit_power`]) has a 95%
 //!   interval for b that contains −1.
 //!
-//! Quick (`cargo test`, 3 s): 100 paths at N = 10⁵, 10⁴ paths per N for B. Full (4 min on 2
+//! Quick (`cargo test`, 3 s): 100 paths at N = 10⁵, 10⁴ paths per N for B. Full (2.5 min on 2
 //! cores): 400 paths, and 4·10⁵ per N for B. Measured (proofs/population.md P3): full b = −1.00
 //! [−1.15, −0.87]; quick −0.88 [−1.26, −0.57]. Below N ≈ 32 the bias is pre-asymptotic (N·error
 //! rises from 0.032 at N = 16 to about 0.04), so a fit over N = 8 … 512 at 4·10⁴ paths gives
@@ -38,12 +38,7 @@ use crate::population::{evaluate, PopulationSettings};
 pub fn run(quick: bool) -> crate::Result<CheckResult> {
     let model = Cyber::default_model();
     let settings = if quick {
-        ReferenceSettings {
-            fine_grid: 16,
-            sample_grid: 4,
-            sample_random: 40,
-            ..ReferenceSettings::default()
-        }
+        super::quick_reference()
     } else {
         ReferenceSettings::default()
     };

@@ -50,12 +50,7 @@ pub fn run(quick: bool) -> crate::Result<CheckResult> {
         (&[4, 8, 16, 24], 3000)
     };
     let reference = if quick {
-        ReferenceSettings {
-            fine_grid: 16,
-            sample_grid: 4,
-            sample_random: 40,
-            ..ReferenceSettings::default()
-        }
+        super::quick_reference()
     } else {
         ReferenceSettings {
             fine_grid: 32,

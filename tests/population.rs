@@ -717,3 +717,36 @@ fn relaxed_agent_kernels_are_their_models_relaxed_step() {
     let sis = Declared::load(std::path::Path::new("models/sis.toml")).unwrap();
     assert!(RelaxedPopulationSimulator::new(&sis, 10).is_err());
 }
+
+/// `fit_power` on known data: errors exactly 0.04·N⁻¹ give b = −1 to the grid's refinement and an
+/// interval around it; c·N^(−½) gives −½ and an interval without −1; a point within its noise of
+/// 0 (where a log–log fit of |e| would dive) leaves the interval containing −1; fewer than three
+/// points, or a zero standard error, give no fit.
+#[test]
+fn fit_power_recovers_known_rates() {
+    use mfrl::population::{fit_power, fit_slope};
+    let ns = [64.0, 128.0, 256.0, 512.0, 1024.0];
+    let pts = |b: f64| -> Vec<(f64, f64, f64)> {
+        ns.iter()
+            .map(|&n: &f64| (n, 0.04 * n.powf(b), 2e-6))
+            .collect()
+    };
+    let one = fit_power(&pts(-1.0)).unwrap();
+    assert!((one.value + 1.0).abs() < 1e-6, "{one:?}");
+    let c = one.ci95.unwrap();
+    assert!(c[0] <= -1.0 && -1.0 <= c[1] && c[1] - c[0] < 0.1, "{c:?}");
+    let half = fit_power(&pts(-0.5)).unwrap();
+    assert!((half.value + 0.5).abs() < 1e-6);
+    assert!(half.ci95.unwrap()[0] > -1.0);
+    // the largest N's error at 1e-7 with a standard error of 2e-5: noise, not a rate
+    let mut noisy: Vec<(f64, f64, f64)> = ns.iter().map(|&n: &f64| (n, 0.04 / n, 2e-5)).collect();
+    noisy[4].1 = 1e-7;
+    let w = fit_power(&noisy).unwrap();
+    let c = w.ci95.unwrap();
+    assert!(c[0] <= -1.0 && -1.0 <= c[1], "{w:?}");
+    let ll: Vec<(f64, f64)> = noisy.iter().map(|p| (p.0, p.1.abs())).collect();
+    assert!(fit_slope(&ll).unwrap().value < -1.5);
+    assert!(fit_power(&noisy[..2]).is_none());
+    noisy[0].2 = 0.0;
+    assert!(fit_power(&noisy).is_none());
+}

@@ -121,11 +121,18 @@ impl<'a, M: MeanFieldModel + ?Sized> Population<'a, M> {
         let mut k = [0.0; MAX_STATES * MAX_STATES];
         self.model
             .agent_kernel(&mu[..d], feedback, e, &mut k[..d * d]);
-        out[..d].fill(0);
-        for x in 0..d {
-            multinomial_into(counts[x], &k[x * d..(x + 1) * d], rng, &mut out[..d]);
-        }
+        move_agents(&counts[..d], &k[..d * d], rng, &mut out[..d]);
         self.model.reward(&mu[..d], feedback)
+    }
+}
+
+/// The next counts into `out` (zeroed first): the `counts[x]` agents in x move by row x of the
+/// row-major kernel `k`, one multinomial per state.
+fn move_agents(counts: &[u64], k: &[f64], rng: &mut Pcg64, out: &mut [u64]) {
+    let d = counts.len();
+    out.fill(0);
+    for x in 0..d {
+        multinomial_into(counts[x], &k[x * d..(x + 1) * d], rng, out);
     }
 }
 
@@ -483,14 +490,7 @@ pub fn evaluate<M: MeanFieldModel + ?Sized>(
         .map(|p| mean_field_path(model, policy, init, steps, s.seed, p))
         .collect::<Result<_>>()?;
     let mean_field_value = summarise(&mf).mean;
-    let bar = crate::progress::bar(
-        s.agents
-            .iter()
-            .filter(|n| !have.iter().any(|r| r.agents == **n && r.paths == s.paths))
-            .count() as u64
-            * s.paths as u64,
-        "population paths",
-    );
+    let bar = pending_bar(&s.agents, s.paths, have, "population paths");
     let mut rows = Vec::new();
     for &n in &s.agents {
         if let Some(r) = have.iter().find(|r| r.agents == n && r.paths == s.paths) {
@@ -537,6 +537,20 @@ pub fn evaluate<M: MeanFieldModel + ?Sized>(
     }
     bar.finish_and_clear();
     Ok(report_of(mean_field_value, rows, steps, init.to_vec()))
+}
+
+/// A progress bar over the paths still to run (the sizes not already in `have`).
+pub(crate) fn pending_bar(
+    agents: &[u64],
+    paths: usize,
+    have: &[PopulationRow],
+    what: &str,
+) -> indicatif::ProgressBar {
+    let left = agents
+        .iter()
+        .filter(|n| !have.iter().any(|r| r.agents == **n && r.paths == paths))
+        .count() as u64;
+    crate::progress::bar(left * paths as u64, what)
 }
 
 /// The sample standard deviation (0 for one value).
@@ -927,9 +941,7 @@ impl<M: MeanFieldModel + ?Sized> crate::model::ContinuousSimulator
         let mut k = [0.0; MAX_STATES * MAX_STATES];
         rel.agent_kernel_relaxed(&emp[..d], &ac[..d], e, &mut k[..d * d]);
         let mut next = [0u64; MAX_STATES];
-        for x in 0..d {
-            multinomial_into(c[x], &k[x * d..(x + 1) * d], rng, &mut next[..d]);
-        }
+        move_agents(&c, &k[..d * d], rng, &mut next[..d]);
         for (o, &k) in out[..d].iter_mut().zip(&next[..d]) {
             *o = k as f64 / n;
         }

@@ -323,14 +323,7 @@ pub fn evaluate(
     let steps = check_settings(swarm, m0, s)?;
     let h = swarm.h();
     let cells = m0.len() as f64;
-    let bar = crate::progress::bar(
-        s.agents
-            .iter()
-            .filter(|n| !have.iter().any(|r| r.agents == **n && r.paths == s.paths))
-            .count() as u64
-            * s.paths as u64,
-        "particle paths",
-    );
+    let bar = super::pending_bar(&s.agents, s.paths, have, "particle paths");
     let mut rows = Vec::new();
     for &n in &s.agents {
         if let Some(r) = have.iter().find(|r| r.agents == n && r.paths == s.paths) {
