@@ -223,6 +223,9 @@ enum Cmd {
         /// separated): `eval_value` beside `nominal_value`.
         #[arg(long)]
         eval_noise: Option<String>,
+        /// The seed of the Monte-Carlo paths of `--eval-noise`.
+        #[arg(long, default_value_t = 0)]
+        eval_seed: u64,
     },
     /// The finite population: N agents under a mean-field policy, J^N against J for each N (the
     /// swarm: N particles under the ergodic control against J_h).
@@ -398,6 +401,10 @@ enum Cmd {
         /// the swarm's particles), scored on the mean field beside its training on the mean field.
         #[arg(long)]
         population: Option<String>,
+        /// The seed of the evaluation's Monte-Carlo paths (learner seed s uses the stream
+        /// (eval-seed, s)).
+        #[arg(long, default_value_t = 0)]
+        eval_seed: u64,
         /// The output folder (reused: finished runs are skipped).
         #[arg(long)]
         out: PathBuf,
@@ -523,6 +530,7 @@ fn run(cli: Cli) -> Result<()> {
             init,
             horizon,
             eval_noise,
+            eval_seed,
         } => {
             let cfg = common.resolve()?;
             if cfg.model_name() == ModelName::Swarm && cfg.model_file.is_none() {
@@ -561,6 +569,7 @@ fn run(cli: Cli) -> Result<()> {
                 &init,
                 horizon,
                 eval.as_ref().map(|m| m as &dyn mfrl::model::MeanFieldModel),
+                eval_seed,
             )?;
             emit(common.json, &rep);
         }
@@ -832,6 +841,7 @@ fn run(cli: Cli) -> Result<()> {
             model_file,
             models,
             population,
+            eval_seed,
             out,
         } => {
             use mfrl::eval::bench::{BenchOptions, Suite};
@@ -848,6 +858,7 @@ fn run(cli: Cli) -> Result<()> {
                 model_files: model_file,
                 models: models.map(|l| l.split(',').map(|s| s.trim().to_string()).collect()),
                 population,
+                eval_seed,
             };
             // bad options (a model file, a model name, a population size) are refused before
             // anything is written

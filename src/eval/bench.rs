@@ -71,6 +71,10 @@ pub struct BenchOptions {
     /// its training on the mean field at the same budget.
     #[serde(default)]
     pub population: Vec<u64>,
+    /// The seed of the evaluation's Monte-Carlo paths (`--eval-seed`): learner seed s is evaluated
+    /// on the stream (eval_seed, s), so each learner seed has its own paths.
+    #[serde(default)]
+    pub eval_seed: u64,
 }
 
 /// The suite entries of declared models: the tabular learners, a grid as fine as the suite's
@@ -453,7 +457,8 @@ pub fn run(opts: &BenchOptions, dir: &Path, progress: bool) -> Result<BenchSumma
         .iter()
         .map(|r| key(&r.model, &r.learner, r.budget, r.seed, r.agents))
         .collect();
-    let eval = suite_eval(opts.suite);
+    let mut eval = suite_eval(opts.suite);
+    eval.seed = opts.eval_seed;
     let harnesses: Vec<(Harness<'_>, &SuiteModel)> = models
         .iter()
         .map(|m| {

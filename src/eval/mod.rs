@@ -50,9 +50,13 @@ pub struct EvalSettings {
     pub reference: ReferenceSettings,
     /// Uniform μ₀ in the policy-gap sample (seeded).
     pub gap_sample: usize,
-    /// Monte-Carlo paths of V^π with common noise.
+    /// Monte-Carlo paths of V^π with common noise, per μ₀ (continuations of the exact part of the
+    /// noise tree, [`policy_value`]).
     pub mc_paths: usize,
-    /// Seed of the sample and of the Monte-Carlo paths.
+    /// The largest number of leaves of the noise tree taken exactly per μ₀ ([`NoiseEval`]).
+    pub exact_leaves: usize,
+    /// Seed of the sample and of the Monte-Carlo paths (`--eval-seed`): the paths of learner seed s
+    /// at the k-th μ₀ come from (seed, s, k), a different stream for each learner seed.
     pub seed: u64,
     /// The truncation of V^π's rollouts: γ^H·C_f/(1−γ) below this.
     pub truncation: f64,
@@ -65,7 +69,8 @@ impl Default for EvalSettings {
         EvalSettings {
             reference: ReferenceSettings::default(),
             gap_sample: 20,
-            mc_paths: 32,
+            mc_paths: 2048,
+            exact_leaves: 1024,
             seed: 0,
             truncation: 1e-12,
             swarm_eval_time: 5.0,
@@ -79,6 +84,13 @@ impl EvalSettings {
         self.reference.check()?;
         if self.mc_paths < 2 {
             return Err(Error::range("eval.mc_paths", self.mc_paths, "≥ 2"));
+        }
+        if self.exact_leaves == 0 || self.exact_leaves > 1 << 20 {
+            return Err(Error::range(
+                "eval.exact_leaves",
+                self.exact_leaves,
+                "1 ..= 1048576",
+            ));
         }
         if !(self.truncation > 0.0 && self.truncation < 1.0) {
             return Err(Error::range("eval.truncation", self.truncation, "(0, 1)"));
@@ -131,54 +143,144 @@ pub fn apply_feedback<M: MeanFieldModel + ?Sized>(
     }
 }
 
-/// V^π(μ₀) of `policy` on the true dynamics, truncated at `horizon` steps: exact without common
-/// noise; with it, the mean over `paths` seeded noise paths and its standard error.
+/// How V^π is estimated under common noise: the first levels of the noise tree exactly, the rest
+/// by Monte Carlo (see [`policy_value`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct NoiseEval {
+    /// Monte-Carlo continuation paths in all (spread over the exact tree's leaves, at least two
+    /// per leaf so that each leaf's variance is measured).
+    pub paths: usize,
+    /// The largest number of leaves of the exact part of the tree: its depth k is the largest with
+    /// |E|^k ≤ this (and the whole truncated tree is taken exactly when |E|^H fits).
+    pub exact_leaves: usize,
+    /// The seed of the continuation paths (leaf l, path q from (seed, l, q)).
+    pub seed: u64,
+}
+
+/// V^π(μ₀) with its standard error and how it was computed.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ValueEstimate {
+    /// The estimate of V^π(μ₀) (exact when `exact`).
+    pub value: f64,
+    /// Its Monte-Carlo standard error (0 when exact).
+    pub std_error: f64,
+    /// Levels of the noise tree taken exactly.
+    pub exact_levels: usize,
+    /// Leaves of the exact part (|E|^k, fewer where an outcome has probability 0).
+    pub leaves: usize,
+    /// Monte-Carlo continuation paths (0 when exact).
+    pub paths: usize,
+    /// Whether the whole truncated tree was taken exactly (no Monte-Carlo error).
+    pub exact: bool,
+}
+
+/// V^π(μ₀) of `policy` on the true dynamics, truncated at `horizon` steps (the truncation's own
+/// error is the caller's: γ^H·C_f/(1−γ)). Without common noise the rollout is exact. With it, the
+/// expectation over the first k levels of the noise tree is taken exactly (every branch, weighted
+/// by its probability), with k the largest such that |E|^k ≤ `noise.exact_leaves` — the whole tree
+/// when |E|^H fits — and each leaf is continued by r ≥ 2 seeded Monte-Carlo paths: a stratified
+/// estimator, V = Σ_l p_l (R_l + γ^k·mean_l), whose variance Σ_l p_l² γ^{2k} s_l²/r is estimated
+/// leaf by leaf and is never above that of plain Monte Carlo with the same paths. The same bits for
+/// any number of threads.
 pub fn policy_value<M: MeanFieldModel + ?Sized>(
     model: &M,
     policy: &dyn Policy,
     mu0: &[f64],
     horizon: usize,
-    paths: usize,
-    seed: u64,
-) -> Result<(f64, f64)> {
+    noise: &NoiseEval,
+) -> Result<ValueEstimate> {
     let probs = model.noise_probs();
-    let one = |rng: Option<&mut Pcg64>| -> Result<f64> {
-        let mut rng = rng;
-        let mut err = None;
-        let v = rollout(
-            mu0,
-            horizon,
-            model.gamma(),
-            |_, mu, out| {
-                if err.is_some() {
-                    out.copy_from_slice(mu);
-                    return 0.0;
-                }
-                let e = rng.as_deref_mut().map_or(0, |r| sample_outcome(probs, r));
-                match apply_feedback(model, mu, &policy.feedback(mu), e, out) {
-                    Ok(r) => r,
-                    Err(x) => {
-                        err = Some(x);
-                        out.copy_from_slice(mu);
-                        0.0
-                    }
-                }
-            },
-            |_, _| {},
-        );
-        match err {
-            Some(e) => Err(e),
-            None => Ok(v),
+    let g = model.gamma();
+    let d = mu0.len();
+    let outcomes: Vec<usize> = (0..probs.len()).filter(|&e| probs[e] > 0.0).collect();
+    // the exact part of the tree, level by level: (μ, probability, discounted reward so far)
+    let mut level: Vec<(Vec<f64>, f64, f64)> = vec![(mu0.to_vec(), 1.0, 0.0)];
+    let mut depth = 0;
+    let mut disc = 1.0;
+    while depth < horizon {
+        let grown = level.len().saturating_mul(outcomes.len());
+        let whole = outcomes.len() == 1 || grown <= noise.exact_leaves.max(1);
+        if !whole {
+            break;
         }
-    };
-    if probs.len() == 1 {
-        return Ok((one(None)?, 0.0));
+        let mut next = Vec::with_capacity(grown);
+        for (mu, p, acc) in &level {
+            let fb = policy.feedback(mu);
+            for &e in &outcomes {
+                let mut out = vec![0.0; d];
+                let r = apply_feedback(model, mu, &fb, e, &mut out)?;
+                next.push((out, p * probs[e], acc + disc * r));
+            }
+        }
+        level = next;
+        disc *= g;
+        depth += 1;
     }
-    let mut rng = Pcg64::seed_from_u64(seed);
-    let vals: Vec<f64> = (0..paths)
-        .map(|_| one(Some(&mut rng)))
+    let leaves = level.len();
+    if depth == horizon {
+        let value = level.iter().map(|(_, p, acc)| p * acc).sum();
+        return Ok(ValueEstimate {
+            value,
+            std_error: 0.0,
+            exact_levels: depth,
+            leaves,
+            paths: 0,
+            exact: true,
+        });
+    }
+    let r = noise.paths.div_ceil(leaves).max(2);
+    let rest = horizon - depth;
+    let tails: Vec<(f64, f64)> = level
+        .par_iter()
+        .enumerate()
+        .map(|(l, (mu, _, _))| -> Result<(f64, f64)> {
+            let vals: Vec<f64> = (0..r as u64)
+                .map(|q| {
+                    let mut rng =
+                        Pcg64::seed_from_u64(crate::model::stream_seed(&[noise.seed, l as u64, q]));
+                    let mut err = None;
+                    let v = rollout(
+                        mu,
+                        rest,
+                        g,
+                        |_, mu, out| {
+                            if err.is_some() {
+                                out.copy_from_slice(mu);
+                                return 0.0;
+                            }
+                            let e = sample_outcome(probs, &mut rng);
+                            match apply_feedback(model, mu, &policy.feedback(mu), e, out) {
+                                Ok(r) => r,
+                                Err(x) => {
+                                    err = Some(x);
+                                    out.copy_from_slice(mu);
+                                    0.0
+                                }
+                            }
+                        },
+                        |_, _| {},
+                    );
+                    err.map_or(Ok(v), Err)
+                })
+                .collect::<Result<_>>()?;
+            let (m, se) = mean_and_se(&vals);
+            Ok((m, se))
+        })
         .collect::<Result<_>>()?;
-    Ok(mean_and_se(&vals))
+    let mut value = 0.0;
+    let mut var = 0.0;
+    for ((_, p, acc), (m, se)) in level.iter().zip(&tails) {
+        value += p * (acc + disc * m);
+        var += (p * disc * se).powi(2);
+    }
+    Ok(ValueEstimate {
+        value,
+        std_error: var.sqrt(),
+        exact_levels: depth,
+        leaves,
+        paths: r * leaves,
+        exact: false,
+    })
 }
 
 /// The flow μ_0, …, μ_T of `policy` on the true dynamics with noise outcome 0 at every step (the
@@ -230,8 +332,11 @@ pub struct GapLine {
     pub gap: f64,
     /// gap / |V*(μ₀)| (NaN where |V*(μ₀)| < 1e-12).
     pub gap_rel: f64,
-    /// The Monte-Carlo standard error of V^π (0 without common noise).
+    /// The Monte-Carlo standard error of V^π, hence of the gap (0 when V^π is exact).
     pub std_error: f64,
+    /// Whether V^π is exact (no common noise, or the whole truncated noise tree).
+    #[serde(default)]
+    pub exact: bool,
 }
 
 /// The policy gap of one policy (the harness's one definition).
@@ -241,16 +346,29 @@ pub struct PolicyGap {
     pub points: Vec<GapLine>,
     /// The mean absolute gap over `sample_size` uniform μ₀ (seeded).
     pub mean_sample_gap: f64,
+    /// The Monte-Carlo standard error of `mean_sample_gap`: √(Σ SE_k²)/K over the K sample points,
+    /// whose paths are independent streams (0 when every V^π is exact).
+    #[serde(default)]
+    pub mean_sample_gap_std_error: f64,
     /// The largest absolute gap over the sample.
     pub max_sample_gap: f64,
     /// The mean relative gap over the sample.
     pub mean_sample_gap_rel: f64,
+    /// Its Monte-Carlo standard error.
+    #[serde(default)]
+    pub mean_sample_gap_rel_std_error: f64,
     /// The sample size.
     pub sample_size: usize,
     /// The reference's bound on V* (a gap below it is not distinguishable from 0).
     pub reference_bound: f64,
     /// The largest Monte-Carlo standard error of V^π over the points (0 without common noise).
     pub max_std_error: f64,
+    /// How V^π was estimated: paths per μ₀, exact leaves, and the stream's seed.
+    #[serde(default)]
+    pub noise: Option<NoiseEval>,
+    /// The verdict on the mean sample gap ([`gap_verdict`]).
+    #[serde(default)]
+    pub verdict: Option<GapVerdict>,
 }
 
 fn rel_gap(gap: f64, reference: f64) -> f64 {
@@ -261,61 +379,138 @@ fn rel_gap(gap: f64, reference: f64) -> f64 {
     }
 }
 
+/// What a policy gap says, given the reference's bound b and the gap's standard error SE.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GapVerdict {
+    /// gap > b + 2·SE: the policy is measurably worse than the optimum.
+    Positive,
+    /// |gap| ≤ b + 2·SE with SE ≤ b: the gap cannot be told from 0 at the reference's resolution.
+    IndistinguishableFromZero,
+    /// |gap| ≤ b + 2·SE but SE > b, or −(b + 3·SE) ≤ gap < −(b + 2·SE): the Monte-Carlo error is too
+    /// large to decide.
+    NotDecided,
+    /// gap < −(b + 3·SE): the policy "beats" the certified optimum, which is a defect of the
+    /// reference (or of its bound), never a finding about the policy.
+    ReferenceDefect,
+}
+
+impl GapVerdict {
+    /// The verdict in words, for reports.
+    pub fn words(&self) -> &'static str {
+        match self {
+            GapVerdict::Positive => "positive",
+            GapVerdict::IndistinguishableFromZero => "indistinguishable from 0",
+            GapVerdict::NotDecided => "not decided (Monte-Carlo error above the reference's bound)",
+            GapVerdict::ReferenceDefect => "below the optimum: a defect of the reference",
+        }
+    }
+}
+
+/// The one rule for a gap against the reference's bound `bound` with standard error `se` (the
+/// Monte-Carlo error and, over seeds, their spread): see [`GapVerdict`].
+pub fn gap_verdict(gap: f64, bound: f64, se: f64) -> Option<GapVerdict> {
+    if !(gap.is_finite() && bound.is_finite() && se.is_finite()) {
+        return None;
+    }
+    Some(if gap > bound + 2.0 * se {
+        GapVerdict::Positive
+    } else if gap < -(bound + 3.0 * se) {
+        GapVerdict::ReferenceDefect
+    } else if gap >= -(bound + 2.0 * se) && se <= bound {
+        GapVerdict::IndistinguishableFromZero
+    } else {
+        GapVerdict::NotDecided
+    })
+}
+
+/// The Monte-Carlo stream of learner seed `seed` at the `k`-th μ₀ of an evaluation.
+fn eval_stream(settings: &EvalSettings, seed: u64, k: u64) -> u64 {
+    crate::model::stream_seed(&[settings.seed, seed, k])
+}
+
 /// The policy gap of `policy` against `reference` at `starts` and over `sample_size` uniform μ₀
-/// drawn from `settings.seed`.
+/// drawn from `settings.seed`, V^π estimated by [`policy_value`] with the Monte-Carlo stream of
+/// learner seed `stream` (one independent stream per μ₀).
 pub fn policy_gap<M: MeanFieldModel + ?Sized>(
     reference: &Reference<'_, M>,
     policy: &dyn Policy,
     starts: &[Vec<f64>],
     settings: &EvalSettings,
+    stream: u64,
 ) -> Result<PolicyGap> {
     let model = reference.model();
     let h = truncation_horizon(model.gamma(), model.reward_bound(), settings.truncation);
-    let line = |mu: &Vec<f64>| -> Result<GapLine> {
-        let (v, se) = policy_value(model, policy, mu, h, settings.mc_paths, settings.seed)?;
+    let line = |k: u64, mu: &Vec<f64>| -> Result<GapLine> {
+        let noise = NoiseEval {
+            paths: settings.mc_paths,
+            exact_leaves: settings.exact_leaves,
+            seed: eval_stream(settings, stream, k),
+        };
+        let v = policy_value(model, policy, mu, h, &noise)?;
         let (rv, _) = reference.value(mu);
         Ok(GapLine {
             init: mu.clone(),
-            value: v,
+            value: v.value,
             reference: rv,
-            gap: rv - v,
-            gap_rel: rel_gap(rv - v, rv),
-            std_error: se,
+            gap: rv - v.value,
+            gap_rel: rel_gap(rv - v.value, rv),
+            std_error: v.std_error,
+            exact: v.exact,
         })
     };
-    let points: Vec<GapLine> = starts.par_iter().map(line).collect::<Result<_>>()?;
+    let points: Vec<GapLine> = starts
+        .par_iter()
+        .enumerate()
+        .map(|(k, mu)| line(k as u64, mu))
+        .collect::<Result<_>>()?;
     let mut rng = Pcg64::seed_from_u64(settings.seed ^ 0x6a9);
     let d = model.n_states();
     let sample: Vec<Vec<f64>> = (0..settings.gap_sample)
         .map(|_| uniform_simplex(d, &mut rng))
         .collect();
     let bar = crate::progress::bar(sample.len() as u64, "policy gap: V^π on the sample");
+    let offset = starts.len() as u64;
     let lines: Vec<GapLine> = sample
         .par_iter()
-        .map(|mu| {
-            let l = line(mu);
+        .enumerate()
+        .map(|(k, mu)| {
+            let l = line(offset + k as u64, mu);
             bar.inc(1);
             l
         })
         .collect::<Result<_>>()?;
     bar.finish_and_clear();
     let n = lines.len().max(1) as f64;
-    let rels: Vec<f64> = lines
-        .iter()
-        .map(|l| l.gap_rel)
-        .filter(|x| !x.is_nan())
-        .collect();
+    let rels: Vec<&GapLine> = lines.iter().filter(|l| !l.gap_rel.is_nan()).collect();
+    let nr = rels.len().max(1) as f64;
+    let mean_sample_gap = lines.iter().map(|l| l.gap).sum::<f64>() / n;
+    let mean_sample_gap_std_error = lines.iter().map(|l| l.std_error.powi(2)).sum::<f64>().sqrt() / n;
+    let reference_bound = reference.certificate.bound;
     Ok(PolicyGap {
-        mean_sample_gap: lines.iter().map(|l| l.gap).sum::<f64>() / n,
+        mean_sample_gap,
+        mean_sample_gap_std_error,
         max_sample_gap: lines.iter().map(|l| l.gap).fold(0.0, f64::max),
-        mean_sample_gap_rel: rels.iter().sum::<f64>() / rels.len().max(1) as f64,
+        mean_sample_gap_rel: rels.iter().map(|l| l.gap_rel).sum::<f64>() / nr,
+        mean_sample_gap_rel_std_error: rels
+            .iter()
+            .map(|l| (l.std_error / l.reference.abs()).powi(2))
+            .sum::<f64>()
+            .sqrt()
+            / nr,
         sample_size: lines.len(),
-        reference_bound: reference.certificate.bound,
+        reference_bound,
         max_std_error: points
             .iter()
             .chain(&lines)
             .map(|l| l.std_error)
             .fold(0.0, f64::max),
+        noise: (model.noise_probs().len() > 1).then_some(NoiseEval {
+            paths: settings.mc_paths,
+            exact_leaves: settings.exact_leaves,
+            seed: settings.seed,
+        }),
+        verdict: gap_verdict(mean_sample_gap, reference_bound, mean_sample_gap_std_error),
         points,
     })
 }
@@ -374,6 +569,16 @@ pub struct SeedResult {
     pub policy_gap_abs: f64,
     /// The relative gap.
     pub policy_gap_rel: f64,
+    /// The Monte-Carlo standard error of `policy_gap_abs` (0 when V^π is exact: no common noise,
+    /// the whole noise tree, or the swarm's deterministic oracle).
+    #[serde(default)]
+    pub policy_gap_std_error: f64,
+    /// The Monte-Carlo standard error of `policy_gap_rel`.
+    #[serde(default)]
+    pub policy_gap_rel_std_error: f64,
+    /// The evaluation's seed (`--eval-seed`); this seed's paths are the stream (eval_seed, seed).
+    #[serde(default)]
+    pub eval_seed: u64,
     /// The reference's own bound (finite: the certificate's bound on V*; swarm: the ergodic
     /// solver's duality gap).
     pub reference_bound: f64,
@@ -409,16 +614,53 @@ pub struct LearnerReport {
     pub q_error_ci95: Option<[f64; 2]>,
     /// Mean absolute policy gap.
     pub policy_gap_abs: f64,
-    /// Its 95% interval over seeds.
+    /// Its 95% interval: the spread over seeds and the Monte-Carlo error combined
+    /// ([`combined_interval`]).
     pub policy_gap_abs_ci95: Option<[f64; 2]>,
+    /// The standard error of the mean gap: √(s²/k + SE_mc²), s the spread over the k seeds and
+    /// SE_mc = √(Σ SE_s²)/k their Monte-Carlo errors.
+    #[serde(default)]
+    pub policy_gap_abs_std_error: f64,
     /// Mean relative policy gap.
     pub policy_gap_rel: f64,
-    /// Its 95% interval over seeds.
+    /// Its 95% interval (as `policy_gap_abs_ci95`).
     pub policy_gap_rel_ci95: Option<[f64; 2]>,
     /// The reference's own bound.
     pub reference_bound: f64,
+    /// The verdict on the mean gap ([`gap_verdict`] with `policy_gap_abs_std_error`).
+    #[serde(default)]
+    pub verdict: Option<GapVerdict>,
     /// Each seed.
     pub per_seed: Vec<SeedResult>,
+}
+
+/// The 95% interval of the mean of per-seed estimates `x` whose Monte-Carlo standard errors are
+/// `se`, with every source of error: half-width √(h_seeds² + (1.96·SE_mc)²), h_seeds the Student-t
+/// half-width over seeds (0 for one seed) and SE_mc = √(Σ se²)/k. When the seeds' Monte-Carlo
+/// streams differ their spread already holds the Monte-Carlo error, so this is conservative; it
+/// stays valid with one seed and when the streams coincide. Returns the interval (None without a
+/// finite value) and the combined standard error √(s²/k + SE_mc²).
+pub fn combined_interval(x: &[f64], se: &[f64]) -> (Option<[f64; 2]>, f64) {
+    let k = x.len();
+    if k == 0 || x.iter().any(|v| !v.is_finite()) {
+        return (None, f64::NAN);
+    }
+    let s = summarise(x);
+    let se_mc = se.iter().map(|v| v * v).sum::<f64>().sqrt() / k as f64;
+    let h_seeds = s.ci95.map_or(0.0, |[lo, hi]| 0.5 * (hi - lo));
+    let spread = if k > 1 {
+        let var = x.iter().map(|v| (v - s.mean).powi(2)).sum::<f64>() / (k - 1) as f64;
+        var / k as f64
+    } else {
+        0.0
+    };
+    let half = (h_seeds.powi(2) + (1.96 * se_mc).powi(2)).sqrt();
+    let interval = if k > 1 || se_mc > 0.0 {
+        Some([s.mean - half, s.mean + half])
+    } else {
+        None
+    };
+    (interval, (spread + se_mc * se_mc).sqrt())
 }
 
 /// Aggregates seed results of one (problem, learner, budget).
@@ -431,6 +673,14 @@ pub fn aggregate(results: &[SeedResult]) -> Option<LearnerReport> {
     let qs = col(&|r| r.q_error.unwrap_or(f64::NAN));
     let ga = col(&|r| r.policy_gap_abs);
     let gr = col(&|r| r.policy_gap_rel);
+    let abs_se: Vec<f64> = results.iter().map(|r| r.policy_gap_std_error).collect();
+    let rel_se: Vec<f64> = results.iter().map(|r| r.policy_gap_rel_std_error).collect();
+    let (ga_ci, ga_se) = combined_interval(&results.iter().map(|r| r.policy_gap_abs).collect::<Vec<_>>(), &abs_se);
+    let (gr_ci, _) = combined_interval(&results.iter().map(|r| r.policy_gap_rel).collect::<Vec<_>>(), &rel_se);
+    let reference_bound = results
+        .iter()
+        .map(|r| r.reference_bound)
+        .fold(0.0, f64::max);
     Some(LearnerReport {
         model: first.model.clone(),
         learner: first.learner.clone(),
@@ -442,13 +692,12 @@ pub fn aggregate(results: &[SeedResult]) -> Option<LearnerReport> {
         q_error: q.then_some(qs.mean),
         q_error_ci95: if q { qs.ci95 } else { None },
         policy_gap_abs: ga.mean,
-        policy_gap_abs_ci95: ga.ci95,
+        policy_gap_abs_ci95: ga_ci,
+        policy_gap_abs_std_error: ga_se,
         policy_gap_rel: gr.mean,
-        policy_gap_rel_ci95: gr.ci95,
-        reference_bound: results
-            .iter()
-            .map(|r| r.reference_bound)
-            .fold(0.0, f64::max),
+        policy_gap_rel_ci95: gr_ci,
+        reference_bound,
+        verdict: gap_verdict(ga.mean, reference_bound, ga_se),
         per_seed: results.to_vec(),
     })
 }
@@ -654,6 +903,9 @@ impl<'a> Harness<'a> {
             q_error: None,
             policy_gap_abs: f64::NAN,
             policy_gap_rel: f64::NAN,
+            policy_gap_std_error: 0.0,
+            policy_gap_rel_std_error: 0.0,
+            eval_seed: self.settings.seed,
             reference_bound: f64::NAN,
             policy_gap: None,
             swarm: None,
@@ -671,9 +923,12 @@ impl<'a> Harness<'a> {
                     learned.policy.as_ref(),
                     &model.standard_starts(),
                     &self.settings,
+                    seed,
                 )?;
                 out.policy_gap_abs = gap.mean_sample_gap;
                 out.policy_gap_rel = gap.mean_sample_gap_rel;
+                out.policy_gap_std_error = gap.mean_sample_gap_std_error;
+                out.policy_gap_rel_std_error = gap.mean_sample_gap_rel_std_error;
                 out.reference_bound = gap.reference_bound;
                 out.policy_gap = Some(gap);
             }

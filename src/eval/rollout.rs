@@ -41,6 +41,12 @@ pub struct RolloutReport {
     /// The other noise law's probabilities.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub eval_noise: Option<Vec<f64>>,
+    /// With `--eval-noise`: the seed of the Monte-Carlo paths (`--eval-seed`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub eval_seed: Option<u64>,
+    /// With `--eval-noise`: how both values were estimated (exact levels of the noise tree, paths).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub estimates: Option<[super::ValueEstimate; 2]>,
 }
 
 /// The number of steps of `horizon` units of time, round(T/Δt), after checking T.
@@ -108,6 +114,8 @@ pub fn rollout_report<M: MeanFieldModel + ?Sized>(
         eval_value: None,
         eval_std_error: None,
         eval_noise: None,
+        eval_seed: None,
+        estimates: None,
     })
 }
 
@@ -119,6 +127,7 @@ fn add_eval<M: MeanFieldModel + ?Sized>(
     eval: &dyn MeanFieldModel,
     policy: &dyn Policy,
     init: &[f64],
+    eval_seed: u64,
 ) -> Result<()> {
     let s = super::EvalSettings::default();
     let h = crate::exact::reference::truncation_horizon(
@@ -126,20 +135,29 @@ fn add_eval<M: MeanFieldModel + ?Sized>(
         model.reward_bound().max(eval.reward_bound()),
         s.truncation,
     );
-    let (v, se) = super::policy_value(model, policy, init, h, s.mc_paths, s.seed)?;
-    let (ve, see) = super::policy_value(eval, policy, init, h, s.mc_paths, s.seed)?;
-    rep.nominal_value = Some(v);
-    rep.nominal_std_error = Some(se);
-    rep.eval_value = Some(ve);
-    rep.eval_std_error = Some(see);
+    let noise = super::NoiseEval {
+        paths: s.mc_paths,
+        exact_leaves: s.exact_leaves,
+        seed: eval_seed,
+    };
+    let v = super::policy_value(model, policy, init, h, &noise)?;
+    let ve = super::policy_value(eval, policy, init, h, &noise)?;
+    rep.nominal_value = Some(v.value);
+    rep.nominal_std_error = Some(v.std_error);
+    rep.eval_value = Some(ve.value);
+    rep.eval_std_error = Some(ve.std_error);
     rep.eval_noise = Some(eval.noise_probs().to_vec());
+    rep.eval_seed = Some(eval_seed);
+    rep.estimates = Some([v, ve]);
     Ok(())
 }
 
 /// The policies `mfrl rollout` knows for a finite model: `reference` (the certified reference's
 /// candidate) or `projected` (the greedy policy of the exact projected solution on Š_grid, applied at
 /// Proj μ).
-/// With `eval` (`--eval-noise`), the report adds the policy's value under both noise laws.
+/// With `eval` (`--eval-noise`), the report adds the policy's value under both noise laws, each
+/// with its Monte-Carlo standard error, from the paths of `eval_seed`.
+#[allow(clippy::too_many_arguments)] // one per flag of `mfrl rollout`
 pub fn rollout_named<M: MeanFieldModel + ?Sized>(
     model: &M,
     policy: &str,
@@ -148,13 +166,14 @@ pub fn rollout_named<M: MeanFieldModel + ?Sized>(
     init: &[f64],
     horizon: f64,
     eval: Option<&dyn MeanFieldModel>,
+    eval_seed: u64,
 ) -> Result<RolloutReport> {
     check_distribution("init", init, model.n_states())?;
     horizon_steps(horizon, model.dt())?;
     let run = |p: &dyn Policy| -> Result<RolloutReport> {
         let mut rep = rollout_report(model, policy, p, init, horizon)?;
         if let Some(em) = eval {
-            add_eval(&mut rep, model, em, p, init)?;
+            add_eval(&mut rep, model, em, p, init, eval_seed)?;
         }
         Ok(rep)
     };

@@ -432,6 +432,24 @@ impl<M: MeanFieldModel> Simulator for Sampled<M> {
     }
 }
 
+/// The seed of an independent random stream named by `parts` (splitmix64 over the parts): the
+/// paths of a Monte-Carlo estimate are seeded from (seed, …, path index), so that the estimate has
+/// the same bits for any number of threads.
+pub fn stream_seed(parts: &[u64]) -> u64 {
+    let mut h = 0x9e37_79b9_7f4a_7c15u64;
+    for &p in parts {
+        h ^= p
+            .wrapping_add(0x9e37_79b9_7f4a_7c15)
+            .wrapping_add(h << 6)
+            .wrapping_add(h >> 2);
+        let mut z = h;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        h = z ^ (z >> 31);
+    }
+    h
+}
+
 /// Draws a common-noise outcome with probabilities `probs` (one uniform draw; 0 without a draw when
 /// there is a single outcome, so a noise-free model consumes no randomness).
 #[inline]

@@ -260,19 +260,7 @@ pub struct PopulationReport {
 }
 
 pub(crate) fn seed_of(parts: &[u64]) -> u64 {
-    // splitmix64 over the parts: independent streams per (seed, N, path)
-    let mut h = 0x9e37_79b9_7f4a_7c15u64;
-    for &p in parts {
-        h ^= p
-            .wrapping_add(0x9e37_79b9_7f4a_7c15)
-            .wrapping_add(h << 6)
-            .wrapping_add(h >> 2);
-        let mut z = h;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        h = z ^ (z >> 31);
-    }
-    h
+    crate::model::stream_seed(parts)
 }
 
 fn index_of(fb: Feedback, what: &str) -> Result<usize> {
