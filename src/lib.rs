@@ -47,6 +47,7 @@ pub mod config;
 pub mod error;
 pub mod eval;
 pub mod exact;
+pub mod journal;
 pub mod learn;
 pub mod metrics;
 pub mod model;

@@ -460,6 +460,14 @@ fn with_run_info<T>(
     r
 }
 
+/// The hash of the config's model file's contents (null without one).
+fn model_file_hash(cfg: &Config) -> Result<Option<String>> {
+    cfg.model_file
+        .as_deref()
+        .map(mfrl::journal::file_hash)
+        .transpose()
+}
+
 fn to_json<T: Serialize>(v: &T) -> serde_json::Value {
     serde_json::to_value(v).expect("configs serialise")
 }
@@ -648,9 +656,34 @@ fn run(cli: Cli) -> Result<()> {
                     &[],
                     &mut |_| Ok(()),
                 )?,
-                Some(dir) => with_run_info(dir, to_json(&settings), Some(seed), || {
-                    mfrl::population::run_to(dir, &model, pol.as_ref(), &init, &settings)
-                })?,
+                Some(dir) => {
+                    // what changes a row besides the settings: the policy and what it is built from
+                    let identity = serde_json::json!({
+                        "policy": policy,
+                        "grid": (policy == "projected").then_some(grid),
+                        "reference": (policy == "reference").then(|| to_json(&cfg.reference)),
+                        "model_file": model_file_hash(&cfg)?,
+                    });
+                    let fp = serde_json::json!({
+                        "model": mfrl::journal::fingerprint(&model),
+                        "run": identity,
+                    });
+                    mfrl::population::check_resumable(
+                        dir,
+                        &mfrl::population::journal_settings(to_json(&settings), &init, fp),
+                        &settings.agents,
+                    )?;
+                    with_run_info(dir, to_json(&settings), Some(seed), || {
+                        mfrl::population::run_to(
+                            dir,
+                            &model,
+                            pol.as_ref(),
+                            &init,
+                            &settings,
+                            identity,
+                        )
+                    })?
+                }
             };
             emit(common.json, &rep);
         }
@@ -862,7 +895,7 @@ fn run(cli: Cli) -> Result<()> {
             };
             // bad options (a model file, a model name, a population size) are refused before
             // anything is written
-            mfrl::eval::bench::check_options(&opts)?;
+            mfrl::eval::bench::check_run(&opts, &out)?;
             let rep = with_run_info(&out, to_json(&opts), None, || {
                 mfrl::eval::bench::run(&opts, &out, !json)
             })?;
@@ -980,11 +1013,19 @@ fn population_swarm(
     let pol = mfrl::eval::swarm::VelocityField(erg.a.clone());
     let rep = match out {
         None => particles::evaluate(&swarm, &erg, &pol, &m0, &settings, &[], &mut |_| Ok(()))?,
-        Some(dir) => with_run_info(dir, to_json(&settings), Some(seed), || {
-            mfrl::population::resumable(dir, &to_json(&settings), &m0, &mut |have, done| {
-                particles::evaluate(&swarm, &erg, &pol, &m0, &settings, have, done)
-            })
-        })?,
+        Some(dir) => {
+            let js = mfrl::population::journal_settings(
+                to_json(&settings),
+                &m0,
+                serde_json::json!({ "swarm": to_json(&cfg.swarm) }),
+            );
+            mfrl::population::check_resumable(dir, &js, &settings.agents)?;
+            with_run_info(dir, to_json(&settings), Some(seed), || {
+                mfrl::population::resumable(dir, js.clone(), &settings.agents, &mut |have, done| {
+                    particles::evaluate(&swarm, &erg, &pol, &m0, &settings, have, done)
+                })
+            })?
+        }
     };
     emit(json, &rep);
     Ok(())

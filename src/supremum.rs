@@ -159,6 +159,229 @@ where
     out
 }
 
+/// How far to refine a certified upper bound ([`branch_and_bound`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BoundSettings {
+    /// The largest number of cells evaluated (each costs one evaluation of the function's
+    /// ingredients at the cell's centre); reaching it leaves a valid but looser bound.
+    pub max_cells: usize,
+    /// Stop when upper − lower ≤ this × |upper|.
+    pub rel_tol: f64,
+}
+
+impl Default for BoundSettings {
+    fn default() -> Self {
+        BoundSettings {
+            max_cells: 20_000,
+            rel_tol: 1e-3,
+        }
+    }
+}
+
+/// What one cell of the simplex gives: the function's value at the cell's centre (a point of the
+/// simplex, so a lower bound on the sup) with a tag (e.g. the feedback where it is attained), and
+/// an upper bound on the function over the whole cell.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CellBound {
+    /// The value at the centre.
+    pub value: f64,
+    /// Where in the centre's evaluation it is attained (a feedback index, say).
+    pub tag: usize,
+    /// An upper bound over the cell.
+    pub upper: f64,
+}
+
+/// The result of a branch-and-bound.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Bounded {
+    /// A certified upper bound on the sup over the simplex (the largest upper bound of the cells
+    /// still open; valid however early the refinement stopped).
+    pub upper: f64,
+    /// The largest value found at a cell's centre.
+    pub best: f64,
+    /// Where it is attained.
+    pub witness: Vec<f64>,
+    /// The tag of that evaluation.
+    pub tag: usize,
+    /// Cells evaluated.
+    pub cells: usize,
+    /// Why it stopped: "converged" (upper − best within the tolerance), "decided" (the caller's
+    /// rule), or "cell budget reached".
+    pub stop: String,
+    /// Seconds taken.
+    pub seconds: f64,
+}
+
+#[derive(Debug, Clone)]
+struct Cell {
+    upper: f64,
+    seq: u64,
+    vertices: Vec<Vec<f64>>,
+}
+
+impl PartialEq for Cell {
+    fn eq(&self, o: &Self) -> bool {
+        self.upper.total_cmp(&o.upper).is_eq() && self.seq == o.seq
+    }
+}
+impl Eq for Cell {}
+impl PartialOrd for Cell {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Cell {
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        // the largest upper bound first; among equals the oldest cell
+        self.upper
+            .total_cmp(&o.upper)
+            .then_with(|| o.seq.cmp(&self.seq))
+    }
+}
+
+/// The centre of a cell (the mean of its vertices) and its radius (the largest distance from the
+/// centre to a vertex: the cell, the convex hull of its vertices, lies in that ball).
+pub fn cell_ball(vertices: &[Vec<f64>]) -> (Vec<f64>, f64) {
+    let d = vertices[0].len();
+    let k = vertices.len() as f64;
+    let c: Vec<f64> = (0..d)
+        .map(|i| vertices.iter().map(|v| v[i]).sum::<f64>() / k)
+        .collect();
+    let r = vertices
+        .iter()
+        .map(|v| crate::simplex::dist(v, &c))
+        .fold(0.0, f64::max);
+    (c, r)
+}
+
+/// A certified upper bound on the sup of a function over the simplex by branch-and-bound: the
+/// simplex is split into cells (each split halves a cell's longest edge), `bound(centre, radius)`
+/// gives the value at the centre and an upper bound over the ball that holds the cell (from a
+/// certified Lipschitz constant, say), and the cell with the largest upper bound is split next, in
+/// batches of 32 (the same cells whatever the number of threads, so the same bits). The largest
+/// upper bound of the open cells bounds the sup at every stage. Stops when upper − best ≤
+/// `rel_tol`·|upper|, when `decided(upper, best)` holds, or after `max_cells` cells. A NaN value
+/// or bound makes the result NaN.
+pub fn branch_and_bound<F, D>(d: usize, bound: F, decided: D, s: &BoundSettings) -> Bounded
+where
+    F: Fn(&[f64], f64) -> CellBound + Sync,
+    D: Fn(f64, f64) -> bool,
+{
+    use std::collections::BinaryHeap;
+    let start = std::time::Instant::now();
+    let root: Vec<Vec<f64>> = (0..d)
+        .map(|i| {
+            let mut v = vec![0.0; d];
+            v[i] = 1.0;
+            v
+        })
+        .collect();
+    let (c0, r0) = cell_ball(&root);
+    let b0 = bound(&c0, r0);
+    let mut best = (b0.value, c0, b0.tag);
+    let mut heap = BinaryHeap::new();
+    heap.push(Cell {
+        upper: b0.upper,
+        seq: 0,
+        vertices: root,
+    });
+    let mut seq = 1u64;
+    let mut cells = 1usize;
+    let nan = |b: &CellBound| b.value.is_nan() || b.upper.is_nan();
+    if nan(&b0) {
+        return Bounded {
+            upper: f64::NAN,
+            best: f64::NAN,
+            witness: best.1,
+            tag: best.2,
+            cells,
+            stop: "NaN".into(),
+            seconds: start.elapsed().as_secs_f64(),
+        };
+    }
+    let stop = loop {
+        let top = heap.peek().map_or(f64::NEG_INFINITY, |c| c.upper);
+        if top - best.0 <= s.rel_tol * top.abs() {
+            break "converged";
+        }
+        if decided(top, best.0) {
+            break "decided";
+        }
+        if cells >= s.max_cells {
+            break "cell budget reached";
+        }
+        let mut batch = Vec::new();
+        while batch.len() < 32 {
+            match heap.pop() {
+                Some(c) => batch.push(c),
+                None => break,
+            }
+        }
+        let children: Vec<(f64, Vec<Vec<f64>>)> = batch
+            .iter()
+            .flat_map(|c| {
+                let v = &c.vertices;
+                let (mut a, mut b, mut len) = (0, 1, -1.0);
+                for i in 0..v.len() {
+                    for j in i + 1..v.len() {
+                        let l = crate::simplex::dist(&v[i], &v[j]);
+                        if l > len {
+                            (a, b, len) = (i, j, l);
+                        }
+                    }
+                }
+                let mid: Vec<f64> = v[a].iter().zip(&v[b]).map(|(x, y)| 0.5 * (x + y)).collect();
+                let mut left = v.clone();
+                left[a] = mid.clone();
+                let mut right = v.clone();
+                right[b] = mid;
+                [(c.upper, left), (c.upper, right)]
+            })
+            .collect();
+        let evals: Vec<(CellBound, Vec<f64>)> = children
+            .par_iter()
+            .map(|(_, v)| {
+                let (c, r) = cell_ball(v);
+                (bound(&c, r), c)
+            })
+            .collect();
+        for ((parent, v), (b, c)) in children.into_iter().zip(evals) {
+            cells += 1;
+            if nan(&b) {
+                return Bounded {
+                    upper: f64::NAN,
+                    best: f64::NAN,
+                    witness: c,
+                    tag: b.tag,
+                    cells,
+                    stop: "NaN".into(),
+                    seconds: start.elapsed().as_secs_f64(),
+                };
+            }
+            if b.value > best.0 {
+                best = (b.value, c, b.tag);
+            }
+            heap.push(Cell {
+                // a child lies in its parent: the parent's bound holds for it too
+                upper: b.upper.min(parent),
+                seq,
+                vertices: v,
+            });
+            seq += 1;
+        }
+    };
+    Bounded {
+        upper: heap.peek().map_or(best.0, |c| c.upper.max(best.0)),
+        best: best.0,
+        witness: best.1,
+        tag: best.2,
+        cells,
+        stop: stop.into(),
+        seconds: start.elapsed().as_secs_f64(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -172,5 +395,47 @@ mod tests {
         let r = maximise(f, &sample, &SupSettings::default());
         assert!(r.sampled < -1e-3 && r.value > -1e-12, "{r:?}");
         assert!(crate::simplex::dist(&r.argmax, &c) < 1e-6);
+    }
+
+    #[test]
+    fn branch_and_bound_brackets_a_known_sup() {
+        // f(μ) = −‖μ − c‖ is 1-Lipschitz with sup 0 at c: the bound over a ball of radius r
+        // around a centre x is f(x) + r
+        let c = [0.137, 0.291, 0.402, 0.17];
+        let f = |mu: &[f64]| -crate::simplex::dist(mu, &c);
+        let s = BoundSettings {
+            max_cells: 50_000,
+            rel_tol: 0.0,
+        };
+        let b = branch_and_bound(
+            4,
+            |x, r| CellBound {
+                value: f(x),
+                tag: 0,
+                upper: f(x) + r,
+            },
+            |u, _| u <= 2e-3,
+            &s,
+        );
+        assert!(b.upper >= 0.0 && b.upper <= 2e-3, "{b:?}");
+        assert!(b.best <= 0.0 && b.best > -2e-2, "{b:?}");
+        assert_eq!(b.stop, "decided");
+        // a wrong (too small) Lipschitz bound is not what this tests; a too-small budget leaves a
+        // valid, looser bound
+        let loose = branch_and_bound(
+            4,
+            |x, r| CellBound {
+                value: f(x),
+                tag: 0,
+                upper: f(x) + r,
+            },
+            |_, _| false,
+            &BoundSettings {
+                max_cells: 40,
+                rel_tol: 0.0,
+            },
+        );
+        assert!(loose.upper >= 0.0 && loose.upper > b.upper, "{loose:?}");
+        assert_eq!(loose.stop, "cell budget reached");
     }
 }

@@ -8,9 +8,7 @@
 //! spent at every rung, with 95% intervals over seeds.
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
 
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -360,27 +358,64 @@ pub struct BenchSummary {
 
 /// Reads the finished tasks of a folder (a truncated last line from a kill is dropped).
 pub fn read_results(dir: &Path) -> Result<Vec<SeedResult>> {
-    let path = dir.join("results.jsonl");
-    if !path.exists() {
-        return Ok(vec![]);
-    }
-    let text = std::fs::read_to_string(&path).map_err(|e| Error::io("read", &path, e))?;
-    let complete = text.ends_with('\n');
-    let lines: Vec<&str> = text.lines().collect();
-    let mut out = Vec::new();
-    for (k, l) in lines.iter().enumerate() {
-        match serde_json::from_str::<SeedResult>(l) {
-            Ok(r) => out.push(r),
-            Err(_) if k + 1 == lines.len() && !complete => {}
-            Err(e) => {
-                return Err(Error::Config {
-                    path: path.display().to_string(),
-                    message: format!("line {}: {e}", k + 1),
-                })
-            }
-        }
-    }
-    Ok(out)
+    crate::journal::read_rows(&dir.join("results.jsonl"))
+}
+
+/// The journal of a run ([`crate::journal`]): the settings (suite, budget, the evaluation with its
+/// seed, every model's fingerprint and every model file's hash) and the axes that may grow
+/// (models, learners, seeds, population sizes).
+pub fn journal_settings(
+    opts: &BenchOptions,
+    models: &[SuiteModel],
+) -> Result<(serde_json::Value, serde_json::Map<String, serde_json::Value>)> {
+    let mut eval = suite_eval(opts.suite);
+    eval.seed = opts.eval_seed;
+    let fps: BTreeMap<String, String> = models
+        .iter()
+        .map(|m| {
+            let fp = match (&m.finite, &m.swarm) {
+                (Some(f), _) => crate::journal::fingerprint(f.as_ref()),
+                (None, Some(p)) => crate::journal::hash_hex(
+                    serde_json::to_string(p).expect("params serialise").as_bytes(),
+                ),
+                (None, None) => String::new(),
+            };
+            (m.name.clone(), fp)
+        })
+        .collect();
+    let files = opts
+        .model_files
+        .iter()
+        .map(|f| crate::journal::file_hash(f))
+        .collect::<Result<Vec<_>>>()?;
+    let settings = serde_json::json!({
+        "suite": opts.suite,
+        "budget": opts.budget,
+        "eval": eval,
+        "models": fps,
+        "model_files": files,
+    });
+    let learners: Vec<String> = match &opts.learners {
+        Some(l) => l.clone(),
+        None => vec!["(every learner that applies)".into()],
+    };
+    let axes = crate::journal::axes([
+        (
+            "models",
+            serde_json::json!(models.iter().map(|m| m.name.clone()).collect::<Vec<_>>()),
+        ),
+        ("learners", serde_json::json!(learners)),
+        ("seeds", serde_json::json!((0..opts.seeds as u64).collect::<Vec<_>>())),
+        ("population", serde_json::json!(opts.population)),
+    ]);
+    Ok((settings, axes))
+}
+
+/// Checks the options and that `dir` may be resumed with them (nothing is written).
+pub fn check_run(opts: &BenchOptions, dir: &Path) -> Result<()> {
+    let models = check_options(opts)?;
+    let (settings, axes) = journal_settings(opts, &models)?;
+    crate::journal::Journal::check(dir, "results.jsonl", "bench-learners", &settings, &axes)
 }
 
 struct Task<'h, 'a> {
@@ -444,15 +479,14 @@ pub fn check_options(opts: &BenchOptions) -> Result<Vec<SuiteModel>> {
 /// `policy_gap.svg` from every finished task.
 pub fn run(opts: &BenchOptions, dir: &Path, progress: bool) -> Result<BenchSummary> {
     let models = check_options(opts)?;
-    std::fs::create_dir_all(dir).map_err(|e| Error::io("write", dir, e))?;
-    let path = dir.join("results.jsonl");
-    let mut finished = read_results(dir)?;
-    // rewrite without a truncated last line, so that appends start on a fresh line
-    let clean: String = finished
-        .iter()
-        .map(|r| serde_json::to_string(r).expect("serialises") + "\n")
-        .collect();
-    std::fs::write(&path, clean).map_err(|e| Error::io("write", &path, e))?;
+    let (settings, axes) = journal_settings(opts, &models)?;
+    let (journal, mut finished) = crate::journal::Journal::open::<SeedResult>(
+        dir,
+        "results.jsonl",
+        "bench-learners",
+        settings,
+        axes,
+    )?;
     let done: BTreeSet<String> = finished
         .iter()
         .map(|r| key(&r.model, &r.learner, r.budget, r.seed, r.agents))
@@ -552,23 +586,18 @@ pub fn run(opts: &BenchOptions, dir: &Path, progress: bool) -> Result<BenchSumma
         ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {elapsed} elapsed, eta {eta}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let file = std::fs::OpenOptions::new()
-        .append(true)
-        .open(&path)
-        .map_err(|e| Error::io("write", &path, e))?;
-    let file = Mutex::new(file);
     let results: Vec<Result<SeedResult>> = tasks
         .par_iter()
         .map(|t| {
             let r = t
                 .harness
-                .measure_seed_on(t.learner.as_ref(), t.budget, t.seed, t.agents);
+                .measure_seed_on(t.learner.as_ref(), t.budget, t.seed, t.agents)
+                .map(|mut r| {
+                    r.settings_hash = Some(journal.settings_hash().to_string());
+                    r
+                });
             if let Ok(r) = &r {
-                let line = serde_json::to_string(r).expect("serialises");
-                let mut f = file.lock().expect("no panics while held");
-                writeln!(f, "{line}")
-                    .and_then(|_| f.flush())
-                    .map_err(|e| Error::io("write", &path, e))?;
+                journal.append(r)?;
             }
             bar.inc(1);
             r.map_err(|e| {

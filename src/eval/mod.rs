@@ -579,6 +579,9 @@ pub struct SeedResult {
     /// The evaluation's seed (`--eval-seed`); this seed's paths are the stream (eval_seed, seed).
     #[serde(default)]
     pub eval_seed: u64,
+    /// The hash of the settings of the journal that holds the row ([`crate::journal`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub settings_hash: Option<String>,
     /// The reference's own bound (finite: the certificate's bound on V*; swarm: the ergodic
     /// solver's duality gap).
     pub reference_bound: f64,
@@ -906,6 +909,7 @@ impl<'a> Harness<'a> {
             policy_gap_std_error: 0.0,
             policy_gap_rel_std_error: 0.0,
             eval_seed: self.settings.seed,
+            settings_hash: None,
             reference_bound: f64::NAN,
             policy_gap: None,
             swarm: None,

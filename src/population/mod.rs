@@ -623,20 +623,41 @@ impl std::fmt::Display for PopulationReport {
     }
 }
 
-/// [`evaluate`] into a folder: `rows.jsonl` (a line per N as it finishes; a rerun with the same
-/// settings reuses them), `population.csv`, `population.svg` (|J^N − J| and the spread against N,
-/// log–log) and `settings.json` (a rerun with other settings is refused, not mixed in).
+/// [`evaluate`] into a folder: `rows.jsonl` (a line per N as it finishes), `population.csv`,
+/// `population.svg` (|J^N − J| and the spread against N, log–log), through the one resumable
+/// journal ([`crate::journal`]): the settings, `init`, the model's fingerprint and `identity` (what
+/// the caller knows that changes a row: the policy, its grid, the reference, the model file's hash)
+/// key the folder; a rerun may add sizes N, and with any other difference it is refused.
 pub fn run_to<M: MeanFieldModel + ?Sized>(
     dir: &std::path::Path,
     model: &M,
     policy: &dyn Policy,
     init: &[f64],
     s: &PopulationSettings,
+    identity: serde_json::Value,
 ) -> Result<PopulationReport> {
-    let key = serde_json::to_value(s).expect("settings serialise");
-    resumable(dir, &key, init, &mut |have, done| {
+    let settings = journal_settings(
+        serde_json::to_value(s).expect("settings serialise"),
+        init,
+        serde_json::json!({ "model": crate::journal::fingerprint(model), "run": identity }),
+    );
+    resumable(dir, settings, &s.agents, &mut |have, done| {
         evaluate(model, policy, init, s, have, done)
     })
+}
+
+/// The journal settings of a population run: `settings` without its `agents` (the axis), `init`
+/// and `identity`.
+pub fn journal_settings(
+    settings: serde_json::Value,
+    init: &[f64],
+    identity: serde_json::Value,
+) -> serde_json::Value {
+    let mut s = settings;
+    if let Some(o) = s.as_object_mut() {
+        o.remove("agents");
+    }
+    serde_json::json!({ "population": s, "init": init, "identity": identity })
 }
 
 /// The rows of a population evaluation: what it has already and what it calls with each new row.
@@ -646,81 +667,39 @@ pub type RowRun<'a> = dyn FnMut(
     ) -> Result<PopulationReport>
     + 'a;
 
-/// A resumable population evaluation into `dir` (see [`run_to`]): `settings` (with an `agents`
-/// list that may grow between runs) and `init` key the folder; `run` gets the rows already there
-/// and a callback that appends each new row to `rows.jsonl` as it finishes.
-pub fn resumable(
+/// Checks that `dir` may be resumed with `settings` ([`journal_settings`]) and `agents` (nothing is
+/// written): what the CLI calls before it writes `run.json`.
+pub fn check_resumable(
     dir: &std::path::Path,
     settings: &serde_json::Value,
-    init: &[f64],
+    agents: &[u64],
+) -> Result<()> {
+    crate::journal::Journal::check(
+        dir,
+        "rows.jsonl",
+        "population",
+        settings,
+        &crate::journal::axes([("agents", serde_json::json!(agents))]),
+    )
+}
+
+/// A resumable population evaluation into `dir` (see [`run_to`]): `settings`
+/// ([`journal_settings`]) key the folder, and the list of N may grow between runs; `run` gets the
+/// rows already there and a callback that appends each new row to `rows.jsonl`.
+pub fn resumable(
+    dir: &std::path::Path,
+    settings: serde_json::Value,
+    agents: &[u64],
     run: &mut RowRun<'_>,
 ) -> Result<PopulationReport> {
-    use std::io::Write;
-    std::fs::create_dir_all(dir).map_err(|e| Error::io("write", dir, e))?;
-    let key = serde_json::json!({ "settings": settings, "init": init });
-    let sp = dir.join("settings.json");
-    if sp.exists() {
-        let old: serde_json::Value = std::fs::read_to_string(&sp)
-            .ok()
-            .and_then(|t| serde_json::from_str(&t).ok())
-            .unwrap_or(serde_json::Value::Null);
-        // the list of N may grow; the rest must match
-        let strip = |v: &serde_json::Value| {
-            let mut v = v.clone();
-            if let Some(o) = v.get_mut("settings").and_then(|x| x.as_object_mut()) {
-                o.remove("agents");
-            }
-            v
-        };
-        if strip(&old) != strip(&key) {
-            return Err(Error::Config {
-                path: sp.display().to_string(),
-                message: format!(
-                    "the folder holds rows of other settings ({old}); use another --out"
-                ),
-            });
-        }
-    }
-    std::fs::write(
-        &sp,
-        serde_json::to_string_pretty(&key).expect("settings serialise"),
-    )
-    .map_err(|e| Error::io("write", &sp, e))?;
-    let rp = dir.join("rows.jsonl");
-    // a truncated last line (a kill while writing) is dropped and the file rewritten without
-    // it; a malformed line anywhere else is an error naming the line
-    let mut have: Vec<PopulationRow> = Vec::new();
-    if let Ok(t) = std::fs::read_to_string(&rp) {
-        let lines: Vec<&str> = t.lines().collect();
-        for (k, l) in lines.iter().enumerate() {
-            match serde_json::from_str(l) {
-                Ok(r) => have.push(r),
-                Err(_) if k + 1 == lines.len() && !t.ends_with('\n') => {}
-                Err(e) => {
-                    return Err(Error::Config {
-                        path: rp.display().to_string(),
-                        message: format!("line {}: {e}", k + 1),
-                    })
-                }
-            }
-        }
-        let clean: String = have
-            .iter()
-            .map(|r| serde_json::to_string(r).expect("rows serialise") + "\n")
-            .collect();
-        std::fs::write(&rp, clean).map_err(|e| Error::io("write", &rp, e))?;
-    }
-    let mut file = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(&rp)
-        .map_err(|e| Error::io("write", &rp, e))?;
-    let rep = run(&have, &mut |r| {
-        let line = serde_json::to_string(r).expect("rows serialise");
-        writeln!(file, "{line}")
-            .and_then(|_| file.flush())
-            .map_err(|e| Error::io("write", &rp, e))
-    })?;
+    let (journal, have) = crate::journal::Journal::open::<PopulationRow>(
+        dir,
+        "rows.jsonl",
+        "population",
+        settings,
+        crate::journal::axes([("agents", serde_json::json!(agents))]),
+    )?;
+    let rep = run(&have, &mut |r| journal.append(r))?;
     let opt = |x: Option<f64>| x.map_or(String::new(), |v| v.to_string());
     let mut csv = String::from("agents,value,std_error,ci95_lo,ci95_hi,error,error_ci95_lo,error_ci95_hi,spread,flow_l1,paths,seconds,average_l1,entropy_bias\n");
     for r in &rep.rows {

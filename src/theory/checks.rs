@@ -53,9 +53,12 @@ pub struct CheckSettings {
     pub exact_max_iter: usize,
     /// The local maximisation of every sup over μ ([`crate::supremum`]).
     pub sup: crate::supremum::SupSettings,
-    /// The certified upper bounds on the sups are computed when the fine grid Š_{4n} has at most
-    /// this many points (they need the reference Q on every point of it).
+    /// The certified upper bounds on the sups (branch-and-bound, [`crate::supremum::branch_and_bound`])
+    /// are computed when Š_n has at most this many points; 0 turns them off (their fields are then
+    /// null, with the reason in `upper_note`).
     pub certify_grid_max: usize,
+    /// How far the branch-and-bound refines each upper bound.
+    pub bound: crate::supremum::BoundSettings,
 }
 
 impl Default for CheckSettings {
@@ -66,7 +69,8 @@ impl Default for CheckSettings {
             sample_random: 200,
             exact_max_iter: 10_000,
             sup: crate::supremum::SupSettings::default(),
-            certify_grid_max: 1000,
+            certify_grid_max: 100_000,
+            bound: crate::supremum::BoundSettings::default(),
             reference: ReferenceSettings {
                 fine_grid: 24,
                 sample_grid: 6,
@@ -112,10 +116,62 @@ pub struct Step {
     pub lhs_upper: Option<f64>,
     /// lhs_upper ≤ bound: the step is proved, not only measured (None without an upper bound).
     pub certified: Option<bool>,
-    /// The reference's own error in the left side (ρ_Q or 2ρ_Q) is at least the bound: the step
-    /// can be neither confirmed nor refuted with this reference (a failure is then not a finding).
+    /// The verdict is `undecided` ([`verdict`]): neither certified nor refuted with this reference
+    /// and these bounds (a failure of `holds` is then not a finding).
     #[serde(default)]
     pub inconclusive: bool,
+    /// A certified lower bound on the true left side: the measured value at the witness minus the
+    /// reference's error in it (the true value there is at least this).
+    #[serde(default)]
+    pub lhs_lower: Option<f64>,
+    /// Where the left side is attained (for a max or a sup), so anyone can recompute it.
+    #[serde(default)]
+    pub witness: Option<Witness>,
+    /// certified (lhs_upper ≤ bound), refuted (lhs_lower > bound) or undecided.
+    #[serde(default)]
+    pub verdict: Verdict,
+    /// How `lhs_upper` was obtained, or why it is null.
+    #[serde(default)]
+    pub upper_note: Option<String>,
+}
+
+/// A check's verdict, from a certified lower and upper bound on its left side.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Verdict {
+    /// The certified upper bound is at most the bound: the inequality is proved.
+    Certified,
+    /// The certified lower bound exceeds the bound: the inequality is false (at the witness).
+    Refuted,
+    /// Neither (both numbers are in the report).
+    #[default]
+    Undecided,
+}
+
+/// The one rule for a check's verdict (steps, Theorem 2, the report): certified when `upper` ≤
+/// `bound`, refuted when `lower` > `bound`, else undecided (also for NaN).
+pub fn verdict(lower: Option<f64>, upper: Option<f64>, bound: f64) -> Verdict {
+    if upper.is_some_and(|u| u <= bound) {
+        Verdict::Certified
+    } else if lower.is_some_and(|l| l > bound) {
+        Verdict::Refuted
+    } else {
+        Verdict::Undecided
+    }
+}
+
+/// Where a sup or a max is attained: μ, the feedback, and the value measured there (without the
+/// reference's error).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Witness {
+    /// The distribution μ.
+    pub mu: Vec<f64>,
+    /// The feedback index ã.
+    pub feedback: usize,
+    /// Proj μ on Š_n.
+    pub projected: Vec<f64>,
+    /// The measured value there (e.g. |Q̌_N(Proj μ, ã) − Q_ref(μ, ã)|).
+    pub value: f64,
 }
 
 fn step(id: StepId, name: &str, lhs: f64, bound: f64, trivial: f64) -> Step {
@@ -131,19 +187,32 @@ fn step(id: StepId, name: &str, lhs: f64, bound: f64, trivial: f64) -> Step {
         lhs_upper: None,
         certified: None,
         inconclusive: false,
+        lhs_lower: None,
+        witness: None,
+        verdict: Verdict::Undecided,
+        upper_note: None,
     }
 }
 
 impl Step {
-    fn with_reference_error(mut self, err: f64) -> Self {
-        self.inconclusive = err >= self.bound;
+    /// Sets the certified bounds on the left side and the verdict they give.
+    fn with_bounds(mut self, lower: Option<f64>, upper: Option<f64>, note: Option<String>) -> Self {
+        self.lhs_lower = lower;
+        self.lhs_upper = upper;
+        self.certified = upper.map(|u| u <= self.bound);
+        self.verdict = verdict(lower, upper, self.bound);
+        self.inconclusive = self.verdict == Verdict::Undecided;
+        self.upper_note = note;
         self
     }
 
-    fn with_sup(mut self, sampled: f64, upper: Option<f64>) -> Self {
+    fn with_sampled(mut self, sampled: f64) -> Self {
         self.lhs_sampled = Some(sampled);
-        self.lhs_upper = upper;
-        self.certified = upper.map(|u| u <= self.bound);
+        self
+    }
+
+    fn with_witness(mut self, w: Witness) -> Self {
+        self.witness = Some(w);
         self
     }
 }
@@ -172,6 +241,10 @@ pub struct Context<'a, M: ?Sized> {
     pub constants: Constants,
     /// The trivial bound (max f̃ − min f̃)/(1 − γ) on any difference of two Q-tables in range.
     pub trivial_bound: f64,
+    /// Step 3's sup (it does not depend on the learner), computed once: (sampled, best, witness,
+    /// certified lower bound, certified upper bound, how).
+    #[allow(clippy::type_complexity)] // one tuple, filled once in `theorem2_with`
+    pub step3: std::sync::OnceLock<(f64, f64, Witness, f64, Option<f64>, Option<String>)>,
 }
 
 fn q_rows<M: MeanFieldModel + ?Sized>(
@@ -280,6 +353,7 @@ impl<'a, M: MeanFieldModel + ?Sized> Context<'a, M> {
                 gamma: Constant::new(g, true, "the model's discount per step"),
             },
             trivial_bound: (hi - lo) / (1.0 - g),
+            step3: std::sync::OnceLock::new(),
         })
     }
 
@@ -319,10 +393,10 @@ pub struct Theorem2Report {
     pub lhs: f64,
     /// The same over the sample S alone.
     pub lhs_sampled: f64,
-    /// A certified upper bound on the sup (when the fine grid Š_{4n} is small enough and every
-    /// constant is certified): for every μ there is ν ∈ Š_{4n} within δ = ε_S(4n), and Proj μ is
-    /// within ε_S + δ of ν, so |Q̌_N(Proj μ) − Q(μ)| ≤ max over grid points μ̌ within ε_S + δ of ν of
-    /// |Q̌_N(μ̌) − Q_ref(ν)| + L_Q·δ + ρ_Q with L_Q = L_f̃ + γL_V L_Φ (proofs/theorem2.md T8).
+    /// A certified upper bound on the sup over the whole simplex (every constant certified):
+    /// branch-and-bound over cells, each bounded through the true Q's Lipschitz constant
+    /// L_Q = L_f̃ + γL_V L_Φ (see `sup_upper`, proofs/theorem2.md T8); null with the reason in
+    /// `upper_note` otherwise.
     pub lhs_upper: Option<f64>,
     /// Where the maximised left side is attained.
     pub argmax: Vec<f64>,
@@ -339,8 +413,21 @@ pub struct Theorem2Report {
     /// lhs_upper ≤ ε': the inequality is proved on the whole simplex, not only measured (None
     /// without an upper bound).
     pub certified: Option<bool>,
-    /// ρ_Q ≥ ε': the reference is too coarse to confirm or refute the theorem here.
+    /// The verdict is `undecided`: neither certified nor refuted (the one definition of "not
+    /// decided", [`verdict`]).
     pub inconclusive: bool,
+    /// A certified lower bound on the true sup: the measured value at the witness less ρ_Q.
+    #[serde(default)]
+    pub lhs_lower: Option<f64>,
+    /// Where the left side is attained (μ, the feedback, Proj μ and the measured value).
+    #[serde(default)]
+    pub witness: Option<Witness>,
+    /// How `lhs_upper` was obtained (cells, seconds, why it stopped), or why it is null.
+    #[serde(default)]
+    pub upper_note: Option<String>,
+    /// certified (lhs_upper ≤ ε'), refuted (lhs_lower > ε') or undecided ([`verdict`]).
+    #[serde(default)]
+    pub verdict: Verdict,
     /// The trivial bound (max f̃ − min f̃)/(1 − γ).
     pub trivial_bound: f64,
     /// The constants with their labels.
@@ -402,51 +489,140 @@ pub fn theorem2<M: MeanFieldModel + ?Sized>(
     theorem2_with(ctx, learned, None)
 }
 
-/// The certified upper bounds on the two sups of Theorem 2 (without the reference's error),
-/// [`Theorem2Report::lhs_upper`]: None when Š_{4n} has more than `certify_grid_max` points or a
-/// constant is estimated.
-fn certified_uppers<M: MeanFieldModel + ?Sized>(
+/// The ranks of the points of Š_n within `radius` of `c` (Euclidean), by enumerating the lattice
+/// coordinate by coordinate with the partial distance pruned.
+pub fn grid_points_near(grid: &SimplexGrid, c: &[f64], radius: f64) -> Vec<usize> {
+    let (n, d) = (grid.n(), grid.dim());
+    let nf = n as f64;
+    let r2 = radius * radius;
+    let mut out = Vec::new();
+    let mut k = vec![0u32; d];
+    fn go(
+        i: usize,
+        left: usize,
+        acc: f64,
+        k: &mut Vec<u32>,
+        c: &[f64],
+        nf: f64,
+        r2: f64,
+        grid: &SimplexGrid,
+        out: &mut Vec<usize>,
+    ) {
+        let d = k.len();
+        if i + 1 == d {
+            let x = left as f64 / nf - c[i];
+            if acc + x * x <= r2 {
+                k[i] = left as u32;
+                out.push(grid.rank(k));
+            }
+            return;
+        }
+        let lo = ((c[i] - r2.sqrt()) * nf).ceil().max(0.0) as usize;
+        let hi = (((c[i] + r2.sqrt()) * nf).floor().max(0.0) as usize).min(left);
+        for v in lo..=hi {
+            let x = v as f64 / nf - c[i];
+            let a = acc + x * x;
+            if a <= r2 {
+                k[i] = v as u32;
+                go(i + 1, left - v, a, k, c, nf, r2, grid, out);
+            }
+        }
+    }
+    go(0, n, 0.0, &mut k, c, nf, r2, grid, &mut out);
+    out
+}
+
+/// A certified upper bound on sup over μ of max_ã |T(Proj μ, ã) − Q(μ, ã)| for a table T on Š_n
+/// (the learner's, or Q_ref on the grid for step 3), by [`crate::supremum::branch_and_bound`]: on a
+/// cell in the ball of centre c and radius r, every μ projects to a grid point μ̌ within
+/// |Proj c − c| + 2r of c (|Proj μ − μ| ≤ |Proj c − μ|), and |Q(μ) − Q_ref(c)| ≤ L_Q·r + ρ_Q with
+/// L_Q = L_f̃ + γL_V L_Φ the true Q's Lipschitz constant, so the sup over the cell is at most
+/// max over those μ̌ and ã of |T(μ̌, ã) − Q_ref(c, ã)| + L_Q·r + `extra` (`extra` = ρ_Q, or 2ρ_Q
+/// when T is itself Q_ref, within ρ_Q of Q). It stops once the upper bound is at most `bound` or
+/// the best value less `lower_err` exceeds it. Err(reason) when a constant is estimated, the
+/// bounds are turned off, or the grid is too large.
+fn sup_upper<M: MeanFieldModel + ?Sized>(
     ctx: &Context<'_, M>,
     table: &[f64],
-) -> Option<(f64, f64)> {
+    extra: f64,
+    bound: f64,
+    lower_err: f64,
+) -> std::result::Result<crate::supremum::Bounded, String> {
     let c = &ctx.constants;
     if !c.all_certified() {
-        return None;
+        return Err("a Lipschitz constant is estimated, not certified".into());
     }
-    let (n, d) = (ctx.grid.n(), ctx.grid.dim());
-    let fine = SimplexGrid::new(4 * n, d).ok()?;
-    if fine.size() > ctx.settings.certify_grid_max {
-        return None;
+    if ctx.grid.size() > ctx.settings.certify_grid_max {
+        return Err(format!(
+            "|Š_n| = {} exceeds certify_grid_max = {}",
+            ctx.grid.size(),
+            ctx.settings.certify_grid_max
+        ));
     }
     let nj = ctx.model.n_feedbacks();
-    let g = c.gamma.value;
-    let l_q = c.l_f.value + g * c.l_v.value * c.l_phi.value;
-    let delta = fine.eps_s();
-    let radius = c.eps_s.value + delta;
-    let grid_pts: Vec<Vec<f64>> = (0..ctx.grid.size()).map(|i| ctx.grid.point(i)).collect();
-    let per_point: Vec<(f64, f64)> = (0..fine.size())
-        .into_par_iter()
-        .map(|r| {
-            let nu = fine.point(r);
-            let q_nu: Vec<f64> = (0..nj).map(|j| ctx.reference.q(&nu, j)).collect();
-            let (mut a, mut b) = (0.0f64, 0.0f64);
-            for (i, mu) in grid_pts.iter().enumerate() {
-                if crate::simplex::dist(mu, &nu) <= radius + 1e-12 {
-                    for j in 0..nj {
-                        a = crate::bellman::nan_max([a, (table[i * nj + j] - q_nu[j]).abs()]);
-                        b = crate::bellman::nan_max([
-                            b,
-                            (ctx.q_ref_grid[i * nj + j] - q_nu[j]).abs(),
-                        ]);
-                    }
+    let l_q = c.l_f.value + c.gamma.value * c.l_v.value * c.l_phi.value;
+    let grid = &ctx.grid;
+    let cell = |x: &[f64], r: f64| {
+        let pc = grid.project_rank(x);
+        let d0 = crate::simplex::dist(&grid.point(pc), x);
+        let q: Vec<f64> = (0..nj).map(|j| ctx.reference.q(x, j)).collect();
+        let (mut value, mut tag) = (f64::NEG_INFINITY, 0);
+        for (j, qj) in q.iter().enumerate() {
+            let v = (table[pc * nj + j] - qj).abs();
+            if v.is_nan() || v > value {
+                (value, tag) = (v, j);
+                if v.is_nan() {
+                    break;
                 }
             }
-            (a, b)
-        })
-        .collect();
-    let a = crate::bellman::nan_max(per_point.iter().map(|p| p.0));
-    let b = crate::bellman::nan_max(per_point.iter().map(|p| p.1));
-    Some((a + l_q * delta, b + l_q * delta))
+        }
+        // μ̌ is Proj μ for some μ of the ball only if the ball meets the half-space of points
+        // nearer to μ̌ than to Proj c: (|c − μ̌|² − |c − Proj c|²)/(2|μ̌ − Proj c|) ≤ r
+        let p0 = grid.point(pc);
+        let near: Vec<usize> = grid_points_near(grid, x, d0 + 2.0 * r + 1e-12)
+            .into_iter()
+            .filter(|&i| {
+                let m = grid.point(i);
+                let dc = crate::simplex::dist(&m, x);
+                i == pc || dc * dc - d0 * d0 <= 2.0 * r * crate::simplex::dist(&m, &p0) + 1e-12
+            })
+            .collect();
+        let ub = crate::bellman::nan_max(near.iter().flat_map(|&i| {
+            q.iter()
+                .enumerate()
+                .map(move |(j, qj)| (table[i * nj + j] - qj).abs())
+        }));
+        crate::supremum::CellBound {
+            value,
+            tag,
+            upper: ub.max(value) + l_q * r + extra,
+        }
+    };
+    Ok(crate::supremum::branch_and_bound(
+        grid.dim(),
+        cell,
+        |u, best| u <= bound || best - lower_err > bound,
+        &ctx.settings.bound,
+    ))
+}
+
+/// The witness of a sup of |T(Proj μ, ã) − Q_ref(μ, ã)| at μ: the feedback where it is attained.
+fn witness_at<M: MeanFieldModel + ?Sized>(ctx: &Context<'_, M>, table: &[f64], mu: &[f64]) -> Witness {
+    let nj = ctx.model.n_feedbacks();
+    let i = ctx.grid.project_rank(mu);
+    let (mut value, mut feedback) = (f64::NEG_INFINITY, 0);
+    for j in 0..nj {
+        let v = (table[i * nj + j] - ctx.reference.q(mu, j)).abs();
+        if v > value || v.is_nan() {
+            (value, feedback) = (v, j);
+        }
+    }
+    Witness {
+        mu: mu.to_vec(),
+        feedback,
+        projected: ctx.grid.point(i),
+        value,
+    }
 }
 
 /// The audits of the context's constants (see [`super::audit`]).
@@ -499,27 +675,67 @@ pub fn theorem2_with<M: MeanFieldModel + ?Sized>(
         };
         crate::supremum::maximise_from(f, &ctx.sample, &sampled(table), &ctx.settings.sup)
     };
-    let main = sup_of_table(&t.values);
-    let third = sup_of_table(&ctx.q_ref_grid);
-    let (upper_main, upper_s3) = match certified_uppers(ctx, &t.values) {
-        Some((a, b)) => (Some(a + rho), Some(b + 2.0 * rho)),
-        None => (None, None),
+    let step3_bound = (lf + g * lv * lphi) * es;
+    // a sup: the best value of the climb and of the branch-and-bound's cells, its witness, the
+    // certified lower bound (best − the reference's error `k·ρ_Q`) and the certified upper bound
+    let bounded = |table: &[f64], k: f64, bound: f64| {
+        let climb = sup_of_table(table);
+        let bb = sup_upper(ctx, table, k * rho, bound, k * rho);
+        let (best, at) = match &bb {
+            Ok(b) if b.best > climb.value => (b.best, b.witness.clone()),
+            _ => (climb.value, climb.argmax.clone()),
+        };
+        let w = witness_at(ctx, table, &at);
+        let (upper, note) = match &bb {
+            Ok(b) => (
+                Some(b.upper),
+                Some(format!(
+                    "branch-and-bound over the simplex: {} cells, {:.2} s, stopped: {}",
+                    b.cells, b.seconds, b.stop
+                )),
+            ),
+            Err(why) => (None, Some(why.clone())),
+        };
+        (climb.sampled, best, w, best - k * rho, upper, note)
     };
-    let s2 = sup_distance(&ctx.q_exact, &ctx.q_ref_grid);
-    let lhs = main.value + rho;
+    let (main_sampled, main_best, main_w, main_lower, upper_main, main_note) =
+        bounded(&t.values, 1.0, eps_prime);
+    let (s3_sampled, s3_best, s3_w, s3_lower, upper_s3, s3_note) = ctx
+        .step3
+        .get_or_init(|| bounded(&ctx.q_ref_grid, 2.0, step3_bound))
+        .clone();
+    // step 2: a max over the grid, exact given the reference: |Q̌ − Q| ∈ [s2 − ρ_Q, s2 + ρ_Q]
+    let (mut s2, mut s2_at) = (0.0f64, (0usize, 0usize));
+    for i in 0..ctx.grid.size() {
+        for j in 0..nj {
+            let v = (ctx.q_exact[i * nj + j] - ctx.q_ref_grid[i * nj + j]).abs();
+            if v > s2 || v.is_nan() {
+                (s2, s2_at) = (v, (i, j));
+            }
+        }
+    }
+    let lhs = main_best + rho;
     let triv = ctx.trivial_bound;
+    let step1 = step(
+        StepId::Step1,
+        if claimed_eps.is_some() {
+            "step 1: ‖Q̌_N − Q̌‖∞ ≤ ε (ε claimed)"
+        } else {
+            "step 1: ‖Q̌_N − Q̌‖∞ ≤ ε (ε is this measured value)"
+        },
+        measured,
+        eps,
+        triv,
+    );
+    // step 1 is a max over a finite table, computed exactly
+    let step1 = step1.with_bounds(
+        Some(measured),
+        Some(measured),
+        Some("a max over Š_n × Ã, computed exactly".into()),
+    );
+    let p2 = ctx.grid.point(s2_at.0);
     let steps = vec![
-        step(
-            StepId::Step1,
-            if claimed_eps.is_some() {
-                "step 1: ‖Q̌_N − Q̌‖∞ ≤ ε (ε claimed)"
-            } else {
-                "step 1: ‖Q̌_N − Q̌‖∞ ≤ ε (ε is this measured value)"
-            },
-            measured,
-            eps,
-            triv,
-        ),
+        step1,
         step(
             StepId::Step2,
             "step 2: ‖Q̌ − Q‖∞ on Š ≤ γ/(1−γ)·L_V(1+L_Φ)·ε_S",
@@ -527,28 +743,44 @@ pub fn theorem2_with<M: MeanFieldModel + ?Sized>(
             g / (1.0 - g) * lv * (1.0 + lphi) * es,
             triv,
         )
-        .with_reference_error(rho),
+        .with_bounds(
+            Some(s2 - rho),
+            Some(s2 + rho),
+            Some("a max over Š_n × Ã, exact given the reference's bound ρ_Q".into()),
+        )
+        .with_witness(Witness {
+            mu: p2.clone(),
+            feedback: s2_at.1,
+            projected: p2,
+            value: s2,
+        }),
         step(
             StepId::Step3,
             "step 3: |Q(Proj μ, ã) − Q(μ, ã)| ≤ (L_f̃ + γL_V L_Φ)·ε_S",
-            third.value + 2.0 * rho,
-            (lf + g * lv * lphi) * es,
+            s3_best + 2.0 * rho,
+            step3_bound,
             triv,
         )
-        .with_sup(third.sampled + 2.0 * rho, upper_s3)
-        .with_reference_error(2.0 * rho),
+        .with_sampled(s3_sampled + 2.0 * rho)
+        .with_bounds(Some(s3_lower), upper_s3, s3_note)
+        .with_witness(s3_w),
     ];
     let r = &learned.report;
     let audits = ingredient_audits(ctx);
+    let v = verdict(Some(main_lower), upper_main, eps_prime);
     Ok(Theorem2Report {
         audits_hold: audits.iter().all(|a| a.holds),
         audits,
         lhs,
-        lhs_sampled: main.sampled + rho,
+        lhs_sampled: main_sampled + rho,
         lhs_upper: upper_main,
-        argmax: main.argmax.clone(),
+        lhs_lower: Some(main_lower),
+        argmax: main_w.mu.clone(),
+        witness: Some(main_w),
+        upper_note: main_note,
+        verdict: v,
         certified: upper_main.map(|u| u <= eps_prime),
-        inconclusive: rho >= eps_prime,
+        inconclusive: v == Verdict::Undecided,
         eps,
         eps_prime,
         holds: lhs <= eps_prime,
@@ -728,16 +960,20 @@ impl std::fmt::Display for Theorem2Report {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(
             f,
-            "Theorem 2 on Š_{} (γ = {}, learner {}): lhs {:.4e} vs ε' = {:.4e}: {}{} (slack {:.3})",
+            "Theorem 2 on Š_{} (γ = {}, learner {}): lhs {:.4e} [certified range {}, {}] vs ε' = {:.4e}: {}{} (slack {:.3})",
             self.n,
             self.gamma,
             self.learner,
             self.lhs,
+            self.lhs_lower.map_or("—".into(), |v| format!("{v:.4e}")),
+            self.lhs_upper.map_or("— (no upper bound)".into(), |v| format!("{v:.4e}")),
             self.eps_prime,
-            match (self.holds, self.inconclusive) {
-                (true, _) => "holds",
-                (false, true) => "inconclusive (the reference's error ρ_Q is at least ε')",
-                (false, false) => "FAILS",
+            match (self.verdict, self.holds) {
+                (Verdict::Certified, _) => "certified",
+                (Verdict::Refuted, _) => "REFUTED",
+                (Verdict::Undecided, true) => "holds where measured, not certified",
+                (Verdict::Undecided, false) =>
+                    "undecided (the measured side exceeds ε', the certified lower bound does not)",
             },
             if self.informative {
                 ""
@@ -757,16 +993,17 @@ impl std::fmt::Display for Theorem2Report {
         for st in &self.steps {
             writeln!(
                 f,
-                "  {}: {:.4e} ≤ {:.4e}: {}{}",
+                "  {}: {:.4e} [{}, {}] ≤ {:.4e}: {}{}",
                 st.name,
                 st.lhs,
+                st.lhs_lower.map_or("—".into(), |v| format!("{v:.4e}")),
+                st.lhs_upper.map_or("—".into(), |v| format!("{v:.4e}")),
                 st.bound,
-                if st.holds {
-                    "holds"
-                } else if st.inconclusive {
-                    "inconclusive (the reference's error is at least the bound)"
-                } else {
-                    "FAILS"
+                match (st.verdict, st.holds) {
+                    (Verdict::Certified, _) => "certified",
+                    (Verdict::Refuted, _) => "REFUTED",
+                    (Verdict::Undecided, true) => "holds where measured, not certified",
+                    (Verdict::Undecided, false) => "undecided",
                 },
                 if st.informative { "" } else { " (vacuous)" }
             )?;
