@@ -84,12 +84,9 @@ pub fn run(quick: bool) -> crate::Result<CheckResult> {
     )?;
     let slope = b.bias_slope;
     let contains = slope
-        .and_then(|s| s.ci95)
+        .and_then(|s| s.interval())
         .is_some_and(|c| c[0] <= -1.0 && -1.0 <= c[1]);
-    let fmt_slope = slope.map_or("—".into(), |s| match s.ci95 {
-        Some(c) => format!("{:.2} [{:.2}, {:.2}]", s.value, c[0], c[1]),
-        None => format!("{:.2}", s.value),
-    });
+    let fmt_slope = slope.map_or("—".into(), |s| s.text());
     Ok(CheckResult {
         name: "population".into(),
         claim: "under the optimal control the N-agent value tends to V*(μ₀), its error like N⁻¹".into(),

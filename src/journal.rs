@@ -301,6 +301,54 @@ impl Journal {
     }
 }
 
+/// Joins the journals of `dirs` (shards of one run) into `out`'s: every one must record the same
+/// kind, crate version and settings (an error naming the first folder that differs); the axes are
+/// the union of theirs.
+pub fn merge_journals(dirs: &[PathBuf], out: &Path) -> Result<()> {
+    let mut merged: Option<Record> = None;
+    for d in dirs {
+        let jpath = d.join(JOURNAL_FILE);
+        let text = std::fs::read_to_string(&jpath).map_err(|e| Error::io("read", &jpath, e))?;
+        let rec: Record = serde_json::from_str(&text).map_err(|e| Error::Config {
+            path: jpath.display().to_string(),
+            message: format!("not a journal of this crate: {e}"),
+        })?;
+        match &mut merged {
+            None => merged = Some(rec),
+            Some(m) => {
+                if (&m.kind, &m.crate_version, &m.settings_hash)
+                    != (&rec.kind, &rec.crate_version, &rec.settings_hash)
+                {
+                    let field = first_difference("settings", &m.settings, &rec.settings)
+                        .map_or("kind or crate_version".into(), |d| d.0);
+                    return Err(Error::range(
+                        "merge",
+                        d.display(),
+                        format!("shards of one run: its {JOURNAL_FILE} differs from the first folder's at `{field}`"),
+                    ));
+                }
+                for (k, v) in rec.axes {
+                    let e = m.axes.entry(k).or_insert(Value::Array(vec![]));
+                    if let (Value::Array(a), Value::Array(b)) = (e, v) {
+                        for x in b {
+                            if !a.contains(&x) {
+                                a.push(x);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    if let Some(m) = merged {
+        std::fs::create_dir_all(out).map_err(|e| Error::io("write", out, e))?;
+        let jpath = out.join(JOURNAL_FILE);
+        let text = serde_json::to_string_pretty(&m).expect("journals serialise");
+        std::fs::write(&jpath, text + "\n").map_err(|e| Error::io("write", &jpath, e))?;
+    }
+    Ok(())
+}
+
 /// Reads the rows of a JSONL file (none when it does not exist): a truncated last line from a
 /// kill is dropped, a malformed line elsewhere is an error.
 pub fn read_rows<R: DeserializeOwned>(path: &Path) -> Result<Vec<R>> {

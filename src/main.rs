@@ -321,6 +321,14 @@ enum Cmd {
         /// Softmax temperatures for Corollary 3, comma separated.
         #[arg(long, default_value = "0.1,1,10,100,1000")]
         tau: String,
+        /// Recompute one point of a sweep by the sweep's own route (with `--point`): the same bits
+        /// as its row in results.jsonl; the point's flags and the config's settings replace the
+        /// flags above.
+        #[arg(long)]
+        sweep_config: Option<PathBuf>,
+        /// The point's key (the `key` of its row), with `--sweep-config`.
+        #[arg(long)]
+        point: Option<String>,
     },
     /// Sweep the Theorem 2 / Corollary 3 checks over a TOML grid (resumable, shardable).
     Sweep {
@@ -405,6 +413,12 @@ enum Cmd {
         /// (eval-seed, s)).
         #[arg(long, default_value_t = 0)]
         eval_seed: u64,
+        /// Monte-Carlo paths per μ₀ of V^π under common noise (default: the suite's).
+        #[arg(long)]
+        mc_paths: Option<usize>,
+        /// Leaves of the noise tree taken exactly per μ₀ (default: the suite's).
+        #[arg(long)]
+        exact_leaves: Option<usize>,
         /// The output folder (reused: finished runs are skipped).
         #[arg(long)]
         out: PathBuf,
@@ -771,8 +785,42 @@ fn run(cli: Cli) -> Result<()> {
             learner,
             sample,
             tau,
+            sweep_config,
+            point,
         } => {
             use mfrl::theory::checks::{corollary3, learn_on, theorem2, CheckSettings, Context};
+            if which != "theorem2" && which != "corollary3" {
+                return Err(Error::unknown("check", &which, "theorem2, corollary3"));
+            }
+            if let Some(sc) = sweep_config {
+                let cfg = mfrl::sweep::SweepConfig::load(&sc)?;
+                let key = point.ok_or_else(|| {
+                    Error::range(
+                        "point",
+                        "none",
+                        "the key of a point of the sweep (its row's `key`), with --sweep-config",
+                    )
+                })?;
+                let p = cfg.points().into_iter().find(|p| p.key() == key).ok_or_else(|| {
+                    Error::unknown("point", &key, "the key of a point of the sweep config")
+                })?;
+                let (t2, c3) = mfrl::sweep::run_point_reports(&cfg, &p)?;
+                if which == "theorem2" {
+                    emit(common.json, &t2);
+                    mark_refuted(theorem2_refuted(&t2));
+                } else {
+                    emit(common.json, &c3);
+                    mark_refuted(c3.taus.iter().any(|l| !l.holds));
+                }
+                return Ok(());
+            }
+            if point.is_some() {
+                return Err(Error::range(
+                    "point",
+                    "given",
+                    "--point only with --sweep-config",
+                ));
+            }
             let cfg = common.resolve()?;
             let model = cfg.finite_model()?;
             let ms = learn.settings()?;
@@ -801,9 +849,13 @@ fn run(cli: Cli) -> Result<()> {
             let ctx = Context::build(&model, &settings)?;
             let learned = learn_on(&model, l.as_ref(), budget, ms.seed)?;
             if which == "theorem2" {
-                emit(common.json, &theorem2(&ctx, &learned)?);
+                let t2 = theorem2(&ctx, &learned)?;
+                emit(common.json, &t2);
+                mark_refuted(theorem2_refuted(&t2));
             } else {
-                emit(common.json, &corollary3(&ctx, &learned, &taus)?);
+                let c3 = corollary3(&ctx, &learned, &taus)?;
+                emit(common.json, &c3);
+                mark_refuted(c3.taus.iter().any(|l| !l.holds));
             }
         }
         Cmd::Sweep {
@@ -818,6 +870,8 @@ fn run(cli: Cli) -> Result<()> {
                 cfg.sweep.learner = l;
             }
             let shard = mfrl::sweep::parse_shard(&shard)?;
+            // a folder of other settings is refused before anything is written there
+            mfrl::sweep::check_run(&cfg, &out)?;
             let rep = with_run_info(&out, to_json(&cfg), None, || {
                 mfrl::sweep::run(&cfg, &out, shard, true)
             })?;
@@ -875,6 +929,8 @@ fn run(cli: Cli) -> Result<()> {
             models,
             population,
             eval_seed,
+            mc_paths,
+            exact_leaves,
             out,
         } => {
             use mfrl::eval::bench::{BenchOptions, Suite};
@@ -892,6 +948,8 @@ fn run(cli: Cli) -> Result<()> {
                 models: models.map(|l| l.split(',').map(|s| s.trim().to_string()).collect()),
                 population,
                 eval_seed,
+                mc_paths,
+                exact_leaves,
             };
             // bad options (a model file, a model name, a population size) are refused before
             // anything is written
@@ -1031,6 +1089,26 @@ fn population_swarm(
     Ok(())
 }
 
+/// Whether a Theorem 2 report refutes something: the theorem or a step of its proof (its certified
+/// lower bound above its bound), or an audit of an ingredient.
+fn theorem2_refuted(t2: &mfrl::theory::checks::Theorem2Report) -> bool {
+    use mfrl::theory::checks::Verdict;
+    t2.verdict == Verdict::Refuted
+        || t2.steps.iter().any(|s| s.verdict == Verdict::Refuted)
+        || !t2.audits_hold
+}
+
+/// Set when a check refutes a theorem or an audit fails: the process then exits with code 4.
+static REFUTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Marks the exit code 4 (and says so on stderr) when `refuted`.
+fn mark_refuted(refuted: bool) {
+    if refuted {
+        eprintln!("a theorem, a proof step or an audit is refuted (exit code 4): see the report");
+        REFUTED.store(true, std::sync::atomic::Ordering::SeqCst);
+    }
+}
+
 /// Set when a report's a-posteriori checks fail: the process then exits with code 3.
 static INACCURATE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
@@ -1045,6 +1123,7 @@ fn warn_inaccurate(warning: Option<String>) {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli) {
+        Ok(()) if REFUTED.load(std::sync::atomic::Ordering::SeqCst) => ExitCode::from(4),
         Ok(()) if INACCURATE.load(std::sync::atomic::Ordering::SeqCst) => ExitCode::from(3),
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

@@ -198,7 +198,7 @@ fn the_population_approaches_the_mean_field() {
         last.error_ci95
     );
     let sp = rep.spread_slope.unwrap();
-    let ci = sp.ci95.unwrap();
+    let ci = sp.interval().unwrap();
     assert!(ci[0] <= -0.5 && -0.5 <= ci[1], "spread slope {sp:?}");
     for w in rep.rows.windows(2) {
         assert!(
@@ -733,16 +733,16 @@ fn fit_power_recovers_known_rates() {
     };
     let one = fit_power(&pts(-1.0)).unwrap();
     assert!((one.value + 1.0).abs() < 1e-6, "{one:?}");
-    let c = one.ci95.unwrap();
+    let c = one.interval().unwrap();
     assert!(c[0] <= -1.0 && -1.0 <= c[1] && c[1] - c[0] < 0.1, "{c:?}");
     let half = fit_power(&pts(-0.5)).unwrap();
     assert!((half.value + 0.5).abs() < 1e-6);
-    assert!(half.ci95.unwrap()[0] > -1.0);
+    assert!(half.interval().unwrap()[0] > -1.0);
     // the largest N's error at 1e-7 with a standard error of 2e-5: noise, not a rate
     let mut noisy: Vec<(f64, f64, f64)> = ns.iter().map(|&n: &f64| (n, 0.04 / n, 2e-5)).collect();
     noisy[4].1 = 1e-7;
     let w = fit_power(&noisy).unwrap();
-    let c = w.ci95.unwrap();
+    let c = w.interval().unwrap();
     assert!(c[0] <= -1.0 && -1.0 <= c[1], "{w:?}");
     let ll: Vec<(f64, f64)> = noisy.iter().map(|p| (p.0, p.1.abs())).collect();
     assert!(fit_slope(&ll).unwrap().value < -1.5);

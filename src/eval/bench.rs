@@ -73,6 +73,12 @@ pub struct BenchOptions {
     /// on the stream (eval_seed, s), so each learner seed has its own paths.
     #[serde(default)]
     pub eval_seed: u64,
+    /// Monte-Carlo paths per μ₀ of V^π under common noise (`--mc-paths`; default: the suite's).
+    #[serde(default)]
+    pub mc_paths: Option<usize>,
+    /// Leaves of the noise tree taken exactly per μ₀ (`--exact-leaves`; default: the suite's).
+    #[serde(default)]
+    pub exact_leaves: Option<usize>,
 }
 
 /// The suite entries of declared models: the tabular learners, a grid as fine as the suite's
@@ -254,7 +260,8 @@ pub fn suite_eval(suite: Suite) -> EvalSettings {
                 ..ReferenceSettings::default()
             },
             gap_sample: 10,
-            mc_paths: 8,
+            mc_paths: 32,
+            exact_leaves: 16,
             swarm_eval_time: 1.0,
             ..EvalSettings::default()
         },
@@ -306,8 +313,14 @@ pub struct BenchRow {
     pub q_error_ci95: Option<[f64; 2]>,
     /// Mean absolute policy gap.
     pub policy_gap_abs: f64,
-    /// Its 95% interval.
+    /// Its 95% interval (the spread over seeds and the Monte-Carlo error).
     pub policy_gap_abs_ci95: Option<[f64; 2]>,
+    /// Its standard error (seeds and Monte Carlo).
+    pub policy_gap_abs_std_error: f64,
+    /// The verdict on the gap (positive, indistinguishable from 0, not decided, below the optimum).
+    pub verdict: Option<crate::eval::GapVerdict>,
+    /// The seed of the evaluation's Monte-Carlo paths.
+    pub eval_seed: u64,
     /// Mean relative policy gap.
     pub policy_gap_rel: f64,
     /// Its 95% interval.
@@ -330,6 +343,9 @@ impl From<&LearnerReport> for BenchRow {
             q_error_ci95: r.q_error_ci95,
             policy_gap_abs: r.policy_gap_abs,
             policy_gap_abs_ci95: r.policy_gap_abs_ci95,
+            policy_gap_abs_std_error: r.policy_gap_abs_std_error,
+            verdict: r.verdict,
+            eval_seed: r.per_seed.first().map_or(0, |s| s.eval_seed),
             policy_gap_rel: r.policy_gap_rel,
             policy_gap_rel_ci95: r.policy_gap_rel_ci95,
             reference_bound: r.reference_bound,
@@ -368,8 +384,7 @@ pub fn journal_settings(
     opts: &BenchOptions,
     models: &[SuiteModel],
 ) -> Result<(serde_json::Value, serde_json::Map<String, serde_json::Value>)> {
-    let mut eval = suite_eval(opts.suite);
-    eval.seed = opts.eval_seed;
+    let eval = run_eval(opts);
     let fps: BTreeMap<String, String> = models
         .iter()
         .map(|m| {
@@ -411,9 +426,23 @@ pub fn journal_settings(
     Ok((settings, axes))
 }
 
+/// The evaluation settings of a run: the suite's, with the options' seed, paths and exact leaves.
+pub fn run_eval(opts: &BenchOptions) -> EvalSettings {
+    let mut eval = suite_eval(opts.suite);
+    eval.seed = opts.eval_seed;
+    if let Some(p) = opts.mc_paths {
+        eval.mc_paths = p;
+    }
+    if let Some(l) = opts.exact_leaves {
+        eval.exact_leaves = l;
+    }
+    eval
+}
+
 /// Checks the options and that `dir` may be resumed with them (nothing is written).
 pub fn check_run(opts: &BenchOptions, dir: &Path) -> Result<()> {
     let models = check_options(opts)?;
+    run_eval(opts).check()?;
     let (settings, axes) = journal_settings(opts, &models)?;
     crate::journal::Journal::check(dir, "results.jsonl", "bench-learners", &settings, &axes)
 }
@@ -491,8 +520,8 @@ pub fn run(opts: &BenchOptions, dir: &Path, progress: bool) -> Result<BenchSumma
         .iter()
         .map(|r| key(&r.model, &r.learner, r.budget, r.seed, r.agents))
         .collect();
-    let mut eval = suite_eval(opts.suite);
-    eval.seed = opts.eval_seed;
+    let eval = run_eval(opts);
+    eval.check()?;
     let harnesses: Vec<(Harness<'_>, &SuiteModel)> = models
         .iter()
         .map(|m| {
@@ -667,13 +696,13 @@ fn write_report(
             .push(r.clone());
     }
     let reports: Vec<LearnerReport> = groups.values().filter_map(|v| aggregate(v)).collect();
-    let mut csv = String::from("model,learner,budget,agents,seeds,calls,seconds,q_error,q_error_lo,q_error_hi,policy_gap_abs,policy_gap_abs_lo,policy_gap_abs_hi,policy_gap_rel,policy_gap_rel_lo,policy_gap_rel_hi,reference_bound\n");
+    let mut csv = String::from("model,learner,budget,agents,seeds,calls,seconds,q_error,q_error_lo,q_error_hi,policy_gap_abs,policy_gap_abs_lo,policy_gap_abs_hi,policy_gap_std_error,policy_gap_rel,policy_gap_rel_lo,policy_gap_rel_hi,reference_bound,verdict\n");
     let f = |x: Option<f64>| x.map_or(String::new(), |v| v.to_string());
     let lo = |c: Option<[f64; 2]>| c.map_or(String::new(), |c| c[0].to_string());
     let hi = |c: Option<[f64; 2]>| c.map_or(String::new(), |c| c[1].to_string());
     for r in &reports {
         csv += &format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             r.model,
             r.learner,
             r.budget,
@@ -687,10 +716,12 @@ fn write_report(
             r.policy_gap_abs,
             lo(r.policy_gap_abs_ci95),
             hi(r.policy_gap_abs_ci95),
+            r.policy_gap_abs_std_error,
             r.policy_gap_rel,
             lo(r.policy_gap_rel_ci95),
             hi(r.policy_gap_rel_ci95),
-            r.reference_bound
+            r.reference_bound,
+            r.verdict.map_or("", |v| v.words())
         );
     }
     let p = dir.join("results.csv");
@@ -710,8 +741,15 @@ fn write_report(
            (`src/eval/`) measures it against the exact solution: `q_error` = sup|Q̌_N − Q̌| on the \
            learner's grid (tabular learners), `policy gap` = V*(μ₀) − V^π(μ₀) on the true dynamics \
            averaged over uniform μ₀ (finite models; relative: divided by |V*|), or J_h − the long-run \
-           average reward (swarm). Mean over seeds with a 95% t-interval. A gap below the reference's \
-           bound cannot be told from 0.\n\n";
+           average reward (swarm). Under common noise V^π is estimated: the first levels of the noise \
+           tree exactly and the rest by seeded Monte-Carlo paths, a different stream for each learner \
+           seed; its standard error is in `SE`. Each interval is the mean over seeds ± the Student-t \
+           half-width over seeds combined with 1.96 Monte-Carlo standard errors \
+           (√(h_seeds² + (1.96·SE_mc)²)). The verdict on a gap g with reference bound b and standard \
+           error SE: *positive* when g > b + 2·SE; *indistinguishable from 0* when |g| ≤ b + 2·SE and \
+           SE ≤ b; *not decided* when the Monte-Carlo error is too large to tell (SE > b, or g just \
+           below −(b + 2·SE)); *below the optimum* (a defect of the reference, flagged) only when \
+           g < −(b + 3·SE).\n\n";
     for (h, m) in harnesses {
         let name = h.problem().name();
         let rows: Vec<&&LearnerReport> = top
@@ -723,7 +761,7 @@ fn write_report(
             continue;
         }
         md += &format!(
-            "## {name}\n\n{}\n\n| learner | trained on | budget | q_error | policy_gap_abs | policy_gap_rel | calls | seconds | reference bound |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+            "## {name}\n\n{}\n\n| learner | trained on | budget | q_error | policy_gap_abs | SE | verdict | policy_gap_rel | calls | seconds | reference bound |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
             match &m.finite {
                 Some(f) => format!("{} states, |Ã| = {}, γ = {:.4}, {} noise outcomes; tabular learners on Š_{}.", f.n_states(), f.n_feedbacks(), f.gamma(), f.noise_probs().len(), m.n),
                 None => "the swarm oracle; the gap is J_h − the long-run average reward.".into(),
@@ -739,12 +777,14 @@ fn write_report(
         });
         for r in rows {
             md += &format!(
-                "| {} | {} | {} | {} | {} | {} | {:.0} | {:.3} | {:.1e} |\n",
+                "| {} | {} | {} | {} | {} | {:.1e} | {} | {} | {:.0} | {:.3} | {:.1e} |\n",
                 r.learner,
                 trained_on(r.agents),
                 r.budget,
                 fmt_ci(r.q_error, r.q_error_ci95),
                 fmt_ci(Some(r.policy_gap_abs), r.policy_gap_abs_ci95),
+                r.policy_gap_abs_std_error,
+                r.verdict.map_or("—", |v| v.words()),
                 fmt_ci(Some(r.policy_gap_rel), r.policy_gap_rel_ci95),
                 r.calls,
                 r.seconds,
@@ -787,7 +827,7 @@ fn write_report(
             &dir.join(&svg),
             &Figure {
                 title: format!(
-                    "{name}: policy gap against simulator calls (mean, 95% interval over seeds)"
+                    "{name}: policy gap against simulator calls (mean, 95% interval: seeds and Monte Carlo)"
                 ),
                 x_label: "simulator calls".into(),
                 y_label: "policy gap V* − V^π (absolute)".into(),

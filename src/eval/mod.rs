@@ -69,8 +69,8 @@ impl Default for EvalSettings {
         EvalSettings {
             reference: ReferenceSettings::default(),
             gap_sample: 20,
-            mc_paths: 2048,
-            exact_leaves: 1024,
+            mc_paths: 128,
+            exact_leaves: 64,
             seed: 0,
             truncation: 1e-12,
             swarm_eval_time: 5.0,

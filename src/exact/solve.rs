@@ -296,7 +296,7 @@ pub fn solve_with<M: MeanFieldModel + ?Sized>(
             .collect()
     });
     let g = model.gamma();
-    let checks: BTreeMap<String, crate::metrics::Check> = out
+    let mut checks: BTreeMap<String, crate::metrics::Check> = out
         .iter()
         .filter(|(_, e)| e.report.status != super::Status::Skipped)
         .map(|(name, e)| {
@@ -312,6 +312,26 @@ pub fn solve_with<M: MeanFieldModel + ?Sized>(
             )
         })
         .collect();
+    if ran.len() > 1 {
+        // two solvers' values are each within residual/(1 − γ) of V̌ (certified), so they may
+        // differ by the sum of the two largest such distances, plus rounding at 1e-12 of ‖V‖∞
+        let mut certified: Vec<f64> = out
+            .values()
+            .filter(|e| e.report.status != super::Status::Skipped)
+            .map(|e| e.residual / (1.0 - g))
+            .collect();
+        certified.sort_by(|a, b| b.total_cmp(a));
+        let scale = crate::metrics::sup_of(first.values.iter().map(|v| v.abs())).max(1.0);
+        let tol = certified[0] + certified[1] + 1e-12 * scale;
+        checks.insert(
+            "max_disagreement".into(),
+            crate::metrics::Check {
+                value: max_dis,
+                tolerance: tol,
+                ok: max_dis <= tol,
+            },
+        );
+    }
     Ok(SolveReport {
         grid: GridInfo::of(&grid),
         gamma: g,

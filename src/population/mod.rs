@@ -188,8 +188,33 @@ pub struct PopulationSettings {
 pub struct Slope {
     /// The least-squares slope of log y against log N.
     pub value: f64,
-    /// value ± t_{0.975, k−2}·(its standard error); None with fewer than three N.
-    pub ci95: Option<[f64; 2]>,
+    /// The 95% interval (for [`fit_slope`] value ± t_{0.975, k−2}·(its standard error)); an end is
+    /// null where the interval is unbounded on that side (for [`fit_power`]: it reaches the end of
+    /// the searched range of exponents, which is no interval end); None with fewer than three N.
+    pub ci95: Option<[Option<f64>; 2]>,
+}
+
+impl Slope {
+    /// The interval when both of its ends are finite.
+    pub fn interval(&self) -> Option<[f64; 2]> {
+        match self.ci95 {
+            Some([Some(a), Some(b)]) => Some([a, b]),
+            _ => None,
+        }
+    }
+
+    /// "value [lo, hi]", an unbounded end as −∞ or +∞.
+    pub fn text(&self) -> String {
+        match self.ci95 {
+            None => format!("{:.3}", self.value),
+            Some([a, b]) => format!(
+                "{:.3} [{}, {}]",
+                self.value,
+                a.map_or("−∞".into(), |x| format!("{x:.3}")),
+                b.map_or("+∞".into(), |x| format!("{x:.3}"))
+            ),
+        }
+    }
 }
 
 /// One population size.
@@ -239,6 +264,10 @@ impl PopulationRow {
 pub struct PopulationReport {
     /// J = V^π(μ₀) on the mean-field flow over the same horizon (the mean over the noise paths).
     pub mean_field_value: f64,
+    /// The Monte-Carlo standard error of `mean_field_value` over the noise paths (0 without common
+    /// noise, where every path is the same flow; 0 for the swarm's J_h, a deterministic solve).
+    #[serde(default)]
+    pub mean_field_std_error: f64,
     /// One row per N.
     pub rows: Vec<PopulationRow>,
     /// The slope of |J^N − J| in N (expected about −1 for smooth dynamics): the power law
@@ -366,7 +395,7 @@ pub fn fit_slope(points: &[(f64, f64)]) -> Option<Slope> {
         let sse: f64 = pts.iter().map(|p| (p.1 - a - b * p.0).powi(2)).sum();
         let se = (sse / (kf - 2.0) / sxx).sqrt();
         let h = t975(k - 2) * se;
-        [b - h, b + h]
+        [Some(b - h), Some(b + h)]
     });
     Some(Slope { value: b, ci95 })
 }
@@ -420,17 +449,19 @@ pub fn fit_power(points: &[(f64, f64, f64)]) -> Option<Slope> {
     let min = chi2(b).min(min);
     let s2 = (min / (pts.len() - 2) as f64).max(1.0);
     let cut = min + 3.84 * s2;
-    let inside: Vec<f64> = grid
-        .iter()
-        .zip(&vals)
-        .filter(|(_, v)| **v <= cut)
-        .map(|(g, _)| *g)
-        .collect();
-    // an end at −4 or 2 means the interval is unbounded on that side (kept finite for JSON)
-    let ci95 = match (inside.first(), inside.last()) {
-        (Some(&l), Some(&u)) => Some([l, u]),
-        _ => None,
-    };
+    // the connected set around the minimum where χ² ≤ cut; an end that reaches the end of the
+    // searched range [−4, 2] is unbounded on that side (null), not an interval end
+    let (mut lo_i, mut hi_i) = (imin, imin);
+    while lo_i > 0 && vals[lo_i - 1] <= cut {
+        lo_i -= 1;
+    }
+    while hi_i + 1 < vals.len() && vals[hi_i + 1] <= cut {
+        hi_i += 1;
+    }
+    let ci95 = Some([
+        (lo_i > 0).then_some(grid[lo_i]),
+        (hi_i + 1 < vals.len()).then_some(grid[hi_i]),
+    ]);
     Some(Slope { value: b, ci95 })
 }
 
@@ -478,6 +509,7 @@ pub fn evaluate<M: MeanFieldModel + ?Sized>(
         .map(|p| mean_field_path(model, policy, init, steps, s.seed, p))
         .collect::<Result<_>>()?;
     let mean_field_value = summarise(&mf).mean;
+    let mean_field_std_error = std_dev(&mf, mean_field_value) / (mf.len() as f64).sqrt();
     let bar = pending_bar(&s.agents, s.paths, have, "population paths");
     let mut rows = Vec::new();
     for &n in &s.agents {
@@ -524,7 +556,9 @@ pub fn evaluate<M: MeanFieldModel + ?Sized>(
         rows.push(row);
     }
     bar.finish_and_clear();
-    Ok(report_of(mean_field_value, rows, steps, init.to_vec()))
+    let mut rep = report_of(mean_field_value, rows, steps, init.to_vec());
+    rep.mean_field_std_error = mean_field_std_error;
+    Ok(rep)
 }
 
 /// A progress bar over the paths still to run (the sizes not already in `have`).
@@ -568,6 +602,7 @@ pub(crate) fn report_of(
         .collect();
     PopulationReport {
         mean_field_value,
+        mean_field_std_error: 0.0,
         bias_slope: fit_power(&weighted),
         bias_slope_loglog: fit_slope(&bias),
         spread_slope: fit_slope(&spread),
@@ -585,8 +620,8 @@ impl std::fmt::Display for PopulationReport {
         }
         writeln!(
             f,
-            "mean-field value J = {:.10} over {} steps from {:?}",
-            self.mean_field_value, self.steps, self.init
+            "mean-field value J = {:.10} (± {:.1e}, its Monte-Carlo standard error) over {} steps from {:?}",
+            self.mean_field_value, self.mean_field_std_error, self.steps, self.init
         )?;
         writeln!(
             f,
@@ -606,14 +641,7 @@ impl std::fmt::Display for PopulationReport {
                 r.flow_l1
             )?;
         }
-        let sl = |s: &Option<Slope>| match s {
-            Some(Slope {
-                value,
-                ci95: Some(c),
-            }) => format!("{value:.3} [{:.3}, {:.3}]", c[0], c[1]),
-            Some(Slope { value, ci95: None }) => format!("{value:.3}"),
-            None => "—".into(),
-        };
+        let sl = |s: &Option<Slope>| s.as_ref().map_or("—".into(), Slope::text);
         writeln!(
             f,
             "slope of |J^N − J| in N: {} (expected ≈ −1); of the spread: {} (expected −½)",

@@ -434,14 +434,7 @@ impl ParticleInfo {
                 r.average_l1.unwrap_or(f64::NAN)
             )?;
         }
-        let sl = |s: &Option<super::Slope>| match s {
-            Some(super::Slope {
-                value,
-                ci95: Some(c),
-            }) => format!("{value:.3} [{:.3}, {:.3}]", c[0], c[1]),
-            Some(super::Slope { value, ci95: None }) => format!("{value:.3}"),
-            None => "—".into(),
-        };
+        let sl = |s: &Option<super::Slope>| s.as_ref().map_or("—".into(), super::Slope::text);
         writeln!(
             f,
             "slope of |J^N − J_h| in N: {} (−1 while the entropy bias dominates; flat where the time step's bias does); of the spread: {} (expected −½)",

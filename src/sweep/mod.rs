@@ -11,7 +11,6 @@
 pub mod report;
 
 use std::collections::BTreeSet;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
@@ -29,7 +28,9 @@ use crate::model::declared::Declared;
 use crate::model::random::RandomModel;
 use crate::model::MeanFieldModel;
 use crate::simplex::SimplexGrid;
-use crate::theory::checks::{corollary3, learn_on, theorem2, CheckSettings, Context, StepId};
+use crate::theory::checks::{
+    corollary3, learn_on, theorem2, CheckSettings, Context, StepId, Verdict, Witness,
+};
 
 /// The lists to sweep over (`[sweep]` in the config).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -76,8 +77,8 @@ impl Default for SweepGrid {
             seeds: vec![0],
             variant: vec![Variant::Projected],
             noise_v_h: vec![0.3, 0.9],
-            sample_random: 50,
-            taus: vec![1.0, 10.0, 100.0],
+            sample_random: CheckSettings::default().sample_random,
+            taus: vec![0.1, 1.0, 10.0, 100.0, 1000.0],
             learner: "mfq".into(),
         }
     }
@@ -142,10 +143,14 @@ pub struct SweepConfig {
     pub cyber: CyberParams,
     /// The reference's settings.
     pub reference: ReferenceSettings,
-    /// The local maximisation of the sups over μ (default: 2 starts, 80 evaluations each).
+    /// The local maximisation of the sups over μ (default: that of `mfrl check`, so that a row and
+    /// the check at its parameters are the same computation).
     pub sup: crate::supremum::SupSettings,
-    /// Certified upper bounds on the sups where Š_{4n} has at most this many points (default 0: off).
+    /// Certified upper bounds (branch-and-bound) on the sups where Š_n has at most this many points
+    /// (default: that of `mfrl check`; 0 turns them off).
     pub certify_grid_max: usize,
+    /// How far each branch-and-bound refines (default: that of `mfrl check`).
+    pub bound: crate::supremum::BoundSettings,
     /// The folder model files are read from (the config's; not part of the file).
     #[serde(skip)]
     pub base_dir: PathBuf,
@@ -161,12 +166,9 @@ impl Default for SweepConfig {
             also: Vec::new(),
             cyber: CyberParams::default(),
             reference: ReferenceSettings::default(),
-            sup: crate::supremum::SupSettings {
-                starts: 2,
-                max_evals: 80,
-                ..Default::default()
-            },
-            certify_grid_max: 0,
+            sup: CheckSettings::default().sup,
+            certify_grid_max: CheckSettings::default().certify_grid_max,
+            bound: CheckSettings::default().bound,
             base_dir: PathBuf::from("."),
             file_noise: std::sync::OnceLock::new(),
         }
@@ -494,6 +496,12 @@ impl SweepPoint {
 
 /// A JSON null read back as NaN: serde_json writes a non-finite f64 as null, and a row holding
 /// one must still be read when a sweep resumes (the value stays visibly not a number).
+/// The value of a field a row does not have (written before the field existed): not a number,
+/// written as null, never 0.
+fn nan() -> f64 {
+    f64::NAN
+}
+
 fn f64_or_nan<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
@@ -536,15 +544,13 @@ pub struct SweepRow {
     #[serde(deserialize_with = "f64_or_nan")]
     pub lhs: f64,
     /// The Theorem 2 left side on the sample alone.
-    #[serde(default)]
-    #[serde(deserialize_with = "f64_or_nan")]
+    #[serde(default = "nan", deserialize_with = "f64_or_nan")]
     pub lhs_sampled: f64,
     /// A certified upper bound on the left side, when computed.
     #[serde(default)]
     pub lhs_upper: Option<f64>,
     /// Step 3's left side on the sample alone.
-    #[serde(default)]
-    #[serde(deserialize_with = "f64_or_nan")]
+    #[serde(default = "nan", deserialize_with = "f64_or_nan")]
     pub step3_lhs_sampled: f64,
     /// lhs ≤ ε'.
     pub holds: bool,
@@ -552,12 +558,10 @@ pub struct SweepRow {
     #[serde(deserialize_with = "f64_or_nan")]
     pub slack: f64,
     /// Step 1's left side ‖Q̌_N − Q̌‖∞ and its bound ε (equal for a learner measured exactly).
-    #[serde(default)]
-    #[serde(deserialize_with = "f64_or_nan")]
+    #[serde(default = "nan", deserialize_with = "f64_or_nan")]
     pub step1_lhs: f64,
     /// Step 1's bound.
-    #[serde(default)]
-    #[serde(deserialize_with = "f64_or_nan")]
+    #[serde(default = "nan", deserialize_with = "f64_or_nan")]
     pub step1_bound: f64,
     /// Step 2's left side and bound.
     #[serde(deserialize_with = "f64_or_nan")]
@@ -577,10 +581,46 @@ pub struct SweepRow {
     /// ρ_Q is at least the step's bound): "1", "2", "3" joined by commas, empty if none.
     #[serde(default)]
     pub steps_inconclusive: String,
-    /// ρ_Q, the reference's bound on its error in Q (added to every left side).
-    #[serde(default)]
-    #[serde(deserialize_with = "f64_or_nan")]
+    /// ρ_Q, the reference's bound on its error in Q (added to every left side); null in rows from
+    /// before it was recorded.
+    #[serde(default = "nan", deserialize_with = "f64_or_nan")]
     pub reference_q_bound: f64,
+    /// A certified lower bound on the Theorem 2 left side (the value at the witness less ρ_Q).
+    #[serde(default)]
+    pub lhs_lower: Option<f64>,
+    /// Theorem 2's verdict (certified, refuted, undecided; null in rows from before verdicts).
+    #[serde(default)]
+    pub verdict: Option<Verdict>,
+    /// Where Theorem 2's left side is attained.
+    #[serde(default)]
+    pub witness: Option<Witness>,
+    /// How `lhs_upper` was obtained, or why it is null.
+    #[serde(default)]
+    pub upper_note: Option<String>,
+    /// Step 2's verdict.
+    #[serde(default)]
+    pub step2_verdict: Option<Verdict>,
+    /// Step 3's verdict.
+    #[serde(default)]
+    pub step3_verdict: Option<Verdict>,
+    /// Step 3's certified lower bound.
+    #[serde(default)]
+    pub step3_lhs_lower: Option<f64>,
+    /// Step 3's certified upper bound.
+    #[serde(default)]
+    pub step3_lhs_upper: Option<f64>,
+    /// Where step 3's left side is attained.
+    #[serde(default)]
+    pub step3_witness: Option<Witness>,
+    /// How step 3's upper bound was obtained, or why it is null.
+    #[serde(default)]
+    pub step3_upper_note: Option<String>,
+    /// Every setting of the check besides the point (sample, sup search, bounds, reference).
+    #[serde(default)]
+    pub check: Option<CheckSettings>,
+    /// The hash of the journal's settings ([`crate::journal`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub settings_hash: Option<String>,
     /// Whether every constant was certified.
     pub all_certified: bool,
     /// The learner.
@@ -596,8 +636,7 @@ pub struct SweepRow {
     #[serde(default)]
     pub step3_informative: bool,
     /// The trivial bound (max f̃ − min f̃)/(1 − γ).
-    #[serde(default)]
-    #[serde(deserialize_with = "f64_or_nan")]
+    #[serde(default = "nan", deserialize_with = "f64_or_nan")]
     pub trivial_bound: f64,
     /// The number of τ whose Corollary 3 bound is below √2.
     #[serde(default)]
@@ -633,8 +672,7 @@ pub struct SweepRow {
     pub seconds: f64,
     /// When the point finished (seconds since the Unix epoch; 0 in rows from before the field):
     /// the report's wall time is the span of these.
-    #[serde(default)]
-    #[serde(deserialize_with = "f64_or_nan")]
+    #[serde(default = "nan", deserialize_with = "f64_or_nan")]
     pub finished_at: f64,
     /// The worker threads of the run that produced the row (the cores it used).
     #[serde(default)]
@@ -659,7 +697,9 @@ fn run_point_with(
     Ok(row)
 }
 
-fn check_settings(cfg: &SweepConfig, p: &SweepPoint) -> CheckSettings {
+/// The check settings of a point: every setting of the check that is not the point's coordinates
+/// (recorded in each row as `check`).
+pub fn check_settings(cfg: &SweepConfig, p: &SweepPoint) -> CheckSettings {
     CheckSettings {
         n: p.n,
         seed: p.seed,
@@ -667,6 +707,7 @@ fn check_settings(cfg: &SweepConfig, p: &SweepPoint) -> CheckSettings {
         reference: cfg.reference.clone(),
         sup: cfg.sup,
         certify_grid_max: cfg.certify_grid_max,
+        bound: cfg.bound,
         ..CheckSettings::default()
     }
 }
@@ -712,13 +753,15 @@ fn run_group(
     }
 }
 
-/// Learns and checks one point in a built context.
-fn check_point(
+/// The one route of a point, shared by the sweep and `mfrl check theorem2 --sweep-config`: the
+/// learner of the config trained at the point's κ, N_epi, variant and seed with the budget
+/// N_epi·|Š_n|·|Ã|, then Theorem 2 and Corollary 3 on its table in the built context.
+pub fn point_reports(
     cfg: &SweepConfig,
     p: &SweepPoint,
     model: &FiniteModel,
     ctx: &Context<'_, FiniteModel>,
-) -> Result<SweepRow> {
+) -> Result<(crate::theory::checks::Theorem2Report, crate::theory::checks::Corollary3Report, crate::learn::Learned)> {
     let args = LearnerArgs {
         n: p.n,
         mfq: MfqSettings {
@@ -735,6 +778,28 @@ fn check_point(
     let learned = learn_on(model, learner.as_ref(), p.episodes as u64 * pairs, p.seed)?;
     let t2 = theorem2(ctx, &learned)?;
     let c3 = corollary3(ctx, &learned, &cfg.sweep.taus)?;
+    Ok((t2, c3, learned))
+}
+
+/// Runs one point from scratch (model, context, learner, checks) by the route of the sweep.
+pub fn run_point_reports(
+    cfg: &SweepConfig,
+    p: &SweepPoint,
+) -> Result<(crate::theory::checks::Theorem2Report, crate::theory::checks::Corollary3Report)> {
+    let model = p.model(cfg, None)?;
+    let ctx = Context::build(&model, &check_settings(cfg, p))?;
+    let (t2, c3, _) = point_reports(cfg, p, &model, &ctx)?;
+    Ok((t2, c3))
+}
+
+/// Learns and checks one point in a built context.
+fn check_point(
+    cfg: &SweepConfig,
+    p: &SweepPoint,
+    model: &FiniteModel,
+    ctx: &Context<'_, FiniteModel>,
+) -> Result<SweepRow> {
+    let (t2, c3, learned) = point_reports(cfg, p, model, ctx)?;
     let lv = &t2.constants.l_v;
     let (s2, s3) = (t2.step(StepId::Step2), t2.step(StepId::Step3));
     let s1 = t2.step(StepId::Step1);
@@ -766,6 +831,18 @@ fn check_point(
             .collect::<Vec<_>>()
             .join(","),
         reference_q_bound: t2.reference_q_bound,
+        lhs_lower: t2.lhs_lower,
+        verdict: Some(t2.verdict),
+        witness: t2.witness.clone(),
+        upper_note: t2.upper_note.clone(),
+        step2_verdict: Some(s2.verdict),
+        step3_verdict: Some(s3.verdict),
+        step3_lhs_lower: s3.lhs_lower,
+        step3_lhs_upper: s3.lhs_upper,
+        step3_witness: s3.witness.clone(),
+        step3_upper_note: s3.upper_note.clone(),
+        check: Some(check_settings(cfg, p)),
+        settings_hash: None,
         all_certified: t2.all_certified,
         learner: t2.learner.clone(),
         informative: t2.informative,
@@ -876,7 +953,50 @@ impl std::fmt::Display for RunSummary {
     }
 }
 
-/// Runs the sweep (or one shard of it) into `dir`, resuming, and rewrites the report.
+/// The journal of a sweep ([`crate::journal`]): the settings are the whole config but its axes
+/// (every setting, the learner included, and each model file's hash); the one axis is the list
+/// of the points' keys, which a rerun may extend (a new value on an axis, a new block).
+pub fn journal_settings(
+    cfg: &SweepConfig,
+) -> Result<(serde_json::Value, serde_json::Map<String, serde_json::Value>)> {
+    let mut v = serde_json::to_value(cfg).expect("configs serialise");
+    if let Some(o) = v.as_object_mut() {
+        o.remove("also");
+        if let Some(g) = o.get_mut("sweep").and_then(|g| g.as_object_mut()) {
+            for axis in [
+                "models", "n", "gamma", "kappa", "episodes", "noise", "seeds", "variant",
+            ] {
+                g.remove(axis);
+            }
+        }
+    }
+    let mut files = serde_json::Map::new();
+    for m in &cfg.all_models() {
+        if let ModelSpec::File(f) = ModelSpec::parse(m)? {
+            files.insert(
+                m.clone(),
+                crate::journal::file_hash(&cfg.base_dir.join(f))?.into(),
+            );
+        }
+    }
+    let settings = serde_json::json!({ "config": v, "model_files": files });
+    let keys: Vec<String> = cfg.points().iter().map(|p| p.key()).collect();
+    Ok((
+        settings,
+        crate::journal::axes([("points", serde_json::json!(keys))]),
+    ))
+}
+
+/// Checks the config and that `dir` may be resumed with it (nothing is written).
+pub fn check_run(cfg: &SweepConfig, dir: &Path) -> Result<()> {
+    cfg.check()?;
+    let (settings, axes) = journal_settings(cfg)?;
+    crate::journal::Journal::check(dir, "results.jsonl", "sweep", &settings, &axes)
+}
+
+/// Runs the sweep (or one shard of it) into `dir`, resuming what was computed with the same
+/// settings ([`crate::journal`]: a folder written with other settings is refused), and rewrites
+/// the report.
 pub fn run(
     cfg: &SweepConfig,
     dir: &Path,
@@ -884,27 +1004,20 @@ pub fn run(
     progress: bool,
 ) -> Result<RunSummary> {
     cfg.check()?;
-    std::fs::create_dir_all(dir).map_err(|e| Error::io("write", dir, e))?;
+    let (settings, axes) = journal_settings(cfg)?;
+    let (journal, finished) = crate::journal::Journal::open::<SweepRow>(
+        dir,
+        "results.jsonl",
+        "sweep",
+        settings,
+        axes,
+    )?;
     let text = toml::to_string(cfg).map_err(|e| Error::Config {
         path: dir.join("config.toml").display().to_string(),
         message: format!("the sweep config does not serialise: {e}"),
     })?;
     std::fs::write(dir.join("config.toml"), text)
         .map_err(|e| Error::io("write", dir.join("config.toml"), e))?;
-    let finished = read_rows(dir)?;
-    let path = dir.join("results.jsonl");
-    // A kill can leave a partial last line: rewrite the file with the complete rows only, so the
-    // lines appended now start on a fresh line.
-    if path.exists() {
-        let text = std::fs::read_to_string(&path).map_err(|e| Error::io("read", &path, e))?;
-        if !text.is_empty() && (!text.ends_with('\n') || text.lines().count() != finished.len()) {
-            let clean: String = finished
-                .iter()
-                .map(|r| serde_json::to_string(r).expect("rows serialise") + "\n")
-                .collect();
-            std::fs::write(&path, clean).map_err(|e| Error::io("write", &path, e))?;
-        }
-    }
     let done: BTreeSet<String> = finished.into_iter().map(|r| r.key).collect();
     let all = cfg.points();
     let mine: Vec<SweepPoint> = all
@@ -919,12 +1032,6 @@ pub fn run(
         .cloned()
         .collect();
     let files = cfg.load_files()?;
-    let file = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(&path)
-        .map_err(|e| Error::io("write", &path, e))?;
-    let file = Mutex::new(file);
     let bar = if progress {
         ProgressBar::new(todo.len() as u64)
     } else {
@@ -953,12 +1060,10 @@ pub fn run(
         }
         run_group(cfg, pts, Some(&files), &mut |p, r| {
             match r {
-                Ok(row) => {
-                    let line = serde_json::to_string(&row).expect("rows serialise");
-                    let mut f = file.lock().expect("no panics while held");
-                    if let Err(e) = writeln!(f, "{line}").and_then(|_| f.flush()) {
-                        *write_error.lock().expect("no panics while held") =
-                            Some(Error::io("write", &path, e));
+                Ok(mut row) => {
+                    row.settings_hash = Some(journal.settings_hash().to_string());
+                    if let Err(e) = journal.append(&row) {
+                        *write_error.lock().expect("no panics while held") = Some(e);
                     }
                 }
                 Err(e) => errors
@@ -987,6 +1092,8 @@ pub fn run(
 
 /// Joins the rows of several sweep folders (shards) into `out` and writes the report there.
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize> {
+    // shards of one sweep only: the same settings in every journal
+    crate::journal::merge_journals(dirs, out)?;
     let mut seen = BTreeSet::new();
     let mut rows = Vec::new();
     for d in dirs {

@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use super::SweepRow;
+use crate::theory::checks::{verdict, Verdict};
 use crate::error::{Error, Result};
 use crate::eval::stats::summarise;
 use crate::plot::{draw, Figure, Series};
@@ -124,13 +125,45 @@ fn slug(m: &str) -> String {
         .collect()
 }
 
-/// Whether a row refutes a proof step: the step's left side minus twice the reference's error in
-/// it (ρ_Q for step 2, 2ρ_Q for step 3: the left side is the measured value plus that error, the
-/// true value at least the measured value minus it) is still above the bound. Rows from before
-/// ρ_Q was recorded (ρ_Q = 0) are judged on the left side alone.
-fn refutes(r: &SweepRow) -> bool {
+/// The verdicts of steps 2 and 3 of a row, by the one rule of the checks
+/// ([`crate::theory::checks::verdict`]): the row's own when it recorded them; for a row from before
+/// verdicts, from its numbers — the left side is the measured value plus the reference's error in
+/// it (ρ_Q in step 2, 2ρ_Q in step 3), so the true value lies above the left side less twice that
+/// error; step 2's left side is itself an upper bound (a max over the grid); a row without ρ_Q is
+/// undecided (its ρ_Q was not recorded).
+fn step_verdicts(r: &SweepRow) -> (Verdict, Verdict) {
     let rho = r.reference_q_bound;
-    (r.step2_lhs - 2.0 * rho > r.step2_bound) || (r.step3_lhs - 4.0 * rho > r.step3_bound)
+    let known = rho.is_finite();
+    let s2 = r.step2_verdict.unwrap_or_else(|| {
+        verdict(
+            known.then_some(r.step2_lhs - 2.0 * rho),
+            known.then_some(r.step2_lhs),
+            r.step2_bound,
+        )
+    });
+    let s3 = r.step3_verdict.unwrap_or_else(|| {
+        verdict(
+            known.then_some(r.step3_lhs - 4.0 * rho),
+            r.step3_lhs_upper,
+            r.step3_bound,
+        )
+    });
+    (s2, s3)
+}
+
+/// Whether a row refutes a proof step ([`step_verdicts`]).
+fn refutes(r: &SweepRow) -> bool {
+    let (a, b) = step_verdicts(r);
+    a == Verdict::Refuted || b == Verdict::Refuted
+}
+
+/// ρ_Q of a row, or "not recorded".
+fn rho_text(r: &SweepRow) -> String {
+    if r.reference_q_bound.is_finite() {
+        format!("{:.3e}", r.reference_q_bound)
+    } else {
+        "not recorded".into()
+    }
 }
 
 /// Writes every output file of the report for `rows`: results.csv, results.json, report.md
@@ -138,17 +171,64 @@ fn refutes(r: &SweepRow) -> bool {
 pub fn write_report(dir: &Path, rows: &[SweepRow]) -> Result<()> {
     let mut rows = rows.to_vec();
     rows.sort_by(|a, b| a.key.cmp(&b.key));
-    // CSV
-    let mut csv = String::from("model,n,gamma,kappa,episodes,noise,seed,variant,eps_s,eps,eps_prime,lhs,holds,slack,informative,trivial_bound,step1_lhs,step1_bound,step2_lhs,step2_bound,step3_lhs,step3_bound,steps_hold,all_certified,l_v,l_v_label,l_phi,l_f,k_a,corollary3_holds,corollary3_max_slack,corollary3_informative,updates_per_second,seconds\n");
-    for r in &rows {
+    // CSV: a value not computed (NaN, null) is an empty cell
+    let num = |x: f64| if x.is_finite() { x.to_string() } else { String::new() };
+    let opt = |x: Option<f64>| x.map_or(String::new(), num);
+    let word = |v: Option<Verdict>| v.map_or(String::new(), |v| format!("{v:?}").to_lowercase());
+    let mut csv = String::new();
+    for (k, r) in rows.iter().enumerate() {
         let p = &r.point;
-        csv += &format!(
-            "{},{},{},{},{},{},{},{:?},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-            p.model, p.n, p.gamma, p.kappa, p.episodes, p.noise, p.seed, p.variant, r.eps_s, r.eps, r.eps_prime, r.lhs,
-            r.holds, r.slack, r.informative, r.trivial_bound, r.step1_lhs, r.step1_bound, r.step2_lhs, r.step2_bound, r.step3_lhs, r.step3_bound, r.steps_hold,
-            r.all_certified, r.l_v, r.l_v_label, r.l_phi, r.l_f, r.k_a.map_or("inf".to_string(), |k| k.to_string()), r.corollary3_holds,
-            r.corollary3_max_slack, r.corollary3_informative, r.updates_per_second, r.seconds
-        );
+        let (v2, v3) = step_verdicts(r);
+        let cols: Vec<(&str, String)> = vec![
+            ("model", p.model.clone()),
+            ("n", p.n.to_string()),
+            ("gamma", p.gamma.to_string()),
+            ("kappa", p.kappa.to_string()),
+            ("episodes", p.episodes.to_string()),
+            ("noise", p.noise.to_string()),
+            ("seed", p.seed.to_string()),
+            ("variant", format!("{:?}", p.variant)),
+            ("eps_s", num(r.eps_s)),
+            ("eps", num(r.eps)),
+            ("eps_prime", num(r.eps_prime)),
+            ("lhs", num(r.lhs)),
+            ("lhs_lower", opt(r.lhs_lower)),
+            ("lhs_upper", opt(r.lhs_upper)),
+            ("verdict", word(r.verdict)),
+            ("holds", r.holds.to_string()),
+            ("slack", num(r.slack)),
+            ("informative", r.informative.to_string()),
+            ("trivial_bound", num(r.trivial_bound)),
+            ("reference_q_bound", num(r.reference_q_bound)),
+            ("step1_lhs", num(r.step1_lhs)),
+            ("step1_bound", num(r.step1_bound)),
+            ("step2_lhs", num(r.step2_lhs)),
+            ("step2_bound", num(r.step2_bound)),
+            ("step2_verdict", word(Some(v2))),
+            ("step3_lhs", num(r.step3_lhs)),
+            ("step3_lhs_lower", opt(r.step3_lhs_lower)),
+            ("step3_lhs_upper", opt(r.step3_lhs_upper)),
+            ("step3_bound", num(r.step3_bound)),
+            ("step3_verdict", word(Some(v3))),
+            ("steps_hold", r.steps_hold.to_string()),
+            ("all_certified", r.all_certified.to_string()),
+            ("l_v", num(r.l_v)),
+            ("l_v_label", r.l_v_label.clone()),
+            ("l_phi", num(r.l_phi)),
+            ("l_f", num(r.l_f)),
+            ("k_a", r.k_a.map_or("inf".to_string(), |k| k.to_string())),
+            ("corollary3_holds", r.corollary3_holds.to_string()),
+            ("corollary3_max_slack", num(r.corollary3_max_slack)),
+            ("corollary3_informative", r.corollary3_informative.to_string()),
+            ("updates_per_second", num(r.updates_per_second)),
+            ("seconds", num(r.seconds)),
+        ];
+        if k == 0 {
+            csv += &cols.iter().map(|c| c.0).collect::<Vec<_>>().join(",");
+            csv += "\n";
+        }
+        csv += &cols.into_iter().map(|c| c.1).collect::<Vec<_>>().join(",");
+        csv += "\n";
     }
     write(&dir.join("results.csv"), &csv)?;
     write(
@@ -271,17 +351,19 @@ pub fn write_report(dir: &Path, rows: &[SweepRow]) -> Result<()> {
             t.key, t.slack, med_slack_inf
         );
     }
-    // a failed step is refuted only if its left side without the reference's error (ρ_Q in
-    // step 2's, 2ρ_Q in step 3's) still exceeds the bound; otherwise it is not decided
+    // a failed step is refuted only if its certified lower bound (the left side less twice the
+    // reference's error in it) still exceeds the bound; otherwise it is not decided
     let refuted = rows.iter().filter(|r| refutes(r)).count();
     let inconclusive = n_pts - steps_hold - refuted;
+    let no_rho = rows.iter().filter(|r| !r.reference_q_bound.is_finite()).count();
     md += &format!(
         ". Every proof step held at {steps_hold} of {n_pts} points{}; step 2's left side is a median {:.1}% of its bound and step 3's {:.1}%, so the slack is carried by {}. ",
         if steps_hold == n_pts {
             String::new()
         } else {
             format!(
-                " (at {inconclusive} a step is not decided: its left side exceeds its bound only by less than the reference's error ρ_Q in it; at {refuted} a step is refuted: it exceeds the bound even without that error)"
+                " (at {inconclusive} a failed step is not decided: its left side exceeds its bound but its certified lower bound, the left side less twice the reference's error ρ_Q in it, does not{}; at {refuted} a step is refuted: its certified lower bound exceeds the bound)",
+                if no_rho > 0 { format!(", or ρ_Q was not recorded ({no_rho} rows)") } else { String::new() }
             )
         },
         100.0 * m2,
@@ -591,7 +673,7 @@ pub fn write_report(dir: &Path, rows: &[SweepRow]) -> Result<()> {
     } else {
         for r in &fails {
             md += &format!(
-                "- {}: theorem {} (lhs {:.3e} vs ε' {:.3e}, informative {}), steps {}{}, corollary 3 {}; ρ_Q = {:.3e}, L_V {} ({})\n",
+                "- {}: theorem {} (lhs {:.3e} vs ε' {:.3e}, informative {}), steps {}{}, corollary 3 {}; ρ_Q = {}, L_V {} ({})\n",
                 r.key,
                 r.holds,
                 r.lhs,
@@ -603,16 +685,17 @@ pub fn write_report(dir: &Path, rows: &[SweepRow]) -> Result<()> {
                 } else if refutes(r) {
                     " (refuted: above the bound even without the reference's error)".to_string()
                 } else {
+                    let e = |x: f64| if x.is_finite() { format!("{x:.3e}") } else { "not recorded".into() };
                     format!(
-                        " (not decided: step 2 {:.3e} / step 3 {:.3e} without the reference's error, bounds {:.3e} / {:.3e})",
-                        r.step2_lhs - 2.0 * r.reference_q_bound,
-                        r.step3_lhs - 4.0 * r.reference_q_bound,
+                        " (not decided: certified lower bounds step 2 {} / step 3 {}, bounds {:.3e} / {:.3e})",
+                        e(r.step2_lhs - 2.0 * r.reference_q_bound),
+                        e(r.step3_lhs - 4.0 * r.reference_q_bound),
                         r.step2_bound,
                         r.step3_bound
                     )
                 },
                 r.corollary3_holds,
-                r.reference_q_bound,
+                rho_text(r),
                 fmt3(r.l_v),
                 r.l_v_label
             );

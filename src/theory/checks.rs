@@ -68,7 +68,13 @@ impl Default for CheckSettings {
             seed: 0,
             sample_random: 200,
             exact_max_iter: 10_000,
-            sup: crate::supremum::SupSettings::default(),
+            // two climbs of 120 evaluations: the branch-and-bound's cells add their own values
+            // and bracket the sup from above
+            sup: crate::supremum::SupSettings {
+                starts: 2,
+                max_evals: 120,
+                ..crate::supremum::SupSettings::default()
+            },
             certify_grid_max: 100_000,
             bound: crate::supremum::BoundSettings::default(),
             reference: ReferenceSettings {
