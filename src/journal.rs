@@ -10,10 +10,11 @@
 //!
 //! A rerun into a folder resumes only what was computed with the same settings:
 //! * the same settings: finished rows are kept, the rest is run;
-//! * the same settings with more values on an axis (a new n, a new seed, …): the run goes on,
-//!   adding the new points (`journal.json` records the larger axes);
-//! * any other difference (a setting, or an axis that loses a value): refused, naming the first
-//!   differing field, before anything is written;
+//! * the same settings with other values on an axis (a new n, a new seed, …): the run goes on,
+//!   adding the new points and reusing the rows it shares (`journal.json` records the union of the
+//!   axes' values);
+//! * any other difference (a setting): refused, naming the first differing field, before anything
+//!   is written;
 //! * rows but no `journal.json` (a folder written before the journal existed): refused.
 //!
 //! A kill can leave a partial last line: it is dropped (and recomputed); a malformed line elsewhere
@@ -163,9 +164,23 @@ impl Journal {
         settings: Value,
         axes: serde_json::Map<String, Value>,
     ) -> Result<(Journal, Vec<R>)> {
-        let rec = Self::check_record(dir, rows_file, kind, settings, axes)?;
+        let mut rec = Self::check_record(dir, rows_file, kind, settings, axes)?;
         let jpath = dir.join(JOURNAL_FILE);
         let path = dir.join(rows_file);
+        // record the union of the axes' values seen in this folder
+        if let Ok(text) = std::fs::read_to_string(&jpath) {
+            if let Ok(old) = serde_json::from_str::<Record>(&text) {
+                for (k, v) in old.axes {
+                    if let (Some(Value::Array(now)), Value::Array(was)) = (rec.axes.get_mut(&k), v) {
+                        for x in was {
+                            if !now.contains(&x) {
+                                now.push(x);
+                            }
+                        }
+                    }
+                }
+            }
+        }
         std::fs::create_dir_all(dir).map_err(|e| Error::io("write", dir, e))?;
         let rows = read_rows::<R>(&path)?;
         // rewrite without a truncated last line, so that appends start on a fresh line
@@ -264,24 +279,10 @@ impl Journal {
         if let Some((f, a, b)) = first_difference("settings", &old.settings, &new.settings) {
             return Err(refuse(&f, &a, &b));
         }
-        for (name, was) in &old.axes {
-            let now = new.axes.get(name);
-            let (Some(was_l), Some(Value::Array(now_l))) = (was.as_array(), now) else {
-                if Some(was) != now {
-                    return Err(refuse(&format!("axes.{name}"), &was.to_string(), &show(now)));
-                }
-                continue;
-            };
-            if let Some(missing) = was_l.iter().find(|v| !now_l.contains(v)) {
-                return Err(refuse(
-                    &format!("axes.{name}"),
-                    &format!("a list with {missing}"),
-                    &format!("{} (without it: a run may add values to an axis, not remove them)", Value::Array(now_l.clone())),
-                ));
-            }
-        }
-        if let Some(name) = new.axes.keys().find(|k| !old.axes.contains_key(*k)) {
-            return Err(refuse(&format!("axes.{name}"), "absent", "present"));
+        // the same axes (their values may differ: the points are keyed by them)
+        let names = |r: &Record| r.axes.keys().cloned().collect::<Vec<_>>().join(", ");
+        if names(old) != names(new) {
+            return Err(refuse("axes", &names(old), &names(new)));
         }
         Ok(())
     }
@@ -407,15 +408,17 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("settings.learner"), "{e}");
-        // an axis that loses a value is refused
-        let e = open(&d, json!({"learner": "mfq"}), json!([1, 3])).unwrap_err().to_string();
-        assert!(e.contains("axes.n"), "{e}");
+        // a subset of an axis resumes too (its rows are the same computations)
+        assert_eq!(open(&d, json!({"learner": "mfq"}), json!([1, 3])).unwrap().len(), 3);
         // a truncated last line is dropped
         let p = d.join("rows.jsonl");
         let mut t = std::fs::read_to_string(&p).unwrap();
         t.push_str("{\"n\": ");
         std::fs::write(&p, t).unwrap();
-        assert_eq!(open(&d, json!({"learner": "mfq"}), json!([1, 2, 3])).unwrap().len(), 3);
+        assert_eq!(open(&d, json!({"learner": "mfq"}), json!([1, 2, 3])).unwrap().len(), 4);
+        let rec: Record =
+            serde_json::from_str(&std::fs::read_to_string(d.join(JOURNAL_FILE)).unwrap()).unwrap();
+        assert_eq!(rec.axes["n"], json!([1, 2, 3]));
         let _ = std::fs::remove_dir_all(&d);
     }
 }

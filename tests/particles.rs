@@ -245,7 +245,7 @@ fn swarm_population_cli_contract_and_resume() {
         "rows.jsonl",
         "population.csv",
         "population.svg",
-        "settings.json",
+        "journal.json",
     ] {
         assert!(dir.join(f).exists(), "{f}");
     }

@@ -60,6 +60,8 @@ fn resume_after_a_kill() {
         &lines[2][..lines[2].len() / 2]
     );
     std::fs::write(killed.join("results.jsonl"), partial).unwrap();
+    // a killed run's folder has its journal: written before the first row
+    std::fs::copy(full.join("journal.json"), killed.join("journal.json")).unwrap();
     assert_eq!(read_rows(&killed).unwrap().len(), 2);
     let s = run(&cfg, &killed, (1, 1), false).unwrap();
     assert_eq!((s.skipped, s.ran), (2, 2));

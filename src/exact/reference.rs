@@ -389,8 +389,18 @@ pub struct Certificate {
     pub residual: f64,
     /// The same over the sample alone.
     pub residual_sampled: f64,
-    /// The sample point where the residual is largest.
+    /// The sample point where the residual is largest (its witness: the residual there is
+    /// `residual`, so the sup is at least that).
     pub worst_point: Vec<f64>,
+    /// A certified upper bound on the residual's sup: null, since none is computed (V^π of the
+    /// candidate jumps where π switches, so no Lipschitz bound extends the sample; for the
+    /// interpolated W it would need W's Lipschitz constant on each cell, not implemented). The
+    /// reference's `bound` therefore rests on a searched sup, said in `residual_upper_note`.
+    #[serde(default)]
+    pub residual_upper: Option<f64>,
+    /// Why `residual_upper` is null.
+    #[serde(default)]
+    pub residual_upper_note: String,
     /// The number of sample points (grid + random).
     pub sample_size: usize,
     /// The resolution of the grid in the sample.
@@ -494,6 +504,8 @@ where
         residual,
         residual_sampled: sup.sampled,
         worst_point: worst,
+        residual_upper: None,
+        residual_upper_note: "not computed: V^π jumps where the candidate policy switches, so no Lipschitz bound extends the searched residual to the whole simplex; the bound rests on the searched sup".into(),
         sample_size: points.len(),
         sample_grid: settings.sample_grid,
         sample_random: settings.sample_random,
@@ -529,6 +541,8 @@ where
         residual_sampled: sup.sampled,
         bound: sup.value / (1.0 - model.gamma()),
         worst_point: sup.argmax,
+        residual_upper: None,
+        residual_upper_note: "not computed: a certified sup of |TW − W| needs the interpolant's Lipschitz constant on each cell (not implemented); the bound rests on the searched sup".into(),
         sample_size: points.len(),
         sample_grid: settings.sample_grid,
         sample_random: settings.sample_random,

@@ -509,7 +509,12 @@ pub fn evaluate<M: MeanFieldModel + ?Sized>(
         .map(|p| mean_field_path(model, policy, init, steps, s.seed, p))
         .collect::<Result<_>>()?;
     let mean_field_value = summarise(&mf).mean;
-    let mean_field_std_error = std_dev(&mf, mean_field_value) / (mf.len() as f64).sqrt();
+    // without common noise every path is the same flow: no Monte-Carlo error
+    let mean_field_std_error = if model.noise_probs().len() > 1 {
+        std_dev(&mf, mean_field_value) / (mf.len() as f64).sqrt()
+    } else {
+        0.0
+    };
     let bar = pending_bar(&s.agents, s.paths, have, "population paths");
     let mut rows = Vec::new();
     for &n in &s.agents {

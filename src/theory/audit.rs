@@ -73,6 +73,15 @@ fn pairs(d: usize, n: usize, seed: u64) -> Vec<(Vec<f64>, Vec<f64>)> {
     out
 }
 
+/// The rounding error of a difference quotient |g(x) − g(y)|/‖x − y‖ whose values have magnitude
+/// `scale` (Σ of |g|) and whose quotient is `q`: a few units in the last place of the values and of
+/// the coordinates, divided by ‖x − y‖. Pairs a millionth apart (the audits' near-vertex pairs can
+/// be closer on two states) otherwise show a rounding excess of 1e-9 over an exact constant.
+fn rounding(scale: f64, q: f64, x: &[f64], y: &[f64], dxy: f64) -> f64 {
+    let coords: f64 = x.iter().chain(y).map(|v| v.abs()).sum();
+    8.0 * f64::EPSILON * (scale + q * coords) / dxy
+}
+
 /// Audits a claimed L_Φ (see the module docs) on `n` random pairs and as many near the vertices.
 pub fn lipschitz_phi_audit<M: MeanFieldModel + ?Sized>(
     model: &M,
@@ -87,12 +96,15 @@ pub fn lipschitz_phi_audit<M: MeanFieldModel + ?Sized>(
         let dxy = dist(&x, &y);
         for j in 0..model.n_feedbacks() {
             let mut e_dist = 0.0;
+            let mut scale = 0.0;
             for (e, p) in model.noise_probs().iter().enumerate() {
                 model.step(&x, j, e, &mut a);
                 model.step(&y, j, e, &mut b);
                 e_dist += p * dist(&a, &b);
+                scale += p * (a.iter().chain(&b).map(|v| v.abs()).sum::<f64>());
             }
-            worst = crate::bellman::nan_max([worst, e_dist / dxy]);
+            let q = e_dist / dxy;
+            worst = crate::bellman::nan_max([worst, q - rounding(scale, q, &x, &y, dxy)]);
         }
     }
     audit(
@@ -119,9 +131,11 @@ pub fn lipschitz_f_audit<M: MeanFieldModel + ?Sized>(
     for (x, y) in pairs(d, n, seed) {
         let dxy = dist(&x, &y);
         for j in 0..model.n_feedbacks() {
+            let (fx, fy) = (model.reward(&x, j), model.reward(&y, j));
+            let q = (fx - fy).abs() / dxy;
             worst = crate::bellman::nan_max([
                 worst,
-                (model.reward(&x, j) - model.reward(&y, j)).abs() / dxy,
+                q - rounding(fx.abs() + fy.abs(), q, &x, &y, dxy),
             ]);
         }
     }

@@ -1,0 +1,497 @@
+//! Sound verdicts: every estimate carries its error and every verdict uses it; sups are brackets
+//! with a witness; a missing value is null; a resumed run never mixes settings; exit codes say
+//! what happened. Each test fails on the defect it names (the review's cases are reproduced).
+
+mod common;
+use common::{light_sup, quick_reference};
+
+use mfrl::eval::{combined_interval, gap_verdict, policy_value, GapVerdict, NoiseEval};
+use mfrl::model::random::RandomModel;
+use mfrl::model::{ConstantPolicy, MeanFieldModel};
+use mfrl::theory::checks::{verdict, CheckSettings, Context, StepId, Verdict};
+use serde_json::Value;
+use std::path::PathBuf;
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_mfrl"))
+}
+
+fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("mfrl-verdicts-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn run(args: &[&str]) -> (i32, Value, String) {
+    let o = bin().args(args).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    let v = serde_json::from_slice(&o.stdout).unwrap_or(Value::Null);
+    (o.status.code().unwrap_or(-1), v, err)
+}
+
+/// V^π of a constant feedback on a model with common noise, horizon 10 (1024 noise paths): the
+/// whole tree (exact) against the stratified estimator and plain Monte Carlo over 60 streams each.
+/// Both are unbiased and their standard errors are honest: the z-scores of the 60 estimates have
+/// mean within 4/√60 of 0 and a standard deviation in [0.6, 1.5] (a wrong variance formula — the
+/// leaves' weights p_l instead of p_l² — gives a z spread far outside); with equiprobable leaves
+/// (proportional allocation) the stratified standard error is below plain Monte Carlo's at the same
+/// number of paths, and falls as more levels are exact (all at 128 paths).
+#[test]
+fn stratified_values_are_unbiased_with_honest_errors() {
+    let m = RandomModel::new(2, 4, 0.9, true).unwrap();
+    assert_eq!(m.noise_probs().len(), 2);
+    let pol = ConstantPolicy(3);
+    let mu0 = vec![0.4, 0.3, 0.2, 0.1];
+    let h = 10;
+    let exact = policy_value(
+        &m,
+        &pol,
+        &mu0,
+        h,
+        &NoiseEval {
+            paths: 2,
+            exact_leaves: 1 << 10,
+            seed: 0,
+        },
+    )
+    .unwrap();
+    assert!(exact.exact && exact.std_error == 0.0 && exact.exact_levels == h);
+    let zs = |leaves: usize| -> (Vec<f64>, f64) {
+        let mut z = Vec::new();
+        let mut se = 0.0;
+        for seed in 0..60 {
+            let v = policy_value(
+                &m,
+                &pol,
+                &mu0,
+                h,
+                &NoiseEval {
+                    paths: 128,
+                    exact_leaves: leaves,
+                    seed,
+                },
+            )
+            .unwrap();
+            assert!(!v.exact && v.std_error > 0.0 && v.paths == 128);
+            z.push((v.value - exact.value) / v.std_error);
+            se += v.std_error / 60.0;
+        }
+        (z, se)
+    };
+    for leaves in [1, 4, 64] {
+        let (z, _) = zs(leaves);
+        let mean = z.iter().sum::<f64>() / z.len() as f64;
+        let sd = (z.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (z.len() - 1) as f64).sqrt();
+        assert!(mean.abs() < 4.0 / 60f64.sqrt(), "leaves {leaves}: z mean {mean}");
+        assert!((0.6..1.5).contains(&sd), "leaves {leaves}: z sd {sd}");
+    }
+    let (_, plain) = zs(1);
+    let (_, strat) = zs(4);
+    let (_, deep) = zs(64);
+    assert!(strat < plain && deep < strat, "SE plain {plain}, 4 leaves {strat}, 64 {deep}");
+}
+
+/// The one gap rule at each of its borders (b = bound, SE = standard error).
+#[test]
+fn the_gap_verdict_rule() {
+    let (b, se) = (1e-3, 1e-4);
+    assert_eq!(gap_verdict(b + 2.0 * se + 1e-9, b, se), Some(GapVerdict::Positive));
+    assert_eq!(
+        gap_verdict(b + 2.0 * se - 1e-9, b, se),
+        Some(GapVerdict::IndistinguishableFromZero)
+    );
+    assert_eq!(
+        gap_verdict(-(b + 2.0 * se) + 1e-9, b, se),
+        Some(GapVerdict::IndistinguishableFromZero)
+    );
+    assert_eq!(gap_verdict(-(b + 2.5 * se), b, se), Some(GapVerdict::NotDecided));
+    assert_eq!(
+        gap_verdict(-(b + 3.0 * se) - 1e-9, b, se),
+        Some(GapVerdict::ReferenceDefect)
+    );
+    // a Monte-Carlo error above the reference's bound cannot say "indistinguishable"
+    assert_eq!(gap_verdict(0.0, b, 2.0 * b), Some(GapVerdict::NotDecided));
+    assert_eq!(gap_verdict(f64::NAN, b, se), None);
+}
+
+/// The review's case: two seeds of a deterministic learner with the same Monte-Carlo stream gave
+/// a zero-width interval. The interval now holds the Monte-Carlo error: with one seed it is
+/// ±1.96·SE, never of zero width while SE > 0; with seeds its half-width is at least the larger of
+/// the two sources.
+#[test]
+fn intervals_hold_the_monte_carlo_error() {
+    let (ci, se) = combined_interval(&[-7.9e-4, -7.9e-4], &[2.7e-3, 2.7e-3]);
+    let [lo, hi] = ci.unwrap();
+    let mc = (2.0f64 * 2.7e-3 * 2.7e-3).sqrt() / 2.0;
+    assert!((hi - lo - 2.0 * 1.96 * mc).abs() < 1e-12, "{lo} {hi}");
+    assert!((se - mc).abs() < 1e-15);
+    let (ci1, _) = combined_interval(&[0.5], &[0.1]);
+    let [a, b] = ci1.unwrap();
+    assert!((b - a - 2.0 * 1.96 * 0.1).abs() < 1e-12);
+    // no Monte-Carlo error and no spread: exact, no interval to give but the point
+    let (ci0, se0) = combined_interval(&[0.5], &[0.0]);
+    assert!(ci0.is_none() && se0 == 0.0);
+}
+
+/// `bench-learners` on the review's models: best-constant is optimal on cyber (its optimal
+/// feedback is constant), and under common noise its gap must come out indistinguishable from 0
+/// (within the reference's bound and twice the standard error), never "below the optimum", with a
+/// standard error recorded and a different stream for each seed.
+#[test]
+fn best_constant_is_not_better_than_optimal() {
+    let d = tmpdir("bc");
+    let (code, v, err) = run(&[
+        "bench-learners",
+        "--suite",
+        "quick",
+        "--models",
+        "cyber-noise,random-2-noise",
+        "--learners",
+        "best-constant",
+        "--seeds",
+        "2",
+        "--out",
+        d.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    for r in v["rows"].as_array().unwrap() {
+        let se = r["policy_gap_abs_std_error"].as_f64().unwrap();
+        let ci = r["policy_gap_abs_ci95"].as_array().unwrap();
+        let w = ci[1].as_f64().unwrap() - ci[0].as_f64().unwrap();
+        assert!(se > 0.0 && w > 0.0, "{r}");
+        assert_eq!(r["verdict"], "indistinguishable_from_zero", "{r}");
+    }
+    let rows: Vec<Value> = std::fs::read_to_string(d.join("results.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    // the two seeds of one (model, budget) are evaluated on different paths: their values differ
+    let a = rows
+        .iter()
+        .find(|r| r["model"] == "cyber-noise" && r["seed"] == 0)
+        .unwrap();
+    let b = rows
+        .iter()
+        .find(|r| r["model"] == "cyber-noise" && r["seed"] == 1 && r["budget"] == a["budget"])
+        .unwrap();
+    assert_ne!(a["policy_gap_abs"], b["policy_gap_abs"]);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// The verdict rule of the checks: certified needs the upper bound, refuted the lower one.
+#[test]
+fn the_check_verdict_rule() {
+    assert_eq!(verdict(Some(0.1), Some(0.2), 0.3), Verdict::Certified);
+    assert_eq!(verdict(Some(0.4), Some(0.5), 0.3), Verdict::Refuted);
+    assert_eq!(verdict(Some(0.1), None, 0.3), Verdict::Undecided);
+    assert_eq!(verdict(Some(0.2), Some(0.4), 0.3), Verdict::Undecided);
+    assert_eq!(verdict(Some(f64::NAN), Some(f64::NAN), 0.3), Verdict::Undecided);
+}
+
+/// Step 3 on the cyber model at n = 4: its certified upper bound is at least every value of the
+/// step's left side found by a dense search (Š_24 and 3000 uniform points; the review found
+/// 0.1127 at one μ), and the witness reproduces the reported left side.
+#[test]
+fn step3_upper_bound_is_above_every_value_found() {
+    let m = mfrl::model::cyber::CyberParams::default().build().unwrap();
+    let s = CheckSettings {
+        n: 4,
+        reference: quick_reference(),
+        sample_random: 40,
+        sup: light_sup(),
+        ..CheckSettings::default()
+    };
+    let ctx = Context::build(&m, &s).unwrap();
+    let learned = mfrl::learn::Learned {
+        policy: Box::new(ConstantPolicy(0)),
+        q_table: Some(mfrl::learn::QTable {
+            grid: ctx.grid.clone(),
+            n_feedbacks: m.n_feedbacks(),
+            values: ctx.q_exact.clone(),
+        }),
+        report: mfrl::learn::TrainingReport {
+            learner: "exact Q̌".into(),
+            calls: 0,
+            updates: 0,
+            seconds: 0.0,
+            curve_label: String::new(),
+            curve: vec![],
+            details: Value::Null,
+        },
+    };
+    let t2 = mfrl::theory::checks::theorem2(&ctx, &learned).unwrap();
+    let s3 = t2.step(StepId::Step3);
+    let upper = s3.lhs_upper.expect("every constant is certified on cyber");
+    let rho = ctx.reference.q_bound();
+    let nj = m.n_feedbacks();
+    let f = |mu: &[f64]| {
+        let i = ctx.grid.project_rank(mu);
+        (0..nj)
+            .map(|j| (ctx.q_ref_grid[i * nj + j] - ctx.reference.q(mu, j)).abs())
+            .fold(0.0, f64::max)
+    };
+    let mut pts: Vec<Vec<f64>> = {
+        let g = mfrl::simplex::SimplexGrid::new(24, 4).unwrap();
+        (0..g.size()).map(|i| g.point(i)).collect()
+    };
+    let mut rng = <rand_pcg::Pcg64 as rand::SeedableRng>::seed_from_u64(7);
+    pts.extend((0..3000).map(|_| mfrl::simplex::uniform_simplex(4, &mut rng)));
+    let found = pts.iter().map(|p| f(p)).fold(0.0, f64::max);
+    assert!(found >= 0.1127, "the review's value: {found}");
+    assert!(upper >= found + 2.0 * rho, "upper {upper} below a value found {found}");
+    let w = s3.witness.as_ref().unwrap();
+    assert!((f(&w.mu) - w.value).abs() < 1e-12);
+    assert!((s3.lhs - (w.value + 2.0 * rho)).abs() < 1e-12);
+    assert!(s3.lhs_lower.unwrap() <= s3.lhs && s3.lhs <= upper);
+}
+
+fn tiny_sweep(dir: &std::path::Path) -> PathBuf {
+    std::fs::create_dir_all(dir).unwrap();
+    let p = dir.join("tiny.toml");
+    std::fs::write(
+        &p,
+        "[sweep]\nn = [2, 3]\ngamma = [0.87]\nkappa = [0.75]\nepisodes = [30]\nnoise = [false]\nseeds = [0]\n\
+         variant = [\"projected\"]\nsample_random = 10\ntaus = [1.0]\n\
+         [reference]\nfine_grid = 8\nsample_grid = 3\nsample_random = 10\n\
+         [bound]\nmax_cells = 300\nrel_tol = 1e-3\n",
+    )
+    .unwrap();
+    p
+}
+
+/// A sweep row and `check theorem2 --sweep-config C --point KEY` are one computation: the same
+/// bits. And a rerun into the folder with another learner is refused (exit 2, naming the field),
+/// where it used to reuse the MFQ rows as the other learner's; a new value on an axis resumes.
+#[test]
+fn one_route_for_a_point_and_a_journal_that_refuses_other_settings() {
+    let d = tmpdir("sweep");
+    let cfg = tiny_sweep(&d);
+    let out = d.join("out");
+    let (code, _, err) = run(&[
+        "sweep",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let rows: Vec<Value> = std::fs::read_to_string(out.join("results.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(rows.len(), 2);
+    let row = rows.iter().find(|r| r["point"]["n"] == 3).unwrap();
+    let (code, t2, err) = run(&[
+        "check",
+        "theorem2",
+        "--sweep-config",
+        cfg.to_str().unwrap(),
+        "--point",
+        row["key"].as_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    for (a, b) in [
+        ("lhs", "lhs"),
+        ("eps", "eps"),
+        ("eps_prime", "eps_prime"),
+        ("lhs_upper", "lhs_upper"),
+    ] {
+        assert_eq!(row[a], t2[b], "{a}");
+    }
+    assert_eq!(row["step3_lhs"], t2["steps"][2]["lhs"]);
+    assert_eq!(row["witness"], t2["witness"]);
+    // another learner into the same folder: refused before anything is written
+    let before = std::fs::read_to_string(out.join("results.jsonl")).unwrap();
+    let (code, _, err) = run(&[
+        "sweep",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--learner",
+        "mfq-interpolated",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("learner"), "{err}");
+    assert_eq!(std::fs::read_to_string(out.join("results.jsonl")).unwrap(), before);
+    // a new n resumes: the two rows kept, one added
+    let text = std::fs::read_to_string(&cfg).unwrap().replace("n = [2, 3]", "n = [2, 3, 4]");
+    std::fs::write(&cfg, text).unwrap();
+    let (code, s, err) = run(&[
+        "sweep",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!((s["skipped"].as_u64(), s["ran"].as_u64()), (Some(2), Some(1)));
+    // another sample size: refused, naming it
+    let text = std::fs::read_to_string(&cfg)
+        .unwrap()
+        .replace("sample_random = 10\ntaus", "sample_random = 11\ntaus");
+    std::fs::write(&cfg, text).unwrap();
+    let (code, _, err) = run(&[
+        "sweep",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("sample_random"), "{err}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// bench-learners and population go through the same journal: another evaluation seed or another
+/// number of paths is refused; more agents resume.
+#[test]
+fn bench_and_population_resume_only_the_same_settings() {
+    let d = tmpdir("journal");
+    let b = d.join("bench");
+    let args = |seed: &'static str| {
+        vec![
+            "bench-learners",
+            "--suite",
+            "quick",
+            "--models",
+            "random-1",
+            "--learners",
+            "best-constant",
+            "--seeds",
+            "1",
+            "--eval-seed",
+            seed,
+            "--out",
+            b.to_str().unwrap(),
+        ]
+    };
+    let args: Vec<Vec<String>> = ["0", "0", "5"]
+        .iter()
+        .map(|s| args(s).iter().map(|x| x.to_string()).collect())
+        .collect();
+    let o = |a: &Vec<String>| bin().args(a).output().unwrap();
+    assert!(o(&args[0]).status.success());
+    assert!(o(&args[1]).status.success());
+    let r = o(&args[2]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("eval"), "{r:?}");
+    let p = d.join("pop");
+    let pop = |agents: &str, paths: &str| {
+        bin()
+            .args([
+                "population",
+                "--model",
+                "cyber",
+                "--policy",
+                "constant:3",
+                "--agents",
+                agents,
+                "--paths",
+                paths,
+                "--horizon",
+                "1",
+                "--out",
+                p.to_str().unwrap(),
+                "--json",
+            ])
+            .output()
+            .unwrap()
+    };
+    assert!(pop("10", "4").status.success());
+    assert!(pop("10,20", "4").status.success());
+    let r = pop("10,20", "5");
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("paths"), "{r:?}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// A power-law rate whose profile interval reaches the end of the searched exponents is unbounded
+/// there: that end is null, never −4 or 2 (the review's case printed the search range).
+#[test]
+fn an_unbounded_rate_interval_has_a_null_end() {
+    // three sizes whose errors are all within noise of 0: any exponent fits
+    let pts = [(30.0, 1e-4, 1e-2), (300.0, -2e-4, 1e-2), (30000.0, 1e-4, 1e-2)];
+    let s = mfrl::population::fit_power(&pts).unwrap();
+    let ci = s.ci95.unwrap();
+    assert!(ci[0].is_none() || ci[1].is_none(), "{s:?}");
+    assert!(s.interval().is_none());
+    let j = serde_json::to_value(s).unwrap();
+    assert!(j["ci95"][0].is_null() || j["ci95"][1].is_null());
+    assert!(s.text().contains('∞'));
+}
+
+/// A field a row was written without is null (NaN on read, null in JSON, an empty CSV cell),
+/// never 0: the 576 published rows from before ρ_Q was recorded read ρ_Q = 0.
+#[test]
+fn a_missing_value_is_null_not_zero() {
+    let line = std::fs::read_to_string("proofs/sweeps/theorem2/results.jsonl")
+        .ok()
+        .and_then(|t| t.lines().next().map(str::to_string));
+    let Some(line) = line else { return };
+    let mut v: Value = serde_json::from_str(&line).unwrap();
+    v.as_object_mut().unwrap().remove("reference_q_bound");
+    let row: mfrl::sweep::SweepRow = serde_json::from_value(v).unwrap();
+    assert!(row.reference_q_bound.is_nan());
+    let back = serde_json::to_value(&row).unwrap();
+    assert!(back["reference_q_bound"].is_null());
+    let d = tmpdir("null");
+    std::fs::create_dir_all(&d).unwrap();
+    mfrl::sweep::report::write_report(&d, &[row]).unwrap();
+    let csv = std::fs::read_to_string(d.join("results.csv")).unwrap();
+    let mut lines = csv.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let vals: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let k = head.iter().position(|h| *h == "reference_q_bound").unwrap();
+    assert_eq!(vals[k], "");
+    let md = std::fs::read_to_string(d.join("report.md")).unwrap();
+    assert!(!md.contains("ρ_Q = 0.000e0"));
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// The population's mean-field value under common noise carries its standard error (0 without).
+#[test]
+fn the_mean_field_value_carries_its_error() {
+    let (code, v, err) = run(&[
+        "population",
+        "--model-file",
+        "models/systemic.toml",
+        "--policy",
+        "constant:0",
+        "--agents",
+        "10",
+        "--paths",
+        "20",
+        "--horizon",
+        "2",
+        "--json",
+    ]);
+    if code != 0 && err.contains("models/systemic.toml") {
+        return;
+    }
+    assert_eq!(code, 0, "{err}");
+    assert!(v["mean_field_std_error"].as_f64().unwrap() > 0.0, "{v}");
+    let (code, v, err) = run(&[
+        "population",
+        "--model",
+        "cyber",
+        "--policy",
+        "constant:0",
+        "--agents",
+        "10",
+        "--paths",
+        "20",
+        "--horizon",
+        "2",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(v["mean_field_std_error"].as_f64(), Some(0.0), "no common noise: every path is one flow");
+}
