@@ -132,7 +132,8 @@ mod tests {
         let (j, v) = greedy_row(&[1.0, f64::NAN, 5.0]);
         assert_eq!(j, 1);
         assert!(v.is_nan());
-        assert_eq!(greedy(0, |_| 0.0).1, f64::NEG_INFINITY);
+        // exact: with no actions the maximum is the empty max, −∞ itself
+        assert_eq!(greedy(0, |_| 0.0).1.to_bits(), f64::NEG_INFINITY.to_bits());
     }
 
     #[test]
@@ -158,6 +159,7 @@ mod tests {
         assert!((v - (1.0 + 1.0 + 0.75)).abs() < 1e-15);
         assert_eq!(seen, vec![(0, 1.0), (1, 2.0), (2, 3.0), (3, 4.0)]);
         assert!(nan_max([1.0, f64::NAN, 2.0]).is_nan());
-        assert_eq!(nan_max([1.0, 3.0, 2.0]), 3.0);
+        // exact: the maximum is one of the inputs, not a computed value
+        assert_eq!(nan_max([1.0, 3.0, 2.0]).to_bits(), 3.0f64.to_bits());
     }
 }

@@ -129,10 +129,10 @@ impl Config {
             }
             None => Config::default(),
         };
-        if flags.model.is_some() && flags.model_file.is_some() {
+        if let (Some(_), Some(f)) = (&flags.model, &flags.model_file) {
             return Err(Error::range(
                 "model-file",
-                flags.model_file.as_ref().expect("checked").display(),
+                f.display(),
                 "not with --model: give a built-in model or a model file",
             ));
         }

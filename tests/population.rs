@@ -143,7 +143,7 @@ fn multinomial_steps_have_the_law_of_agents_moving_one_by_one() {
     let mut wrong = vec![vec![0u64; 21]; 4];
     let mut rng = Pcg64::seed_from_u64(13);
     for _ in 0..draws {
-        let mut o = vec![0u64; 4];
+        let mut o = [0u64; 4];
         for x in 0..4 {
             let row = &k[x * 4..x * 4 + 4];
             let mut left = counts[x];

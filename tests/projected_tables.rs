@@ -93,13 +93,16 @@ struct Independent {
     ties: usize,
 }
 
+/// `step(μ, j, e)`: the next distribution from μ under feedback j and noise outcome e.
+type StepFn<'a> = dyn Fn(&[f64], usize, usize) -> Vec<f64> + 'a;
+
 /// The tables built the second way, with `step(μ, j, e)` and `reward(μ, j)` given from the
 /// definition and the brute-force projection.
 fn independent(
     grid: &SimplexGrid,
     nj: usize,
     k: usize,
-    step: &dyn Fn(&[f64], usize, usize) -> Vec<f64>,
+    step: &StepFn<'_>,
     reward: &dyn Fn(&[f64], usize) -> f64,
     lex_largest: bool,
 ) -> Independent {

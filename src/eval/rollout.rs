@@ -346,7 +346,7 @@ pub fn discounted_vs_ergodic(
             let model = p.build()?;
             let g = model.gamma();
             let steps = (1e-10f64.ln() / g.ln()).ceil();
-            if !(steps <= 1e7) {
+            if steps.is_nan() || steps > 1e7 {
                 return Err(Error::range(
                     "discounted",
                     rho,

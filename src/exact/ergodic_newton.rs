@@ -75,7 +75,9 @@ impl Problem {
         let s = h / d;
         let m: Vec<f64> = x[..n].iter().map(|l| l.exp()).collect();
         let a: Vec<f64> = (0..n).map(|i| self.a(x, i)).collect();
-        let blk = |i: usize| -> ([[f64; 2]; 2], [[f64; 2]; 2], [[f64; 2]; 2]) {
+        // a 2 × 2 block, and a block row's (sub-diagonal, diagonal, super-diagonal) blocks
+        type B2 = [[f64; 2]; 2];
+        let blk = |i: usize| -> (B2, B2, B2) {
             let i1 = (i + 1) % n;
             let dm = [
                 [-s, 1.0 + 0.5 * s * a[i]],
@@ -119,7 +121,9 @@ impl Problem {
         let mut cs: Vec<[[f64; 2]; 2]> = Vec::with_capacity(n - 1);
         let mut tails: Vec<[[f64; 4]; 2]> = Vec::with_capacity(n - 1);
         let mut rs: Vec<[f64; 2]> = Vec::with_capacity(n - 1);
-        let mut prev: Option<([[f64; 2]; 2], [[f64; 2]; 2], [[f64; 4]; 2], [f64; 2])> = None;
+        // the previous block row once eliminated: (D⁻¹, C, its tail columns, its right side)
+        type Eliminated = (B2, B2, [[f64; 4]; 2], [f64; 2]);
+        let mut prev: Option<Eliminated> = None;
         for i in 0..n - 1 {
             let (am, mut dm, mut cm) = blk(i);
             let mut t = [[-s, 0.0, 0.0, 0.0], [0.0, -s, 0.0, 0.0]];
@@ -235,8 +239,9 @@ fn solve44(mut a: [[f64; 4]; 4], mut b: [f64; 4]) -> Option<[f64; 4]> {
         b.swap(k, p);
         for i in k + 1..4 {
             let f = a[i][k] / a[k][k];
-            for j in k..4 {
-                a[i][j] -= f * a[k][j];
+            let row_k = a[k];
+            for (aij, akj) in a[i][k..].iter_mut().zip(&row_k[k..]) {
+                *aij -= f * akj;
             }
             b[i] -= f * b[k];
         }

@@ -10,6 +10,10 @@ use super::{LipschitzBounds, MeanFieldModel, RelaxedModel};
 use crate::error::{Error, Result};
 
 /// A finite model: built-in or declared.
+// The declared variant is larger than the others (its compiled formulas), but a command builds one
+// model and passes it by reference, so the size never multiplies; boxing it would change the
+// public variant's type for every caller that matches on it.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug)]
 pub enum FiniteModel {
     /// The cyber-security model (paper §4, Example 1).

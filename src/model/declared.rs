@@ -1130,7 +1130,7 @@ impl Declared {
     fn analyse(&mut self) {
         let mut quadratic = !(self.spec.kind == Kind::Rates && self.spec.scheme == Scheme::Expm);
         'outer: for j in 0..self.n_feedbacks {
-            if self.reward_expr(j).degree().map_or(true, |g| g > 2) {
+            if self.reward_expr(j).degree().is_none_or(|g| g > 2) {
                 quadratic = false;
                 break;
             }
@@ -1138,7 +1138,7 @@ impl Declared {
                 if self
                     .phi_exprs(j, e)
                     .iter()
-                    .any(|x| x.degree().map_or(true, |g| g > 2))
+                    .any(|x| x.degree().is_none_or(|g| g > 2))
                 {
                     quadratic = false;
                     break 'outer;
@@ -1230,10 +1230,10 @@ impl Declared {
                         }
                         match self.spec.kind {
                             Kind::Kernel => {
-                                for x in 0..d {
+                                for (x, state) in states.iter().enumerate().take(d) {
                                     let s: f64 = (0..nf).filter(|&f| self.pairs[f].0 == x).map(|f| vals[f]).sum();
                                     if (s - 1.0).abs() > SUM_TOL {
-                                        return Some(merr(&origin, &format!("dynamics.P.{}", states[x]), format!("the row sums to {}, not 1 (tolerance {SUM_TOL:e}) {}", short(s), where_(mu, j, e, on_grid))));
+                                        return Some(merr(&origin, &format!("dynamics.P.{state}"), format!("the row sums to {}, not 1 (tolerance {SUM_TOL:e}) {}", short(s), where_(mu, j, e, on_grid))));
                                     }
                                 }
                             }
@@ -1612,7 +1612,7 @@ impl Declared {
                 format!("estimated: `{key}` holds a comparison on μ (Φ may jump); {sampled_how}"),
             )
         } else if !b_phi.is_finite() {
-            (s_phi, false, format!("estimated: the interval enclosure of DΦ is unbounded on a box near the simplex (a formula undefined there?); the max of central differences at the boxes' points"))
+            (s_phi, false, "estimated: the interval enclosure of DΦ is unbounded on a box near the simplex (a formula undefined there?); the max of central differences at the boxes' points".to_string())
         } else {
             (b_phi, true, format!("interval bound of ‖DΦ|_T‖₂ (‖mid‖₂ + ‖rad‖_F) by branch and bound over {phi_boxes} boxes covering the simplex (proofs/theorem2.md T9); {} × the largest sampled value {s_phi:.6}", ratio(b_phi, s_phi)))
         };

@@ -228,7 +228,9 @@ pub fn write_report(dir: &Path, rows: &[SweepRow]) -> Result<()> {
         }
     }
     // Corollary 3 over τ
-    let mut taus: BTreeMap<u64, (usize, usize, usize, Vec<f64>, Vec<f64>)> = BTreeMap::new();
+    // per τ: points, how many held, how many informative, the left sides, the bounds
+    type TauTally = (usize, usize, usize, Vec<f64>, Vec<f64>);
+    let mut taus: BTreeMap<u64, TauTally> = BTreeMap::new();
     for r in &rows {
         for l in &r.corollary3 {
             let e = taus.entry(l.tau.to_bits()).or_default();
