@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# The documented commands too slow for `cargo test --release`: those that proofs/*.md gives as the
+# way to reproduce a number and that take more than about 10 s. tests/docs_commands.rs runs every
+# other command of the README's `sh` blocks and of proofs/*.md, and checks that each `mfrl` line
+# below is one of those documents' commands (a document's `--out DIR` is `--out "$OUT/NAME"`
+# here), that its flags are in the subcommand's `--help`, and that the line above it gives its
+# measured wall time.
+#
+# Usage: scripts/doc-commands.sh [OUT]   (OUT defaults to out/doc-commands; every command's output
+# goes to stdout, with its name and its time on stderr). About 40 minutes in all on 2 cores.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+OUT=${1:-out/doc-commands}
+mkdir -p "$OUT"
+cargo build --release
+mfrl() {
+    echo "== mfrl $*" >&2
+    local start=$SECONDS
+    target/release/mfrl "$@"
+    echo "== $((SECONDS - start)) s" >&2
+}
+
+# measured 3 min 0 s on 2 cores (proofs/population.md P3, the bias's rate under the reference's control)
+mfrl population --model cyber --agents 64,128,256,512,1024 --paths 400000 --horizon 10 --init 0.25,0.25,0.25,0.25
+# measured 35 s on 2 cores (proofs/population.md P4, the tabular learners on agents)
+mfrl bench-learners --suite standard --learners mfq-projected,mfq-interpolated,best-constant --population 100,1000,10000 --seeds 3 --out "$OUT/bench-learners-population"
+# measured 36 min on 2 cores (proofs/population.md P4, DDPG on agents; timed when that section was written)
+mfrl bench-learners --suite standard --learners ddpg --models cyber,swarm-64 --population 100,1000,10000 --seeds 2 --out "$OUT/bench-learners-ddpg-population"
+# measured 77 s on 2 cores (proofs/population.md P5, the swarm's particles and the Miller–Madow bias)
+mfrl population --model swarm --policy ergodic --agents 640,1280,2560,5120,10240 --paths 200
