@@ -26,5 +26,5 @@ mfrl population --model cyber --agents 64,128,256,512,1024 --paths 400000 --hori
 mfrl bench-learners --suite standard --learners mfq-projected,mfq-interpolated,best-constant --population 100,1000,10000 --seeds 3 --out "$OUT/bench-learners-population"
 # measured 36 min on 2 cores (proofs/population.md P4, DDPG on agents; timed when that section was written)
 mfrl bench-learners --suite standard --learners ddpg --models cyber,swarm-64 --population 100,1000,10000 --seeds 2 --out "$OUT/bench-learners-ddpg-population"
-# measured 77 s on 2 cores (proofs/population.md P5, the swarm's particles and the Miller–Madow bias)
+# measured 65 s on 2 cores shared with another build (proofs/population.md P5, which gives 38 s; the swarm's particles and the Miller–Madow bias)
 mfrl population --model swarm --policy ergodic --agents 640,1280,2560,5120,10240 --paths 200
