@@ -22,10 +22,10 @@
 //! Each command must exit 0, or 3 where its line's comment says `exits 3` (the a-posteriori checks
 //! flag the answer, which is the documented point); with `--json`, stdout must be one JSON object.
 //! A command that takes more than about 10 s is not run here: it is listed, with its measured time,
-//! in scripts/doc-commands.sh, which runs them all; this test checks that the script lists only
-//! documented commands, each with its time, and that their flags exist. No command is skipped
-//! otherwise, and one run here that takes over a minute is stopped and fails (it belongs in the
-//! script).
+//! in scripts/doc-commands.sh, which runs them all (a README command listed there says so, with
+//! its time, in its comment); this test checks that the script lists only documented commands,
+//! each with its time, and that their flags exist. No command is skipped otherwise, and one run
+//! here that takes over a minute is stopped and fails (it belongs in the script).
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -79,6 +79,8 @@ struct DocCommand {
     args: Vec<String>,
     /// the exit code the document says it has (0 unless its comment says `exits 3`)
     code: i32,
+    /// the comment beside it (sh blocks)
+    comment: String,
 }
 
 /// One line of an `sh` block: its line number, the command and its comment.
@@ -280,6 +282,7 @@ fn sh_commands(file: &str, doc: &str, allowed: &mut BTreeSet<&'static str>) -> V
                 at: format!("{file}:{}", l.line),
                 args,
                 code: expected_code(&l.comment),
+                comment: l.comment,
             }),
             None => {
                 let entry = NOT_MFRL
@@ -445,6 +448,7 @@ fn proofs_commands(
                     at,
                     args: words[1..].iter().map(|w| w.to_string()).collect(),
                     code: 0,
+                    comment: String::new(),
                 }),
                 Some(&"mfrl") => names.push((at, words.get(1).unwrap_or(&"").to_string())),
                 Some(w) if has_flag && subs.contains(*w) => {
@@ -467,12 +471,35 @@ fn readme_sh_commands_run_as_shown() {
     assert!(cmds.len() >= 5, "the README's sh blocks hold its commands");
     let slow: Vec<_> = slow_commands().into_iter().map(|(_, a)| a).collect();
     for c in &cmds {
+        if slow.contains(&normalised(&c.args)) {
+            // too slow for the suite: the README says so beside it, and its flags exist
+            assert!(
+                c.comment.contains("scripts/doc-commands.sh")
+                    && c.comment.chars().any(|ch| ch.is_ascii_digit()),
+                "{}: a command run by scripts/doc-commands.sh says so in its comment, with its time",
+                c.at
+            );
+            let missing = missing_flags(&c.args[0], &c.args.join(" "));
+            assert!(missing.is_empty(), "{}: no such flags {missing:?}", c.at);
+        } else {
+            run(c);
+        }
+    }
+}
+
+/// scripts/doc-commands.sh holds only documented commands (of the README's `sh` blocks or of
+/// proofs/*.md), each below its measured time; checked before anything runs.
+#[test]
+fn slow_script_lists_documented_commands_with_times() {
+    let mut all = sh_commands("README.md", &read("README.md"), &mut BTreeSet::new());
+    all.extend(proofs_commands(&mut BTreeSet::new()).0);
+    let documented: Vec<_> = all.iter().map(|c| normalised(&c.args)).collect();
+    for (line, s) in slow_commands() {
         assert!(
-            !slow.contains(&normalised(&c.args)),
-            "{}: a README command is run by the test (with a quick substitution if slow), not by the script",
-            c.at
+            documented.contains(&s),
+            "scripts/doc-commands.sh:{line}: `mfrl {}` is not a documented command",
+            s.join(" ")
         );
-        run(c);
     }
 }
 
@@ -513,10 +540,9 @@ fn proofs_commands_run_or_are_in_the_slow_script() {
     for (at, name) in &names {
         assert!(subs.contains(name), "{at}: `mfrl {name}` is no subcommand");
     }
-    // first what is not run: the script's commands, each a documented one with existing flags
-    let slow = slow_commands();
+    // first what is not run: the script's commands, whose flags must exist
+    let slow: Vec<_> = slow_commands().into_iter().map(|(_, a)| a).collect();
     let mut to_run = Vec::new();
-    let mut in_script = vec![false; slow.len()];
     for c in &cmds {
         assert!(
             subs.contains(&c.args[0]),
@@ -524,26 +550,26 @@ fn proofs_commands_run_or_are_in_the_slow_script() {
             c.at,
             c.args[0]
         );
-        let n = normalised(&c.args);
-        if let Some(k) = slow.iter().position(|(_, s)| *s == n) {
-            in_script[k] = true;
+        if slow.contains(&normalised(&c.args)) {
             let missing = missing_flags(&c.args[0], &c.args.join(" "));
             assert!(missing.is_empty(), "{}: no such flags {missing:?}", c.at);
         } else {
             to_run.push(c);
         }
     }
-    for ((line, s), used) in slow.iter().zip(&in_script) {
-        assert!(
-            used,
-            "scripts/doc-commands.sh:{line}: `mfrl {}` is not a command of proofs/*.md",
-            s.join(" ")
-        );
-    }
     let ran = to_run.len();
-    for c in to_run {
-        run(c);
-    }
+    // independent commands (each its own temporary folders), so as many at once as there are cores
+    let next = AtomicUsize::new(0);
+    let workers = std::thread::available_parallelism().map_or(1, |n| n.get());
+    std::thread::scope(|s| {
+        for _ in 0..workers {
+            s.spawn(|| {
+                while let Some(c) = to_run.get(next.fetch_add(1, Ordering::Relaxed)) {
+                    run(c);
+                }
+            });
+        }
+    });
     eprintln!(
         "{ran} proofs commands run, {} in scripts/doc-commands.sh",
         slow.len()
