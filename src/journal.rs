@@ -171,7 +171,8 @@ impl Journal {
         if let Ok(text) = std::fs::read_to_string(&jpath) {
             if let Ok(old) = serde_json::from_str::<Record>(&text) {
                 for (k, v) in old.axes {
-                    if let (Some(Value::Array(now)), Value::Array(was)) = (rec.axes.get_mut(&k), v) {
+                    if let (Some(Value::Array(now)), Value::Array(was)) = (rec.axes.get_mut(&k), v)
+                    {
                         for x in was {
                             if !now.contains(&x) {
                                 now.push(x);
@@ -377,10 +378,7 @@ pub fn read_rows<R: DeserializeOwned>(path: &Path) -> Result<Vec<R>> {
 
 /// A JSON object of axes from (name, values) pairs.
 pub fn axes<const N: usize>(pairs: [(&str, Value); N]) -> serde_json::Map<String, Value> {
-    pairs
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), v))
-        .collect()
+    pairs.into_iter().map(|(k, v)| (k.to_string(), v)).collect()
 }
 
 #[cfg(test)]
@@ -399,23 +397,45 @@ mod tests {
     fn resumes_same_settings_adds_points_refuses_others() {
         let d = std::env::temp_dir().join(format!("mfrl-journal-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&d);
-        assert!(open(&d, json!({"learner": "mfq"}), json!([1, 2])).unwrap().is_empty());
-        assert_eq!(open(&d, json!({"learner": "mfq"}), json!([1, 2])).unwrap().len(), 1);
+        assert!(open(&d, json!({"learner": "mfq"}), json!([1, 2]))
+            .unwrap()
+            .is_empty());
+        assert_eq!(
+            open(&d, json!({"learner": "mfq"}), json!([1, 2]))
+                .unwrap()
+                .len(),
+            1
+        );
         // a new value on an axis resumes
-        assert_eq!(open(&d, json!({"learner": "mfq"}), json!([1, 2, 3])).unwrap().len(), 2);
+        assert_eq!(
+            open(&d, json!({"learner": "mfq"}), json!([1, 2, 3]))
+                .unwrap()
+                .len(),
+            2
+        );
         // another learner is refused, naming the field
         let e = open(&d, json!({"learner": "mfq-interpolated"}), json!([1, 2, 3]))
             .unwrap_err()
             .to_string();
         assert!(e.contains("settings.learner"), "{e}");
         // a subset of an axis resumes too (its rows are the same computations)
-        assert_eq!(open(&d, json!({"learner": "mfq"}), json!([1, 3])).unwrap().len(), 3);
+        assert_eq!(
+            open(&d, json!({"learner": "mfq"}), json!([1, 3]))
+                .unwrap()
+                .len(),
+            3
+        );
         // a truncated last line is dropped
         let p = d.join("rows.jsonl");
         let mut t = std::fs::read_to_string(&p).unwrap();
         t.push_str("{\"n\": ");
         std::fs::write(&p, t).unwrap();
-        assert_eq!(open(&d, json!({"learner": "mfq"}), json!([1, 2, 3])).unwrap().len(), 4);
+        assert_eq!(
+            open(&d, json!({"learner": "mfq"}), json!([1, 2, 3]))
+                .unwrap()
+                .len(),
+            4
+        );
         let rec: Record =
             serde_json::from_str(&std::fs::read_to_string(d.join(JOURNAL_FILE)).unwrap()).unwrap();
         assert_eq!(rec.axes["n"], json!([1, 2, 3]));

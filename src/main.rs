@@ -801,9 +801,13 @@ fn run(cli: Cli) -> Result<()> {
                         "the key of a point of the sweep (its row's `key`), with --sweep-config",
                     )
                 })?;
-                let p = cfg.points().into_iter().find(|p| p.key() == key).ok_or_else(|| {
-                    Error::unknown("point", &key, "the key of a point of the sweep config")
-                })?;
+                let p = cfg
+                    .points()
+                    .into_iter()
+                    .find(|p| p.key() == key)
+                    .ok_or_else(|| {
+                        Error::unknown("point", &key, "the key of a point of the sweep config")
+                    })?;
                 let (t2, c3) = mfrl::sweep::run_point_reports(&cfg, &p)?;
                 if which == "theorem2" {
                     emit(common.json, &t2);

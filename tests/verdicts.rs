@@ -83,20 +83,29 @@ fn stratified_values_are_unbiased_with_honest_errors() {
         let (z, _) = zs(leaves);
         let mean = z.iter().sum::<f64>() / z.len() as f64;
         let sd = (z.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (z.len() - 1) as f64).sqrt();
-        assert!(mean.abs() < 4.0 / 60f64.sqrt(), "leaves {leaves}: z mean {mean}");
+        assert!(
+            mean.abs() < 4.0 / 60f64.sqrt(),
+            "leaves {leaves}: z mean {mean}"
+        );
         assert!((0.6..1.5).contains(&sd), "leaves {leaves}: z sd {sd}");
     }
     let (_, plain) = zs(1);
     let (_, strat) = zs(4);
     let (_, deep) = zs(64);
-    assert!(strat < plain && deep < strat, "SE plain {plain}, 4 leaves {strat}, 64 {deep}");
+    assert!(
+        strat < plain && deep < strat,
+        "SE plain {plain}, 4 leaves {strat}, 64 {deep}"
+    );
 }
 
 /// The one gap rule at each of its borders (b = bound, SE = standard error).
 #[test]
 fn the_gap_verdict_rule() {
     let (b, se) = (1e-3, 1e-4);
-    assert_eq!(gap_verdict(b + 2.0 * se + 1e-9, b, se), Some(GapVerdict::Positive));
+    assert_eq!(
+        gap_verdict(b + 2.0 * se + 1e-9, b, se),
+        Some(GapVerdict::Positive)
+    );
     assert_eq!(
         gap_verdict(b + 2.0 * se - 1e-9, b, se),
         Some(GapVerdict::IndistinguishableFromZero)
@@ -105,7 +114,10 @@ fn the_gap_verdict_rule() {
         gap_verdict(-(b + 2.0 * se) + 1e-9, b, se),
         Some(GapVerdict::IndistinguishableFromZero)
     );
-    assert_eq!(gap_verdict(-(b + 2.5 * se), b, se), Some(GapVerdict::NotDecided));
+    assert_eq!(
+        gap_verdict(-(b + 2.5 * se), b, se),
+        Some(GapVerdict::NotDecided)
+    );
     assert_eq!(
         gap_verdict(-(b + 3.0 * se) - 1e-9, b, se),
         Some(GapVerdict::ReferenceDefect)
@@ -188,7 +200,10 @@ fn the_check_verdict_rule() {
     assert_eq!(verdict(Some(0.4), Some(0.5), 0.3), Verdict::Refuted);
     assert_eq!(verdict(Some(0.1), None, 0.3), Verdict::Undecided);
     assert_eq!(verdict(Some(0.2), Some(0.4), 0.3), Verdict::Undecided);
-    assert_eq!(verdict(Some(f64::NAN), Some(f64::NAN), 0.3), Verdict::Undecided);
+    assert_eq!(
+        verdict(Some(f64::NAN), Some(f64::NAN), 0.3),
+        Verdict::Undecided
+    );
 }
 
 /// Step 3 on the cyber model at n = 4: its certified upper bound is at least every value of the
@@ -241,7 +256,10 @@ fn step3_upper_bound_is_above_every_value_found() {
     pts.extend((0..3000).map(|_| mfrl::simplex::uniform_simplex(4, &mut rng)));
     let found = pts.iter().map(|p| f(p)).fold(0.0, f64::max);
     assert!(found >= 0.1127, "the review's value: {found}");
-    assert!(upper >= found + 2.0 * rho, "upper {upper} below a value found {found}");
+    assert!(
+        upper >= found + 2.0 * rho,
+        "upper {upper} below a value found {found}"
+    );
     let w = s3.witness.as_ref().unwrap();
     assert!((f(&w.mu) - w.value).abs() < 1e-12);
     assert!((s3.lhs - (w.value + 2.0 * rho)).abs() < 1e-12);
@@ -319,9 +337,14 @@ fn one_route_for_a_point_and_a_journal_that_refuses_other_settings() {
     ]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("learner"), "{err}");
-    assert_eq!(std::fs::read_to_string(out.join("results.jsonl")).unwrap(), before);
+    assert_eq!(
+        std::fs::read_to_string(out.join("results.jsonl")).unwrap(),
+        before
+    );
     // a new n resumes: the two rows kept, one added
-    let text = std::fs::read_to_string(&cfg).unwrap().replace("n = [2, 3]", "n = [2, 3, 4]");
+    let text = std::fs::read_to_string(&cfg)
+        .unwrap()
+        .replace("n = [2, 3]", "n = [2, 3, 4]");
     std::fs::write(&cfg, text).unwrap();
     let (code, s, err) = run(&[
         "sweep",
@@ -332,7 +355,10 @@ fn one_route_for_a_point_and_a_journal_that_refuses_other_settings() {
         "--json",
     ]);
     assert_eq!(code, 0, "{err}");
-    assert_eq!((s["skipped"].as_u64(), s["ran"].as_u64()), (Some(2), Some(1)));
+    assert_eq!(
+        (s["skipped"].as_u64(), s["ran"].as_u64()),
+        (Some(2), Some(1))
+    );
     // another sample size: refused, naming it
     let text = std::fs::read_to_string(&cfg)
         .unwrap()
@@ -409,7 +435,10 @@ fn bench_and_population_resume_only_the_same_settings() {
     assert!(pop("10,20", "4").status.success());
     let r = pop("10,20", "5");
     assert_eq!(r.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&r.stderr).contains("paths"), "{r:?}");
+    assert!(
+        String::from_utf8_lossy(&r.stderr).contains("paths"),
+        "{r:?}"
+    );
     let _ = std::fs::remove_dir_all(&d);
 }
 
@@ -418,7 +447,11 @@ fn bench_and_population_resume_only_the_same_settings() {
 #[test]
 fn an_unbounded_rate_interval_has_a_null_end() {
     // three sizes whose errors are all within noise of 0: any exponent fits
-    let pts = [(30.0, 1e-4, 1e-2), (300.0, -2e-4, 1e-2), (30000.0, 1e-4, 1e-2)];
+    let pts = [
+        (30.0, 1e-4, 1e-2),
+        (300.0, -2e-4, 1e-2),
+        (30000.0, 1e-4, 1e-2),
+    ];
     let s = mfrl::population::fit_power(&pts).unwrap();
     let ci = s.ci95.unwrap();
     assert!(ci[0].is_none() || ci[1].is_none(), "{s:?}");
@@ -493,5 +526,9 @@ fn the_mean_field_value_carries_its_error() {
         "--json",
     ]);
     assert_eq!(code, 0, "{err}");
-    assert_eq!(v["mean_field_std_error"].as_f64(), Some(0.0), "no common noise: every path is one flow");
+    assert_eq!(
+        v["mean_field_std_error"].as_f64(),
+        Some(0.0),
+        "no common noise: every path is one flow"
+    );
 }

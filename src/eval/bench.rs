@@ -383,7 +383,10 @@ pub fn read_results(dir: &Path) -> Result<Vec<SeedResult>> {
 pub fn journal_settings(
     opts: &BenchOptions,
     models: &[SuiteModel],
-) -> Result<(serde_json::Value, serde_json::Map<String, serde_json::Value>)> {
+) -> Result<(
+    serde_json::Value,
+    serde_json::Map<String, serde_json::Value>,
+)> {
     let eval = run_eval(opts);
     let fps: BTreeMap<String, String> = models
         .iter()
@@ -391,7 +394,9 @@ pub fn journal_settings(
             let fp = match (&m.finite, &m.swarm) {
                 (Some(f), _) => crate::journal::fingerprint(f.as_ref()),
                 (None, Some(p)) => crate::journal::hash_hex(
-                    serde_json::to_string(p).expect("params serialise").as_bytes(),
+                    serde_json::to_string(p)
+                        .expect("params serialise")
+                        .as_bytes(),
                 ),
                 (None, None) => String::new(),
             };
@@ -420,7 +425,10 @@ pub fn journal_settings(
             serde_json::json!(models.iter().map(|m| m.name.clone()).collect::<Vec<_>>()),
         ),
         ("learners", serde_json::json!(learners)),
-        ("seeds", serde_json::json!((0..opts.seeds as u64).collect::<Vec<_>>())),
+        (
+            "seeds",
+            serde_json::json!((0..opts.seeds as u64).collect::<Vec<_>>()),
+        ),
         ("population", serde_json::json!(opts.population)),
     ]);
     Ok((settings, axes))

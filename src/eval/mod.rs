@@ -485,7 +485,12 @@ pub fn policy_gap<M: MeanFieldModel + ?Sized>(
     let rels: Vec<&GapLine> = lines.iter().filter(|l| !l.gap_rel.is_nan()).collect();
     let nr = rels.len().max(1) as f64;
     let mean_sample_gap = lines.iter().map(|l| l.gap).sum::<f64>() / n;
-    let mean_sample_gap_std_error = lines.iter().map(|l| l.std_error.powi(2)).sum::<f64>().sqrt() / n;
+    let mean_sample_gap_std_error = lines
+        .iter()
+        .map(|l| l.std_error.powi(2))
+        .sum::<f64>()
+        .sqrt()
+        / n;
     let reference_bound = reference.certificate.bound;
     Ok(PolicyGap {
         mean_sample_gap,
@@ -678,8 +683,14 @@ pub fn aggregate(results: &[SeedResult]) -> Option<LearnerReport> {
     let gr = col(&|r| r.policy_gap_rel);
     let abs_se: Vec<f64> = results.iter().map(|r| r.policy_gap_std_error).collect();
     let rel_se: Vec<f64> = results.iter().map(|r| r.policy_gap_rel_std_error).collect();
-    let (ga_ci, ga_se) = combined_interval(&results.iter().map(|r| r.policy_gap_abs).collect::<Vec<_>>(), &abs_se);
-    let (gr_ci, _) = combined_interval(&results.iter().map(|r| r.policy_gap_rel).collect::<Vec<_>>(), &rel_se);
+    let (ga_ci, ga_se) = combined_interval(
+        &results.iter().map(|r| r.policy_gap_abs).collect::<Vec<_>>(),
+        &abs_se,
+    );
+    let (gr_ci, _) = combined_interval(
+        &results.iter().map(|r| r.policy_gap_rel).collect::<Vec<_>>(),
+        &rel_se,
+    );
     let reference_bound = results
         .iter()
         .map(|r| r.reference_bound)

@@ -761,7 +761,11 @@ pub fn point_reports(
     p: &SweepPoint,
     model: &FiniteModel,
     ctx: &Context<'_, FiniteModel>,
-) -> Result<(crate::theory::checks::Theorem2Report, crate::theory::checks::Corollary3Report, crate::learn::Learned)> {
+) -> Result<(
+    crate::theory::checks::Theorem2Report,
+    crate::theory::checks::Corollary3Report,
+    crate::learn::Learned,
+)> {
     let args = LearnerArgs {
         n: p.n,
         mfq: MfqSettings {
@@ -785,7 +789,10 @@ pub fn point_reports(
 pub fn run_point_reports(
     cfg: &SweepConfig,
     p: &SweepPoint,
-) -> Result<(crate::theory::checks::Theorem2Report, crate::theory::checks::Corollary3Report)> {
+) -> Result<(
+    crate::theory::checks::Theorem2Report,
+    crate::theory::checks::Corollary3Report,
+)> {
     let model = p.model(cfg, None)?;
     let ctx = Context::build(&model, &check_settings(cfg, p))?;
     let (t2, c3, _) = point_reports(cfg, p, &model, &ctx)?;
@@ -958,7 +965,10 @@ impl std::fmt::Display for RunSummary {
 /// of the points' keys, which a rerun may extend (a new value on an axis, a new block).
 pub fn journal_settings(
     cfg: &SweepConfig,
-) -> Result<(serde_json::Value, serde_json::Map<String, serde_json::Value>)> {
+) -> Result<(
+    serde_json::Value,
+    serde_json::Map<String, serde_json::Value>,
+)> {
     let mut v = serde_json::to_value(cfg).expect("configs serialise");
     if let Some(o) = v.as_object_mut() {
         o.remove("also");
@@ -1005,13 +1015,8 @@ pub fn run(
 ) -> Result<RunSummary> {
     cfg.check()?;
     let (settings, axes) = journal_settings(cfg)?;
-    let (journal, finished) = crate::journal::Journal::open::<SweepRow>(
-        dir,
-        "results.jsonl",
-        "sweep",
-        settings,
-        axes,
-    )?;
+    let (journal, finished) =
+        crate::journal::Journal::open::<SweepRow>(dir, "results.jsonl", "sweep", settings, axes)?;
     let text = toml::to_string(cfg).map_err(|e| Error::Config {
         path: dir.join("config.toml").display().to_string(),
         message: format!("the sweep config does not serialise: {e}"),

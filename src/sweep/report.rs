@@ -5,10 +5,10 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use super::SweepRow;
-use crate::theory::checks::{verdict, Verdict};
 use crate::error::{Error, Result};
 use crate::eval::stats::summarise;
 use crate::plot::{draw, Figure, Series};
+use crate::theory::checks::{verdict, Verdict};
 
 /// The least-squares slope of log y against log x (None with fewer than two distinct x).
 pub fn loglog_slope(points: &[(f64, f64)]) -> Option<f64> {
@@ -172,7 +172,13 @@ pub fn write_report(dir: &Path, rows: &[SweepRow]) -> Result<()> {
     let mut rows = rows.to_vec();
     rows.sort_by(|a, b| a.key.cmp(&b.key));
     // CSV: a value not computed (NaN, null) is an empty cell
-    let num = |x: f64| if x.is_finite() { x.to_string() } else { String::new() };
+    let num = |x: f64| {
+        if x.is_finite() {
+            x.to_string()
+        } else {
+            String::new()
+        }
+    };
     let opt = |x: Option<f64>| x.map_or(String::new(), num);
     let word = |v: Option<Verdict>| v.map_or(String::new(), |v| format!("{v:?}").to_lowercase());
     let mut csv = String::new();
@@ -219,7 +225,10 @@ pub fn write_report(dir: &Path, rows: &[SweepRow]) -> Result<()> {
             ("k_a", r.k_a.map_or("inf".to_string(), |k| k.to_string())),
             ("corollary3_holds", r.corollary3_holds.to_string()),
             ("corollary3_max_slack", num(r.corollary3_max_slack)),
-            ("corollary3_informative", r.corollary3_informative.to_string()),
+            (
+                "corollary3_informative",
+                r.corollary3_informative.to_string(),
+            ),
             ("updates_per_second", num(r.updates_per_second)),
             ("seconds", num(r.seconds)),
         ];
@@ -357,7 +366,10 @@ pub fn write_report(dir: &Path, rows: &[SweepRow]) -> Result<()> {
     // reference's error in it) still exceeds the bound; otherwise it is not decided
     let refuted = rows.iter().filter(|r| refutes(r)).count();
     let inconclusive = n_pts - steps_hold - refuted;
-    let no_rho = rows.iter().filter(|r| !r.reference_q_bound.is_finite()).count();
+    let no_rho = rows
+        .iter()
+        .filter(|r| !r.reference_q_bound.is_finite())
+        .count();
     md += &format!(
         ". Every proof step held at {steps_hold} of {n_pts} points{}; step 2's left side is a median {:.1}% of its bound and step 3's {:.1}%, so the slack is carried by {}. ",
         if steps_hold == n_pts {

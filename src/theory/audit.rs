@@ -133,10 +133,8 @@ pub fn lipschitz_f_audit<M: MeanFieldModel + ?Sized>(
         for j in 0..model.n_feedbacks() {
             let (fx, fy) = (model.reward(&x, j), model.reward(&y, j));
             let q = (fx - fy).abs() / dxy;
-            worst = crate::bellman::nan_max([
-                worst,
-                q - rounding(fx.abs() + fy.abs(), q, &x, &y, dxy),
-            ]);
+            worst =
+                crate::bellman::nan_max([worst, q - rounding(fx.abs() + fy.abs(), q, &x, &y, dxy)]);
         }
     }
     audit(

@@ -613,7 +613,11 @@ fn sup_upper<M: MeanFieldModel + ?Sized>(
 }
 
 /// The witness of a sup of |T(Proj μ, ã) − Q_ref(μ, ã)| at μ: the feedback where it is attained.
-fn witness_at<M: MeanFieldModel + ?Sized>(ctx: &Context<'_, M>, table: &[f64], mu: &[f64]) -> Witness {
+fn witness_at<M: MeanFieldModel + ?Sized>(
+    ctx: &Context<'_, M>,
+    table: &[f64],
+    mu: &[f64],
+) -> Witness {
     let nj = ctx.model.n_feedbacks();
     let i = ctx.grid.project_rank(mu);
     let (mut value, mut feedback) = (f64::NEG_INFINITY, 0);
