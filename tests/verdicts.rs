@@ -532,3 +532,22 @@ fn the_mean_field_value_carries_its_error() {
         "no common noise: every path is one flow"
     );
 }
+
+/// The lattice enumeration of the branch-and-bound's candidates equals brute force (every point of
+/// Š_n within the radius), on 4 states at radii from below one grid step to the whole simplex.
+#[test]
+fn grid_points_near_is_brute_force() {
+    use mfrl::simplex::{dist, uniform_simplex, SimplexGrid};
+    let g = SimplexGrid::new(6, 4).unwrap();
+    let mut rng = <rand_pcg::Pcg64 as rand::SeedableRng>::seed_from_u64(3);
+    for k in 0..200 {
+        let c = uniform_simplex(4, &mut rng);
+        let r = [0.05, 0.17, 0.4, 1.5][k % 4];
+        let mut got = mfrl::theory::checks::grid_points_near(&g, &c, r);
+        got.sort();
+        let want: Vec<usize> = (0..g.size())
+            .filter(|&i| dist(&g.point(i), &c) <= r)
+            .collect();
+        assert_eq!(got, want, "c {c:?} r {r}");
+    }
+}

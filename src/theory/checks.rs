@@ -502,39 +502,37 @@ pub fn grid_points_near(grid: &SimplexGrid, c: &[f64], radius: f64) -> Vec<usize
     let nf = n as f64;
     let r2 = radius * radius;
     let mut out = Vec::new();
+    // depth-first over the coordinates: (coordinate, mass left, partial squared distance)
     let mut k = vec![0u32; d];
-    fn go(
-        i: usize,
-        left: usize,
-        acc: f64,
-        k: &mut Vec<u32>,
-        c: &[f64],
-        nf: f64,
-        r2: f64,
-        grid: &SimplexGrid,
-        out: &mut Vec<usize>,
-    ) {
-        let d = k.len();
+    let mut stack: Vec<(usize, usize, f64, usize)> = Vec::new(); // (i, left, acc, next value)
+    let range = |i: usize, left: usize| {
+        let lo = ((c[i] - radius) * nf).ceil().max(0.0) as usize;
+        let hi = (((c[i] + radius) * nf).floor().max(0.0) as usize).min(left);
+        (lo, hi)
+    };
+    stack.push((0, n, 0.0, range(0, n).0));
+    while let Some((i, left, acc, v)) = stack.pop() {
         if i + 1 == d {
             let x = left as f64 / nf - c[i];
             if acc + x * x <= r2 {
                 k[i] = left as u32;
-                out.push(grid.rank(k));
+                out.push(grid.rank(&k));
             }
-            return;
+            continue;
         }
-        let lo = ((c[i] - r2.sqrt()) * nf).ceil().max(0.0) as usize;
-        let hi = (((c[i] + r2.sqrt()) * nf).floor().max(0.0) as usize).min(left);
-        for v in lo..=hi {
-            let x = v as f64 / nf - c[i];
-            let a = acc + x * x;
-            if a <= r2 {
-                k[i] = v as u32;
-                go(i + 1, left - v, a, k, c, nf, r2, grid, out);
-            }
+        let (_, hi) = range(i, left);
+        if v > hi {
+            continue;
+        }
+        // come back for the next value of this coordinate, then go deeper with this one
+        stack.push((i, left, acc, v + 1));
+        let x = v as f64 / nf - c[i];
+        let a = acc + x * x;
+        if a <= r2 {
+            k[i] = v as u32;
+            stack.push((i + 1, left - v, a, range(i + 1, left - v).0));
         }
     }
-    go(0, n, 0.0, &mut k, c, nf, r2, grid, &mut out);
     out
 }
 
