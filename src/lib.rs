@@ -16,10 +16,14 @@
 //! * [`learn`]: the [`learn::Learner`] trait and the learners: MFQ (Algorithm 1), DDPG
 //!   (Algorithm 2) with its network core, two floor baselines.
 //! * [`eval`]: the harness that scores any learner against the certified reference
-//!   (`q_error`, `policy_gap_abs`, `policy_gap_rel`), rollouts, `mfrl bench-learners`.
+//!   (`q_error`, `policy_gap_abs`, `policy_gap_rel`, each with its standard error and verdict;
+//!   V^π under common noise by the exact first levels of the noise tree and stratified Monte
+//!   Carlo), rollouts, `mfrl bench-learners`.
 //! * [`theory`]: the constants of (A1)–(A3) and (B), and the checks of Theorem 2 and Corollary 3
 //!   for any learner's Q-table.
 //! * [`sweep`]: parameter sweeps of those checks (parallel, resumable, shardable) and their report.
+//! * [`journal`]: the one resumable journal of every runner that writes rows to a folder (sweep,
+//!   bench-learners, population): a rerun resumes only what was computed with the same settings.
 //! * [`metrics`]: Bellman residuals and distances, computed apart from the solvers they judge.
 //! * [`config`]: TOML configs with documented defaults and the one rule defaults < file < flags.
 //! * [`plot`]: the one SVG style of every report; [`run_info`]: `run.json`; [`resources`]:

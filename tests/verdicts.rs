@@ -551,3 +551,65 @@ fn grid_points_near_is_brute_force() {
         assert_eq!(got, want, "c {c:?} r {r}");
     }
 }
+
+/// A table that is wrong is refuted, not "undecided": Q̌ + 1.2 against the claim ε = 0 (on Š_16,
+/// where ε' = its ε_S part ≈ 0.94 is informative) has step 1's exact left side 1.2 > 0 (refuted),
+/// and its Theorem 2 lower bound, about 1.2 less the reference's error, is above ε' — the verdicts
+/// that make `mfrl check` exit 4. The exact table with its measured ε is not refuted anywhere.
+#[test]
+fn a_wrong_table_is_refuted() {
+    let m = mfrl::model::cyber::CyberParams::default().build().unwrap();
+    let s = CheckSettings {
+        n: 16,
+        reference: quick_reference(),
+        sample_random: 20,
+        sup: light_sup(),
+        certify_grid_max: 0,
+        ..CheckSettings::default()
+    };
+    let ctx = Context::build(&m, &s).unwrap();
+    let table = |shift: f64| mfrl::learn::Learned {
+        policy: Box::new(ConstantPolicy(0)),
+        q_table: Some(mfrl::learn::QTable {
+            grid: ctx.grid.clone(),
+            n_feedbacks: m.n_feedbacks(),
+            values: ctx.q_exact.iter().map(|q| q + shift).collect(),
+        }),
+        report: mfrl::learn::TrainingReport {
+            learner: "shifted Q̌".into(),
+            calls: 0,
+            updates: 0,
+            seconds: 0.0,
+            curve_label: String::new(),
+            curve: vec![],
+            details: Value::Null,
+        },
+    };
+    let bad = mfrl::theory::checks::theorem2_with(&ctx, &table(1.2), Some(0.0)).unwrap();
+    assert_eq!(bad.step(StepId::Step1).verdict, Verdict::Refuted);
+    assert!(bad.eps_prime < 1.0 && bad.informative, "{bad}");
+    assert_eq!(bad.verdict, Verdict::Refuted, "{bad}");
+    assert!(bad
+        .upper_note
+        .as_deref()
+        .unwrap()
+        .contains("certify_grid_max"));
+    let good = mfrl::theory::checks::theorem2(&ctx, &table(0.0)).unwrap();
+    assert!(
+        good.steps.iter().all(|s| s.verdict != Verdict::Refuted),
+        "{good}"
+    );
+    assert_ne!(good.verdict, Verdict::Refuted);
+}
+
+/// `solve`'s solvers disagreeing is one of its checks, with the tolerance their certificates give.
+#[test]
+fn solve_checks_the_solvers_disagreement() {
+    let (code, v, err) = run(&["solve", "--model", "cyber", "--grid", "6", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let c = &v["checks"]["max_disagreement"];
+    assert_eq!(c["value"], v["max_disagreement"]);
+    assert!(c["value"].as_f64().unwrap() <= c["tolerance"].as_f64().unwrap());
+    assert_eq!(c["ok"], true);
+    assert_eq!(v["accurate"], true);
+}
