@@ -157,6 +157,67 @@ fn refutes(r: &SweepRow) -> bool {
     a == Verdict::Refuted || b == Verdict::Refuted
 }
 
+/// The verdicts in words, counted from the rows: Theorem 2's and step 3's (certified, refuted,
+/// undecided, and why undecided — the stop reasons of their branch-and-bound), step 2's, and the
+/// rows from before verdicts.
+fn verdict_summary(rows: &[SweepRow]) -> String {
+    let count = |f: &dyn Fn(&SweepRow) -> Option<Verdict>, v: Verdict| {
+        rows.iter().filter(|r| f(r) == Some(v)).count()
+    };
+    let why = |note: &dyn Fn(&SweepRow) -> Option<String>,
+               f: &dyn Fn(&SweepRow) -> Option<Verdict>| {
+        let mut m: BTreeMap<String, usize> = BTreeMap::new();
+        for r in rows.iter().filter(|r| f(r) == Some(Verdict::Undecided)) {
+            let n = note(r).unwrap_or_default();
+            let reason = n.rsplit("stopped: ").next().unwrap_or("").to_string();
+            *m.entry(reason).or_default() += 1;
+        }
+        m.iter()
+            .map(|(k, v)| {
+                format!(
+                    "{v} {}",
+                    if k.is_empty() {
+                        "for no recorded reason"
+                    } else {
+                        k
+                    }
+                )
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let t = |r: &SweepRow| r.verdict;
+    let s3 = |r: &SweepRow| Some(step_verdicts(r).1);
+    let s2 = |r: &SweepRow| Some(step_verdicts(r).0);
+    let old = rows.iter().filter(|r| r.verdict.is_none()).count();
+    let mut out = format!(
+        "Verdicts (certified: the branch-and-bound's certified upper bound is at most the bound; refuted: the certified lower bound exceeds it; undecided: neither): Theorem 2 certified at {} of {} points, refuted at {}, undecided at {}{}; step 2 certified at {}, refuted at {}; step 3 certified at {}, refuted at {}, undecided at {}{}.",
+        count(&t, Verdict::Certified),
+        rows.len(),
+        count(&t, Verdict::Refuted),
+        count(&t, Verdict::Undecided),
+        {
+            let w = why(&|r| r.upper_note.clone(), &t);
+            if w.is_empty() { String::new() } else { format!(" ({w})") }
+        },
+        count(&s2, Verdict::Certified),
+        count(&s2, Verdict::Refuted),
+        count(&s3, Verdict::Certified),
+        count(&s3, Verdict::Refuted),
+        count(&s3, Verdict::Undecided),
+        {
+            let w = why(&|r| r.step3_upper_note.clone(), &s3);
+            if w.is_empty() { String::new() } else { format!(" ({w})") }
+        },
+    );
+    if old > 0 {
+        out += &format!(
+            " {old} rows are from before verdicts were recorded (their verdicts are not recorded)."
+        );
+    }
+    out + "\n\n"
+}
+
 /// ρ_Q of a row, or "not recorded".
 fn rho_text(r: &SweepRow) -> String {
     if r.reference_q_bound.is_finite() {
@@ -407,6 +468,7 @@ pub fn write_report(dir: &Path, rows: &[SweepRow]) -> Result<()> {
         "L_V was only estimated (γL_Φ ≥ 1) at {} points. Corollary 3 held at {c3_holds} of {c3_pairs} (point, τ) pairs, and its bound was informative (below √2) at {c3_inf}.\n\n",
         estimated.len()
     );
+    md += &verdict_summary(&rows);
     // ---- per model
     md += "## Per model\n\n| model | points | informative | holds | holds (informative) | max lhs/ε' (informative) | median lhs/ε' (informative) | L_Φ | L_f̃ | L_V estimated at |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
     for m in &models {
