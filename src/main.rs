@@ -312,9 +312,10 @@ enum Cmd {
         common: Common,
         #[command(flatten)]
         learn: LearnArgs,
-        /// The tabular learner whose table is checked (mfq, mfq-projected, mfq-interpolated).
-        #[arg(long, default_value = "mfq")]
-        learner: String,
+        /// The tabular learner whose table is checked (mfq, mfq-projected, mfq-interpolated;
+        /// default mfq, or with --sweep-config the config's learner).
+        #[arg(long)]
+        learner: Option<String>,
         /// Uniform random points in the sample S.
         #[arg(long, default_value_t = 200)]
         sample: usize,
@@ -793,7 +794,11 @@ fn run(cli: Cli) -> Result<()> {
                 return Err(Error::unknown("check", &which, "theorem2, corollary3"));
             }
             if let Some(sc) = sweep_config {
-                let cfg = mfrl::sweep::SweepConfig::load(&sc)?;
+                let mut cfg = mfrl::sweep::SweepConfig::load(&sc)?;
+                if let Some(l) = &learner {
+                    // as `mfrl sweep --learner` does
+                    cfg.sweep.learner = l.clone();
+                }
                 let key = point.ok_or_else(|| {
                     Error::range(
                         "point",
@@ -814,7 +819,7 @@ fn run(cli: Cli) -> Result<()> {
                     mark_refuted(theorem2_refuted(&t2));
                 } else {
                     emit(common.json, &c3);
-                    mark_refuted(c3.taus.iter().any(|l| !l.holds));
+                    mark_refuted(corollary3_refuted(&c3));
                 }
                 return Ok(());
             }
@@ -845,7 +850,7 @@ fn run(cli: Cli) -> Result<()> {
                 mfq: ms.clone(),
                 ddpg: Default::default(),
             };
-            let l = mfrl::learn::builtin(&learner, &args)?;
+            let l = mfrl::learn::builtin(learner.as_deref().unwrap_or("mfq"), &args)?;
             let d = mfrl::model::MeanFieldModel::n_states(&model);
             let pairs = mfrl::simplex::SimplexGrid::new(learn.grid, d)?.size() as u64
                 * mfrl::model::MeanFieldModel::n_feedbacks(&model) as u64;
@@ -859,7 +864,7 @@ fn run(cli: Cli) -> Result<()> {
             } else {
                 let c3 = corollary3(&ctx, &learned, &taus)?;
                 emit(common.json, &c3);
-                mark_refuted(c3.taus.iter().any(|l| !l.holds));
+                mark_refuted(corollary3_refuted(&c3));
             }
         }
         Cmd::Sweep {
@@ -1100,6 +1105,14 @@ fn theorem2_refuted(t2: &mfrl::theory::checks::Theorem2Report) -> bool {
     t2.verdict == Verdict::Refuted
         || t2.steps.iter().any(|s| s.verdict == Verdict::Refuted)
         || !t2.audits_hold
+}
+
+/// Whether a Corollary 3 report refutes it: a τ whose finite left side exceeds its finite bound
+/// (a NaN is not a refutation; it is printed as such).
+fn corollary3_refuted(c3: &mfrl::theory::checks::Corollary3Report) -> bool {
+    c3.taus
+        .iter()
+        .any(|l| l.lhs.is_finite() && l.bound.is_finite() && l.lhs > l.bound)
 }
 
 /// Set when a check refutes a theorem or an audit fails: the process then exits with code 4.

@@ -98,6 +98,45 @@ fn stratified_values_are_unbiased_with_honest_errors() {
     );
 }
 
+/// With unequal noise probabilities (SIS: 0.1, 0.8, 0.1) the continuations are allocated in
+/// proportion to the leaves' probabilities, so the stratified error stays below plain Monte Carlo's
+/// at the same number of paths (with an equal number per leaf it would not: the 0.1 leaves would
+/// take as many paths as the 0.8 one), and the estimate stays within 4 standard errors of the whole
+/// tree (3⁶ = 729 leaves at H = 6).
+#[test]
+fn proportional_allocation_under_unequal_noise() {
+    let m = mfrl::model::declared::Declared::load(std::path::Path::new("models/sis.toml")).unwrap();
+    assert_eq!(m.noise_probs().len(), 3);
+    let pol = ConstantPolicy(2);
+    let mu0 = vec![0.7, 0.3];
+    let est = |leaves: usize, seed: u64| {
+        policy_value(
+            &m,
+            &pol,
+            &mu0,
+            6,
+            &NoiseEval {
+                paths: 200,
+                exact_leaves: leaves,
+                seed,
+            },
+        )
+        .unwrap()
+    };
+    let exact = est(729, 0);
+    assert!(exact.exact);
+    let (mut plain, mut strat) = (0.0, 0.0);
+    for seed in 0..20 {
+        let (a, b) = (est(1, seed), est(9, seed));
+        assert!((a.value - exact.value).abs() <= 4.0 * a.std_error + 1e-12);
+        assert!((b.value - exact.value).abs() <= 4.0 * b.std_error + 1e-12);
+        assert!(b.paths >= 200 && b.paths <= 200 + 2 * 9);
+        plain += a.std_error;
+        strat += b.std_error;
+    }
+    assert!(strat < plain, "stratified {strat} vs plain {plain}");
+}
+
 /// The one gap rule at each of its borders (b = bound, SE = standard error).
 #[test]
 fn the_gap_verdict_rule() {
@@ -204,6 +243,10 @@ fn the_check_verdict_rule() {
         verdict(Some(f64::NAN), Some(f64::NAN), 0.3),
         Verdict::Undecided
     );
+    // a NaN anywhere proves nothing: a finite upper bound beside a NaN value is not a certificate
+    assert_eq!(verdict(Some(f64::NAN), Some(0.1), 0.3), Verdict::Undecided);
+    assert_eq!(verdict(Some(0.4), Some(f64::NAN), 0.3), Verdict::Undecided);
+    assert_eq!(verdict(Some(0.1), Some(0.2), f64::NAN), Verdict::Undecided);
 }
 
 /// Step 3 on the cyber model at n = 4: its certified upper bound is at least every value of the
@@ -466,9 +509,11 @@ fn an_unbounded_rate_interval_has_a_null_end() {
 #[test]
 fn a_missing_value_is_null_not_zero() {
     let line = std::fs::read_to_string("proofs/sweeps/theorem2/results.jsonl")
-        .ok()
-        .and_then(|t| t.lines().next().map(str::to_string));
-    let Some(line) = line else { return };
+        .expect("the published sweep's rows")
+        .lines()
+        .next()
+        .expect("a row")
+        .to_string();
     let mut v: Value = serde_json::from_str(&line).unwrap();
     v.as_object_mut().unwrap().remove("reference_q_bound");
     let row: mfrl::sweep::SweepRow = serde_json::from_value(v).unwrap();
@@ -506,9 +551,6 @@ fn the_mean_field_value_carries_its_error() {
         "2",
         "--json",
     ]);
-    if code != 0 && err.contains("models/systemic.toml") {
-        return;
-    }
     assert_eq!(code, 0, "{err}");
     assert!(v["mean_field_std_error"].as_f64().unwrap() > 0.0, "{v}");
     let (code, v, err) = run(&[

@@ -388,7 +388,13 @@ pub fn journal_settings(
     serde_json::Map<String, serde_json::Value>,
 )> {
     let eval = run_eval(opts);
-    let fps: BTreeMap<String, String> = models
+    // every model of the suite (not only those `--models` keeps), so that a rerun may add models
+    let all = if opts.model_files.is_empty() {
+        suite_models(opts.suite)?
+    } else {
+        file_models(opts.suite, &opts.model_files)?
+    };
+    let fps: BTreeMap<String, String> = all
         .iter()
         .map(|m| {
             let fp = match (&m.finite, &m.swarm) {

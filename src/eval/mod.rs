@@ -147,13 +147,15 @@ pub fn apply_feedback<M: MeanFieldModel + ?Sized>(
 /// by Monte Carlo (see [`policy_value`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct NoiseEval {
-    /// Monte-Carlo continuation paths in all (spread over the exact tree's leaves, at least two
-    /// per leaf so that each leaf's variance is measured).
+    /// Monte-Carlo continuation paths in all (spread over the exact tree's leaves in proportion to
+    /// their probabilities, at least two per leaf so that each leaf's variance is measured).
     pub paths: usize,
     /// The largest number of leaves of the exact part of the tree: its depth k is the largest with
     /// |E|^k ≤ this (and the whole truncated tree is taken exactly when |E|^H fits).
     pub exact_leaves: usize,
-    /// The seed of the continuation paths (leaf l, path q from (seed, l, q)).
+    /// The seed of the continuation paths (leaf l, path q from (seed, l, q)); in a
+    /// [`PolicyGap`]'s `noise`, the evaluation's seed, from which the k-th μ₀ of learner seed s
+    /// takes the stream (seed, s, k).
     pub seed: u64,
 }
 
@@ -178,10 +180,11 @@ pub struct ValueEstimate {
 /// error is the caller's: γ^H·C_f/(1−γ)). Without common noise the rollout is exact. With it, the
 /// expectation over the first k levels of the noise tree is taken exactly (every branch, weighted
 /// by its probability), with k the largest such that |E|^k ≤ `noise.exact_leaves` — the whole tree
-/// when |E|^H fits — and each leaf is continued by r ≥ 2 seeded Monte-Carlo paths: a stratified
-/// estimator, V = Σ_l p_l (R_l + γ^k·mean_l), whose variance Σ_l p_l² γ^{2k} s_l²/r is estimated
-/// leaf by leaf and is never above that of plain Monte Carlo with the same paths. The same bits for
-/// any number of threads.
+/// when |E|^H fits — and leaf l is continued by r_l = max(2, ⌈paths·p_l⌉) seeded Monte-Carlo paths
+/// (proportional allocation, at least two to measure each leaf's variance): a stratified estimator,
+/// V = Σ_l p_l (R_l + γ^k·mean_l), whose variance Σ_l p_l² γ^{2k} s_l²/r_l is estimated leaf by
+/// leaf; with proportional allocation it is never above that of plain Monte Carlo with the same
+/// number of paths. The same bits for any number of threads.
 pub fn policy_value<M: MeanFieldModel + ?Sized>(
     model: &M,
     policy: &dyn Policy,
@@ -228,13 +231,13 @@ pub fn policy_value<M: MeanFieldModel + ?Sized>(
             exact: true,
         });
     }
-    let r = noise.paths.div_ceil(leaves).max(2);
+    let reps = |p: f64| ((noise.paths as f64 * p).ceil() as usize).max(2);
     let rest = horizon - depth;
     let tails: Vec<(f64, f64)> = level
         .par_iter()
         .enumerate()
-        .map(|(l, (mu, _, _))| -> Result<(f64, f64)> {
-            let vals: Vec<f64> = (0..r as u64)
+        .map(|(l, (mu, p, _))| -> Result<(f64, f64)> {
+            let vals: Vec<f64> = (0..reps(*p) as u64)
                 .map(|q| {
                     let mut rng =
                         Pcg64::seed_from_u64(crate::model::stream_seed(&[noise.seed, l as u64, q]));
@@ -278,7 +281,7 @@ pub fn policy_value<M: MeanFieldModel + ?Sized>(
         std_error: var.sqrt(),
         exact_levels: depth,
         leaves,
-        paths: r * leaves,
+        paths: level.iter().map(|(_, p, _)| reps(*p)).sum(),
         exact: false,
     })
 }

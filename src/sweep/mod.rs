@@ -670,7 +670,7 @@ pub struct SweepRow {
     /// Seconds for the point (with its share of the context it shares with its group).
     #[serde(deserialize_with = "f64_or_nan")]
     pub seconds: f64,
-    /// When the point finished (seconds since the Unix epoch; 0 in rows from before the field):
+    /// When the point finished (seconds since the Unix epoch; null in rows from before the field):
     /// the report's wall time is the span of these.
     #[serde(default = "nan", deserialize_with = "f64_or_nan")]
     pub finished_at: f64,

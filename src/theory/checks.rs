@@ -155,8 +155,12 @@ pub enum Verdict {
 }
 
 /// The one rule for a check's verdict (steps, Theorem 2, the report): certified when `upper` ≤
-/// `bound`, refuted when `lower` > `bound`, else undecided (also for NaN).
+/// `bound`, refuted when `lower` > `bound`, else undecided — and undecided whenever the bound or
+/// either end is NaN.
 pub fn verdict(lower: Option<f64>, upper: Option<f64>, bound: f64) -> Verdict {
+    if bound.is_nan() || lower.is_some_and(f64::is_nan) || upper.is_some_and(f64::is_nan) {
+        return Verdict::Undecided;
+    }
     if upper.is_some_and(|u| u <= bound) {
         Verdict::Certified
     } else if lower.is_some_and(|l| l > bound) {
@@ -599,7 +603,7 @@ fn sup_upper<M: MeanFieldModel + ?Sized>(
         crate::supremum::CellBound {
             value,
             tag,
-            upper: ub.max(value) + l_q * r + extra,
+            upper: crate::bellman::nan_max([ub, value]) + l_q * r + extra,
         }
     };
     Ok(crate::supremum::branch_and_bound(
@@ -773,9 +777,50 @@ pub fn theorem2_with<M: MeanFieldModel + ?Sized>(
         .with_bounds(Some(s3_lower), upper_s3, s3_note)
         .with_witness(s3_w),
     ];
+    // a bound built from an estimated constant proves and refutes nothing; nor does a step that
+    // uses Q̌ when policy iteration did not converge
+    let mut steps = steps;
+    let estimated = !c.all_certified();
+    let unconverged = ctx.exact_status != Status::Converged;
+    for st in steps.iter_mut() {
+        let why = match st.id {
+            StepId::Step1 | StepId::Step2 if unconverged => Some(format!(
+                "undecided: the exact Q̌ is not converged ({:?})",
+                ctx.exact_status
+            )),
+            StepId::Step2 | StepId::Step3 if estimated => {
+                Some("undecided: the bound uses an estimated constant (L_V)".to_string())
+            }
+            _ => None,
+        };
+        if let Some(w) = why {
+            st.verdict = Verdict::Undecided;
+            st.inconclusive = true;
+            st.certified = None;
+            st.upper_note = Some(match &st.upper_note {
+                Some(n) => format!("{w}; {n}"),
+                None => w,
+            });
+        }
+    }
     let r = &learned.report;
     let audits = ingredient_audits(ctx);
-    let v = verdict(Some(main_lower), upper_main, eps_prime);
+    let v = if estimated || unconverged {
+        Verdict::Undecided
+    } else {
+        verdict(Some(main_lower), upper_main, eps_prime)
+    };
+    let main_note = match (estimated, unconverged) {
+        (true, _) => Some(format!(
+            "undecided: ε' uses an estimated constant (L_V); {}",
+            main_note.unwrap_or_default()
+        )),
+        (false, true) => Some(format!(
+            "undecided: the exact Q̌ behind ε is not converged; {}",
+            main_note.unwrap_or_default()
+        )),
+        _ => main_note,
+    };
     Ok(Theorem2Report {
         audits_hold: audits.iter().all(|a| a.holds),
         audits,
@@ -787,7 +832,9 @@ pub fn theorem2_with<M: MeanFieldModel + ?Sized>(
         witness: Some(main_w),
         upper_note: main_note,
         verdict: v,
-        certified: upper_main.map(|u| u <= eps_prime),
+        certified: (!estimated && !unconverged)
+            .then_some(upper_main.map(|u| u <= eps_prime))
+            .flatten(),
         inconclusive: v == Verdict::Undecided,
         eps,
         eps_prime,
