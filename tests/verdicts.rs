@@ -537,36 +537,25 @@ fn a_missing_value_is_null_not_zero() {
 /// The population's mean-field value under common noise carries its standard error (0 without).
 #[test]
 fn the_mean_field_value_carries_its_error() {
-    let (code, v, err) = run(&[
-        "population",
-        "--model-file",
-        "models/systemic.toml",
-        "--policy",
-        "constant:0",
-        "--agents",
-        "10",
-        "--paths",
-        "20",
-        "--horizon",
-        "2",
-        "--json",
-    ]);
+    let pop = |model: [&str; 2]| {
+        let mut a = vec!["population", model[0], model[1]];
+        a.extend([
+            "--policy",
+            "constant:0",
+            "--agents",
+            "10",
+            "--paths",
+            "20",
+            "--horizon",
+            "2",
+            "--json",
+        ]);
+        run(&a)
+    };
+    let (code, v, err) = pop(["--model-file", "models/systemic.toml"]);
     assert_eq!(code, 0, "{err}");
     assert!(v["mean_field_std_error"].as_f64().unwrap() > 0.0, "{v}");
-    let (code, v, err) = run(&[
-        "population",
-        "--model",
-        "cyber",
-        "--policy",
-        "constant:0",
-        "--agents",
-        "10",
-        "--paths",
-        "20",
-        "--horizon",
-        "2",
-        "--json",
-    ]);
+    let (code, v, err) = pop(["--model", "cyber"]);
     assert_eq!(code, 0, "{err}");
     assert_eq!(
         v["mean_field_std_error"].as_f64(),

@@ -1093,15 +1093,22 @@ impl std::fmt::Display for MfqReport {
         let g = &self.policy_gap;
         writeln!(
             f,
-            "  policy gap: mean {:.3e} (relative {:.3e}), max {:.3e} over {} μ₀; reference bound {:.1e}",
-            g.mean_sample_gap, g.mean_sample_gap_rel, g.max_sample_gap, g.sample_size, g.reference_bound
+            "  policy gap: mean {:.3e} ± {:.1e} (its Monte-Carlo standard error; relative {:.3e}), max {:.3e} over {} μ₀; reference bound {:.1e}: {}",
+            g.mean_sample_gap,
+            g.mean_sample_gap_std_error,
+            g.mean_sample_gap_rel,
+            g.max_sample_gap,
+            g.sample_size,
+            g.reference_bound,
+            g.verdict.map_or("no verdict (a value is not finite)", |v| v.words())
         )?;
         for l in &g.points {
             writeln!(
                 f,
-                "  {}: V^π = {:.6}, V* = {:.6}, gap {:.3e}",
+                "  {}: V^π = {:.6} ± {:.1e}, V* = {:.6}, gap {:.3e}",
                 crate::exact::solve::fmt_vec(&l.init),
                 l.value,
+                l.std_error,
                 l.reference,
                 l.gap
             )?;
