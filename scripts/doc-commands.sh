@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The documented commands too slow for `cargo test --release` (more than about 10 s): today all
 # are commands that proofs/*.md gives as the way to reproduce a number (a README command listed
-# here would say so beside it). tests/docs_commands.rs runs every other command of the README's
+# here would say so beside it). tests/suite/docs_commands.rs runs every other command of the README's
 # `sh` blocks and of proofs/*.md, and checks that each `mfrl` line below is one of those
 # documents' commands (a document's `--out DIR` is `--out "$OUT/NAME"`
 # here), that its flags are in the subcommand's `--help`, and that the line above it gives its

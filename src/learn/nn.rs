@@ -9,7 +9,7 @@
 //!
 //! For a batch X (B × n_in): Z = X Wᵀ + 1bᵀ, A = σ(Z) (the output layer's A is scaled by
 //! `out_scale`). Backward from dA: dZ = dA ∘ σ'(Z), dW = dZᵀX, db = 1ᵀdZ, dX = dZ W.
-//! Checked against central finite differences by proptest (tests/nn.rs).
+//! Checked against central finite differences by proptest (tests/suite/nn.rs).
 //!
 //! Generic over the scalar ([`Real`]: `f64` or `f32`). The gradient checks run in f64; DDPG trains
 //! in either (`ddpg.precision`), f32 being what PyTorch and TensorFlow use by default.

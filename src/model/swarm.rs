@@ -18,7 +18,7 @@
 //!
 //! (Velocities taken at the nodes, F_{i+½} = a_i⁺m_i + a_{i+1}⁻m_{i+1}, would be inconsistent where
 //! a changes sign from + to −: the flux is then counted from both sides and the divergence is twice
-//! (am)'; `tests/swarm.rs::explicit_pair_is_stationary_up_to_order_h` caught it.)
+//! (am)'; `tests/suite/swarm.rs::explicit_pair_is_stationary_up_to_order_h` caught it.)
 //!
 //! **Default drift: centred.** With the upwind drift the oracle's stationary density under the
 //! centred solver's control a_h is at L¹ distance 4.3e-2 from m_h at N_p = 64, and because |φ| and

@@ -6,7 +6,7 @@
 //!
 //! Agents in one state share one row, so the next counts are, per state x, a multinomial of the
 //! c_x agents there over the row: drawn exactly as a chain of binomials (rand_distr's BTPE
-//! binomial), O(|S|²) per step whatever N. `tests/population.rs` checks the law of the counts
+//! binomial), O(|S|²) per step whatever N. `tests/suite/population.rs` checks the law of the counts
 //! against a literal per-agent simulation and against the exact law.
 //!
 //! [`evaluate`] compares the N-agent value J^N with the mean-field value J of the same policy,

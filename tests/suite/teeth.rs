@@ -2,7 +2,7 @@
 //! asserts that the check reports a failure, beside the same check passing on the correct input
 //! (proofs/theorem2.md T7 names each one beside the step it attacks).
 
-mod common;
+use super::common;
 use common::{light_sup, quick_reference};
 
 use mfrl::exact::reference::Reference;

@@ -2,7 +2,7 @@
 //! The network core: exact gradients against central finite differences (proptest over random
 //! shapes and inputs, relative error below 1e-6), serde round trip bit for bit, Adam descends.
 
-mod common;
+use super::common;
 use common::cases;
 
 use mfrl::learn::nn::{flush_subnormals, Activation, Adam, Mlp, Tape};

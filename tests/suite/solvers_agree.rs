@@ -2,7 +2,7 @@
 //! common noise, for n = 5, 10, 20, 30, agreeing within tolerances derived from their own
 //! certificates (not chosen): for any V, ‖V − V̌‖∞ ≤ ‖T̂V − V‖∞/(1−γ) (T̂ a γ-contraction), and VI
 //! reports a certified bound on its distance to V̌. The residuals come from `metrics`, which
-//! rebuilds the transitions from the model; `tests/projected_tables.rs` checks the tables
+//! rebuilds the transitions from the model; `tests/suite/projected_tables.rs` checks the tables
 //! themselves against an independent construction.
 
 use mfrl::exact::{lp, pi, vi, ProjectedMdp, Status};

@@ -132,7 +132,7 @@ fn flow_converges_in_dt() {
 
 /// Regression pin (not a theorem check): the centred scheme's errors at N = 64 against the explicit
 /// solution, 4.486515e-3 in m, 4.985340e-3 in a and −1.107365e-2 in J, measured by both solvers
-/// (they agree to 1e-10: tests/ergodic.rs; proofs/swarm_ergodic.md S3, S5). They are the
+/// (they agree to 1e-10: tests/suite/ergodic.rs; proofs/swarm_ergodic.md S3, S5). They are the
 /// discretisation's, so a change of the scheme moves them; the pin's relative tolerance 1e-6 is its
 /// last digit. (The first, second-order-row formulation gave 4.98578e-3 in a: its answer was off by
 /// 4e-7 already at N = 64.)

@@ -14,7 +14,7 @@ use mfrl::simplex::SimplexGrid;
 use std::path::Path;
 
 fn toml_blocks() -> Vec<String> {
-    let text = include_str!("../README.md");
+    let text = include_str!("../../README.md");
     let mut out = Vec::new();
     let mut cur: Option<String> = None;
     for line in text.lines() {

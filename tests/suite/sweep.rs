@@ -8,7 +8,7 @@ use mfrl::sweep::{merge, parse_shard, read_rows, run, SweepConfig};
 
 fn tiny() -> SweepConfig {
     let text = r#"
-# these tests are about running, resuming and reporting, not the upper bounds (tests/verdicts.rs)
+# these tests are about running, resuming and reporting, not the upper bounds (tests/suite/verdicts.rs)
 certify_grid_max = 0
 [sweep]
 n = [2, 3]
@@ -182,7 +182,7 @@ fn sweeps_over_models_and_model_files() {
     let sis = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models/sis.toml");
     std::fs::copy(&sis, dir.join("sis.toml")).unwrap();
     let text = r#"
-# these tests are about running, resuming and reporting, not the upper bounds (tests/verdicts.rs)
+# these tests are about running, resuming and reporting, not the upper bounds (tests/suite/verdicts.rs)
 certify_grid_max = 0
 [sweep]
 models = ["cyber", "random:3:3", "sis.toml"]
@@ -243,7 +243,7 @@ sample_random = 10
 
 fn rates_config() -> SweepConfig {
     let text = r#"
-# these tests are about running, resuming and reporting, not the upper bounds (tests/verdicts.rs)
+# these tests are about running, resuming and reporting, not the upper bounds (tests/suite/verdicts.rs)
 certify_grid_max = 0
 [sweep]
 n = [2, 3]

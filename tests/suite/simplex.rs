@@ -1,7 +1,7 @@
 //! The grid Š_n: rank/unrank, the projection against brute force, the covering radius against a
 //! brute-force maximisation, and barycentric interpolation (proofs/projection.md).
 
-mod common;
+use super::common;
 use common::cases;
 
 use mfrl::simplex::uniform_simplex;

@@ -24,7 +24,7 @@ pub fn quick_reference() -> ReferenceSettings {
 }
 
 /// A light local maximisation of the sups (two starts, 80 evaluations each), for the tests that
-/// are not about the maximisation itself; `tests/theorem2.rs::sups_are_maximised` tests it.
+/// are not about the maximisation itself; `tests/suite/theorem2.rs::sups_are_maximised` tests it.
 pub fn light_sup() -> mfrl::supremum::SupSettings {
     mfrl::supremum::SupSettings {
         starts: 2,

@@ -40,15 +40,15 @@ use serde_json::Value;
 const NOT_MFRL: &[(&str, &str)] = &[
     (
         "cargo run --release --example new_learner -- learners",
-        "the example binary (a user's mfrl with one more learner); tests/learners.rs runs it",
+        "the example binary (a user's mfrl with one more learner); tests/suite/learners.rs runs it",
     ),
     (
         "cargo run --release --example new_learner -- bench-learners --suite quick --learners expected-sarsa --out out/sarsa",
-        "the example binary; tests/learners.rs runs this command through it",
+        "the example binary; tests/suite/learners.rs runs this command through it",
     ),
     (
         "cargo run --release --example new_learner -- sweep --config configs/sweep-small.toml --learner expected-sarsa --out out/sarsa-sweep",
-        "the example binary (about 1 min on 2 cores); tests/learners.rs runs this command through \
+        "the example binary (about 1 min on 2 cores); tests/suite/learners.rs runs this command through \
          it on one shard of the nine (--shard 1/9)",
     ),
     (
@@ -61,12 +61,12 @@ const NOT_MFRL: &[(&str, &str)] = &[
     ),
     (
         "scripts/sweep-slurm.sh --submit configs/sweep-theorem2.toml out/theorem2 16",
-        "needs a Slurm cluster (sbatch) and runs the published sweep (hours); tests/sweep.rs runs \
+        "needs a Slurm cluster (sbatch) and runs the published sweep (hours); tests/suite/sweep.rs runs \
          this script as two array tasks and checks the merged report against the unsharded one",
     ),
     (
         "parallel target/release/mfrl sweep --config configs/sweep-theorem2.toml --out out/theorem2/shards/{} --shard {}/4 ::: 1 2 3 4 && target/release/mfrl merge out/theorem2/shards/* --out out/theorem2",
-        "needs GNU parallel and runs the published sweep (648 points, hours); tests/sweep.rs checks \
+        "needs GNU parallel and runs the published sweep (648 points, hours); tests/suite/sweep.rs checks \
          that shards merged equal the unsharded sweep; the flags of its two mfrl commands are \
          checked here against --help",
     ),

@@ -2,7 +2,7 @@
 //! with a witness; a missing value is null; a resumed run never mixes settings; exit codes say
 //! what happened. Each test fails on the defect it names (the review's cases are reproduced).
 
-mod common;
+use super::common;
 use common::{light_sup, quick_reference};
 
 use mfrl::eval::{combined_interval, gap_verdict, policy_value, GapVerdict, NoiseEval};

@@ -2,10 +2,10 @@
 //! is measured and its table checked like MFQ's; the floor baselines behave as specified; the
 //! harness's figures agree with independent computations.
 
-#[path = "../examples/new_learner.rs"]
+#[path = "../../examples/new_learner.rs"]
 mod new_learner;
 
-mod common;
+use super::common;
 use common::light_sup;
 use mfrl::eval::{EvalSettings, Harness, Problem};
 use mfrl::exact::reference::ReferenceSettings;

@@ -108,7 +108,7 @@ fn independent(
 ) -> Independent {
     let (n, d) = (grid.n(), grid.dim());
     let all = compositions(n as u32, d);
-    // the ranks of the grid points, by the crate's unrank (a bijection: tests/simplex.rs)
+    // the ranks of the grid points, by the crate's unrank (a bijection: tests/suite/simplex.rs)
     let mut rank: HashMap<Vec<u32>, usize> = HashMap::new();
     let mut kk = vec![0u32; d];
     for r in 0..grid.size() {

@@ -4,7 +4,7 @@
 //! quantity must be finite, every bound must hold with the measured quantities, every ingredient
 //! audit must hold; the reference's own error is added to each left side (proofs/theorem2.md).
 
-mod common;
+use super::common;
 use common::{cases, light_sup, quick_reference};
 
 use mfrl::learn::mfq::{MfqLearner, MfqSettings};

@@ -1,6 +1,6 @@
 //! Every plot the crate draws, rendered once: each SVG contains its title, its axis labels, the
 //! names of its data series and, on log axes, decade tick labels (the structure, not the pixels).
-//! The sweep's plots are checked in tests/sweep.rs, the population's in tests/population.rs.
+//! The sweep's plots are checked in tests/suite/sweep.rs, the population's in tests/suite/population.rs.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

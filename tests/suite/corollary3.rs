@@ -2,7 +2,7 @@
 //! τ-Lipschitz from ℓ∞ to ℓ2 (proofs/corollary3.md C1) and Lemma 7 of Guo et al.,
 //! ‖softmax_τ(x) − argmaxe(x)‖₂ ≤ 2n e^{−τδ} (C2).
 
-mod common;
+use super::common;
 use common::{cases, quick_reference};
 
 use mfrl::learn::mfq::{MfqLearner, MfqSettings};
