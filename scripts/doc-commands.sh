@@ -29,3 +29,11 @@ mfrl bench-learners --suite standard --learners mfq-projected,mfq-interpolated,b
 mfrl bench-learners --suite standard --learners ddpg --models cyber,swarm-64 --population 100,1000,10000 --seeds 2 --out "$OUT/bench-learners-ddpg-population"
 # measured 65 s on 2 cores shared with another build (proofs/population.md P5, which gives 38 s; the swarm's particles and the Miller–Madow bias)
 mfrl population --model swarm --policy ergodic --agents 640,1280,2560,5120,10240 --paths 200
+# measured 22 s on 2 cores, beside another command (proofs/population.md, the bias against N under a constant policy)
+mfrl population --model cyber --policy constant:5 --agents 20,40,80,160,320,640 --paths 40000 --horizon 10
+# measured 14 s on 2 cores, beside another command (proofs/population.md, J^N against J up to N = 10⁵)
+mfrl population --model cyber --agents 10,100,1000,10000,100000 --paths 200
+# measured 18 s on 2 cores, beside another command (proofs/cyber_stationary.md; the same command from the uniform start is run by cargo test)
+mfrl rollout --model cyber --policy reference --init 0,0,0,1 --horizon 10 --json
+# measured 17 s on 2 cores, beside another command (proofs/cyber_stationary.md)
+mfrl rollout --model cyber --policy reference --init 1,0,0,0 --horizon 10 --json

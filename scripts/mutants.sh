@@ -1,30 +1,100 @@
 #!/usr/bin/env bash
 # Mutation testing of the numerical core (cargo mutants; .cargo/mutants.toml; proofs/mutation.md).
-# Each scope runs only the tests that exercise it (not the whole suite):
-#   scripts/mutants.sh [SCOPE...]      (default: every scope; results in mutants.out-SCOPE/)
-# Needs `cargo install cargo-mutants`. Measured ≈ 40 s per mutant on 2 cores (301 mutants in the
-# simplex scope alone): many hours for all scopes; proofs/mutation.md has the sampled runs.
+#
+#   scripts/mutants.sh run SCOPE [--shard K/N]   run one scope (or one shard of it); its results
+#                                                are kept in proofs/mutation/SCOPE/ (per shard)
+#   scripts/mutants.sh report                    regenerate the tables of proofs/mutation.md
+#   scripts/mutants.sh check                     the gate: exit 1 when a scope's score is under its
+#                                                floor (proofs/mutation/floors.txt)
+#   scripts/mutants.sh list                      the scopes, their files and test filters
+#   scripts/mutants.sh diff [BASE]               cargo mutants --in-diff on the change since BASE
+#                                                (default origin/main or main), whole suite
+#
+# Each scope runs only the test modules that exercise it (a nextest filter over the one test
+# binary tests/suite and the library's unit tests), with fail-fast, under the `mutants` profile
+# (dependencies at opt-level 3, the crate at opt-level 1, incremental), after a verified baseline;
+# a mutant's tests time out at 3× the baseline's. Needs cargo-mutants and cargo-nextest
+# (`cargo install cargo-mutants cargo-nextest`).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export PROPTEST_RNG_SEED=20261214
-run() {
-  local scope=$1; shift
-  local files=(); local targets=()
-  while [ "$1" != "--" ]; do files+=(--file "$1"); shift; done; shift
-  # the test targets go to both the build and the test phase, so that a mutant rebuilds only them
-  for t in "$@"; do targets+=("--cargo-arg=$t"); done
-  cargo mutants --in-place --profile mutants --baseline skip --timeout 300 "${files[@]}" \
-    "${targets[@]}" --output "mutants.out-$scope" || true
-}
-scopes=("${@:-simplex bellman exact metrics theory mfq nn}")
-for s in ${scopes[@]}; do
-  case $s in
-    simplex) run simplex src/simplex.rs src/supremum.rs -- --lib --test=simplex --test=projected_tables ;;
-    bellman) run bellman src/bellman.rs -- --lib --test=projected_tables --test=reference ;;
-    exact)   run exact src/exact/mod.rs src/exact/vi.rs src/exact/pi.rs src/exact/lp.rs -- --test=solvers_agree --test=projected_tables ;;
-    metrics) run metrics src/metrics.rs -- --test=solvers_agree --test=ergodic --test=teeth ;;
-    theory)  run theory src/theory/constants.rs src/theory/audit.rs src/theory/checks.rs -- --test=theorem2 --test=teeth --test=constants --test=corollary3 ;;
-    mfq)     run mfq src/learn/mfq.rs -- --test=mfq --test=learners ;;
-    nn)      run nn src/learn/nn.rs -- --test=nn --test=ddpg ;;
-  esac
-done
+
+# scope | files | test modules (regex alternatives over the test names' first component)
+SCOPES=$(cat <<'EOF'
+simplex|src/simplex.rs|simplex|projected_tables|supremum
+supremum|src/supremum.rs|supremum|theorem2|verdicts
+bellman|src/bellman.rs|bellman|projected_tables|reference|cyber|solvers_agree
+exact|src/exact/mod.rs src/exact/vi.rs src/exact/pi.rs src/exact/lp.rs src/exact/solve.rs|exact|solvers_agree|projected_tables|cyber|statuses|cli
+reference|src/exact/reference.rs|reference|verdicts|learners|theorem2
+ergodic|src/exact/ergodic.rs src/exact/ergodic_newton.rs|ergodic|ergodic_newton|swarm|particles
+metrics|src/metrics.rs|metrics|solvers_agree|ergodic|teeth
+theory|src/theory/mod.rs src/theory/constants.rs src/theory/audit.rs src/theory/checks.rs|theory|constants|audit|checks|theorem2|teeth|corollary3|verdicts
+mfq|src/learn/mfq.rs|mfq|learners
+nn|src/learn/nn.rs|nn|ddpg
+formula|src/model/formula/mod.rs src/model/formula/interval.rs|formula|interval|declared|cli_models
+declared|src/model/declared/checks.rs src/model/declared/lipschitz.rs src/model/declared/compile.rs|declared|checks|lipschitz|compile|cli_models
+EOF
+)
+
+scope_line() { echo "$SCOPES" | grep "^$1|" || { echo "unknown scope '$1'; scopes: $(echo "$SCOPES" | cut -d'|' -f1 | tr '\n' ' ')" >&2; exit 2; }; }
+
+cmd=${1:-}
+case $cmd in
+  list)
+    echo "$SCOPES" | while IFS='|' read -r s files rest; do
+      n=$(cargo mutants --list $(for f in $files; do printf -- '--file %s ' "$f"; done) 2>/dev/null | wc -l)
+      printf '%-10s %5d mutants  %s\n  tests: %s\n' "$s" "$n" "$files" "$rest"
+    done ;;
+  run)
+    scope=${2:?scope}; shift 2
+    shard=""; if [ "${1:-}" = "--shard" ]; then shard=${2:?K/N}; shift 2; fi
+    line=$(scope_line "$scope")
+    files=$(echo "$line" | cut -d'|' -f2)
+    mods=$(echo "$line" | cut -d'|' -f3- )
+    filter="test(/^(${mods})::/)"
+    dest="proofs/mutation/$scope"; [ -n "$shard" ] && dest="$dest/shard-${shard/\//-of-}"
+    out="mutants.out-$scope${shard:+-${shard/\//-of-}}"
+    fargs=(); for f in $files; do fargs+=(--file "$f"); done
+    sargs=(); [ -n "$shard" ] && sargs=(--shard "$shard")
+    start=$(date +%s)
+    set +e
+    cargo mutants --in-place --test-tool nextest --profile mutants --baseline run \
+      "${fargs[@]}" "${sargs[@]}" --output "$out" \
+      -- --lib --test suite -E "$filter"
+    rc=$?
+    set -e
+    # cargo mutants: 0 all caught, 2 some missed, 3 some timed out, 4 the baseline failed
+    if [ $rc -ne 0 ] && [ $rc -ne 2 ] && [ $rc -ne 3 ]; then
+      echo "cargo mutants failed (exit $rc): results not recorded" >&2; exit $rc
+    fi
+    mkdir -p "$dest"
+    for k in caught missed timeout unviable; do
+      sort "$out/mutants.out/$k.txt" > "$dest/$k.txt" 2>/dev/null || : > "$dest/$k.txt"
+    done
+    total=$(cat "$dest"/{caught,missed,timeout,unviable}.txt | wc -l)
+    secs=$(( $(date +%s) - start ))
+    cat > "$dest/run.txt" <<EOR
+commit $(git rev-parse HEAD)
+files $files
+filter $filter
+shard ${shard:-all}
+mutants $total
+seconds $secs
+seconds_per_mutant $(awk "BEGIN{printf \"%.1f\", $secs/($total>0?$total:1)}")
+cores $(nproc)
+date $(date -u +%FT%TZ)
+EOR
+    echo "recorded in $dest"
+    python3 scripts/mutation_report.py ;;
+  report)
+    python3 scripts/mutation_report.py ;;
+  check)
+    python3 scripts/mutation_report.py --check ;;
+  diff)
+    base=${2:-$(git rev-parse --verify -q origin/main || echo main)}
+    git diff "$base" > /tmp/mfrl-mutants.diff
+    cargo mutants --in-place --test-tool nextest --profile mutants --in-diff /tmp/mfrl-mutants.diff \
+      -- --lib --test suite ;;
+  *)
+    sed -n '2,17p' "$0"; exit 2 ;;
+esac

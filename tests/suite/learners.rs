@@ -208,7 +208,9 @@ fn harness_figures_match_independent_computations() {
 /// The example is a user's `mfrl` with one more learner: its binary (built by `cargo test` beside
 /// this suite's) lists expected SARSA in the registry, and runs the README's bench-learners and
 /// sweep commands for it (the sweep on one shard of nine) with rows that name it; a setting the
-/// learner does not have is refused with exit 2 and the list of its settings.
+/// learner does not have is refused with exit 2 and the list of its settings. The sweep is a
+/// two-point one written here (the README's configs/sweep-small.toml takes 37 s a shard; the rows'
+/// keys and the refusal do not depend on the size).
 #[test]
 fn example_binary_runs_subcommands_for_its_learner() {
     use std::process::Command;
@@ -239,6 +241,7 @@ fn example_binary_runs_subcommands_for_its_learner() {
     );
     let tmp = std::env::temp_dir().join(format!("mfrl-example-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
+    std::fs::create_dir_all(&tmp).unwrap();
     let bench = tmp.join("bench");
     let o = run(&[
         "bench-learners",
@@ -260,20 +263,30 @@ fn example_binary_runs_subcommands_for_its_learner() {
     );
     assert!(rows.iter().all(|r| r["learner"] == "expected-sarsa"));
     let sweep = tmp.join("sweep");
+    let config = tmp.join("sweep.toml");
+    std::fs::write(
+        &config,
+        "[sweep]\nn = [2, 3]\ngamma = [0.87]\nkappa = [0.75]\nepisodes = [30]\nnoise = [false]\n\
+         seeds = [0]\nvariant = [\"projected\"]\nsample_random = 10\ntaus = [1.0, 10.0]\n\
+         [reference]\nfine_grid = 8\nsample_grid = 4\nsample_random = 10\n\
+         [bound]\nmax_cells = 300\nrel_tol = 1e-2\n",
+    )
+    .unwrap();
+    let config = config.to_str().unwrap();
     let o = run(&[
         "sweep",
         "--config",
-        "configs/sweep-small.toml",
+        config,
         "--learner",
         "expected-sarsa",
         "--shard",
-        "1/9",
+        "1/2",
         "--out",
         sweep.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let rows = mfrl::sweep::read_rows(&sweep).unwrap();
-    assert_eq!(rows.len(), 4, "36 points, one in nine");
+    assert_eq!(rows.len(), 1, "two points, one in two");
     for r in &rows {
         assert!(r.key.starts_with("learner=expected-sarsa "), "{}", r.key);
         assert_eq!(r.learner, "expected-sarsa");
@@ -283,9 +296,9 @@ fn example_binary_runs_subcommands_for_its_learner() {
     let o = run(&[
         "sweep",
         "--config",
-        "configs/sweep-small.toml",
+        config,
         "--shard",
-        "1/9",
+        "1/2",
         "--out",
         sweep.to_str().unwrap(),
     ]);

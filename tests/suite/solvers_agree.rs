@@ -1,5 +1,5 @@
 //! VI = PI = LP on the projected cyber problem (paper eq. (10)): three methods, with and without
-//! common noise, for n = 5, 10, 20, 30, agreeing within tolerances derived from their own
+//! common noise, for n = 5, 10, 20 (and VI = PI at n = 30), agreeing within tolerances derived from their own
 //! certificates (not chosen): for any V, ‖V − V̌‖∞ ≤ ‖T̂V − V‖∞/(1−γ) (T̂ a γ-contraction), and VI
 //! reports a certified bound on its distance to V̌. The residuals come from `metrics`, which
 //! rebuilds the transitions from the model; `tests/suite/projected_tables.rs` checks the tables
@@ -24,18 +24,12 @@ fn check(noise: bool, n: usize) {
     let mdp = ProjectedMdp::build(&m, grid.clone()).unwrap();
     let v = vi::value_iteration(&mdp, 1e-12, 1_000_000);
     let q = pi::policy_iteration(&mdp, 1000);
-    let l = lp::linear_program(&mdp, 1e-10);
     assert_eq!(v.status, Status::Converged);
     assert_eq!(q.status, Status::Converged);
-    assert!(
-        matches!(l.status, Status::Converged | Status::ReducedAccuracy),
-        "clarabel: {:?}",
-        l.lp
-    );
     let tag = format!("noise={noise} n={n}");
     let g = m.gamma();
     let res = |s: &mfrl::exact::Solution| projected_bellman_residual(&m, &grid, &s.values);
-    let (rv, rq, rl) = (res(&v), res(&q), res(&l));
+    let (rv, rq) = (res(&v), res(&q));
     // PI's values solve the linear system of a stable policy exactly up to the LU's rounding
     // (measured ≤ 2.2e-16 at every n here; 1e-14 is 50 ulps of the values' scale)
     assert!(rq < 1e-14, "{tag}: PI residual {rq}");
@@ -47,12 +41,24 @@ fn check(noise: bool, n: usize) {
     );
     // each distance within the sum of the two solutions' certified distances to V̌
     let d_pi = rq / (1.0 - g);
-    let d_lp = rl / (1.0 - g);
     let close = |a: &[f64], b: &[f64], tol: f64, what: &str| {
         let d = sup_distance(a, b);
         assert!(d <= tol, "{tag}: {what} {d} > {tol}");
     };
     close(&v.values, &q.values, vb + d_pi + 1e-15, "VI vs PI");
+    if n > 20 {
+        // the LP (clarabel's interior point) at n = 30 takes 24 s with the noise and 8 s without
+        // on 2 cores, against 0.8 s at n = 20: it is checked up to n = 20, VI and PI beyond
+        return;
+    }
+    let l = lp::linear_program(&mdp, 1e-10);
+    assert!(
+        matches!(l.status, Status::Converged | Status::ReducedAccuracy),
+        "clarabel: {:?}",
+        l.lp
+    );
+    let rl = res(&l);
+    let d_lp = rl / (1.0 - g);
     close(&v.values, &l.values, vb + d_lp + 1e-15, "VI vs LP");
     close(&q.values, &l.values, d_pi + d_lp + 1e-15, "PI vs LP");
     // and the LP is accurate to the tolerance clarabel was given (1e-10 on the gap and the
