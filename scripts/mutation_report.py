@@ -1,0 +1,273 @@
+#!/usr/bin/env python3
+"""The mutation score from the results kept in proofs/mutation/ (written by scripts/mutants.sh run).
+
+    scripts/mutation_report.py          regenerate the generated parts of proofs/mutation.md and
+                                        the score line of the README
+    scripts/mutation_report.py --check  the gate: exit 1 when a scope that was run scores under its
+                                        floor (proofs/mutation/floors.txt)
+
+Per scope, proofs/mutation/SCOPE/ holds cargo-mutants' lists (caught, missed, timeout, unviable),
+either directly or per shard (shard-K-of-N/), and run.txt (commit, files, filter, time). A missed
+mutant argued equivalent is listed in proofs/mutation/equivalent.txt: the mutant's line exactly as
+cargo-mutants names it, then its reason on the lines below, indented. The score of a scope is
+(caught + timeouts) / (mutants − unviable − equivalent): a timeout is a detection (the mutant hangs),
+an unviable mutant does not compile and proves nothing either way.
+"""
+import os
+import re
+import subprocess
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+BASE = os.path.join(ROOT, "proofs", "mutation")
+KINDS = ["caught", "missed", "timeout", "unviable"]
+
+
+def read_lines(path):
+    if not os.path.exists(path):
+        return []
+    with open(path, encoding="utf-8") as f:
+        return [l.rstrip("\n") for l in f if l.strip()]
+
+
+def read_run(path):
+    out = {}
+    for l in read_lines(path):
+        k, _, v = l.partition(" ")
+        out[k] = v
+    return out
+
+
+def equivalents():
+    eq, cur = {}, None
+    for l in read_lines(os.path.join(BASE, "equivalent.txt")):
+        if l.startswith("#"):
+            continue
+        if l.startswith((" ", "\t")):
+            if cur is None:
+                sys.exit("equivalent.txt: a reason before any mutant")
+            eq[cur] = (eq[cur] + " " + l.strip()).strip()
+        else:
+            cur = l.strip()
+            eq[cur] = ""
+    for m, why in eq.items():
+        if not why:
+            sys.exit(f"equivalent.txt: `{m}` has no reason")
+    return eq
+
+
+def floors():
+    out = {}
+    for l in read_lines(os.path.join(BASE, "floors.txt")):
+        if l.startswith("#"):
+            continue
+        s, f = l.split()[:2]
+        out[s] = float(f)
+    return out
+
+
+def scope_order():
+    """The scopes in scripts/mutants.sh's order."""
+    text = open(os.path.join(ROOT, "scripts", "mutants.sh"), encoding="utf-8").read()
+    block = text.split("SCOPES=$(cat <<'EOF'\n", 1)[1].split("\nEOF", 1)[0]
+    return [(l.split("|")[0], l.split("|")[1]) for l in block.splitlines() if l.strip()]
+
+
+def stale(commit, files):
+    """Whether the scope's files changed since the commit its results were recorded at."""
+    if not commit:
+        return None
+    r = subprocess.run(
+        ["git", "diff", "--quiet", commit, "--"] + files.split(),
+        cwd=ROOT,
+        capture_output=True,
+    )
+    return None if r.returncode not in (0, 1) else r.returncode == 1
+
+
+def scope_results(scope):
+    d = os.path.join(BASE, scope)
+    if not os.path.isdir(d):
+        return None
+    parts = [d] if os.path.exists(os.path.join(d, "run.txt")) else []
+    parts += sorted(
+        os.path.join(d, s) for s in os.listdir(d) if s.startswith("shard-")
+    )
+    if not parts:
+        return None
+    res = {k: [] for k in KINDS}
+    runs = []
+    for p in parts:
+        for k in KINDS:
+            res[k] += read_lines(os.path.join(p, f"{k}.txt"))
+        runs.append(read_run(os.path.join(p, "run.txt")))
+    shards = [r.get("shard", "all") for r in runs]
+    complete = "all" in shards
+    if not complete and shards:
+        n = int(shards[0].split("/")[1])
+        complete = sorted(int(s.split("/")[0]) for s in shards) == list(range(1, n + 1))
+        # cargo-mutants numbers shards from 0
+        complete = complete or sorted(int(s.split("/")[0]) for s in shards) == list(range(n))
+    res["runs"] = runs
+    res["complete"] = complete
+    return res
+
+
+def table():
+    eq = equivalents()
+    fl = floors()
+    rows, open_survivors, used_eq = [], [], set()
+    tot = dict(mutants=0, caught=0, timeout=0, missed=0, unviable=0, eq=0)
+    for scope, files in scope_order():
+        r = scope_results(scope)
+        if r is None:
+            rows.append(dict(scope=scope, files=files, run=False, floor=fl.get(scope)))
+            continue
+        missed_eq = [m for m in r["missed"] if m in eq]
+        used_eq.update(missed_eq)
+        n = sum(len(r[k]) for k in KINDS)
+        viable = n - len(r["unviable"])
+        detected = len(r["caught"]) + len(r["timeout"])
+        raw = detected / viable if viable else None
+        denom = viable - len(missed_eq)
+        score = detected / denom if denom else None
+        commits = sorted({x.get("commit", "") for x in r["runs"]})
+        secs = sum(float(x.get("seconds", 0)) for x in r["runs"])
+        st = [stale(c, files) for c in commits]
+        rows.append(
+            dict(
+                scope=scope,
+                files=files,
+                run=True,
+                complete=r["complete"],
+                mutants=n,
+                caught=len(r["caught"]),
+                timeout=len(r["timeout"]),
+                missed=len(r["missed"]),
+                unviable=len(r["unviable"]),
+                eq=len(missed_eq),
+                raw=raw,
+                score=score,
+                floor=fl.get(scope),
+                commits=commits,
+                stale=any(s for s in st if s),
+                per_mutant=secs / n if n else None,
+                filter=r["runs"][0].get("filter", ""),
+            )
+        )
+        for k in ["mutants", "caught", "timeout", "missed", "unviable"]:
+            tot[k] += rows[-1][k]
+        tot["eq"] += len(missed_eq)
+        open_survivors += [(scope, m) for m in r["missed"] if m not in eq]
+    return rows, tot, open_survivors, [m for m in eq if m not in used_eq]
+
+
+def pct(x):
+    return "—" if x is None else f"{100 * x:.1f} %"
+
+
+def render(rows, tot, survivors, unused):
+    out = []
+    out.append(
+        "| scope | files | mutants | caught | timeouts | missed | equivalent | unviable | "
+        "score (raw) | score | floor | s/mutant | recorded at |"
+    )
+    out.append("|" + "---|" * 13)
+    for r in rows:
+        if not r["run"]:
+            out.append(
+                f"| {r['scope']} | {r['files']} | not run | | | | | | | | "
+                f"{'' if r['floor'] is None else str(r['floor']) + ' %'} | | |"
+            )
+            continue
+        note = "" if r["complete"] else " (some shards)"
+        st = " **files changed since**" if r["stale"] else ""
+        out.append(
+            f"| {r['scope']} | {r['files']} | {r['mutants']}{note} | {r['caught']} | "
+            f"{r['timeout']} | {r['missed']} | {r['eq']} | {r['unviable']} | {pct(r['raw'])} | "
+            f"{pct(r['score'])} | {'' if r['floor'] is None else str(r['floor']) + ' %'} | "
+            f"{r['per_mutant']:.0f} | {', '.join(c[:10] for c in r['commits'])}{st} |"
+        )
+    viable = tot["mutants"] - tot["unviable"]
+    det = tot["caught"] + tot["timeout"]
+    s_raw = det / viable if viable else None
+    s = det / (viable - tot["eq"]) if viable - tot["eq"] else None
+    ran = [r["scope"] for r in rows if r["run"]]
+    notrun = [r["scope"] for r in rows if not r["run"]]
+    out.append("")
+    out.append(
+        f"Over the scopes run ({', '.join(ran) or 'none'}): {tot['mutants']} mutants, "
+        f"{det} detected ({tot['caught']} caught, {tot['timeout']} timeouts), {tot['missed']} "
+        f"missed of which {tot['eq']} argued equivalent below, {tot['unviable']} unviable: "
+        f"score {pct(s_raw)} raw, {pct(s)} of the non-equivalent mutants."
+        + (f" Not run yet: {', '.join(notrun)}." if notrun else "")
+    )
+    out.append("")
+    if survivors:
+        out.append("Survivors not yet killed nor argued equivalent:")
+        out.append("")
+        for sc, m in survivors:
+            out.append(f"- `{m}` ({sc})")
+    else:
+        out.append("Every missed mutant of the scopes run is argued equivalent below.")
+    if unused:
+        out.append("")
+        out.append(
+            "Equivalence arguments in equivalent.txt that match no recorded survivor (the code or "
+            "the run moved): " + "; ".join(f"`{m}`" for m in unused)
+        )
+    return "\n".join(out), s_raw, s, ran, notrun
+
+
+def replace_between(path, begin, end, text):
+    s = open(path, encoding="utf-8").read()
+    if begin not in s or end not in s:
+        sys.exit(f"{path}: markers {begin} … {end} missing")
+    a, rest = s.split(begin, 1)
+    _, b = rest.split(end, 1)
+    new = a + begin + "\n" + text + "\n" + end + b
+    if new != s:
+        open(path, "w", encoding="utf-8").write(new)
+
+
+def main():
+    rows, tot, survivors, unused = table()
+    text, s_raw, s, ran, notrun = render(rows, tot, survivors, unused)
+    if "--check" in sys.argv:
+        bad = 0
+        for r in rows:
+            if not r["run"]:
+                print(f"{r['scope']}: not run")
+                continue
+            fl = r["floor"]
+            ok = fl is None or (r["score"] is not None and 100 * r["score"] >= fl)
+            print(
+                f"{r['scope']}: score {pct(r['score'])} (raw {pct(r['raw'])}), floor "
+                f"{'none' if fl is None else str(fl) + ' %'}{'' if r['complete'] else ', some shards'}"
+                f"{', files changed since the run' if r['stale'] else ''}: {'ok' if ok else 'UNDER THE FLOOR'}"
+            )
+            bad += not ok
+        sys.exit(1 if bad else 0)
+    replace_between(
+        os.path.join(ROOT, "proofs", "mutation.md"),
+        "<!-- generated by scripts/mutation_report.py: begin -->",
+        "<!-- generated by scripts/mutation_report.py: end -->",
+        text,
+    )
+    line = (
+        f"Mutation score (proofs/mutation.md, `scripts/mutants.sh`): {pct(s)} of the "
+        f"non-equivalent mutants ({pct(s_raw)} raw) over the scopes run"
+        f" ({', '.join(ran) or 'none'})"
+        + (f"; not run yet: {', '.join(notrun)}." if notrun else ".")
+    )
+    replace_between(
+        os.path.join(ROOT, "README.md"),
+        "<!-- mutation score: begin -->",
+        "<!-- mutation score: end -->",
+        line,
+    )
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
