@@ -22,6 +22,7 @@ pub mod ergodic_newton;
 pub mod lp;
 pub mod pi;
 pub mod reference;
+pub mod robust;
 pub mod solve;
 pub mod vi;
 

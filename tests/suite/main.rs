@@ -26,6 +26,7 @@ mod population;
 mod projected_tables;
 mod readme;
 mod reference;
+mod robust;
 mod simplex;
 mod solvers_agree;
 mod statuses;

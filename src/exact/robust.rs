@@ -1,0 +1,486 @@
+//! Robust control under a misspecified common-noise law: the exact robust Bellman operator on a
+//! finite noise grid, and robust value iteration on the projected problem (proofs/robust.md).
+//!
+//! The planner trusts the noise law p̂ only up to a Wasserstein-q ball of radius m on the same
+//! outcomes, with ground cost c(e, e') = d(e, e')^q (d a metric on the outcomes, by default
+//! |x_e − x_e'| for the noise values x), and maximises its reward against the worst law in the ball
+//! (Laurière, Neufeld, Park, robust Q-learning for mean-field control). With V = max_ã Q the
+//! robust operator is
+//!
+//!   T Q(μ, ã) = f̃(μ, ã) + γ · W(V(Φ(μ, ã, ·))),
+//!   W(v) = min { Σ_e' p_e' v_e' : W_q(p, p̂) ≤ m } = min_π { Σ π_{ee'} v_e' : π ≥ 0,
+//!          Σ_e' π_{ee'} = p̂_e, Σ π_{ee'} c(e, e') ≤ m^q },
+//!
+//! a transport linear program with |E|² variables. Its dual (strong duality holds: π = diag(p̂) is
+//! feasible) is
+//!
+//!   W(v) = sup_{λ ≥ 0} g(λ),   g(λ) = Σ_e p̂_e min_e' (v_e' + λ c(e, e')) − λ m^q,
+//!
+//! concave and piecewise linear in λ, so its sup is attained at λ = 0 or at a breakpoint of one
+//! of the lower envelopes λ ↦ min_e' (v_e' + λ c(e, e')) (proofs/robust.md R2). Three evaluations
+//! are given: [`worst_case_dual`] (exact, at the breakpoints), [`worst_case_lp`] (the primal LP,
+//! solved by clarabel: an independent route), and [`worst_case_on_grid`] (the sup over a fixed
+//! grid Λ of λ values, the peer's approximation, a lower bound on W). Radius 0 is the nominal
+//! expectation, computed by the nominal backup, bit for bit.
+//!
+//! W is monotone and commutes with adding a constant, so it is 1-Lipschitz in sup norm and T is a
+//! γ-contraction (proofs/robust.md R1): [`robust_value_iteration`] keeps value iteration's
+//! certified stop. Policy iteration is not offered: evaluating a policy against the worst law is
+//! itself a control problem (the adversary's), not a linear solve.
+
+use std::time::Instant;
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+use serde::Serialize;
+
+use super::{ProjectedMdp, Solution, SolverName, Status};
+use crate::error::{Error, Result};
+
+/// How the sup over λ of the dual is taken.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case", tag = "kind", content = "values")]
+pub enum LambdaRule {
+    /// Exactly, at λ = 0 and the breakpoints.
+    Exact,
+    /// Over a fixed grid of λ ≥ 0 (a lower bound on the exact W).
+    Grid(Vec<f64>),
+}
+
+impl LambdaRule {
+    /// The peer's grid Λ = {0} ∪ linspace(0, 100, 26) ∪ geomspace(1, 1000, 20), sorted, without
+    /// repeats (their `make_lambda_grid`).
+    pub fn peer() -> Self {
+        let mut g = vec![0.0];
+        g.extend((0..26).map(|i| 100.0 * i as f64 / 25.0));
+        g.extend((0..20).map(|i| 10f64.powf(3.0 * i as f64 / 19.0)));
+        g.sort_by(f64::total_cmp);
+        g.dedup();
+        LambdaRule::Grid(g)
+    }
+
+    /// Parses `exact`, `peer` or a comma-separated list of λ ≥ 0.
+    pub fn parse(s: &str) -> Result<Self> {
+        match s {
+            "exact" => Ok(LambdaRule::Exact),
+            "peer" => Ok(LambdaRule::peer()),
+            _ => {
+                let mut g = Vec::new();
+                for x in s.split(',') {
+                    let v: f64 = x.trim().parse().map_err(|_| {
+                        Error::range(
+                            "lambda-grid",
+                            s,
+                            "`exact`, `peer` or a comma-separated list of numbers λ ≥ 0",
+                        )
+                    })?;
+                    if !(v.is_finite() && v >= 0.0) {
+                        return Err(Error::range("lambda-grid", v, "finite λ ≥ 0"));
+                    }
+                    g.push(v);
+                }
+                g.sort_by(f64::total_cmp);
+                g.dedup();
+                Ok(LambdaRule::Grid(g))
+            }
+        }
+    }
+}
+
+/// The ambiguity set: a Wasserstein-q ball of radius m around the nominal noise law.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Ambiguity {
+    /// The radius m ≥ 0 (0: the nominal problem).
+    pub radius: f64,
+    /// The order q ≥ 1.
+    pub order: f64,
+    /// The ground metric d(e, e') on the K outcomes, row-major K × K.
+    pub metric: Vec<f64>,
+    /// K.
+    pub outcomes: usize,
+    /// How the dual's sup over λ is taken.
+    pub lambda: LambdaRule,
+}
+
+impl Ambiguity {
+    /// A ball on outcomes with values `values` (ground metric |x_e − x_e'|).
+    pub fn from_values(values: &[f64], radius: f64, order: f64) -> Result<Self> {
+        for &x in values {
+            if !x.is_finite() {
+                return Err(Error::range("robust.ground", x, "finite noise values"));
+            }
+        }
+        let k = values.len();
+        let metric = (0..k * k)
+            .map(|r| (values[r / k] - values[r % k]).abs())
+            .collect();
+        Self::from_metric(metric, k, radius, order)
+    }
+
+    /// A ball with an explicit ground metric (row-major K × K), checked to be a metric: finite,
+    /// zero on the diagonal, positive off it, symmetric, with the triangle inequality.
+    pub fn from_metric(metric: Vec<f64>, k: usize, radius: f64, order: f64) -> Result<Self> {
+        if !(radius.is_finite() && radius >= 0.0) {
+            return Err(Error::range("radius", radius, "a finite radius m ≥ 0"));
+        }
+        if !(order.is_finite() && order >= 1.0) {
+            return Err(Error::range("order", order, "a finite order q ≥ 1"));
+        }
+        if k == 0 || metric.len() != k * k {
+            return Err(Error::range(
+                "robust.metric",
+                metric.len(),
+                format!("K × K = {} entries for the K = {k} noise outcomes", k * k),
+            ));
+        }
+        let d = |a: usize, b: usize| metric[a * k + b];
+        for a in 0..k {
+            for b in 0..k {
+                let x = d(a, b);
+                let ok = x.is_finite() && if a == b { x == 0.0 } else { x > 0.0 } && x == d(b, a);
+                if !ok {
+                    return Err(Error::range(
+                        "robust.metric",
+                        format!("d({a}, {b}) = {x}"),
+                        "a metric: finite, 0 on the diagonal, > 0 off it, symmetric \
+                         (outcomes with equal noise values cannot be told apart)",
+                    ));
+                }
+                for c in 0..k {
+                    if d(a, c) > (d(a, b) + d(b, c)) * (1.0 + 1e-12) {
+                        return Err(Error::range(
+                            "robust.metric",
+                            format!("d({a}, {c}) = {} > d({a}, {b}) + d({b}, {c})", d(a, c)),
+                            "a metric: the triangle inequality",
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(Ambiguity {
+            radius,
+            order,
+            metric,
+            outcomes: k,
+            lambda: LambdaRule::Exact,
+        })
+    }
+
+    /// The ground cost c(e, e') = d(e, e')^q, row-major.
+    pub fn cost(&self) -> Vec<f64> {
+        self.metric.iter().map(|d| d.powf(self.order)).collect()
+    }
+
+    /// The transport budget m^q.
+    pub fn budget(&self) -> f64 {
+        self.radius.powf(self.order)
+    }
+
+    /// Whether this is the nominal problem (radius 0).
+    pub fn is_nominal(&self) -> bool {
+        self.radius == 0.0
+    }
+}
+
+/// g(λ) = Σ_e p̂_e min_e' (v_e' + λ c(e, e')) − λ b.
+fn dual_objective(probs: &[f64], v: &[f64], cost: &[f64], budget: f64, lambda: f64) -> f64 {
+    let k = probs.len();
+    let mut s = 0.0;
+    for (e, &p) in probs.iter().enumerate() {
+        if p == 0.0 {
+            continue;
+        }
+        let mut m = f64::INFINITY;
+        for (f, &vf) in v.iter().enumerate() {
+            m = m.min(vf + lambda * cost[e * k + f]);
+        }
+        s += p * m;
+    }
+    s - lambda * budget
+}
+
+/// W(v) exactly: the dual's sup over λ ≥ 0 at λ = 0 and the breakpoints of the lower envelopes
+/// (proofs/robust.md R2), with the maximising λ. `budget` = m^q > 0.
+pub fn worst_case_dual(probs: &[f64], v: &[f64], cost: &[f64], budget: f64) -> (f64, f64) {
+    let k = probs.len();
+    let mut best = (dual_objective(probs, v, cost, budget, 0.0), 0.0);
+    for e in 0..k {
+        if probs[e] == 0.0 {
+            continue;
+        }
+        // a breakpoint of λ ↦ min_f (v_f + λ c(e, f)) is a λ > 0 where two lines cross and both
+        // attain the minimum
+        for f in 0..k {
+            for h in (f + 1)..k {
+                let dc = cost[e * k + h] - cost[e * k + f];
+                if dc == 0.0 {
+                    continue;
+                }
+                let lam = (v[f] - v[h]) / dc;
+                if !(lam > 0.0 && lam.is_finite()) {
+                    continue;
+                }
+                let at = v[f] + lam * cost[e * k + f];
+                let env = (0..k)
+                    .map(|x| v[x] + lam * cost[e * k + x])
+                    .fold(f64::INFINITY, f64::min);
+                if at > env + 1e-15 * (1.0 + at.abs()) {
+                    continue;
+                }
+                let g = dual_objective(probs, v, cost, budget, lam);
+                if g > best.0 {
+                    best = (g, lam);
+                }
+            }
+        }
+    }
+    best
+}
+
+/// The dual's sup over a fixed grid of λ ≥ 0: a lower bound on W(v) (the peer's operator).
+pub fn worst_case_on_grid(
+    probs: &[f64],
+    v: &[f64],
+    cost: &[f64],
+    budget: f64,
+    grid: &[f64],
+) -> (f64, f64) {
+    let mut best = (f64::NEG_INFINITY, f64::NAN);
+    for &lam in grid {
+        let g = dual_objective(probs, v, cost, budget, lam);
+        if g > best.0 {
+            best = (g, lam);
+        }
+    }
+    best
+}
+
+/// What clarabel reports about one transport LP.
+#[derive(Debug, Clone, Serialize)]
+pub struct TransportEvidence {
+    /// The primal objective Σ π v.
+    pub value: f64,
+    /// The dual objective.
+    pub dual: f64,
+    /// clarabel's status.
+    pub status: String,
+}
+
+/// W(v) by the primal transport LP, solved by clarabel at tolerance `tol`: an independent route.
+pub fn worst_case_lp(
+    probs: &[f64],
+    v: &[f64],
+    cost: &[f64],
+    budget: f64,
+    tol: f64,
+) -> Result<TransportEvidence> {
+    let k = probs.len();
+    let nv = k * k;
+    // rows: K equalities (marginals), 1 budget row, K² non-negativity rows
+    let (mut ri, mut ci, mut vi) = (Vec::new(), Vec::new(), Vec::new());
+    for e in 0..k {
+        for f in 0..k {
+            ri.push(e);
+            ci.push(e * k + f);
+            vi.push(1.0);
+        }
+    }
+    for x in 0..nv {
+        if cost[x] != 0.0 {
+            ri.push(k);
+            ci.push(x);
+            vi.push(cost[x]);
+        }
+    }
+    for x in 0..nv {
+        ri.push(k + 1 + x);
+        ci.push(x);
+        vi.push(-1.0);
+    }
+    let a = CscMatrix::new_from_triplets(k + 1 + nv, nv, ri, ci, vi);
+    let mut b = probs.to_vec();
+    b.push(budget);
+    b.extend(std::iter::repeat_n(0.0, nv));
+    let q: Vec<f64> = (0..nv).map(|x| v[x % k]).collect();
+    let p = CscMatrix::<f64>::zeros((nv, nv));
+    let cones = [
+        SupportedConeT::ZeroConeT(k),
+        SupportedConeT::NonnegativeConeT(1 + nv),
+    ];
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .max_iter(200)
+        .tol_gap_abs(tol)
+        .tol_gap_rel(tol)
+        .tol_feas(tol)
+        .build()
+        .expect("static settings are valid");
+    let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings)
+        .map_err(|e| Error::range("robust LP", format!("{e:?}"), "a well-formed LP"))?;
+    solver.solve();
+    let s = &solver.solution;
+    if !matches!(s.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+        return Err(Error::range(
+            "robust LP",
+            format!("{:?}", s.status),
+            "clarabel solved or almost solved",
+        ));
+    }
+    Ok(TransportEvidence {
+        value: s.obj_val,
+        dual: s.obj_val_dual,
+        status: format!("{:?}", s.status),
+    })
+}
+
+/// The projected problem with an ambiguity set on its noise law.
+#[derive(Debug, Clone)]
+pub struct RobustMdp<'a> {
+    /// The nominal projected problem.
+    pub mdp: &'a ProjectedMdp,
+    /// The ball.
+    pub ambiguity: Ambiguity,
+    cost: Vec<f64>,
+    budget: f64,
+}
+
+impl<'a> RobustMdp<'a> {
+    /// The robust problem of `mdp` under `ambiguity` (its outcomes must be the mdp's).
+    pub fn new(mdp: &'a ProjectedMdp, ambiguity: Ambiguity) -> Result<Self> {
+        if ambiguity.outcomes != mdp.n_noise() {
+            return Err(Error::range(
+                "robust.metric",
+                ambiguity.outcomes,
+                format!("the model's {} common-noise outcomes", mdp.n_noise()),
+            ));
+        }
+        if mdp.n_noise() < 2 && !ambiguity.is_nominal() {
+            return Err(Error::range(
+                "radius",
+                ambiguity.radius,
+                "0 for a model without common noise (one outcome: no other law to fear)",
+            ));
+        }
+        Ok(RobustMdp {
+            mdp,
+            cost: ambiguity.cost(),
+            budget: ambiguity.budget(),
+            ambiguity,
+        })
+    }
+
+    /// The worst-case expectation of `next_values` (one per outcome) under the rule.
+    #[inline]
+    pub fn worst(&self, next_values: &[f64]) -> f64 {
+        let p = &self.mdp.probs;
+        match &self.ambiguity.lambda {
+            LambdaRule::Exact => worst_case_dual(p, next_values, &self.cost, self.budget).0,
+            LambdaRule::Grid(g) => worst_case_on_grid(p, next_values, &self.cost, self.budget, g).0,
+        }
+    }
+
+    /// Robust Q(i, j) = f̃(μ̌_i, j) + γ W(V(next(i, j, ·))); radius 0 is the nominal backup.
+    pub fn q_value(&self, v: &[f64], i: usize, j: usize, buf: &mut Vec<f64>) -> f64 {
+        if self.ambiguity.is_nominal() {
+            return self.mdp.q_value(v, i, j);
+        }
+        let m = self.mdp;
+        let k = m.n_noise();
+        let base = (i * m.n_feedbacks + j) * k;
+        buf.clear();
+        buf.extend((0..k).map(|e| v[m.next[base + e] as usize]));
+        m.reward[i * m.n_feedbacks + j] + m.gamma * self.worst(buf)
+    }
+
+    /// The greedy feedback of `v` at point `i` under the robust backup ([`crate::bellman::greedy`]'s
+    /// tie rule).
+    pub fn greedy_at(&self, v: &[f64], i: usize, buf: &mut Vec<f64>) -> (usize, f64) {
+        crate::bellman::greedy(self.mdp.n_feedbacks, |j| self.q_value(v, i, j, buf))
+    }
+
+    /// The robust Q table of `v` (row-major |Š| × |Ã|).
+    pub fn q_table(&self, v: &[f64]) -> Vec<f64> {
+        let mut buf = Vec::new();
+        let nj = self.mdp.n_feedbacks;
+        (0..self.mdp.n_points() * nj)
+            .map(|r| self.q_value(v, r / nj, r % nj, &mut buf))
+            .collect()
+    }
+}
+
+/// Robust value iteration from V = 0 with the certified stop γ/(1−γ)‖V_{k+1} − V_k‖∞ ≤ `tol`
+/// (T is a γ-contraction, proofs/robust.md R1); radius 0 gives nominal VI's values bit for bit.
+pub fn robust_value_iteration(rmdp: &RobustMdp, tol: f64, max_iter: usize) -> Solution {
+    if rmdp.ambiguity.is_nominal() {
+        return super::vi::value_iteration(rmdp.mdp, tol, max_iter);
+    }
+    let start = Instant::now();
+    let n = rmdp.mdp.n_points();
+    let mut v = vec![0.0; n];
+    let mut next = vec![0.0; n];
+    let mut policy = vec![0usize; n];
+    let factor = rmdp.mdp.gamma / (1.0 - rmdp.mdp.gamma);
+    let (mut bound, mut it, mut status) = (f64::INFINITY, 0, Status::MaxIterations);
+    let mut buf = Vec::new();
+    while it < max_iter {
+        for i in 0..n {
+            let (arg, best) = rmdp.greedy_at(&v, i, &mut buf);
+            next[i] = best;
+            policy[i] = arg;
+        }
+        it += 1;
+        let diff = crate::bellman::nan_max(v.iter().zip(&next).map(|(a, b)| (a - b).abs()));
+        std::mem::swap(&mut v, &mut next);
+        bound = factor * diff;
+        if bound <= tol {
+            status = Status::Converged;
+            break;
+        }
+        if bound.is_nan() {
+            status = Status::Failed;
+            break;
+        }
+    }
+    Solution {
+        solver: SolverName::Vi,
+        values: v,
+        policy,
+        iterations: it,
+        seconds: start.elapsed().as_secs_f64(),
+        status,
+        error_bound: Some(bound),
+        lp: None,
+        message: None,
+    }
+}
+
+/// The robust Bellman residual ‖T V − V‖∞ with W computed by the primal LP (clarabel), apart
+/// from the dual that robust VI uses: the a-posteriori check of a robust solution. With the
+/// residual r, ‖V − V*‖∞ ≤ r/(1−γ).
+pub fn robust_residual_lp(rmdp: &RobustMdp, v: &[f64], tol: f64) -> Result<f64> {
+    let m = rmdp.mdp;
+    let (k, nj) = (m.n_noise(), m.n_feedbacks);
+    let cost = rmdp.ambiguity.cost();
+    let budget = rmdp.ambiguity.budget();
+    let mut worst = 0.0f64;
+    let mut nv = vec![0.0; k];
+    for i in 0..m.n_points() {
+        let mut best = f64::NEG_INFINITY;
+        for j in 0..nj {
+            let base = (i * nj + j) * k;
+            for e in 0..k {
+                nv[e] = v[m.next[base + e] as usize];
+            }
+            let w = if rmdp.ambiguity.is_nominal() {
+                m.probs.iter().zip(&nv).map(|(p, x)| p * x).sum()
+            } else {
+                worst_case_lp(&m.probs, &nv, &cost, budget, tol)?.value
+            };
+            best = best.max(m.reward[i * nj + j] + m.gamma * w);
+        }
+        worst = worst.max((best - v[i]).abs());
+    }
+    Ok(worst)
+}

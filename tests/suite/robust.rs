@@ -1,0 +1,169 @@
+//! Robust control under a Wasserstein ball on the common-noise law (src/exact/robust.rs,
+//! proofs/robust.md): the exact dual at its breakpoints against the primal transport LP
+//! (clarabel) and against the closed form on two outcomes; the peer's λ grid as a lower bound;
+//! radius 0 as the nominal problem bit for bit; robust value iteration's certificate checked by a
+//! residual computed with the LP; bad input refused by name.
+
+use mfrl::exact::robust::{
+    robust_residual_lp, robust_value_iteration, worst_case_dual, worst_case_lp, worst_case_on_grid,
+    Ambiguity, LambdaRule, RobustMdp,
+};
+use mfrl::exact::{vi, ProjectedMdp, Status};
+use mfrl::model::cyber::{CommonNoise, CyberParams};
+use mfrl::model::MeanFieldModel;
+use mfrl::simplex::SimplexGrid;
+use proptest::prelude::*;
+use rand::{Rng, SeedableRng};
+
+fn instance(seed: u64, k: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+    let probs = mfrl::simplex::uniform_simplex(k, &mut rng);
+    let v: Vec<f64> = (0..k).map(|_| rng.random_range(-3.0..1.0)).collect();
+    let mut x: Vec<f64> = (0..k).map(|_| rng.random_range(0.0..2.0)).collect();
+    x.sort_by(f64::total_cmp);
+    (probs, v, x)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(super::common::cases(200)))]
+
+    /// The dual at its breakpoints equals the primal transport LP, and the sup over any λ grid is
+    /// below it (a sup over fewer λ). Measured: |dual − LP| ≤ 1.2e-12 over these cases, the
+    /// accuracy of clarabel's interior point at tolerance 1e-13 on values up to 3 in size, hence
+    /// the relative 1e-12. Dropping the breakpoints of all but the first outcome's envelope fails
+    /// this test (checked).
+    #[test]
+    fn dual_equals_the_transport_lp(seed in any::<u64>(), k in 2usize..=11, radius in 0.001f64..1.5, q in prop::sample::select(vec![1.0, 2.0])) {
+        let (p, v, x) = instance(seed, k);
+        let a = Ambiguity::from_values(&x, radius, q).unwrap();
+        let (c, b) = (a.cost(), a.budget());
+        let (w, lam) = worst_case_dual(&p, &v, &c, b);
+        let lp = worst_case_lp(&p, &v, &c, b, 1e-13).unwrap();
+        prop_assert!((w - lp.value).abs() <= 1e-12 * (1.0 + w.abs()), "dual {w} (λ = {lam}) vs LP {}", lp.value);
+        // W lies between the worst outcome and the nominal expectation
+        let nominal: f64 = p.iter().zip(&v).map(|(a, b)| a * b).sum();
+        let vmin = v.iter().cloned().fold(f64::INFINITY, f64::min);
+        prop_assert!(w <= nominal + 1e-12 && w >= vmin - 1e-12);
+        let LambdaRule::Grid(g) = LambdaRule::peer() else { unreachable!() };
+        let (wg, _) = worst_case_on_grid(&p, &v, &c, b, &g);
+        prop_assert!(wg <= w + 1e-12, "grid {wg} above the exact sup {w}");
+        // the grid is exact when it contains the maximising λ
+        let (wl, _) = worst_case_on_grid(&p, &v, &c, b, &[lam]);
+        prop_assert!((wl - w).abs() <= 1e-14 * (1.0 + w.abs()));
+    }
+}
+
+/// Two outcomes in closed form: the adversary moves mass t = min(p̂_good, m^q/d^q) from the better
+/// outcome to the worse, so W = Σ p̂ v − t·(v_good − v_bad).
+#[test]
+fn two_outcomes_in_closed_form() {
+    let (p, v) = ([0.3, 0.7], [1.0, -0.5]);
+    for (radius, q) in [(0.1, 1.0), (0.5, 1.0), (0.3, 2.0), (2.0, 1.0), (0.9, 2.0)] {
+        let a = Ambiguity::from_values(&[0.2, 1.0], radius, q).unwrap();
+        let d: f64 = 0.8;
+        let t = (a.budget() / d.powf(q)).min(p[0]);
+        let want = p[0] * v[0] + p[1] * v[1] - t * (v[0] - v[1]);
+        let (w, _) = worst_case_dual(&p, &v, &a.cost(), a.budget());
+        assert!(
+            (w - want).abs() < 1e-15,
+            "m = {radius}, q = {q}: {w} vs {want}"
+        );
+    }
+}
+
+fn noisy_cyber() -> mfrl::model::cyber::Cyber {
+    CyberParams {
+        common_noise: Some(CommonNoise {
+            v_h: vec![0.3, 0.6, 0.9],
+            prob: vec![0.25, 0.5, 0.25],
+        }),
+        ..CyberParams::default()
+    }
+    .build()
+    .unwrap()
+}
+
+/// Radius 0 is the nominal problem, bit for bit; robust VI's values fall as the radius grows
+/// (a bigger ball holds worse laws) and its certified bound is confirmed by the Bellman residual
+/// of the robust operator computed with the primal LP: ‖V − V*‖∞ ≤ residual/(1−γ).
+#[test]
+fn robust_value_iteration_is_certified() {
+    let m = noisy_cyber();
+    let mdp = ProjectedMdp::build(&m, SimplexGrid::new(6, 4).unwrap()).unwrap();
+    let nominal = vi::value_iteration(&mdp, 1e-11, 100_000);
+    let a0 = Ambiguity::from_values(&[0.3, 0.6, 0.9], 0.0, 1.0).unwrap();
+    let r0 = robust_value_iteration(&RobustMdp::new(&mdp, a0).unwrap(), 1e-11, 100_000);
+    assert_eq!(
+        r0.values.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+        nominal
+            .values
+            .iter()
+            .map(|x| x.to_bits())
+            .collect::<Vec<_>>()
+    );
+    let mut prev = nominal.values.clone();
+    for radius in [0.05, 0.2, 0.6] {
+        let a = Ambiguity::from_values(&[0.3, 0.6, 0.9], radius, 1.0).unwrap();
+        let r = RobustMdp::new(&mdp, a).unwrap();
+        let s = robust_value_iteration(&r, 1e-11, 100_000);
+        assert_eq!(s.status, Status::Converged);
+        let res = robust_residual_lp(&r, &s.values, 1e-13).unwrap();
+        let g = m.gamma();
+        // |T̂V − V| ≤ (1 + γ)·(VI's certified distance to V*), plus the LP's own tolerance
+        assert!(
+            res <= (1.0 + g) * s.error_bound.unwrap() + 1e-11,
+            "m = {radius}: residual {res}, bound {:?}",
+            s.error_bound
+        );
+        // and a wrong operator is seen by the residual: the nominal values are not robust-optimal
+        let wrong = robust_residual_lp(&r, &nominal.values, 1e-13).unwrap();
+        assert!(
+            wrong > 1e-4,
+            "m = {radius}: nominal values pass as robust ({wrong})"
+        );
+        assert!(
+            s.values.iter().zip(&prev).all(|(a, b)| *a <= *b + 1e-12),
+            "m = {radius}: a bigger ball gave a larger value"
+        );
+        prev = s.values.clone();
+    }
+}
+
+/// A radius so large that every law is in the ball: the worst law puts all its mass on the worst
+/// outcome, W = min_e v_e.
+#[test]
+fn a_huge_ball_is_the_worst_outcome() {
+    let (p, v, x) = instance(3, 5);
+    let a = Ambiguity::from_values(&x, 10.0, 1.0).unwrap();
+    let (w, _) = worst_case_dual(&p, &v, &a.cost(), a.budget());
+    let vmin = v.iter().cloned().fold(f64::INFINITY, f64::min);
+    assert!((w - vmin).abs() < 1e-14, "{w} vs {vmin}");
+}
+
+#[test]
+fn bad_balls_are_refused_by_name() {
+    let e = |r: mfrl::Result<Ambiguity>| r.unwrap_err().to_string();
+    assert!(e(Ambiguity::from_values(&[0.0, 1.0], -0.1, 1.0)).contains("`radius`"));
+    assert!(e(Ambiguity::from_values(&[0.0, 1.0], f64::NAN, 1.0)).contains("`radius`"));
+    assert!(e(Ambiguity::from_values(&[0.0, 1.0], 0.1, 0.5)).contains("`order`"));
+    // equal noise values: two outcomes the ground metric cannot tell apart
+    assert!(e(Ambiguity::from_values(&[0.5, 0.5], 0.1, 1.0)).contains("robust.metric"));
+    // not symmetric, and no triangle inequality
+    let asym = vec![0.0, 1.0, 2.0, 0.0];
+    assert!(e(Ambiguity::from_metric(asym, 2, 0.1, 1.0)).contains("symmetric"));
+    let tri = vec![0.0, 1.0, 5.0, 1.0, 0.0, 1.0, 5.0, 1.0, 0.0];
+    assert!(e(Ambiguity::from_metric(tri, 3, 0.1, 1.0)).contains("triangle"));
+    // a ball on a model without common noise
+    let m = CyberParams::default().build().unwrap();
+    let mdp = ProjectedMdp::build(&m, SimplexGrid::new(2, 4).unwrap()).unwrap();
+    let a = Ambiguity::from_metric(vec![0.0], 1, 0.1, 1.0).unwrap();
+    let msg = RobustMdp::new(&mdp, a).unwrap_err().to_string();
+    assert!(
+        msg.contains("`radius`") && msg.contains("without common noise"),
+        "{msg}"
+    );
+    assert!(LambdaRule::parse("1,-2")
+        .unwrap_err()
+        .to_string()
+        .contains("lambda-grid"));
+}
