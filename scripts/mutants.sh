@@ -11,7 +11,7 @@
 #                                                (default origin/main or main), whole suite
 #
 # Each scope runs only the test modules that exercise it (a nextest filter over the one test
-# binary tests/suite and the library's unit tests), with fail-fast, under the `mutants` profile
+# binary tests/suite), with fail-fast, under the `mutants` profile
 # (dependencies at opt-level 3, the crate at opt-level 1, incremental), after a verified baseline;
 # a mutant's tests time out at 3× the baseline's. Needs cargo-mutants and cargo-nextest
 # (`cargo install cargo-mutants cargo-nextest`).
@@ -51,16 +51,21 @@ case $cmd in
     line=$(scope_line "$scope")
     files=$(echo "$line" | cut -d'|' -f2)
     mods=$(echo "$line" | cut -d'|' -f3- )
-    filter="test(/^(${mods})::/)"
+    # the example binary's test needs `cargo test`'s build of the examples, which this run skips
+    filter="test(/^(${mods})::/) - test(=learners::example_binary_runs_subcommands_for_its_learner)"
     dest="proofs/mutation/$scope"; [ -n "$shard" ] && dest="$dest/shard-${shard/\//-of-}"
     out="mutants.out-$scope${shard:+-${shard/\//-of-}}"
     fargs=(); for f in $files; do fargs+=(--file "$f"); done
     sargs=(); [ -n "$shard" ] && sargs=(--shard "$shard")
     start=$(date +%s)
     set +e
+    # the test binary goes to the build and the test phase (-C), so that a mutant rebuilds the
+    # crate, the one test binary and the `mfrl` binary it runs, and nothing else (not the library's
+    # unit-test harness, a second full build of the crate: the few unit tests of these files are
+    # not run here); the filter goes to the test phase
     cargo mutants --in-place --test-tool nextest --profile mutants --baseline run \
-      "${fargs[@]}" "${sargs[@]}" --output "$out" \
-      -- --lib --test suite -E "$filter"
+      "${fargs[@]}" "${sargs[@]}" --output "$out" -C --test=suite \
+      -- -E "$filter"
     rc=$?
     set -e
     # cargo mutants: 0 all caught, 2 some missed, 3 some timed out, 4 the baseline failed
@@ -94,7 +99,7 @@ EOR
     base=${2:-$(git rev-parse --verify -q origin/main || echo main)}
     git diff "$base" > /tmp/mfrl-mutants.diff
     cargo mutants --in-place --test-tool nextest --profile mutants --in-diff /tmp/mfrl-mutants.diff \
-      -- --lib --test suite ;;
+      -C --test=suite ;;
   *)
     sed -n '2,17p' "$0"; exit 2 ;;
 esac
