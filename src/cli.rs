@@ -269,6 +269,8 @@ enum Cmd {
         /// (comma separated): `eval_value` beside each value.
         #[arg(long)]
         eval_noise: Option<String>,
+        #[command(flatten)]
+        robust: RobustArgs,
     },
     /// The certified reference V* on the continuous simplex at the model's standard distributions.
     Reference {
@@ -595,6 +597,27 @@ impl Cmd {
     }
 }
 
+/// The robust problem's flags (`solve --radius`): a Wasserstein-q ball of radius m around the
+/// common noise's law, on the same outcomes (src/exact/robust.rs, proofs/robust.md).
+#[derive(Args, Debug, Clone)]
+struct RobustArgs {
+    /// The radius m ≥ 0 of the Wasserstein ball around the noise law (0: the nominal problem);
+    /// the worst law in the ball is fought by robust value iteration.
+    #[arg(long, allow_negative_numbers = true)]
+    radius: Option<f64>,
+    /// The order q ≥ 1 of the Wasserstein distance (ground cost |x_e − x_e'|^q).
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    order: f64,
+    /// The noise parameter whose values x_e give the ground metric (cyber: v_h; a model file: the
+    /// name in [noise], needed when it has several).
+    #[arg(long)]
+    ground: Option<String>,
+    /// The dual's sup over λ: exact (at its breakpoints), peer (the grid {0} ∪ linspace(0,100,26) ∪
+    /// geomspace(1,1000,20)) or a comma-separated list of λ ≥ 0.
+    #[arg(long, default_value = "exact")]
+    lambda_grid: String,
+}
+
 fn dispatch(cli: Cli, registry: &Registry) -> Result<()> {
     use std::io::IsTerminal;
     // progress bars on stderr, except with --json when stderr is not a terminal
@@ -606,7 +629,47 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<()> {
             solver,
             values,
             eval_noise,
+            robust,
         } => {
+            if let Some(radius) = robust.radius {
+                let cfg = common.resolve()?;
+                let model = cfg.finite_model()?;
+                if solver != "vi" && solver != "all" {
+                    return Err(Error::range(
+                        "solver",
+                        &solver,
+                        "vi or all with --radius: robust policy evaluation is the adversary's \
+                         control problem, not PI's linear solve (proofs/robust.md R1)",
+                    ));
+                }
+                if values.is_some() || eval_noise.is_some() {
+                    return Err(Error::unknown(
+                        "flag",
+                        if values.is_some() {
+                            "--values"
+                        } else {
+                            "--eval-noise"
+                        },
+                        "flags of `solve --radius`: --grid, --order, --ground, --lambda-grid",
+                    ));
+                }
+                let (name, xs) = model.noise_values(robust.ground.as_deref())?;
+                let mut amb =
+                    crate::exact::robust::Ambiguity::from_values(&xs, radius, robust.order)?;
+                amb.lambda = crate::exact::robust::LambdaRule::parse(&robust.lambda_grid)?;
+                let inits = crate::model::MeanFieldModel::standard_starts(&model);
+                let rep =
+                    crate::exact::robust::robust_report(&model, grid, amb, Some(name), &inits)?;
+                emit(common.json, &rep);
+                if !rep.accurate {
+                    warn_inaccurate(Some(format!(
+                        "warning: the robust solution is inaccurate: residual of the exact robust \
+                         operator {:e}, VI status {:?}",
+                        rep.residual_exact_operator, rep.vi.status
+                    )));
+                }
+                return Ok(());
+            }
             if let Some(p) = common
                 .model_file
                 .as_deref()

@@ -139,7 +139,9 @@ impl Ambiguity {
         for a in 0..k {
             for b in 0..k {
                 let x = d(a, b);
-                let ok = x.is_finite() && if a == b { x == 0.0 } else { x > 0.0 } && x == d(b, a);
+                let ok = x.is_finite()
+                    && if a == b { x == 0.0 } else { x > 0.0 }
+                    && x.total_cmp(&d(b, a)).is_eq();
                 if !ok {
                     return Err(Error::range(
                         "robust.metric",
@@ -287,11 +289,11 @@ pub fn worst_case_lp(
             vi.push(1.0);
         }
     }
-    for x in 0..nv {
-        if cost[x] != 0.0 {
+    for (x, &c) in cost.iter().enumerate() {
+        if c != 0.0 {
             ri.push(k);
             ci.push(x);
-            vi.push(cost[x]);
+            vi.push(c);
         }
     }
     for x in 0..nv {
@@ -483,4 +485,178 @@ pub fn robust_residual_lp(rmdp: &RobustMdp, v: &[f64], tol: f64) -> Result<f64> 
         worst = worst.max((best - v[i]).abs());
     }
     Ok(worst)
+}
+
+/// `mfrl solve --radius m`: robust value iteration on Š_n, its a-posteriori check, and the values
+/// at the model's standard starts; with a λ grid, also its distance to the exact robust solution.
+#[derive(Debug, Clone, Serialize)]
+pub struct RobustReport {
+    /// The grid.
+    pub grid: super::solve::GridInfo,
+    /// γ per step.
+    pub gamma: f64,
+    /// The number of common-noise outcomes K.
+    pub noise_outcomes: usize,
+    /// The nominal law p̂.
+    pub nominal_probs: Vec<f64>,
+    /// The noise values whose distances are the ground metric (null for an explicit metric).
+    pub ground: Option<String>,
+    /// The ball and the λ rule.
+    pub ambiguity: Ambiguity,
+    /// Robust value iteration (its certified bound is on the distance to the fixed point of the
+    /// operator it iterates: the exact one, or the λ grid's).
+    pub vi: Solution,
+    /// ‖T V − V‖∞ for the exact robust operator, with W by the primal LP (clarabel).
+    pub residual_exact_operator: f64,
+    /// residual_exact_operator / (1 − γ): a certified bound on ‖V − V*‖∞ for the exact robust V*
+    /// (up to the LP's tolerance).
+    pub distance_to_exact_bound: f64,
+    /// With a λ grid: the sup distance between its values and the exact robust values (null for
+    /// the exact rule).
+    pub grid_vs_exact_values: Option<f64>,
+    /// With a λ grid: the fraction of grid points where its greedy feedback differs from the
+    /// exact robust one (null for the exact rule).
+    pub grid_vs_exact_policy: Option<f64>,
+    /// The robust value V(Proj μ₀) and the greedy feedback at the model's standard μ₀.
+    pub points: Vec<super::solve::PointValue>,
+    /// The a-posteriori check (exact rule: the residual of the exact operator against
+    /// (1 − γ)·10⁻⁹·max(1, ‖V‖∞), as `mfrl solve`'s checks).
+    pub checks: std::collections::BTreeMap<String, crate::metrics::Check>,
+    /// Whether every check holds.
+    pub accurate: bool,
+}
+
+/// The tolerance of clarabel in the robust residual.
+pub const RESIDUAL_LP_TOL: f64 = 1e-13;
+
+/// Robust VI on Š_n for `model` under `ambiguity` (see [`RobustReport`]).
+pub fn robust_report<M: crate::model::MeanFieldModel + ?Sized>(
+    model: &M,
+    n: usize,
+    ambiguity: Ambiguity,
+    ground: Option<String>,
+    inits: &[Vec<f64>],
+) -> Result<RobustReport> {
+    let grid = crate::simplex::SimplexGrid::new(n, model.n_states())?;
+    let mdp = ProjectedMdp::build(model, grid)?;
+    let rmdp = RobustMdp::new(&mdp, ambiguity.clone())?;
+    let vi = robust_value_iteration(&rmdp, super::solve::VI_TOL, super::solve::VI_MAX_ITER);
+    let exact_rule = Ambiguity {
+        lambda: LambdaRule::Exact,
+        ..ambiguity.clone()
+    };
+    let exact = RobustMdp::new(&mdp, exact_rule)?;
+    let residual = robust_residual_lp(&exact, &vi.values, RESIDUAL_LP_TOL)?;
+    let g = mdp.gamma;
+    let (gv, gp) = match ambiguity.lambda {
+        LambdaRule::Exact => (None, None),
+        LambdaRule::Grid(_) => {
+            let ex =
+                robust_value_iteration(&exact, super::solve::VI_TOL, super::solve::VI_MAX_ITER);
+            let d = crate::metrics::sup_distance(&vi.values, &ex.values);
+            let diff = vi
+                .policy
+                .iter()
+                .zip(&ex.policy)
+                .filter(|(a, b)| a != b)
+                .count();
+            (Some(d), Some(diff as f64 / vi.policy.len() as f64))
+        }
+    };
+    let scale = crate::bellman::nan_max(vi.values.iter().map(|v| v.abs())).max(1.0);
+    let mut checks = std::collections::BTreeMap::new();
+    if matches!(ambiguity.lambda, LambdaRule::Exact) {
+        let tol = (1.0 - g) * 1e-9 * scale;
+        checks.insert(
+            "robust_residual".to_string(),
+            crate::metrics::Check {
+                value: residual,
+                tolerance: tol,
+                ok: residual <= tol,
+            },
+        );
+    }
+    let accurate = checks.values().all(|c| c.ok) && vi.status == Status::Converged;
+    let mut buf = Vec::new();
+    let mut points = Vec::with_capacity(inits.len());
+    for mu in inits {
+        crate::error::check_distribution("init", mu, model.n_states())?;
+        let i = mdp.grid.project_rank(mu);
+        let (j, _) = rmdp.greedy_at(&vi.values, i, &mut buf);
+        points.push(super::solve::PointValue {
+            init: mu.clone(),
+            value: vi.values[i],
+            action: super::solve::actions_of(j, model),
+            eval_value: None,
+        });
+    }
+    Ok(RobustReport {
+        grid: super::solve::GridInfo::of(&mdp.grid),
+        gamma: g,
+        noise_outcomes: mdp.n_noise(),
+        nominal_probs: mdp.probs.clone(),
+        ground,
+        ambiguity,
+        residual_exact_operator: residual,
+        distance_to_exact_bound: residual / (1.0 - g),
+        grid_vs_exact_values: gv,
+        grid_vs_exact_policy: gp,
+        vi,
+        points,
+        checks,
+        accurate,
+    })
+}
+
+impl std::fmt::Display for RobustReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let a = &self.ambiguity;
+        let rule = match &a.lambda {
+            LambdaRule::Exact => "exact (dual at its breakpoints)".to_string(),
+            LambdaRule::Grid(g) => format!("a grid of {} λ values", g.len()),
+        };
+        writeln!(
+            f,
+            "robust projected problem on Š_{} ({} points), γ = {:.6}: Wasserstein-{} ball of radius {} \
+             around p̂ = {} on {} ({}), λ: {rule}",
+            self.grid.n,
+            self.grid.size,
+            self.gamma,
+            a.order,
+            a.radius,
+            super::solve::fmt_vec(&self.nominal_probs),
+            self.ground.as_deref().unwrap_or("an explicit metric"),
+            self.noise_outcomes,
+        )?;
+        writeln!(
+            f,
+            "  robust VI: {:?}, {} sweeps, certified bound {:.2e}, {:.3} s",
+            self.vi.status,
+            self.vi.iterations,
+            self.vi.error_bound.unwrap_or(f64::NAN),
+            self.vi.seconds
+        )?;
+        writeln!(
+            f,
+            "  residual of the exact robust operator (W by the transport LP): {:.2e}, so ‖V − V*‖∞ ≤ {:.2e}",
+            self.residual_exact_operator, self.distance_to_exact_bound
+        )?;
+        if let (Some(d), Some(p)) = (self.grid_vs_exact_values, self.grid_vs_exact_policy) {
+            writeln!(
+                f,
+                "  λ grid against the exact operator: values {d:.3e} apart, greedy feedback differs at {:.1}% of the points",
+                100.0 * p
+            )?;
+        }
+        for p in &self.points {
+            writeln!(
+                f,
+                "  V_robust(Proj {}) = {:.8}, action {:?}",
+                super::solve::fmt_vec(&p.init),
+                p.value,
+                p.action
+            )?;
+        }
+        Ok(())
+    }
 }

@@ -25,6 +25,54 @@ pub enum FiniteModel {
 }
 
 impl FiniteModel {
+    /// The values of the common-noise outcomes that give a robust ball its ground metric
+    /// (|x_e − x_e'|): cyber's v_H, or a declared model's noise parameter `name` (the only one if
+    /// `name` is None), with the name used. An error names `ground` when the model has no such
+    /// values.
+    pub fn noise_values(&self, name: Option<&str>) -> Result<(String, Vec<f64>)> {
+        match self {
+            FiniteModel::Cyber(c) => match (&c.params().common_noise, name) {
+                (None, _) => Err(Error::range(
+                    "radius",
+                    "> 0",
+                    "0: this cyber model has no common noise (set [cyber.common_noise])",
+                )),
+                (Some(n), None | Some("v_h")) => Ok(("v_h".into(), n.v_h.clone())),
+                (Some(_), Some(other)) => Err(Error::unknown("ground", other, "v_h")),
+            },
+            FiniteModel::Declared(m) => {
+                let ps = m.noise_params();
+                let names: Vec<&str> = ps.iter().map(|(k, _)| k.as_str()).collect();
+                let pick = match name {
+                    Some(n) => ps.iter().find(|(k, _)| k == n),
+                    None if ps.len() == 1 => ps.first(),
+                    None => None,
+                };
+                match pick {
+                    Some((k, v)) => Ok((k.clone(), v.clone())),
+                    None if ps.is_empty() => Err(Error::range(
+                        "radius",
+                        "> 0",
+                        "0: this model has no common noise ([noise] in the model file)",
+                    )),
+                    None => Err(Error::unknown(
+                        "ground",
+                        name.unwrap_or("(none given)"),
+                        &format!(
+                            "the noise parameter whose values give the ground metric: {}",
+                            names.join(", ")
+                        ),
+                    )),
+                }
+            }
+            FiniteModel::Random(_) => Err(Error::range(
+                "radius",
+                "> 0",
+                "0: a random model's noise outcomes have no values for a ground metric",
+            )),
+        }
+    }
+
     /// The model's name (cyber, or the file's `name`).
     pub fn name(&self) -> &str {
         match self {

@@ -167,3 +167,72 @@ fn bad_balls_are_refused_by_name() {
         .to_string()
         .contains("lambda-grid"));
 }
+
+/// `mfrl solve --radius`: radius 0 prints the nominal values; the peer's λ grid is below the exact
+/// robust values (a sup over fewer λ) and reports its distance to them; bad input exits 2 naming
+/// the flag.
+#[test]
+fn solve_radius_from_the_cli() {
+    let bin = env!("CARGO_BIN_EXE_mfrl");
+    let run = |args: &[&str]| {
+        std::process::Command::new(bin)
+            .args([
+                "solve",
+                "--model-file",
+                "models/sis.toml",
+                "--grid",
+                "12",
+                "--json",
+            ])
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap()
+    };
+    let json = |args: &[&str]| {
+        let o = run(args);
+        assert!(
+            o.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let values = |v: &serde_json::Value| -> Vec<f64> {
+        v["points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| p["value"].as_f64().unwrap())
+            .collect()
+    };
+    let nominal = json(&["--solver", "vi"]);
+    let r0 = json(&["--radius", "0"]);
+    assert_eq!(values(&nominal), values(&r0));
+    let exact = json(&["--radius", "0.5"]);
+    let peer = json(&["--radius", "0.5", "--lambda-grid", "peer"]);
+    assert!(exact["accurate"].as_bool().unwrap());
+    for (e, p) in values(&exact).iter().zip(values(&peer)) {
+        assert!(
+            p <= e + 1e-12,
+            "λ grid {p} above the exact robust value {e}"
+        );
+    }
+    assert!(values(&exact)
+        .iter()
+        .zip(values(&nominal))
+        .all(|(e, n)| *e <= n + 1e-12));
+    assert!(peer["grid_vs_exact_values"].as_f64().unwrap() > 0.0);
+    assert!(exact["grid_vs_exact_values"].is_null());
+    for (args, flag) in [
+        (&["--radius", "-0.5"][..], "`radius`"),
+        (&["--radius", "0.5", "--order", "0"][..], "`order`"),
+        (&["--radius", "0.5", "--ground", "gamma"][..], "ground"),
+        (&["--radius", "0.5", "--solver", "lp"][..], "`solver`"),
+    ] {
+        let o = run(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(flag), "{args:?}: {err}");
+    }
+}

@@ -352,6 +352,11 @@ impl Declared {
         &self.spec.name
     }
 
+    /// The noise parameters: each name with its value per common-noise outcome (`[noise]`).
+    pub fn noise_params(&self) -> &[(String, Vec<f64>)] {
+        &self.spec.noise
+    }
+
     /// The file it was read from.
     pub fn origin(&self) -> &str {
         &self.spec.origin
