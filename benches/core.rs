@@ -1,6 +1,7 @@
 //! Criterion benchmarks of the core: one value-iteration sweep of the projected cyber problem
 //! (entries per second = |Š_n|·|Ã| per sweep) over a size grid, and projection + rank of one
-//! distribution (ns).
+//! distribution (ns); one sweep of robust VI (the exact dual, and the peer's λ grid) beside the
+//! nominal sweep on the cyber model with a three-outcome noise (src/exact/robust.rs).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use std::hint::black_box;
@@ -39,5 +40,45 @@ fn projection(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, vi_sweep, projection);
+fn robust_sweep(c: &mut Criterion) {
+    use mfrl::exact::robust::{Ambiguity, LambdaRule, RobustMdp};
+    use mfrl::model::cyber::{CommonNoise, CyberParams};
+    let m = CyberParams {
+        common_noise: Some(CommonNoise {
+            v_h: vec![0.3, 0.6, 0.9],
+            prob: vec![0.25, 0.5, 0.25],
+        }),
+        ..CyberParams::default()
+    }
+    .build()
+    .unwrap();
+    let mdp = ProjectedMdp::build(&m, SimplexGrid::new(10, 4).unwrap()).unwrap();
+    let n = mdp.n_points();
+    let v: Vec<f64> = (0..n).map(|i| -0.5 + 0.001 * i as f64).collect();
+    let mut g = c.benchmark_group("robust_sweep_cyber3_n10");
+    g.throughput(Throughput::Elements((n * mdp.n_feedbacks) as u64));
+    let (mut out, mut pol) = (vec![0.0; n], vec![0usize; n]);
+    g.bench_function("nominal", |b| {
+        b.iter(|| mdp.bellman_sweep(black_box(&v), &mut out, &mut pol))
+    });
+    for (name, rule) in [
+        ("exact", LambdaRule::Exact),
+        ("peer_grid", LambdaRule::peer()),
+    ] {
+        let mut a = Ambiguity::from_values(&[0.3, 0.6, 0.9], 0.1, 1.0).unwrap();
+        a.lambda = rule;
+        let r = RobustMdp::new(&mdp, a).unwrap();
+        let mut buf = Vec::new();
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                for (i, o) in out.iter_mut().enumerate() {
+                    *o = r.greedy_at(black_box(&v), i, &mut buf).1;
+                }
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, vi_sweep, projection, robust_sweep);
 criterion_main!(benches);
