@@ -660,3 +660,65 @@ impl std::fmt::Display for RobustReport {
         Ok(())
     }
 }
+
+/// One cell of a robustness profile: the policy that is optimal for the ball of `radius`, evaluated
+/// exactly on the projected chain under the drifted law (1 − drift)·p̂ + drift·δ_worst.
+#[derive(Debug, Clone, Serialize)]
+pub struct ProfileCell {
+    /// The radius the policy was computed for.
+    pub radius: f64,
+    /// The drift p of the true law towards the worst outcome.
+    pub drift: f64,
+    /// The true law.
+    pub true_probs: Vec<f64>,
+    /// The policy's mean reward-to-go over the grid points under the true law (the peer's
+    /// evaluation: a uniform start on the grid).
+    pub mean_value: f64,
+}
+
+/// The exact robustness profile on the projected problem `mdp`: for each radius, the greedy
+/// policy of robust VI (the `lambda` rule), evaluated by one sparse LU solve under each drifted
+/// law (1 − p)·p̂ + p·δ_worst.
+pub fn exact_profile(
+    mdp: &ProjectedMdp,
+    metric: &Ambiguity,
+    radii: &[f64],
+    drifts: &[f64],
+    worst: usize,
+) -> Result<Vec<ProfileCell>> {
+    let k = mdp.n_noise();
+    if worst >= k {
+        return Err(Error::range("worst", worst, format!("an outcome index < {k}")));
+    }
+    let mut out = Vec::new();
+    for &radius in radii {
+        let a = Ambiguity {
+            radius,
+            ..metric.clone()
+        };
+        let a = Ambiguity::from_metric(a.metric.clone(), k, radius, a.order).map(|mut b| {
+            b.lambda = metric.lambda.clone();
+            b
+        })?;
+        let r = RobustMdp::new(mdp, a)?;
+        let s = robust_value_iteration(&r, super::solve::VI_TOL, super::solve::VI_MAX_ITER);
+        for &p in drifts {
+            if !(0.0..=1.0).contains(&p) {
+                return Err(Error::range("drift", p, "[0, 1]"));
+            }
+            let mut t = mdp.clone();
+            for (e, q) in t.probs.iter_mut().enumerate() {
+                *q = (1.0 - p) * *q + if e == worst { p } else { 0.0 };
+            }
+            let v = super::pi::evaluate(&t, &s.policy)
+                .map_err(|e| Error::range("policy evaluation", e, "a solvable system"))?;
+            out.push(ProfileCell {
+                radius,
+                drift: p,
+                true_probs: t.probs.clone(),
+                mean_value: v.iter().sum::<f64>() / v.len() as f64,
+            });
+        }
+    }
+    Ok(out)
+}
