@@ -67,6 +67,9 @@ pub enum Error {
         /// Its value.
         value: String,
     },
+    /// A computation stopped on request ([`crate::progress::set_cancelled`]: Ctrl-C in Python).
+    #[error("interrupted")]
+    Interrupted,
     /// An input/output failure, with the file it concerns.
     #[error("cannot {action} {path}: {source}")]
     Io {

@@ -31,3 +31,28 @@ pub fn bar(len: u64, what: &str) -> ProgressBar {
     b.set_message(what.to_string());
     b
 }
+
+/// Set when a caller asks the long computations to stop (the Python bindings on Ctrl-C).
+static CANCELLED: AtomicBool = AtomicBool::new(false);
+
+/// Asks every long computation of the process to stop at its next check (`true`), or clears
+/// the request (`false`). The library never sets it itself; the CLI stops on Ctrl-C by exiting.
+pub fn set_cancelled(on: bool) {
+    CANCELLED.store(on, Ordering::SeqCst);
+}
+
+/// Whether a stop was asked for.
+pub fn cancelled() -> bool {
+    CANCELLED.load(Ordering::SeqCst)
+}
+
+/// [`crate::Error::Interrupted`] once a stop was asked for ([`set_cancelled`]): the check that
+/// the long loops (MFQ's episodes, the policy gap's sample, bench-learners' and the sweep's runs,
+/// DDPG's episodes) make once per unit of work.
+pub fn check_cancelled() -> crate::Result<()> {
+    if cancelled() {
+        Err(crate::Error::Interrupted)
+    } else {
+        Ok(())
+    }
+}

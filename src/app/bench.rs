@@ -745,6 +745,7 @@ pub fn run(
     let results: Vec<Result<SeedResult>> = tasks
         .par_iter()
         .map(|t| {
+            crate::progress::check_cancelled()?;
             let r = t
                 .harness
                 .measure_seed_on(t.learner.as_ref(), t.budget, t.seed, t.agents)

@@ -44,6 +44,16 @@ pub fn mfq_report(
     settings: &crate::learn::mfq::MfqSettings,
     eval: &EvalSettings,
 ) -> Result<MfqReport> {
+    mfq_report_and_table(model, n, settings, eval).map(|(r, _)| r)
+}
+
+/// [`mfq_report`] with the learned table Q̌_N itself (the Python bindings' `mfrl.mfq`).
+pub fn mfq_report_and_table(
+    model: &dyn MeanFieldModel,
+    n: usize,
+    settings: &crate::learn::mfq::MfqSettings,
+    eval: &EvalSettings,
+) -> Result<(MfqReport, crate::learn::QTable)> {
     use crate::learn::mfq::MfqLearner;
     let grid = SimplexGrid::new(n, model.n_states())?;
     let learner = MfqLearner::new(n, settings.clone())?;
@@ -78,7 +88,7 @@ pub fn mfq_report(
         })
         .collect();
     let r = harness.score(learner.name(), budget, settings.seed, learned)?;
-    Ok(MfqReport {
+    let report = MfqReport {
         eps: r.q_error.expect("MFQ has a table"),
         episodes: m.episodes,
         updates: m.updates,
@@ -90,7 +100,8 @@ pub fn mfq_report(
         grid: crate::exact::solve::GridInfo::of(&grid),
         kappa: settings.kappa,
         seed: settings.seed,
-    })
+    };
+    Ok((report, table))
 }
 
 impl std::fmt::Display for MfqReport {

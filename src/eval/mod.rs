@@ -476,6 +476,7 @@ pub fn policy_gap<M: MeanFieldModel + ?Sized>(
         .par_iter()
         .enumerate()
         .map(|(k, mu)| {
+            crate::progress::check_cancelled()?;
             let l = line(offset + k as u64, mu);
             bar.inc(1);
             l

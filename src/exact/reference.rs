@@ -720,8 +720,25 @@ pub fn reference_report<M: MeanFieldModel + ?Sized>(
     for (i, mu) in inits.iter().enumerate() {
         check_distribution(&format!("init[{i}]"), mu, d)?;
     }
-    let grid = SimplexGrid::new(projected_grid, d)?;
+    SimplexGrid::new(projected_grid, d)?;
     let r = Reference::build(model, settings)?;
+    reference_report_of(&r, inits, projected_grid)
+}
+
+/// [`reference_report`] of a reference already built (the Python bindings keep one per model and
+/// settings, for V*(μ) at any μ).
+pub fn reference_report_of<M: MeanFieldModel + ?Sized>(
+    r: &Reference<'_, M>,
+    inits: &[Vec<f64>],
+    projected_grid: usize,
+) -> Result<ReferenceReport> {
+    let model = r.model();
+    let d = model.n_states();
+    for (i, mu) in inits.iter().enumerate() {
+        check_distribution(&format!("init[{i}]"), mu, d)?;
+    }
+    let settings = &r.settings;
+    let grid = SimplexGrid::new(projected_grid, d)?;
     let mdp = super::ProjectedMdp::build(model, grid.clone())?;
     let vhat = super::solve::run_solver(&mdp, super::SolverName::Vi).values;
     let points = inits

@@ -203,6 +203,32 @@ pub fn solve_with<M: MeanFieldModel + ?Sized>(
     inits: &[Vec<f64>],
     opts: &SolveOptions<'_>,
 ) -> Result<SolveReport> {
+    solve_tables(model, n, solvers, inits, opts).map(|t| t.report)
+}
+
+/// What [`solve_tables`] returns: the report, the tabulated problem, and the values and greedy
+/// policy the report's points are read from.
+pub struct SolveTables {
+    /// The report of [`solve_with`].
+    pub report: SolveReport,
+    /// The projected problem on Š_n that was solved.
+    pub mdp: ProjectedMdp,
+    /// V̌ by rank: the first solver that ran, in the order given.
+    pub values: Vec<f64>,
+    /// Its greedy feedback at each grid point ([`ProjectedMdp::greedy_policy`]).
+    pub policy: Vec<usize>,
+}
+
+/// [`solve_with`], also returning the tabulated problem and V̌ with its greedy policy, so that a
+/// caller can form the whole table Q̌ = `mdp.q_table(&values)` without tabulating twice (the
+/// Python bindings' `Model.solve`).
+pub fn solve_tables<M: MeanFieldModel + ?Sized>(
+    model: &M,
+    n: usize,
+    solvers: &[SolverName],
+    inits: &[Vec<f64>],
+    opts: &SolveOptions<'_>,
+) -> Result<SolveTables> {
     if solvers.is_empty() {
         return Err(Error::range("solver", "none", "at least one of vi, pi, lp"));
     }
@@ -296,6 +322,7 @@ pub fn solve_with<M: MeanFieldModel + ?Sized>(
             .collect()
     });
     let g = model.gamma();
+    let values = first.values.clone();
     let mut checks: BTreeMap<String, crate::metrics::Check> = out
         .iter()
         .filter(|(_, e)| e.report.status != super::Status::Skipped)
@@ -332,7 +359,7 @@ pub fn solve_with<M: MeanFieldModel + ?Sized>(
             },
         );
     }
-    Ok(SolveReport {
+    let report = SolveReport {
         grid: GridInfo::of(&grid),
         gamma: g,
         noise_outcomes: model.noise_probs().len(),
@@ -343,6 +370,12 @@ pub fn solve_with<M: MeanFieldModel + ?Sized>(
         checks,
         eval_noise: opts.eval_model.map(|m| m.noise_probs().to_vec()),
         table,
+    };
+    Ok(SolveTables {
+        report,
+        mdp,
+        values,
+        policy,
     })
 }
 

@@ -605,6 +605,7 @@ where
     let mut next = vec![0.0; sd];
     let mut cur = vec![0.0; sd];
     while state.episode < until.min(cfg.episodes) {
+        crate::progress::check_cancelled()?;
         let ep = state.episode;
         if cfg.reset_buffer_each_episode {
             state.buffer.len = 0;

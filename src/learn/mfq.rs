@@ -182,6 +182,7 @@ pub fn mfq<S: Simulator + ?Sized>(
             let mut order: Vec<u32> = (0..pairs as u32).collect();
             let bar = crate::progress::bar(s.episodes as u64, "MFQ episodes");
             for t in 0..s.episodes {
+                crate::progress::check_cancelled()?;
                 bar.inc(1);
                 let mut change: f64 = 0.0;
                 for i in 0..np {
@@ -237,6 +238,7 @@ pub fn mfq<S: Simulator + ?Sized>(
             let mut i = rng.random_range(0..np);
             for step in 0..total {
                 if step > 0 && step % restart as u64 == 0 {
+                    crate::progress::check_cancelled()?;
                     i = rng.random_range(0..np);
                 }
                 let row = &q[i * nj..(i + 1) * nj];

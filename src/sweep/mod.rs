@@ -1163,7 +1163,9 @@ pub fn run(
     // the largest grids first, so the slowest groups do not start last
     groups.sort_by_key(|(_, v)| std::cmp::Reverse(v[0].n));
     groups.par_iter().for_each(|(_, pts)| {
-        if write_error.lock().expect("no panics while held").is_some() {
+        if write_error.lock().expect("no panics while held").is_some()
+            || crate::progress::cancelled()
+        {
             return;
         }
         run_group(cfg, registry, pts, Some(&files), &mut |p, r| {
@@ -1186,6 +1188,7 @@ pub fn run(
     if let Some(e) = write_error.into_inner().expect("no panics while held") {
         return Err(e);
     }
+    crate::progress::check_cancelled()?;
     let rows = read_rows(dir)?;
     report::write_report(dir, &rows)?;
     Ok(RunSummary {
