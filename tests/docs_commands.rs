@@ -56,6 +56,16 @@ const NOT_MFRL: &[(&str, &str)] = &[
         "the test suite itself, of which this test is a part (.ci/run runs it)",
     ),
     (
+        "pip install ./python",
+        "builds and installs the Python package (maturin, minutes); .ci/run does it in a fresh \
+         virtual environment",
+    ),
+    (
+        "python -m pytest python/tests",
+        "the Python package's tests, which need it installed; .ci/run runs them after the cargo \
+         tests",
+    ),
+    (
         "cargo build --release",
         "builds the binary; cargo builds the same binary for this test (CARGO_BIN_EXE_mfrl)",
     ),

@@ -166,24 +166,43 @@ impl Simulator {
         Ok(())
     }
 
-    /// One call of the backend's `sample_step` at `mu` (checked by the caller) into `out`.
+    /// One call of the backend's `sample_step` at `mu` (checked by the caller) into `out`:
+    /// a feedback index through the simulator, intensities through the model's relaxed view
+    /// (`mfrl::model::Relaxed`: clipped to [0, 1], the noise drawn the same way).
     #[inline]
     fn sample(
         backend: &Backend,
         mu: &[f64],
-        j: usize,
+        fb: &Fb,
         rng: &mut Pcg64,
         out: &mut [f64],
     ) -> PyResult<f64> {
-        Ok(match backend {
-            Backend::Model(m) => Sampled::new(&**m).sample_step(mu, j, rng, out),
-            Backend::Agents { sim, .. } => sim.sample_step(mu, j, rng, out),
-            Backend::Lent(l) => l.with(|s| s.sample_step(mu, j, rng, out))?,
+        Ok(match (backend, fb) {
+            (Backend::Model(m), Fb::Index(j)) => Sampled::new(&**m).sample_step(mu, *j, rng, out),
+            (Backend::Agents { sim, .. }, Fb::Index(j)) => sim.sample_step(mu, *j, rng, out),
+            (Backend::Lent(l), Fb::Index(j)) => l.with(|s| s.sample_step(mu, *j, rng, out))?,
+            (Backend::Model(m), Fb::Intensities(a)) => {
+                use mfrl::model::ContinuousSimulator;
+                let rel = mfrl::model::Relaxed::new(&**m).py()?;
+                if a.len() != mu.len() {
+                    return Err(PyValueError::new_err(format!(
+                        "`feedback` has {} intensities: expected one per state ({})",
+                        a.len(),
+                        mu.len()
+                    )));
+                }
+                rel.sample_step(mu, a, rng, out)
+            }
+            (_, Fb::Intensities(_)) => {
+                return Err(PyTypeError::new_err(
+                    "`feedback`: intensities need the mean field of a relaxed model; this simulator takes feedback indices",
+                ))
+            }
         })
     }
 
     #[inline]
-    fn index(&self, fb: &Bound<'_, PyAny>) -> PyResult<usize> {
+    fn parse(&self, fb: &Bound<'_, PyAny>) -> PyResult<Fb> {
         let j: i64 = if let Ok(i) = fb.cast::<PyInt>() {
             i.extract()?
         } else {
@@ -191,11 +210,7 @@ impl Simulator {
                 Backend::Model(m) | Backend::Agents { model: m, .. } => {
                     match convert::feedback(m, fb, "feedback")? {
                         mfrl::model::Feedback::Index(j) => j as i64,
-                        mfrl::model::Feedback::Vector(_) => {
-                            return Err(PyTypeError::new_err(
-                                "`feedback`: this simulator takes feedback indices or per-state options, not intensities",
-                            ))
-                        }
+                        mfrl::model::Feedback::Vector(a) => return Ok(Fb::Intensities(a)),
                     }
                 }
                 Backend::Lent(_) => fb.extract::<i64>().map_err(|_| {
@@ -209,8 +224,14 @@ impl Simulator {
                 self.nj
             )));
         }
-        Ok(j as usize)
+        Ok(Fb::Index(j as usize))
     }
+}
+
+/// A parsed feedback.
+enum Fb {
+    Index(usize),
+    Intensities(Vec<f64>),
 }
 
 fn check_mu(mu: &[f64], d: usize, what: &str) -> PyResult<()> {
@@ -275,16 +296,17 @@ impl Simulator {
         Ok(PyArray1::from_slice(py, &self.mu))
     }
 
-    /// Plays `feedback` (an index, or per-state options) at the current μ: draws the common noise,
+    /// Plays `feedback` (an index, per-state options, or for a relaxed model per-state
+    /// intensities in [0, 1] as floats) at the current μ: draws the common noise,
     /// moves to μ' = Φ^{ã,e}(μ) and returns (μ', f̃(μ, ã)).
     fn step<'py>(
         &mut self,
         py: Python<'py>,
         feedback: &Bound<'py, PyAny>,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, f64)> {
-        let j = self.index(feedback)?;
+        let fb = self.parse(feedback)?;
         self.charge(1)?;
-        let r = Self::sample(&self.backend, &self.mu, j, &mut self.rng, &mut self.out)?;
+        let r = Self::sample(&self.backend, &self.mu, &fb, &mut self.rng, &mut self.out)?;
         std::mem::swap(&mut self.mu, &mut self.out);
         Ok((PyArray1::from_slice(py, &self.mu), r))
     }
@@ -298,9 +320,9 @@ impl Simulator {
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, f64)> {
         let mu = convert::vector(mu, "mu")?;
         check_mu(&mu, self.d, "mu")?;
-        let j = self.index(feedback)?;
+        let fb = self.parse(feedback)?;
         self.charge(1)?;
-        let r = Self::sample(&self.backend, &mu, j, &mut self.rng, &mut self.out)?;
+        let r = Self::sample(&self.backend, &mu, &fb, &mut self.rng, &mut self.out)?;
         Ok((PyArray1::from_slice(py, &self.out), r))
     }
 
@@ -376,7 +398,7 @@ impl Simulator {
             rewards[i] = Self::sample(
                 &self.backend,
                 &flat[i * d..(i + 1) * d],
-                fv[i] as usize,
+                &Fb::Index(fv[i] as usize),
                 &mut self.rng,
                 &mut next[i * d..(i + 1) * d],
             )?;

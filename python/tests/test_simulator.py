@@ -4,6 +4,7 @@ bits, step_many equal to K single steps, the N-agent system on multiples of 1/N.
 import pickle
 
 import numpy as np
+import pytest
 
 import mfrl
 
@@ -82,3 +83,24 @@ def test_models_and_reports_pickle_and_print():
         np.testing.assert_array_equal(pickle.loads(pickle.dumps(m)).solve(grid=4).values, m.solve(grid=4).values)
     g = pickle.loads(pickle.dumps(model.grid(3)))
     np.testing.assert_array_equal(g.points, model.grid(3).points)
+
+
+def test_intensities_step_the_relaxed_model():
+    # a relaxed cyber feedback is λ·a(x) per state: intensities 0 and 1 are the options 0 and 1
+    model = mfrl.Model.builtin("cyber")
+    assert model.relaxed
+    mu = np.array([0.1, 0.2, 0.3, 0.4])
+    for a in [(1, 0, 1, 0), (0, 1, 1, 1)]:
+        x, r = model.simulator(seed=0).sample_step(mu, np.array(a, dtype=float))
+        y, s = model.transition(mu, list(a))
+        np.testing.assert_allclose(x, y, rtol=0, atol=1e-15)
+        assert abs(r - s) <= 1e-15
+    # in between, the model's relaxed step; out of [0, 1], clipped
+    x, _ = model.simulator(seed=0).sample_step(mu, np.array([0.5, 0.5, 0.5, 0.5]))
+    np.testing.assert_array_equal(x, model.transition(mu, np.array([0.5, 0.5, 0.5, 0.5]))[0])
+    np.testing.assert_array_equal(
+        model.simulator(seed=0).sample_step(mu, np.array([2.0, -1.0, 0.0, 0.0]))[0],
+        model.transition(mu, np.array([1.0, 0.0, 0.0, 0.0]))[0],
+    )
+    with pytest.raises(TypeError, match="intensities"):
+        model.simulator(seed=0, agents=10).step(np.array([0.5] * 4))
