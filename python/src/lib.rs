@@ -47,6 +47,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(learners::ddpg, m)?)?;
     m.add_function(wrap_pyfunction!(learners::learners, m)?)?;
     m.add_function(wrap_pyfunction!(set_progress, m)?)?;
+    m.add_function(wrap_pyfunction!(_panic, m)?)?;
     Ok(())
 }
 
@@ -55,4 +56,17 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
 #[pyfunction]
 fn set_progress(on: bool) {
     mfrl::progress::enable(on);
+}
+
+/// Panics inside a long call's worker (`in_worker`) or on the calling thread: what a bug in the
+/// library would do. The tests check that it reaches Python as `PanicException`, not an abort.
+#[pyfunction]
+fn _panic(py: Python<'_>, in_worker: bool) -> PyResult<()> {
+    if in_worker {
+        run::interruptible(py, || -> PyResult<()> {
+            panic!("a deliberate panic (mfrl._native._panic)")
+        })
+    } else {
+        panic!("a deliberate panic (mfrl._native._panic)")
+    }
 }

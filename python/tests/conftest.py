@@ -3,6 +3,7 @@ a comparison of two JSON reports that allows only timings to differ."""
 
 import json
 import math
+import re
 import os
 import pathlib
 import subprocess
@@ -12,7 +13,14 @@ import pytest
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 # fields that measure time, not the computation: they differ between any two runs
-TIMINGS = {"seconds", "updates_per_second", "eval_seconds", "steps_per_second", "upper_note"}
+TIMINGS = {"seconds", "updates_per_second", "eval_seconds", "steps_per_second"}
+# a duration inside a message ("…, 0.27 s, stopped: decided")
+DURATION = re.compile(r"\b\d+(\.\d+)? s\b")
+
+
+def timing(key):
+    """Whether a field measures time (a duration, a rate, a clock reading `…_at`)."""
+    return key in TIMINGS or key.endswith("_at")
 
 
 def cli_path():
@@ -39,10 +47,10 @@ def cli():
 
 def same(a, b, path="", tol=1e-12):
     """Asserts that two JSON values are equal, numbers to `tol` (absolute, relative above 1),
-    ignoring the timing fields."""
+    ignoring the timing fields and the durations inside messages."""
     if isinstance(a, dict) and isinstance(b, dict):
-        ka = {k for k in a if k not in TIMINGS}
-        kb = {k for k in b if k not in TIMINGS}
+        ka = {k for k in a if not timing(k)}
+        kb = {k for k in b if not timing(k)}
         assert ka == kb, f"{path}: keys differ: {sorted(ka ^ kb)}"
         for k in ka:
             same(a[k], b[k], f"{path}.{k}", tol)
@@ -50,6 +58,8 @@ def same(a, b, path="", tol=1e-12):
         assert len(a) == len(b), f"{path}: lengths {len(a)} != {len(b)}"
         for i, (x, y) in enumerate(zip(a, b)):
             same(x, y, f"{path}[{i}]", tol)
+    elif isinstance(a, str) and isinstance(b, str):
+        assert DURATION.sub("<t> s", a) == DURATION.sub("<t> s", b), f"{path}: {a!r} != {b!r}"
     elif isinstance(a, bool) or isinstance(b, bool) or a is None or b is None or isinstance(a, str):
         assert a == b, f"{path}: {a!r} != {b!r}"
     elif isinstance(a, (int, float)) and isinstance(b, (int, float)):

@@ -128,3 +128,11 @@ def test_a_learners_exception_and_budget_reach_the_caller(tmp_path):
 
     with pytest.raises(TypeError, match="learner name nor an object"):
         mfrl.bench_learners("quick", learners=[3], models=["cyber"], out=tmp_path / "c")
+
+
+@pytest.mark.parametrize("in_worker", [True, False])
+def test_a_rust_panic_is_an_exception_not_an_abort(in_worker):
+    with pytest.raises(BaseException) as e:
+        mfrl._native._panic(in_worker)
+    assert type(e.value).__name__ == "PanicException" and "deliberate panic" in str(e.value)
+    assert mfrl.Model.builtin("cyber").solve(grid=3).accurate  # and the interpreter goes on
