@@ -75,6 +75,14 @@ fn panic_err(payload: Box<dyn std::any::Any + Send>) -> PyErr {
     pyo3::panic::PanicException::new_err(format!("mfrl panicked (a bug: please report it): {msg}"))
 }
 
+/// Whether this is Python's main thread (the only one that receives signals).
+fn on_main_thread(py: Python<'_>) -> PyResult<bool> {
+    let threading = py.import("threading")?;
+    let current = threading.call_method0("current_thread")?;
+    let main = threading.call_method0("main_thread")?;
+    Ok(current.is(&main))
+}
+
 /// Runs `f` on a worker thread with the GIL released; see the module docs. A panic in `f`
 /// becomes a `PanicException`.
 pub fn interruptible<T, F>(py: Python<'_>, f: F) -> PyResult<T>
@@ -82,9 +90,14 @@ where
     T: Send + 'static,
     F: FnOnce() -> PyResult<T> + Send + 'static,
 {
-    if IN_WORKER.with(|w| w.get()) {
-        return std::panic::catch_unwind(std::panic::AssertUnwindSafe(f))
-            .unwrap_or_else(|p| Err(panic_err(p)));
+    if IN_WORKER.with(|w| w.get()) || !on_main_thread(py)? {
+        // a callback of a running call (a Python learner or policy calling the library again),
+        // or a Python thread other than the main one, where no signal is delivered: run here with
+        // the GIL released (a second worker waited on from a rayon thread could starve the pool)
+        return py.detach(move || {
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(f))
+                .unwrap_or_else(|p| Err(panic_err(p)))
+        });
     }
     // a call interrupted earlier may still be finishing its step: let it end, then clear the flag
     while mfrl::progress::cancelled() {

@@ -62,3 +62,28 @@ def test_learn_gives_the_registry_learners_table_and_policy():
     # a learner without a table
     r = mfrl.learn(model, "random", budget=100, seed=0)
     assert r.q is None and 0 <= r.policy(np.full(4, 0.25)) < 16
+
+
+def test_a_learner_may_call_the_library_and_threads_may_too(tmp_path):
+    # a learner that (against the rules of a fair comparison, but allowed) solves the model it
+    # closes over: the nested call runs inside the bench's worker without a deadlock
+    model = mfrl.Model.builtin("cyber")
+
+    class Cheat:
+        name = "cheat"
+
+        def learn(self, sim, budget, seed):
+            sol = model.solve(grid=4)
+            g = model.grid(4)
+            return lambda mu: int(sol.policy[g.project(mu)])
+
+    rep = mfrl.bench_learners("quick", learners=[Cheat()], models=["cyber"], seeds=1, out=tmp_path)
+    assert rep.rows[0].learner == "cheat" and rep.rows[0].calls == 0
+    # a long call from another Python thread (no signals there): runs with the GIL released
+    import threading
+
+    out = {}
+    t = threading.Thread(target=lambda: out.setdefault("v", model.solve(grid=6).values))
+    t.start()
+    t.join(timeout=120)
+    np.testing.assert_array_equal(out["v"], model.solve(grid=6).values)
