@@ -57,7 +57,7 @@ const NOT_MFRL: &[(&str, &str)] = &[
     ),
     (
         "pip install ./python",
-        "builds and installs the Python package (maturin, minutes); .ci/run does it in a fresh \
+        "builds and installs the Python package (maturin, about 8 min); .ci/run does it in a fresh \
          virtual environment",
     ),
     (

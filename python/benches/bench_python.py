@@ -59,11 +59,11 @@ def main():
     binary = os.environ.get("MFRL_BIN") or str(ROOT / "target" / "release" / "mfrl")
     for grid in ([20] if quick else [20, 40]):
         model.solve(grid=grid)  # warm
-        tp = best(lambda: model.solve(grid=grid), 3)
+        tp = best(lambda: model.solve(grid=grid), 10)
         inner_py = model.solve(grid=grid).report.solvers.pi.seconds
         if os.path.exists(binary):
             cmd = [binary, "solve", "--model", "cyber", "--grid", str(grid), "--solver", "pi", "--json"]
-            tr = best(lambda: subprocess.run(cmd, capture_output=True, check=True), 3)
+            tr = best(lambda: subprocess.run(cmd, capture_output=True, check=True), 10)
             inner_rs = json.loads(subprocess.run(cmd, capture_output=True, check=True).stdout)["solvers"]["pi"]["seconds"]
             print(
                 f"solve, grid {grid}: Python {tp * 1e3:.1f} ms, the mfrl binary {tr * 1e3:.1f} ms "
