@@ -236,3 +236,34 @@ fn solve_radius_from_the_cli() {
         assert!(err.contains(flag), "{args:?}: {err}");
     }
 }
+
+/// The peer's SIS benchmark (models/sis-robust.toml) and their published table (Laurière, Neufeld,
+/// Park: best radius per drift, 20 seeds of robust Q-learning, their λ grid; cost = the mean over
+/// the 13 grid points of the policy's discounted cost, evaluated exactly on the projected grid):
+/// at drift p = 0.5 their best radius M = 0.03 costs 1.08020722462. The robust-optimal policy of
+/// their λ-grid operator at M = 0.03, evaluated exactly here, costs the same to 7e-11 (their
+/// evaluation stops at a 1e-10 step), so their learned policies there are that policy. The exact
+/// operator needs M = 0.25 for the same policy (the grid is more pessimistic, proofs/robust.md R3).
+#[test]
+fn the_peers_sis_table_reproduced() {
+    let model = mfrl::model::declared::Declared::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/models/sis-robust.toml"
+    )))
+    .unwrap();
+    let mdp = ProjectedMdp::build(&model, SimplexGrid::new(12, 2).unwrap()).unwrap();
+    let beta = [0.5, 0.81, 1.8];
+    let cost = |rule: &str, radius: f64, drift: f64| {
+        let mut a = Ambiguity::from_values(&beta, 0.0, 1.0).unwrap();
+        a.lambda = LambdaRule::parse(rule).unwrap();
+        let c = mfrl::exact::robust::exact_profile(&mdp, &a, &[radius], &[drift], 2).unwrap();
+        -c[0].mean_value
+    };
+    let published = 1.08020722462;
+    let peer = cost("peer", 0.03, 0.5);
+    assert!((peer - published).abs() < 1e-9, "{peer} vs their {published}");
+    let exact = cost("exact", 0.25, 0.5);
+    assert!((exact - peer).abs() < 1e-12, "exact M = 0.25: {exact}");
+    // at M = 0.03 the exact operator's policy is still the nominal one: costlier under this drift
+    assert!(cost("exact", 0.03, 0.5) > published + 1e-4);
+}
