@@ -127,6 +127,21 @@ pub fn check_open(param: &str, x: f64, lo: f64, hi: f64) -> Result<f64> {
     }
 }
 
+/// γ = `discount`^Δt per step, checked in (0, 1): a Δt so small that γ rounds to 1, or so large
+/// that it underflows to 0, is refused, naming `dt_param` (`discount` is checked in (0, 1) before).
+pub fn discount_per_step(dt_param: &str, dt: f64, discount: f64) -> Result<f64> {
+    let g = discount.powf(dt);
+    if g > 0.0 && g < 1.0 {
+        Ok(g)
+    } else {
+        Err(Error::range(
+            dt_param,
+            dt,
+            format!("a Δt with γ = {discount}^Δt in (0, 1) (here γ = {g} in f64)"),
+        ))
+    }
+}
+
 /// Checks `x > 0` and finite; NaN fails.
 pub fn check_positive(param: &str, x: f64) -> Result<f64> {
     if x > 0.0 && x.is_finite() {

@@ -29,7 +29,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{check_nonneg, check_open, check_positive, Error, Result};
+use crate::error::{check_nonneg, check_open, check_positive, discount_per_step, Error, Result};
 use crate::model::{check_noise, uniformized_step, MeanFieldModel, Relaxed, RelaxedModel};
 
 /// Index of DI.
@@ -173,7 +173,11 @@ impl CyberParams {
         check_positive("cyber.dt", p.dt)?;
         let gamma = match p.gamma {
             Some(g) => check_open("gamma", g, 0.0, 1.0)?,
-            None => check_open("cyber.discount", p.discount, 0.0, 1.0)?.powf(p.dt),
+            None => discount_per_step(
+                "cyber.dt",
+                p.dt,
+                check_open("cyber.discount", p.discount, 0.0, 1.0)?,
+            )?,
         };
         let (v_h, prob) = match &p.common_noise {
             Some(n) => {

@@ -37,7 +37,7 @@ use std::f64::consts::PI;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{check_open, check_positive, Error, Result};
+use crate::error::{check_open, check_positive, discount_per_step, Error, Result};
 
 /// I₀(2), the normalising constant of the ergodic density (Abramowitz & Stegun 9.6.10, summed).
 pub const I0_2: f64 = 2.279_585_302_336_067;
@@ -146,7 +146,11 @@ impl SwarmParams {
         check_positive("swarm.a_max", self.a_max)?;
         let gamma = match self.gamma {
             Some(g) => check_open("gamma", g, 0.0, 1.0)?,
-            None => check_open("swarm.discount", self.discount, 0.0, 1.0)?.powf(self.dt),
+            None => discount_per_step(
+                "swarm.dt",
+                self.dt,
+                check_open("swarm.discount", self.discount, 0.0, 1.0)?,
+            )?,
         };
         if self.scheme == FpScheme::Explicit && self.dt > self.explicit_dt_max() {
             return Err(Error::range(

@@ -281,7 +281,17 @@ impl Declared {
                         format!("{r} is out of range: allowed (0, 1) per unit of time"),
                     ));
                 }
-                r.powf(spec.dt)
+                let g = r.powf(spec.dt);
+                if !(g > 0.0 && g < 1.0) {
+                    return Err(o_err(
+                        "dynamics.dt",
+                        format!(
+                            "{} gives γ = {r}^Δt = {g} in f64: allowed a Δt with γ in (0, 1)",
+                            spec.dt
+                        ),
+                    ));
+                }
+                g
             }
             (None, None, None) => unreachable!("checked at parse"),
         };
