@@ -138,6 +138,12 @@ enum VisitArg {
 impl LearnArgs {
     /// The spec of learner `name` with the settings given on the command line.
     fn spec(&self, name: &str) -> Result<LearnerSpec> {
+        // NaN and ±∞ have no JSON value: refused by name here, not read as null by the registry
+        for (flag, x) in [("kappa", self.kappa), ("epsilon", self.epsilon)] {
+            if let Some(x) = x.filter(|x| !x.is_finite()) {
+                return Err(Error::range(flag, x, "a finite number"));
+            }
+        }
         let mut spec = LearnerSpec::named(name);
         if let Some(k) = self.kappa {
             spec = spec.with("kappa", k);
@@ -186,7 +192,9 @@ impl LearnArgs {
 
     /// MFQ's settings from the flags (`mfrl mfq`).
     fn mfq_settings(&self) -> Result<crate::learn::mfq::MfqSettings> {
-        let s = MfqSpec::resolve(self.grid, &self.spec("mfq")?.settings)?.settings(self.seed);
+        let spec = MfqSpec::resolve(self.grid, &self.spec("mfq")?.settings)?;
+        spec.check()?;
+        let s = spec.settings(self.seed);
         s.check()?;
         Ok(s)
     }

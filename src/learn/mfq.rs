@@ -526,7 +526,21 @@ impl MfqSpec {
 
     /// The learner (settings checked).
     pub fn learner(&self) -> Result<MfqLearner> {
+        self.check()?;
         MfqLearner::new(self.grid, self.settings(0))
+    }
+
+    /// Checks ε ∈ [0, 1] and the restart period ≥ 1 whatever the visit: a value out of range is
+    /// bad input even where exploring starts ignore it (the other settings are checked by
+    /// [`MfqSettings::check`]).
+    pub fn check(&self) -> Result<()> {
+        if !(0.0..=1.0).contains(&self.epsilon) {
+            return Err(Error::range("epsilon", self.epsilon, "[0, 1]"));
+        }
+        if self.restart == 0 {
+            return Err(Error::range("restart", 0, "≥ 1"));
+        }
+        Ok(())
     }
 
     /// Its [`MfqSettings`] with a seed.
