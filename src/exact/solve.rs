@@ -176,6 +176,62 @@ pub fn run_solver(mdp: &ProjectedMdp, s: SolverName) -> Solution {
     }
 }
 
+/// The a-posteriori checks of `solve` over the solvers that ran (not skipped), from their values
+/// and their residuals (computed apart from the solvers, [`projected_bellman_residual`]): each
+/// solver's `bellman_NAME`, residual ≤ (1 − γ)·10⁻⁹·max(1, ‖V‖∞), and with two or more,
+/// `max_disagreement`: the largest sup-norm distance between two solvers' values (NaN if any is)
+/// against the sum of the two largest certified distances residual/(1 − γ) to V̌, plus rounding
+/// at 10⁻¹² of ‖V‖∞. Returns the largest distance and the checks.
+pub fn solver_checks(
+    g: f64,
+    out: &BTreeMap<SolverName, SolverEntry>,
+) -> (f64, BTreeMap<String, crate::metrics::Check>) {
+    let ran: Vec<&SolverEntry> = out
+        .values()
+        .filter(|e| e.report.status != super::Status::Skipped)
+        .collect();
+    let mut max_dis: f64 = 0.0;
+    for a in 0..ran.len() {
+        for b in a + 1..ran.len() {
+            let dis = sup_distance(&ran[a].report.values, &ran[b].report.values);
+            max_dis = crate::bellman::nan_max([max_dis, dis]);
+        }
+    }
+    let mut checks: BTreeMap<String, crate::metrics::Check> = out
+        .iter()
+        .filter(|(_, e)| e.report.status != super::Status::Skipped)
+        .map(|(name, e)| {
+            let scale = crate::metrics::sup_of(e.report.values.iter().map(|v| v.abs())).max(1.0);
+            let tol = (1.0 - g) * 1e-9 * scale;
+            (
+                format!("bellman_{name}"),
+                crate::metrics::Check {
+                    value: e.residual,
+                    tolerance: tol,
+                    ok: e.residual <= tol,
+                },
+            )
+        })
+        .collect();
+    if ran.len() > 1 {
+        // two solvers' values are each within residual/(1 − γ) of V̌ (certified), so they may
+        // differ by the sum of the two largest such distances, plus rounding at 1e-12 of ‖V‖∞
+        let mut certified: Vec<f64> = ran.iter().map(|e| e.residual / (1.0 - g)).collect();
+        certified.sort_by(|a, b| b.total_cmp(a));
+        let scale = crate::metrics::sup_of(ran[0].report.values.iter().map(|v| v.abs())).max(1.0);
+        let tol = certified[0] + certified[1] + 1e-12 * scale;
+        checks.insert(
+            "max_disagreement".into(),
+            crate::metrics::Check {
+                value: max_dis,
+                tolerance: tol,
+                ok: max_dis <= tol,
+            },
+        );
+    }
+    (max_dis, checks)
+}
+
 /// Per-state actions of feedback index `j`.
 pub fn actions_of(j: usize, model: &(impl MeanFieldModel + ?Sized)) -> Vec<usize> {
     let mut a = vec![0; model.n_states()];
@@ -243,14 +299,6 @@ pub fn solve_with<M: MeanFieldModel + ?Sized>(
             ),
         ));
     };
-    let mut max_dis: f64 = 0.0;
-    let sols: Vec<&Solution> = ran.clone();
-    for a in 0..sols.len() {
-        for b in a + 1..sols.len() {
-            let dis = sup_distance(&sols[a].values, &sols[b].values);
-            max_dis = if dis.is_nan() { dis } else { max_dis.max(dis) };
-        }
-    }
     let policy = mdp.greedy_policy(&first.values);
     let eval_values: Option<Vec<f64>> = match opts.eval_model {
         None => None,
@@ -296,42 +344,7 @@ pub fn solve_with<M: MeanFieldModel + ?Sized>(
             .collect()
     });
     let g = model.gamma();
-    let mut checks: BTreeMap<String, crate::metrics::Check> = out
-        .iter()
-        .filter(|(_, e)| e.report.status != super::Status::Skipped)
-        .map(|(name, e)| {
-            let scale = crate::metrics::sup_of(e.report.values.iter().map(|v| v.abs())).max(1.0);
-            let tol = (1.0 - g) * 1e-9 * scale;
-            (
-                format!("bellman_{name}"),
-                crate::metrics::Check {
-                    value: e.residual,
-                    tolerance: tol,
-                    ok: e.residual <= tol,
-                },
-            )
-        })
-        .collect();
-    if ran.len() > 1 {
-        // two solvers' values are each within residual/(1 − γ) of V̌ (certified), so they may
-        // differ by the sum of the two largest such distances, plus rounding at 1e-12 of ‖V‖∞
-        let mut certified: Vec<f64> = out
-            .values()
-            .filter(|e| e.report.status != super::Status::Skipped)
-            .map(|e| e.residual / (1.0 - g))
-            .collect();
-        certified.sort_by(|a, b| b.total_cmp(a));
-        let scale = crate::metrics::sup_of(first.values.iter().map(|v| v.abs())).max(1.0);
-        let tol = certified[0] + certified[1] + 1e-12 * scale;
-        checks.insert(
-            "max_disagreement".into(),
-            crate::metrics::Check {
-                value: max_dis,
-                tolerance: tol,
-                ok: max_dis <= tol,
-            },
-        );
-    }
+    let (max_dis, checks) = solver_checks(g, &out);
     Ok(SolveReport {
         grid: GridInfo::of(&grid),
         gamma: g,
