@@ -68,16 +68,71 @@ pub fn summarise(values: &[f64]) -> Summary {
 mod tests {
     use super::*;
 
+    /// t_{0.975, df} from the NIST/SEMATECH e-Handbook of Statistical Methods, §1.3.6.7.2
+    /// ("Critical values of the Student's t distribution", column 0.025, three decimals), for df
+    /// 1–40, 50, 60, 70, 80, 90, 100 and ∞ (z = 1.960): the table up to 30 and the expansion beyond
+    /// must meet it to its rounding (5e-4) and the expansion's stated 1e-3.
     #[test]
-    fn expansion_meets_the_table() {
-        // at 30 degrees of freedom the expansion is within 1e-3 of the tabulated 2.042
-        let z: f64 = 1.959_963_984_540_054;
-        let n = 30.0;
-        let e = z
-            + (z.powi(3) + z) / (4.0 * n)
-            + (5.0 * z.powi(5) + 16.0 * z.powi(3) + 3.0 * z) / (96.0 * n * n);
-        assert!((e - 2.042).abs() < 1e-3, "{e}");
-        assert!(t975(31) < t975(30) && t975(1000) > z);
+    fn t975_meets_the_published_table() {
+        const NIST: [(usize, f64); 46] = [
+            (1, 12.706),
+            (2, 4.303),
+            (3, 3.182),
+            (4, 2.776),
+            (5, 2.571),
+            (6, 2.447),
+            (7, 2.365),
+            (8, 2.306),
+            (9, 2.262),
+            (10, 2.228),
+            (11, 2.201),
+            (12, 2.179),
+            (13, 2.160),
+            (14, 2.145),
+            (15, 2.131),
+            (16, 2.120),
+            (17, 2.110),
+            (18, 2.101),
+            (19, 2.093),
+            (20, 2.086),
+            (21, 2.080),
+            (22, 2.074),
+            (23, 2.069),
+            (24, 2.064),
+            (25, 2.060),
+            (26, 2.056),
+            (27, 2.052),
+            (28, 2.048),
+            (29, 2.045),
+            (30, 2.042),
+            (31, 2.040),
+            (32, 2.037),
+            (33, 2.035),
+            (34, 2.032),
+            (35, 2.030),
+            (36, 2.028),
+            (37, 2.026),
+            (38, 2.024),
+            (39, 2.023),
+            (40, 2.021),
+            (50, 2.009),
+            (60, 2.000),
+            (70, 1.994),
+            (80, 1.990),
+            (90, 1.987),
+            (100, 1.984),
+        ];
+        for (df, want) in NIST {
+            let tol = if df <= 30 { 5e-4 + 1e-12 } else { 1e-3 };
+            assert!(
+                (t975(df) - want).abs() <= tol,
+                "df {df}: {} vs {want}",
+                t975(df)
+            );
+        }
+        // df → ∞: the normal quantile 1.959964 (to the expansion's O(1/df) at df = 10⁶)
+        assert!((t975(1_000_000) - 1.959_964).abs() < 1e-5);
+        assert!(t975(0).is_nan());
     }
 
     #[test]
