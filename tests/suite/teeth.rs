@@ -12,7 +12,9 @@ use mfrl::model::cyber::Cyber;
 use mfrl::model::MeanFieldModel;
 use mfrl::simplex::{uniform_simplex, SimplexGrid};
 use mfrl::theory::audit::{admissible_audit, covering_audit, value_bound_audit};
-use mfrl::theory::checks::{learn_on, theorem2, theorem2_with, CheckSettings, Context, StepId};
+use mfrl::theory::checks::{
+    learn_on, theorem2, theorem2_with, CheckSettings, Context, StepId, Verdict,
+};
 use rand::SeedableRng;
 
 /// The cyber context on Š_16 (where Theorem 2 is informative) and MFQ's table after 1000 episodes.
@@ -125,4 +127,110 @@ fn perturbed_table_fails_step_1_and_the_theorem() {
     let bad = theorem2_with(&ctx, &learned, Some(eps)).unwrap();
     assert!(!bad.step(StepId::Step1).holds, "{:?}", bad.steps);
     assert!(!bad.holds, "lhs {} vs ε' {}", bad.lhs, bad.eps_prime);
+}
+
+/// The entry (i, j) of the grid and the feedbacks where a table T is farthest from Q_ref.
+fn farthest(ctx: &Context<'_, Cyber>, t: &[f64]) -> (usize, f64) {
+    let mut best = (0, -1.0);
+    for (k, (a, b)) in t.iter().zip(&ctx.q_ref_grid).enumerate() {
+        if (a - b).abs() > best.1 {
+            best = (k, (a - b).abs());
+        }
+    }
+    best
+}
+
+/// Theorem 2 against a table wrong by less than the trivial bound (1.236 on cyber): with ε claimed
+/// from MFQ's table (as the rate (11) would give it), one entry moved to ε' + 0.01 from Q_ref at
+/// its grid point (a change of at most ε' + 0.13 < 1.236; ε' = 0.94) is refuted — its certified
+/// lower bound exceeds ε', at that point — while the same entry moved to ε' − step 3's bound − 0.01
+/// is not: there the proof's triangle inequality bounds every μ projecting to it by ε'. A check
+/// that compared with ε instead of ε', missed a grid point, or dropped ρ_Q would fail one side.
+#[test]
+fn a_table_wrong_by_less_than_the_trivial_bound_is_refuted() {
+    let m = Cyber::default_model();
+    let (ctx, mut learned) = cyber16(&m);
+    let r = theorem2(&ctx, &learned).unwrap();
+    assert!(r.informative && r.verdict != Verdict::Refuted);
+    let (eps, eps_prime) = (r.eps, r.eps_prime);
+    let s3 = r.step(StepId::Step3).bound;
+    let (k, _) = farthest(&ctx, &learned.q_table.as_ref().unwrap().values);
+    let q = ctx.q_ref_grid[k];
+    let old = learned.q_table.as_ref().unwrap().values[k];
+    let sign = if old >= q { 1.0 } else { -1.0 };
+    let mut set = |v: f64| {
+        learned.q_table.as_mut().unwrap().values[k] = v;
+        theorem2_with(&ctx, &learned, Some(eps)).unwrap()
+    };
+    let bad = set(q + sign * (eps_prime + 0.01));
+    assert!((q + sign * (eps_prime + 0.01) - old).abs() < r.trivial_bound);
+    assert!(
+        !bad.holds && bad.verdict == Verdict::Refuted && !bad.step(StepId::Step1).holds,
+        "lhs {} [{:?}] vs ε' {}",
+        bad.lhs,
+        bad.lhs_lower,
+        bad.eps_prime
+    );
+    assert_eq!(
+        bad.witness.as_ref().unwrap().projected,
+        ctx.grid.point(k / m.n_feedbacks())
+    );
+    let fine = set(q + sign * (eps_prime - s3 - 0.01));
+    assert!(
+        fine.holds && fine.verdict != Verdict::Refuted,
+        "lhs {} vs ε' {}",
+        fine.lhs,
+        fine.eps_prime
+    );
+}
+
+/// Step 2 against a wrong Q̌ (the exact projected table as a buggy solver might return it): one
+/// entry moved to step 2's bound γ/(1−γ)·L_V(1+L_Φ)·ε_S (0.78 at n = 16, below the trivial bound)
+/// plus 0.01 from Q_ref is refuted by step 2 (an exact max over Š_n × Ã); moved to the bound less
+/// 2ρ_Q and 0.01, step 2 is certified.
+#[test]
+fn a_wrong_projected_table_fails_step_2() {
+    let m = Cyber::default_model();
+    let (mut ctx, learned) = cyber16(&m);
+    let r = theorem2(&ctx, &learned).unwrap();
+    let s2 = r.step(StepId::Step2).clone();
+    assert!(s2.informative && s2.verdict == Verdict::Certified, "{s2:?}");
+    let rho = r.reference_q_bound;
+    let (k, _) = farthest(&ctx, &ctx.q_exact.clone());
+    let q = ctx.q_ref_grid[k];
+    ctx.q_exact[k] = q + s2.bound + 0.01;
+    let bad = theorem2(&ctx, &learned).unwrap();
+    let b2 = bad.step(StepId::Step2);
+    assert!(!b2.holds && b2.verdict == Verdict::Refuted, "{b2:?}");
+    assert_eq!(
+        b2.witness.as_ref().unwrap().mu,
+        ctx.grid.point(k / m.n_feedbacks())
+    );
+    ctx.q_exact[k] = q + s2.bound - 2.0 * rho - 0.01;
+    let ok = theorem2(&ctx, &learned).unwrap();
+    assert_eq!(ok.step(StepId::Step2).verdict, Verdict::Certified);
+}
+
+/// Step 3 against a wrong Q on the grid (the reference evaluated at the wrong point of Š_n): one
+/// entry of Q_ref on Š_16 moved by step 3's bound (L_f̃ + γL_V L_Φ)·ε_S = 0.058 plus 0.01 is
+/// refuted by step 3, whose sup over μ includes that grid point (where Proj μ = μ), while step 2,
+/// with a slack of 0.7, still holds. The step's sup is cached in the context; a new cache is set.
+#[test]
+fn a_wrong_grid_reference_fails_step_3() {
+    let m = Cyber::default_model();
+    let (mut ctx, learned) = cyber16(&m);
+    let r = theorem2(&ctx, &learned).unwrap();
+    let s3 = r.step(StepId::Step3).clone();
+    assert!(s3.informative && s3.holds, "{s3:?}");
+    let k = 7 * m.n_feedbacks() + 5;
+    ctx.q_ref_grid[k] += s3.bound + 0.01;
+    ctx.step3 = std::sync::OnceLock::new();
+    let bad = theorem2(&ctx, &learned).unwrap();
+    let b3 = bad.step(StepId::Step3);
+    assert!(!b3.holds && b3.verdict == Verdict::Refuted, "{b3:?}");
+    assert!(
+        bad.step(StepId::Step2).holds,
+        "{:?}",
+        bad.step(StepId::Step2)
+    );
 }

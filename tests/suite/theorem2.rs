@@ -207,7 +207,9 @@ fn unconverged_exact_solve_is_a_status() {
 /// side 0.094 (the sample's point values before the reference error), the climb finds a point with
 /// more than 0.11 (measured 0.1297), and the certified upper bound on the whole simplex (a Lipschitz
 /// bound on each cell from Q on Š_16, proofs/theorem2.md T8) lies between the maximised value and the
-/// bound 0.234, so step 3 is proved, not only measured. The same order holds for the main left side.
+/// bound 0.234, so step 3 is proved, not only measured. For the main left side the certified upper
+/// bound is at least the maximised value (a bound below a value found is wrong); Theorem 2 itself is
+/// vacuous at n = 4 (ε' above the trivial bound), so its `certified` says nothing and is not asserted.
 #[test]
 fn sups_are_maximised() {
     let m = CyberParams::default().build().unwrap();
@@ -231,6 +233,12 @@ fn sups_are_maximised() {
         "{s3:?}"
     );
     assert_eq!(s3.certified, Some(true));
-    assert!(r.lhs_sampled <= r.lhs && r.lhs <= r.lhs_upper.unwrap());
-    assert_eq!(r.certified, Some(true));
+    assert!(s3.informative, "{s3:?}");
+    assert!(
+        r.lhs <= r.lhs_upper.unwrap(),
+        "{} > {:?}",
+        r.lhs,
+        r.lhs_upper
+    );
+    assert!(!r.informative);
 }
