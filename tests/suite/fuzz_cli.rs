@@ -1,27 +1,17 @@
-//! A fuzz test of the CLI: every subcommand's numeric flags, on small settings, with values in
-//! range, at the edges, just outside, 0, negative, NaN, ±inf, 1e300 and 1e-300. Each run must exit
-//! with 0 (done), 2 (bad input, with a message) or 3 (an answer flagged inaccurate) within its time
-//! limit — never by a signal, a panic or a hang. The cases are a fixed list (no randomness), so the
-//! test cannot pass or fail by chance.
+//! A fuzz test of the CLI's numeric flags: for each flag, each value out of its documented range
+//! (0, negative, NaN, ±∞, 10³⁰⁰, 10⁻³⁰⁰ where they are out, just past an edge) must exit 2 with a
+//! message naming the flag's parameter, and each value in range (the edges just inside, a typical
+//! value) must exit 0 — never 3, a signal, a panic or a hang. Values are passed as `--flag=VALUE`
+//! so that a negative number reaches the parser of the flag instead of reading as another flag,
+//! and the flag under test is never also in the base (a duplicated flag is refused by the argument
+//! parser before any range is checked). The in-range runs are small (grids of 1–4, a few episodes,
+//! γ = 0.5 for the theorem checks); the runs that need seconds whatever their flags (a sweep
+//! shard, bench-learners) are exercised in range by tests/suite/sweep.rs and tests/suite/suites.rs
+//! and only their refusals are here. The cases are a fixed list, so the test cannot pass or fail
+//! by chance.
 
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-const FLOATS: [&str; 12] = [
-    "0", "-0.5", "NaN", "inf", "-inf", "1e300", "1e-300", "0.5", "0.999999", "1", "1.000001",
-    "-1e300",
-];
-const INTS: [&str; 9] = [
-    "0",
-    "1",
-    "2",
-    "3",
-    "-1",
-    "1e300",
-    "NaN",
-    "18446744073709551616",
-    "7",
-];
 
 fn tmp(name: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("mfrl-fuzz-{name}-{}", std::process::id()));
@@ -32,8 +22,7 @@ fn tmp(name: &str) -> std::path::PathBuf {
 /// A run's exit code (None for a signal or a kill), its stderr, and whether it was killed.
 type Outcome = (Option<i32>, String, bool);
 
-/// Runs the binary with `args`, killing it after `limit`; returns the exit code (None for a
-/// signal or a kill) and stderr.
+/// Runs the binary with `args`, killing it after `limit`.
 fn run(args: &[String], limit: Duration) -> Outcome {
     let mut child = Command::new(env!("CARGO_BIN_EXE_mfrl"))
         .args(args)
@@ -64,383 +53,416 @@ fn run(args: &[String], limit: Duration) -> Outcome {
     }
 }
 
+/// One flag: the base command (without the flag), the values out of range (exit 2, the message
+/// names one of `names`) and in range (exit 0).
 struct Case {
-    base: Vec<&'static str>,
+    base: Vec<String>,
     flag: &'static str,
-    values: Vec<String>,
+    bad: &'static [&'static str],
+    good: &'static [&'static str],
+    names: &'static [&'static str],
 }
 
-fn cases(quick_ref: &str, ddpg_cfg: &str) -> Vec<Case> {
-    let f = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
-    let floats = f(&FLOATS);
-    let ints = f(&INTS);
-    let q = Box::leak(quick_ref.to_string().into_boxed_str()) as &'static str;
-    let dc = Box::leak(ddpg_cfg.to_string().into_boxed_str()) as &'static str;
-    let solve = vec!["solve", "--grid", "4", "--solver", "pi"];
-    let mfq = vec![
-        "mfq",
+/// `base` followed by the `defaults` (flag, value) pairs other than `flag`.
+fn with(base: &[&str], defaults: &[(&str, &str)], flag: &str) -> Vec<String> {
+    let mut v: Vec<String> = base.iter().map(|s| s.to_string()).collect();
+    for (k, x) in defaults {
+        if *k != flag {
+            v.push(k.to_string());
+            v.push(x.to_string());
+        }
+    }
+    v
+}
+
+fn cases(q: &str, ddpg: &str) -> Vec<Case> {
+    let mut v = Vec::new();
+    let mut add = |base: &[&str],
+                   defaults: &[(&str, &str)],
+                   flag: &'static str,
+                   bad: &'static [&'static str],
+                   good: &'static [&'static str],
+                   names: &'static [&'static str]| {
+        v.push(Case {
+            base: with(base, defaults, flag),
+            flag,
+            bad,
+            good,
+            names,
+        })
+    };
+    // the allowed ranges are those the error messages and the README give: γ ∈ (0, 1), Δt > 0 with
+    // the Euler bound 1/1.44 on cyber and γ = 0.5^Δt in (0, 1), κ ∈ (½, 1), ε ∈ [0, 1], counts ≥ 1
+    // (grids, episodes, paths, sub-steps, agents ≤ 2⁵⁰, particles ≤ 2³⁴), ergodic N ∈ [3, 65 536]
+    // (conic) or [3, 2²⁰] (Newton), a grid whose tables fit in memory
+    let solve = ["solve", "--solver", "pi"];
+    let sd = [("--grid", "4")];
+    add(
+        &solve,
+        &sd,
         "--grid",
-        "3",
+        &[
+            "0",
+            "-1",
+            "1e300",
+            "NaN",
+            "18446744073709551616",
+            "2.5",
+            "100000",
+        ],
+        &["1", "3"],
+        &["grid"],
+    );
+    add(
+        &solve,
+        &sd,
+        "--dt",
+        &["0", "-0.5", "NaN", "inf", "-inf", "1e300", "0.7", "1e-300"],
+        &["0.5", "0.694"],
+        &["dt"],
+    );
+    add(
+        &solve,
+        &sd,
+        "--gamma",
+        &["0", "-0.5", "NaN", "inf", "-inf", "1", "1.000001", "1e300"],
+        &["1e-300", "0.5", "0.999"],
+        &["gamma"],
+    );
+    add(
+        &["reference", "--config", q],
+        &[("--grid", "3")],
+        "--gamma",
+        &["0", "1", "NaN", "-inf"],
+        &["0.5"],
+        &["gamma"],
+    );
+    add(
+        &["reference", "--config", q],
+        &[],
+        "--grid",
+        &["0", "-1", "NaN"],
+        &["2"],
+        &["grid"],
+    );
+    let roll = ["rollout", "--policy", "projected"];
+    let rd = [("--grid", "4"), ("--horizon", "2")];
+    add(
+        &roll,
+        &rd,
+        "--horizon",
+        &["-0.5", "NaN", "inf", "1e300"],
+        &["0", "0.2", "2"],
+        &["horizon"],
+    );
+    add(&roll, &rd, "--grid", &["0", "NaN"], &["3"], &["grid"]);
+    add(
+        &roll,
+        &rd,
+        "--dt",
+        &["0", "-0.5", "NaN", "inf", "1e300", "1e-300"],
+        &["0.5"],
+        &["dt"],
+    );
+    add(
+        &roll,
+        &rd,
+        "--init",
+        &[
+            "NaN,0,0,1",
+            "inf,0,0,0",
+            "-1,1,0.5,0.5",
+            "0.5,0.5",
+            "0,0,0,0",
+            "1e300,0,0,0",
+        ],
+        &["0.25,0.25,0.25,0.25", "1,0,0,0"],
+        &["init"],
+    );
+    let swarm = ["rollout", "--model", "swarm"];
+    let wd = [("--horizon", "0.1")];
+    add(
+        &swarm,
+        &wd,
+        "--horizon",
+        &["-0.5", "NaN", "inf"],
+        &["0", "0.1"],
+        &["horizon"],
+    );
+    add(
+        &swarm,
+        &wd,
+        "--dt",
+        &["0", "NaN", "inf", "1e300"],
+        &["0.01"],
+        &["dt"],
+    );
+    add(
+        &swarm,
+        &wd,
+        "--gamma",
+        &["0", "1", "NaN"],
+        &["0.5"],
+        &["gamma"],
+    );
+    add(
+        &swarm,
+        &wd,
+        "--init",
+        &[
+            "gaussian:NaN,0.1",
+            "gaussian:0.5,0",
+            "gaussian:0.5,-1",
+            "gaussian:inf,1e300",
+        ],
+        &["gaussian:0.5,0.1", "ergodic"],
+        &["init"],
+    );
+    add(
+        &["ergodic"],
+        &[],
+        "--grid",
+        &["0", "2", "65537", "-1", "NaN"],
+        &["3", "64"],
+        &["grid"],
+    );
+    add(
+        &["ergodic", "--method", "newton"],
+        &[],
+        "--grid",
+        &["2", "1048577", "NaN"],
+        &["4", "1024"],
+        &["grid"],
+    );
+    add(
+        &["ergodic", "--grid", "16"],
+        &[],
+        "--discounted",
+        &["0", "1", "NaN", "inf", "-0.5", "1e300"],
+        &["0.5", "0.5,0.9"],
+        &["discount"],
+    );
+    let mfq = ["mfq", "--config", q];
+    let md = [("--grid", "3"), ("--episodes", "5"), ("--gap-sample", "2")];
+    add(
+        &mfq,
+        &md,
+        "--kappa",
+        &["0.5", "1", "0", "NaN", "inf", "-inf", "1e300"],
+        &["0.5000001", "0.75", "0.9999999"],
+        &["kappa"],
+    );
+    add(
+        &mfq,
+        &md,
         "--episodes",
-        "5",
+        &["0", "-1", "NaN", "1e300"],
+        &["1", "3"],
+        &["episodes"],
+    );
+    add(
+        &mfq,
+        &md,
+        "--epsilon",
+        &["-0.5", "1.000001", "NaN", "inf", "1e300"],
+        &["0", "0.3", "1"],
+        &["epsilon"],
+    );
+    add(
+        &mfq,
+        &md,
+        "--grid",
+        &["0", "-1", "NaN"],
+        &["1", "2"],
+        &["grid"],
+    );
+    add(
+        &mfq,
+        &md,
         "--gap-sample",
-        "2",
-        "--config",
-        q,
+        &["-1", "NaN"],
+        &["0", "1"],
+        &["gap-sample"],
+    );
+    add(
+        &mfq,
+        &md,
+        "--seed",
+        &["-1", "NaN", "18446744073709551616"],
+        &["0", "7"],
+        &["seed"],
+    );
+    add(
+        &mfq,
+        &md,
+        "--gamma",
+        &["0", "1", "NaN"],
+        &["0.5", "1e-300"],
+        &["gamma"],
+    );
+    add(
+        &["mfq", "--config", q, "--visit", "trajectory"],
+        &md,
+        "--restart",
+        &["0", "-1", "NaN"],
+        &["1", "7"],
+        &["restart"],
+    );
+    // the theorem checks: one in-range run with every flag at an in-range value (below), since a
+    // check takes about a second even on Š_1
+    let check = ["check", "theorem2", "--config", q];
+    let cd = [
+        ("--grid", "1"),
+        ("--episodes", "1"),
+        ("--sample", "0"),
+        ("--gamma", "0.5"),
     ];
-    let check = vec![
-        "check",
-        "theorem2",
-        "--grid",
-        "3",
+    add(
+        &check,
+        &cd,
+        "--kappa",
+        &["0.5", "1", "NaN", "inf"],
+        &[],
+        &["kappa"],
+    );
+    add(&check, &cd, "--grid", &["0", "NaN"], &[], &["grid"]);
+    add(
+        &check,
+        &cd,
         "--episodes",
-        "5",
-        "--sample",
-        "5",
-        "--config",
-        q,
-    ];
-    let rollout = vec![
-        "rollout",
-        "--policy",
-        "projected",
-        "--grid",
-        "4",
+        &["0", "-1", "NaN"],
+        &[],
+        &["episodes"],
+    );
+    add(&check, &cd, "--sample", &["-1", "NaN"], &[], &["sample"]);
+    add(&check, &cd, "--gamma", &["0", "1", "NaN"], &[], &["gamma"]);
+    add(
+        &["check", "corollary3", "--config", q],
+        &cd,
+        "--tau",
+        &["0", "-1", "NaN", "inf"],
+        &["1", "0.1,1,10"],
+        &["tau"],
+    );
+    let pop = ["population", "--policy", "constant:3"];
+    let pd = [("--agents", "10,100"), ("--paths", "2"), ("--horizon", "1")];
+    add(
+        &pop,
+        &pd,
         "--horizon",
-        "2",
-    ];
-    let swarm = vec!["rollout", "--model", "swarm", "--horizon", "0.1"];
-    let mut v = vec![
-        Case {
-            base: solve.clone(),
-            flag: "--grid",
-            values: ints.clone(),
-        },
-        Case {
-            base: solve.clone(),
-            flag: "--dt",
-            values: floats.clone(),
-        },
-        Case {
-            base: solve.clone(),
-            flag: "--gamma",
-            values: floats.clone(),
-        },
-        Case {
-            base: vec!["reference", "--grid", "3", "--config", q],
-            flag: "--gamma",
-            values: floats.clone(),
-        },
-        Case {
-            base: vec!["reference", "--config", q],
-            flag: "--grid",
-            values: ints.clone(),
-        },
-        Case {
-            base: rollout.clone(),
-            flag: "--horizon",
-            values: floats.clone(),
-        },
-        Case {
-            base: rollout.clone(),
-            flag: "--grid",
-            values: ints.clone(),
-        },
-        Case {
-            base: rollout.clone(),
-            flag: "--dt",
-            values: floats.clone(),
-        },
-        Case {
-            base: rollout.clone(),
-            flag: "--init",
-            values: f(&[
-                "0.25,0.25,0.25,0.25",
-                "1,0,0,0",
-                "NaN,0,0,1",
-                "inf,0,0,0",
-                "1e300,0,0,0",
-                "-1,1,0.5,0.5",
-                "0.5,0.5",
-                "0,0,0,0",
-            ]),
-        },
-        Case {
-            base: swarm.clone(),
-            flag: "--horizon",
-            values: floats.clone(),
-        },
-        Case {
-            base: swarm.clone(),
-            flag: "--dt",
-            values: floats.clone(),
-        },
-        Case {
-            base: swarm.clone(),
-            flag: "--gamma",
-            values: floats.clone(),
-        },
-        Case {
-            base: swarm.clone(),
-            flag: "--init",
-            values: f(&[
-                "gaussian:0.5,0.1",
-                "gaussian:NaN,0.1",
-                "gaussian:0.5,0",
-                "gaussian:0.5,-1",
-                "gaussian:inf,1e300",
-                "gaussian:1e300,1e-300",
-                "ergodic",
-            ]),
-        },
-        Case {
-            base: vec!["ergodic"],
-            flag: "--grid",
-            values: f(&["3", "64", "65536", "65537", "0", "-1", "1e300", "NaN"]),
-        },
-        Case {
-            base: vec!["ergodic", "--method", "newton"],
-            flag: "--grid",
-            values: f(&["3", "4", "1048576", "1048577", "0", "NaN"]),
-        },
-        Case {
-            base: vec!["ergodic", "--grid", "16"],
-            flag: "--discounted",
-            values: f(&[
-                "0.5", "0", "1", "NaN", "inf", "1e300", "-0.5", "0.5,0.9", "0.999999",
-            ]),
-        },
-        Case {
-            base: mfq.clone(),
-            flag: "--kappa",
-            values: floats.clone(),
-        },
-        Case {
-            base: mfq.clone(),
-            flag: "--episodes",
-            values: ints.clone(),
-        },
-        Case {
-            base: mfq.clone(),
-            flag: "--epsilon",
-            values: floats.clone(),
-        },
-        Case {
-            base: mfq.clone(),
-            flag: "--grid",
-            values: ints.clone(),
-        },
-        Case {
-            base: mfq.clone(),
-            flag: "--gap-sample",
-            values: ints.clone(),
-        },
-        Case {
-            base: mfq.clone(),
-            flag: "--seed",
-            values: ints.clone(),
-        },
-        Case {
-            base: mfq.clone(),
-            flag: "--gamma",
-            values: floats.clone(),
-        },
-        Case {
-            base: vec![
-                "mfq",
-                "--grid",
-                "3",
-                "--episodes",
-                "5",
-                "--gap-sample",
-                "2",
-                "--visit",
-                "trajectory",
-                "--config",
-                q,
-            ],
-            flag: "--restart",
-            values: ints.clone(),
-        },
-        Case {
-            base: check.clone(),
-            flag: "--kappa",
-            values: floats.clone(),
-        },
-        Case {
-            base: check.clone(),
-            flag: "--grid",
-            values: ints.clone(),
-        },
-        Case {
-            base: check.clone(),
-            flag: "--episodes",
-            values: ints.clone(),
-        },
-        Case {
-            base: check.clone(),
-            flag: "--sample",
-            values: ints.clone(),
-        },
-        Case {
-            base: check.clone(),
-            flag: "--gamma",
-            values: floats.clone(),
-        },
-        Case {
-            base: vec![
-                "check",
-                "corollary3",
-                "--grid",
-                "3",
-                "--episodes",
-                "5",
-                "--sample",
-                "5",
-                "--config",
-                q,
-            ],
-            flag: "--tau",
-            values: f(&["1", "0", "-1", "NaN", "inf", "1e300", "1e-300", "0.1,1,10"]),
-        },
-        Case {
-            base: vec!["ddpg", "--config", dc],
-            flag: "--stop-after",
-            values: f(&["0", "1", "2", "-1", "NaN", "1e300"]),
-        },
-        Case {
-            base: vec![
-                "bench-learners",
-                "--suite",
-                "quick",
-                "--learners",
-                "random,best-constant",
-            ],
-            flag: "--budget",
-            values: f(&["0", "1", "-1", "NaN", "1e300"]),
-        },
-        Case {
-            base: vec![
-                "bench-learners",
-                "--suite",
-                "quick",
-                "--learners",
-                "random",
-                "--budget",
-                "100",
-            ],
-            flag: "--seeds",
-            values: f(&["0", "1", "-1", "NaN", "1e300"]),
-        },
-        Case {
-            base: vec![
-                "bench-learners",
-                "--suite",
-                "quick",
-                "--learners",
-                "random",
-                "--budget",
-                "100",
-                "--seeds",
-                "1",
-            ],
-            flag: "--population",
-            values: f(&["0", "1", "-1", "NaN", "1e300", "17179869185", "5,", ""]),
-        },
-        Case {
-            base: vec!["sweep", "--config", "configs/sweep-small.toml"],
-            flag: "--shard",
-            values: f(&[
-                "0/2",
-                "3/2",
-                "1/0",
-                "-1/2",
-                "NaN/2",
-                "1e300/1",
-                "x",
-                "1/1000000000",
-            ]),
-        },
-    ];
-    // the finite population: its sizes, paths, horizon and seed
-    let pop = vec![
-        "population",
-        "--policy",
-        "constant:3",
-        "--agents",
-        "10,100",
+        &["-0.5", "NaN", "inf", "1e300"],
+        &["0", "1"],
+        &["horizon"],
+    );
+    add(
+        &pop,
+        &pd,
         "--paths",
-        "2",
-        "--horizon",
-        "1",
-    ];
-    for (flag, values) in [
-        ("--horizon", floats.clone()),
-        ("--paths", ints.clone()),
-        ("--seed", ints.clone()),
-        (
-            "--agents",
-            f(&[
-                "0",
-                "1",
-                "-1",
-                "NaN",
-                "1e300",
-                "1125899906842625",
-                "1125899906842624",
-                "5,",
-                "",
-            ]),
-        ),
-    ] {
-        v.push(Case {
-            base: pop.clone(),
-            flag,
-            values,
-        });
-    }
-    // the swarm's particles: sizes, sub-steps, scheme and horizon
-    let particles = vec![
-        "population",
-        "--model",
-        "swarm",
+        &["0", "-1", "NaN"],
+        &["1", "3"],
+        &["paths"],
+    );
+    add(&pop, &pd, "--seed", &["-1", "NaN"], &["0"], &["seed"]);
+    add(
+        &pop,
+        &pd,
         "--agents",
-        "10,100",
-        "--paths",
-        "2",
-        "--horizon",
-        "0.1",
+        &["0", "-1", "NaN", "1125899906842625", "5,", ""],
+        &["1", "1125899906842624"],
+        &["agents"],
+    );
+    let part = ["population", "--model", "swarm"];
+    let qd = [
+        ("--agents", "10,100"),
+        ("--paths", "2"),
+        ("--horizon", "0.1"),
     ];
-    for (flag, values) in [
-        ("--horizon", floats.clone()),
-        ("--substeps", ints.clone()),
-        (
-            "--agents",
-            f(&["0", "1", "-1", "NaN", "17179869184", "17179869185", "5,"]),
-        ),
-        ("--particle-scheme", f(&["heun", "euler", "rk4", ""])),
-        (
-            "--init",
-            f(&["ergodic", "gaussian:0.5,0", "gaussian:NaN,0.1", "x"]),
-        ),
-    ] {
-        v.push(Case {
-            base: particles.clone(),
-            flag,
-            values,
-        });
-    }
-    // every float flag also at a value just inside its range where one is documented
-    v.push(Case {
-        base: mfq.clone(),
-        flag: "--kappa",
-        values: f(&["0.5000001", "0.9999999", "0.75"]),
-    });
+    add(
+        &part,
+        &qd,
+        "--horizon",
+        &["NaN", "-0.5"],
+        &["0.1"],
+        &["horizon"],
+    );
+    add(
+        &part,
+        &qd,
+        "--substeps",
+        &["0", "-1", "NaN"],
+        &["1", "4"],
+        &["substeps"],
+    );
+    add(
+        &part,
+        &qd,
+        "--agents",
+        &["0", "NaN", "17179869185"],
+        &["10"],
+        &["agents"],
+    );
+    add(
+        &part,
+        &qd,
+        "--particle-scheme",
+        &["rk4", ""],
+        &["heun", "euler"],
+        &["particle-scheme"],
+    );
+    add(
+        &part,
+        &qd,
+        "--init",
+        &["gaussian:0.5,0", "gaussian:NaN,0.1", "x"],
+        &["ergodic"],
+        &["init"],
+    );
+    add(
+        &["ddpg", "--config", ddpg],
+        &[],
+        "--stop-after",
+        &["-1", "NaN", "1e300"],
+        &["1"],
+        &["stop-after"],
+    );
+    let bench = ["bench-learners", "--suite", "quick", "--learners", "random"];
+    add(
+        &bench,
+        &[],
+        "--budget",
+        &["0", "-1", "NaN", "1e300"],
+        &[],
+        &["budget"],
+    );
+    add(
+        &bench,
+        &[("--budget", "100")],
+        "--seeds",
+        &["0", "-1", "NaN"],
+        &[],
+        &["seeds"],
+    );
+    add(
+        &bench,
+        &[("--budget", "100"), ("--seeds", "1")],
+        "--population",
+        &["0", "-1", "NaN", "17179869185", "5,", ""],
+        &[],
+        &["agents"],
+    );
+    add(
+        &["sweep", "--config", "configs/sweep-small.toml"],
+        &[],
+        "--shard",
+        &["0/2", "3/2", "1/0", "-1/2", "NaN/2", "1e300/1", "x"],
+        &[],
+        &["shard"],
+    );
     v
 }
 
 #[test]
-fn every_numeric_flag_exits_cleanly() {
+fn every_numeric_flag_refuses_out_of_range_and_runs_in_range() {
     let dir = tmp("cfg");
     let quick = dir.join("quick.toml");
     std::fs::write(
@@ -454,68 +476,76 @@ fn every_numeric_flag_exits_cleanly() {
         "model = \"cyber\"\n[ddpg]\nepisodes = 2\nsteps = 10\nhidden = [8, 8]\nbuffer = 100\n[reference]\nfine_grid = 8\nsample_grid = 3\nsample_random = 10\n",
     )
     .unwrap();
-    // every run's arguments, in a fixed order
-    let mut all: Vec<Vec<String>> = Vec::new();
-    for (k, c) in cases(quick.to_str().unwrap(), ddpg.to_str().unwrap())
-        .iter()
-        .enumerate()
-    {
-        for val in &c.values {
-            let mut args: Vec<String> = c.base.iter().map(|s| s.to_string()).collect();
-            args.push(c.flag.into());
-            args.push(val.clone());
-            if matches!(c.base[0], "ddpg" | "bench-learners" | "sweep") {
-                args.push("--out".into());
-                args.push(
-                    tmp(&format!("out-{k}-{}", all.len()))
-                        .to_str()
-                        .unwrap()
-                        .into(),
-                );
+    let q = quick.to_str().unwrap();
+    // every run: its arguments, the exit code it must give, and the names one of which its
+    // message must hold (for exit 2)
+    let mut all: Vec<(Vec<String>, i32, &[&str])> = Vec::new();
+    for c in cases(q, ddpg.to_str().unwrap()) {
+        for (vals, code) in [(c.bad, 2), (c.good, 0)] {
+            for val in vals {
+                let mut args = c.base.clone();
+                args.push(format!("{}={val}", c.flag));
+                if matches!(c.base[0].as_str(), "ddpg" | "bench-learners" | "sweep") {
+                    args.push("--out".into());
+                    args.push(tmp(&format!("out-{}", all.len())).to_str().unwrap().into());
+                }
+                all.push((args, code, c.names));
             }
-            all.push(args);
         }
     }
-    // the runs are independent processes: two at a time (the machine's two cores), results kept
-    // in the fixed order
+    // the theorem check in range, every flag at once
+    all.push((
+        [
+            "check",
+            "theorem2",
+            "--config",
+            q,
+            "--grid=1",
+            "--episodes=1",
+            "--sample=0",
+            "--gamma=0.5",
+            "--kappa=0.75",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect(),
+        0,
+        &[],
+    ));
+    // independent processes, two at a time (the machine's two cores), results kept in order
     let next = std::sync::atomic::AtomicUsize::new(0);
-    let results: Vec<std::sync::Mutex<Option<Outcome>>> =
+    let results: Vec<std::sync::Mutex<Option<(Outcome, f64)>>> =
         all.iter().map(|_| std::sync::Mutex::new(None)).collect();
     std::thread::scope(|sc| {
         for _ in 0..2 {
             sc.spawn(|| loop {
                 let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-                let Some(args) = all.get(i) else { break };
+                let Some((args, _, _)) = all.get(i) else {
+                    break;
+                };
                 let t = Instant::now();
-                // a hang is a run that never ends; the slowest legitimate run is `ergodic --grid
-                // 65536` (15 s here), so 120 s leaves room for a loaded CI machine
-                let r = run(args, Duration::from_secs(120));
-                let secs = t.elapsed().as_secs_f64();
-                if secs > 5.0 {
-                    eprintln!("fuzz: slow run ({secs:.1} s): {args:?}");
-                }
-                *results[i].lock().unwrap() = Some(r);
+                // the slowest in-range run takes about a second here; a hang is a run that never
+                // ends, and 60 s leaves room for a loaded machine
+                let r = run(args, Duration::from_secs(60));
+                *results[i].lock().unwrap() = Some((r, t.elapsed().as_secs_f64()));
             });
         }
     });
-    let tried = all.len();
-    let mut codes = std::collections::BTreeMap::new();
     let mut problems = Vec::new();
-    for (args, r) in all.iter().zip(results) {
-        let (code, err, killed) = r.into_inner().unwrap().expect("every run ran");
-        *codes.entry(format!("{code:?}")).or_insert(0) += 1;
-        let ok = matches!(code, Some(0) | Some(2) | Some(3)) && !err.contains("panicked");
-        if !ok || killed {
+    let mut slow = Vec::new();
+    for ((args, want, names), r) in all.iter().zip(results) {
+        let ((code, err, killed), secs) = r.into_inner().unwrap().expect("every run ran");
+        if secs > 3.0 {
+            slow.push(format!("{secs:.1} s: {args:?}"));
+        }
+        let named = names.iter().any(|n| err.contains(n));
+        if killed || code != Some(*want) || err.contains("panicked") || (*want == 2 && !named) {
             problems.push(format!(
-                "{args:?}: code {code:?}, killed {killed}: {}",
+                "{args:?}: code {code:?} (want {want}), killed {killed}, names {names:?}: {}",
                 err.trim()
             ));
         }
-        if code == Some(2) && err.trim().is_empty() {
-            problems.push(format!("{args:?}: exit 2 without a message"));
-        }
     }
-    eprintln!("fuzz: {tried} runs, exit codes {codes:?}");
+    eprintln!("fuzz: {} runs; slow: {slow:#?}", all.len());
     assert!(problems.is_empty(), "{}", problems.join("\n"));
-    assert!(tried >= 250, "{tried} runs");
 }
