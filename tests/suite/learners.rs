@@ -43,8 +43,9 @@ fn example_learner_is_measured_beside_mfq() {
     }
 }
 
-/// Theorem 2 takes any learner's table: the example's SARSA table is checked, and the check's ε is
-/// the harness's q_error (two routes to sup|Q̌_N − Q̌|).
+/// Theorem 2 takes any learner's table: the example's SARSA table is checked, and the check's ε
+/// (against policy iteration's Q̌) is the harness's q_error and the sup distance to the Q̌ of the
+/// linear program (an independent solver), within the LP's certified distance γ·residual/(1 − γ).
 #[test]
 fn theorem_checks_take_any_tabular_learner() {
     let m = Cyber::default_model();
@@ -82,6 +83,20 @@ fn theorem_checks_take_any_tabular_learner() {
         (scored.q_error.unwrap() - r.eps).abs() < 1e-12,
         "{} vs {}",
         scored.q_error.unwrap(),
+        r.eps
+    );
+    let mdp = mfrl::exact::ProjectedMdp::build(&m, mfrl::simplex::SimplexGrid::new(n, 4).unwrap())
+        .unwrap();
+    let lp = mfrl::exact::lp::linear_program(&mdp, mfrl::exact::solve::LP_TOL);
+    let res = mfrl::metrics::projected_bellman_residual(&m, &ctx.grid, &lp.values);
+    let via_lp = mfrl::metrics::sup_distance(
+        &learned.q_table.as_ref().unwrap().values,
+        &mdp.q_table(&lp.values),
+    );
+    let g = m.gamma();
+    assert!(
+        (via_lp - r.eps).abs() <= g * res / (1.0 - g) + 1e-12,
+        "ε {} vs the LP's {via_lp} (residual {res})",
         r.eps
     );
     // a learner without a table is refused with an error naming it
@@ -151,10 +166,12 @@ fn random_feedback_is_seeded() {
 
 /// The harness's MFQ measurement: q_error equals an independent sup over the exact projected Q̌
 /// (tabulated here by value iteration, not policy iteration), and the gap at each start equals
-/// V* − V^π recomputed by rolling the greedy policy out with the crate's reference rollout.
+/// V* − V^π computed apart from the harness: V^π by a plain loop over the model's step and reward,
+/// V* as the best constant feedback's value by the same loop (the cyber model's optimal feedback is
+/// constant: tests/suite/reference.rs), within the harness reference's bound.
 #[test]
 fn harness_figures_match_independent_computations() {
-    use mfrl::exact::reference::{rollout_value, truncation_horizon, Reference};
+    use mfrl::exact::reference::truncation_horizon;
     use mfrl::exact::{vi, ProjectedMdp};
     let m = Cyber::default_model();
     let l = MfqLearner::new(
@@ -192,16 +209,35 @@ fn harness_figures_match_independent_computations() {
         .fold(0.0, f64::max);
     // VI stops within a certified 1e-13 of PI's solution; Q inherits γ times that
     assert!((r.q_error.unwrap() - sup).abs() < 1e-12);
-    let reference = Reference::build(&m, &quick_eval().reference).unwrap();
-    let hz = truncation_horizon(m.gamma(), m.reward_bound(), 1e-12);
+    let hz = truncation_horizon(m.gamma(), m.reward_bound(), 1e-13);
+    let plain = |pol: &dyn Fn(&[f64]) -> usize, mu0: &[f64]| {
+        let (mut mu, mut next) = (mu0.to_vec(), vec![0.0; 4]);
+        let (mut v, mut disc) = (0.0, 1.0);
+        for _ in 0..hz {
+            let j = pol(&mu);
+            v += disc * m.reward(&mu, j);
+            m.step(&mu, j, 0, &mut next);
+            std::mem::swap(&mut mu, &mut next);
+            disc *= m.gamma();
+        }
+        v
+    };
+    let greedy = |mu: &[f64]| match learned.policy.feedback(mu) {
+        Feedback::Index(j) => j,
+        Feedback::Vector(_) => unreachable!(),
+    };
+    let rho = r.reference_bound;
+    assert!(rho < 1e-9, "{rho}");
     for line in &r.policy_gap.as_ref().unwrap().points {
-        let pol = |mu: &[f64]| match learned.policy.feedback(mu) {
-            Feedback::Index(j) => j,
-            Feedback::Vector(_) => unreachable!(),
-        };
-        let (v, _) = rollout_value(&m, pol, &line.init, hz, 2, 0);
-        let want = reference.value(&line.init).0 - v;
-        assert!((line.gap - want).abs() < 1e-12, "{} vs {want}", line.gap);
+        let v_star = (0..m.n_feedbacks())
+            .map(|j| plain(&|_: &[f64]| j, &line.init))
+            .fold(f64::NEG_INFINITY, f64::max);
+        let want = v_star - plain(&greedy, &line.init);
+        assert!(
+            (line.gap - want).abs() <= rho + 1e-11,
+            "{} vs {want}",
+            line.gap
+        );
     }
 }
 

@@ -294,9 +294,10 @@ fn flush_subnormals_flushes_inside_only() {
 }
 
 /// `backward_input_cols` (the critic's gradient in its action columns, used by the actor update)
-/// against central finite differences of the loss in those input columns, on a ReLU network with
-/// no pre-activation within 1e-4 of 0 (checked: all 15 entries are compared), so the central
-/// quotient with h = 1e-6 never straddles a kink.
+/// against central finite differences of the loss in those input columns, on a ReLU network whose
+/// pre-activations are all farther from 0 than a perturbation h = 1e-6 of one input can move them
+/// (h·Π‖W_l‖_∞, ReLU being 1-Lipschitz; asserted), so no central quotient straddles a kink and all
+/// 15 entries are compared.
 #[test]
 fn input_gradient_of_some_columns() {
     let mut rng = Pcg64::seed_from_u64(8);
@@ -308,17 +309,32 @@ fn input_gradient_of_some_columns() {
         &mut rng,
     );
     let x: Vec<f64> = (0..5 * 7).map(|_| rng.random_range(-1.0..1.0)).collect();
-    assert!(pre_activations(&net, &x, 5)
+    let h = 1e-6;
+    // how far a change h of one input can move any pre-activation: h times the product of the
+    // layers' ℓ∞ operator norms max_o Σ_i |W_oi| (W is n_out × n_in, column-major)
+    let reach = h * net
+        .layers
         .iter()
-        .all(|z| z.abs() > 0.05 * 0.0));
+        .map(|ly| {
+            let w = &net.params[ly.offset..ly.offset + ly.n_out * ly.n_in];
+            (0..ly.n_out)
+                .map(|o| (0..ly.n_in).map(|i| w[o + i * ly.n_out].abs()).sum::<f64>())
+                .fold(0.0, f64::max)
+        })
+        .product::<f64>();
+    let nearest = pre_activations(&net, &x, 5)
+        .iter()
+        .fold(f64::INFINITY, |m, z| m.min(z.abs()));
+    assert!(
+        nearest > reach && reach > 0.0,
+        "a pre-activation {nearest} within reach {reach} of a kink"
+    );
     let mut t = Tape::default();
     net.forward(&x, 5, &mut t);
     let d = vec![0.2; 5];
     let mut some = vec![0.0; 5 * 3];
     net.backward_input_cols(&t, &d, 4..7, &mut some);
-    let h = 1e-6;
     let mut xx = x.clone();
-    let mut checked = 0;
     for b in 0..5 {
         for c in 0..3 {
             let k = b * 7 + 4 + c;
@@ -327,17 +343,12 @@ fn input_gradient_of_some_columns() {
             xx[k] = x[k] - h;
             let dn = loss(&net, &xx, 5, &d);
             xx[k] = x[k];
-            let kink = pre_activations(&net, &x, 5).iter().any(|z| z.abs() < 1e-4);
-            if !kink {
-                let fd = (up - dn) / (2.0 * h);
-                assert!(
-                    rel(fd, some[b * 3 + c]) < 1e-6 || (fd - some[b * 3 + c]).abs() < 1e-9,
-                    "{fd} vs {}",
-                    some[b * 3 + c]
-                );
-                checked += 1;
-            }
+            let fd = (up - dn) / (2.0 * h);
+            assert!(
+                rel(fd, some[b * 3 + c]) < 1e-6 || (fd - some[b * 3 + c]).abs() < 1e-9,
+                "{fd} vs {}",
+                some[b * 3 + c]
+            );
         }
     }
-    assert_eq!(checked, 15, "no pre-activation near a kink for this seed");
 }

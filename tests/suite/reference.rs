@@ -27,22 +27,159 @@ fn cyber_reference_is_tight() {
     assert!(r.certificate.bound < 1e-9, "{:?}", r.certificate);
 }
 
-/// No policy does better than V^π + bound: the 16 constant feedbacks, rolled out independently.
+/// V of a constant feedback by a plain loop over the model's step and reward (no common noise),
+/// apart from the crate's rollout: Σ_{t<H} γ^t f̃(μ_t, j), μ_{t+1} = Φ^j(μ_t).
+fn plain_value<M: MeanFieldModel>(m: &M, j: usize, mu0: &[f64], horizon: usize) -> f64 {
+    let (mut mu, mut next) = (mu0.to_vec(), vec![0.0; mu0.len()]);
+    let (mut v, mut disc) = (0.0, 1.0);
+    for _ in 0..horizon {
+        v += disc * m.reward(&mu, j);
+        m.step(&mu, j, 0, &mut next);
+        std::mem::swap(&mut mu, &mut next);
+        disc *= m.gamma();
+    }
+    v
+}
+
+/// No constant policy does better than V^π + bound (the 16 constant feedbacks, by the plain loop
+/// above, not the crate's rollout), and the best of them is within the bound of the reference at
+/// each standard start: the optimal feedback there is the constant (1, 1, 0, 0) (README findings;
+/// asserted), so max_j V^j(μ) is an independent value of V*(μ). A reference too low (a poor
+/// candidate) or too high (a wrong rollout) fails one side.
 #[test]
 fn no_constant_policy_beats_the_reference() {
     let m = Cyber::default_model();
     let r = Reference::build(&m, &small(24)).unwrap();
-    let h = r.certificate.horizon;
+    let (h, bound) = (r.certificate.horizon, r.certificate.bound);
     for init in CYBER_INITS {
         let (v, _) = r.value(&init);
-        for j in 0..m.n_feedbacks() {
-            let (vc, _) = rollout_value(&m, |_| j, &init, h, 2, 0);
-            assert!(
-                vc <= v + r.certificate.bound,
-                "feedback {j} from {init:?}: {vc} > {v}"
-            );
+        let vals: Vec<f64> = (0..m.n_feedbacks())
+            .map(|j| plain_value(&m, j, &init, h))
+            .collect();
+        let best = vals.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        for (j, vc) in vals.iter().enumerate() {
+            assert!(*vc <= v + bound, "feedback {j} from {init:?}: {vc} > {v}");
         }
+        // (1, 1, 0, 0) attains the best (from (0, 0, 0, 1) it ties exactly with the feedbacks that
+        // differ only in the states DI and DS, which the flow never reaches)
+        assert!(vals[0b1100] >= best, "{init:?}: {vals:?}");
+        // the truncation γ^H·C_f/(1−γ) ≤ 1e-12 of both sums, and rounding
+        assert!(
+            (best - v).abs() <= bound + 1e-11,
+            "{init:?}: best constant {best} vs the reference {v} (bound {bound})"
+        );
     }
+}
+
+/// The Monte-Carlo certificate (a rollout over sampled noise paths, method `rollout`, cyber with
+/// a common noise on v_H) against the interpolated one (method `auto`, the noise's expectation
+/// taken exactly): two independent routes to V*, so at each standard start their values differ by
+/// at most the sum of their bounds; each bound is recomputed from its certificate's fields
+/// (MC: δ = truncation + 3·max SE, (residual + (1+γ)δ)/(1−γ) + δ; interpolated: residual/(1−γ)).
+#[test]
+fn monte_carlo_and_interpolated_certificates_agree_within_their_bounds() {
+    use mfrl::exact::reference::{CertificateLabel, ReferenceMethod};
+    use mfrl::model::cyber::{CommonNoise, CyberParams};
+    let m = CyberParams {
+        common_noise: Some(CommonNoise {
+            v_h: vec![0.3, 0.9],
+            prob: vec![0.5, 0.5],
+        }),
+        ..CyberParams::default()
+    }
+    .build()
+    .unwrap();
+    let s = ReferenceSettings {
+        fine_grid: 12,
+        sample_grid: 3,
+        sample_random: 10,
+        mc_paths: 16,
+        ..ReferenceSettings::default()
+    };
+    let mc = Reference::build(
+        &m,
+        &ReferenceSettings {
+            method: ReferenceMethod::Rollout,
+            ..s.clone()
+        },
+    )
+    .unwrap();
+    let interp = Reference::build(&m, &s).unwrap();
+    let (c, ci) = (&mc.certificate, &interp.certificate);
+    assert_eq!(c.label, CertificateLabel::MonteCarlo);
+    assert_eq!(ci.label, CertificateLabel::InterpolatedValue);
+    let g = m.gamma();
+    let delta = c.truncation_error + 3.0 * c.max_std_error;
+    assert!(c.max_std_error > 0.0, "{c:?}");
+    let want = (c.residual + (1.0 + g) * delta) / (1.0 - g) + delta;
+    assert!(
+        (c.bound - want).abs() <= 1e-15 * want,
+        "{} vs {want}",
+        c.bound
+    );
+    assert!((ci.bound - ci.residual / (1.0 - g)).abs() <= 1e-15 * ci.bound);
+    for init in CYBER_INITS {
+        let (a, se) = mc.value(&init);
+        let (b, se_b) = interp.value(&init);
+        assert!(se > 0.0 && se_b == 0.0);
+        assert!(
+            (a - b).abs() <= c.bound + ci.bound,
+            "{init:?}: Monte Carlo {a} ± {se}, interpolated {b}: bounds {} + {}",
+            c.bound,
+            ci.bound
+        );
+    }
+}
+
+/// The interpolated certificate bounds a function's true error: W = V* + 0.01·μ(DI) (V* the exact
+/// rollout reference, bound < 1e-9) is certified by ‖TW − W‖/(1−γ), which must be at least its
+/// error 0.01 (at the vertex DI = 1, a sample point, |TW − W| ≥ 0.01(1 − γ)), and at most
+/// (1+γ)/(1−γ) times it (‖TW − W‖ ≤ (1+γ)‖W − V*‖). At γ = 0.9999 the
+/// auto method switches to the interpolated value and says why.
+#[test]
+fn the_interpolated_certificate_bounds_a_perturbed_value() {
+    use mfrl::exact::reference::{certify_function, CertificateLabel};
+    let m = Cyber::default_model();
+    let s = small(16);
+    let r = Reference::build(&m, &s).unwrap();
+    let w = |mu: &[f64]| r.value(mu).0 + 0.01 * mu[0];
+    let c = certify_function(&m, w, &s).unwrap();
+    let g = m.gamma();
+    assert_eq!(c.label, CertificateLabel::InterpolatedValue);
+    // the residual at the vertex DI = 1 is at least 0.01(1 − γ), less (1 + γ)·ρ for the
+    // reference's own error ρ in V*
+    let err = 0.01 - (1.0 + g) / (1.0 - g) * r.certificate.bound;
+    assert!(
+        c.bound >= err && c.bound <= (1.0 + g) / (1.0 - g) * (0.01 + r.certificate.bound),
+        "bound {} against the error 0.01",
+        c.bound
+    );
+    let near1 = mfrl::model::cyber::CyberParams {
+        gamma: Some(0.9999),
+        ..Default::default()
+    }
+    .build()
+    .unwrap();
+    let far = Reference::build(
+        &near1,
+        &ReferenceSettings {
+            fine_grid: 6,
+            sample_grid: 3,
+            sample_random: 5,
+            ..ReferenceSettings::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(far.certificate.label, CertificateLabel::InterpolatedValue);
+    assert!(
+        far.certificate
+            .note
+            .as_deref()
+            .unwrap_or("")
+            .contains("interpolated value"),
+        "{:?}",
+        far.certificate.note
+    );
 }
 
 /// The certificate of poor policies (each constant feedback) still bounds their true error
