@@ -386,6 +386,102 @@ fn every_load_error_names_the_file_the_key_and_the_reason() {
     }
 }
 
+/// The load-time errors of names, rows, caps and numbers (src/model/declared/spec.rs, mod.rs,
+/// src/model/formula/mod.rs), each on a one-line change of the template that loads: the error
+/// names the file, the key of the offending entry and the reason. A check that let any of them
+/// through would load the model (the template's test above shows it loads) and this test fails.
+#[test]
+fn names_rows_caps_and_non_finite_numbers_are_refused_by_key() {
+    let cases: Vec<(String, &[&str])> = vec![
+        // a name declared twice: a noise parameter shadowing a parameter, a state named twice
+        (
+            GOOD.replace("beta = [0.4, 0.8]", "beta = [0.4, 0.8]\nk = [0.1, 0.2]"),
+            &["noise.k", "already a parameter"],
+        ),
+        (
+            GOOD.replace("states = [\"S\", \"I\"]", "states = [\"S\", \"S\"]"),
+            &["states[1]", "`S` is named twice"],
+        ),
+        // reserved names: `mu`, `a` and a function name are not parameter names
+        (
+            GOOD.replace("k = 0.7", "k = 0.7\nmu = 0.1"),
+            &["params.mu", "not a parameter name"],
+        ),
+        (
+            GOOD.replace("k = 0.7", "k = 0.7\nexp = 0.1"),
+            &["params.exp", "not a parameter name"],
+        ),
+        (
+            GOOD.replace("states = [\"S\", \"I\"]", "states = [\"S\", \"a\"]"),
+            &["states[1]", "\"a\" is not a state name"],
+        ),
+        // a kernel without a row for I
+        (
+            GOOD.replace("P.I.I = \"k\"\n", "")
+                .replace("P.I.S = \"1 - k\"\n", ""),
+            &["dynamics.P.I", "missing", "every state needs a row"],
+        ),
+        // non-finite numbers: in a formula, a parameter, a noise value
+        (
+            GOOD.replace("cost = \"mu.I\"", "cost = \"1e999*mu.I\""),
+            &["reward.cost", "`1e999` is not a finite number"],
+        ),
+        (
+            GOOD.replace("P.I.I = \"k\"", "P.I.I = \"k + 0*1e400\""),
+            &["dynamics.P.I.I", "`1e400` is not a finite number"],
+        ),
+        (
+            GOOD.replace("k = 0.7", "k = inf"),
+            &["params.k", "inf is not a finite number"],
+        ),
+        (
+            GOOD.replace("beta = [0.4, 0.8]", "beta = [0.4, nan]"),
+            &["noise.beta", "NaN is not a finite number"],
+        ),
+    ];
+    for (text, wants) in cases {
+        let e = err(&text);
+        for w in wants {
+            assert!(e.contains(w), "`{w}` not in: {e}");
+        }
+        assert!(e.starts_with("model file bad.toml"), "{e}");
+    }
+}
+
+/// |Ã|·K ≤ 65 536 (`MAX_FEEDBACK_OUTCOMES`): 256·256 = 65 536 feedbacks are allowed alone (the
+/// |Ã| cap is the same number) but refused with the template's two noise outcomes, naming
+/// `noise` and the product; 128·256 feedbacks with the two outcomes, exactly at the cap, load.
+#[test]
+fn the_feedbacks_times_noise_outcomes_cap_is_refused_by_key() {
+    use mfrl::model::declared::{MAX_FEEDBACKS, MAX_FEEDBACK_OUTCOMES};
+    assert_eq!((MAX_FEEDBACKS, MAX_FEEDBACK_OUTCOMES), (65_536, 65_536));
+    let opts = |n: usize| {
+        (0..n)
+            .map(|i| format!("{}.0", i % 2))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let text = GOOD.replace(
+        "S.u = [0.0, 1.0]",
+        &format!("S.u = [{}]\nI.v = [{}]", opts(256), opts(256)),
+    );
+    let e = err(&text);
+    assert!(
+        e.contains("`noise`") && e.contains("|Ã|·K = 65536·2 exceeds 65536"),
+        "{e}"
+    );
+    // at the cap: 128·256·2 = 65 536 loads (a `>=` for `>` would refuse it)
+    let m = Declared::from_toml(
+        &GOOD.replace(
+            "S.u = [0.0, 1.0]",
+            &format!("S.u = [{}]\nI.v = [{}]", opts(128), opts(256)),
+        ),
+        "cap.toml",
+    )
+    .unwrap();
+    assert_eq!(m.n_feedbacks() * m.noise_probs().len(), 65_536);
+}
+
 #[test]
 fn a_map_that_leaves_the_simplex_is_refused_with_the_point() {
     let text = r#"

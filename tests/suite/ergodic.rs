@@ -25,8 +25,10 @@ fn sup(a: &[f64], b: &[f64]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Two independent solvers of one discrete problem: m, a, J_h and λ agree to 1e-8 at every N where
-/// both run in the suite's time (measured: within 2e-10 for a, 5e-12 for m, up to N = 32 768).
+/// Two independent solvers of one discrete problem agree at every N where both run in the suite's
+/// time. Measured (max over these N): m 7.5e-12, a 2.3e-10, p 5.9e-11, J_h 6.4e-14, λ 3.1e-11 —
+/// the conic solver's stopping accuracy (Newton's is at round-off); each tolerance is 10–20 times
+/// that, for another machine's or clarabel version's stopping point.
 #[test]
 fn conic_and_newton_agree() {
     for n in [64, 100, 256, 1024, 4096, 16384] {
@@ -37,11 +39,18 @@ fn conic_and_newton_agree() {
             c.status,
             w.status
         );
-        assert!(sup(&c.m, &w.m) < 1e-8, "N = {n}: m {}", sup(&c.m, &w.m));
-        assert!(sup(&c.a, &w.a) < 1e-8, "N = {n}: a {}", sup(&c.a, &w.a));
-        assert!((c.value - w.value).abs() < 1e-8 && (c.hjb_constant - w.hjb_constant).abs() < 1e-8);
+        assert!(sup(&c.m, &w.m) < 1e-10, "N = {n}: m {}", sup(&c.m, &w.m));
+        assert!(sup(&c.a, &w.a) < 3e-9, "N = {n}: a {}", sup(&c.a, &w.a));
+        assert!(
+            (c.value - w.value).abs() < 1e-12 && (c.hjb_constant - w.hjb_constant).abs() < 5e-10,
+            "N = {n}: J {} {}, λ {} {}",
+            c.value,
+            w.value,
+            c.hjb_constant,
+            w.hjb_constant
+        );
         // the two routes to the value function's gradient: the conic program's duals, Newton's unknowns
-        assert!(sup(&c.p, &w.p) < 1e-7, "N = {n}: p {}", sup(&c.p, &w.p));
+        assert!(sup(&c.p, &w.p) < 1e-9, "N = {n}: p {}", sup(&c.p, &w.p));
     }
 }
 
@@ -126,6 +135,51 @@ fn checks_see_perturbations() {
     assert!(!c["periodic"].ok && !c["control"].ok, "{c:?}");
     let c = ergodic_checks(1.0, &r.m, &face, &w, &r.p, r.hjb_constant + 1e-3, value);
     assert!(!c["hjb"].ok && !c["duality"].ok, "{c:?}");
+}
+
+/// The `mass` and `positivity` checks (metrics, apart from the solvers) under perturbation: the
+/// density scaled by 1 + 2·tol (tol = max(64εN, 10⁻³/N), here 9.8e-7) fails `mass` with the
+/// measured |hΣm − 1| = 2·tol to rounding, scaled by 1 + tol/2 it passes; one density value set to
+/// 0 or −10⁻³⁰⁰ fails `positivity` (min m > 0), set to 10⁻³⁰⁰ it passes. The other checks see a
+/// zero density too (ln 0 in the HJB), but these two are the ones that name it.
+#[test]
+fn mass_and_positivity_checks_see_perturbations() {
+    use mfrl::metrics::{ergodic_checks, ergodic_tolerance};
+    let r = newton(1024);
+    let n = r.n;
+    let tol = ergodic_tolerance(n);
+    let checks = |m: &[f64]| {
+        let w: Vec<f64> = m.iter().zip(&r.a).map(|(m, a)| m * a).collect();
+        let face: Vec<f64> = (0..n).map(|i| 0.5 * (w[(i + 1) % n] + w[i])).collect();
+        let kin: Vec<f64> = m.iter().zip(&r.a).map(|(m, a)| 0.5 * a * a * m).collect();
+        let value = mfrl::exact::ergodic::objective(m, &kin);
+        ergodic_checks(1.0, m, &face, &w, &r.p, r.hjb_constant, value)
+    };
+    let base = checks(&r.m);
+    assert!(base["mass"].ok && base["positivity"].ok, "{base:?}");
+    assert!(base["mass"].value < 1e-3 * tol, "{:?}", base["mass"]);
+    let scaled = |c: f64| r.m.iter().map(|x| x * c).collect::<Vec<f64>>();
+    let big = checks(&scaled(1.0 + 2.0 * tol));
+    assert!(!big["mass"].ok, "{:?}", big["mass"]);
+    assert!(
+        (big["mass"].value / (2.0 * tol) - 1.0).abs() < 1e-6,
+        "{:?}",
+        big["mass"]
+    );
+    assert!(checks(&scaled(1.0 + 0.5 * tol))["mass"].ok);
+    for (x, ok) in [(0.0, false), (-1e-300, false), (1e-300, true)] {
+        let mut m = r.m.clone();
+        m[n / 3] = x;
+        let c = checks(&m);
+        assert_eq!(
+            c["positivity"].ok,
+            ok,
+            "m[{}] = {x}: {:?}",
+            n / 3,
+            c["positivity"]
+        );
+        assert_eq!(c["positivity"].value, x);
+    }
 }
 
 /// The CLI: an inaccurate answer prints a warning naming the failed checks and exits with code 3;

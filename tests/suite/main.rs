@@ -27,6 +27,7 @@ mod projected_tables;
 mod readme;
 mod reference;
 mod simplex;
+mod solve_checks;
 mod solvers_agree;
 mod statuses;
 mod suites;

@@ -178,3 +178,49 @@ impl WithKappa for MfqSettings {
         }
     }
 }
+
+/// The interpolated variant converges to its own exact target, the Q of the semi-Lagrangian
+/// problem on Š_5: Q(μ̌, ã) = f̃(μ̌, ã) + γ·I[W](Φ^ã(μ̌)) with W its fixed point (the reference's
+/// interpolated policy iteration on Š_5, `InterpolatedPolicy`, an independent solver): ε at 4000
+/// episodes is below a quarter of ε at 250; and it does not converge to the projected Q̌, which
+/// differs from that target by more than 10× its final ε (so a variant that fell back to the
+/// projected target fails).
+#[test]
+fn interpolated_variant_converges_to_its_exact_target() {
+    use mfrl::exact::reference::InterpolatedPolicy;
+    use mfrl::model::MeanFieldModel;
+    let m = Cyber::default_model();
+    let g = SimplexGrid::new(5, 4).unwrap();
+    let w = InterpolatedPolicy::build(&m, 5, 200).unwrap();
+    assert_eq!(w.status, mfrl::exact::Status::Converged);
+    let nj = m.n_feedbacks();
+    let mut next = vec![0.0; 4];
+    let mut target = Vec::with_capacity(g.size() * nj);
+    for i in 0..g.size() {
+        let mu = g.point(i);
+        for j in 0..nj {
+            m.step(&mu, j, 0, &mut next);
+            target.push(m.reward(&mu, j) + m.gamma() * g.interpolate(&w.values, &next));
+        }
+    }
+    let mdp = ProjectedMdp::build(&m, g.clone()).unwrap();
+    let projected = mdp.q_table(&pi::policy_iteration(&mdp, 100).values);
+    let sim = Sampled::new(m);
+    let run = |e| {
+        mfq(
+            &sim,
+            &g,
+            &settings(e, 1, Visit::ExploringStarts, Variant::Interpolated),
+        )
+        .unwrap()
+        .q
+    };
+    let (q1, q2) = (run(250), run(4000));
+    let (e1, e2) = (sup_distance(&q1, &target), sup_distance(&q2, &target));
+    assert!(e2 < 0.25 * e1, "{e1} {e2}");
+    let apart = sup_distance(&projected, &target);
+    assert!(
+        apart > 10.0 * e2,
+        "projected Q̌ {apart} from the target, ε {e2}"
+    );
+}

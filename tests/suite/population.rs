@@ -209,6 +209,63 @@ fn the_population_approaches_the_mean_field() {
     }
 }
 
+/// Under a common noise (cyber's v_H ∈ {0.3, 0.9}, each with probability ½, drawn once per step
+/// for every agent) J^N and J are driven by the same noise path: at N = 10⁶ the spread of J^N − J
+/// over paths is below a twentieth of J^N's own spread (with independent noise it would be about
+/// √2 times it), while J's Monte-Carlo error over the paths is positive; and J's mean over the
+/// paths is within 4 standard errors of E J computed exactly over the 2¹⁰ leaves of the noise tree
+/// (a plain recursion here, apart from the crate).
+#[test]
+fn agents_and_mean_field_share_the_common_noise() {
+    use mfrl::model::cyber::CommonNoise;
+    let m = CyberParams {
+        common_noise: Some(CommonNoise {
+            v_h: vec![0.3, 0.9],
+            prob: vec![0.5, 0.5],
+        }),
+        ..CyberParams::default()
+    }
+    .build()
+    .unwrap();
+    let s = PopulationSettings {
+        agents: vec![1_000_000],
+        paths: 200,
+        horizon: 2.0,
+        seed: 5,
+    };
+    let init = [0.25; 4];
+    let pol = ConstantPolicy(5);
+    let rep = evaluate(&m, &pol, &init, &s, &[], &mut |_| Ok(())).unwrap();
+    let row = &rep.rows[0];
+    let own = row.std_error * (s.paths as f64).sqrt();
+    assert!(rep.mean_field_std_error > 0.0);
+    assert!(
+        row.spread < 0.05 * own,
+        "spread of J^N − J {} against J^N's {own}",
+        row.spread
+    );
+    // E J over the noise tree: 10 steps of Δt = 0.2
+    fn expect(m: &mfrl::model::cyber::Cyber, mu: &[f64], j: usize, steps: usize) -> f64 {
+        if steps == 0 {
+            return 0.0;
+        }
+        let mut next = vec![0.0; 4];
+        let mut v = m.reward(mu, j);
+        for (e, p) in m.noise_probs().iter().enumerate() {
+            m.step(mu, j, e, &mut next);
+            v += m.gamma() * p * expect(m, &next, j, steps - 1);
+        }
+        v
+    }
+    let exact = expect(&m, &init, 5, 10);
+    assert!(
+        (rep.mean_field_value - exact).abs() < 4.0 * rep.mean_field_std_error,
+        "J over paths {} ± {} vs E J = {exact}",
+        rep.mean_field_value,
+        rep.mean_field_std_error
+    );
+}
+
 /// Same seed, same bits, on one thread and on two (each path has its own seed).
 #[test]
 fn same_seed_same_bits_on_any_number_of_threads() {
@@ -393,10 +450,11 @@ fn population_contract_and_resume() {
     );
 }
 
-/// A learner trains on agents through the same `Simulator` trait: MFQ on 10⁶ agents learns a table
-/// as close to the exact projected Q̌ as MFQ on the mean field (measured: the same bits on Š_4,
-/// whose projection absorbs the O(10⁻³) fluctuation), and on 10 agents a clearly worse one
-/// (measured 0.35 against 0.18: the empirical distribution of 10 agents is a noisy observation).
+/// A learner trains on agents through the same `Simulator` trait: MFQ on 10⁶ agents learns the
+/// same table as MFQ on the mean field, bit for bit (measured; at the points of Š_4 the N·μ̌ agents
+/// are exact counts, so f̃ is the same, and the projection on Š_4 absorbs the O(10⁻³) fluctuation
+/// of the next distribution), and on 10 agents a clearly worse one (measured 0.35 against 0.18:
+/// the empirical distribution of 10 agents is a noisy observation).
 #[test]
 fn mfq_trains_on_agents() {
     use mfrl::exact::{pi, ProjectedMdp};
@@ -427,7 +485,7 @@ fn mfq_trains_on_agents() {
         .unwrap()
         .q);
     assert!(
-        big < 1.5 * mf && small > 1.25 * big,
+        big.to_bits() == mf.to_bits() && small > 1.25 * big,
         "mean field {mf}, 10⁶ agents {big}, 10 agents {small}"
     );
 }

@@ -134,7 +134,8 @@ fn flow_converges_in_dt() {
 /// solution, 4.486515e-3 in m, 4.985340e-3 in a and −1.107365e-2 in J, measured by both solvers
 /// (they agree to 1e-10: tests/suite/ergodic.rs; proofs/swarm_ergodic.md S3, S5). They are the
 /// discretisation's, so a change of the scheme moves them; the pin's relative tolerance 1e-6 is its
-/// last digit. (The first, second-order-row formulation gave 4.98578e-3 in a: its answer was off by
+/// last digit (the rounding of the pinned values is up to 4.5e-7 relative, for J; measured
+/// 2.5e-8, 6.2e-9 and 1.2e-7). (The first, second-order-row formulation gave 4.98578e-3 in a: its answer was off by
 /// 4e-7 already at N = 64.)
 #[test]
 fn ergodic_at_64_pin() {
@@ -142,7 +143,7 @@ fn ergodic_at_64_pin() {
     assert!(r.accurate, "{}", r.status);
     let pin = |got: f64, want: f64, what: &str| {
         assert!(
-            (got / want - 1.0).abs() < 1e-5,
+            (got / want - 1.0).abs() < 1e-6,
             "{what}: {got} vs pin {want}"
         );
     };
@@ -153,14 +154,15 @@ fn ergodic_at_64_pin() {
 }
 
 /// The dual variable of the mass row is the HJB constant J_h − 1 (envelope argument,
-/// proofs/swarm_ergodic.md), to 1e-6.
+/// proofs/swarm_ergodic.md), to 3e-9: measured at most 2.2e-10 (upwind, N = 64; centred 2.2e-10 at
+/// N = 128), the conic solver's stopping accuracy, with a factor 14 for another machine's.
 #[test]
 fn mass_dual_is_hjb_constant() {
     for scheme in [ErgodicScheme::Centred, ErgodicScheme::Upwind] {
         for n in [32usize, 64, 128] {
             let r = solve_ergodic(n, 1.0, scheme).unwrap();
             assert!(
-                (r.hjb_constant - (r.value - 1.0)).abs() < 1e-6,
+                (r.hjb_constant - (r.value - 1.0)).abs() < 3e-9,
                 "{scheme:?} {n}: {} vs {}",
                 r.hjb_constant,
                 r.value - 1.0
@@ -188,7 +190,8 @@ fn observed_orders() {
 
 /// With the centred drift the oracle is the solver's own discrete operator, so the solver's
 /// (m_h, a_h) is stationary for it and (1−γ)/Δt·V_γ from m_h equals J_h up to the solver's
-/// tolerance, for every discount.
+/// tolerance, for every discount: measured 8.1e-11 for ρ = 0.5, 0.9 and 0.99 (the conic solve's
+/// accuracy, the rollout's truncation is below 1e-12); 1e-9 allows 12 times that.
 #[test]
 fn discounted_values_match_ergodic_with_centred_drift() {
     let p = SwarmParams {
@@ -197,7 +200,7 @@ fn discounted_values_match_ergodic_with_centred_drift() {
     };
     let lines = discounted_vs_ergodic(&p, &[0.5, 0.9, 0.99]).unwrap();
     for l in &lines {
-        assert!((l.scaled_value - l.ergodic_value).abs() < 1e-6, "{l:?}");
+        assert!((l.scaled_value - l.ergodic_value).abs() < 1e-9, "{l:?}");
     }
     // From a Gaussian the transient's excess Σ_t (r_t − J_h) is finite (the flow converges
     // geometrically), so (1−γ)/Δt·V_γ − J_h = (1−γ)/Δt·Σ_t γ^t (r_t − J_h) is first order in
