@@ -89,11 +89,20 @@ fn monte_carlo_and_interpolated_certificates_agree_within_their_bounds() {
     }
     .build()
     .unwrap();
+    // a small residual sample (Š_2 and two random points, one short climb) and a truncation at
+    // 1e-6: each residual evaluation rolls out 33 flows on every noise path, with the candidate's
+    // greedy step at every step (49 s with the default climb; about 2 s here)
     let s = ReferenceSettings {
         fine_grid: 12,
-        sample_grid: 3,
-        sample_random: 10,
-        mc_paths: 16,
+        sample_grid: 2,
+        sample_random: 2,
+        mc_paths: 8,
+        truncation: 1e-6,
+        sup: mfrl::supremum::SupSettings {
+            starts: 1,
+            max_evals: 6,
+            ..ReferenceSettings::default().sup
+        },
         ..ReferenceSettings::default()
     };
     let mc = Reference::build(

@@ -44,6 +44,52 @@ fn cyber16(m: &Cyber) -> (Context<'_, Cyber>, Learned) {
     (ctx, learned)
 }
 
+/// The cyber16 context and table, built once for every test here that uses them (a build takes
+/// about 4 s on a free core, 8 s on a loaded one): each test holds the lock, and the guard puts
+/// back the constants, Q̌, Q_ref on the grid, the table and step 3's cache when dropped, also when
+/// the test fails.
+struct Shared {
+    guard: std::sync::MutexGuard<'static, (Context<'static, Cyber>, Learned)>,
+    constants: mfrl::theory::constants::Constants,
+    q_exact: Vec<f64>,
+    q_ref_grid: Vec<f64>,
+    table: Vec<f64>,
+}
+
+fn shared() -> Shared {
+    use std::sync::{Mutex, OnceLock};
+    static MODEL: OnceLock<Cyber> = OnceLock::new();
+    static CTX: OnceLock<Mutex<(Context<'static, Cyber>, Learned)>> = OnceLock::new();
+    let m = MODEL.get_or_init(Cyber::default_model);
+    let guard = CTX
+        .get_or_init(|| Mutex::new(cyber16(m)))
+        .lock()
+        .unwrap_or_else(|e| e.into_inner());
+    Shared {
+        constants: guard.0.constants.clone(),
+        q_exact: guard.0.q_exact.clone(),
+        q_ref_grid: guard.0.q_ref_grid.clone(),
+        table: guard.1.q_table.as_ref().unwrap().values.clone(),
+        guard,
+    }
+}
+
+impl Drop for Shared {
+    fn drop(&mut self) {
+        let (ctx, learned) = &mut *self.guard;
+        ctx.constants = self.constants.clone();
+        ctx.q_exact.clone_from(&self.q_exact);
+        ctx.q_ref_grid.clone_from(&self.q_ref_grid);
+        ctx.step3 = std::sync::OnceLock::new();
+        learned
+            .q_table
+            .as_mut()
+            .unwrap()
+            .values
+            .clone_from(&self.table);
+    }
+}
+
 fn audit<'r>(
     r: &'r mfrl::theory::checks::Theorem2Report,
     name: &str,
@@ -56,12 +102,12 @@ fn audit<'r>(
 /// they hold.
 #[test]
 fn halved_lipschitz_constants_fail_their_audits() {
-    let m = Cyber::default_model();
-    let (mut ctx, learned) = cyber16(&m);
-    let r = theorem2(&ctx, &learned).unwrap();
+    let mut sh = shared();
+    let (ctx, learned) = &mut *sh.guard;
+    let r = theorem2(ctx, learned).unwrap();
     assert!(r.audits_hold && r.holds && r.informative);
     ctx.constants.l_phi.value /= 2.0;
-    let r = theorem2(&ctx, &learned).unwrap();
+    let r = theorem2(ctx, learned).unwrap();
     assert!(
         !audit(&r, "L_Phi").holds && !r.audits_hold,
         "{:?}",
@@ -69,7 +115,7 @@ fn halved_lipschitz_constants_fail_their_audits() {
     );
     ctx.constants.l_phi.value *= 2.0;
     ctx.constants.l_f.value /= 2.0;
-    let r = theorem2(&ctx, &learned).unwrap();
+    let r = theorem2(ctx, learned).unwrap();
     assert!(!audit(&r, "L_f").holds && !r.audits_hold, "{:?}", r.audits);
 }
 
@@ -82,10 +128,10 @@ fn understated_covering_radius_fails_its_audit() {
     let a = covering_audit(&g, 0.9 * g.eps_s(), 100, 0);
     assert!(!a.holds && (a.observed - g.eps_s()).abs() < 1e-12, "{a:?}");
     // and through the theorem check's own audits
-    let m = Cyber::default_model();
-    let (mut ctx, learned) = cyber16(&m);
+    let mut sh = shared();
+    let (ctx, learned) = &mut *sh.guard;
     ctx.constants.eps_s.value *= 0.9;
-    let r = theorem2(&ctx, &learned).unwrap();
+    let r = theorem2(ctx, learned).unwrap();
     assert!(!audit(&r, "eps_S").holds && !r.audits_hold);
 }
 
@@ -114,17 +160,17 @@ fn shifted_reference_fails_its_audits() {
 /// give it), adding 2ε' to every entry makes step 1 (‖Q̌_N − Q̌‖∞ ≤ ε) and the theorem fail.
 #[test]
 fn perturbed_table_fails_step_1_and_the_theorem() {
-    let m = Cyber::default_model();
-    let (ctx, mut learned) = cyber16(&m);
-    let r = theorem2(&ctx, &learned).unwrap();
+    let mut sh = shared();
+    let (ctx, learned) = &mut *sh.guard;
+    let r = theorem2(ctx, learned).unwrap();
     let eps = r.eps;
-    let ok = theorem2_with(&ctx, &learned, Some(eps)).unwrap();
+    let ok = theorem2_with(ctx, learned, Some(eps)).unwrap();
     assert!(ok.holds && ok.step(StepId::Step1).holds);
     let t = learned.q_table.as_mut().unwrap();
     for q in t.values.iter_mut() {
         *q += 2.0 * r.eps_prime;
     }
-    let bad = theorem2_with(&ctx, &learned, Some(eps)).unwrap();
+    let bad = theorem2_with(ctx, learned, Some(eps)).unwrap();
     assert!(!bad.step(StepId::Step1).holds, "{:?}", bad.steps);
     assert!(!bad.holds, "lhs {} vs ε' {}", bad.lhs, bad.eps_prime);
 }
@@ -148,19 +194,20 @@ fn farthest(ctx: &Context<'_, Cyber>, t: &[f64]) -> (usize, f64) {
 /// that compared with ε instead of ε', missed a grid point, or dropped ρ_Q would fail one side.
 #[test]
 fn a_table_wrong_by_less_than_the_trivial_bound_is_refuted() {
-    let m = Cyber::default_model();
-    let (ctx, mut learned) = cyber16(&m);
-    let r = theorem2(&ctx, &learned).unwrap();
+    let mut sh = shared();
+    let (ctx, learned) = &mut *sh.guard;
+    let nj = ctx.model.n_feedbacks();
+    let r = theorem2(ctx, learned).unwrap();
     assert!(r.informative && r.verdict != Verdict::Refuted);
     let (eps, eps_prime) = (r.eps, r.eps_prime);
     let s3 = r.step(StepId::Step3).bound;
-    let (k, _) = farthest(&ctx, &learned.q_table.as_ref().unwrap().values);
+    let (k, _) = farthest(ctx, &learned.q_table.as_ref().unwrap().values);
     let q = ctx.q_ref_grid[k];
     let old = learned.q_table.as_ref().unwrap().values[k];
     let sign = if old >= q { 1.0 } else { -1.0 };
     let mut set = |v: f64| {
         learned.q_table.as_mut().unwrap().values[k] = v;
-        theorem2_with(&ctx, &learned, Some(eps)).unwrap()
+        theorem2_with(ctx, learned, Some(eps)).unwrap()
     };
     let bad = set(q + sign * (eps_prime + 0.01));
     assert!((q + sign * (eps_prime + 0.01) - old).abs() < r.trivial_bound);
@@ -173,7 +220,7 @@ fn a_table_wrong_by_less_than_the_trivial_bound_is_refuted() {
     );
     assert_eq!(
         bad.witness.as_ref().unwrap().projected,
-        ctx.grid.point(k / m.n_feedbacks())
+        ctx.grid.point(k / nj)
     );
     let fine = set(q + sign * (eps_prime - s3 - 0.01));
     assert!(
@@ -190,24 +237,22 @@ fn a_table_wrong_by_less_than_the_trivial_bound_is_refuted() {
 /// 2ρ_Q and 0.01, step 2 is certified.
 #[test]
 fn a_wrong_projected_table_fails_step_2() {
-    let m = Cyber::default_model();
-    let (mut ctx, learned) = cyber16(&m);
-    let r = theorem2(&ctx, &learned).unwrap();
+    let mut sh = shared();
+    let (ctx, learned) = &mut *sh.guard;
+    let nj = ctx.model.n_feedbacks();
+    let r = theorem2(ctx, learned).unwrap();
     let s2 = r.step(StepId::Step2).clone();
     assert!(s2.informative && s2.verdict == Verdict::Certified, "{s2:?}");
     let rho = r.reference_q_bound;
-    let (k, _) = farthest(&ctx, &ctx.q_exact.clone());
+    let (k, _) = farthest(ctx, &ctx.q_exact.clone());
     let q = ctx.q_ref_grid[k];
     ctx.q_exact[k] = q + s2.bound + 0.01;
-    let bad = theorem2(&ctx, &learned).unwrap();
+    let bad = theorem2(ctx, learned).unwrap();
     let b2 = bad.step(StepId::Step2);
     assert!(!b2.holds && b2.verdict == Verdict::Refuted, "{b2:?}");
-    assert_eq!(
-        b2.witness.as_ref().unwrap().mu,
-        ctx.grid.point(k / m.n_feedbacks())
-    );
+    assert_eq!(b2.witness.as_ref().unwrap().mu, ctx.grid.point(k / nj));
     ctx.q_exact[k] = q + s2.bound - 2.0 * rho - 0.01;
-    let ok = theorem2(&ctx, &learned).unwrap();
+    let ok = theorem2(ctx, learned).unwrap();
     assert_eq!(ok.step(StepId::Step2).verdict, Verdict::Certified);
 }
 
@@ -217,15 +262,15 @@ fn a_wrong_projected_table_fails_step_2() {
 /// with a slack of 0.7, still holds. The step's sup is cached in the context; a new cache is set.
 #[test]
 fn a_wrong_grid_reference_fails_step_3() {
-    let m = Cyber::default_model();
-    let (mut ctx, learned) = cyber16(&m);
-    let r = theorem2(&ctx, &learned).unwrap();
+    let mut sh = shared();
+    let (ctx, learned) = &mut *sh.guard;
+    let r = theorem2(ctx, learned).unwrap();
     let s3 = r.step(StepId::Step3).clone();
     assert!(s3.informative && s3.holds, "{s3:?}");
-    let k = 7 * m.n_feedbacks() + 5;
+    let k = 7 * ctx.model.n_feedbacks() + 5;
     ctx.q_ref_grid[k] += s3.bound + 0.01;
     ctx.step3 = std::sync::OnceLock::new();
-    let bad = theorem2(&ctx, &learned).unwrap();
+    let bad = theorem2(ctx, learned).unwrap();
     let b3 = bad.step(StepId::Step3);
     assert!(!b3.holds && b3.verdict == Verdict::Refuted, "{b3:?}");
     assert!(
