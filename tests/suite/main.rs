@@ -28,6 +28,7 @@ mod readme;
 mod reference;
 mod robust;
 mod simplex;
+mod solve_checks;
 mod solvers_agree;
 mod statuses;
 mod suites;
