@@ -688,7 +688,11 @@ pub fn exact_profile(
 ) -> Result<Vec<ProfileCell>> {
     let k = mdp.n_noise();
     if worst >= k {
-        return Err(Error::range("worst", worst, format!("an outcome index < {k}")));
+        return Err(Error::range(
+            "worst",
+            worst,
+            format!("an outcome index < {k}"),
+        ));
     }
     let mut out = Vec::new();
     for &radius in radii {

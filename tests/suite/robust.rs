@@ -261,7 +261,10 @@ fn the_peers_sis_table_reproduced() {
     };
     let published = 1.08020722462;
     let peer = cost("peer", 0.03, 0.5);
-    assert!((peer - published).abs() < 1e-9, "{peer} vs their {published}");
+    assert!(
+        (peer - published).abs() < 1e-9,
+        "{peer} vs their {published}"
+    );
     let exact = cost("exact", 0.25, 0.5);
     assert!((exact - peer).abs() < 1e-12, "exact M = 0.25: {exact}");
     // at M = 0.03 the exact operator's policy is still the nominal one: costlier under this drift
