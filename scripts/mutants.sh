@@ -4,8 +4,8 @@
 #   scripts/mutants.sh run SCOPE [--shard K/N]   run one scope (or one shard of it); its results
 #                                                are kept in proofs/mutation/SCOPE/ (per shard)
 #   scripts/mutants.sh report                    regenerate the tables of proofs/mutation.md
-#   scripts/mutants.sh check                     the gate: exit 1 when a scope's score is under its
-#                                                floor (proofs/mutation/floors.txt)
+#   scripts/mutants.sh check [SCOPE...]          the gate: exit 1 when a scope's score is under its
+#                                                floor (proofs/mutation/floors.txt) or it has no run
 #   scripts/mutants.sh list                      the scopes, their files and test filters
 #   scripts/mutants.sh diff [BASE]               cargo mutants --in-diff on the change since BASE
 #                                                (default origin/main or main), whole suite
@@ -24,7 +24,7 @@ SCOPES=$(cat <<'EOF'
 simplex|src/simplex.rs|simplex|projected_tables|supremum
 supremum|src/supremum.rs|supremum|theorem2|verdicts
 bellman|src/bellman.rs|bellman|projected_tables|reference|cyber|solvers_agree
-exact|src/exact/mod.rs src/exact/vi.rs src/exact/pi.rs src/exact/lp.rs src/exact/solve.rs|exact|solvers_agree|projected_tables|cyber|statuses|cli
+exact|src/exact/mod.rs src/exact/vi.rs src/exact/pi.rs src/exact/lp.rs src/exact/solve.rs src/exact/robust.rs|exact|solvers_agree|solve_checks|projected_tables|cyber|statuses|robust|cli
 reference|src/exact/reference.rs|reference|verdicts|learners|theorem2
 ergodic|src/exact/ergodic.rs src/exact/ergodic_newton.rs|ergodic|ergodic_newton|swarm|particles
 metrics|src/metrics.rs|metrics|solvers_agree|ergodic|teeth
@@ -90,11 +90,12 @@ cores $(nproc)
 date $(date -u +%FT%TZ)
 EOR
     echo "recorded in $dest"
-    python3 scripts/mutation_report.py ;;
+    python3 scripts/mutation_report.py
+    python3 scripts/mutation_report.py --check "$scope" ;;
   report)
     python3 scripts/mutation_report.py ;;
   check)
-    python3 scripts/mutation_report.py --check ;;
+    shift; python3 scripts/mutation_report.py --check "$@" ;;
   diff)
     base=${2:-$(git rev-parse --verify -q origin/main || echo main)}
     git diff "$base" > /tmp/mfrl-mutants.diff

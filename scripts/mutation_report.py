@@ -3,8 +3,9 @@
 
     scripts/mutation_report.py          regenerate the generated parts of proofs/mutation.md and
                                         the score line of the README
-    scripts/mutation_report.py --check  the gate: exit 1 when a scope that was run scores under its
-                                        floor (proofs/mutation/floors.txt)
+    scripts/mutation_report.py --check [SCOPE...]  the gate: exit 1 when a scope (default: every
+                                        scope) scores under its floor (proofs/mutation/floors.txt)
+                                        or has no recorded run
 
 Per scope, proofs/mutation/SCOPE/ holds cargo-mutants' lists (caught, missed, timeout, unviable),
 either directly or per shard (shard-K-of-N/), and run.txt (commit, files, filter, time). A missed
@@ -234,10 +235,19 @@ def main():
     rows, tot, survivors, unused = table()
     text, s_raw, s, ran, notrun = render(rows, tot, survivors, unused)
     if "--check" in sys.argv:
+        # the scopes to gate: those named after --check, or every scope; a scope without results
+        # fails the gate (there is no score to hold against its floor)
+        want = sys.argv[sys.argv.index("--check") + 1 :] or [r["scope"] for r in rows]
+        unknown = [w for w in want if w not in [r["scope"] for r in rows]]
+        if unknown:
+            sys.exit(f"unknown scope(s) {', '.join(unknown)}")
         bad = 0
         for r in rows:
+            if r["scope"] not in want:
+                continue
             if not r["run"]:
-                print(f"{r['scope']}: not run")
+                print(f"{r['scope']}: not run: no score to hold against its floor: FAILS THE GATE")
+                bad += 1
                 continue
             fl = r["floor"]
             ok = fl is None or (r["score"] is not None and 100 * r["score"] >= fl)
