@@ -210,7 +210,9 @@ def render(rows, tot, survivors, unused):
         for sc, m in survivors:
             out.append(f"- `{m}` ({sc})")
     else:
-        out.append("Every missed mutant of the scopes run is argued equivalent below.")
+        out.append(
+            "Every missed mutant of the scopes run is argued equivalent in proofs/mutation/equivalent.txt."
+        )
     if unused:
         out.append("")
         out.append(

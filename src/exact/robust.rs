@@ -16,8 +16,8 @@
 //!
 //!   W(v) = sup_{λ ≥ 0} g(λ),   g(λ) = Σ_e p̂_e min_e' (v_e' + λ c(e, e')) − λ m^q,
 //!
-//! concave and piecewise linear in λ, so its sup is attained at λ = 0 or at a breakpoint of one
-//! of the lower envelopes λ ↦ min_e' (v_e' + λ c(e, e')) (proofs/robust.md R2). Three evaluations
+//! concave and piecewise linear in λ, so its sup is attained at λ = 0 or at a crossing of two lines
+//! of one of the lower envelopes λ ↦ min_e' (v_e' + λ c(e, e')) (proofs/robust.md R2). Three evaluations
 //! are given: [`worst_case_dual`] (exact, at the breakpoints), [`worst_case_lp`] (the primal LP,
 //! solved by clarabel: an independent route), and [`worst_case_on_grid`] (the sup over a fixed
 //! grid Λ of λ values, the peer's approximation, a lower bound on W). Radius 0 is the nominal
@@ -203,8 +203,8 @@ fn dual_objective(probs: &[f64], v: &[f64], cost: &[f64], budget: f64, lambda: f
     s - lambda * budget
 }
 
-/// W(v) exactly: the dual's sup over λ ≥ 0 at λ = 0 and the breakpoints of the lower envelopes
-/// (proofs/robust.md R2), with the maximising λ. `budget` = m^q > 0.
+/// W(v) exactly: the dual's sup over λ ≥ 0, the largest g at λ = 0 and at every crossing of two
+/// lines of a lower envelope (proofs/robust.md R2), with the maximising λ. `budget` = m^q > 0.
 pub fn worst_case_dual(probs: &[f64], v: &[f64], cost: &[f64], budget: f64) -> (f64, f64) {
     let k = probs.len();
     let mut best = (dual_objective(probs, v, cost, budget, 0.0), 0.0);
@@ -212,8 +212,10 @@ pub fn worst_case_dual(probs: &[f64], v: &[f64], cost: &[f64], budget: f64) -> (
         if probs[e] == 0.0 {
             continue;
         }
-        // a breakpoint of λ ↦ min_f (v_f + λ c(e, f)) is a λ > 0 where two lines cross and both
-        // attain the minimum
+        // a breakpoint of λ ↦ min_f (v_f + λ c(e, f)) is a λ > 0 where two of its lines cross;
+        // every crossing is evaluated, attained or not: by weak duality each g(λ) ≤ W, so an
+        // extra candidate cannot overshoot, and no rounding test can drop the maximiser (three
+        // lines meeting at one λ)
         for f in 0..k {
             for h in (f + 1)..k {
                 let dc = cost[e * k + h] - cost[e * k + f];
@@ -222,13 +224,6 @@ pub fn worst_case_dual(probs: &[f64], v: &[f64], cost: &[f64], budget: f64) -> (
                 }
                 let lam = (v[f] - v[h]) / dc;
                 if !(lam > 0.0 && lam.is_finite()) {
-                    continue;
-                }
-                let at = v[f] + lam * cost[e * k + f];
-                let env = (0..k)
-                    .map(|x| v[x] + lam * cost[e * k + x])
-                    .fold(f64::INFINITY, f64::min);
-                if at > env + 1e-15 * (1.0 + at.abs()) {
                     continue;
                 }
                 let g = dual_objective(probs, v, cost, budget, lam);
@@ -323,11 +318,12 @@ pub fn worst_case_lp(
         .map_err(|e| Error::range("robust LP", format!("{e:?}"), "a well-formed LP"))?;
     solver.solve();
     let s = &solver.solution;
-    if !matches!(s.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+    // AlmostSolved is judged by clarabel's looser reduced tolerances: not a certificate here
+    if !matches!(s.status, SolverStatus::Solved) {
         return Err(Error::range(
             "robust LP",
             format!("{:?}", s.status),
-            "clarabel solved or almost solved",
+            "clarabel's Solved at the requested tolerance (the residual check needs it)",
         ));
     }
     Ok(TransportEvidence {

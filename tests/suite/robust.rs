@@ -129,6 +129,26 @@ fn robust_value_iteration_is_certified() {
     }
 }
 
+/// Evenly spaced outcomes with values affine in the noise: three lines of an envelope meet at one
+/// λ, where a rounding test on "attained" could drop the maximiser; the dual must still equal the
+/// closed form. With x = (0, 1, 2), v = (2, 1, 0), q = 1, the adversary moves mass rightwards at a
+/// cost of 1 per unit of value lost, so W = Σ p̂ v − min(budget, mass it can move·distance).
+#[test]
+fn three_lines_meeting_at_one_lambda() {
+    let (p, v, x) = ([0.5, 0.3, 0.2], [2.0, 1.0, 0.0], [0.0, 1.0, 2.0]);
+    for radius in [0.1, 0.4, 0.9, 1.5] {
+        let a = Ambiguity::from_values(&x, radius, 1.0).unwrap();
+        let (w, _) = worst_case_dual(&p, &v, &a.cost(), a.budget());
+        // each unit of transport lowers the value by exactly 1, up to moving everything to x = 2
+        // (cost 0.5·2 + 0.3·1 = 1.3)
+        let nominal: f64 = 0.5 * 2.0 + 0.3;
+        let want = nominal - radius.min(1.3);
+        assert!((w - want).abs() < 1e-15, "m = {radius}: {w} vs {want}");
+        let lp = worst_case_lp(&p, &v, &a.cost(), a.budget(), 1e-13).unwrap();
+        assert!((lp.value - want).abs() < 1e-11);
+    }
+}
+
 /// A radius so large that every law is in the ball: the worst law puts all its mass on the worst
 /// outcome, W = min_e v_e.
 #[test]
@@ -242,8 +262,8 @@ fn solve_radius_from_the_cli() {
 /// the 13 grid points of the policy's discounted cost, evaluated exactly on the projected grid):
 /// at drift p = 0.5 their best radius M = 0.03 costs 1.08020722462. The robust-optimal policy of
 /// their λ-grid operator at M = 0.03, evaluated exactly here, costs the same to 7e-11 (their
-/// evaluation stops at a 1e-10 step), so their learned policies there are that policy. The exact
-/// operator needs M = 0.25 for the same policy (the grid is more pessimistic, proofs/robust.md R3).
+/// evaluation stops at a 1e-10 step), so their learned policies there have that policy's cost.
+/// The exact operator first gives that cost at M = 0.25 among the radii of proofs/robust.md R5.
 #[test]
 fn the_peers_sis_table_reproduced() {
     let model = mfrl::model::declared::Declared::load(std::path::Path::new(concat!(
