@@ -133,6 +133,8 @@ fn rollout_contract() {
     assert!((o["value"].as_f64().unwrap() - want).abs() < 1e-15);
 }
 
+// About 20 s on 2 cores: it runs every quick paper check through the CLI (the report and the one
+// known failing finding are what it checks; `paper_checks/` runs the same checks in-process).
 #[test]
 fn paper_checks_writes_reports() {
     let dir = std::env::temp_dir().join(format!("mfrl-pc-{}", std::process::id()));
