@@ -29,8 +29,8 @@ fn sup(a: &[f64], b: &[f64]) -> f64 {
 /// time. Measured (max over these N): m 7.5e-12, a 2.3e-10, p 5.9e-11, J_h 6.4e-14, λ 3.1e-11 —
 /// the conic solver's stopping accuracy (Newton's is at round-off); each tolerance is 10–20 times
 /// that, for another machine's or clarabel version's stopping point.
-// About 20 s on 2 cores, nearly all of it the conic solver at N = 16384: the agreement is checked
-// where the grid is fine enough for the second-order regime.
+// About 20 s on 2 cores: both solvers at six grid sizes up to N = 16384, so that the agreement is
+// checked well into the second-order regime.
 #[test]
 fn conic_and_newton_agree() {
     for n in [64, 100, 256, 1024, 4096, 16384] {

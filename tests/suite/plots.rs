@@ -67,8 +67,8 @@ fn ergodic_plot() {
     );
 }
 
-// About 20 s on 2 cores: the whole quick suite of bench-learners (every learner on five models),
-// whose figures are the subject.
+// About 20 s on 2 cores: the whole quick suite of bench-learners runs, since its figures are the
+// subject.
 #[test]
 fn bench_learners_plots() {
     let d = tmp("bench");
