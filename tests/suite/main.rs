@@ -4,6 +4,7 @@
 //! `scripts/mutants.sh` runs the modules that exercise a scope of the numerical core.
 
 mod bad_input;
+mod bellman;
 mod cli;
 mod cli_models;
 mod common;
