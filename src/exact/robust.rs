@@ -28,15 +28,13 @@
 //! certified stop. Policy iteration is not offered: evaluating a policy against the worst law is
 //! itself a control problem (the adversary's), not a linear solve.
 
-use std::time::Instant;
-
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 use serde::Serialize;
 
-use super::{ProjectedMdp, Solution, SolverName, Status};
+use super::{ProjectedMdp, Solution, Status};
 use crate::error::{Error, Result};
 
 /// How the sup over λ of the dual is taken.
@@ -414,44 +412,18 @@ pub fn robust_value_iteration(rmdp: &RobustMdp, tol: f64, max_iter: usize) -> So
     if rmdp.ambiguity.is_nominal() {
         return super::vi::value_iteration(rmdp.mdp, tol, max_iter);
     }
-    let start = Instant::now();
-    let n = rmdp.mdp.n_points();
-    let mut v = vec![0.0; n];
-    let mut next = vec![0.0; n];
-    let mut policy = vec![0usize; n];
-    let factor = rmdp.mdp.gamma / (1.0 - rmdp.mdp.gamma);
-    let (mut bound, mut it, mut status) = (f64::INFINITY, 0, Status::MaxIterations);
     let mut buf = Vec::new();
-    while it < max_iter {
-        for i in 0..n {
-            let (arg, best) = rmdp.greedy_at(&v, i, &mut buf);
-            next[i] = best;
-            policy[i] = arg;
-        }
-        it += 1;
-        let diff = crate::bellman::nan_max(v.iter().zip(&next).map(|(a, b)| (a - b).abs()));
-        std::mem::swap(&mut v, &mut next);
-        bound = factor * diff;
-        if bound <= tol {
-            status = Status::Converged;
-            break;
-        }
-        if bound.is_nan() {
-            status = Status::Failed;
-            break;
-        }
-    }
-    Solution {
-        solver: SolverName::Vi,
-        values: v,
-        policy,
-        iterations: it,
-        seconds: start.elapsed().as_secs_f64(),
-        status,
-        error_bound: Some(bound),
-        lp: None,
-        message: None,
-    }
+    super::vi::iterate(
+        rmdp.mdp.n_points(),
+        rmdp.mdp.gamma,
+        tol,
+        max_iter,
+        |v, out, policy| {
+            for (i, (o, p)) in out.iter_mut().zip(policy.iter_mut()).enumerate() {
+                (*p, *o) = rmdp.greedy_at(v, i, &mut buf);
+            }
+        },
+    )
 }
 
 /// The robust Bellman residual ‖T V − V‖∞ with W computed by the primal LP (clarabel), apart

@@ -10,12 +10,30 @@ use super::{ProjectedMdp, Solution, SolverName, Status};
 /// Value iteration on the projected problem, stopping when the certified bound is ≤ `tol` or after
 /// `max_iter` sweeps.
 pub fn value_iteration(mdp: &ProjectedMdp, tol: f64, max_iter: usize) -> Solution {
+    iterate(
+        mdp.n_points(),
+        mdp.gamma,
+        tol,
+        max_iter,
+        |v, out, policy| mdp.bellman_sweep(v, out, policy),
+    )
+}
+
+/// Value iteration from V = 0 for any γ-contraction given by its `sweep(v, out, policy)` (out = T v
+/// and its greedy feedback), with the certified stop γ/(1−γ)‖V_{k+1} − V_k‖∞ ≤ `tol`: the nominal
+/// operator here, the robust one in [`super::robust`].
+pub fn iterate(
+    n: usize,
+    gamma: f64,
+    tol: f64,
+    max_iter: usize,
+    mut sweep: impl FnMut(&[f64], &mut [f64], &mut [usize]),
+) -> Solution {
     let start = Instant::now();
-    let n = mdp.n_points();
     let mut v = vec![0.0; n];
     let mut next = vec![0.0; n];
     let mut policy = vec![0usize; n];
-    let factor = mdp.gamma / (1.0 - mdp.gamma);
+    let factor = gamma / (1.0 - gamma);
     let mut bound = f64::INFINITY;
     let mut it = 0;
     let mut status = Status::MaxIterations;
@@ -24,7 +42,7 @@ pub fn value_iteration(mdp: &ProjectedMdp, tol: f64, max_iter: usize) -> Solutio
         if it % 1000 == 999 {
             bar.inc(1000);
         }
-        mdp.bellman_sweep(&v, &mut next, &mut policy);
+        sweep(&v, &mut next, &mut policy);
         it += 1;
         let diff = crate::bellman::nan_max(v.iter().zip(&next).map(|(a, b)| (a - b).abs()));
         std::mem::swap(&mut v, &mut next);
