@@ -34,6 +34,7 @@ mod solve_checks;
 mod solvers_agree;
 mod statuses;
 mod suites;
+mod supremum;
 mod swarm;
 mod sweep;
 mod teeth;

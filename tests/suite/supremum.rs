@@ -1,0 +1,327 @@
+//! The sup over the simplex (src/supremum.rs): compass search from the best sample points, and the
+//! certified branch-and-bound, on functions whose sup and maximiser are known in closed form.
+//! (Theorem 2's tests use both on real models; these pin the search's own rules: which points it
+//! climbs from, how it counts, where it stops, how NaN and the budget end it.)
+
+use mfrl::simplex::{dist, SimplexGrid};
+use mfrl::supremum::{
+    branch_and_bound, cell_ball, maximise, maximise_from, BoundSettings, CellBound, SupSettings,
+};
+
+fn grid_points(n: usize, d: usize) -> Vec<Vec<f64>> {
+    let g = SimplexGrid::new(n, d).unwrap();
+    (0..g.size()).map(|i| g.point(i)).collect()
+}
+
+fn on_simplex(mu: &[f64]) -> bool {
+    mu.iter().all(|&x| x >= 0.0) && (mu.iter().sum::<f64>() - 1.0).abs() < 1e-12
+}
+
+/// f(μ) = −‖μ − c‖² has its sup 0 at the interior point c, which Š_4 misses by more than 10⁻³:
+/// the climb reaches it to 10⁻¹², the sampled value is the sample's exact maximum, and the count
+/// of evaluations is the sample's plus the climbs'.
+#[test]
+fn compass_search_finds_an_interior_maximum() {
+    let c = [0.137, 0.291, 0.402, 0.17];
+    let f = |mu: &[f64]| -mu.iter().zip(&c).map(|(a, b)| (a - b).powi(2)).sum::<f64>();
+    let sample = grid_points(4, 4);
+    let best_sampled = sample
+        .iter()
+        .map(|mu| f(mu))
+        .fold(f64::NEG_INFINITY, f64::max);
+    let r = maximise(f, &sample, &SupSettings::default());
+    assert_eq!(r.sampled, best_sampled);
+    assert!(r.sampled < -1e-3 && r.value > -1e-12, "{r:?}");
+    assert!(dist(&r.argmax, &c) < 1e-6, "{r:?}");
+    assert!(on_simplex(&r.argmax));
+    assert_eq!(
+        r.value,
+        f(&r.argmax),
+        "the value is the function at the argmax"
+    );
+    // 4 starts of at most 400 evaluations each
+    assert!(r.evaluations > sample.len() && r.evaluations <= sample.len() + 4 * 400);
+}
+
+/// f(μ) = μ₀ has its sup 1 at the vertex e₀: the moves are shortened where a coordinate would turn
+/// negative, so the climb ends exactly on the vertex, never outside the simplex.
+#[test]
+fn compass_search_reaches_a_vertex_and_stays_on_the_simplex() {
+    let f = |mu: &[f64]| mu[0];
+    let sample = vec![vec![0.3, 0.3, 0.4], vec![0.1, 0.2, 0.7]];
+    let s = SupSettings {
+        starts: 2,
+        first_step: 0.25,
+        ..SupSettings::default()
+    };
+    let r = maximise(f, &sample, &s);
+    assert_eq!(r.sampled, 0.3);
+    // the last moves take exactly what is left of μ₁ and μ₂: they end at 0, μ₀ at 1 to rounding
+    assert!((r.value - 1.0).abs() < 1e-15, "{r:?}");
+    assert_eq!(&r.argmax[1..], &[0.0, 0.0]);
+}
+
+/// The settings are obeyed: no start means the sample's maximum and its point, with the sample's
+/// evaluations only; one start of at most 5 evaluations costs exactly 5 more (the climb has not
+/// converged after 5); the climb starts from the best sample point, not another.
+#[test]
+fn compass_search_obeys_its_budget_and_starts() {
+    let c = [0.137, 0.291, 0.402, 0.17];
+    let f = |mu: &[f64]| -dist(mu, &c);
+    let sample = grid_points(4, 4);
+    let vals: Vec<f64> = sample.iter().map(|mu| f(mu)).collect();
+    let k_best = (0..vals.len())
+        .max_by(|&a, &b| vals[a].total_cmp(&vals[b]))
+        .unwrap();
+    let none = maximise_from(
+        f,
+        &sample,
+        &vals,
+        &SupSettings {
+            starts: 0,
+            ..SupSettings::default()
+        },
+    );
+    assert_eq!(none.value, vals[k_best]);
+    assert_eq!(none.sampled, vals[k_best]);
+    assert_eq!(none.argmax, sample[k_best]);
+    assert_eq!(none.evaluations, sample.len());
+    let five = maximise_from(
+        f,
+        &sample,
+        &vals,
+        &SupSettings {
+            starts: 1,
+            max_evals: 5,
+            ..SupSettings::default()
+        },
+    );
+    assert_eq!(five.evaluations, sample.len() + 5);
+    assert!(five.value >= vals[k_best]);
+    // the one climb started at the best sample point: it moved at most 5 steps of 0.05 from it
+    assert!(dist(&five.argmax, &sample[k_best]) <= 5.0 * 0.05 * 2f64.sqrt() + 1e-12);
+    // a first step below the smallest: no climb at all
+    let tiny = maximise_from(
+        f,
+        &sample,
+        &vals,
+        &SupSettings {
+            first_step: 1e-10,
+            min_step: 1e-9,
+            ..SupSettings::default()
+        },
+    );
+    assert_eq!(tiny.evaluations, sample.len());
+    assert_eq!(tiny.value, vals[k_best]);
+}
+
+/// NaN proves nothing: a NaN on the sample, or one met only while climbing, makes the sup NaN,
+/// with the point where it was met.
+#[test]
+fn compass_search_propagates_nan() {
+    let sample = grid_points(4, 3);
+    let bad = sample[3].clone();
+    let at_sample = maximise(
+        |mu: &[f64]| {
+            if mu == bad.as_slice() {
+                f64::NAN
+            } else {
+                mu[0]
+            }
+        },
+        &sample,
+        &SupSettings::default(),
+    );
+    assert!(at_sample.value.is_nan() && at_sample.sampled.is_nan());
+    assert_eq!(at_sample.argmax, bad);
+    // NaN above μ₀ = 0.9, which no sample point reaches (the points of Š_4 with μ₀ ≤ 0.5)
+    let low: Vec<Vec<f64>> = sample.into_iter().filter(|mu| mu[0] <= 0.5).collect();
+    let climbed = maximise(
+        |mu: &[f64]| if mu[0] > 0.9 { f64::NAN } else { mu[0] },
+        &low,
+        &SupSettings::default(),
+    );
+    assert_eq!(climbed.sampled, 0.5);
+    assert!(climbed.value.is_nan(), "{climbed:?}");
+    assert!(climbed.argmax[0] > 0.9);
+}
+
+/// The ball around the standard simplex in R³: centre (1/3, 1/3, 1/3), radius √6/3.
+#[test]
+fn cell_ball_of_the_simplex() {
+    let v = vec![
+        vec![1.0, 0.0, 0.0],
+        vec![0.0, 1.0, 0.0],
+        vec![0.0, 0.0, 1.0],
+    ];
+    let (c, r) = cell_ball(&v);
+    for x in &c {
+        assert!((x - 1.0 / 3.0).abs() < 1e-15);
+    }
+    assert!((r - 6f64.sqrt() / 3.0).abs() < 1e-15, "{r}");
+    // an edge [e₀, e₁]: centre its midpoint, radius half its length √2/2
+    let (c, r) = cell_ball(&[vec![1.0, 0.0], vec![0.0, 1.0]]);
+    assert_eq!(c, vec![0.5, 0.5]);
+    assert!((r - 0.5 * 2f64.sqrt()).abs() < 1e-15);
+}
+
+fn lipschitz_bound(c: &[f64]) -> impl Fn(&[f64], f64) -> CellBound + Sync + '_ {
+    // f(μ) = −‖μ − c‖ is 1-Lipschitz with sup 0 at c: over a ball of radius r around x, f ≤ f(x) + r
+    move |x, r| CellBound {
+        value: -dist(x, c),
+        tag: 7,
+        upper: -dist(x, c) + r,
+    }
+}
+
+/// The branch-and-bound brackets the known sup 0: upper ≥ 0 ≥ best, within what was asked; its
+/// witness is a point of the simplex where the value is the best; a smaller budget leaves a valid,
+/// looser bound; the same run gives the same bits.
+#[test]
+fn branch_and_bound_brackets_a_known_sup() {
+    let c = [0.137, 0.291, 0.402, 0.17];
+    let s = BoundSettings {
+        max_cells: 50_000,
+        rel_tol: 0.0,
+    };
+    let b = branch_and_bound(4, lipschitz_bound(&c), |u, _| u <= 2e-3, &s);
+    assert!(b.upper >= 0.0 && b.upper <= 2e-3, "{b:?}");
+    assert!(b.best <= 0.0 && b.best > -2e-2, "{b:?}");
+    assert_eq!(b.stop, "decided");
+    assert_eq!(b.tag, 7);
+    assert!(on_simplex(&b.witness));
+    assert_eq!(b.best, -dist(&b.witness, &c));
+    assert!(b.cells > 1 && b.cells <= 50_000 + 64);
+    let again = branch_and_bound(4, lipschitz_bound(&c), |u, _| u <= 2e-3, &s);
+    assert_eq!(
+        (again.upper, again.best, again.cells),
+        (b.upper, b.best, b.cells)
+    );
+    let loose = branch_and_bound(
+        4,
+        lipschitz_bound(&c),
+        |_, _| false,
+        &BoundSettings {
+            max_cells: 40,
+            rel_tol: 0.0,
+        },
+    );
+    assert!(loose.upper >= 0.0 && loose.upper > b.upper, "{loose:?}");
+    assert_eq!(loose.stop, "cell budget reached");
+    // the budget is checked per batch of 32 cells split into 64 children
+    assert!(
+        loose.cells >= 40 && loose.cells < 40 + 64,
+        "{}",
+        loose.cells
+    );
+    // one cell only: the root's bound, f(centre) + radius
+    let root = branch_and_bound(
+        4,
+        lipschitz_bound(&c),
+        |_, _| false,
+        &BoundSettings {
+            max_cells: 1,
+            rel_tol: 0.0,
+        },
+    );
+    let centre = [0.25; 4];
+    let r0 = dist(&centre, &[1.0, 0.0, 0.0, 0.0]);
+    assert_eq!(root.cells, 1);
+    assert_eq!(root.upper, -dist(&centre, &c) + r0);
+    assert_eq!(root.best, -dist(&centre, &c));
+}
+
+/// Stopping rules: a constant function converges at once (upper = best); a relative tolerance
+/// stops when upper − best ≤ tol·|upper| and the bracket then holds the sup 0.
+#[test]
+fn branch_and_bound_stops_when_converged() {
+    let flat = branch_and_bound(
+        3,
+        |_, _| CellBound {
+            value: 2.0,
+            tag: 0,
+            upper: 2.0,
+        },
+        |_, _| false,
+        &BoundSettings::default(),
+    );
+    assert_eq!(flat.stop, "converged");
+    assert_eq!((flat.upper, flat.best, flat.cells), (2.0, 2.0, 1));
+    // f(μ) = 10 − ‖μ − c‖: sup 10; a 5 % relative tolerance, i.e. a gap of about 0.5 (the root's
+    // is its radius √6/3 ≈ 0.82)
+    let c = [0.2, 0.3, 0.5];
+    let b = branch_and_bound(
+        3,
+        |x, r| CellBound {
+            value: 10.0 - dist(x, &c),
+            tag: 0,
+            upper: 10.0 - dist(x, &c) + r,
+        },
+        |_, _| false,
+        &BoundSettings {
+            max_cells: 100_000,
+            rel_tol: 0.05,
+        },
+    );
+    assert_eq!(b.stop, "converged");
+    assert!(b.upper - b.best <= 0.05 * b.upper.abs(), "{b:?}");
+    assert!(b.upper >= 10.0 && b.best <= 10.0, "{b:?}");
+    assert!(
+        b.upper - b.best > 0.05,
+        "stopped at the tolerance, not far below it: {b:?}"
+    );
+}
+
+/// A child lies in its parent, so the parent's bound holds for it: a bound function that grows
+/// as cells shrink (valid, but loose) never raises the result above the root's bound.
+#[test]
+fn branch_and_bound_keeps_the_parents_bound() {
+    let root_upper = 10.0;
+    let b = branch_and_bound(
+        3,
+        |x, r| CellBound {
+            value: x[0],
+            tag: 0,
+            upper: if r > 0.5 { root_upper } else { 100.0 },
+        },
+        |_, _| false,
+        &BoundSettings {
+            max_cells: 500,
+            rel_tol: 0.0,
+        },
+    );
+    assert_eq!(b.upper, root_upper, "{b:?}");
+    assert!(b.best > 0.8 && b.best <= 1.0, "{b:?}");
+}
+
+/// A NaN value or bound, at the root or at a later cell, makes the result NaN, with its cell.
+#[test]
+fn branch_and_bound_propagates_nan() {
+    let nan_root = branch_and_bound(
+        3,
+        |_, _| CellBound {
+            value: f64::NAN,
+            tag: 0,
+            upper: 1.0,
+        },
+        |_, _| false,
+        &BoundSettings::default(),
+    );
+    assert!(nan_root.upper.is_nan() && nan_root.best.is_nan());
+    assert_eq!(nan_root.stop, "NaN");
+    assert_eq!(nan_root.cells, 1);
+    let later = branch_and_bound(
+        3,
+        |x, r| CellBound {
+            value: x[0],
+            tag: 3,
+            upper: if x[0] > 0.6 { f64::NAN } else { x[0] + r },
+        },
+        |_, _| false,
+        &BoundSettings::default(),
+    );
+    assert!(later.upper.is_nan() && later.best.is_nan(), "{later:?}");
+    assert_eq!(later.stop, "NaN");
+    assert!(later.witness[0] > 0.6);
+    assert_eq!(later.tag, 3);
+}
