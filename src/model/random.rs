@@ -32,6 +32,20 @@ pub struct RandomModel {
 impl RandomModel {
     /// The model drawn from `seed` with `d` states, discount γ and optionally a common noise.
     pub fn new(seed: u64, d: usize, gamma: f64, common_noise: bool) -> Result<Self> {
+        Self::build(seed, d, gamma, common_noise.then_some(1.0))
+    }
+
+    /// The model drawn from `seed` with the common noise scaled by `s` ∈ \[0, 1\]: the factor
+    /// s_e ∈ {1 − s/2, 1 + s/2} with probability ½ each (s = 1 is the noise of [`RandomModel::new`]),
+    /// with the time step of s = 1 for every s, so that only the noise's amplitude changes.
+    pub fn with_noise_scale(seed: u64, d: usize, gamma: f64, s: f64) -> Result<Self> {
+        if !(0.0..=1.0).contains(&s) {
+            return Err(Error::range("noise amplitude", s, "[0, 1]"));
+        }
+        Self::build(seed, d, gamma, Some(s))
+    }
+
+    fn build(seed: u64, d: usize, gamma: f64, noise: Option<f64>) -> Result<Self> {
         if !(2..=4).contains(&d) {
             return Err(Error::range("states", d, "2 ≤ d ≤ 4"));
         }
@@ -42,12 +56,12 @@ impl RandomModel {
         let beta: Vec<f64> = (0..d * d * d).map(|_| 0.5 * rng.random::<f64>()).collect();
         let r: Vec<f64> = (0..d * 2).map(|_| -rng.random::<f64>()).collect();
         let c2 = 0.5 * rng.random::<f64>();
-        let (scales, probs) = if common_noise {
-            (vec![0.5, 1.5], vec![0.5, 0.5])
-        } else {
-            (vec![1.0], vec![1.0])
+        let (scales, probs) = match noise {
+            Some(s) => (vec![1.0 - 0.5 * s, 1.0 + 0.5 * s], vec![0.5, 0.5]),
+            None => (vec![1.0], vec![1.0]),
         };
-        let smax = scales.iter().cloned().fold(0.0, f64::max);
+        // the time step of the full noise (s = 1) whatever its amplitude
+        let smax: f64 = if noise.is_some() { 1.5 } else { 1.0 };
         let mut exit: f64 = 0.0;
         for i in 0..d {
             let mut e = 0.0;

@@ -61,6 +61,16 @@ pub struct SweepGrid {
     pub settings: std::collections::BTreeMap<String, Vec<serde_json::Value>>,
     /// The common noise's values of v_H (probability ½ each when two).
     pub noise_v_h: Vec<f64>,
+    /// Amplitudes s ∈ [0, 1] of the common noise (an axis of the points with noise; empty: not an
+    /// axis, the full noise s = 1): the cyber model's v_H values become m + s(v − m), m their mean;
+    /// a random model's factor s_e ∈ {1 − s/2, 1 + s/2} ([`RandomModel::with_noise_scale`]); a
+    /// model file keeps its own noise law.
+    pub noise_amplitude: Vec<f64>,
+    /// Uniform μ₀ of the policy gap of each point's greedy policy ([`crate::eval::policy_gap`],
+    /// the harness's one definition; 0: no policy gap).
+    pub gap_sample: usize,
+    /// Monte-Carlo paths per μ₀ of that policy gap where the noise tree is not taken exactly.
+    pub gap_paths: usize,
     /// Uniform random points in the sample S of each check.
     pub sample_random: usize,
     /// Softmax temperatures for Corollary 3.
@@ -83,6 +93,9 @@ impl Default for SweepGrid {
             variant: vec![Variant::Projected],
             settings: Default::default(),
             noise_v_h: vec![0.3, 0.9],
+            noise_amplitude: Vec::new(),
+            gap_sample: 8,
+            gap_paths: 64,
             sample_random: CheckSettings::default().sample_random,
             taus: vec![0.1, 1.0, 10.0, 100.0, 1000.0],
             learner: "mfq".into(),
@@ -112,6 +125,9 @@ pub struct Block {
     /// Noise.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub noise: Option<Vec<bool>>,
+    /// Noise amplitudes.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub noise_amplitude: Option<Vec<f64>>,
     /// Seeds.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub seeds: Option<Vec<u64>>,
@@ -133,7 +149,7 @@ impl Block {
                 }
             )*};
         }
-        over!(models, n, gamma, kappa, episodes, noise, seeds, variant, settings);
+        over!(models, n, gamma, kappa, episodes, noise, noise_amplitude, seeds, variant, settings);
         g
     }
 }
@@ -287,6 +303,14 @@ impl SweepConfig {
         for &t in &s.taus {
             crate::error::check_positive("sweep.taus", t)?;
         }
+        for &a in &s.noise_amplitude {
+            if !(0.0..=1.0).contains(&a) {
+                return Err(Error::range("sweep.noise_amplitude", a, "[0, 1]"));
+            }
+        }
+        if s.gap_sample > 0 && s.gap_paths < 2 {
+            return Err(Error::range("sweep.gap_paths", s.gap_paths, "≥ 2"));
+        }
         for (k, v) in &s.settings {
             if v.is_empty() {
                 return Err(Error::range(
@@ -404,7 +428,15 @@ impl SweepConfig {
             let episodes = opt(s.episodes.iter().map(|&e| Some(e.into())).collect());
             let variants = opt(s.variant.iter().map(|&v| Some(variant_value(v))).collect());
             let extra = settings_product(&s.settings);
+            let file = model.ends_with(".toml");
             for &noise in &noises {
+                // the amplitude is an axis of the points with a noise the sweep sets
+                let amps: Vec<Option<f64>> = if noise && !file && !s.noise_amplitude.is_empty() {
+                    s.noise_amplitude.iter().map(|&a| Some(a)).collect()
+                } else {
+                    vec![None]
+                };
+                for &noise_amplitude in &amps {
                 for &gamma in &s.gamma {
                     for &n in &s.n {
                         for kappa in &kappas {
@@ -428,6 +460,7 @@ impl SweepConfig {
                                                     serde_json::from_value(v.clone()).ok()
                                                 }),
                                                 settings: settings.clone(),
+                                                noise_amplitude,
                                             });
                                         }
                                     }
@@ -435,6 +468,7 @@ impl SweepConfig {
                             }
                         }
                     }
+                }
                 }
             }
         }
@@ -507,6 +541,10 @@ pub struct SweepPoint {
     /// The learner's other settings.
     #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
     pub settings: std::collections::BTreeMap<String, serde_json::Value>,
+    /// The common noise's amplitude s (absent: the full noise, s = 1; see
+    /// [`SweepGrid::noise_amplitude`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise_amplitude: Option<f64>,
 }
 
 impl SweepPoint {
@@ -526,6 +564,9 @@ impl SweepPoint {
         }
         for (name, v) in &self.settings {
             k += &format!(" {name}={v}");
+        }
+        if let Some(a) = self.noise_amplitude {
+            k += &format!(" noise_amplitude={a}");
         }
         // the cyber model's and MFQ's keys are those of sweeps from before these axes
         if !is_mfq(&self.learner) {
@@ -575,9 +616,14 @@ impl SweepPoint {
                 let mut p = cfg.cyber.clone();
                 p.gamma = Some(self.gamma);
                 p.common_noise = if self.noise {
-                    let k = cfg.sweep.noise_v_h.len();
+                    let v = &cfg.sweep.noise_v_h;
+                    let k = v.len();
+                    let m = v.iter().sum::<f64>() / k as f64;
                     Some(CommonNoise {
-                        v_h: cfg.sweep.noise_v_h.clone(),
+                        v_h: match self.noise_amplitude {
+                            Some(s) => v.iter().map(|x| m + s * (x - m)).collect(),
+                            None => v.clone(),
+                        },
                         prob: vec![1.0 / k as f64; k],
                     })
                 } else {
@@ -585,9 +631,12 @@ impl SweepPoint {
                 };
                 Ok(FiniteModel::Cyber(p.build()?))
             }
-            ModelSpec::Random { seed, d } => Ok(FiniteModel::Random(RandomModel::new(
-                seed, d, self.gamma, self.noise,
-            )?)),
+            ModelSpec::Random { seed, d } => Ok(FiniteModel::Random(
+                match (self.noise, self.noise_amplitude) {
+                    (true, Some(s)) => RandomModel::with_noise_scale(seed, d, self.gamma, s)?,
+                    (noise, _) => RandomModel::new(seed, d, self.gamma, noise)?,
+                },
+            )),
             ModelSpec::File(f) => {
                 let base = match files.and_then(|m| m.get(&self.model)) {
                     Some(b) => b.clone(),
@@ -783,7 +832,63 @@ pub struct SweepRow {
     /// The worker threads of the run that produced the row (the cores it used).
     #[serde(default)]
     pub threads: usize,
+    /// The share of the ε_S part of the bound that the measured error uses beyond the learner's
+    /// own error: (lhs − ε)/(ε' − ε) (null in rows from before the field; [`SweepRow::share`]
+    /// computes it from the row's numbers).
+    #[serde(default)]
+    pub eps_s_share: Option<f64>,
+    /// The fraction of the points of Š_n where the learned table's greedy feedback is not a
+    /// maximiser of the exact Q̌ (ties within 1e-9 relative count as maximisers).
+    #[serde(default)]
+    pub policy_mismatch: Option<f64>,
+    /// The policy gap of the learned greedy policy, V* − V^π averaged over `gap_sample` uniform μ₀
+    /// (the harness's one definition, [`crate::eval::policy_gap`]).
+    #[serde(default)]
+    pub policy_gap: Option<f64>,
+    /// Its Monte-Carlo standard error (0 where V^π is exact).
+    #[serde(default)]
+    pub policy_gap_std_error: Option<f64>,
+    /// The reference's bound on V* (a gap below it cannot be told from 0).
+    #[serde(default)]
+    pub policy_gap_reference_bound: Option<f64>,
+    /// The gap's verdict ([`crate::eval::gap_verdict`]).
+    #[serde(default)]
+    pub policy_gap_verdict: Option<crate::eval::GapVerdict>,
+    /// An estimate of L_V from finite differences of the reference V* (a searched max over 100
+    /// random μ and the tangent basis, δ = 1e-3: a lower estimate of the true constant).
+    #[serde(default)]
+    pub l_v_empirical: Option<f64>,
+    /// Step 2's bound without the factor (1 + L_Φ): γ/(1−γ)·L_V·ε_S.
+    #[serde(default)]
+    pub step2_bound_no_lphi: Option<f64>,
+    /// Step 2's bound with the empirical L_V: γ/(1−γ)·L_V^emp(1 + L_Φ)·ε_S.
+    #[serde(default)]
+    pub step2_bound_empirical_lv: Option<f64>,
+    /// ‖Q̌‖∞, the learner's error at N_epi = 0 (its table starts at 0).
+    #[serde(default)]
+    pub q_exact_sup: Option<f64>,
+    /// The covering time of (A4) as measured, in Q-updates (exploring starts: one episode).
+    #[serde(default)]
+    pub covering_time: Option<u64>,
+    /// |Š|·|Ã|, the updates of one episode (the covering time in episodes is their ratio).
+    #[serde(default)]
+    pub pairs: Option<u64>,
 }
+
+impl SweepRow {
+    /// (lhs − ε)/(ε' − ε): the row's field, or from its numbers for a row from before the field
+    /// (None where ε' = ε).
+    pub fn share(&self) -> Option<f64> {
+        self.eps_s_share.or_else(|| {
+            let d = self.eps_prime - self.eps;
+            (d > 0.0 && (self.lhs - self.eps).is_finite()).then(|| (self.lhs - self.eps) / d)
+        })
+    }
+}
+
+/// The version of the rows' fields (in the journal's settings): 2 added the policy's mismatch
+/// and gap, the empirical L_V and step 2's sharper bounds, `eps_s_share` and the covering time.
+pub const ROW_FORMAT: u32 = 2;
 
 /// Runs one point with the learners of `registry`.
 pub fn run_point(cfg: &SweepConfig, registry: &Registry, p: &SweepPoint) -> Result<SweepRow> {
@@ -813,7 +918,10 @@ pub fn check_settings(cfg: &SweepConfig, p: &SweepPoint) -> CheckSettings {
 /// The points that share a check context: the same model, n, γ, noise and seed (the reference,
 /// the exact Q̌, the sample and the constants depend on nothing else), so it is built once.
 fn group_key(p: &SweepPoint) -> String {
-    format!("{} {} {} {} {}", p.model, p.n, p.gamma, p.noise, p.seed)
+    format!(
+        "{} {} {} {} {} {:?}",
+        p.model, p.n, p.gamma, p.noise, p.seed, p.noise_amplitude
+    )
 }
 
 /// Runs points that share a [`group_key`]: the model and the check context are built once (the
@@ -907,6 +1015,40 @@ fn check_point(
 ) -> Result<SweepRow> {
     let (t2, c3, learned) = point_reports(cfg, registry, p, model, ctx)?;
     let lv = &t2.constants.l_v;
+    let c = &t2.constants;
+    let (g, es) = (c.gamma.value, c.eps_s.value);
+    let l_v_emp = crate::theory::checks::empirical_l_v(&ctx.reference, model.n_states(), p.seed);
+    let nj = model.n_feedbacks();
+    let np = ctx.grid.size();
+    let mismatch = learned.q_table.as_ref().map(|t| {
+        let bad = (0..np)
+            .filter(|&i| {
+                let row = &ctx.q_exact[i * nj..(i + 1) * nj];
+                let mine = crate::bellman::greedy_row(&t.values[i * nj..(i + 1) * nj]).0;
+                let best = crate::bellman::greedy_row(row).1;
+                row[mine] < best - 1e-9 * (1.0 + best.abs())
+            })
+            .count();
+        bad as f64 / np as f64
+    });
+    let gap = if cfg.sweep.gap_sample > 0 {
+        let es = crate::eval::EvalSettings {
+            reference: cfg.reference.clone(),
+            gap_sample: cfg.sweep.gap_sample,
+            mc_paths: cfg.sweep.gap_paths,
+            ..crate::eval::EvalSettings::default()
+        };
+        Some(crate::eval::policy_gap(
+            &ctx.reference,
+            learned.policy.as_ref(),
+            &model.standard_starts(),
+            &es,
+            p.seed,
+        )?)
+    } else {
+        None
+    };
+    let finite = |x: f64| x.is_finite().then_some(x);
     let (s2, s3) = (t2.step(StepId::Step2), t2.step(StepId::Step3));
     let s1 = t2.step(StepId::Step1);
     Ok(SweepRow {
@@ -980,6 +1122,25 @@ fn check_point(
             .duration_since(std::time::UNIX_EPOCH)
             .map_or(0.0, |d| d.as_secs_f64()),
         threads: rayon::current_num_threads(),
+        eps_s_share: {
+            let d = t2.eps_prime - t2.eps;
+            (d > 0.0).then(|| (t2.lhs - t2.eps) / d)
+        },
+        policy_mismatch: mismatch,
+        policy_gap: gap.as_ref().map(|g| g.mean_sample_gap),
+        policy_gap_std_error: gap.as_ref().map(|g| g.mean_sample_gap_std_error),
+        policy_gap_reference_bound: gap.as_ref().map(|g| g.reference_bound),
+        policy_gap_verdict: gap.as_ref().and_then(|g| g.verdict),
+        l_v_empirical: finite(l_v_emp),
+        step2_bound_no_lphi: finite(g / (1.0 - g) * lv.value * es),
+        step2_bound_empirical_lv: finite(g / (1.0 - g) * l_v_emp * (1.0 + c.l_phi.value) * es),
+        q_exact_sup: finite(ctx.q_exact.iter().fold(0.0, |m: f64, x| m.max(x.abs()))),
+        covering_time: learned
+            .report
+            .details
+            .get("covering_time")
+            .and_then(|v| v.as_u64()),
+        pairs: Some((np * nj) as u64),
     })
 }
 
@@ -1073,7 +1234,15 @@ pub fn journal_settings(
         o.remove("also");
         if let Some(g) = o.get_mut("sweep").and_then(|g| g.as_object_mut()) {
             for axis in [
-                "models", "n", "gamma", "kappa", "episodes", "noise", "seeds", "variant",
+                "models",
+                "n",
+                "gamma",
+                "kappa",
+                "episodes",
+                "noise",
+                "noise_amplitude",
+                "seeds",
+                "variant",
                 "settings",
             ] {
                 g.remove(axis);
@@ -1089,7 +1258,8 @@ pub fn journal_settings(
             );
         }
     }
-    let settings = serde_json::json!({ "config": v, "model_files": files });
+    // the rows' format: a folder of rows from before a field was computed is not resumed
+    let settings = serde_json::json!({ "config": v, "model_files": files, "rows": ROW_FORMAT });
     let keys: Vec<String> = cfg.points().iter().map(|p| p.key()).collect();
     Ok((
         settings,

@@ -300,6 +300,35 @@ pub fn theorem2_sample(
     Ok(sample)
 }
 
+/// An estimate of L_V from the reference V*: max |V(μ+δv) − V(μ)|/δ over 100 random interior μ
+/// (seeded by `seed`) and the unit tangent basis v, δ = 1e-3 (a searched max: a lower estimate of
+/// the Lipschitz constant of the reference's V).
+pub fn empirical_l_v<M: MeanFieldModel + ?Sized>(
+    reference: &Reference<'_, M>,
+    d: usize,
+    seed: u64,
+) -> f64 {
+    let mut rng = Pcg64::seed_from_u64(seed ^ 0x1f);
+    let delta = 1e-3;
+    let basis = super::constants::tangent_basis(d);
+    (0..100)
+        .map(|_| {
+            // interior points, so that μ + δv stays on the simplex
+            let mu: Vec<f64> = uniform_simplex(d, &mut rng)
+                .iter()
+                .map(|x| 0.9 * x + 0.1 / d as f64)
+                .collect();
+            basis
+                .iter()
+                .map(|b| {
+                    let up: Vec<f64> = mu.iter().zip(b).map(|(m, v)| m + delta * v).collect();
+                    (reference.value(&up).0 - reference.value(&mu).0).abs() / delta
+                })
+                .fold(0.0, f64::max)
+        })
+        .fold(0.0, f64::max)
+}
+
 impl<'a, M: MeanFieldModel + ?Sized> Context<'a, M> {
     /// Solves the projected problem exactly, builds the reference, the sample and the constants.
     pub fn build(model: &'a M, settings: &CheckSettings) -> Result<Self> {
@@ -318,26 +347,7 @@ impl<'a, M: MeanFieldModel + ?Sized> Context<'a, M> {
         let lf = lipschitz_f(model);
         let lphi = lipschitz_phi(model);
         let lv = lipschitz_v(g, &lf, &lphi, || {
-            let mut rng = Pcg64::seed_from_u64(settings.seed ^ 0x1f);
-            let delta = 1e-3;
-            let basis = super::constants::tangent_basis(d);
-            (0..100)
-                .map(|_| {
-                    // interior points, so that μ + δv stays on the simplex
-                    let mu: Vec<f64> = uniform_simplex(d, &mut rng)
-                        .iter()
-                        .map(|x| 0.9 * x + 0.1 / d as f64)
-                        .collect();
-                    basis
-                        .iter()
-                        .map(|b| {
-                            let up: Vec<f64> =
-                                mu.iter().zip(b).map(|(m, v)| m + delta * v).collect();
-                            (reference.value(&up).0 - reference.value(&mu).0).abs() / delta
-                        })
-                        .fold(0.0, f64::max)
-                })
-                .fold(0.0, f64::max)
+            empirical_l_v(&reference, d, settings.seed)
         });
         let eps_s = grid.eps_s();
         let (lo, hi) = model.reward_range();
