@@ -1,10 +1,15 @@
-//! The one plot style of the crate's reports (plotters' SVG backend): linear or logarithmic axes,
-//! logarithmic ones with decade tick labels (10⁻², 10⁻¹, …); a marker at each data point where the
-//! points are data (not a sampled curve); vertical intervals where a series has them (e.g. 95%
-//! intervals over seeds); the legend outside the data, to the right; axis labels with symbols and
-//! units; one palette (matplotlib's tab10). Every SVG the crate draws goes through [`draw`].
+//! The one plot style of the crate's reports (plotters' SVG backend): linear or logarithmic axes
+//! over the data's range, logarithmic ones labelled at every decade inside it (10⁻², 10⁻¹, …; and
+//! at 2·10ᵏ, 5·10ᵏ where the range holds fewer than two decades); a marker at each data point
+//! where the points are data (not a sampled curve), and no other marker; vertical intervals where
+//! a series has them, drawn as plain segments with caps (what they span is the caller's caption);
+//! the title wrapped to fit the canvas; the legend outside the data, to the right, its labels
+//! wrapped to its width; axis labels with symbols and units; one palette (matplotlib's tab10).
+//! Every SVG the crate draws goes through [`draw`].
 
+use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint, Ranged};
 use plotters::prelude::*;
+use plotters::style::text_anchor;
 
 use crate::error::{Error, Result};
 
@@ -99,41 +104,166 @@ pub fn decade_label(v: f64) -> String {
     s
 }
 
-/// The range of values, widened to whole decades for a log axis (positive values only) or padded
-/// by 5% for a linear one.
-fn range(vals: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
+/// The span of the values in plot coordinates (log10 of the values on a log axis, positive values
+/// only), padded by 4% of the span on each side: the axis runs over the data, not to whole decades.
+fn span(vals: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in vals {
         if v.is_finite() && (!log || v > 0.0) {
-            lo = lo.min(v);
-            hi = hi.max(v);
+            let u = if log { v.log10() } else { v };
+            lo = lo.min(u);
+            hi = hi.max(u);
         }
     }
     if !lo.is_finite() {
-        return if log { (0.1, 10.0) } else { (0.0, 1.0) };
+        return if log { (-1.0, 1.0) } else { (0.0, 1.0) };
     }
-    if log {
-        let (a, b) = (lo.log10().floor(), hi.log10().ceil());
-        // at least two decades, so that a log axis always shows two decade labels
-        let a = if b - a < 2.0 { b - 2.0 } else { a };
-        // a hair wider than the decades, so that round-off never drops an end decade's label
-        (10f64.powf(a) * (1.0 - 1e-9), 10f64.powf(b) * (1.0 + 1e-9))
+    let pad = if hi > lo {
+        0.04 * (hi - lo)
+    } else if log {
+        0.5
     } else {
-        let pad = if hi > lo {
-            0.05 * (hi - lo)
-        } else {
-            0.5 * lo.abs().max(1.0)
+        0.5 * lo.abs().max(1.0)
+    };
+    (lo - pad, hi + pad)
+}
+
+/// The tick positions of an axis over [a, b] in plot coordinates: labelled (bold) and grid-only
+/// (light). A log axis labels every decade inside the range, and 2·10ᵏ and 5·10ᵏ as well when the
+/// range holds fewer than two decades; its light lines are at m·10ᵏ, m = 2…9. A linear axis has
+/// about six labelled ticks at multiples of 1, 2 or 5 × 10ᵏ.
+pub fn ticks(a: f64, b: f64, log: bool) -> (Vec<f64>, Vec<f64>) {
+    let inside = |u: f64| u >= a - 1e-9 * (b - a).abs() && u <= b + 1e-9 * (b - a).abs();
+    if log {
+        let (k0, k1) = (a.floor() as i64, b.ceil() as i64);
+        let mut bold: Vec<f64> = (k0..=k1).map(|k| k as f64).filter(|&u| inside(u)).collect();
+        for mantissas in [&[2.0, 5.0][..], &[2.0, 3.0, 5.0, 7.0][..], &[1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0][..]] {
+            if bold.len() >= 2 {
+                break;
+            }
+            for k in k0..=k1 {
+                for m in mantissas {
+                    let u = (m * 10f64.powi(k as i32)).log10();
+                    if inside(u) && !bold.iter().any(|x| (x - u).abs() < 1e-9) {
+                        bold.push(u);
+                    }
+                }
+            }
+            bold.sort_by(f64::total_cmp);
+        }
+        let light = (k0..=k1)
+            .flat_map(|k| (1..10).map(move |m| (m as f64 * 10f64.powi(k as i32)).log10()))
+            .filter(|&u| inside(u))
+            .collect();
+        (bold, light)
+    } else {
+        let raw = (b - a).abs() / 6.0;
+        if raw <= 0.0 || !raw.is_finite() {
+            return (vec![a], vec![]);
+        }
+        let e = 10f64.powf(raw.log10().floor());
+        let step = [1.0, 2.0, 5.0, 10.0]
+            .iter()
+            .map(|m| m * e)
+            .find(|s| *s >= raw)
+            .unwrap_or(10.0 * e);
+        let mult = |st: f64| -> Vec<f64> {
+            let (i0, i1) = ((a / st).ceil() as i64, (b / st).floor() as i64);
+            (i0..=i1).map(|i| i as f64 * st).collect()
         };
-        (lo - pad, hi + pad)
+        (mult(step), mult(step / 5.0))
     }
 }
+
+/// A linear axis in plot coordinates with its own ticks ([`ticks`]).
+struct Axis {
+    lo: f64,
+    hi: f64,
+    bold: Vec<f64>,
+    light: Vec<f64>,
+}
+
+impl Ranged for Axis {
+    type ValueType = f64;
+    type FormatOption = DefaultFormatting;
+
+    fn map(&self, v: &f64, limit: (i32, i32)) -> i32 {
+        if self.hi == self.lo {
+            return (limit.1 - limit.0) / 2;
+        }
+        let t = (v - self.lo) / (self.hi - self.lo);
+        limit.0 + (t * (limit.1 - limit.0) as f64).round() as i32
+    }
+
+    fn key_points<H: KeyPointHint>(&self, hint: H) -> Vec<f64> {
+        if hint.weight().allow_light_points() {
+            self.light.clone()
+        } else {
+            self.bold.clone()
+        }
+    }
+
+    fn range(&self) -> std::ops::Range<f64> {
+        self.lo..self.hi
+    }
+}
+
+/// The label of a tick of a log axis at u = log10(v): "10ᵏ" at a decade, "m·10ᵏ" between.
+fn log_label(u: f64) -> String {
+    let k = u.floor();
+    if (u - u.round()).abs() < 1e-9 {
+        return decade_label(10f64.powf(u.round()));
+    }
+    let m = 10f64.powf(u - k);
+    let m = (m * 10.0).round() / 10.0;
+    let m = if (m - m.round()).abs() < 1e-9 {
+        format!("{}", m.round() as i64)
+    } else {
+        format!("{m:.1}")
+    };
+    format!("{m}·{}", decade_label(10f64.powf(k)))
+}
+
+/// Splits `text` into lines of at most `width` characters at spaces (a longer word is its own
+/// line).
+fn wrap(text: &str, width: usize) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    let mut cur = String::new();
+    for w in text.split(' ') {
+        if !cur.is_empty() && cur.chars().count() + 1 + w.chars().count() > width {
+            lines.push(std::mem::take(&mut cur));
+        }
+        if !cur.is_empty() {
+            cur.push(' ');
+        }
+        cur.push_str(w);
+    }
+    if !cur.is_empty() {
+        lines.push(cur);
+    }
+    lines
+}
+
+/// The average advance of a character of the sans-serif font, in units of its size (DejaVu Sans
+/// is about 0.55; a little more, so that estimated widths are not short).
+const CHAR_WIDTH: f64 = 0.6;
 
 fn io_err(path: &std::path::Path, e: impl std::fmt::Display) -> Error {
     Error::io("write", path, std::io::Error::other(e.to_string()))
 }
 
-/// Draws `fig` as an SVG at `path`.
+/// The canvas (pixels): width, height, the legend's width at the right.
+const WIDTH: u32 = 960;
+const HEIGHT: u32 = 560;
+const LEGEND: u32 = 270;
+
+/// Draws `fig` as an SVG at `path`: the title wrapped to fit the canvas, the axes over the data's
+/// range (log axes in log10 coordinates, every decade in the range labelled), the series, the
+/// error bars as plain vertical segments with caps (no marker that is not data), the legend at the
+/// right with labels wrapped to its width.
 pub fn draw(path: &std::path::Path, fig: &Figure) -> Result<()> {
+    let tx = |v: f64| if fig.x_log { v.log10() } else { v };
+    let ty = |v: f64| if fig.y_log { v.log10() } else { v };
     let xs = fig.series.iter().flat_map(|s| s.points.iter().map(|p| p.0));
     let ys = fig.series.iter().flat_map(|s| {
         s.points
@@ -141,130 +271,161 @@ pub fn draw(path: &std::path::Path, fig: &Figure) -> Result<()> {
             .map(|p| p.1)
             .chain(s.intervals.iter().flat_map(|i| [i.1, i.2]))
     });
-    let (x0, x1) = range(xs, fig.x_log);
-    let (y0, y1) = range(ys, fig.y_log);
-    let root = SVGBackend::new(path, (960, 540)).into_drawing_area();
+    let (x0, x1) = span(xs, fig.x_log);
+    let (y0, y1) = span(ys, fig.y_log);
+    let (xb, xl) = ticks(x0, x1, fig.x_log);
+    let (yb, yl) = ticks(y0, y1, fig.y_log);
+    let root = SVGBackend::new(path, (WIDTH, HEIGHT)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| io_err(path, e))?;
-    let (plot_area, legend_area) = root.split_horizontally(700);
-    let title_font = ("sans-serif", 18).into_font();
-    let mut builder = ChartBuilder::on(&plot_area);
-    builder
-        .caption(&fig.title, title_font)
+    // the title: one line at 17 px if it fits the canvas, else wrapped to two or more at 15 px
+    let usable = (WIDTH - 20) as f64;
+    let (size, lines) = {
+        let one = (usable / (CHAR_WIDTH * 17.0)) as usize;
+        if fig.title.chars().count() <= one {
+            (17.0, vec![fig.title.clone()])
+        } else {
+            (15.0, wrap(&fig.title, (usable / (CHAR_WIDTH * 15.0)) as usize))
+        }
+    };
+    let title_h = 14 + lines.len() as u32 * (size as u32 + 3);
+    let (title_area, body) = root.split_vertically(title_h);
+    for (k, l) in lines.iter().enumerate() {
+        let style = TextStyle::from(("sans-serif", size).into_font())
+            .pos(text_anchor::Pos::new(text_anchor::HPos::Center, text_anchor::VPos::Top));
+        title_area
+            .draw(&Text::new(
+                l.clone(),
+                ((WIDTH / 2) as i32, 6 + k as i32 * (size as i32 + 3)),
+                style,
+            ))
+            .map_err(|e| io_err(path, e))?;
+    }
+    let (plot_area, legend_area) = body.split_horizontally(WIDTH - LEGEND);
+    let mut chart = ChartBuilder::on(&plot_area)
         .margin(12)
         .x_label_area_size(45)
-        .y_label_area_size(70);
-    macro_rules! finish {
-        ($chart:expr) => {{
-            let mut chart = $chart.map_err(|e| io_err(path, e))?;
-            let mut mesh = chart.configure_mesh();
-            mesh.x_desc(fig.x_label.as_str())
-                .y_desc(fig.y_label.as_str())
-                .label_style(("sans-serif", 13));
-            let xf = |v: &f64| decade_label(*v);
-            let yf = |v: &f64| decade_label(*v);
-            // a tick at zero computed as a difference of round numbers prints as 0, not 1e-17
-            let span = (y1 - y0).abs().max((x1 - x0).abs());
-            let lin = |v: &f64| {
-                if v.abs() < 1e-12 * span.max(1e-300) {
-                    "0".to_string()
-                } else if v.abs() >= 1e4 || (v.abs() < 1e-3 && *v != 0.0) {
-                    format!("{v:.1e}")
-                } else {
-                    format!("{v:.3}")
-                        .trim_end_matches('0')
-                        .trim_end_matches('.')
-                        .to_string()
-                }
-            };
-            // a label at every decade of a log axis (plotters thins them beyond its default count)
-            let decades = |lo: f64, hi: f64| (hi / lo).log10().round() as usize + 1;
-            if fig.x_log {
-                mesh.x_labels(decades(x0, x1).max(5));
+        .y_label_area_size(78)
+        .build_cartesian_2d(
+            Axis {
+                lo: x0,
+                hi: x1,
+                bold: xb,
+                light: xl,
+            },
+            Axis {
+                lo: y0,
+                hi: y1,
+                bold: yb,
+                light: yl,
+            },
+        )
+        .map_err(|e| io_err(path, e))?;
+    // a tick at zero computed as a difference of round numbers prints as 0, not 1e-17
+    let spn = (y1 - y0).abs().max((x1 - x0).abs());
+    let lin = |v: &f64| {
+        if v.abs() < 1e-12 * spn.max(1e-300) {
+            "0".to_string()
+        } else if v.abs() >= 1e4 || (v.abs() < 1e-3 && *v != 0.0) {
+            format!("{v:.1e}")
+        } else {
+            format!("{v:.3}")
+                .trim_end_matches('0')
+                .trim_end_matches('.')
+                .to_string()
+        }
+    };
+    let xf = |v: &f64| if fig.x_log { log_label(*v) } else { lin(v) };
+    let yf = |v: &f64| if fig.y_log { log_label(*v) } else { lin(v) };
+    chart
+        .configure_mesh()
+        .x_desc(fig.x_label.as_str())
+        .y_desc(fig.y_label.as_str())
+        .label_style(("sans-serif", 13))
+        .x_label_formatter(&xf)
+        .y_label_formatter(&yf)
+        .draw()
+        .map_err(|e| io_err(path, e))?;
+    let ok = |x: f64, y: f64| {
+        x.is_finite() && y.is_finite() && (!fig.x_log || x > 0.0) && (!fig.y_log || y > 0.0)
+    };
+    for (k, s) in fig.series.iter().enumerate() {
+        let c = colour(k);
+        let pts: Vec<(f64, f64)> = s
+            .points
+            .iter()
+            .copied()
+            .filter(|&(x, y)| ok(x, y))
+            .map(|(x, y)| (tx(x), ty(y)))
+            .collect();
+        if s.dashed {
+            chart
+                .draw_series(DashedLineSeries::new(pts.clone(), 8, 5, c.stroke_width(2)))
+                .map_err(|e| io_err(path, e))?;
+        } else {
+            chart
+                .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))
+                .map_err(|e| io_err(path, e))?;
+        }
+        if s.markers {
+            chart
+                .draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))
+                .map_err(|e| io_err(path, e))?;
+        }
+        for &(x, lo, hi) in &s.intervals {
+            if !(ok(x, lo) && ok(x, hi)) || hi <= lo {
+                continue;
             }
-            if fig.y_log {
-                mesh.y_labels(decades(y0, y1).max(5));
-            }
-            if fig.x_log {
-                mesh.x_label_formatter(&xf);
-            } else {
-                mesh.x_label_formatter(&lin);
-            }
-            if fig.y_log {
-                mesh.y_label_formatter(&yf);
-            } else {
-                mesh.y_label_formatter(&lin);
-            }
-            mesh.draw().map_err(|e| io_err(path, e))?;
-            for (k, s) in fig.series.iter().enumerate() {
-                let c = colour(k);
-                let pts: Vec<(f64, f64)> = s
-                    .points
-                    .iter()
-                    .copied()
-                    .filter(|(x, y)| {
-                        x.is_finite()
-                            && y.is_finite()
-                            && (!fig.x_log || *x > 0.0)
-                            && (!fig.y_log || *y > 0.0)
-                    })
-                    .collect();
-                if s.dashed {
-                    chart
-                        .draw_series(DashedLineSeries::new(pts.clone(), 8, 5, c.stroke_width(2)))
-                        .map_err(|e| io_err(path, e))?;
-                } else {
-                    chart
-                        .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))
-                        .map_err(|e| io_err(path, e))?;
-                }
-                if s.markers {
-                    chart
-                        .draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))
-                        .map_err(|e| io_err(path, e))?;
-                }
-                let bars: Vec<(f64, f64, f64)> = s
-                    .intervals
-                    .iter()
-                    .copied()
-                    .filter(|(x, lo, hi)| {
-                        x.is_finite()
-                            && lo.is_finite()
-                            && hi.is_finite()
-                            && (!fig.y_log || *lo > 0.0)
-                    })
-                    .collect();
+            let (x, lo, hi) = (tx(x), ty(lo), ty(hi));
+            let style = c.stroke_width(1);
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![(x, lo), (x, hi)],
+                    style,
+                )))
+                .map_err(|e| io_err(path, e))?;
+            for end in [lo, hi] {
                 chart
-                    .draw_series(bars.iter().map(|&(x, lo, hi)| {
-                        ErrorBar::new_vertical(x, lo, (lo + hi) / 2.0, hi, c.stroke_width(1), 8)
-                    }))
+                    .draw_series(std::iter::once(
+                        EmptyElement::at((x, end))
+                            + PathElement::new(vec![(-4, 0), (4, 0)], style),
+                    ))
                     .map_err(|e| io_err(path, e))?;
             }
-        }};
-    }
-    match (fig.x_log, fig.y_log) {
-        (false, false) => finish!(builder.build_cartesian_2d(x0..x1, y0..y1)),
-        (true, false) => finish!(builder.build_cartesian_2d((x0..x1).log_scale(), y0..y1)),
-        (false, true) => finish!(builder.build_cartesian_2d(x0..x1, (y0..y1).log_scale())),
-        (true, true) => {
-            finish!(builder.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale()))
         }
     }
-    // the legend, outside the data
-    let font = ("sans-serif", 14).into_font();
+    // the legend, outside the data, each label wrapped to the legend's width
+    let lsize = 13.0;
+    let chars = ((LEGEND - 56) as f64 / (CHAR_WIDTH * lsize)) as usize;
+    let font = ("sans-serif", lsize).into_font();
+    let mut y = 30;
     for (k, s) in fig.series.iter().enumerate() {
-        let y = 50 + 24 * k as i32;
         let c = colour(k);
-        legend_area
-            .draw(&PathElement::new(vec![(10, y), (40, y)], c.stroke_width(2)))
-            .map_err(|e| io_err(path, e))?;
+        let style = c.stroke_width(2);
+        if s.dashed {
+            for x in [10, 24] {
+                legend_area
+                    .draw(&PathElement::new(vec![(x, y), (x + 9, y)], style))
+                    .map_err(|e| io_err(path, e))?;
+            }
+        } else {
+            legend_area
+                .draw(&PathElement::new(vec![(10, y), (40, y)], style))
+                .map_err(|e| io_err(path, e))?;
+        }
         if s.markers {
             legend_area
                 .draw(&Circle::new((25, y), 4, c.filled()))
                 .map_err(|e| io_err(path, e))?;
         }
-        legend_area
-            .draw(&Text::new(s.name.clone(), (48, y - 8), font.clone()))
-            .map_err(|e| io_err(path, e))?;
+        for (i, l) in wrap(&s.name, chars).into_iter().enumerate() {
+            legend_area
+                .draw(&Text::new(l, (48, y - 7 + 16 * i as i32), font.clone()))
+                .map_err(|e| io_err(path, e))?;
+            if i > 0 {
+                y += 16;
+            }
+        }
+        y += 22;
     }
     root.present().map_err(|e| io_err(path, e))?;
     Ok(())
@@ -292,7 +453,26 @@ pub fn line_plot(
 
 #[cfg(test)]
 mod tests {
-    use super::decade_label;
+    use super::{decade_label, log_label, ticks, wrap};
+
+    #[test]
+    fn log_ticks_label_every_decade_in_range_and_two_at_least() {
+        // 10^-2.3 .. 10^0.7: the decades 10⁻², 10⁻¹, 10⁰ are labelled, nothing outside
+        let (b, _) = ticks(-2.3, 0.7, true);
+        assert_eq!(b, vec![-2.0, -1.0, 0.0]);
+        // 0.03 .. 0.25: no decade inside, so 5·10⁻² and 2·10⁻¹
+        let (b, _) = ticks(0.03f64.log10(), 0.25f64.log10(), true);
+        let labels: Vec<String> = b.iter().map(|&u| log_label(u)).collect();
+        assert!(labels.contains(&"5·10⁻²".to_string()), "{labels:?}");
+        assert!(labels.contains(&"2·10⁻¹".to_string()), "{labels:?}");
+        assert!(b.len() >= 2);
+    }
+
+    #[test]
+    fn long_titles_wrap_at_spaces() {
+        let l = wrap("aaa bbb ccc ddd", 7);
+        assert_eq!(l, vec!["aaa bbb", "ccc ddd"]);
+    }
 
     #[test]
     fn decade_labels_use_superscripts() {
