@@ -26,6 +26,9 @@ pub struct Series {
     pub markers: bool,
     /// Draw a dashed line (a bound or a reference, beside measured data).
     pub dashed: bool,
+    /// The palette index of the colour (None: the series' own index), so that a reference curve
+    /// can share the colour of the data it belongs to.
+    pub colour: Option<usize>,
 }
 
 impl Series {
@@ -349,7 +352,7 @@ pub fn draw(path: &std::path::Path, fig: &Figure) -> Result<()> {
         x.is_finite() && y.is_finite() && (!fig.x_log || x > 0.0) && (!fig.y_log || y > 0.0)
     };
     for (k, s) in fig.series.iter().enumerate() {
-        let c = colour(k);
+        let c = colour(s.colour.unwrap_or(k));
         let pts: Vec<(f64, f64)> = s
             .points
             .iter()
@@ -399,7 +402,7 @@ pub fn draw(path: &std::path::Path, fig: &Figure) -> Result<()> {
     let font = ("sans-serif", lsize).into_font();
     let mut y = 30;
     for (k, s) in fig.series.iter().enumerate() {
-        let c = colour(k);
+        let c = colour(s.colour.unwrap_or(k));
         let style = c.stroke_width(2);
         if s.dashed {
             for x in [10, 24] {

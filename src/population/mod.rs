@@ -784,6 +784,7 @@ pub fn resumable(
             .collect(),
         markers: true,
         dashed: false,
+        colour: None,
     };
     let spread = Series::data(
         "spread of J^N − J over paths",

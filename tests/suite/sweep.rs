@@ -84,10 +84,9 @@ fn resume_after_a_kill() {
         "results.csv",
         "results.json",
         "report.md",
-        "error_vs_eps_s.svg",
-        "eps_vs_episodes.svg",
-        "slack.svg",
-        "steps_cyber.svg",
+        "claims.md",
+        "steps_cyber_g08.svg",
+        "steps_cyber_g087.svg",
     ] {
         assert!(killed.join(f).exists(), "{f}");
     }
@@ -292,24 +291,27 @@ fn report_summary_and_plots_carry_the_data() {
     );
     assert!(summary.contains("N_epi^(−r)"), "{summary}");
     let svg = |f: &str| std::fs::read_to_string(dir.join(f)).unwrap();
-    let steps = svg("steps_cyber.svg");
+    let steps = svg("steps_cyber_g08.svg");
     for want in [
         "covering radius ε_S",
         "sup over μ, ã (units of reward)",
         "theorem: lhs",
         "theorem: ε&apos;",
         "step 2: bound",
+        "step 2: bound without (1 + L_Φ)",
         "step 3: |Q(Proj μ) − Q(μ)|",
         "trivial bound",
-        "10⁰",
+        "γ = 0.8",
+        "10⁻",
     ] {
-        assert!(steps.contains(want), "steps_cyber.svg lacks {want:?}");
+        assert!(steps.contains(want), "steps_cyber_g08.svg lacks {want:?}");
     }
     let eps = svg("eps_vs_episodes_cyber.svg");
     for want in [
         "episodes N_epi",
         "ε (units of reward)",
         "κ = 0.75",
+        "product of (11) from the first point",
         "10¹",
         "10²",
     ] {
@@ -318,12 +320,18 @@ fn report_summary_and_plots_carry_the_data() {
             "eps_vs_episodes_cyber.svg lacks {want:?}"
         );
     }
-    // a marker per data point: two n × three N_epi, one series per (n, κ, noise)
-    assert!(eps.matches("<circle").count() >= 6, "markers");
-    let slack = svg("slack.svg");
-    assert!(slack.contains("lhs / ε&apos;") && slack.contains("cyber"));
-    let overview = svg("error_vs_eps_s.svg");
-    assert!(overview.contains("cyber: lhs") && overview.contains("cyber: ε&apos;"));
+    // a marker per data point: two n × three N_epi, one series per n (and one per legend entry
+    // of data); the product curves have none
+    assert_eq!(eps.matches("<circle").count(), 6 + 2, "markers");
+    // every figure is embedded in report.md with its caption
+    for f in std::fs::read_dir(&dir).unwrap() {
+        let f = f.unwrap().file_name().into_string().unwrap();
+        if f.ends_with(".svg") {
+            assert!(md.contains(&format!("]({f})\n\n*")), "{f} not embedded with a caption");
+        }
+    }
+    // a noiseless series is deterministic: the report says so and shows it against the product
+    assert!(md.contains("| yes |"), "seeds agree to the bit");
     // the CSV has one line per point, with the informative flag
     let csv = std::fs::read_to_string(dir.join("results.csv")).unwrap();
     assert_eq!(csv.lines().count(), 13);
@@ -382,4 +390,138 @@ fn slurm_shards_merge_to_the_unsharded_report() {
             .collect()
     };
     assert_eq!(timeless(&out), timeless(&whole));
+}
+
+/// The paragraphs that proofs/theorem2.md T10 and proofs/corollary3.md C6 embed are those the
+/// report code generates from the published rows (regenerate: `mfrl merge` on the folder, then
+/// scripts/sweep_claims.py).
+#[test]
+fn published_claims_are_current() {
+    let rows = read_rows(std::path::Path::new("proofs/sweeps/theorem2")).unwrap();
+    assert!(!rows.is_empty());
+    let c = mfrl::sweep::report::claims(&rows);
+    for (page, name, text) in [
+        ("proofs/theorem2.md", "T10", &c.theorem2),
+        ("proofs/corollary3.md", "C6", &c.corollary3),
+    ] {
+        let cur = std::fs::read_to_string(page).unwrap();
+        let want = mfrl::sweep::report::replace_block(&cur, name, text)
+            .unwrap_or_else(|| panic!("{page} has no generated block {name}"));
+        assert!(
+            cur == want,
+            "{page}: block {name} is not current; run `mfrl merge proofs/sweeps/theorem2` and scripts/sweep_claims.py"
+        );
+    }
+    // the claims follow the numbers: change one row's ε and the paragraph changes
+    let mut changed = rows.clone();
+    let k = changed.iter().position(|r| r.informative).unwrap();
+    changed[k].eps *= 0.5;
+    assert_ne!(mfrl::sweep::report::claims(&changed).theorem2, c.theorem2);
+}
+
+/// Every figure of a report renders to PNG (librsvg's rsvg-convert; CI installs it and sets
+/// MFRL_REQUIRE_RSVG) and keeps its text inside the canvas (the structure: every text element
+/// starts inside it and its estimated width, 0.6 em a character, ends inside it).
+#[test]
+fn sweep_figures_render_inside_the_canvas() {
+    let cfg = rates_config();
+    let dir = tmp("render");
+    run(&cfg, &Registry::builtin(), &dir, (1, 1), false).unwrap();
+    let have = std::process::Command::new("rsvg-convert")
+        .arg("--version")
+        .output()
+        .is_ok();
+    if !have {
+        assert!(
+            std::env::var_os("MFRL_REQUIRE_RSVG").is_none(),
+            "rsvg-convert is required (MFRL_REQUIRE_RSVG set)"
+        );
+        eprintln!("rsvg-convert not installed: the PNG rendering is not checked here");
+    }
+    let mut n = 0;
+    for f in std::fs::read_dir(&dir).unwrap() {
+        let p = f.unwrap().path();
+        if p.extension().is_none_or(|e| e != "svg") {
+            continue;
+        }
+        n += 1;
+        let s = std::fs::read_to_string(&p).unwrap();
+        let mut rest = s.as_str();
+        while let Some(i) = rest.find("<text") {
+            let after = &rest[i..];
+            let open = after.find('>').unwrap();
+            let close = after.find("</text>").unwrap();
+            let attrs = &after[..open];
+            let body = &after[open + 1..close];
+            let num = |key: &str| -> f64 {
+                let j = attrs.find(&format!(" {key}=\"")).unwrap() + key.len() + 3;
+                attrs[j..attrs[j..].find('"').unwrap() + j].parse().unwrap()
+            };
+            let (x, size) = (num("x"), num("font-size"));
+            let w = 0.6 * size * body.chars().count() as f64;
+            let (lo, hi) = if attrs.contains("text-anchor=\"middle\"") {
+                (x - w / 2.0, x + w / 2.0)
+            } else if attrs.contains("text-anchor=\"end\"") {
+                (x - w, x)
+            } else {
+                (x, x + w)
+            };
+            // rotated axis labels are centred on their own axis
+            if !attrs.contains("rotate") {
+                assert!(
+                    lo >= -1.0 && hi <= 961.0,
+                    "{}: text {body:?} spans [{lo:.0}, {hi:.0}] outside the canvas",
+                    p.display()
+                );
+            }
+            rest = &after[close..];
+        }
+        if have {
+            let png = p.with_extension("png");
+            let o = std::process::Command::new("rsvg-convert")
+                .arg(&p)
+                .arg("-o")
+                .arg(&png)
+                .output()
+                .unwrap();
+            assert!(o.status.success(), "{}: {}", p.display(), String::from_utf8_lossy(&o.stderr));
+            assert!(std::fs::metadata(&png).unwrap().len() > 1000, "{}", png.display());
+        }
+    }
+    assert!(n >= 3, "{n} figures");
+}
+
+/// The noise amplitude is an axis of the points with noise: s = 1 is the full noise to the bit,
+/// another s a different model with its own key; points without noise have no amplitude.
+#[test]
+fn noise_amplitude_axis() {
+    use mfrl::model::MeanFieldModel;
+    let full = mfrl::model::random::RandomModel::new(1, 3, 0.8, true).unwrap();
+    let one = mfrl::model::random::RandomModel::with_noise_scale(1, 3, 0.8, 1.0).unwrap();
+    let half = mfrl::model::random::RandomModel::with_noise_scale(1, 3, 0.8, 0.5).unwrap();
+    let mu = [0.2, 0.3, 0.5];
+    let (mut a, mut b, mut c) = ([0.0; 3], [0.0; 3], [0.0; 3]);
+    for e in 0..2 {
+        full.step(&mu, 3, e, &mut a);
+        one.step(&mu, 3, e, &mut b);
+        half.step(&mu, 3, e, &mut c);
+        assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits));
+        assert_ne!(a.map(f64::to_bits), c.map(f64::to_bits));
+    }
+    assert!(mfrl::model::random::RandomModel::with_noise_scale(1, 3, 0.8, 1.5)
+        .unwrap_err()
+        .to_string()
+        .contains("noise amplitude"));
+    let mut cfg = tiny();
+    cfg.sweep.models = vec!["cyber".into(), "random:1:3".into()];
+    cfg.sweep.noise = vec![false, true];
+    cfg.sweep.noise_amplitude = vec![0.5, 1.0];
+    cfg.check().unwrap();
+    let pts = cfg.points();
+    assert!(pts.iter().all(|p| p.noise == p.noise_amplitude.is_some()));
+    assert!(pts.iter().any(|p| p.key().contains("noise_amplitude=0.5")));
+    let keys: std::collections::BTreeSet<String> = pts.iter().map(|p| p.key()).collect();
+    assert_eq!(keys.len(), pts.len());
+    cfg.sweep.noise_amplitude = vec![1.5];
+    assert!(cfg.check().unwrap_err().to_string().contains("sweep.noise_amplitude"));
 }
