@@ -140,7 +140,11 @@ pub fn ticks(a: f64, b: f64, log: bool) -> (Vec<f64>, Vec<f64>) {
     if log {
         let (k0, k1) = (a.floor() as i64, b.ceil() as i64);
         let mut bold: Vec<f64> = (k0..=k1).map(|k| k as f64).filter(|&u| inside(u)).collect();
-        for mantissas in [&[2.0, 5.0][..], &[2.0, 3.0, 5.0, 7.0][..], &[1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0][..]] {
+        for mantissas in [
+            &[2.0, 5.0][..],
+            &[2.0, 3.0, 5.0, 7.0][..],
+            &[1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0][..],
+        ] {
             if bold.len() >= 2 {
                 break;
             }
@@ -287,14 +291,19 @@ pub fn draw(path: &std::path::Path, fig: &Figure) -> Result<()> {
         if fig.title.chars().count() <= one {
             (17.0, vec![fig.title.clone()])
         } else {
-            (15.0, wrap(&fig.title, (usable / (CHAR_WIDTH * 15.0)) as usize))
+            (
+                15.0,
+                wrap(&fig.title, (usable / (CHAR_WIDTH * 15.0)) as usize),
+            )
         }
     };
     let title_h = 14 + lines.len() as u32 * (size as u32 + 3);
     let (title_area, body) = root.split_vertically(title_h);
     for (k, l) in lines.iter().enumerate() {
-        let style = TextStyle::from(("sans-serif", size).into_font())
-            .pos(text_anchor::Pos::new(text_anchor::HPos::Center, text_anchor::VPos::Top));
+        let style = TextStyle::from(("sans-serif", size).into_font()).pos(text_anchor::Pos::new(
+            text_anchor::HPos::Center,
+            text_anchor::VPos::Top,
+        ));
         title_area
             .draw(&Text::new(
                 l.clone(),
@@ -389,8 +398,7 @@ pub fn draw(path: &std::path::Path, fig: &Figure) -> Result<()> {
             for end in [lo, hi] {
                 chart
                     .draw_series(std::iter::once(
-                        EmptyElement::at((x, end))
-                            + PathElement::new(vec![(-4, 0), (4, 0)], style),
+                        EmptyElement::at((x, end)) + PathElement::new(vec![(-4, 0), (4, 0)], style),
                     ))
                     .map_err(|e| io_err(path, e))?;
             }

@@ -149,7 +149,18 @@ impl Block {
                 }
             )*};
         }
-        over!(models, n, gamma, kappa, episodes, noise, noise_amplitude, seeds, variant, settings);
+        over!(
+            models,
+            n,
+            gamma,
+            kappa,
+            episodes,
+            noise,
+            noise_amplitude,
+            seeds,
+            variant,
+            settings
+        );
         g
     }
 }
@@ -437,38 +448,38 @@ impl SweepConfig {
                     vec![None]
                 };
                 for &noise_amplitude in &amps {
-                for &gamma in &s.gamma {
-                    for &n in &s.n {
-                        for kappa in &kappas {
-                            for ep in &episodes {
-                                for variant in &variants {
-                                    for &seed in &s.seeds {
-                                        for settings in &extra {
-                                            out.push(SweepPoint {
-                                                model: model.clone(),
-                                                learner: s.learner.clone(),
-                                                n,
-                                                gamma,
-                                                kappa: kappa.as_ref().and_then(|k| k.as_f64()),
-                                                episodes: ep
-                                                    .as_ref()
-                                                    .and_then(|e| e.as_u64())
-                                                    .map(|e| e as usize),
-                                                noise,
-                                                seed,
-                                                variant: variant.as_ref().and_then(|v| {
-                                                    serde_json::from_value(v.clone()).ok()
-                                                }),
-                                                settings: settings.clone(),
-                                                noise_amplitude,
-                                            });
+                    for &gamma in &s.gamma {
+                        for &n in &s.n {
+                            for kappa in &kappas {
+                                for ep in &episodes {
+                                    for variant in &variants {
+                                        for &seed in &s.seeds {
+                                            for settings in &extra {
+                                                out.push(SweepPoint {
+                                                    model: model.clone(),
+                                                    learner: s.learner.clone(),
+                                                    n,
+                                                    gamma,
+                                                    kappa: kappa.as_ref().and_then(|k| k.as_f64()),
+                                                    episodes: ep
+                                                        .as_ref()
+                                                        .and_then(|e| e.as_u64())
+                                                        .map(|e| e as usize),
+                                                    noise,
+                                                    seed,
+                                                    variant: variant.as_ref().and_then(|v| {
+                                                        serde_json::from_value(v.clone()).ok()
+                                                    }),
+                                                    settings: settings.clone(),
+                                                    noise_amplitude,
+                                                });
+                                            }
                                         }
                                     }
                                 }
                             }
                         }
                     }
-                }
                 }
             }
         }

@@ -480,6 +480,7 @@ pub fn claims(rows: &[SweepRow]) -> Claims {
         );
     }
     // ---- the theorem
+    t.push('\n');
     let inf: Vec<&SweepRow> = rows.iter().filter(|r| r.informative).collect();
     let holds = rows.iter().filter(|r| r.holds).count();
     let certified = rows
@@ -493,6 +494,7 @@ pub fn claims(rows: &[SweepRow]) -> Claims {
         inf.iter().filter(|r| r.holds).count()
     );
     let share = |r: &SweepRow| r.share().unwrap_or(f64::NAN);
+    t.push('\n');
     let cert_inf: Vec<&SweepRow> = inf
         .iter()
         .copied()
@@ -500,11 +502,11 @@ pub fn claims(rows: &[SweepRow]) -> Claims {
         .collect();
     if let Some(tt) = argmax(&inf, |r| r.slack) {
         t += &format!(
-            "The largest lhs/ε' over the informative points, {:.3}, is at {}, where the learner's own error is ε = {:.3} of ε' = {:.3}: the measured error uses {} of the ε_S part ε' − ε of the bound there. ",
+            "The largest lhs/ε' over the informative points, {:.3}, is at {}, where the learner's own error is ε = {} of ε' = {}: the measured error uses {} of the ε_S part ε' − ε of the bound there. ",
             tt.slack,
             tt.key,
-            tt.eps,
-            tt.eps_prime,
+            e3(tt.eps),
+            e3(tt.eps_prime),
             pct(share(tt))
         );
     }
@@ -542,6 +544,7 @@ pub fn claims(rows: &[SweepRow]) -> Claims {
         inf.len()
     );
     // ---- steps against γ
+    t.push('\n');
     let design = design_rows(rows);
     let t3 = |r: &SweepRow| r.step3_lhs / r.step3_bound;
     let t2 = |r: &SweepRow| r.step2_lhs / r.step2_bound;
@@ -559,12 +562,7 @@ pub fn claims(rows: &[SweepRow]) -> Claims {
             })
             .collect()
     };
-    let fmt_list = |v: &[f64]| {
-        v.iter()
-            .map(|x| fmt3(*x))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
+    let fmt_list = |v: &[f64]| v.iter().map(|x| fmt3(*x)).collect::<Vec<_>>().join(", ");
     if gs_all.len() > 1 {
         let gl = gs_all
             .iter()
@@ -586,7 +584,9 @@ pub fn claims(rows: &[SweepRow]) -> Claims {
         t += &format!("Step 2's: {}. ", parts.join("; "));
     }
     let lphi_factor = median(rows.iter().map(|r| {
-        r.step2_lhs / r.step2_bound_no_lphi.unwrap_or(r.step2_bound / (1.0 + r.l_phi))
+        r.step2_lhs
+            / r.step2_bound_no_lphi
+                .unwrap_or(r.step2_bound / (1.0 + r.l_phi))
     }));
     let emp: Vec<&SweepRow> = rows.iter().filter(|r| r.l_v_empirical.is_some()).collect();
     t += &format!(
@@ -598,10 +598,9 @@ pub fn claims(rows: &[SweepRow]) -> Claims {
     } else {
         t += &format!(
             ", and with the empirical L_V in place of the proof's {} (median L_V / L_V^emp = {}). ",
-            fmt3(median(
-                emp.iter()
-                    .map(|r| r.step2_lhs / r.step2_bound_empirical_lv.unwrap_or(f64::NAN))
-            )),
+            fmt3(median(emp.iter().map(
+                |r| r.step2_lhs / r.step2_bound_empirical_lv.unwrap_or(f64::NAN)
+            ))),
             fmt3(median(
                 emp.iter()
                     .map(|r| r.l_v / r.l_v_empirical.unwrap_or(f64::NAN))
@@ -609,6 +608,7 @@ pub fn claims(rows: &[SweepRow]) -> Claims {
         );
     }
     // ---- not decided
+    t.push('\n');
     let undecided: Vec<&SweepRow> = rows
         .iter()
         .filter(|r| !r.steps_hold && !refutes(r))
@@ -644,6 +644,7 @@ pub fn claims(rows: &[SweepRow]) -> Claims {
         );
     }
     // ---- L_Φ with and without noise
+    t.push('\n');
     let mut lp: Vec<String> = Vec::new();
     for m in &models {
         let v: Vec<String> = [false, true]
@@ -664,8 +665,10 @@ pub fn claims(rows: &[SweepRow]) -> Claims {
     }
     t += &format!("L_Φ: {}. ", lp.join("; "));
     // ---- rates
+    t.push('\n');
     t += &rate_claims(rows);
     // ---- the policy
+    t.push('\n');
     let mm: Vec<f64> = rows.iter().filter_map(|r| r.policy_mismatch).collect();
     if !mm.is_empty() {
         let gaps: Vec<&SweepRow> = rows.iter().filter(|r| r.policy_gap.is_some()).collect();
@@ -684,10 +687,24 @@ pub fn claims(rows: &[SweepRow]) -> Claims {
         t += "The policy's mismatch and gap are not recorded in these rows. ";
     }
     Claims {
-        theorem2: t.trim_end().to_string(),
+        theorem2: bullets(&t),
         corollary3: corollary3_claims(rows),
     }
 }
+
+/// The paragraphs of `t` (one a line) as a Markdown list.
+fn bullets(t: &str) -> String {
+    t.lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .map(|l| format!("- {l}"))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// Below this multiple of the trivial bound an ε is rounding noise (f64 sums of that scale), not
+/// the product's contraction.
+const ROUNDING: f64 = 1e-13;
 
 /// The sentences on the rates of ε in N_epi.
 fn rate_claims(rows: &[SweepRow]) -> String {
@@ -696,11 +713,17 @@ fn rate_claims(rows: &[SweepRow]) -> String {
     // without noise: the deterministic product
     let mut ratios: Vec<f64> = Vec::new();
     let mut worst: Option<(f64, String)> = None;
+    let mut rounding = 0;
     for (k, rs) in series.iter().filter(|(k, _)| !k.4) {
         let (g, kappa) = (f64::from_bits(k.2), f64::from_bits(k.3));
         let pts = by_episodes(rs);
+        let floor = ROUNDING * rs[0].trivial_bound;
         for w in pts.windows(2) {
             let (a, b) = (w[0].0, w[1].0);
+            if w[1].1[0].1.is_nan() || w[1].1[0].1 <= floor {
+                rounding += 1;
+                continue;
+            }
             let meas = w[1].1[0].1 / w[0].1[0].1;
             let pred = deterministic_product(g, kappa, a, b);
             let q = meas / pred;
@@ -717,14 +740,20 @@ fn rate_claims(rows: &[SweepRow]) -> String {
         let lo = ratios.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = ratios.iter().copied().fold(0.0, f64::max);
         t += &format!(
-            "Without noise ε follows the deterministic product ∏(1 − (1−γ)(1+t)^(−κ)) (the contraction behind the second term of (11)): over {} steps between successive N_epi the measured ratio of ε is {}–{} times the product's{}. ",
+            "Without noise ε follows the deterministic product ∏(1 − (1−γ)(1+t)^(−κ)) (the contraction behind the second term of (11)): over {} steps between successive N_epi the measured ratio of ε is {}–{} times the product's{}{}. ",
             ratios.len(),
             fmt3(lo),
             fmt3(hi),
-            worst.map_or(String::new(), |w| format!(" (farthest: {})", w.1))
+            worst.map_or(String::new(), |w| format!(" (farthest: {})", w.1)),
+            if rounding > 0 {
+                format!("; {rounding} steps that end at rounding level (ε below {ROUNDING:e} times the trivial bound) are left out")
+            } else {
+                String::new()
+            }
         );
     }
     // with noise: the last local slope against κ/2
+    t.push('\n');
     let mut parts: Vec<String> = Vec::new();
     for (k, rs) in series.iter().filter(|(k, _)| k.4) {
         let slopes = local_slopes(rs);
@@ -783,7 +812,12 @@ fn corollary3_claims(rows: &[SweepRow]) -> String {
         .sum();
     let inf: Vec<(&SweepRow, &super::TauRow)> = rows
         .iter()
-        .flat_map(|r| r.corollary3.iter().filter(|l| l.informative).map(move |l| (r, l)))
+        .flat_map(|r| {
+            r.corollary3
+                .iter()
+                .filter(|l| l.informative)
+                .map(move |l| (r, l))
+        })
         .collect();
     let mut t = format!(
         "Corollary 3 held at {held} of {pairs} (point, τ) pairs; its bound τε' + 2|Ã|e^(−τK_A) was informative (below √2) at {} pairs",
@@ -802,7 +836,7 @@ fn corollary3_claims(rows: &[SweepRow]) -> String {
             inf.len() - inf_finite
         );
     }
-    t += ". ";
+    t += ".\n";
     let fin: Vec<&SweepRow> = rows.iter().filter(|r| r.k_a.is_some()).collect();
     if !fin.is_empty() {
         let best: Vec<f64> = fin
@@ -854,12 +888,12 @@ fn corollary3_claims(rows: &[SweepRow]) -> String {
         }
         if !parts.is_empty() {
             t += &format!(
-                "The fitted exponent of the median K_A in n (−1 would be K_A ∝ 1/n, C5): {}.",
+                "\nThe fitted exponent of the median K_A in n (−1 would be K_A ∝ 1/n, C5): {}.",
                 parts.join("; ")
             );
         }
     }
-    t.trim_end().to_string()
+    bullets(&t)
 }
 
 /// The markers of a generated block in a page of proofs/.
@@ -968,6 +1002,7 @@ pub fn write_report(dir: &Path, rows: &[SweepRow]) -> Result<()> {
     }
     md += &policy_table(&rows, &models);
     md += &rates_section(&rows);
+    md += &visits_section(&rows);
     figs.extend(rate_figures(dir, &rows)?);
     for f in figs.drain(..) {
         md += &format!("![{}]({})\n\n*{}*\n\n", f.file, f.file, f.caption);
@@ -1051,7 +1086,10 @@ fn write_csv(dir: &Path, rows: &[SweepRow]) -> Result<()> {
             ("policy_mismatch", opt(r.policy_mismatch)),
             ("policy_gap", opt(r.policy_gap)),
             ("policy_gap_std_error", opt(r.policy_gap_std_error)),
-            ("policy_gap_reference_bound", opt(r.policy_gap_reference_bound)),
+            (
+                "policy_gap_reference_bound",
+                opt(r.policy_gap_reference_bound),
+            ),
             (
                 "policy_gap_verdict",
                 r.policy_gap_verdict
@@ -1075,7 +1113,12 @@ fn write_csv(dir: &Path, rows: &[SweepRow]) -> Result<()> {
                 if p.settings.is_empty() {
                     String::new()
                 } else {
-                    format!("\"{}\"", serde_json::to_string(&p.settings).unwrap_or_default().replace('"', "'"))
+                    format!(
+                        "\"{}\"",
+                        serde_json::to_string(&p.settings)
+                            .unwrap_or_default()
+                            .replace('"', "'")
+                    )
                 },
             ),
         ];
@@ -1149,13 +1192,11 @@ fn regime_maps(rows: &[SweepRow], models: &[String]) -> String {
                     .iter()
                     .filter(|r| r.point.gamma.to_bits() == g.to_bits())
                     .collect();
-                let eps: Vec<String> = distinct(
-                    rg.iter()
-                        .filter_map(|r| r.point.episodes.map(|e| e as f64)),
-                )
-                .iter()
-                .map(|e| e.to_string())
-                .collect();
+                let eps: Vec<String> =
+                    distinct(rg.iter().filter_map(|r| r.point.episodes.map(|e| e as f64)))
+                        .iter()
+                        .map(|e| e.to_string())
+                        .collect();
                 let cells: Vec<String> = ns
                     .iter()
                     .map(|&n| {
@@ -1314,11 +1355,12 @@ fn step_figures(dir: &Path, rows: &[SweepRow], models: &[String]) -> Result<Vec<
             out.push(Fig {
                 file,
                 caption: format!(
-                    "{} at γ = {g}, {}, N_epi = {}: markers are the median over the {} seed(s) of each n; bars (where the seeds differ) span the seeds' minimum to maximum; dashed lines are bounds, evaluated at the same points (no markers: not measurements).",
+                    "{} at γ = {g}, {}, N_epi = {}: markers are the median over the {} seed(s) of each n; bars (where the seeds differ) span the seeds' minimum to maximum; dashed lines are bounds, evaluated at the same points (no markers: not measurements). The measured left sides include the reference's error (step 2 once, step 3 twice: ρ_Q = {} here, median).",
                     model_label(m),
                     if nz { "with common noise" } else { "without common noise" },
                     ep.iter().map(|e| e.to_string()).collect::<Vec<_>>().join(", "),
-                    distinct(rs.iter().map(|r| r.point.seed as f64)).len()
+                    distinct(rs.iter().map(|r| r.point.seed as f64)).len(),
+                    e3(median(rs.iter().map(|r| r.reference_q_bound)))
                 ),
             });
         }
@@ -1399,15 +1441,76 @@ fn policy_table(rows: &[SweepRow], models: &[String]) -> String {
                 model_label(m),
                 rg.len(),
                 fmt3(median(rg.iter().filter_map(|r| r.policy_mismatch))),
-                fmt3(rg.iter().filter_map(|r| r.policy_mismatch).fold(f64::NAN, f64::max)),
+                fmt3(
+                    rg.iter()
+                        .filter_map(|r| r.policy_mismatch)
+                        .fold(f64::NAN, f64::max)
+                ),
                 e3(median(rg.iter().filter_map(|r| r.policy_gap))),
                 e3(median(rg.iter().filter_map(|r| r.policy_gap_std_error))),
-                e3(median(rg.iter().filter_map(|r| r.policy_gap_reference_bound))),
+                e3(median(
+                    rg.iter().filter_map(|r| r.policy_gap_reference_bound)
+                )),
                 rg.iter()
                     .filter(|r| r.policy_gap_verdict == Some(crate::eval::GapVerdict::Positive))
                     .count()
             );
         }
+    }
+    md + "\n"
+}
+
+/// The trajectory rows against exploring starts at the same point: the covering time of (A4) in
+/// episodes (updates until every pair was visited / |Š|·|Ã|) and ε.
+fn visits_section(rows: &[SweepRow]) -> String {
+    let traj: Vec<&SweepRow> = rows
+        .iter()
+        .filter(|r| r.point.settings.get("visit").and_then(|v| v.as_str()) == Some("trajectory"))
+        .collect();
+    if traj.is_empty() {
+        return String::new();
+    }
+    let mut md = String::from("## Trajectory visits against exploring starts
+
+One ε-greedy trajectory (restarted every `restart` steps at a uniform grid point) makes the same number of updates as exploring starts but visits the pairs unevenly, so the covering time T_cov of (A4) is more than one episode; (11) grows with it. Medians over seeds; T_cov in episodes of |Š|·|Ã| updates (— where some pair was never visited).
+
+| model | n | γ | κ | noise | N_epi | T_cov (episodes) | ε, trajectory | ε, exploring starts |
+| --- | --- | --- | --- | --- | --- | --- | --- | --- |
+");
+    let mut cells: BTreeMap<String, Vec<&SweepRow>> = BTreeMap::new();
+    for r in &traj {
+        cells
+            .entry(format!("{} {:?}", problem_key(r), r.point.episodes))
+            .or_default()
+            .push(r);
+    }
+    for rs in cells.values() {
+        let p = &rs[0].point;
+        let es: Vec<&SweepRow> = rows
+            .iter()
+            .filter(|r| {
+                r.point.settings.is_empty()
+                    && problem_key(r) == problem_key(rs[0])
+                    && r.point.kappa == p.kappa
+                    && r.point.episodes == p.episodes
+            })
+            .collect();
+        let tcov = median(
+            rs.iter()
+                .filter_map(|r| Some(r.covering_time? as f64 / r.pairs? as f64)),
+        );
+        md += &format!(
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            model_label(&p.model),
+            p.n,
+            p.gamma,
+            p.kappa.map_or("—".into(), |k| k.to_string()),
+            p.noise,
+            p.episodes.map_or("—".into(), |e| e.to_string()),
+            fmt3(tcov),
+            e3(median(rs.iter().map(|r| r.eps))),
+            e3(median(es.iter().map(|r| r.eps)))
+        );
     }
     md + "\n"
 }
@@ -1431,12 +1534,17 @@ fn rates_section(rows: &[SweepRow]) -> String {
             for (n, es) in &pts {
                 let pred = e0 * deterministic_product(g, kappa, n0, *n);
                 let same = es.windows(2).all(|w| w[0].1.to_bits() == w[1].1.to_bits());
+                let at_rounding = es[0].1.is_nan() || es[0].1 <= ROUNDING * rs[0].trivial_bound;
                 md += &format!(
                     "| {} | {n} | {} | {} | {} | {} |\n",
                     rate_name(k),
                     e3(es[0].1),
                     e3(pred),
-                    fmt3(es[0].1 / pred),
+                    if at_rounding {
+                        "— (ε at rounding level)".to_string()
+                    } else {
+                        fmt3(es[0].1 / pred)
+                    },
                     if same { "yes" } else { "no" }
                 );
             }
@@ -1481,12 +1589,18 @@ fn rates_section(rows: &[SweepRow]) -> String {
                     "{} {} over N_epi {}",
                     fmt3(s.mean),
                     ci_text(s.ci95),
-                    ns.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(", ")
+                    ns.iter()
+                        .map(|n| n.to_string())
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 )
             } else if rs.iter().all(|r| r.q_exact_sup.is_none()) {
                 "not fitted (‖Q̌‖∞ not recorded in these rows)".into()
             } else {
-                format!("not fitted ({} N_epi where the variance term dominates)", ns.len())
+                format!(
+                    "not fitted ({} N_epi where the variance term dominates)",
+                    ns.len()
+                )
             };
             fits += &format!(
                 "| {} | {fitted} | {} |\n",
@@ -1575,7 +1689,11 @@ fn rate_figures(dir: &Path, rows: &[SweepRow]) -> Result<Vec<Fig>> {
                 &format!(
                     "MFQ on {} {}: ε = ‖Q̌_N − Q̌‖∞ against N_epi",
                     model_label(m),
-                    if nz { "with common noise" } else { "without common noise" }
+                    if nz {
+                        "with common noise"
+                    } else {
+                        "without common noise"
+                    }
                 ),
                 "episodes N_epi",
                 "ε (units of reward)",
@@ -1612,10 +1730,9 @@ fn corollary3_tables(rows: &[SweepRow], models: &[String]) -> String {
                 fmt3(median(fin.iter().filter_map(|r| Some(
                     corollary3_best(r.eps_prime, r.k_a?, n_feedbacks(r)?).1
                 )))),
-                e3(median(fin.iter().filter_map(|r| Some(corollary3_eps_needed(
-                    r.k_a?,
-                    n_feedbacks(r)?
-                ))))),
+                e3(median(fin.iter().filter_map(|r| Some(
+                    corollary3_eps_needed(r.k_a?, n_feedbacks(r)?)
+                )))),
                 fmt3(median(fin.iter().map(|r| r.eps_prime))),
                 e3(median(fin.iter().filter_map(|r| r.k_a)))
             );

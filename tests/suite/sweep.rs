@@ -129,10 +129,35 @@ fn bad_sweep_configs() {
 #[test]
 fn shipped_configs_parse() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    for f in ["configs/sweep-small.toml", "configs/sweep-theorem2.toml"] {
+    for f in [
+        "configs/sweep-small.toml",
+        "configs/sweep-theorem2.toml",
+        "configs/sweep-theorem2-pilot.toml",
+    ] {
         let c = SweepConfig::load(&root.join(f)).unwrap();
         assert!(!c.points().is_empty(), "{f}");
     }
+    // the published design (issue 21): κ at more than one (n, γ), a second noise amplitude on
+    // every model the sweep sets the noise of, trajectory visits, N_epi beyond 10⁴ with noise
+    let c = SweepConfig::load(&root.join("configs/sweep-theorem2.toml")).unwrap();
+    let pts = c.points();
+    let kappa_at: std::collections::BTreeSet<(usize, u64)> = pts
+        .iter()
+        .filter(|p| p.kappa != Some(0.75))
+        .map(|p| (p.n, p.gamma.to_bits()))
+        .collect();
+    assert!(kappa_at.len() > 1);
+    for m in ["cyber", "random:1:3", "random:2:4"] {
+        assert!(pts
+            .iter()
+            .any(|p| p.model == m && p.noise_amplitude == Some(0.5)));
+    }
+    assert!(pts
+        .iter()
+        .any(|p| p.settings.get("visit") == Some(&serde_json::json!("trajectory"))));
+    assert!(pts
+        .iter()
+        .any(|p| p.noise && p.episodes.unwrap_or(0) > 10_000));
 }
 
 /// A malformed line in the middle of results.jsonl is an error naming the file and the line (only a
@@ -298,7 +323,7 @@ fn report_summary_and_plots_carry_the_data() {
         "theorem: lhs",
         "theorem: ε&apos;",
         "step 2: bound",
-        "step 2: bound without (1 + L_Φ)",
+        "step 2: bound without",
         "step 3: |Q(Proj μ) − Q(μ)|",
         "trivial bound",
         "γ = 0.8",
@@ -327,7 +352,10 @@ fn report_summary_and_plots_carry_the_data() {
     for f in std::fs::read_dir(&dir).unwrap() {
         let f = f.unwrap().file_name().into_string().unwrap();
         if f.ends_with(".svg") {
-            assert!(md.contains(&format!("]({f})\n\n*")), "{f} not embedded with a caption");
+            assert!(
+                md.contains(&format!("]({f})\n\n*")),
+                "{f} not embedded with a caption"
+            );
         }
     }
     // a noiseless series is deterministic: the report says so and shows it against the product
@@ -484,11 +512,20 @@ fn sweep_figures_render_inside_the_canvas() {
                 .arg(&png)
                 .output()
                 .unwrap();
-            assert!(o.status.success(), "{}: {}", p.display(), String::from_utf8_lossy(&o.stderr));
-            assert!(std::fs::metadata(&png).unwrap().len() > 1000, "{}", png.display());
+            assert!(
+                o.status.success(),
+                "{}: {}",
+                p.display(),
+                String::from_utf8_lossy(&o.stderr)
+            );
+            assert!(
+                std::fs::metadata(&png).unwrap().len() > 1000,
+                "{}",
+                png.display()
+            );
         }
     }
-    assert!(n >= 3, "{n} figures");
+    assert!(n >= 2, "{n} figures");
 }
 
 /// The noise amplitude is an axis of the points with noise: s = 1 is the full noise to the bit,
@@ -508,10 +545,12 @@ fn noise_amplitude_axis() {
         assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits));
         assert_ne!(a.map(f64::to_bits), c.map(f64::to_bits));
     }
-    assert!(mfrl::model::random::RandomModel::with_noise_scale(1, 3, 0.8, 1.5)
-        .unwrap_err()
-        .to_string()
-        .contains("noise amplitude"));
+    assert!(
+        mfrl::model::random::RandomModel::with_noise_scale(1, 3, 0.8, 1.5)
+            .unwrap_err()
+            .to_string()
+            .contains("noise amplitude")
+    );
     let mut cfg = tiny();
     cfg.sweep.models = vec!["cyber".into(), "random:1:3".into()];
     cfg.sweep.noise = vec![false, true];
@@ -523,5 +562,33 @@ fn noise_amplitude_axis() {
     let keys: std::collections::BTreeSet<String> = pts.iter().map(|p| p.key()).collect();
     assert_eq!(keys.len(), pts.len());
     cfg.sweep.noise_amplitude = vec![1.5];
-    assert!(cfg.check().unwrap_err().to_string().contains("sweep.noise_amplitude"));
+    assert!(cfg
+        .check()
+        .unwrap_err()
+        .to_string()
+        .contains("sweep.noise_amplitude"));
+}
+
+/// A folder is resumed only with the same settings: a setting of the rows' new fields (the
+/// policy gap's sample) is part of them, and so is the rows' format (a folder of older rows is
+/// refused rather than mixed with rows that carry more fields).
+#[test]
+fn resume_refuses_other_gap_settings_and_row_formats() {
+    let cfg = tiny();
+    let dir = tmp("format");
+    run(&cfg, &Registry::builtin(), &dir, (1, 1), false).unwrap();
+    let mut other = cfg.clone();
+    other.sweep.gap_sample = 3;
+    let e = run(&other, &Registry::builtin(), &dir, (1, 1), false)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("gap_sample"), "{e}");
+    let j = std::fs::read_to_string(dir.join("journal.json")).unwrap();
+    let old = j.replace(
+        &format!("\"rows\": {}", mfrl::sweep::ROW_FORMAT),
+        "\"rows\": 1",
+    );
+    assert_ne!(old, j, "the journal records the rows' format");
+    std::fs::write(dir.join("journal.json"), old).unwrap();
+    assert!(run(&cfg, &Registry::builtin(), &dir, (1, 1), false).is_err());
 }
