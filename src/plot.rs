@@ -195,7 +195,7 @@ impl Ranged for Axis {
     type FormatOption = DefaultFormatting;
 
     fn map(&self, v: &f64, limit: (i32, i32)) -> i32 {
-        if self.hi == self.lo {
+        if self.hi.to_bits() == self.lo.to_bits() {
             return (limit.1 - limit.0) / 2;
         }
         let t = (v - self.lo) / (self.hi - self.lo);

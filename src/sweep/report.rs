@@ -869,7 +869,9 @@ fn corollary3_claims(rows: &[SweepRow]) -> String {
                     n,
                     median(
                         fin.iter()
-                            .filter(|r| &r.point.model == m && r.point.n as f64 == n)
+                            .filter(|r| {
+                                &r.point.model == m && (r.point.n as f64).to_bits() == n.to_bits()
+                            })
                             .filter_map(|r| r.k_a),
                     ),
                 )
@@ -1200,8 +1202,10 @@ fn regime_maps(rows: &[SweepRow], models: &[String]) -> String {
                 let cells: Vec<String> = ns
                     .iter()
                     .map(|&n| {
-                        let c: Vec<&&&&SweepRow> =
-                            rg.iter().filter(|r| r.point.n as f64 == n).collect();
+                        let c: Vec<&&&&SweepRow> = rg
+                            .iter()
+                            .filter(|r| (r.point.n as f64).to_bits() == n.to_bits())
+                            .collect();
                         if c.is_empty() {
                             return String::new();
                         }
@@ -1578,7 +1582,7 @@ fn rates_section(rows: &[SweepRow]) -> String {
                     .filter_map(|&sd| {
                         let pts: Vec<(f64, f64)> = var
                             .iter()
-                            .filter(|r| r.point.seed as f64 == sd)
+                            .filter(|r| (r.point.seed as f64).to_bits() == sd.to_bits())
                             .map(|r| (r.point.episodes.unwrap_or(0) as f64, r.eps))
                             .collect();
                         loglog_slope(&pts).map(|s| -s)
@@ -1745,7 +1749,10 @@ fn corollary3_tables(rows: &[SweepRow], models: &[String]) -> String {
             .filter(|r| &r.point.model == m && r.k_a.is_some())
             .collect();
         for n in distinct(rs.iter().map(|r| r.point.n as f64)) {
-            let rn: Vec<&&SweepRow> = rs.iter().filter(|r| r.point.n as f64 == n).collect();
+            let rn: Vec<&&SweepRow> = rs
+                .iter()
+                .filter(|r| (r.point.n as f64).to_bits() == n.to_bits())
+                .collect();
             let k = median(rn.iter().filter_map(|r| r.k_a));
             md += &format!(
                 "| {} | {n} | {} | {} | {} |\n",

@@ -336,7 +336,7 @@ fn report_summary_and_plots_carry_the_data() {
         "episodes N_epi",
         "ε (units of reward)",
         "κ = 0.75",
-        "product of (11) from the first point",
+        "product of (11)",
         "10¹",
         "10²",
     ] {
