@@ -307,6 +307,14 @@ pub fn learn(
         let env = match l.env_kind() {
             EnvKind::Finite => None,
             EnvKind::Continuous => Some(mfrl::model::Relaxed::new(&*m).py()?),
+            EnvKind::Lq => {
+                return Err(PyValueError::new_err(format!(
+                    "parameter `learner`: {} is an LQ learner; a finite model needs a learner for {} or {}",
+                    spec.name,
+                    EnvKind::Finite.describe(),
+                    EnvKind::Continuous.describe()
+                )))
+            }
         };
         let e = match &env {
             None => Env::Finite(&sim),

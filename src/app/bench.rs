@@ -19,11 +19,13 @@ use crate::eval::{aggregate, EvalSettings, Harness, LearnerReport, Problem, Seed
 use crate::learn::ddpg::DdpgConfig;
 use crate::learn::registry::{LearnerContext, LearnerSpec, Registry};
 use crate::learn::{Env, EnvKind, Learner};
+use crate::lq::env::LqFlowSettings;
 use crate::model::cyber::CyberParams;
 use crate::model::random::RandomModel;
 use crate::model::swarm::{SwarmParams, SwarmSim};
 use crate::model::{MeanFieldModel, Relaxed, Sampled};
 use crate::plot::{draw, Figure, Series};
+use serde_json::{Map, Value};
 
 /// A suite: its models (each with its grid, budget, DDPG network and learners) and its
 /// evaluation settings, read from TOML. `standard` and `quick` are `configs/suite-standard.toml`
@@ -93,6 +95,18 @@ pub struct SuiteEntry {
     /// DDPG's hyperparameters here (over DDPG's defaults).
     #[serde(default)]
     pub ddpg: Option<DdpgConfig>,
+    /// An LQ model's flow view for continuous learners (action box, evaluation paths; source an
+    /// LQ model file).
+    #[serde(default)]
+    pub lq: Option<LqFlowSettings>,
+    /// Learners' settings on this model, by learner name (over each learner's defaults), e.g.
+    /// `settings = { lq-exact = { step = 0.1 } }`.
+    #[serde(default)]
+    pub settings: Option<BTreeMap<String, Map<String, Value>>>,
+    /// Learners' top budgets on this model, by learner name (default: `budget`), e.g.
+    /// `budgets = { ddpg = 40000 }`; `--budget` sets every learner's.
+    #[serde(default)]
+    pub budgets: Option<BTreeMap<String, u64>>,
 }
 
 impl Suite {
@@ -174,6 +188,9 @@ impl Suite {
                 budget: None,
                 learners: None,
                 ddpg: None,
+                lq: None,
+                settings: None,
+                budgets: None,
             })?;
             if out.iter().any(|o| o.name == m.name) {
                 m.name = format!("{}-{}", m.name, out.len() + 1);
@@ -187,6 +204,8 @@ impl Suite {
         use crate::model::source::ModelSource;
         let src = ModelSource::parse(&e.source, "suite models.source")?;
         // a parameter table that its source does not read is refused, not ignored
+        let src = src.relative_to(&self.base_dir);
+        let lq_file = matches!(&src, ModelSource::File(f) if crate::lq::is_lq_file(f));
         let stray = match src {
             ModelSource::Cyber => e.swarm.is_some() || e.gamma.is_some() || e.noise.is_some(),
             ModelSource::Swarm => e.cyber.is_some() || e.gamma.is_some() || e.noise.is_some(),
@@ -194,42 +213,85 @@ impl Suite {
             ModelSource::File(_) => {
                 e.cyber.is_some() || e.swarm.is_some() || e.gamma.is_some() || e.noise.is_some()
             }
-        };
+        } || (e.lq.is_some() && !lq_file);
         if stray {
             return Err(Error::unknown(
                 "suite model parameters",
                 &e.source,
-                "cyber = {…} for cyber, swarm = {…} for swarm, gamma and noise for random:SEED:D, none for a model file",
+                "cyber = {…} for cyber, swarm = {…} for swarm, gamma and noise for random:SEED:D, lq = {…} for an LQ model file, none for another model file",
             ));
         }
-        let (finite, swarm, default_name): (Option<Box<dyn MeanFieldModel>>, _, String) =
-            match src.relative_to(&self.base_dir) {
-                ModelSource::Cyber => (
-                    Some(Box::new(e.cyber.clone().unwrap_or_default().build()?)),
-                    None,
-                    "cyber".into(),
-                ),
-                ModelSource::Swarm => {
-                    let p = e.swarm.clone().unwrap_or_default();
-                    p.build()?;
-                    (None, Some(p.clone()), format!("swarm-{}", p.n_p))
-                }
-                ModelSource::Random { seed, d } => (
-                    Some(Box::new(RandomModel::new(
-                        seed,
-                        d,
-                        e.gamma.unwrap_or(0.8),
-                        e.noise.unwrap_or(false),
-                    )?)),
-                    None,
-                    format!("random-{seed}"),
-                ),
-                ModelSource::File(f) => {
-                    let m = crate::model::declared::Declared::load(&f)?;
-                    let name = m.name().to_string();
-                    (Some(Box::new(m)), None, name)
-                }
+        let settings = e.settings.clone().unwrap_or_default();
+        let budgets = e.budgets.clone().unwrap_or_default();
+        if let Some((l, _)) = budgets.iter().find(|(_, b)| **b == 0) {
+            return Err(Error::range(
+                &format!("suite models.budgets.{l}"),
+                0,
+                "≥ 1 simulator call",
+            ));
+        }
+        if lq_file {
+            let ModelSource::File(f) = &src else {
+                unreachable!("an LQ source is a file")
             };
+            let model = crate::lq::LqModel::from_file(f)?;
+            let flow = e.lq.clone().unwrap_or_default();
+            flow.check()?;
+            if e.grid.is_some() {
+                return Err(Error::unknown(
+                    "suite model parameters",
+                    &e.source,
+                    "no grid for an LQ model (it has no tabular learners)",
+                ));
+            }
+            let name = if model.name().is_empty() {
+                f.file_stem()
+                    .map_or("lq".into(), |s| s.to_string_lossy().to_string())
+            } else {
+                model.name().to_string()
+            };
+            return Ok(SuiteModel {
+                name: e.name.clone().unwrap_or(name),
+                finite: None,
+                swarm: None,
+                lq: Some(model),
+                lq_flow: flow,
+                n: 0,
+                ddpg: e.ddpg.clone().unwrap_or_default(),
+                budget: e.budget.unwrap_or(self.files.budget),
+                learners: e.learners.clone(),
+                settings,
+                budgets,
+            });
+        }
+        let (finite, swarm, default_name): (Option<Box<dyn MeanFieldModel>>, _, String) = match src
+        {
+            ModelSource::Cyber => (
+                Some(Box::new(e.cyber.clone().unwrap_or_default().build()?)),
+                None,
+                "cyber".into(),
+            ),
+            ModelSource::Swarm => {
+                let p = e.swarm.clone().unwrap_or_default();
+                p.build()?;
+                (None, Some(p.clone()), format!("swarm-{}", p.n_p))
+            }
+            ModelSource::Random { seed, d } => (
+                Some(Box::new(RandomModel::new(
+                    seed,
+                    d,
+                    e.gamma.unwrap_or(0.8),
+                    e.noise.unwrap_or(false),
+                )?)),
+                None,
+                format!("random-{seed}"),
+            ),
+            ModelSource::File(f) => {
+                let m = crate::model::declared::Declared::load(&f)?;
+                let name = m.name().to_string();
+                (Some(Box::new(m)), None, name)
+            }
+        };
         let n = match (e.grid, &finite) {
             (Some(0), _) => return Err(Error::range("suite models.grid", 0, "n ≥ 1")),
             (Some(n), _) => n,
@@ -253,10 +315,14 @@ impl Suite {
             name: e.name.clone().unwrap_or(default_name),
             finite,
             swarm,
+            lq: None,
+            lq_flow: LqFlowSettings::default(),
             n,
             ddpg: e.ddpg.clone().unwrap_or_default(),
             budget: e.budget.unwrap_or(self.files.budget),
             learners: e.learners.clone(),
+            settings,
+            budgets,
         })
     }
 }
@@ -303,6 +369,10 @@ pub struct SuiteModel {
     pub finite: Option<Box<dyn MeanFieldModel>>,
     /// The swarm oracle's parameters (for the swarm entry).
     pub swarm: Option<SwarmParams>,
+    /// The LQ model (for an LQ entry).
+    pub lq: Option<crate::lq::LqModel>,
+    /// The LQ flow view's settings (LQ entries).
+    pub lq_flow: LqFlowSettings,
     /// Grid resolution of tabular learners.
     pub n: usize,
     /// DDPG's hyperparameters here.
@@ -310,8 +380,12 @@ pub struct SuiteModel {
     /// The default top budget.
     pub budget: u64,
     /// The learners run here by default; `None`: every learner of the registry that runs in
-    /// suites and needs a finite-feedback simulator.
+    /// suites and needs a finite-feedback simulator (an LQ model: the LQ learners).
     pub learners: Option<Vec<String>>,
+    /// Learners' settings on this model, by learner name.
+    pub settings: BTreeMap<String, Map<String, Value>>,
+    /// Learners' top budgets on this model, by learner name (default: `budget`).
+    pub budgets: BTreeMap<String, u64>,
 }
 
 impl SuiteModel {
@@ -319,12 +393,32 @@ impl SuiteModel {
     pub fn default_learners(&self, registry: &Registry) -> Vec<String> {
         match &self.learners {
             Some(l) => l.clone(),
-            None => registry
-                .entries()
-                .iter()
-                .filter(|e| e.in_suites && e.env == EnvKind::Finite)
-                .map(|e| e.name.clone())
-                .collect(),
+            None => {
+                let kind = if self.lq.is_some() {
+                    EnvKind::Lq
+                } else {
+                    EnvKind::Finite
+                };
+                registry
+                    .entries()
+                    .iter()
+                    .filter(|e| e.in_suites && e.env == kind)
+                    .map(|e| e.name.clone())
+                    .collect()
+            }
+        }
+    }
+
+    /// The top budget of learner `name` here.
+    pub fn budget_of(&self, name: &str) -> u64 {
+        self.budgets.get(name).copied().unwrap_or(self.budget)
+    }
+
+    /// The spec of learner `name` here: its name and this model's settings for it.
+    pub fn spec(&self, name: &str) -> LearnerSpec {
+        LearnerSpec {
+            name: name.into(),
+            settings: self.settings.get(name).cloned().unwrap_or_default(),
         }
     }
 
@@ -401,6 +495,16 @@ pub struct BenchRow {
     pub policy_gap_rel_ci95: Option<[f64; 2]>,
     /// The reference's own bound.
     pub reference_bound: f64,
+    /// LQ models: the mean ‖K̂ − K*‖_F (null elsewhere).
+    pub k_error: Option<f64>,
+    /// Its 95% interval over seeds.
+    pub k_error_ci95: Option<[f64; 2]>,
+    /// LQ models: the mean ‖L̂ − L*‖_F (null elsewhere).
+    pub l_error: Option<f64>,
+    /// Its 95% interval over seeds.
+    pub l_error_ci95: Option<[f64; 2]>,
+    /// LQ models: the seeds whose policy is linear, its cost exact (null elsewhere).
+    pub lq_linear_seeds: Option<usize>,
 }
 
 impl From<&LearnerReport> for BenchRow {
@@ -425,6 +529,11 @@ impl From<&LearnerReport> for BenchRow {
             policy_gap_rel: r.policy_gap_rel,
             policy_gap_rel_ci95: r.policy_gap_rel_ci95,
             reference_bound: r.reference_bound,
+            k_error: r.k_error,
+            k_error_ci95: r.k_error_ci95,
+            l_error: r.l_error,
+            l_error_ci95: r.l_error_ci95,
+            lq_linear_seeds: r.lq_linear_seeds,
         }
     }
 }
@@ -500,14 +609,19 @@ pub fn journal_settings(
     let fps: BTreeMap<String, String> = all
         .iter()
         .map(|m| {
-            let fp = match (&m.finite, &m.swarm) {
-                (Some(f), _) => crate::journal::fingerprint(f.as_ref()),
-                (None, Some(p)) => crate::journal::hash_hex(
+            let fp = match (&m.finite, &m.swarm, &m.lq) {
+                (Some(f), _, _) => crate::journal::fingerprint(f.as_ref()),
+                (None, Some(p), _) => crate::journal::hash_hex(
                     serde_json::to_string(p)
                         .expect("params serialise")
                         .as_bytes(),
                 ),
-                (None, None) => String::new(),
+                (None, None, Some(q)) => crate::journal::hash_hex(
+                    serde_json::to_string(q)
+                        .expect("the model serialises")
+                        .as_bytes(),
+                ),
+                (None, None, None) => String::new(),
             };
             (m.name.clone(), fp)
         })
@@ -523,7 +637,11 @@ pub fn journal_settings(
         .map(|m| {
             (
                 m.name.clone(),
-                serde_json::json!({"grid": m.n, "budget": m.budget, "learners": m.learners, "ddpg": m.ddpg}),
+                if m.lq.is_some() || !m.settings.is_empty() || !m.budgets.is_empty() {
+                    serde_json::json!({"grid": m.n, "budget": m.budget, "learners": m.learners, "ddpg": m.ddpg, "lq": m.lq_flow, "settings": m.settings, "budgets": m.budgets})
+                } else {
+                    serde_json::json!({"grid": m.n, "budget": m.budget, "learners": m.learners, "ddpg": m.ddpg})
+                },
             )
         })
         .collect();
@@ -618,18 +736,34 @@ pub fn check_options(opts: &BenchOptions, registry: &Registry) -> Result<Vec<Sui
             registry.get(l)?;
         }
     }
+    for m in &models {
+        for name in m.budgets.keys() {
+            registry.get(name)?;
+        }
+        // a model's learner settings name learners of the registry and settings they have
+        for name in m.settings.keys() {
+            registry
+                .get(name)?
+                .build(&m.spec(name).settings, &m.context())?;
+        }
+    }
     for &n in &opts.population {
         for m in &models {
-            match (&m.finite, &m.swarm) {
-                (Some(f), _) => {
+            match (&m.finite, &m.swarm, &m.lq) {
+                (Some(f), _, _) => {
                     if crate::population::Population::new(f.as_ref(), 1).is_ok() {
                         crate::population::Population::new(f.as_ref(), n)?;
                     }
                 }
-                (None, Some(p)) => {
+                (None, Some(p), _) => {
                     crate::population::particles::Particles::new(&p.build()?, n, 4)?;
                 }
-                (None, None) => {}
+                (None, None, Some(_)) => {
+                    if n == 0 {
+                        return Err(Error::range("population", 0, "N ≥ 1"));
+                    }
+                }
+                (None, None, None) => {}
             }
         }
     }
@@ -662,16 +796,23 @@ pub fn run(
     let harnesses: Vec<(Harness<'_>, &SuiteModel)> = models
         .iter()
         .map(|m| {
-            let problem = match (&m.finite, &m.swarm) {
-                (Some(f), _) => Problem::Finite {
+            let problem = match (&m.finite, &m.swarm, &m.lq) {
+                (Some(f), _, _) => Problem::Finite {
                     name: m.name.clone(),
                     model: f.as_ref(),
                 },
-                (None, Some(p)) => Problem::Swarm {
+                (None, Some(p), _) => Problem::Swarm {
                     name: m.name.clone(),
                     oracle: p.build()?,
                 },
-                (None, None) => unreachable!("every suite model is finite or the swarm"),
+                (None, None, Some(q)) => Problem::Lq {
+                    name: m.name.clone(),
+                    model: q,
+                    flow: m.lq_flow.clone(),
+                },
+                (None, None, None) => {
+                    unreachable!("every suite model is finite, the swarm or LQ")
+                }
             };
             Ok((Harness::new(problem, &eval)?, m))
         })
@@ -688,9 +829,9 @@ pub fn run(
             Some(ls) => ls.clone(),
             None => m.default_learners(registry),
         };
-        let top = opts.budget.unwrap_or(m.budget);
         for name in &names {
-            let learner = registry.build(&LearnerSpec::named(name), &ctx)?;
+            let top = opts.budget.unwrap_or(m.budget_of(name));
+            let learner = registry.build(&m.spec(name), &ctx)?;
             if !h.supports(learner.as_ref()) {
                 left_out.push(format!("{} / {name}: does not apply", m.name));
                 continue;
@@ -722,7 +863,7 @@ pub fn run(
                         }
                         tasks.push(Task {
                             harness: h,
-                            learner: registry.build(&LearnerSpec::named(name), &ctx)?,
+                            learner: registry.build(&m.spec(name), &ctx)?,
                             name: name.clone(),
                             budget,
                             seed,
@@ -795,10 +936,18 @@ fn min_budget(h: &Harness<'_>, l: &dyn Learner) -> Result<u64> {
         Problem::Finite { model, .. } => match l.env_kind() {
             EnvKind::Finite => l.min_budget(Env::Finite(&Sampled::new(*model))),
             EnvKind::Continuous => l.min_budget(Env::Continuous(&Relaxed::new(*model)?)),
+            EnvKind::Lq => u64::MAX,
         },
         Problem::Swarm { oracle, .. } => {
             l.min_budget(Env::Continuous(&SwarmSim::new(oracle.clone())))
         }
+        Problem::Lq { model, flow, .. } => match l.env_kind() {
+            EnvKind::Lq => l.min_budget(Env::Lq(&crate::lq::env::LqOracle::new(model, None)?)),
+            EnvKind::Continuous => l.min_budget(Env::Continuous(&crate::lq::env::LqFlowSim::new(
+                model, flow,
+            )?)),
+            EnvKind::Finite => u64::MAX,
+        },
     })
 }
 
@@ -808,6 +957,125 @@ fn fmt_ci(mean: Option<f64>, ci: Option<[f64; 2]>) -> String {
         (Some(m), Some([lo, hi])) => format!("{m:.3e} [{lo:.2e}, {hi:.2e}]"),
         (Some(m), None) => format!("{m:.3e}"),
     }
+}
+
+/// The section of report.md for an LQ model: one row per learner at the top budget.
+fn lq_section(
+    name: &str,
+    q: &crate::lq::LqModel,
+    h: &Harness<'_>,
+    rows: &[&&LearnerReport],
+    _reports: &[LearnerReport],
+) -> String {
+    let r = h.lq_reference().expect("an LQ harness");
+    let sol = &r.solution;
+    let mut md = format!(
+        "## {name}\n\nLQ mean-field control, d = {}, k = {}, γ = {}; C* = {:.12} (Riccati, residuals {:.1e} and {:.1e}), K* = {:?}, L* = {:?}. \
+         Scores: the cost gap C^π/C* − 1 (exact for a linear policy: the Lyapunov evaluation; otherwise on the exact flow with \
+         {} common-noise paths, control variate the optimum), ‖K̂ − K*‖_F and ‖L̂ − L*‖_F of the policy's linear feedback \
+         (fitted on the states it visits when it is not linear). A call: an exact gradient (lq-exact, lq-natural) or a simulator step \
+         (lq-model-free, ddpg). Intervals: 95% over seeds with the Monte-Carlo error.\n\n\
+         | learner | trained on | budget | seeds | linear | C/C* − 1 | SE | verdict | ‖K − K*‖ | ‖L − L*‖ | calls | seconds |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+        q.d(),
+        q.k(),
+        q.gamma(),
+        sol.cost,
+        sol.y.residual,
+        sol.z.residual,
+        sol.y.k.data,
+        sol.z.k.data,
+        h.problem_lq_paths(),
+    );
+    let mut rows = rows.to_vec();
+    rows.sort_by(|a, b| {
+        a.agents
+            .map_or(0, |n| n + 1)
+            .cmp(&b.agents.map_or(0, |n| n + 1))
+            .then(a.policy_gap_rel.total_cmp(&b.policy_gap_rel))
+    });
+    for r in rows {
+        md += &format!(
+            "| {} | {} | {} | {} | {} | {} | {:.1e} | {} | {} | {} | {:.0} | {:.3} |\n",
+            r.learner,
+            trained_on(r.agents),
+            r.budget,
+            if r.diverged == 0 {
+                r.seeds.to_string()
+            } else {
+                format!(
+                    "{} ({} diverged: not evaluated, out of the means)",
+                    r.seeds, r.diverged
+                )
+            },
+            r.lq_linear_seeds
+                .map_or("—".into(), |n| format!("{n} of {}", r.seeds - r.diverged)),
+            fmt_ci(finite_or_none(r.policy_gap_rel), r.policy_gap_rel_ci95),
+            r.policy_gap_abs_std_error / sol.cost,
+            r.verdict.map_or("—", |v| v.words()),
+            fmt_ci(r.k_error, r.k_error_ci95),
+            fmt_ci(r.l_error, r.l_error_ci95),
+            r.calls,
+            r.seconds,
+        );
+    }
+    md += "\n";
+    md
+}
+
+fn finite_or_none(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
+}
+
+/// The relative cost gap against the calls spent, log–log, per learner (an LQ model).
+fn lq_plot(dir: &Path, name: &str, reports: &[LearnerReport]) -> Result<String> {
+    let mut by_learner: BTreeMap<String, Vec<&LearnerReport>> = BTreeMap::new();
+    for r in reports.iter().filter(|r| r.model == name) {
+        let label = match r.agents {
+            None => r.learner.clone(),
+            Some(n) => format!("{} (N = {n})", r.learner),
+        };
+        by_learner.entry(label).or_default().push(r);
+    }
+    let mut series = Vec::new();
+    for (l, mut rs) in by_learner {
+        rs.sort_by_key(|r| r.budget);
+        // a gap at round-off (≤ 0 or not finite) has no place on a log axis: left out
+        let pts: Vec<(f64, f64)> = rs
+            .iter()
+            .filter(|r| r.policy_gap_rel.is_finite() && r.policy_gap_rel > 0.0)
+            .map(|r| (r.calls.max(1.0), r.policy_gap_rel))
+            .collect();
+        if pts.is_empty() {
+            continue;
+        }
+        let mut s = Series::data(&l, pts);
+        s.intervals = rs
+            .iter()
+            .filter(|r| r.policy_gap_rel.is_finite() && r.policy_gap_rel > 0.0)
+            .filter_map(|r| {
+                r.policy_gap_rel_ci95
+                    .map(|c| (r.calls.max(1.0), c[0].max(r.policy_gap_rel * 1e-3), c[1]))
+            })
+            .collect();
+        series.push(s);
+    }
+    let svg = format!(
+        "policy_gap_{}.svg",
+        name.replace(|c: char| !c.is_ascii_alphanumeric(), "_")
+    );
+    draw(
+        &dir.join(&svg),
+        &Figure {
+            title: format!("{name}: relative cost gap C/C* − 1 against calls (mean, 95% interval)"),
+            x_label: "calls (exact gradients or simulator steps)".into(),
+            y_label: "C/C* − 1".into(),
+            x_log: true,
+            y_log: true,
+            series,
+        },
+    )?;
+    Ok(svg)
 }
 
 /// Writes results.csv, report.md and policy_gap.svg; returns the top-budget rows and all rows.
@@ -824,13 +1092,13 @@ fn write_report(
             .push(r.clone());
     }
     let reports: Vec<LearnerReport> = groups.values().filter_map(|v| aggregate(v)).collect();
-    let mut csv = String::from("model,learner,budget,agents,seeds,calls,seconds,q_error,q_error_lo,q_error_hi,policy_gap_abs,policy_gap_abs_lo,policy_gap_abs_hi,policy_gap_std_error,policy_gap_rel,policy_gap_rel_lo,policy_gap_rel_hi,reference_bound,verdict,diverged\n");
+    let mut csv = String::from("model,learner,budget,agents,seeds,calls,seconds,q_error,q_error_lo,q_error_hi,policy_gap_abs,policy_gap_abs_lo,policy_gap_abs_hi,policy_gap_std_error,policy_gap_rel,policy_gap_rel_lo,policy_gap_rel_hi,reference_bound,verdict,diverged,k_error,k_error_lo,k_error_hi,l_error,l_error_lo,l_error_hi\n");
     let f = |x: Option<f64>| x.map_or(String::new(), |v| v.to_string());
     let lo = |c: Option<[f64; 2]>| c.map_or(String::new(), |c| c[0].to_string());
     let hi = |c: Option<[f64; 2]>| c.map_or(String::new(), |c| c[1].to_string());
     for r in &reports {
         csv += &format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             r.model,
             r.learner,
             r.budget,
@@ -850,7 +1118,13 @@ fn write_report(
             hi(r.policy_gap_rel_ci95),
             r.reference_bound,
             r.verdict.map_or("", |v| v.words()),
-            r.diverged
+            r.diverged,
+            f(r.k_error),
+            lo(r.k_error_ci95),
+            hi(r.k_error_ci95),
+            f(r.l_error),
+            lo(r.l_error_ci95),
+            hi(r.l_error_ci95)
         );
     }
     let p = dir.join("results.csv");
@@ -887,6 +1161,12 @@ fn write_report(
             .map(|(_, v)| v)
             .collect();
         if rows.is_empty() {
+            continue;
+        }
+        if let Some(q) = &m.lq {
+            md += &lq_section(name, q, h, &rows, &reports);
+            let svg = lq_plot(dir, name, &reports)?;
+            md += &format!("![relative cost gap against calls]({svg})\n\n");
             continue;
         }
         md += &format!(

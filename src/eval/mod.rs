@@ -16,10 +16,21 @@
 //! against J_h of the ergodic solver (`policy_gap_abs` = J_h − average, `policy_gap_rel` divided
 //! by J_h) and the L¹ distance of the late distribution to m_h ([`swarm`]).
 //!
+//! For a linear-quadratic problem ([`lq`]): the policy's cost C^π against the Riccati optimum C*
+//! (`policy_gap_abs` = C^π − C*, i.e. V* − V^π with V = −C; `policy_gap_rel` = C^π/C* − 1), exact
+//! for a linear policy and estimated on the exact flow otherwise, with `k_error` = ‖K̂ − K*‖_F and
+//! `l_error` = ‖L̂ − L*‖_F of the policy's (fitted) linear feedback.
+//!
 //! Over seeds: the mean and a 95% Student-t interval ([`stats`]).
 
+pub mod lq;
 pub mod rollout;
 pub mod swarm;
+
+/// Reads a JSON number, or null (what serde_json writes for NaN and ±∞) as NaN.
+pub fn f64_or_nan<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
 
 use std::sync::Mutex;
 use std::time::Instant;
@@ -538,13 +549,25 @@ pub enum Problem<'a> {
         /// The oracle.
         oracle: Swarm,
     },
+    /// A linear-quadratic model: LQ learners through its oracles ([`crate::lq::env::LqOracle`]),
+    /// continuous learners through its mean-field flow ([`crate::lq::env::LqFlowSim`]).
+    Lq {
+        /// The name in reports.
+        name: String,
+        /// The model (for evaluation; learners see only its oracles or its flow).
+        model: &'a crate::lq::LqModel,
+        /// The flow view's action box and the evaluation's paths.
+        flow: crate::lq::env::LqFlowSettings,
+    },
 }
 
 impl Problem<'_> {
     /// Its name.
     pub fn name(&self) -> &str {
         match self {
-            Problem::Finite { name, .. } | Problem::Swarm { name, .. } => name,
+            Problem::Finite { name, .. }
+            | Problem::Swarm { name, .. }
+            | Problem::Lq { name, .. } => name,
         }
     }
 }
@@ -572,9 +595,12 @@ pub struct SeedResult {
     pub eval_seconds: f64,
     /// sup |Q̌_N − Q̌| on the learner's grid (None without a table).
     pub q_error: Option<f64>,
-    /// The absolute gap (sample mean for finite models; J_h − average reward for the swarm).
+    /// The absolute gap (sample mean for finite models; J_h − average reward for the swarm;
+    /// C^π − C* for an LQ model). Null (read as NaN) when not finite.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub policy_gap_abs: f64,
-    /// The relative gap.
+    /// The relative gap (LQ: C^π/C* − 1).
+    #[serde(deserialize_with = "f64_or_nan")]
     pub policy_gap_rel: f64,
     /// The Monte-Carlo standard error of `policy_gap_abs` (0 when V^π is exact: no common noise,
     /// the whole noise tree, or the swarm's deterministic oracle).
@@ -590,8 +616,18 @@ pub struct SeedResult {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub settings_hash: Option<String>,
     /// The reference's own bound (finite: the certificate's bound on V*; swarm: the ergodic
-    /// solver's duality gap).
+    /// solver's duality gap; LQ: the two routes to C*, [`crate::lq::env::LqReference`]).
+    #[serde(deserialize_with = "f64_or_nan")]
     pub reference_bound: f64,
+    /// LQ models: ‖K̂ − K*‖_F of the policy's (fitted) linear feedback; null elsewhere.
+    #[serde(default)]
+    pub k_error: Option<f64>,
+    /// LQ models: ‖L̂ − L*‖_F; null elsewhere.
+    #[serde(default)]
+    pub l_error: Option<f64>,
+    /// LQ models: the whole score ([`lq::LqScore`]); null elsewhere.
+    #[serde(default)]
+    pub lq: Option<lq::LqScore>,
     /// Finite models: the gap at the standard starts and over the sample.
     pub policy_gap: Option<PolicyGap>,
     /// The swarm: the evaluation of the learned control.
@@ -644,6 +680,21 @@ pub struct LearnerReport {
     pub policy_gap_rel_ci95: Option<[f64; 2]>,
     /// The reference's own bound.
     pub reference_bound: f64,
+    /// LQ models: the mean ‖K̂ − K*‖_F over seeds (null elsewhere).
+    #[serde(default)]
+    pub k_error: Option<f64>,
+    /// Its 95% interval over seeds.
+    #[serde(default)]
+    pub k_error_ci95: Option<[f64; 2]>,
+    /// LQ models: the mean ‖L̂ − L*‖_F over seeds (null elsewhere).
+    #[serde(default)]
+    pub l_error: Option<f64>,
+    /// Its 95% interval over seeds.
+    #[serde(default)]
+    pub l_error_ci95: Option<[f64; 2]>,
+    /// LQ models: the seeds whose policy is linear (its cost exact); null elsewhere.
+    #[serde(default)]
+    pub lq_linear_seeds: Option<usize>,
     /// The verdict on the mean gap ([`gap_verdict`] with `policy_gap_abs_std_error`).
     #[serde(default)]
     pub verdict: Option<GapVerdict>,
@@ -719,6 +770,24 @@ pub fn aggregate(all: &[SeedResult]) -> Option<LearnerReport> {
         .iter()
         .map(|r| r.reference_bound)
         .fold(0.0, f64::max);
+    let lq_col = |f: &dyn Fn(&SeedResult) -> Option<f64>| -> (Option<f64>, Option<[f64; 2]>) {
+        let v: Option<Vec<f64>> = results.iter().map(f).collect();
+        match v {
+            Some(v) if !v.is_empty() => {
+                let s = summarise(&v);
+                (Some(s.mean), s.ci95)
+            }
+            _ => (None, None),
+        }
+    };
+    let (k_error, k_error_ci95) = lq_col(&|r| r.k_error);
+    let (l_error, l_error_ci95) = lq_col(&|r| r.l_error);
+    let lq_linear_seeds = results.iter().any(|r| r.lq.is_some()).then(|| {
+        results
+            .iter()
+            .filter(|r| r.lq.as_ref().is_some_and(|s| s.linear))
+            .count()
+    });
     Some(LearnerReport {
         model: first.model.clone(),
         learner: first.learner.clone(),
@@ -735,6 +804,11 @@ pub fn aggregate(all: &[SeedResult]) -> Option<LearnerReport> {
         policy_gap_rel: gr.mean,
         policy_gap_rel_ci95: gr_ci,
         reference_bound,
+        k_error,
+        k_error_ci95,
+        l_error,
+        l_error_ci95,
+        lq_linear_seeds,
         verdict: gap_verdict(ga.mean, reference_bound, ga_se),
         diverged: all.len() - done.len(),
         q_reference_status: results
@@ -752,6 +826,7 @@ pub struct Harness<'a> {
     settings: EvalSettings,
     reference: Option<Reference<'a, dyn MeanFieldModel + 'a>>,
     ergodic: Option<crate::exact::ergodic::ErgodicReport>,
+    lq_reference: Option<crate::lq::env::LqReference>,
     exact_q: Mutex<Vec<(usize, Vec<f64>, Status)>>,
 }
 
@@ -759,6 +834,13 @@ impl<'a> Harness<'a> {
     /// Builds the reference (finite) or the ergodic solution (swarm) for `problem`.
     pub fn new(problem: Problem<'a>, settings: &EvalSettings) -> Result<Self> {
         settings.check()?;
+        let lq_reference = match &problem {
+            Problem::Lq { model, flow, .. } => {
+                flow.check()?;
+                Some(crate::lq::env::LqReference::new(model))
+            }
+            _ => None,
+        };
         let (reference, ergodic) = match &problem {
             Problem::Finite { model, .. } => {
                 (Some(Reference::build(*model, &settings.reference)?), None)
@@ -771,12 +853,14 @@ impl<'a> Harness<'a> {
                     crate::exact::ergodic::ErgodicScheme::Centred,
                 )?),
             ),
+            Problem::Lq { .. } => (None, None),
         };
         Ok(Harness {
             problem,
             settings: settings.clone(),
             reference,
             ergodic,
+            lq_reference,
             exact_q: Mutex::new(Vec::new()),
         })
     }
@@ -791,14 +875,30 @@ impl<'a> Harness<'a> {
         self.reference.as_ref()
     }
 
+    /// The Monte-Carlo paths of an LQ problem's evaluation (0 for other problems).
+    pub fn problem_lq_paths(&self) -> usize {
+        match &self.problem {
+            Problem::Lq { flow, .. } => flow.eval_paths,
+            _ => 0,
+        }
+    }
+
+    /// The LQ reference (LQ problems).
+    pub fn lq_reference(&self) -> Option<&crate::lq::env::LqReference> {
+        self.lq_reference.as_ref()
+    }
+
     /// Whether `learner` applies to this problem (a continuous learner on a finite model needs a
-    /// relaxed view; tabular learners do not apply to the swarm).
+    /// relaxed view; tabular learners do not apply to the swarm; LQ learners only to LQ models,
+    /// where continuous learners see the mean-field flow).
     pub fn supports(&self, learner: &dyn Learner) -> bool {
         match (&self.problem, learner.env_kind()) {
             (Problem::Finite { .. }, EnvKind::Finite) => true,
             (Problem::Finite { model, .. }, EnvKind::Continuous) => model.relaxed().is_some(),
             (Problem::Swarm { .. }, EnvKind::Continuous) => true,
-            (Problem::Swarm { .. }, EnvKind::Finite) => false,
+            (Problem::Lq { .. }, EnvKind::Lq | EnvKind::Continuous) => true,
+            (Problem::Swarm { .. } | Problem::Lq { .. }, EnvKind::Finite) => false,
+            (Problem::Finite { .. } | Problem::Swarm { .. }, EnvKind::Lq) => false,
         }
     }
 
@@ -849,7 +949,10 @@ impl<'a> Harness<'a> {
                 crate::population::RelaxedPopulationSimulator::new(*model, 1).is_ok()
             }
             (Problem::Swarm { .. }, EnvKind::Continuous) => true,
+            (Problem::Lq { .. }, EnvKind::Lq) => true,
             (Problem::Swarm { .. }, EnvKind::Finite) => false,
+            (Problem::Lq { .. }, EnvKind::Finite | EnvKind::Continuous) => false,
+            (Problem::Finite { .. } | Problem::Swarm { .. }, EnvKind::Lq) => false,
         }
     }
 
@@ -871,7 +974,7 @@ impl<'a> Harness<'a> {
                 return Err(Error::unknown(
                     "learner",
                     &learner.name(),
-                    "a tabular learner on a finite model of agents, a continuous learner on a relaxed model of agents or on the swarm (training on N agents)",
+                    "a tabular learner on a finite model of agents, a continuous learner on a relaxed model of agents or on the swarm, an LQ learner on an LQ model (training on N agents)",
                 ));
             }
             let learned = match &self.problem {
@@ -888,7 +991,17 @@ impl<'a> Harness<'a> {
                         budget,
                         seed,
                     )?,
+                    EnvKind::Lq => unreachable!("supports_agents is false"),
                 },
+                Problem::Lq { model, .. } => {
+                    let agents = usize::try_from(n)
+                        .map_err(|_| Error::range("population", n, "1..=usize::MAX"))?;
+                    learner.learn(
+                        Env::Lq(&crate::lq::env::LqOracle::new(model, Some(agents))?),
+                        budget,
+                        seed,
+                    )?
+                }
                 Problem::Swarm { oracle, .. } => learner.learn(
                     Env::Continuous(&crate::population::particles::ParticleSimulator::new(
                         oracle, n,
@@ -897,9 +1010,22 @@ impl<'a> Harness<'a> {
                     seed,
                 )?,
             };
-            let mut r = self.score(learner.name(), budget, seed, learned)?;
+            let mut r = self.score_as(learner.name(), learner.env_kind(), budget, seed, learned)?;
             r.agents = Some(n);
             return Ok(r);
+        }
+        let lq_side =
+            matches!(self.problem, Problem::Lq { .. }) || learner.env_kind() == EnvKind::Lq;
+        if lq_side && !self.supports(learner) {
+            return Err(Error::unknown(
+                "learner",
+                &learner.name(),
+                &format!(
+                    "a learner for {} (this one applies to {})",
+                    self.problem.name(),
+                    learner.env_kind().describe()
+                ),
+            ));
         }
         let learned = match &self.problem {
             Problem::Finite { model, .. } => match learner.env_kind() {
@@ -907,6 +1033,20 @@ impl<'a> Harness<'a> {
                 EnvKind::Continuous => {
                     learner.learn(Env::Continuous(&Relaxed::new(*model)?), budget, seed)?
                 }
+                EnvKind::Lq => unreachable!("supports is false"),
+            },
+            Problem::Lq { model, flow, .. } => match learner.env_kind() {
+                EnvKind::Lq => learner.learn(
+                    Env::Lq(&crate::lq::env::LqOracle::new(model, None)?),
+                    budget,
+                    seed,
+                )?,
+                EnvKind::Continuous => learner.learn(
+                    Env::Continuous(&crate::lq::env::LqFlowSim::new(model, flow)?),
+                    budget,
+                    seed,
+                )?,
+                EnvKind::Finite => unreachable!("supports is false"),
             },
             Problem::Swarm { oracle, .. } => match learner.env_kind() {
                 EnvKind::Continuous => learner.learn(
@@ -914,7 +1054,7 @@ impl<'a> Harness<'a> {
                     budget,
                     seed,
                 )?,
-                EnvKind::Finite => {
+                EnvKind::Finite | EnvKind::Lq => {
                     return Err(Error::unknown(
                         "learner",
                         &learner.name(),
@@ -923,13 +1063,27 @@ impl<'a> Harness<'a> {
                 }
             },
         };
-        self.score(learner.name(), budget, seed, learned)
+        self.score_as(learner.name(), learner.env_kind(), budget, seed, learned)
     }
 
     /// Scores an already learned result (the figures of the module docs).
     pub fn score(
         &self,
         learner: String,
+        budget: u64,
+        seed: u64,
+        learned: Learned,
+    ) -> Result<SeedResult> {
+        self.score_as(learner, EnvKind::Lq, budget, seed, learned)
+    }
+
+    /// [`Harness::score`] of a learner of kind `learner_kind`: on an LQ problem a continuous
+    /// learner's policy acts in the flow's action box ((K − K₀, v), [`crate::lq::env::LqFlowSim`]),
+    /// any other's gives the feedback (K, v) itself ([`crate::lq::env::LinearPolicy`]).
+    pub fn score_as(
+        &self,
+        learner: String,
+        learner_kind: EnvKind,
         budget: u64,
         seed: u64,
         learned: Learned,
@@ -952,6 +1106,9 @@ impl<'a> Harness<'a> {
             eval_seed: self.settings.seed,
             settings_hash: None,
             reference_bound: f64::NAN,
+            k_error: None,
+            l_error: None,
+            lq: None,
             policy_gap: None,
             swarm: None,
             training: learned.report.clone(),
@@ -997,6 +1154,37 @@ impl<'a> Harness<'a> {
                 out.policy_gap_rel = (erg.value - avg) / erg.value.abs();
                 out.reference_bound = erg.duality_gap;
                 out.swarm = Some(ev);
+            }
+            Problem::Lq { model, flow, .. } => {
+                let r = self.lq_reference.as_ref().expect("built for LQ problems");
+                // a continuous learner's actions are the flow's (K − K₀, v) in its box
+                let flow_policy;
+                let policy: &dyn crate::model::Policy = if learner_kind == EnvKind::Continuous {
+                    flow_policy = crate::lq::env::FlowFeedbackPolicy {
+                        inner: learned.policy.as_ref(),
+                        base_k: crate::lq::env::base_k(model, flow)?,
+                        bound: flow.action_bound,
+                    };
+                    &flow_policy
+                } else {
+                    learned.policy.as_ref()
+                };
+                let sc = lq::score(
+                    model,
+                    r,
+                    policy,
+                    flow.eval_paths,
+                    eval_stream(&self.settings, seed, 0),
+                )?;
+                let c = sc.cost.unwrap_or(f64::INFINITY);
+                out.policy_gap_abs = c - sc.optimal_cost;
+                out.policy_gap_rel = c / sc.optimal_cost - 1.0;
+                out.policy_gap_std_error = sc.cost_std_error;
+                out.policy_gap_rel_std_error = sc.cost_std_error / sc.optimal_cost;
+                out.reference_bound = r.bound;
+                out.k_error = Some(sc.k_error);
+                out.l_error = Some(sc.l_error);
+                out.lq = Some(sc);
             }
         }
         out.eval_seconds = start.elapsed().as_secs_f64();

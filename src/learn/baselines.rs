@@ -122,7 +122,7 @@ impl Learner for BestConstant {
                     .map(|&k| k as u64 * l)
                     .sum()
             }
-            Env::Continuous(_) => u64::MAX,
+            Env::Continuous(_) | Env::Lq(_) => u64::MAX,
         }
     }
     fn learn(&self, env: Env<'_>, budget: u64, seed: u64) -> Result<Learned> {

@@ -440,7 +440,7 @@ impl Learner for MfqLearner {
     fn min_budget(&self, env: Env<'_>) -> u64 {
         match env {
             Env::Finite(sim) => self.pairs(sim).unwrap_or(u64::MAX),
-            Env::Continuous(_) => u64::MAX,
+            Env::Continuous(_) | Env::Lq(_) => u64::MAX,
         }
     }
     /// N_epi episodes of |Š|·|Ã| Q-updates each.
@@ -450,7 +450,7 @@ impl Learner for MfqLearner {
                 .pairs(sim)
                 .ok()
                 .map(|p| (self.settings.episodes as u64).saturating_mul(p)),
-            Env::Continuous(_) => None,
+            Env::Continuous(_) | Env::Lq(_) => None,
         }
     }
     fn learn(&self, env: Env<'_>, budget: u64, seed: u64) -> Result<Learned> {

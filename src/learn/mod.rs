@@ -11,11 +11,15 @@
 //!   [`crate::app::ddpg`]).
 //! * [`baselines`]: two floor baselines, the uniformly random feedback and the best constant
 //!   feedback found by successive halving.
+//! * [`lq`]: policy gradient on the linear-quadratic problem ([`crate::lq`]): exact and natural
+//!   gradient descent through the first-order oracle, the model-free zeroth-order estimator
+//!   through sampled costs ([`crate::lq::env::LqEnv`]).
 //!
 //! **Adding an algorithm** is one implementation of [`Learner`] (see `examples/new_learner.rs`).
 
 pub mod baselines;
 pub mod ddpg;
+pub mod lq;
 pub mod mfq;
 pub mod nn;
 pub mod registry;
@@ -33,6 +37,9 @@ pub enum Env<'a> {
     Finite(&'a dyn Simulator),
     /// A continuous-action simulator (a vector in a box).
     Continuous(&'a dyn ContinuousSimulator),
+    /// A linear-quadratic problem's oracles (exact cost and gradient of a linear feedback, sampled
+    /// costs), for policy-gradient learners on (K, L).
+    Lq(&'a dyn crate::lq::env::LqEnv),
 }
 
 /// Which kind of simulator a learner needs.
@@ -43,6 +50,8 @@ pub enum EnvKind {
     Finite,
     /// [`Env::Continuous`].
     Continuous,
+    /// [`Env::Lq`].
+    Lq,
 }
 
 impl Env<'_> {
@@ -51,6 +60,7 @@ impl Env<'_> {
         match self {
             Env::Finite(_) => EnvKind::Finite,
             Env::Continuous(_) => EnvKind::Continuous,
+            Env::Lq(_) => EnvKind::Lq,
         }
     }
 }
@@ -150,7 +160,8 @@ pub trait Learner: Sync {
     fn learn(&self, env: Env<'_>, budget: u64, seed: u64) -> Result<Learned>;
 }
 
-/// The error for a learner handed the wrong kind of simulator.
+/// The error for a learner handed the wrong kind of simulator (a learner of one of the two
+/// simulator kinds: it is told the other; [`wrong_env_for`] names the kind wanted).
 pub fn wrong_env(learner: &str, got: EnvKind) -> Error {
     Error::unknown(
         "simulator kind",
@@ -158,8 +169,31 @@ pub fn wrong_env(learner: &str, got: EnvKind) -> Error {
         match got {
             EnvKind::Finite => "a continuous-action simulator",
             EnvKind::Continuous => "a finite-feedback simulator",
+            EnvKind::Lq => "a finite-feedback or continuous-action simulator",
         },
     )
+}
+
+/// The error for a learner that needs `wanted` handed `got`.
+pub fn wrong_env_for(learner: &str, got: EnvKind, wanted: EnvKind) -> Error {
+    Error::unknown(
+        "simulator kind",
+        &format!("{got:?} for learner {learner}"),
+        wanted.describe(),
+    )
+}
+
+impl EnvKind {
+    /// What it applies to, in words.
+    pub fn describe(&self) -> &'static str {
+        match self {
+            EnvKind::Finite => "finite models (a finite-feedback simulator)",
+            EnvKind::Continuous => {
+                "relaxed finite models, the swarm and the LQ mean-field flow (a continuous-action simulator)"
+            }
+            EnvKind::Lq => "linear-quadratic models (exact and sampled costs of a linear feedback)",
+        }
+    }
 }
 
 /// The error for a budget below what a learner needs.

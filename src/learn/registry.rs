@@ -277,6 +277,7 @@ impl Registry {
             .into_iter()
             .chain(crate::learn::baselines::entries())
             .chain(crate::learn::ddpg::entries())
+            .chain(crate::learn::lq::entries())
         {
             r.add(e).expect("built-in names are distinct");
         }
@@ -364,13 +365,7 @@ impl Registry {
                 .map(|e| EntryInfo {
                     name: e.name.clone(),
                     about: e.about.clone(),
-                    applies_to: match e.env {
-                        EnvKind::Finite => "finite models (a finite-feedback simulator)".into(),
-                        EnvKind::Continuous => {
-                            "relaxed finite models and the swarm (a continuous-action simulator)"
-                                .into()
-                        }
-                    },
+                    applies_to: e.env.describe().into(),
                     env: e.env,
                     tabular: e.tabular,
                     in_suites: e.in_suites,

@@ -42,6 +42,7 @@
 //! * proofs/lq.md: the derivations and what was measured.
 
 pub mod cli;
+pub mod env;
 pub mod linalg;
 pub mod model;
 pub mod pg;

@@ -250,11 +250,26 @@ pub fn zeroth_order_gradient(
     rng: &mut Pcg64,
 ) -> (Mat, Mat) {
     let rep = Representative::new(model);
-    let cost = |f: &Feedback, rng: &mut Pcg64| match mf.oracle {
-        Oracle::MeanField => rep.cost(f, mf.horizon, rng),
-        Oracle::Agents(n) => sim::n_agent_cost(model, f, n, mf.horizon, rng),
-    };
-    let (k, d) = (model.k(), model.d());
+    zeroth_order_gradient_with(
+        |f: &Feedback, rng: &mut Pcg64| match mf.oracle {
+            Oracle::MeanField => rep.cost(f, mf.horizon, rng),
+            Oracle::Agents(n) => sim::n_agent_cost(model, f, n, mf.horizon, rng),
+        },
+        fb,
+        mf,
+        rng,
+    )
+}
+
+/// [`zeroth_order_gradient`] with the sampled H-step cost given as a function (the zeroth-order
+/// oracle of [`super::env::LqEnv`]); `mf.oracle` and `mf.horizon` are the caller's to apply.
+pub fn zeroth_order_gradient_with(
+    mut cost: impl FnMut(&Feedback, &mut Pcg64) -> f64,
+    fb: &Feedback,
+    mf: &ModelFreeSettings,
+    rng: &mut Pcg64,
+) -> (Mat, Mat) {
+    let (k, d) = (fb.k.rows, fb.k.cols);
     let mut gk = Mat::zeros(k, d);
     let mut gl = Mat::zeros(k, d);
     let r = mf.radius;
@@ -333,14 +348,15 @@ pub fn zeroth_order_mean(
     (gk.scale(1.0 / n), gl.scale(1.0 / n))
 }
 
-struct Adam {
+/// Adam on a flat parameter vector (the tutorial's `AdamOptimizer`).
+pub(crate) struct Adam {
     m: Vec<f64>,
     v: Vec<f64>,
     t: i32,
 }
 
 impl Adam {
-    fn new(n: usize) -> Self {
+    pub(crate) fn new(n: usize) -> Self {
         Adam {
             m: vec![0.0; n],
             v: vec![0.0; n],
@@ -349,7 +365,7 @@ impl Adam {
     }
 
     /// One Adam step on θ (the tutorial's `AdamOptimizer.step`).
-    fn step(&mut self, theta: &mut [f64], grad: &[f64], s: &LqSettings) {
+    pub(crate) fn step(&mut self, theta: &mut [f64], grad: &[f64], s: &LqSettings) {
         self.t += 1;
         let (b1, b2) = (s.beta1, s.beta2);
         for i in 0..theta.len() {
