@@ -45,9 +45,14 @@ pub struct Suite {
     pub files: FileDefaults,
     /// Its models.
     pub models: Vec<SuiteEntry>,
-    /// The folder its model files are read from (the suite file's; not part of the file).
+    /// The folder its model files are read from (the suite file's, `configs` for a built-in
+    /// suite; not part of the file).
     #[serde(skip)]
     pub base_dir: PathBuf,
+    /// Whether it is a built-in suite (its `--model-file` models are then read from the working
+    /// directory).
+    #[serde(skip)]
+    pub builtin: bool,
 }
 
 /// How `--model-file` models are set up in a suite.
@@ -116,12 +121,12 @@ impl Suite {
             "standard" => (
                 include_str!("../../configs/suite-standard.toml").to_string(),
                 "configs/suite-standard.toml".to_string(),
-                PathBuf::from("."),
+                PathBuf::from("configs"),
             ),
             "quick" => (
                 include_str!("../../configs/suite-quick.toml").to_string(),
                 "configs/suite-quick.toml".to_string(),
-                PathBuf::from("."),
+                PathBuf::from("configs"),
             ),
             path if path.ends_with(".toml") => {
                 let p = Path::new(path);
@@ -142,6 +147,7 @@ impl Suite {
             message: e.to_string(),
         })?;
         suite.base_dir = base;
+        suite.builtin = matches!(spec, "standard" | "quick");
         if suite.seeds == 0 {
             return Err(Error::range(&format!("{origin}: seeds"), 0, "≥ 1"));
         }
@@ -177,6 +183,11 @@ impl Suite {
     pub fn file_models(&self, files: &[PathBuf]) -> Result<Vec<SuiteModel>> {
         let mut out: Vec<SuiteModel> = Vec::new();
         for f in files {
+            let f = if self.builtin && f.is_relative() {
+                std::path::absolute(f).map_err(|e| Error::io("read", f, e))?
+            } else {
+                f.clone()
+            };
             let mut m = self.build_entry(&SuiteEntry {
                 name: None,
                 source: f.display().to_string(),
@@ -205,6 +216,15 @@ impl Suite {
         let src = ModelSource::parse(&e.source, "suite models.source")?;
         // a parameter table that its source does not read is refused, not ignored
         let src = src.relative_to(&self.base_dir);
+        if let ModelSource::File(f) = &src {
+            if !f.exists() {
+                return Err(Error::io(
+                    "read",
+                    f,
+                    std::io::Error::new(std::io::ErrorKind::NotFound, "no such model file"),
+                ));
+            }
+        }
         let lq_file = matches!(&src, ModelSource::File(f) if crate::lq::is_lq_file(f));
         let stray = match src {
             ModelSource::Cyber => e.swarm.is_some() || e.gamma.is_some() || e.noise.is_some(),

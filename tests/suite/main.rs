@@ -18,6 +18,7 @@ mod ergodic;
 mod fuzz_cli;
 mod learners;
 mod lq;
+mod lq_learners;
 mod mfq;
 mod model_source;
 mod nn;

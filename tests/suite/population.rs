@@ -674,6 +674,9 @@ fn bench_learners_population_contract() {
                 "quick",
                 "--learners",
                 "mfq-interpolated,ddpg",
+                // the quick suite's models before the LQ ones (LQ's flow has no agents)
+                "--models",
+                "cyber,cyber-noise,random-1,random-2-noise,swarm-16",
                 "--seeds",
                 "1",
                 "--budget",

@@ -45,6 +45,8 @@ fn builtin_suites_set_up_models_as_before() {
             k("random-1", 4, 12_000, 1),
             k("random-2-noise", 2, 16_000, 2),
             k("swarm-16", 0, 2_000, 0),
+            k("lq-tutorial", 0, 20_000, 0),
+            k("lq-2d", 0, 20_000, 0),
         ]
     );
     assert_eq!(
@@ -55,8 +57,27 @@ fn builtin_suites_set_up_models_as_before() {
             k("random-1", 8, 300_000, 1),
             k("random-2-noise", 6, 300_000, 2),
             k("swarm-64", 0, 300_000, 0),
+            k("lq-tutorial", 0, 1_000_000, 0),
+            k("lq-2d", 0, 1_000_000, 0),
         ]
     );
+    // the LQ models (added with issue 24, after the pin above was taken): their learners, DDPG's
+    // own budget, lq-2d's stabilising start and action box
+    for v in [&q, &s] {
+        for m in &v[5..] {
+            assert!(m.lq.is_some(), "{}", m.name);
+            assert_eq!(
+                m.learners.as_deref().unwrap(),
+                ["lq-exact", "lq-natural", "lq-model-free", "ddpg"]
+            );
+            assert!(m.budget_of("ddpg") < m.budget);
+        }
+        assert_eq!(
+            v[6].settings["lq-exact"]["start_k"],
+            serde_json::json!([[0.0, 1.0]])
+        );
+        assert_eq!(v[6].lq_flow.base_k, Some(vec![vec![0.0, 1.0]]));
+    }
     let five = [
         "mfq-projected",
         "mfq-interpolated",
