@@ -1047,6 +1047,9 @@ fn finite_or_none(x: f64) -> Option<f64> {
     x.is_finite().then_some(x)
 }
 
+/// The floor of the LQ plot's log axis: gaps at round-off are drawn there.
+const LQ_GAP_FLOOR: f64 = 1e-16;
+
 /// The relative cost gap against the calls spent, log–log, per learner (an LQ model).
 fn lq_plot(dir: &Path, name: &str, reports: &[LearnerReport]) -> Result<String> {
     let mut by_learner: BTreeMap<String, Vec<&LearnerReport>> = BTreeMap::new();
@@ -1060,11 +1063,12 @@ fn lq_plot(dir: &Path, name: &str, reports: &[LearnerReport]) -> Result<String> 
     let mut series = Vec::new();
     for (l, mut rs) in by_learner {
         rs.sort_by_key(|r| r.budget);
-        // a gap at round-off (≤ 0 or not finite) has no place on a log axis: left out
+        // a gap at round-off (≤ 10⁻¹⁶, e.g. exactly 0) is drawn at 10⁻¹⁶, the log axis's floor;
+        // a non-finite one (an unstable policy) is left out
         let pts: Vec<(f64, f64)> = rs
             .iter()
-            .filter(|r| r.policy_gap_rel.is_finite() && r.policy_gap_rel > 0.0)
-            .map(|r| (r.calls.max(1.0), r.policy_gap_rel))
+            .filter(|r| r.policy_gap_rel.is_finite())
+            .map(|r| (r.calls.max(1.0), r.policy_gap_rel.max(LQ_GAP_FLOOR)))
             .collect();
         if pts.is_empty() {
             continue;
@@ -1087,7 +1091,7 @@ fn lq_plot(dir: &Path, name: &str, reports: &[LearnerReport]) -> Result<String> 
     draw(
         &dir.join(&svg),
         &Figure {
-            title: format!("{name}: relative cost gap C/C* − 1 against calls (mean, 95% interval)"),
+            title: format!("{name}: C/C* − 1 against calls (mean, 95% interval; ≤ 1e-16 at 1e-16)"),
             x_label: "calls (exact gradients or simulator steps)".into(),
             y_label: "C/C* − 1".into(),
             x_log: true,

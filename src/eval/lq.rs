@@ -176,8 +176,8 @@ pub fn score(
     let mut resid = 0.0f64;
     let mut scale = 0.0f64;
     for (z, a) in &visited {
-        for i in 0..k * d {
-            resid = resid.max((a[i] - khat.data[i]).abs());
+        for (ai, ki) in a.iter().zip(&khat.data) {
+            resid = resid.max((ai - ki).abs());
         }
         for c in 0..k {
             let fit = -(0..d).map(|j| lhat.at(c, j) * z[j]).sum::<f64>() + intercept[c];
