@@ -37,3 +37,5 @@ mfrl population --model cyber --agents 10,100,1000,10000,100000 --paths 200
 mfrl rollout --model cyber --policy reference --init 0,0,0,1 --horizon 10 --json
 # measured 17 s on 2 cores, beside another command (proofs/cyber_stationary.md)
 mfrl rollout --model cyber --policy reference --init 1,0,0,0 --horizon 10 --json
+# measured 115 s on 2 cores shared with another build (proofs/lq.md §8, the LQ models of the standard suite)
+mfrl bench-learners --suite standard --models lq-tutorial,lq-2d --out "$OUT/bench-learners-lq"
