@@ -333,6 +333,7 @@ impl SuiteModel {
         LearnerContext {
             grid: self.n.max(1),
             ddpg: self.ddpg.clone(),
+            ambiguity: None,
         }
     }
 }

@@ -4,7 +4,11 @@
 //!
 //! For a finite model (paper §2, eq. (4)–(9)):
 //! * `q_error` = sup over Š × Ã of |Q̌_N − Q̌|, on the learner's own grid, where it has a table;
-//!   Q̌ is the exact projected Q of eq. (10) (policy iteration);
+//!   Q̌ is the exact projected Q of eq. (10) (policy iteration); on a robust problem
+//!   ([`Harness::with_robust`]) Q̌ is the exact robust Q̌ of the ball's λ rule (robust value
+//!   iteration, [`crate::exact::robust`]), and [`RobustScore`] adds the distance to the nominal
+//!   Q̌ and the exact cost of the table's greedy policy on its grid under the nominal and the
+//!   drifted laws (1 − p)·p̂ + p·δ_worst (the protocol of Laurière, Neufeld and Park);
 //! * `policy_gap_abs` = V*(μ₀) − V^π(μ₀), with V^π the value of the learned policy on the *true*
 //!   (unprojected) dynamics and V* the certified reference ([`crate::exact::reference`]);
 //!   `policy_gap_rel` = that divided by |V*(μ₀)|. Both are reported at the model's standard starts
@@ -605,6 +609,52 @@ pub struct SeedResult {
     /// `q_error` is certified only when `converged`); null without a table.
     #[serde(default)]
     pub q_reference_status: Option<Status>,
+    /// On a robust problem: the robust figures of a table ([`RobustScore`]); null otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robust: Option<RobustScore>,
+}
+
+/// A robust problem for the harness: the ball whose exact robust Q̌ `q_error` is measured
+/// against, the outcome the drifted laws move towards and the drifts.
+#[derive(Debug, Clone)]
+pub struct RobustScoring {
+    /// The ball (its λ rule gives the robust Q̌ that tables are compared with).
+    pub ambiguity: crate::exact::robust::Ambiguity,
+    /// The index of the outcome of δ_worst.
+    pub worst: usize,
+    /// The drifts p ∈ [0, 1] of the laws (1 − p)·p̂ + p·δ_worst (0: the nominal law).
+    pub drifts: Vec<f64>,
+}
+
+/// The value of a policy under one drifted law.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct DriftValue {
+    /// p.
+    pub drift: f64,
+    /// The mean over the grid points of the policy's reward-to-go on the projected chain under
+    /// (1 − p)·p̂ + p·δ_worst (exact: one sparse LU solve; the cost is its negative).
+    pub mean_value: f64,
+}
+
+/// A table's figures on a robust problem.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RobustScore {
+    /// The ball's radius m.
+    pub radius: f64,
+    /// Its order q.
+    pub order: f64,
+    /// Its λ rule (`exact`, `peer` or the list).
+    pub lambda_grid: String,
+    /// sup |Q̌_N − Q̌_robust| on the learner's grid (= the row's `q_error`).
+    pub q_error: f64,
+    /// sup |Q̌_N − Q̌_nominal| on the learner's grid.
+    pub q_error_nominal: f64,
+    /// Robust value iteration's status behind `q_error`.
+    pub reference_status: Status,
+    /// The outcome of δ_worst.
+    pub worst: usize,
+    /// The table's greedy policy (row by row) under each drifted law.
+    pub values: Vec<DriftValue>,
 }
 
 /// The summary of one learner on one problem over seeds.
@@ -753,6 +803,8 @@ pub struct Harness<'a> {
     reference: Option<Reference<'a, dyn MeanFieldModel + 'a>>,
     ergodic: Option<crate::exact::ergodic::ErgodicReport>,
     exact_q: Mutex<Vec<(usize, Vec<f64>, Status)>>,
+    robust: Option<RobustScoring>,
+    robust_q: Mutex<Vec<(usize, Vec<f64>, Status)>>,
 }
 
 impl<'a> Harness<'a> {
@@ -778,6 +830,96 @@ impl<'a> Harness<'a> {
             reference,
             ergodic,
             exact_q: Mutex::new(Vec::new()),
+            robust: None,
+            robust_q: Mutex::new(Vec::new()),
+        })
+    }
+
+    /// The same harness on the robust problem of `r` (finite problems only): `q_error` is then
+    /// measured against the exact robust Q̌ and each row gets a [`RobustScore`].
+    pub fn with_robust(mut self, r: RobustScoring) -> Result<Self> {
+        let Problem::Finite { model, .. } = &self.problem else {
+            return Err(Error::range(
+                "radius",
+                r.ambiguity.radius,
+                "0 for the swarm (it has no finite common noise)",
+            ));
+        };
+        let probs = model.noise_probs();
+        if r.ambiguity.outcomes != probs.len() {
+            return Err(Error::range(
+                "robust.metric",
+                r.ambiguity.outcomes,
+                format!("the model's {} common-noise outcomes", probs.len()),
+            ));
+        }
+        for &p in &r.drifts {
+            crate::exact::robust::drifted_law(probs, p, r.worst)?;
+        }
+        self.robust = Some(r);
+        Ok(self)
+    }
+
+    /// The exact robust Q̌ on `grid` (cached per grid), with robust VI's status.
+    fn robust_q(
+        &self,
+        model: &dyn MeanFieldModel,
+        grid: &SimplexGrid,
+        r: &RobustScoring,
+    ) -> Result<(Vec<f64>, Status)> {
+        if let Some((_, q, s)) = self
+            .robust_q
+            .lock()
+            .expect("no panics while held")
+            .iter()
+            .find(|(n, _, _)| *n == grid.n())
+        {
+            return Ok((q.clone(), *s));
+        }
+        let mdp = ProjectedMdp::build(model, grid.clone())?;
+        let rmdp = crate::exact::robust::RobustMdp::new(&mdp, r.ambiguity.clone())?;
+        let sol = crate::exact::robust::robust_value_iteration(
+            &rmdp,
+            crate::exact::solve::VI_TOL,
+            crate::exact::solve::VI_MAX_ITER,
+        );
+        let q = rmdp.q_table(&sol.values);
+        self.robust_q
+            .lock()
+            .expect("no panics while held")
+            .push((grid.n(), q.clone(), sol.status));
+        Ok((q, sol.status))
+    }
+
+    /// The robust figures of a table.
+    fn robust_score(
+        &self,
+        model: &dyn MeanFieldModel,
+        t: &crate::learn::QTable,
+        nominal_q: &[f64],
+        r: &RobustScoring,
+    ) -> Result<RobustScore> {
+        use crate::exact::robust::{drifted_law, greedy_of_table, mean_value_under};
+        let (rq, status) = self.robust_q(model, &t.grid, r)?;
+        let mdp = ProjectedMdp::build(model, t.grid.clone())?;
+        let policy = greedy_of_table(&t.values, t.n_feedbacks);
+        let mut values = Vec::with_capacity(r.drifts.len());
+        for &p in &r.drifts {
+            let law = drifted_law(&mdp.probs, p, r.worst)?;
+            values.push(DriftValue {
+                drift: p,
+                mean_value: mean_value_under(&mdp, &policy, &law)?,
+            });
+        }
+        Ok(RobustScore {
+            radius: r.ambiguity.radius,
+            order: r.ambiguity.order,
+            lambda_grid: r.ambiguity.lambda.spec(),
+            q_error: sup_distance(&t.values, &rq),
+            q_error_nominal: sup_distance(&t.values, nominal_q),
+            reference_status: status,
+            worst: r.worst,
+            values,
         })
     }
 
@@ -957,6 +1099,7 @@ impl<'a> Harness<'a> {
             training: learned.report.clone(),
             status: learned.report.status,
             q_reference_status: None,
+            robust: None,
         };
         if out.status.diverged() {
             // an outcome, not an error: the row says so and the report goes on
@@ -969,6 +1112,12 @@ impl<'a> Harness<'a> {
                     let (q, status) = self.exact_q(*model, &t.grid)?;
                     out.q_error = Some(sup_distance(&t.values, &q));
                     out.q_reference_status = Some(status);
+                    if let Some(r) = &self.robust {
+                        let rs = self.robust_score(*model, t, &q, r)?;
+                        out.q_error = Some(rs.q_error);
+                        out.q_reference_status = Some(rs.reference_status);
+                        out.robust = Some(rs);
+                    }
                 }
                 let gap = policy_gap(
                     r,

@@ -59,6 +59,19 @@ impl LambdaRule {
         LambdaRule::Grid(g)
     }
 
+    /// The rule as [`LambdaRule::parse`] reads it: `exact`, `peer`, or the list of λ.
+    pub fn spec(&self) -> String {
+        match self {
+            LambdaRule::Exact => "exact".into(),
+            g if *g == LambdaRule::peer() => "peer".into(),
+            LambdaRule::Grid(g) => g
+                .iter()
+                .map(|x| format!("{x:?}"))
+                .collect::<Vec<_>>()
+                .join(","),
+        }
+    }
+
     /// Parses `exact`, `peer` or a comma-separated list of λ ≥ 0.
     pub fn parse(s: &str) -> Result<Self> {
         match s {
@@ -629,6 +642,46 @@ impl std::fmt::Display for RobustReport {
     }
 }
 
+/// The drifted law (1 − p)·p̂ + p·δ_worst (the peer's `make_true_law`), checked: p ∈ [0, 1],
+/// `worst` an outcome index.
+pub fn drifted_law(probs: &[f64], drift: f64, worst: usize) -> Result<Vec<f64>> {
+    if !(0.0..=1.0).contains(&drift) {
+        return Err(Error::range("drifts", drift, "[0, 1]"));
+    }
+    if worst >= probs.len() {
+        return Err(Error::range(
+            "worst",
+            worst,
+            format!("an outcome index < {}", probs.len()),
+        ));
+    }
+    Ok(probs
+        .iter()
+        .enumerate()
+        .map(|(e, &q)| (1.0 - drift) * q + if e == worst { drift } else { 0.0 })
+        .collect())
+}
+
+/// The feedback `policy` (one per grid point) on the projected chain of `mdp`, evaluated exactly
+/// under the law `probs` by one sparse LU solve: the mean of its reward-to-go over the grid
+/// points (the peer's `evaluate_policy_exact`, a uniform start on the grid; they iterate to a
+/// 10⁻¹⁰ step instead).
+pub fn mean_value_under(mdp: &ProjectedMdp, policy: &[usize], probs: &[f64]) -> Result<f64> {
+    let mut t = mdp.clone();
+    t.probs = probs.to_vec();
+    let v = super::pi::evaluate(&t, policy)
+        .map_err(|e| Error::range("policy evaluation", e, "a solvable system"))?;
+    Ok(v.iter().sum::<f64>() / v.len() as f64)
+}
+
+/// The greedy feedback of each row of a Q table (row-major |Š| × |Ã|), [`crate::bellman::greedy`]'s
+/// tie rule.
+pub fn greedy_of_table(q: &[f64], n_feedbacks: usize) -> Vec<usize> {
+    q.chunks(n_feedbacks)
+        .map(|r| crate::bellman::greedy_row(r).0)
+        .collect()
+}
+
 /// One cell of a robustness profile: the policy that is optimal for the ball of `radius`, evaluated
 /// exactly on the projected chain under the drifted law (1 − drift)·p̂ + drift·δ_worst.
 #[derive(Debug, Clone, Serialize)]
@@ -644,6 +697,20 @@ pub struct ProfileCell {
     pub mean_value: f64,
 }
 
+/// The exact robust policy (greedy of robust VI under the rule of `metric`) of the ball of radius
+/// `radius` around the law of `mdp` with the ground metric of `metric`.
+pub fn robust_policy(mdp: &ProjectedMdp, metric: &Ambiguity, radius: f64) -> Result<Solution> {
+    let k = mdp.n_noise();
+    let mut a = Ambiguity::from_metric(metric.metric.clone(), k, radius, metric.order)?;
+    a.lambda = metric.lambda.clone();
+    let r = RobustMdp::new(mdp, a)?;
+    Ok(robust_value_iteration(
+        &r,
+        super::solve::VI_TOL,
+        super::solve::VI_MAX_ITER,
+    ))
+}
+
 /// The exact robustness profile on the projected problem `mdp`: for each radius, the greedy
 /// policy of robust VI (the `lambda` rule), evaluated by one sparse LU solve under each drifted
 /// law (1 − p)·p̂ + p·δ_worst.
@@ -654,41 +721,19 @@ pub fn exact_profile(
     drifts: &[f64],
     worst: usize,
 ) -> Result<Vec<ProfileCell>> {
-    let k = mdp.n_noise();
-    if worst >= k {
-        return Err(Error::range(
-            "worst",
-            worst,
-            format!("an outcome index < {k}"),
-        ));
-    }
     let mut out = Vec::new();
+    for &p in drifts {
+        drifted_law(&mdp.probs, p, worst)?;
+    }
     for &radius in radii {
-        let a = Ambiguity {
-            radius,
-            ..metric.clone()
-        };
-        let a = Ambiguity::from_metric(a.metric.clone(), k, radius, a.order).map(|mut b| {
-            b.lambda = metric.lambda.clone();
-            b
-        })?;
-        let r = RobustMdp::new(mdp, a)?;
-        let s = robust_value_iteration(&r, super::solve::VI_TOL, super::solve::VI_MAX_ITER);
+        let s = robust_policy(mdp, metric, radius)?;
         for &p in drifts {
-            if !(0.0..=1.0).contains(&p) {
-                return Err(Error::range("drift", p, "[0, 1]"));
-            }
-            let mut t = mdp.clone();
-            for (e, q) in t.probs.iter_mut().enumerate() {
-                *q = (1.0 - p) * *q + if e == worst { p } else { 0.0 };
-            }
-            let v = super::pi::evaluate(&t, &s.policy)
-                .map_err(|e| Error::range("policy evaluation", e, "a solvable system"))?;
+            let law = drifted_law(&mdp.probs, p, worst)?;
             out.push(ProfileCell {
                 radius,
                 drift: p,
-                true_probs: t.probs.clone(),
-                mean_value: v.iter().sum::<f64>() / v.len() as f64,
+                mean_value: mean_value_under(mdp, &s.policy, &law)?,
+                true_probs: law,
             });
         }
     }

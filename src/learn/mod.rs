@@ -9,6 +9,8 @@
 //! * [`ddpg`]: DDPG for mean-field control (Algorithm 2) on a continuous-action simulator, with
 //!   [`nn`] its network core (the checkpointed training runs of `mfrl ddpg` are
 //!   [`crate::app::ddpg`]).
+//! * [`robust_mfq`]: robust MFQ (Laurière, Neufeld and Park's Algorithm 1) for the robust
+//!   projected problem of [`crate::exact::robust`], through an [`crate::model::OutcomeSimulator`].
 //! * [`baselines`]: two floor baselines, the uniformly random feedback and the best constant
 //!   feedback found by successive halving.
 //!
@@ -19,6 +21,7 @@ pub mod ddpg;
 pub mod mfq;
 pub mod nn;
 pub mod registry;
+pub mod robust_mfq;
 
 use serde::{Deserialize, Serialize};
 

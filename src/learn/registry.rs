@@ -34,6 +34,9 @@ pub struct LearnerContext {
     pub grid: usize,
     /// The network and hyperparameters of DDPG on this model (the suite's per model).
     pub ddpg: DdpgConfig,
+    /// The ambiguity set of a robust run (`--radius`, or the model file's `[robust]`): the
+    /// defaults of robust learners' ball; `None`: the nominal problem.
+    pub ambiguity: Option<crate::exact::robust::Ambiguity>,
 }
 
 impl Default for LearnerContext {
@@ -41,6 +44,7 @@ impl Default for LearnerContext {
         LearnerContext {
             grid: 4,
             ddpg: DdpgConfig::default(),
+            ambiguity: None,
         }
     }
 }
@@ -277,6 +281,7 @@ impl Registry {
             .into_iter()
             .chain(crate::learn::baselines::entries())
             .chain(crate::learn::ddpg::entries())
+            .chain(crate::learn::robust_mfq::entries())
         {
             r.add(e).expect("built-in names are distinct");
         }

@@ -325,6 +325,28 @@ pub trait Simulator: Sync {
     /// Executes feedback `feedback` at μ: samples the common noise with `rng`, writes the next
     /// distribution into `out` and returns the reward f̃(μ, ã).
     fn sample_step(&self, mu: &[f64], feedback: usize, rng: &mut Pcg64, out: &mut [f64]) -> f64;
+    /// The same simulator with its common noise's outcomes in view ([`OutcomeSimulator`]), for a
+    /// learner that needs them (robust MFQ); `None` (the default) hides them.
+    fn outcomes(&self) -> Option<&dyn OutcomeSimulator> {
+        None
+    }
+}
+
+/// A simulator that also shows the common noise's outcomes: the nominal law p̂ the planner
+/// believes, and the transition at a chosen outcome. This is what the robust target of Laurière,
+/// Neufeld and Park's robust Q-learning needs (its λ is chosen under p̂ from the next values at
+/// every outcome, [`crate::learn::robust_mfq`]); their code reads the same from its precomputed
+/// transition table. A nominal learner never asks for it.
+pub trait OutcomeSimulator: Simulator {
+    /// The nominal law p̂ of the common noise (K probabilities).
+    fn nominal_probs(&self) -> &[f64];
+    /// Executes feedback `feedback` at μ with the common noise's outcome `e` < K (no draw): writes
+    /// Φ(μ, ã, e) into `out` and returns the reward f̃(μ, ã).
+    fn step_at(&self, mu: &[f64], feedback: usize, e: usize, out: &mut [f64]) -> f64;
+    /// Draws an outcome from p̂ with one uniform draw (the draw of [`Simulator::sample_step`]).
+    fn sample_outcome(&self, rng: &mut Pcg64) -> usize {
+        sample_outcome(self.nominal_probs(), rng)
+    }
 }
 
 /// A simulator with continuous actions (a vector in a box), for DDPG: the relaxed cyber model and the
@@ -470,6 +492,20 @@ impl<M: MeanFieldModel> Simulator for Sampled<M> {
     #[inline]
     fn sample_step(&self, mu: &[f64], feedback: usize, rng: &mut Pcg64, out: &mut [f64]) -> f64 {
         let e = sample_outcome(self.model.noise_probs(), rng);
+        self.model.step(mu, feedback, e, out);
+        self.model.reward(mu, feedback)
+    }
+    fn outcomes(&self) -> Option<&dyn OutcomeSimulator> {
+        Some(self)
+    }
+}
+
+impl<M: MeanFieldModel> OutcomeSimulator for Sampled<M> {
+    fn nominal_probs(&self) -> &[f64] {
+        self.model.noise_probs()
+    }
+    #[inline]
+    fn step_at(&self, mu: &[f64], feedback: usize, e: usize, out: &mut [f64]) -> f64 {
         self.model.step(mu, feedback, e, out);
         self.model.reward(mu, feedback)
     }
