@@ -219,6 +219,18 @@ fn parse_list(name: &str, s: &str) -> Result<Vec<f64>> {
         .collect()
 }
 
+fn parse_nonneg_list(name: &str, s: &str, range: &str) -> Result<Vec<f64>> {
+    s.split(',')
+        .map(|t| {
+            t.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite() && *v >= 0.0)
+                .ok_or_else(|| Error::range(name, s, range))
+        })
+        .collect()
+}
+
 /// The model under the noise law of `--eval-noise` (comma-separated probabilities), if given.
 fn eval_model(
     model: &crate::model::any::FiniteModel,
@@ -417,6 +429,48 @@ enum Cmd {
         #[arg(long)]
         point: Option<String>,
     },
+    /// Robustness profiles: the cost of each radius's robust policy (exact, or a learner's over
+    /// seeds) under drifted noise laws, and the best radius per drift; writes CSV, JSON,
+    /// report.md and plots into --out (resumable).
+    RobustProfile {
+        #[command(flatten)]
+        common: Common,
+        /// The grid Š_n.
+        #[arg(long, default_value_t = 12)]
+        grid: usize,
+        /// The radii m ≥ 0, comma separated.
+        #[arg(long, default_value = "0,0.03,0.1,0.25,0.5,0.75,1")]
+        radii: String,
+        /// The drifts p ∈ [0, 1] of the true laws (1 − p)·p̂ + p·δ_worst, comma separated.
+        #[arg(long, default_value = "0,0.125,0.25,0.375,0.5,0.625,0.75,0.875,1")]
+        drifts: String,
+        /// The outcome index of δ_worst (default: the outcome whose δ law costs the nominal optimal
+        /// policy most).
+        #[arg(long)]
+        worst: Option<usize>,
+        /// The order q ≥ 1 of the Wasserstein distance.
+        #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+        order: f64,
+        /// The noise parameter whose values give the ground metric (needed when a model file has
+        /// several).
+        #[arg(long)]
+        ground: Option<String>,
+        /// The dual's sup over λ: exact, peer or a comma-separated list of λ ≥ 0.
+        #[arg(long, default_value = "exact")]
+        lambda_grid: String,
+        /// A tabular learner of the registry (default: the exact robust policy).
+        #[arg(long)]
+        learner: Option<String>,
+        /// The learner's seeds 0..N.
+        #[arg(long, default_value_t = 5)]
+        seeds: u64,
+        /// Any setting of the learner, KEY=VALUE (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// The folder of the results.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Sweep the Theorem 2 / Corollary 3 checks over a TOML grid (resumable, shardable).
     Sweep {
         /// Print the run summary as JSON.
@@ -592,7 +646,8 @@ impl Cmd {
             | Cmd::Rollout { common, .. }
             | Cmd::Population { common, .. }
             | Cmd::Mfq { common, .. }
-            | Cmd::Check { common, .. } => common.json,
+            | Cmd::Check { common, .. }
+            | Cmd::RobustProfile { common, .. } => common.json,
             Cmd::Ergodic { json, .. }
             | Cmd::Sweep { json, .. }
             | Cmd::Merge { json, .. }
@@ -1021,6 +1076,84 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<()> {
                 emit(common.json, &c3);
                 mark_refuted(corollary3_refuted(&c3));
             }
+        }
+        Cmd::RobustProfile {
+            common,
+            grid,
+            radii,
+            drifts,
+            worst,
+            order,
+            ground,
+            lambda_grid,
+            learner,
+            seeds,
+            set,
+            out,
+        } => {
+            let cfg = common.resolve()?;
+            let model = cfg.finite_model()?;
+            let (name, xs) = model.noise_values(ground.as_deref())?;
+            let mut metric = crate::exact::robust::Ambiguity::from_values(&xs, 0.0, order)?;
+            metric.lambda = crate::exact::robust::LambdaRule::parse(&lambda_grid)?;
+            let spec = match learner {
+                None => {
+                    if !set.is_empty() {
+                        return Err(Error::range(
+                            "set",
+                            set.join(" "),
+                            "nothing without --learner (the exact policy has no settings)",
+                        ));
+                    }
+                    None
+                }
+                Some(l) => {
+                    let mut spec = LearnerSpec::named(&l);
+                    for kv in &set {
+                        let (k, v) = crate::learn::registry::parse_setting(kv)?;
+                        if k == "grid" {
+                            return Err(Error::range(
+                                "set",
+                                kv,
+                                "a setting other than grid (use --grid N)",
+                            ));
+                        }
+                        spec.settings.insert(k, v);
+                    }
+                    Some(spec)
+                }
+            };
+            let settings = crate::app::robust_profile::ProfileSettings {
+                grid,
+                radii: parse_nonneg_list("radii", &radii, "comma-separated radii m ≥ 0")?,
+                drifts: parse_nonneg_list("drifts", &drifts, "comma-separated p in [0, 1]")?,
+                worst,
+                metric,
+                ground: name,
+                learner: spec,
+                seeds: (0..seeds).collect(),
+            };
+            settings.check()?;
+            let identity = serde_json::json!({
+                "model": model.name(),
+                "model_file": common.model_file.as_ref().map(|p| p.display().to_string()),
+            });
+            let rep = with_run_info(
+                &out,
+                serde_json::to_value(&settings).expect("settings serialise"),
+                None,
+                || {
+                    crate::app::robust_profile::run(
+                        &model,
+                        model.name(),
+                        identity,
+                        &settings,
+                        registry,
+                        &out,
+                    )
+                },
+            )?;
+            emit(common.json, &rep);
         }
         Cmd::Sweep {
             json,

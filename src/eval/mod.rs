@@ -647,14 +647,64 @@ pub struct RobustScore {
     pub lambda_grid: String,
     /// sup |Q̌_N − Q̌_robust| on the learner's grid (= the row's `q_error`).
     pub q_error: f64,
-    /// sup |Q̌_N − Q̌_nominal| on the learner's grid.
-    pub q_error_nominal: f64,
+    /// sup |Q̌_N − Q̌_nominal| on the learner's grid (null where not computed).
+    pub q_error_nominal: Option<f64>,
     /// Robust value iteration's status behind `q_error`.
     pub reference_status: Status,
     /// The outcome of δ_worst.
     pub worst: usize,
     /// The table's greedy policy (row by row) under each drifted law.
     pub values: Vec<DriftValue>,
+}
+
+/// The exact robust Q̌ of the ball `a` (its λ rule) on `grid`: robust value iteration to its
+/// certified stop, with its status.
+pub fn exact_robust_q(
+    model: &dyn MeanFieldModel,
+    grid: &SimplexGrid,
+    a: &crate::exact::robust::Ambiguity,
+) -> Result<(Vec<f64>, Status)> {
+    let mdp = ProjectedMdp::build(model, grid.clone())?;
+    let rmdp = crate::exact::robust::RobustMdp::new(&mdp, a.clone())?;
+    let sol = crate::exact::robust::robust_value_iteration(
+        &rmdp,
+        crate::exact::solve::VI_TOL,
+        crate::exact::solve::VI_MAX_ITER,
+    );
+    Ok((rmdp.q_table(&sol.values), sol.status))
+}
+
+/// The robust figures of a table `t` ([`RobustScore`]): its distance to the exact robust Q̌ `rq`
+/// (from [`exact_robust_q`] on the table's grid) and to the nominal Q̌ where given, and the exact
+/// mean value of its greedy policy (row by row) on its grid under each drifted law.
+pub fn robust_figures(
+    model: &dyn MeanFieldModel,
+    t: &crate::learn::QTable,
+    r: &RobustScoring,
+    rq: &(Vec<f64>, Status),
+    nominal_q: Option<&[f64]>,
+) -> Result<RobustScore> {
+    use crate::exact::robust::{drifted_law, greedy_of_table, mean_value_under};
+    let mdp = ProjectedMdp::build(model, t.grid.clone())?;
+    let policy = greedy_of_table(&t.values, t.n_feedbacks);
+    let mut values = Vec::with_capacity(r.drifts.len());
+    for &p in &r.drifts {
+        let law = drifted_law(&mdp.probs, p, r.worst)?;
+        values.push(DriftValue {
+            drift: p,
+            mean_value: mean_value_under(&mdp, &policy, &law)?,
+        });
+    }
+    Ok(RobustScore {
+        radius: r.ambiguity.radius,
+        order: r.ambiguity.order,
+        lambda_grid: r.ambiguity.lambda.spec(),
+        q_error: sup_distance(&t.values, &rq.0),
+        q_error_nominal: nominal_q.map(|q| sup_distance(&t.values, q)),
+        reference_status: rq.1,
+        worst: r.worst,
+        values,
+    })
 }
 
 /// The summary of one learner on one problem over seeds.
@@ -876,19 +926,12 @@ impl<'a> Harness<'a> {
         {
             return Ok((q.clone(), *s));
         }
-        let mdp = ProjectedMdp::build(model, grid.clone())?;
-        let rmdp = crate::exact::robust::RobustMdp::new(&mdp, r.ambiguity.clone())?;
-        let sol = crate::exact::robust::robust_value_iteration(
-            &rmdp,
-            crate::exact::solve::VI_TOL,
-            crate::exact::solve::VI_MAX_ITER,
-        );
-        let q = rmdp.q_table(&sol.values);
+        let (q, status) = exact_robust_q(model, grid, &r.ambiguity)?;
         self.robust_q
             .lock()
             .expect("no panics while held")
-            .push((grid.n(), q.clone(), sol.status));
-        Ok((q, sol.status))
+            .push((grid.n(), q.clone(), status));
+        Ok((q, status))
     }
 
     /// The robust figures of a table.
@@ -899,28 +942,8 @@ impl<'a> Harness<'a> {
         nominal_q: &[f64],
         r: &RobustScoring,
     ) -> Result<RobustScore> {
-        use crate::exact::robust::{drifted_law, greedy_of_table, mean_value_under};
-        let (rq, status) = self.robust_q(model, &t.grid, r)?;
-        let mdp = ProjectedMdp::build(model, t.grid.clone())?;
-        let policy = greedy_of_table(&t.values, t.n_feedbacks);
-        let mut values = Vec::with_capacity(r.drifts.len());
-        for &p in &r.drifts {
-            let law = drifted_law(&mdp.probs, p, r.worst)?;
-            values.push(DriftValue {
-                drift: p,
-                mean_value: mean_value_under(&mdp, &policy, &law)?,
-            });
-        }
-        Ok(RobustScore {
-            radius: r.ambiguity.radius,
-            order: r.ambiguity.order,
-            lambda_grid: r.ambiguity.lambda.spec(),
-            q_error: sup_distance(&t.values, &rq),
-            q_error_nominal: sup_distance(&t.values, nominal_q),
-            reference_status: status,
-            worst: r.worst,
-            values,
-        })
+        let rq = self.robust_q(model, &t.grid, r)?;
+        robust_figures(model, t, r, &rq, Some(nominal_q))
     }
 
     /// The problem.

@@ -44,6 +44,35 @@ use crate::exact::robust::{worst_case_dual, worst_case_on_grid, Ambiguity, Lambd
 use crate::model::OutcomeSimulator;
 use crate::simplex::{SimplexGrid, MAX_STATES};
 
+/// The sampled robust target of one update (steps 3–4 of the module docs): with the next values
+/// `next_values` (one per outcome) and the drawn outcome `e`, λ* maximises the dual under `rule`
+/// and the target is `reward` + γ (min_e' (J_e' + λ* c(e, e')) − λ* m^q), `cost` = c row-major
+/// and `budget` = m^q > 0 (the peer's `compute_single_robust_target`). Its mean over e ~ p̂ is
+/// the robust backup `reward` + γ W_rule(J).
+#[allow(clippy::too_many_arguments)]
+pub fn robust_target(
+    reward: f64,
+    gamma: f64,
+    next_values: &[f64],
+    e: usize,
+    probs: &[f64],
+    cost: &[f64],
+    budget: f64,
+    rule: &LambdaRule,
+) -> f64 {
+    let k = probs.len();
+    let lam = match rule {
+        LambdaRule::Exact => worst_case_dual(probs, next_values, cost, budget).1,
+        LambdaRule::Grid(l) => worst_case_on_grid(probs, next_values, cost, budget, l).1,
+    };
+    let lc = next_values
+        .iter()
+        .enumerate()
+        .map(|(f, &x)| x + lam * cost[e * k + f])
+        .fold(f64::INFINITY, f64::min);
+    reward + gamma * (lc - lam * budget)
+}
+
 /// What robust MFQ returns.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct RobustMfqResult {
@@ -186,22 +215,13 @@ pub fn robust_mfq(
         let State { q, v, visits, jn } = st;
         let e = sim.sample_outcome(rng);
         let base = p * k;
+        for (f, x) in jn.iter_mut().enumerate() {
+            *x = v[next[base + f] as usize];
+        }
         let target = if nominal {
-            reward[p] + g * v[next[base + e] as usize]
+            reward[p] + g * jn[e]
         } else {
-            for (f, x) in jn.iter_mut().enumerate() {
-                *x = v[next[base + f] as usize];
-            }
-            let lam = match &rule {
-                LambdaRule::Exact => worst_case_dual(&probs, &jn, &cost, budget).1,
-                LambdaRule::Grid(l) => worst_case_on_grid(&probs, &jn, &cost, budget, l).1,
-            };
-            let lc = jn
-                .iter()
-                .enumerate()
-                .map(|(f, &x)| x + lam * cost[e * k + f])
-                .fold(f64::INFINITY, f64::min);
-            reward[p] + g * (lc - lam * budget)
+            robust_target(reward[p], g, jn, e, &probs, &cost, budget, &rule)
         };
         let lr = (visits[p] as f64 + 1.0).powf(-s.w);
         q[p] += lr * (target - q[p]);
