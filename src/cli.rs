@@ -439,10 +439,14 @@ enum Cmd {
         #[arg(long, default_value_t = 12)]
         grid: usize,
         /// The radii m ≥ 0, comma separated.
-        #[arg(long, default_value = "0,0.03,0.1,0.25,0.5,0.75,1")]
+        #[arg(long, default_value = "0,0.03,0.1,0.25,0.5,0.75,1", allow_hyphen_values = true)]
         radii: String,
         /// The drifts p ∈ [0, 1] of the true laws (1 − p)·p̂ + p·δ_worst, comma separated.
-        #[arg(long, default_value = "0,0.125,0.25,0.375,0.5,0.625,0.75,0.875,1")]
+        #[arg(
+            long,
+            default_value = "0,0.125,0.25,0.375,0.5,0.625,0.75,0.875,1",
+            allow_hyphen_values = true
+        )]
         drifts: String,
         /// The outcome index of δ_worst (default: the outcome whose δ law costs the nominal optimal
         /// policy most).

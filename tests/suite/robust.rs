@@ -290,3 +290,183 @@ fn the_peers_sis_table_reproduced() {
     // at M = 0.03 the exact operator's policy is still the nominal one: costlier under this drift
     assert!(cost("exact", 0.03, 0.5) > published + 1e-4);
 }
+
+fn sis_robust() -> mfrl::model::declared::Declared {
+    mfrl::model::declared::Declared::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/models/sis-robust.toml"
+    )))
+    .unwrap()
+}
+
+/// Robust MFQ's sampled target, line by line the peer's `compute_single_robust_target`: its mean
+/// over the drawn outcome e ~ p̂ is the robust backup f̃ + γ·W_rule(J) of its own λ rule (exact:
+/// the dual at its breakpoints; a grid: the sup over the grid), to rounding. Evaluating the
+/// inner minimum at λ = 0 instead of λ* breaks it (checked).
+#[test]
+fn robust_mfq_target_is_the_robust_backup_in_expectation() {
+    use mfrl::learn::robust_mfq::robust_target;
+    for seed in 0..200u64 {
+        let k = 2 + (seed % 6) as usize;
+        let (probs, v, x) = instance(seed, k);
+        let radius = 0.05 + 0.01 * (seed % 50) as f64;
+        let a = Ambiguity::from_values(&x, radius, 1.0 + (seed % 2) as f64).unwrap();
+        let (cost, budget) = (a.cost(), a.budget());
+        for rule in [LambdaRule::Exact, LambdaRule::peer()] {
+            let mean: f64 = (0..k)
+                .map(|e| probs[e] * robust_target(-0.3, 0.9, &v, e, &probs, &cost, budget, &rule))
+                .sum();
+            let w = match &rule {
+                LambdaRule::Exact => worst_case_dual(&probs, &v, &cost, budget).0,
+                LambdaRule::Grid(g) => worst_case_on_grid(&probs, &v, &cost, budget, g).0,
+            };
+            let backup = -0.3 + 0.9 * w;
+            assert!(
+                (mean - backup).abs() <= 1e-12 * (1.0 + backup.abs()),
+                "seed {seed}, {rule:?}: mean target {mean} vs backup {backup}"
+            );
+        }
+    }
+}
+
+/// Robust MFQ converges to the exact robust Q̌ of its own λ rule (robust value iteration on the
+/// same grid), with the exact rule and with the peer's grid, on the peer's SIS at Š_4
+/// (5 points × 11 feedbacks) and m = 0.3: after 10⁶ updates (w = 0.7) its sup distance to its
+/// own rule's Q̌ is below 0.01 (measured 2.6e-3 and 4.1e-3 for the exact rule with seeds 0 and
+/// 1, 2.8e-6 and 7.3e-6 for the grid, whose maximiser here is λ = 0, a target that does not
+/// depend on the draw), while the two rules' Q̌ are further apart than that, so the test tells
+/// the rules apart. Same seed, same bits. About 2 s.
+#[test]
+fn robust_mfq_converges_to_the_robust_q_of_its_rule() {
+    use mfrl::learn::robust_mfq::{robust_mfq, RobustMfqSettings};
+    use mfrl::metrics::sup_distance;
+    let model = sis_robust();
+    let grid = SimplexGrid::new(4, 2).unwrap();
+    let mdp = ProjectedMdp::build(&model, grid.clone()).unwrap();
+    let beta = [0.5, 0.81, 1.8];
+    let exact_q = |rule: &LambdaRule| {
+        let mut a = Ambiguity::from_values(&beta, 0.3, 1.0).unwrap();
+        a.lambda = rule.clone();
+        let r = RobustMdp::new(&mdp, a.clone()).unwrap();
+        let s = robust_value_iteration(&r, 1e-12, 10_000);
+        assert_eq!(s.status, Status::Converged);
+        (a, r.q_table(&s.values))
+    };
+    let sim = mfrl::model::Sampled::new(&model);
+    let rules = [LambdaRule::Exact, LambdaRule::peer()];
+    let qs: Vec<_> = rules.iter().map(exact_q).collect();
+    let apart = sup_distance(&qs[0].1, &qs[1].1);
+    assert!(apart > 0.02, "the rules' fixed points are {apart} apart");
+    for (a, q) in &qs {
+        let s = RobustMfqSettings {
+            ambiguity: Some(a.clone()),
+            w: 0.7,
+            coverage_passes: 0,
+            updates: 1_000_000,
+        };
+        let r = robust_mfq(&sim, &grid, &s, 1).unwrap();
+        let err = sup_distance(&r.q, q);
+        assert!(err < 0.01, "{:?}: q_error {err}", a.lambda);
+        assert_eq!(r.coverage, 1.0);
+        let again = robust_mfq(&sim, &grid, &s, 1).unwrap();
+        assert!(r.q.iter().zip(&again.q).all(|(x, y)| x.to_bits() == y.to_bits()));
+    }
+}
+
+/// A run of `mfrl robust-profile` into `dir`.
+fn profile(dir: &std::path::Path, args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_mfrl"))
+        .args(["robust-profile", "--model-file", "models/sis-robust.toml", "--out"])
+        .arg(dir)
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap()
+}
+
+/// `mfrl robust-profile`: the exact profile with the peer's λ grid gives their published SIS
+/// entry (p = 0.5: best M = 0.03 at 1.08020722462, 20 seeds of robust Q-learning; their
+/// evaluation iterates to a 10⁻¹⁰ step, hence 1e-9); the files are written; a rerun with the same
+/// settings recomputes nothing, one with another radius adds only it, one with other drifts is
+/// refused (exit 2, naming the field); bad input exits 2 naming the flag.
+#[test]
+fn robust_profile_cli_reproduces_resumes_and_refuses() {
+    let tmp = std::env::temp_dir().join(format!("mfrl-rp-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    let base = ["--radii", "0,0.03,0.25", "--drifts", "0,0.5,1", "--lambda-grid", "peer"];
+    let o = profile(&tmp, &[&base[..], &["--json"]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rep: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(rep["worst"], 2, "δ at β = 1.8 costs the nominal policy most");
+    let b = &rep["best"][1];
+    assert_eq!(b["drift"], 0.5);
+    assert_eq!(b["best_radius"], 0.03);
+    let c = b["best_cost"].as_f64().unwrap();
+    assert!((c - 1.08020722462).abs() < 1e-9, "{c}");
+    assert!(b["best_cost_ci95"].is_null(), "an exact policy has no interval");
+    for f in ["profile.csv", "best.csv", "profile.json", "report.md", "profile.svg", "best_radius.svg", "rows.jsonl"] {
+        assert!(tmp.join(f).exists(), "{f}");
+    }
+    let md = std::fs::read_to_string(tmp.join("report.md")).unwrap();
+    assert!(md.contains("p = 0.5: the best radius is 0.03 at cost 1.0802072247"), "{md}");
+    let o = profile(&tmp, &[&base[..], &["--json"]].concat());
+    let rep: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!((rep["computed_rows"].as_u64(), rep["reused_rows"].as_u64()), (Some(0), Some(3)));
+    let o = profile(
+        &tmp,
+        &["--radii", "0,0.03,0.25,1", "--drifts", "0,0.5,1", "--lambda-grid", "peer", "--json"],
+    );
+    let rep: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!((rep["computed_rows"].as_u64(), rep["reused_rows"].as_u64()), (Some(1), Some(3)));
+    let o = profile(&tmp, &["--radii", "0,0.03", "--drifts", "0,1", "--lambda-grid", "peer"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("drifts"), "{}", String::from_utf8_lossy(&o.stderr));
+    let _ = std::fs::remove_dir_all(&tmp);
+    for (args, flag) in [
+        (&["--radii", "-1,0"][..], "radii"),
+        (&["--drifts", "0,1.5"][..], "drifts"),
+        (&["--worst", "3"][..], "worst"),
+        (&["--order", "0.5"][..], "order"),
+        (&["--lambda-grid=-2"][..], "lambda-grid"),
+        (&["--set", "w=0.7"][..], "set"),
+        (&["--learner", "robust-mfq", "--set", "w=0.4"][..], "w"),
+    ] {
+        let o = profile(&tmp, args);
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {e}");
+        assert!(e.contains(&format!("`{flag}`")) && !e.contains("panicked"), "{args:?}: {e}");
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+}
+
+/// With a learner, each radius has one row per seed, the costs carry 95% intervals over seeds
+/// and each row its q_error against the exact robust Q̌ of its radius. robust-mfq on Š_4 with
+/// 2·10⁴ updates, 3 seeds: about 1 s.
+#[test]
+fn robust_profile_of_a_learner_has_intervals_over_seeds() {
+    let tmp = std::env::temp_dir().join(format!("mfrl-rpl-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    let o = profile(
+        &tmp,
+        &[
+            "--grid", "4", "--radii", "0,0.3", "--drifts", "0,1", "--learner", "robust-mfq",
+            "--seeds", "3", "--set", "updates=20000", "--json",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rep: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(rep["computed_rows"], 6);
+    for c in rep["cells"].as_array().unwrap() {
+        assert_eq!(c["seeds"], 3);
+        let ci = c["cost_ci95"].as_array().unwrap();
+        let (lo, hi, m) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap(), c["cost"].as_f64().unwrap());
+        assert!(lo <= m && m <= hi);
+    }
+    let rows = std::fs::read_to_string(tmp.join("rows.jsonl")).unwrap();
+    for l in rows.lines() {
+        let r: serde_json::Value = serde_json::from_str(l).unwrap();
+        let q = r["q_error"].as_f64().unwrap();
+        assert!(q.is_finite() && q < 0.1, "{l}");
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+}
