@@ -468,6 +468,10 @@ enum Cmd {
         /// The learner's seeds 0..N.
         #[arg(long, default_value_t = 5)]
         seeds: u64,
+        /// The projection's rule in exact ties: nearest (the crate's: the unit to the lower index)
+        /// or ties-high (the lexicographically smaller point); exact policies only.
+        #[arg(long, default_value = "nearest")]
+        projection: String,
         /// Any setting of the learner, KEY=VALUE (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
@@ -1092,6 +1096,7 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<()> {
             lambda_grid,
             learner,
             seeds,
+            projection,
             set,
             out,
         } => {
@@ -1136,6 +1141,7 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<()> {
                 ground: name,
                 learner: spec,
                 seeds: (0..seeds).collect(),
+                projection: crate::app::robust_profile::TieRule::parse(&projection)?,
             };
             settings.check()?;
             let identity = serde_json::json!({

@@ -228,6 +228,56 @@ impl SimplexGrid {
         }
     }
 
+    /// The rank of the nearest grid point with exact ties broken the other way: among equal
+    /// remainders the unit goes to the higher index, so of two equidistant points the
+    /// lexicographically smaller composition wins ([`SimplexGrid::project_rank`] gives it to the
+    /// lower index). On the SIS benchmark of Laurière, Neufeld and Park this is the choice their
+    /// scipy `KDTree.query` made in all five exact ties; on their SEIR and systemic-risk grids the
+    /// tree's choice follows no such rule (proofs/robust.md R7).
+    pub fn project_rank_ties_high(&self, mu: &[f64]) -> usize {
+        let d = self.d;
+        let nf = self.n as f64;
+        let mut k = [0u32; MAX_STATES];
+        let mut rem = [0f64; MAX_STATES];
+        let mut total: i64 = 0;
+        for i in 0..d {
+            let x = (mu[i] * nf).max(0.0);
+            k[i] = x as u32;
+            rem[i] = x - k[i] as f64;
+            total += k[i] as i64;
+        }
+        let mut deficit = self.n as i64 - total;
+        if deficit > 0 {
+            let mut add = [0u32; MAX_STATES];
+            for i in 0..d {
+                let mut before = 0i64;
+                for j in 0..i {
+                    before += (rem[j] > rem[i]) as i64;
+                }
+                for j in i + 1..d {
+                    before += (rem[j] >= rem[i]) as i64;
+                }
+                add[i] = (before < deficit) as u32;
+            }
+            for i in 0..d {
+                k[i] += add[i];
+            }
+            deficit = 0;
+        }
+        while deficit < 0 {
+            let mut best = usize::MAX;
+            for i in (0..d).rev() {
+                if k[i] > 0 && (best == usize::MAX || rem[i] < rem[best]) {
+                    best = i;
+                }
+            }
+            k[best] -= 1;
+            rem[best] = f64::INFINITY;
+            deficit += 1;
+        }
+        self.rank(&k[..d])
+    }
+
     /// The rank of Proj_Š(μ).
     #[inline]
     pub fn project_rank(&self, mu: &[f64]) -> usize {

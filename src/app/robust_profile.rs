@@ -44,6 +44,31 @@ pub struct ProfileSettings {
     pub learner: Option<LearnerSpec>,
     /// The learner's seeds (ignored for the exact policy).
     pub seeds: Vec<u64>,
+    /// The projection's rule in exact ties (exact policies only).
+    pub projection: TieRule,
+}
+
+/// How the projection on Š_n breaks exact ties between equidistant grid points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum TieRule {
+    /// [`SimplexGrid::project_rank`]: the unit to the lower index (the crate's projection).
+    #[default]
+    Nearest,
+    /// [`SimplexGrid::project_rank_ties_high`]: the lexicographically smaller point (the
+    /// choice of the peer's KDTree in every tie of their SIS grid, proofs/robust.md R7).
+    TiesHigh,
+}
+
+impl TieRule {
+    /// Parses `nearest` or `ties-high`.
+    pub fn parse(s: &str) -> Result<Self> {
+        match s {
+            "nearest" => Ok(TieRule::Nearest),
+            "ties-high" => Ok(TieRule::TiesHigh),
+            _ => Err(Error::unknown("projection", s, "nearest, ties-high")),
+        }
+    }
 }
 
 impl ProfileSettings {
@@ -76,6 +101,13 @@ impl ProfileSettings {
                     format!("an outcome index < {}", self.metric.outcomes),
                 ));
             }
+        }
+        if self.learner.is_some() && self.projection == TieRule::TiesHigh {
+            return Err(Error::range(
+                "projection",
+                "ties-high",
+                "nearest with --learner (a learner projects by its grid's own rule)",
+            ));
         }
         if self.learner.is_some() && self.seeds.is_empty() {
             return Err(Error::range("seeds", 0, "≥ 1 for a learner"));
@@ -218,7 +250,12 @@ pub fn run<M: MeanFieldModel>(
         ));
     }
     let grid = SimplexGrid::new(s.grid, model.n_states())?;
-    let mdp = ProjectedMdp::build(model, grid)?;
+    let mdp = match s.projection {
+        TieRule::Nearest => ProjectedMdp::build(model, grid)?,
+        TieRule::TiesHigh => {
+            ProjectedMdp::build_with_projection(model, grid, |g, mu| g.project_rank_ties_high(mu))?
+        }
+    };
     let (worst, worst_rule) = match s.worst {
         Some(w) => (w, "given (--worst)".to_string()),
         None => (

@@ -301,11 +301,13 @@ fn sis_robust() -> mfrl::model::declared::Declared {
 
 /// Robust MFQ's sampled target, line by line the peer's `compute_single_robust_target`: its mean
 /// over the drawn outcome e ~ p̂ is the robust backup f̃ + γ·W_rule(J) of its own λ rule (exact:
-/// the dual at its breakpoints; a grid: the sup over the grid), to rounding. Evaluating the
-/// inner minimum at λ = 0 instead of λ* breaks it (checked).
+/// the dual at its breakpoints; a grid: the sup over the grid), to rounding. The test has teeth:
+/// the target of the grid {0} (the inner minimum taken at λ = 0 whatever λ* is) misses the exact
+/// backup on most of these instances.
 #[test]
 fn robust_mfq_target_is_the_robust_backup_in_expectation() {
     use mfrl::learn::robust_mfq::robust_target;
+    let mut missed = 0;
     for seed in 0..200u64 {
         let k = 2 + (seed % 6) as usize;
         let (probs, v, x) = instance(seed, k);
@@ -326,7 +328,14 @@ fn robust_mfq_target_is_the_robust_backup_in_expectation() {
                 "seed {seed}, {rule:?}: mean target {mean} vs backup {backup}"
             );
         }
+        let zero = LambdaRule::Grid(vec![0.0]);
+        let wrong: f64 = (0..k)
+            .map(|e| probs[e] * robust_target(-0.3, 0.9, &v, e, &probs, &cost, budget, &zero))
+            .sum();
+        let exact = -0.3 + 0.9 * worst_case_dual(&probs, &v, &cost, budget).0;
+        missed += ((wrong - exact).abs() > 1e-9) as usize;
     }
+    assert!(missed > 100, "the λ = 0 target missed only {missed} of 200");
 }
 
 /// Robust MFQ converges to the exact robust Q̌ of its own λ rule (robust value iteration on the
@@ -469,4 +478,54 @@ fn robust_profile_of_a_learner_has_intervals_over_seeds() {
         assert!(q.is_finite() && q < 0.1, "{l}");
     }
     let _ = std::fs::remove_dir_all(&tmp);
+}
+
+/// The peer's published numbers depend on how their projection (scipy's KDTree) breaks exact
+/// ties between equidistant grid points (proofs/robust.md R7). SIS: with the crate's projection
+/// the exact λ-grid policy at M = 0.3 costs 1.1339330024 under p = 1; with the ties-high rule
+/// (the lexicographically smaller point, KDTree's choice in all five ties of this grid) it costs
+/// their idealized 1.13817204294 and their published learned best (M = 0.75: 1.13817204295, a
+/// 20-seed interval of width 1e-11), and their idealized costs at M = 0.3 under p = 0 and 0.5
+/// (paper_results/final_policy_costs.csv of their repository). SEIR (models/seir-robust.toml,
+/// Š_8, γ = 0.9): KDTree's ties there follow no rule this crate has, so the pin is the other
+/// way round: this crate's solver with its own projection equals their code run with every
+/// transition re-projected by this crate's rule (scripts/peer_tie_rule.py: 2.50915826588,
+/// 2.70939737796, 2.59055237143), a check of the model file against their `seir_env.py`. Their
+/// evaluation stops at a 10⁻¹⁰ step: the tolerances are 1e-9 (γ = 0.5) and 1e-8 (γ = 0.9).
+#[test]
+fn the_peers_tables_reproduced_with_their_tie_rule() {
+    let cost = |model: &mfrl::model::declared::Declared, n: usize, d: usize, radius: f64, drift: f64, peer_ties: bool| {
+        let grid = SimplexGrid::new(n, d).unwrap();
+        let mdp = if peer_ties {
+            ProjectedMdp::build_with_projection(model, grid, |g, mu| g.project_rank_ties_high(mu)).unwrap()
+        } else {
+            ProjectedMdp::build(model, grid).unwrap()
+        };
+        let mut a = Ambiguity::from_values(&[0.5, 0.81, 1.8], 0.0, 1.0).unwrap();
+        a.lambda = LambdaRule::peer();
+        -mfrl::exact::robust::exact_profile(&mdp, &a, &[radius], &[drift], 2).unwrap()[0].mean_value
+    };
+    let sis = sis_robust();
+    let ours = cost(&sis, 12, 2, 0.3, 1.0, false);
+    assert!((ours - 1.1339330024813894).abs() < 1e-12, "{ours}");
+    for (radius, drift, theirs, tol) in [
+        (0.3, 1.0, 1.13817204294, 1e-9),
+        (0.75, 1.0, 1.13817204295, 1e-9),
+        (0.3, 0.5, 1.09957387176, 1e-9),
+        (0.3, 0.0, 1.05069160824, 1e-9),
+        (0.03, 0.5, 1.08020722462, 1e-9),
+    ] {
+        let c = cost(&sis, 12, 2, radius, drift, true);
+        assert!((c - theirs).abs() < tol, "SIS M = {radius}, p = {drift}: {c} vs their {theirs}");
+    }
+    assert!((ours - 1.13817204294).abs() > 1e-3, "the tie rule is what differs");
+    let seir = mfrl::model::declared::Declared::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/models/seir-robust.toml"
+    )))
+    .unwrap();
+    for (radius, drift, theirs) in [(0.0, 0.0, 2.50915826588), (0.0, 1.0, 2.70939737796), (0.5, 1.0, 2.59055237143)] {
+        let c = cost(&seir, 8, 4, radius, drift, false);
+        assert!((c - theirs).abs() < 1e-8, "SEIR M = {radius}, p = {drift}: {c} vs their code's {theirs}");
+    }
 }
