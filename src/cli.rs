@@ -439,7 +439,11 @@ enum Cmd {
         #[arg(long, default_value_t = 12)]
         grid: usize,
         /// The radii m ≥ 0, comma separated.
-        #[arg(long, default_value = "0,0.03,0.1,0.25,0.5,0.75,1", allow_hyphen_values = true)]
+        #[arg(
+            long,
+            default_value = "0,0.03,0.1,0.25,0.5,0.75,1",
+            allow_hyphen_values = true
+        )]
         radii: String,
         /// The drifts p ∈ [0, 1] of the true laws (1 − p)·p̂ + p·δ_worst, comma separated.
         #[arg(

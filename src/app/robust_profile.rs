@@ -78,7 +78,11 @@ impl ProfileSettings {
             return Err(Error::range("grid", 0, "n ≥ 1"));
         }
         if self.radii.is_empty() {
-            return Err(Error::range("radii", "[]", "a non-empty list of radii m ≥ 0"));
+            return Err(Error::range(
+                "radii",
+                "[]",
+                "a non-empty list of radii m ≥ 0",
+            ));
         }
         for &m in &self.radii {
             if !(m.is_finite() && m >= 0.0) {
@@ -86,7 +90,11 @@ impl ProfileSettings {
             }
         }
         if self.drifts.is_empty() {
-            return Err(Error::range("drifts", "[]", "a non-empty list of p in [0, 1]"));
+            return Err(Error::range(
+                "drifts",
+                "[]",
+                "a non-empty list of p in [0, 1]",
+            ));
         }
         for &p in &self.drifts {
             if !(0.0..=1.0).contains(&p) {
@@ -499,7 +507,9 @@ fn sentences<M: MeanFieldModel + ?Sized>(
         }
         out.push(line + ".");
     }
-    let mono = best.windows(2).all(|w| w[0].best_radius <= w[1].best_radius);
+    let mono = best
+        .windows(2)
+        .all(|w| w[0].best_radius <= w[1].best_radius);
     out.push(if mono {
         "The best radius does not decrease as the drift grows.".into()
     } else {
@@ -567,7 +577,8 @@ fn write_outputs(dir: &Path, rep: &ProfileReport) -> Result<()> {
             b.nominal_cost.map_or("—".into(), |c| format!("{c:.10}"))
         );
     }
-    md += "\nFiles: profile.csv (every radius × drift), best.csv, profile.json, rows.jsonl (one row \
+    md +=
+        "\nFiles: profile.csv (every radius × drift), best.csv, profile.json, rows.jsonl (one row \
            per radius and seed), profile.svg, best_radius.svg.\n";
     w("report.md", md)?;
     use crate::plot::{draw, Figure, Series};
@@ -591,7 +602,10 @@ fn write_outputs(dir: &Path, rep: &ProfileReport) -> Result<()> {
     draw(
         &dir.join("profile.svg"),
         &Figure {
-            title: format!("{}: cost of each radius's policy under drifted laws", rep.model),
+            title: format!(
+                "{}: cost of each radius's policy under drifted laws",
+                rep.model
+            ),
             x_label: "drift p towards the worst outcome".into(),
             y_label: "cost (mean over Š of the discounted cost)".into(),
             series,

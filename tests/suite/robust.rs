@@ -378,14 +378,23 @@ fn robust_mfq_converges_to_the_robust_q_of_its_rule() {
         assert!(err < 0.01, "{:?}: q_error {err}", a.lambda);
         assert_eq!(r.coverage, 1.0);
         let again = robust_mfq(&sim, &grid, &s, 1).unwrap();
-        assert!(r.q.iter().zip(&again.q).all(|(x, y)| x.to_bits() == y.to_bits()));
+        assert!(r
+            .q
+            .iter()
+            .zip(&again.q)
+            .all(|(x, y)| x.to_bits() == y.to_bits()));
     }
 }
 
 /// A run of `mfrl robust-profile` into `dir`.
 fn profile(dir: &std::path::Path, args: &[&str]) -> std::process::Output {
     std::process::Command::new(env!("CARGO_BIN_EXE_mfrl"))
-        .args(["robust-profile", "--model-file", "models/sis-robust.toml", "--out"])
+        .args([
+            "robust-profile",
+            "--model-file",
+            "models/sis-robust.toml",
+            "--out",
+        ])
         .arg(dir)
         .args(args)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
@@ -402,34 +411,86 @@ fn profile(dir: &std::path::Path, args: &[&str]) -> std::process::Output {
 fn robust_profile_cli_reproduces_resumes_and_refuses() {
     let tmp = std::env::temp_dir().join(format!("mfrl-rp-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
-    let base = ["--radii", "0,0.03,0.25", "--drifts", "0,0.5,1", "--lambda-grid", "peer"];
+    let base = [
+        "--radii",
+        "0,0.03,0.25",
+        "--drifts",
+        "0,0.5,1",
+        "--lambda-grid",
+        "peer",
+    ];
     let o = profile(&tmp, &[&base[..], &["--json"]].concat());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let rep: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!(rep["worst"], 2, "δ at β = 1.8 costs the nominal policy most");
+    assert_eq!(
+        rep["worst"], 2,
+        "δ at β = 1.8 costs the nominal policy most"
+    );
     let b = &rep["best"][1];
     assert_eq!(b["drift"], 0.5);
     assert_eq!(b["best_radius"], 0.03);
     let c = b["best_cost"].as_f64().unwrap();
     assert!((c - 1.08020722462).abs() < 1e-9, "{c}");
-    assert!(b["best_cost_ci95"].is_null(), "an exact policy has no interval");
-    for f in ["profile.csv", "best.csv", "profile.json", "report.md", "profile.svg", "best_radius.svg", "rows.jsonl"] {
+    assert!(
+        b["best_cost_ci95"].is_null(),
+        "an exact policy has no interval"
+    );
+    for f in [
+        "profile.csv",
+        "best.csv",
+        "profile.json",
+        "report.md",
+        "profile.svg",
+        "best_radius.svg",
+        "rows.jsonl",
+    ] {
         assert!(tmp.join(f).exists(), "{f}");
     }
     let md = std::fs::read_to_string(tmp.join("report.md")).unwrap();
-    assert!(md.contains("p = 0.5: the best radius is 0.03 at cost 1.0802072247"), "{md}");
+    assert!(
+        md.contains("p = 0.5: the best radius is 0.03 at cost 1.0802072247"),
+        "{md}"
+    );
     let o = profile(&tmp, &[&base[..], &["--json"]].concat());
     let rep: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!((rep["computed_rows"].as_u64(), rep["reused_rows"].as_u64()), (Some(0), Some(3)));
+    assert_eq!(
+        (rep["computed_rows"].as_u64(), rep["reused_rows"].as_u64()),
+        (Some(0), Some(3))
+    );
     let o = profile(
         &tmp,
-        &["--radii", "0,0.03,0.25,1", "--drifts", "0,0.5,1", "--lambda-grid", "peer", "--json"],
+        &[
+            "--radii",
+            "0,0.03,0.25,1",
+            "--drifts",
+            "0,0.5,1",
+            "--lambda-grid",
+            "peer",
+            "--json",
+        ],
     );
     let rep: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!((rep["computed_rows"].as_u64(), rep["reused_rows"].as_u64()), (Some(1), Some(3)));
-    let o = profile(&tmp, &["--radii", "0,0.03", "--drifts", "0,1", "--lambda-grid", "peer"]);
+    assert_eq!(
+        (rep["computed_rows"].as_u64(), rep["reused_rows"].as_u64()),
+        (Some(1), Some(3))
+    );
+    let o = profile(
+        &tmp,
+        &[
+            "--radii",
+            "0,0.03",
+            "--drifts",
+            "0,1",
+            "--lambda-grid",
+            "peer",
+        ],
+    );
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("drifts"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("drifts"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let _ = std::fs::remove_dir_all(&tmp);
     for (args, flag) in [
         (&["--radii", "-1,0"][..], "radii"),
@@ -443,7 +504,10 @@ fn robust_profile_cli_reproduces_resumes_and_refuses() {
         let o = profile(&tmp, args);
         let e = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {e}");
-        assert!(e.contains(&format!("`{flag}`")) && !e.contains("panicked"), "{args:?}: {e}");
+        assert!(
+            e.contains(&format!("`{flag}`")) && !e.contains("panicked"),
+            "{args:?}: {e}"
+        );
     }
     let _ = std::fs::remove_dir_all(&tmp);
 }
@@ -458,8 +522,19 @@ fn robust_profile_of_a_learner_has_intervals_over_seeds() {
     let o = profile(
         &tmp,
         &[
-            "--grid", "4", "--radii", "0,0.3", "--drifts", "0,1", "--learner", "robust-mfq",
-            "--seeds", "3", "--set", "updates=20000", "--json",
+            "--grid",
+            "4",
+            "--radii",
+            "0,0.3",
+            "--drifts",
+            "0,1",
+            "--learner",
+            "robust-mfq",
+            "--seeds",
+            "3",
+            "--set",
+            "updates=20000",
+            "--json",
         ],
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -468,7 +543,11 @@ fn robust_profile_of_a_learner_has_intervals_over_seeds() {
     for c in rep["cells"].as_array().unwrap() {
         assert_eq!(c["seeds"], 3);
         let ci = c["cost_ci95"].as_array().unwrap();
-        let (lo, hi, m) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap(), c["cost"].as_f64().unwrap());
+        let (lo, hi, m) = (
+            ci[0].as_f64().unwrap(),
+            ci[1].as_f64().unwrap(),
+            c["cost"].as_f64().unwrap(),
+        );
         assert!(lo <= m && m <= hi);
     }
     let rows = std::fs::read_to_string(tmp.join("rows.jsonl")).unwrap();
@@ -490,14 +569,21 @@ fn robust_profile_of_a_learner_has_intervals_over_seeds() {
 /// Š_8, γ = 0.9): KDTree's ties there follow no rule this crate has, so the pin is the other
 /// way round: this crate's solver with its own projection equals their code run with every
 /// transition re-projected by this crate's rule (scripts/peer_tie_rule.py: 2.50915826588,
-/// 2.70939737796, 2.59055237143), a check of the model file against their `seir_env.py`. Their
+/// 2.70939737796, 2.59055237143), a check of the model file against their `seir_env.py`; the
+/// same for the systemic risk (models/sysrisk-robust.toml against `sysrisk_env.py`, 1e-9). Their
 /// evaluation stops at a 10⁻¹⁰ step: the tolerances are 1e-9 (γ = 0.5) and 1e-8 (γ = 0.9).
 #[test]
 fn the_peers_tables_reproduced_with_their_tie_rule() {
-    let cost = |model: &mfrl::model::declared::Declared, n: usize, d: usize, radius: f64, drift: f64, peer_ties: bool| {
+    let cost = |model: &mfrl::model::declared::Declared,
+                n: usize,
+                d: usize,
+                radius: f64,
+                drift: f64,
+                peer_ties: bool| {
         let grid = SimplexGrid::new(n, d).unwrap();
         let mdp = if peer_ties {
-            ProjectedMdp::build_with_projection(model, grid, |g, mu| g.project_rank_ties_high(mu)).unwrap()
+            ProjectedMdp::build_with_projection(model, grid, |g, mu| g.project_rank_ties_high(mu))
+                .unwrap()
         } else {
             ProjectedMdp::build(model, grid).unwrap()
         };
@@ -516,16 +602,58 @@ fn the_peers_tables_reproduced_with_their_tie_rule() {
         (0.03, 0.5, 1.08020722462, 1e-9),
     ] {
         let c = cost(&sis, 12, 2, radius, drift, true);
-        assert!((c - theirs).abs() < tol, "SIS M = {radius}, p = {drift}: {c} vs their {theirs}");
+        assert!(
+            (c - theirs).abs() < tol,
+            "SIS M = {radius}, p = {drift}: {c} vs their {theirs}"
+        );
     }
-    assert!((ours - 1.13817204294).abs() > 1e-3, "the tie rule is what differs");
+    assert!(
+        (ours - 1.13817204294).abs() > 1e-3,
+        "the tie rule is what differs"
+    );
     let seir = mfrl::model::declared::Declared::load(std::path::Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/models/seir-robust.toml"
     )))
     .unwrap();
-    for (radius, drift, theirs) in [(0.0, 0.0, 2.50915826588), (0.0, 1.0, 2.70939737796), (0.5, 1.0, 2.59055237143)] {
+    for (radius, drift, theirs) in [
+        (0.0, 0.0, 2.50915826588),
+        (0.0, 1.0, 2.70939737796),
+        (0.5, 1.0, 2.59055237143),
+    ] {
         let c = cost(&seir, 8, 4, radius, drift, false);
-        assert!((c - theirs).abs() < 1e-8, "SEIR M = {radius}, p = {drift}: {c} vs their code's {theirs}");
+        assert!(
+            (c - theirs).abs() < 1e-8,
+            "SEIR M = {radius}, p = {drift}: {c} vs their code's {theirs}"
+        );
+    }
+    // systemic risk (models/sysrisk-robust.toml, Š_5, 216 feedbacks): ground metric on the shocks
+    // {−1, 0, 1}, drift towards the −1 shock (outcome 0), their code under this crate's projection
+    let sys = mfrl::model::declared::Declared::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/models/sysrisk-robust.toml"
+    )))
+    .unwrap();
+    let mdp = ProjectedMdp::build(&sys, SimplexGrid::new(5, 3).unwrap()).unwrap();
+    let mut a = Ambiguity::from_values(&[-1.0, 0.0, 1.0], 0.0, 1.0).unwrap();
+    a.lambda = LambdaRule::peer();
+    let cells =
+        mfrl::exact::robust::exact_profile(&mdp, &a, &[0.0, 0.6], &[0.0, 0.5, 1.0], 0).unwrap();
+    let theirs = [
+        2.16493506487,
+        3.47471655322,
+        4.74666666662,
+        2.57442598403,
+        2.88149031249,
+        3.33714285712,
+    ];
+    for (c, t) in cells.iter().zip(theirs) {
+        assert!(
+            (-c.mean_value - t).abs() < 1e-9,
+            "systemic risk M = {}, p = {}: {} vs their code's {t}",
+            c.radius,
+            c.drift,
+            -c.mean_value
+        );
     }
 }
