@@ -657,3 +657,60 @@ fn the_peers_tables_reproduced_with_their_tie_rule() {
         );
     }
 }
+
+/// The harness on a robust problem (`Harness::with_robust`): a robust-mfq table's `q_error` is
+/// its distance to the exact robust Q̌ of the ball (the same figure `robust_figures` computes from
+/// robust value iteration), beside its distance to the nominal Q̌; its greedy policy's exact costs
+/// under the drifted laws come with it; the peer's SIS on Š_4, m = 0.3, 2·10⁵ updates.
+#[test]
+fn the_harness_scores_a_robust_learner_against_the_robust_q() {
+    use mfrl::eval::{Harness, Problem, RobustScoring};
+    let model = sis_robust();
+    let mut a = Ambiguity::from_values(&[0.5, 0.81, 1.8], 0.3, 1.0).unwrap();
+    a.lambda = LambdaRule::Exact;
+    let h = Harness::new(
+        Problem::Finite {
+            name: "sis-robust".into(),
+            model: &model,
+        },
+        &mfrl::app::bench::suite_eval("quick").unwrap(),
+    )
+    .unwrap()
+    .with_robust(RobustScoring {
+        ambiguity: a.clone(),
+        worst: 2,
+        drifts: vec![0.0, 1.0],
+    })
+    .unwrap();
+    let ctx = mfrl::learn::registry::LearnerContext {
+        grid: 4,
+        ambiguity: Some(a.clone()),
+        ..Default::default()
+    };
+    let l = mfrl::learn::registry::Registry::builtin()
+        .build_tabular(
+            &mfrl::learn::registry::LearnerSpec::named("robust-mfq").with("updates", 200_000),
+            &ctx,
+        )
+        .unwrap();
+    let sim = mfrl::model::Sampled::new(&model);
+    let learned = l.learn(mfrl::learn::Env::Finite(&sim), 200_000, 0).unwrap();
+    let t = learned.q_table.clone().unwrap();
+    let row = h.score("robust-mfq".into(), 200_000, 0, learned).unwrap();
+    let rs = row.robust.as_ref().unwrap();
+    let grid = SimplexGrid::new(4, 2).unwrap();
+    let mdp = ProjectedMdp::build(&model, grid.clone()).unwrap();
+    let r = RobustMdp::new(&mdp, a).unwrap();
+    let s = robust_value_iteration(&r, 1e-12, 10_000);
+    let direct = mfrl::metrics::sup_distance(&t.values, &r.q_table(&s.values));
+    assert!((row.q_error.unwrap() - direct).abs() < 1e-9, "{row:?}");
+    assert!((rs.q_error - direct).abs() < 1e-9);
+    assert!(rs.q_error < 0.02, "{}", rs.q_error);
+    let nominal = rs.q_error_nominal.unwrap();
+    assert!(nominal > rs.q_error + 0.01, "nominal {nominal}");
+    assert_eq!(rs.values.len(), 2);
+    assert!(
+        rs.values[1].mean_value < rs.values[0].mean_value,
+        "the drift costs"
+    );
+}
