@@ -1,7 +1,9 @@
 //! Criterion benchmarks of the core: one value-iteration sweep of the projected cyber problem
 //! (entries per second = |Š_n|·|Ã| per sweep) over a size grid, and projection + rank of one
 //! distribution (ns); one sweep of robust VI (the exact dual, and the peer's λ grid) beside the
-//! nominal sweep on the cyber model with a three-outcome noise (src/exact/robust.rs).
+//! nominal sweep on the cyber model with a three-outcome noise (src/exact/robust.rs); whole
+//! solves of robust VI against nominal VI on the same grid for the peer's SIS (Š_12) and SEIR
+//! (Š_8) benchmarks; robust MFQ's Q-updates per second (src/learn/robust_mfq.rs).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use std::hint::black_box;
@@ -80,5 +82,79 @@ fn robust_sweep(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, vi_sweep, projection, robust_sweep);
+fn declared(name: &str) -> mfrl::model::declared::Declared {
+    mfrl::model::declared::Declared::load(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(name),
+    )
+    .unwrap()
+}
+
+fn robust_vi_solve(c: &mut Criterion) {
+    use mfrl::exact::robust::{robust_value_iteration, Ambiguity, LambdaRule, RobustMdp};
+    use mfrl::exact::solve::{VI_MAX_ITER, VI_TOL};
+    let mut g = c.benchmark_group("robust_vi_solve");
+    g.sample_size(10);
+    for (file, n, d) in [
+        ("models/sis-robust.toml", 12, 2),
+        ("models/seir-robust.toml", 8, 4),
+    ] {
+        let m = declared(file);
+        let mdp = ProjectedMdp::build(&m, SimplexGrid::new(n, d).unwrap()).unwrap();
+        let label = format!("{}_n{n}", m.name());
+        g.bench_function(BenchmarkId::new("nominal_vi", &label), |b| {
+            b.iter(|| mfrl::exact::vi::value_iteration(black_box(&mdp), VI_TOL, VI_MAX_ITER))
+        });
+        for (name, rule) in [
+            ("exact", LambdaRule::Exact),
+            ("peer_grid", LambdaRule::peer()),
+        ] {
+            let mut a = Ambiguity::from_values(&[0.5, 0.81, 1.8], 0.5, 1.0).unwrap();
+            a.lambda = rule;
+            let r = RobustMdp::new(&mdp, a).unwrap();
+            g.bench_function(BenchmarkId::new(format!("robust_vi_{name}"), &label), |b| {
+                b.iter(|| robust_value_iteration(black_box(&r), VI_TOL, VI_MAX_ITER))
+            });
+        }
+    }
+    g.finish();
+}
+
+fn robust_mfq_updates(c: &mut Criterion) {
+    use mfrl::exact::robust::{Ambiguity, LambdaRule};
+    use mfrl::learn::robust_mfq::{robust_mfq, RobustMfqSettings};
+    let m = declared("models/sis-robust.toml");
+    let sim = mfrl::model::Sampled::new(&m);
+    let grid = SimplexGrid::new(12, 2).unwrap();
+    let updates = 100_000u64;
+    let mut g = c.benchmark_group("robust_mfq_sis_n12");
+    g.sample_size(10);
+    g.throughput(Throughput::Elements(updates));
+    for (name, radius, rule) in [
+        ("nominal_target", 0.0, LambdaRule::Exact),
+        ("exact", 0.1, LambdaRule::Exact),
+        ("peer_grid", 0.1, LambdaRule::peer()),
+    ] {
+        let mut a = Ambiguity::from_values(&[0.5, 0.81, 1.8], radius, 1.0).unwrap();
+        a.lambda = rule;
+        let s = RobustMfqSettings {
+            ambiguity: Some(a),
+            w: 0.7,
+            coverage_passes: 0,
+            updates,
+        };
+        g.bench_function(name, |b| {
+            b.iter(|| robust_mfq(&sim, &grid, black_box(&s), 0).unwrap())
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(
+    benches,
+    vi_sweep,
+    projection,
+    robust_sweep,
+    robust_vi_solve,
+    robust_mfq_updates
+);
 criterion_main!(benches);
