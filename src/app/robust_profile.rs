@@ -607,7 +607,7 @@ fn write_outputs(dir: &Path, rep: &ProfileReport) -> Result<()> {
                 rep.model
             ),
             x_label: "drift p towards the worst outcome".into(),
-            y_label: "cost (mean over Š of the discounted cost)".into(),
+            y_label: "cost (mean over the grid points of the discounted cost)".into(),
             series,
             ..Figure::default()
         },
