@@ -290,3 +290,427 @@ fn the_peers_sis_table_reproduced() {
     // at M = 0.03 the exact operator's policy is still the nominal one: costlier under this drift
     assert!(cost("exact", 0.03, 0.5) > published + 1e-4);
 }
+
+fn sis_robust() -> mfrl::model::declared::Declared {
+    mfrl::model::declared::Declared::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/models/sis-robust.toml"
+    )))
+    .unwrap()
+}
+
+/// Robust MFQ's sampled target, line by line the peer's `compute_single_robust_target`: its mean
+/// over the drawn outcome e ~ p̂ is the robust backup f̃ + γ·W_rule(J) of its own λ rule (exact:
+/// the dual at its breakpoints; a grid: the sup over the grid), to rounding. The test has teeth:
+/// the target of the grid {0} (the inner minimum taken at λ = 0 whatever λ* is) misses the exact
+/// backup on most of these instances.
+#[test]
+fn robust_mfq_target_is_the_robust_backup_in_expectation() {
+    use mfrl::learn::robust_mfq::robust_target;
+    let mut missed = 0;
+    for seed in 0..200u64 {
+        let k = 2 + (seed % 6) as usize;
+        let (probs, v, x) = instance(seed, k);
+        let radius = 0.05 + 0.01 * (seed % 50) as f64;
+        let a = Ambiguity::from_values(&x, radius, 1.0 + (seed % 2) as f64).unwrap();
+        let (cost, budget) = (a.cost(), a.budget());
+        for rule in [LambdaRule::Exact, LambdaRule::peer()] {
+            let mean: f64 = (0..k)
+                .map(|e| probs[e] * robust_target(-0.3, 0.9, &v, e, &probs, &cost, budget, &rule))
+                .sum();
+            let w = match &rule {
+                LambdaRule::Exact => worst_case_dual(&probs, &v, &cost, budget).0,
+                LambdaRule::Grid(g) => worst_case_on_grid(&probs, &v, &cost, budget, g).0,
+            };
+            let backup = -0.3 + 0.9 * w;
+            assert!(
+                (mean - backup).abs() <= 1e-12 * (1.0 + backup.abs()),
+                "seed {seed}, {rule:?}: mean target {mean} vs backup {backup}"
+            );
+        }
+        let zero = LambdaRule::Grid(vec![0.0]);
+        let wrong: f64 = (0..k)
+            .map(|e| probs[e] * robust_target(-0.3, 0.9, &v, e, &probs, &cost, budget, &zero))
+            .sum();
+        let exact = -0.3 + 0.9 * worst_case_dual(&probs, &v, &cost, budget).0;
+        missed += ((wrong - exact).abs() > 1e-9) as usize;
+    }
+    assert!(missed > 100, "the λ = 0 target missed only {missed} of 200");
+}
+
+/// Robust MFQ converges to the exact robust Q̌ of its own λ rule (robust value iteration on the
+/// same grid), with the exact rule and with the peer's grid, on the peer's SIS at Š_4
+/// (5 points × 11 feedbacks) and m = 0.3: after 10⁶ updates (w = 0.7) its sup distance to its
+/// own rule's Q̌ is below 0.01 (measured 2.6e-3 and 4.1e-3 for the exact rule with seeds 0 and
+/// 1, 2.8e-6 and 7.3e-6 for the grid, whose maximiser here is λ = 0, a target that does not
+/// depend on the draw), while the two rules' Q̌ are further apart than that, so the test tells
+/// the rules apart. Same seed, same bits. About 2 s.
+#[test]
+fn robust_mfq_converges_to_the_robust_q_of_its_rule() {
+    use mfrl::learn::robust_mfq::{robust_mfq, RobustMfqSettings};
+    use mfrl::metrics::sup_distance;
+    let model = sis_robust();
+    let grid = SimplexGrid::new(4, 2).unwrap();
+    let mdp = ProjectedMdp::build(&model, grid.clone()).unwrap();
+    let beta = [0.5, 0.81, 1.8];
+    let exact_q = |rule: &LambdaRule| {
+        let mut a = Ambiguity::from_values(&beta, 0.3, 1.0).unwrap();
+        a.lambda = rule.clone();
+        let r = RobustMdp::new(&mdp, a.clone()).unwrap();
+        let s = robust_value_iteration(&r, 1e-12, 10_000);
+        assert_eq!(s.status, Status::Converged);
+        (a, r.q_table(&s.values))
+    };
+    let sim = mfrl::model::Sampled::new(&model);
+    let rules = [LambdaRule::Exact, LambdaRule::peer()];
+    let qs: Vec<_> = rules.iter().map(exact_q).collect();
+    let apart = sup_distance(&qs[0].1, &qs[1].1);
+    assert!(apart > 0.02, "the rules' fixed points are {apart} apart");
+    for (a, q) in &qs {
+        let s = RobustMfqSettings {
+            ambiguity: Some(a.clone()),
+            w: 0.7,
+            coverage_passes: 0,
+            updates: 1_000_000,
+        };
+        let r = robust_mfq(&sim, &grid, &s, 1).unwrap();
+        let err = sup_distance(&r.q, q);
+        assert!(err < 0.01, "{:?}: q_error {err}", a.lambda);
+        assert_eq!(r.coverage, 1.0);
+        let again = robust_mfq(&sim, &grid, &s, 1).unwrap();
+        assert!(r
+            .q
+            .iter()
+            .zip(&again.q)
+            .all(|(x, y)| x.to_bits() == y.to_bits()));
+    }
+}
+
+/// A run of `mfrl robust-profile` into `dir`.
+fn profile(dir: &std::path::Path, args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_mfrl"))
+        .args([
+            "robust-profile",
+            "--model-file",
+            "models/sis-robust.toml",
+            "--out",
+        ])
+        .arg(dir)
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap()
+}
+
+/// `mfrl robust-profile`: the exact profile with the peer's λ grid gives their published SIS
+/// entry (p = 0.5: best M = 0.03 at 1.08020722462, 20 seeds of robust Q-learning; their
+/// evaluation iterates to a 10⁻¹⁰ step, hence 1e-9); the files are written; a rerun with the same
+/// settings recomputes nothing, one with another radius adds only it, one with other drifts is
+/// refused (exit 2, naming the field); bad input exits 2 naming the flag.
+#[test]
+fn robust_profile_cli_reproduces_resumes_and_refuses() {
+    let tmp = std::env::temp_dir().join(format!("mfrl-rp-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    let base = [
+        "--radii",
+        "0,0.03,0.25",
+        "--drifts",
+        "0,0.5,1",
+        "--lambda-grid",
+        "peer",
+    ];
+    let o = profile(&tmp, &[&base[..], &["--json"]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rep: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(
+        rep["worst"], 2,
+        "δ at β = 1.8 costs the nominal policy most"
+    );
+    let b = &rep["best"][1];
+    assert_eq!(b["drift"], 0.5);
+    assert_eq!(b["best_radius"], 0.03);
+    let c = b["best_cost"].as_f64().unwrap();
+    assert!((c - 1.08020722462).abs() < 1e-9, "{c}");
+    assert!(
+        b["best_cost_ci95"].is_null(),
+        "an exact policy has no interval"
+    );
+    for f in [
+        "profile.csv",
+        "best.csv",
+        "profile.json",
+        "report.md",
+        "profile.svg",
+        "best_radius.svg",
+        "rows.jsonl",
+    ] {
+        assert!(tmp.join(f).exists(), "{f}");
+    }
+    let md = std::fs::read_to_string(tmp.join("report.md")).unwrap();
+    assert!(
+        md.contains("p = 0.5: the best radius is 0.03 at cost 1.0802072247"),
+        "{md}"
+    );
+    let o = profile(&tmp, &[&base[..], &["--json"]].concat());
+    let rep: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(
+        (rep["computed_rows"].as_u64(), rep["reused_rows"].as_u64()),
+        (Some(0), Some(3))
+    );
+    let o = profile(
+        &tmp,
+        &[
+            "--radii",
+            "0,0.03,0.25,1",
+            "--drifts",
+            "0,0.5,1",
+            "--lambda-grid",
+            "peer",
+            "--json",
+        ],
+    );
+    let rep: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(
+        (rep["computed_rows"].as_u64(), rep["reused_rows"].as_u64()),
+        (Some(1), Some(3))
+    );
+    let o = profile(
+        &tmp,
+        &[
+            "--radii",
+            "0,0.03",
+            "--drifts",
+            "0,1",
+            "--lambda-grid",
+            "peer",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("drifts"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let _ = std::fs::remove_dir_all(&tmp);
+    for (args, flag) in [
+        (&["--radii", "-1,0"][..], "radii"),
+        (&["--drifts", "0,1.5"][..], "drifts"),
+        (&["--worst", "3"][..], "worst"),
+        (&["--order", "0.5"][..], "order"),
+        (&["--lambda-grid=-2"][..], "lambda-grid"),
+        (&["--set", "w=0.7"][..], "set"),
+        (&["--learner", "robust-mfq", "--set", "w=0.4"][..], "w"),
+    ] {
+        let o = profile(&tmp, args);
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {e}");
+        assert!(
+            e.contains(&format!("`{flag}`")) && !e.contains("panicked"),
+            "{args:?}: {e}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+}
+
+/// With a learner, each radius has one row per seed, the costs carry 95% intervals over seeds
+/// and each row its q_error against the exact robust Q̌ of its radius. robust-mfq on Š_4 with
+/// 2·10⁴ updates, 3 seeds: about 1 s.
+#[test]
+fn robust_profile_of_a_learner_has_intervals_over_seeds() {
+    let tmp = std::env::temp_dir().join(format!("mfrl-rpl-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    let o = profile(
+        &tmp,
+        &[
+            "--grid",
+            "4",
+            "--radii",
+            "0,0.3",
+            "--drifts",
+            "0,1",
+            "--learner",
+            "robust-mfq",
+            "--seeds",
+            "3",
+            "--set",
+            "updates=20000",
+            "--json",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rep: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(rep["computed_rows"], 6);
+    for c in rep["cells"].as_array().unwrap() {
+        assert_eq!(c["seeds"], 3);
+        let ci = c["cost_ci95"].as_array().unwrap();
+        let (lo, hi, m) = (
+            ci[0].as_f64().unwrap(),
+            ci[1].as_f64().unwrap(),
+            c["cost"].as_f64().unwrap(),
+        );
+        assert!(lo <= m && m <= hi);
+    }
+    let rows = std::fs::read_to_string(tmp.join("rows.jsonl")).unwrap();
+    for l in rows.lines() {
+        let r: serde_json::Value = serde_json::from_str(l).unwrap();
+        let q = r["q_error"].as_f64().unwrap();
+        assert!(q.is_finite() && q < 0.1, "{l}");
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+}
+
+/// The peer's published numbers depend on how their projection (scipy's KDTree) breaks exact
+/// ties between equidistant grid points (proofs/robust.md R7). SIS: with the crate's projection
+/// the exact λ-grid policy at M = 0.3 costs 1.1339330024 under p = 1; with the ties-high rule
+/// (the lexicographically smaller point, KDTree's choice in all five ties of this grid) it costs
+/// their idealized 1.13817204294 and their published learned best (M = 0.75: 1.13817204295, a
+/// 20-seed interval of width 1e-11), and their idealized costs at M = 0.3 under p = 0 and 0.5
+/// (paper_results/final_policy_costs.csv of their repository). SEIR (models/seir-robust.toml,
+/// Š_8, γ = 0.9): KDTree's ties there follow no rule this crate has, so the pin is the other
+/// way round: this crate's solver with its own projection equals their code run with every
+/// transition re-projected by this crate's rule (scripts/peer_tie_rule.py: 2.50915826588,
+/// 2.70939737796, 2.59055237143), a check of the model file against their `seir_env.py`; the
+/// same for the systemic risk (models/sysrisk-robust.toml against `sysrisk_env.py`, 1e-9). Their
+/// evaluation stops at a 10⁻¹⁰ step: the tolerances are 1e-9 (γ = 0.5) and 1e-8 (γ = 0.9).
+#[test]
+fn the_peers_tables_reproduced_with_their_tie_rule() {
+    let cost = |model: &mfrl::model::declared::Declared,
+                n: usize,
+                d: usize,
+                radius: f64,
+                drift: f64,
+                peer_ties: bool| {
+        let grid = SimplexGrid::new(n, d).unwrap();
+        let mdp = if peer_ties {
+            ProjectedMdp::build_with_projection(model, grid, |g, mu| g.project_rank_ties_high(mu))
+                .unwrap()
+        } else {
+            ProjectedMdp::build(model, grid).unwrap()
+        };
+        let mut a = Ambiguity::from_values(&[0.5, 0.81, 1.8], 0.0, 1.0).unwrap();
+        a.lambda = LambdaRule::peer();
+        -mfrl::exact::robust::exact_profile(&mdp, &a, &[radius], &[drift], 2).unwrap()[0].mean_value
+    };
+    let sis = sis_robust();
+    let ours = cost(&sis, 12, 2, 0.3, 1.0, false);
+    assert!((ours - 1.1339330024813894).abs() < 1e-12, "{ours}");
+    for (radius, drift, theirs, tol) in [
+        (0.3, 1.0, 1.13817204294, 1e-9),
+        (0.75, 1.0, 1.13817204295, 1e-9),
+        (0.3, 0.5, 1.09957387176, 1e-9),
+        (0.3, 0.0, 1.05069160824, 1e-9),
+        (0.03, 0.5, 1.08020722462, 1e-9),
+    ] {
+        let c = cost(&sis, 12, 2, radius, drift, true);
+        assert!(
+            (c - theirs).abs() < tol,
+            "SIS M = {radius}, p = {drift}: {c} vs their {theirs}"
+        );
+    }
+    assert!(
+        (ours - 1.13817204294).abs() > 1e-3,
+        "the tie rule is what differs"
+    );
+    let seir = mfrl::model::declared::Declared::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/models/seir-robust.toml"
+    )))
+    .unwrap();
+    for (radius, drift, theirs) in [
+        (0.0, 0.0, 2.50915826588),
+        (0.0, 1.0, 2.70939737796),
+        (0.5, 1.0, 2.59055237143),
+    ] {
+        let c = cost(&seir, 8, 4, radius, drift, false);
+        assert!(
+            (c - theirs).abs() < 1e-8,
+            "SEIR M = {radius}, p = {drift}: {c} vs their code's {theirs}"
+        );
+    }
+    // systemic risk (models/sysrisk-robust.toml, Š_5, 216 feedbacks): ground metric on the shocks
+    // {−1, 0, 1}, drift towards the −1 shock (outcome 0), their code under this crate's projection
+    let sys = mfrl::model::declared::Declared::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/models/sysrisk-robust.toml"
+    )))
+    .unwrap();
+    let mdp = ProjectedMdp::build(&sys, SimplexGrid::new(5, 3).unwrap()).unwrap();
+    let mut a = Ambiguity::from_values(&[-1.0, 0.0, 1.0], 0.0, 1.0).unwrap();
+    a.lambda = LambdaRule::peer();
+    let cells =
+        mfrl::exact::robust::exact_profile(&mdp, &a, &[0.0, 0.6], &[0.0, 0.5, 1.0], 0).unwrap();
+    let theirs = [
+        2.16493506487,
+        3.47471655322,
+        4.74666666662,
+        2.57442598403,
+        2.88149031249,
+        3.33714285712,
+    ];
+    for (c, t) in cells.iter().zip(theirs) {
+        assert!(
+            (-c.mean_value - t).abs() < 1e-9,
+            "systemic risk M = {}, p = {}: {} vs their code's {t}",
+            c.radius,
+            c.drift,
+            -c.mean_value
+        );
+    }
+}
+
+/// The harness on a robust problem (`Harness::with_robust`): a robust-mfq table's `q_error` is
+/// its distance to the exact robust Q̌ of the ball (the same figure `robust_figures` computes from
+/// robust value iteration), beside its distance to the nominal Q̌; its greedy policy's exact costs
+/// under the drifted laws come with it; the peer's SIS on Š_4, m = 0.3, 2·10⁵ updates.
+#[test]
+fn the_harness_scores_a_robust_learner_against_the_robust_q() {
+    use mfrl::eval::{Harness, Problem, RobustScoring};
+    let model = sis_robust();
+    let mut a = Ambiguity::from_values(&[0.5, 0.81, 1.8], 0.3, 1.0).unwrap();
+    a.lambda = LambdaRule::Exact;
+    let h = Harness::new(
+        Problem::Finite {
+            name: "sis-robust".into(),
+            model: &model,
+        },
+        &mfrl::app::bench::suite_eval("quick").unwrap(),
+    )
+    .unwrap()
+    .with_robust(RobustScoring {
+        ambiguity: a.clone(),
+        worst: 2,
+        drifts: vec![0.0, 1.0],
+    })
+    .unwrap();
+    let ctx = mfrl::learn::registry::LearnerContext {
+        grid: 4,
+        ambiguity: Some(a.clone()),
+        ..Default::default()
+    };
+    let l = mfrl::learn::registry::Registry::builtin()
+        .build_tabular(
+            &mfrl::learn::registry::LearnerSpec::named("robust-mfq").with("updates", 200_000),
+            &ctx,
+        )
+        .unwrap();
+    let sim = mfrl::model::Sampled::new(&model);
+    let learned = l.learn(mfrl::learn::Env::Finite(&sim), 200_000, 0).unwrap();
+    let t = learned.q_table.clone().unwrap();
+    let row = h.score("robust-mfq".into(), 200_000, 0, learned).unwrap();
+    let rs = row.robust.as_ref().unwrap();
+    let grid = SimplexGrid::new(4, 2).unwrap();
+    let mdp = ProjectedMdp::build(&model, grid.clone()).unwrap();
+    let r = RobustMdp::new(&mdp, a).unwrap();
+    let s = robust_value_iteration(&r, 1e-12, 10_000);
+    let direct = mfrl::metrics::sup_distance(&t.values, &r.q_table(&s.values));
+    assert!((row.q_error.unwrap() - direct).abs() < 1e-9, "{row:?}");
+    assert!((rs.q_error - direct).abs() < 1e-9);
+    assert!(rs.q_error < 0.02, "{}", rs.q_error);
+    let nominal = rs.q_error_nominal.unwrap();
+    assert!(nominal > rs.q_error + 0.01, "nominal {nominal}");
+    assert_eq!(rs.values.len(), 2);
+    assert!(
+        rs.values[1].mean_value < rs.values[0].mean_value,
+        "the drift costs"
+    );
+}
