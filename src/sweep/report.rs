@@ -381,7 +381,7 @@ fn rate_series(rows: &[SweepRow]) -> BTreeMap<RateKey, Vec<&SweepRow>> {
             p.kappa.unwrap_or(f64::NAN).to_bits(),
             p.noise,
             p.noise_amplitude.map(f64::to_bits),
-            format!("{:?}", p.settings),
+            settings_label(&p.settings),
         ))
         .or_default()
         .push(r);
@@ -404,10 +404,23 @@ fn rate_name(k: &RateKey) -> String {
             s += &format!(" ×{}", f64::from_bits(a));
         }
     }
-    if k.6 != "{}" {
-        s += &format!(", {}", k.6.trim_matches(|c| c == '{' || c == '}'));
+    if !k.6.is_empty() {
+        s += &format!(", {}", k.6);
     }
     s
+}
+
+/// A point's other learner settings as `key = value, …` (strings without their quotes; empty
+/// when there are none), for the reports' labels.
+fn settings_label(settings: &BTreeMap<String, serde_json::Value>) -> String {
+    settings
+        .iter()
+        .map(|(k, v)| match v {
+            serde_json::Value::String(s) => format!("{k} = {s}"),
+            other => format!("{k} = {other}"),
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// Per N_epi of a series: (N, the ε of each seed).
