@@ -1021,14 +1021,7 @@ fn lq_section(
             r.learner,
             trained_on(r.agents),
             r.budget,
-            if r.diverged == 0 {
-                r.seeds.to_string()
-            } else {
-                format!(
-                    "{} ({} diverged: not evaluated, out of the means)",
-                    r.seeds, r.diverged
-                )
-            },
+            seeds_cell(r.seeds, r.diverged),
             r.lq_linear_seeds
                 .map_or("—".into(), |n| format!("{n} of {}", r.seeds - r.diverged)),
             fmt_ci(finite_or_none(r.policy_gap_rel), r.policy_gap_rel_ci95),
@@ -1215,14 +1208,7 @@ fn write_report(
                 r.learner,
                 trained_on(r.agents),
                 r.budget,
-                if r.diverged == 0 {
-                    r.seeds.to_string()
-                } else {
-                    format!(
-                        "{} ({} diverged: not evaluated, out of the means)",
-                        r.seeds, r.diverged
-                    )
-                },
+                seeds_cell(r.seeds, r.diverged),
                 match r.q_reference_status {
                     Some(st) if st != crate::exact::Status::Converged => format!(
                         "{} (not certified: the exact Q̌ is {st:?})",
@@ -1292,4 +1278,14 @@ fn write_report(
         top.values().map(|r| BenchRow::from(*r)).collect(),
         reports.iter().map(BenchRow::from).collect(),
     ))
+}
+
+/// A report's seeds cell: the count, and how many diverged (those are not evaluated and are left
+/// out of the means).
+fn seeds_cell(seeds: usize, diverged: usize) -> String {
+    if diverged == 0 {
+        seeds.to_string()
+    } else {
+        format!("{seeds} ({diverged} diverged: not evaluated, out of the means)")
+    }
 }

@@ -130,27 +130,6 @@ pub struct LqPgLearner {
     start_l: Option<Vec<Vec<f64>>>,
 }
 
-fn start_matrix(name: &str, rows: &Option<Vec<Vec<f64>>>, k: usize, d: usize) -> Result<Mat> {
-    let Some(rows) = rows else {
-        return Ok(Mat::zeros(k, d));
-    };
-    if rows.len() != k || rows.iter().any(|r| r.len() != d) {
-        return Err(Error::range(
-            name,
-            format!(
-                "{} rows of lengths {:?}",
-                rows.len(),
-                rows.iter().map(Vec::len).collect::<Vec<_>>()
-            ),
-            format!("a k × d = {k} × {d} matrix (rows), or null for 0"),
-        ));
-    }
-    if let Some(v) = rows.iter().flatten().find(|v| !v.is_finite()) {
-        return Err(Error::range(name, v, "finite entries"));
-    }
-    Ok(Mat::from_fn(k, d, |i, j| rows[i][j]))
-}
-
 impl LqPgLearner {
     /// `lq-exact` or `lq-natural`, settings checked.
     pub fn exact(name: &str, method: Method, s: ExactPgSettings) -> Result<Self> {
@@ -227,8 +206,8 @@ impl LqPgLearner {
         let t0 = Instant::now();
         let (k, d) = (env.k(), env.d());
         let mut fb = Feedback {
-            k: start_matrix("start_k", &self.start_k, k, d)?,
-            l: start_matrix("start_l", &self.start_l, k, d)?,
+            k: crate::lq::env::matrix_setting("start_k", &self.start_k, k, d)?,
+            l: crate::lq::env::matrix_setting("start_l", &self.start_l, k, d)?,
         };
         let n = k * d;
         let mut rng = Pcg64::seed_from_u64(seed);

@@ -285,27 +285,30 @@ pub struct LqFlowSim<'m> {
 
 /// The settings' K₀, checked against the model (k × d, finite).
 pub fn base_k(model: &LqModel, settings: &LqFlowSettings) -> Result<Mat> {
-    let (k, d) = (model.k(), model.d());
-    match &settings.base_k {
-        None => Ok(Mat::zeros(k, d)),
-        Some(rows) => {
-            if rows.len() != k || rows.iter().any(|r| r.len() != d) {
-                return Err(Error::range(
-                    "lq.base_k",
-                    format!(
-                        "{} rows of lengths {:?}",
-                        rows.len(),
-                        rows.iter().map(Vec::len).collect::<Vec<_>>()
-                    ),
-                    format!("a k × d = {k} × {d} matrix (rows), or null for 0"),
-                ));
-            }
-            if let Some(v) = rows.iter().flatten().find(|v| !v.is_finite()) {
-                return Err(Error::range("lq.base_k", v, "finite entries"));
-            }
-            Ok(Mat::from_fn(k, d, |i, j| rows[i][j]))
-        }
+    matrix_setting("lq.base_k", &settings.base_k, model.k(), model.d())
+}
+
+/// A k × d matrix given as rows (null: zero), checked: the shape, and finite entries; an error
+/// names the setting `name`.
+pub fn matrix_setting(name: &str, rows: &Option<Vec<Vec<f64>>>, k: usize, d: usize) -> Result<Mat> {
+    let Some(rows) = rows else {
+        return Ok(Mat::zeros(k, d));
+    };
+    if rows.len() != k || rows.iter().any(|r| r.len() != d) {
+        return Err(Error::range(
+            name,
+            format!(
+                "{} rows of lengths {:?}",
+                rows.len(),
+                rows.iter().map(Vec::len).collect::<Vec<_>>()
+            ),
+            format!("a k × d = {k} × {d} matrix (rows), or null for 0"),
+        ));
     }
+    if let Some(v) = rows.iter().flatten().find(|v| !v.is_finite()) {
+        return Err(Error::range(name, v, "finite entries"));
+    }
+    Ok(Mat::from_fn(k, d, |i, j| rows[i][j]))
 }
 
 impl<'m> LqFlowSim<'m> {
