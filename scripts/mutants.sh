@@ -20,9 +20,12 @@ cd "$(dirname "$0")/.."
 export PROPTEST_RNG_SEED=20261214
 
 # scope | files | test modules (regex alternatives over the test names' first component)
+# A scope's modules are the ones that test its files directly: each test process rebuilds its
+# shared contexts under nextest, so a wide filter (supremum's once included theorem2 and verdicts:
+# a 256 s baseline) multiplies the cost of every mutant.
 SCOPES=$(cat <<'EOF'
 simplex|src/simplex.rs|simplex|projected_tables|supremum
-supremum|src/supremum.rs|supremum|theorem2|verdicts
+supremum|src/supremum.rs|supremum
 bellman|src/bellman.rs|bellman|projected_tables|reference|cyber|solvers_agree
 exact|src/exact/mod.rs src/exact/vi.rs src/exact/pi.rs src/exact/lp.rs src/exact/solve.rs src/exact/robust.rs|exact|solvers_agree|solve_checks|projected_tables|cyber|statuses|robust|cli
 reference|src/exact/reference.rs|reference|verdicts|learners|theorem2
