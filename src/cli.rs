@@ -1338,6 +1338,7 @@ fn population_swarm(
         seed,
         substeps,
         scheme: ParticleScheme::parse(scheme)?,
+        normals: particles::NormalSource::default(),
     };
     let m0 = crate::eval::rollout::swarm_init(&swarm, init)?;
     particles::check_settings(&swarm, &m0, &settings)?;

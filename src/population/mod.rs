@@ -19,6 +19,7 @@
 //! [`RelaxedPopulationSimulator`] (a `ContinuousSimulator` over the relaxed view: DDPG); the
 //! swarm's particle system is [`particles`].
 
+pub mod normal;
 pub mod particles;
 
 /// `mfrl population`'s default number of paths per N (finite models).

@@ -14,6 +14,17 @@
 //!   M^N_i = count_i/(N·h) is a density on the oracle's points (h·ΣM^N = 1) and the oracle's reward
 //!   Δt·h·Σ[M(−½a² + φ) − M ln M] applies to it unchanged (its −M ln M needs a density, hence a
 //!   histogram).
+//! * **The kernel** moves blocks of [`BLOCK`] particles: the block's normals first
+//!   ([`super::normal::NormalBlock`], rand_distr's ziggurat on four interleaved streams), then one
+//!   pass per part of the sub-step (interpolation, the move, the wrap onto the torus), each a loop
+//!   without branches over positions kept as one array (a move longer than N_p, which the one-period
+//!   wrap misses, is caught by a check of the block and wrapped exactly); the histogram is counted
+//!   from the block after its last sub-step, into four interleaved counts per cell. The AVX2 build
+//!   of the kernel is chosen at run time where the CPU has it, with the same bits as the portable
+//!   one. Before this kernel (to stop 30) each draw was rand_distr's `StandardNormal` on the path's
+//!   own `Pcg64`; the draws now come from streams seeded from it, so a seed gives other (equally
+//!   distributed) paths than it did then, and a `population` journal from then does not resume
+//!   ([`ParticleSettings::normals`]).
 //! * **Initial positions** from a density m₀: the counts per cell are one multinomial
 //!   (N; h·m₀) and each particle is uniform in its cell, so the initial histogram is an exact
 //!   draw of N i.i.d. particles with cell masses h·m₀.
@@ -25,8 +36,9 @@
 //! long-run average reward (proofs/population.md P5).
 
 use rand::Rng;
-use rand_distr::StandardNormal;
 use rand_pcg::Pcg64;
+
+use super::normal::NormalBlock;
 
 use crate::error::{Error, Result};
 use crate::model::swarm::Swarm;
@@ -160,9 +172,24 @@ impl<'a> Particles<'a> {
     }
 
     /// One step of the oracle's Δt under the velocity `a` (grid values, clipped to ±a_max): every
-    /// particle takes `substeps` Euler–Maruyama steps; the histogram of the new positions goes
-    /// into `hist`. A non-finite velocity is an error naming its entry.
+    /// particle takes `substeps` sub-steps of the scheme; the histogram of the new positions goes
+    /// into `hist`. A non-finite velocity is an error naming its entry. The normals are
+    /// [`NormalBlock`]'s, seeded from `rng` (the module docs: the kernel).
     pub fn step(&self, u: &mut [f64], a: &[f64], rng: &mut Pcg64, hist: &mut [f64]) -> Result<()> {
+        let mut normals = NormalBlock::from_rng(rng);
+        self.step_with(u, a, hist, &mut |z| normals.fill(z))
+    }
+
+    /// [`Particles::step`] with the normals from `normals`, which fills each block it is given
+    /// (for a particle k of a block of [`BLOCK`], sub-step j uses entry k of the j-th fill of its
+    /// block): what the tests drive with given draws.
+    pub fn step_with(
+        &self,
+        u: &mut [f64],
+        a: &[f64],
+        hist: &mut [f64],
+        normals: &mut dyn FnMut(&mut [f64]),
+    ) -> Result<()> {
         let np = self.swarm.n_p();
         if a.len() != np {
             return Err(Error::range(
@@ -188,45 +215,156 @@ impl<'a> Particles<'a> {
             .collect();
         drift.push(drift[0]);
         let slope: Vec<f64> = (0..np).map(|i| drift[i + 1] - drift[i]).collect();
-        let sd = p.sigma * npf * dts.sqrt();
-        let mut counts = vec![0u64; np];
-        // the interpolated drift at v ∈ [0, N_p): its left grid point and the fraction to the right
-        let b = |v: f64| {
-            let i = (v as usize).min(np - 1);
-            drift[i] + (v - i as f64) * slope[i]
+        drift.pop();
+        let k = Kernel {
+            drift: &drift,
+            slope: &slope,
+            sd: p.sigma * npf * dts.sqrt(),
+            heun: self.scheme == ParticleScheme::Heun,
         };
-        let wrap = |mut v: f64| {
-            if !(0.0..npf).contains(&v) {
-                v -= npf * (v / npf).floor();
-                // rounding of a tiny negative v + N_p can give N_p itself
-                if v >= npf {
-                    v = 0.0;
-                }
-            }
-            v
-        };
-        let heun = self.scheme == ParticleScheme::Heun;
-        for x in u.iter_mut() {
-            let mut v = *x;
+        // four interleaved counts per cell, so that consecutive particles in one cell do not wait
+        // on each other's increment
+        let mut counts = vec![[0u64; 4]; np];
+        let mut z = [0.0f64; BLOCK];
+        for block in u.chunks_mut(BLOCK) {
+            let z = &mut z[..block.len()];
             for _ in 0..self.substeps {
-                let z: f64 = rng.sample(StandardNormal);
-                let w = sd * z;
-                let b0 = b(v);
-                v = if heun {
-                    let pred = wrap(v + b0 + w);
-                    wrap(v + 0.5 * (b0 + b(pred)) + w)
-                } else {
-                    wrap(v + b0 + w)
-                };
+                normals(z);
+                k.substep(block, z);
             }
-            *x = v;
-            counts[cell(v, np)] += 1;
+            count_cells(block, &mut counts);
         }
         let scale = npf / u.len() as f64;
         for (o, c) in hist.iter_mut().zip(&counts) {
-            *o = *c as f64 * scale;
+            *o = (c[0] + c[1] + c[2] + c[3]) as f64 * scale;
         }
         Ok(())
+    }
+}
+
+/// Particles per block of the kernel: the normals and the kernel's scratch of one block stay in
+/// the L1 cache.
+pub const BLOCK: usize = 256;
+
+/// One sub-step's constants: the drift in grid units at each grid point and its slope to the next
+/// (periodic), the noise's standard deviation in grid units, the scheme.
+struct Kernel<'a> {
+    drift: &'a [f64],
+    slope: &'a [f64],
+    sd: f64,
+    heun: bool,
+}
+
+impl Kernel<'_> {
+    /// One sub-step of a block, with its normals `z`. Run by the AVX2 build of [`substep_impl`]
+    /// where the CPU has it, else by the portable one: the same additions, products, comparisons
+    /// and selections (Rust never contracts a·b + c into an FMA), so the same bits either way.
+    fn substep(&self, u: &mut [f64], z: &[f64]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above).
+                unsafe { substep_avx2(self, u, z) };
+                return;
+            }
+        }
+        substep_impl(self, u, z)
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn substep_avx2(k: &Kernel<'_>, u: &mut [f64], z: &[f64]) {
+    substep_impl(k, u, z)
+}
+
+/// The interpolated drift at position v (the linear interpolation between the grid points around
+/// v); v is clamped into [0, N_p − 1] for the index, so any v reads inside the tables.
+#[inline(always)]
+fn interpolate(drift: &[f64], slope: &[f64], last: f64, v: f64) -> f64 {
+    let i = v.max(0.0).min(last) as usize;
+    drift[i] + (v - i as f64) * slope[i]
+}
+
+/// v taken into [0, N_p) when it is within one period of it (one addition or subtraction of N_p);
+/// what is still outside (a move longer than N_p, or a non-finite v) is left for [`wrap_slow`].
+#[inline(always)]
+fn wrap_fast(v: f64, npf: f64) -> f64 {
+    let v = if v < 0.0 { v + npf } else { v };
+    if v >= npf {
+        v - npf
+    } else {
+        v
+    }
+}
+
+/// v mod N_p in [0, N_p), for any v (NaN to 0).
+#[cold]
+#[inline(never)]
+fn wrap_slow(v: f64, npf: f64) -> f64 {
+    let w = v - npf * (v / npf).floor();
+    // rounding of a tiny negative v + N_p can give N_p itself
+    if (0.0..npf).contains(&w) {
+        w
+    } else {
+        0.0
+    }
+}
+
+/// Applies [`wrap_slow`] to what [`wrap_fast`] left outside [0, N_p) (rare: checked in one pass).
+#[inline(always)]
+fn wrap_rest(v: &mut [f64], npf: f64) {
+    if v.iter().any(|x| !(0.0..npf).contains(x)) {
+        for x in v.iter_mut() {
+            if !(0.0..npf).contains(x) {
+                *x = wrap_slow(*x, npf);
+            }
+        }
+    }
+}
+
+/// The kernel: each pass is a loop over the block without branches (the compiler vectorises all
+/// but the tables' reads), so a block takes a few passes over the L1 cache.
+/// Euler–Maruyama: v ← v + b(v) + σ√δ·z. Heun: p = v + b(v) + σ√δ·z, then
+/// v ← v + ½(b(v) + b(p)) + σ√δ·z, with p and v taken back into [0, N_p).
+#[inline(always)]
+fn substep_impl(k: &Kernel<'_>, u: &mut [f64], z: &[f64]) {
+    let np = k.slope.len();
+    let (npf, last) = (np as f64, (np - 1) as f64);
+    let (drift, slope) = (&k.drift[..np], &k.slope[..np]);
+    let n = u.len().min(BLOCK);
+    let (u, z) = (&mut u[..n], &z[..n]);
+    let mut b0 = [0.0f64; BLOCK];
+    let b0 = &mut b0[..n];
+    for (b, &v) in b0.iter_mut().zip(u.iter()) {
+        *b = interpolate(drift, slope, last, v);
+    }
+    if k.heun {
+        let mut p = [0.0f64; BLOCK];
+        let p = &mut p[..n];
+        for ((p, &v), (&b, &z)) in p.iter_mut().zip(u.iter()).zip(b0.iter().zip(z)) {
+            *p = wrap_fast(v + b + k.sd * z, npf);
+        }
+        wrap_rest(p, npf);
+        for p in p.iter_mut() {
+            *p = interpolate(drift, slope, last, *p);
+        }
+        for ((v, &b1), (&b, &z)) in u.iter_mut().zip(p.iter()).zip(b0.iter().zip(z)) {
+            *v = wrap_fast(*v + 0.5 * (b + b1) + k.sd * z, npf);
+        }
+    } else {
+        for (v, (&b, &z)) in u.iter_mut().zip(b0.iter().zip(z)) {
+            *v = wrap_fast(*v + b + k.sd * z, npf);
+        }
+    }
+    wrap_rest(u, npf);
+}
+
+/// Adds a block's positions to the interleaved cell counts (particle k to copy k mod 4).
+fn count_cells(u: &[f64], counts: &mut [[u64; 4]]) {
+    let np = counts.len();
+    for (k, &v) in u.iter().enumerate() {
+        counts[cell(v, np)][k & 3] += 1;
     }
 }
 
@@ -235,7 +373,7 @@ impl<'a> Particles<'a> {
 fn cell(v: f64, np: usize) -> usize {
     let c = (v + 0.5) as usize;
     if c >= np {
-        c - np
+        (c - np).min(np - 1)
     } else {
         c
     }
@@ -257,6 +395,19 @@ pub struct ParticleSettings {
     /// The sub-step scheme.
     #[serde(default)]
     pub scheme: ParticleScheme,
+    /// Where the normal draws come from (in the journal's settings, so that a folder computed with
+    /// other draws does not resume).
+    pub normals: NormalSource,
+}
+
+/// The normal draws of the particle kernel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
+pub enum NormalSource {
+    /// [`super::normal::NormalBlock`]: rand_distr's ziggurat on four `Pcg64Mcg` streams and a
+    /// `Pcg64`, seeded from the path's generator at each step of the oracle.
+    #[default]
+    #[serde(rename = "ziggurat-4xpcg64mcg")]
+    ZigguratBlock,
 }
 
 /// One path: (the long-run average reward over the second half of the horizon, the final

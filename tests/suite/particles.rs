@@ -7,7 +7,7 @@ use mfrl::exact::ergodic::{solve_ergodic_with, ErgodicMethod, ErgodicReport, Erg
 use mfrl::model::swarm::{Swarm, SwarmParams};
 use mfrl::model::ContinuousSimulator;
 use mfrl::population::particles::{
-    evaluate, l1, ParticleScheme, ParticleSettings, ParticleSimulator, Particles,
+    evaluate, l1, NormalSource, ParticleScheme, ParticleSettings, ParticleSimulator, Particles,
 };
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
@@ -87,6 +87,7 @@ fn long_run_reward_has_the_miller_madow_bias() {
         seed: 4,
         substeps: 4,
         scheme: ParticleScheme::Heun,
+        normals: NormalSource::default(),
     };
     let pol = mfrl::eval::swarm::VelocityField(erg.a.clone());
     let rep = evaluate(&sw, &erg, &pol, &erg.m, &s, &[], &mut |_| Ok(())).unwrap();
@@ -120,6 +121,7 @@ fn particles_same_seed_same_bits_on_any_number_of_threads() {
             seed,
             substeps: 2,
             scheme: ParticleScheme::Heun,
+            normals: NormalSource::default(),
         };
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -191,6 +193,7 @@ fn particles_bad_input() {
         seed: 0,
         substeps: 1,
         scheme: ParticleScheme::Heun,
+        normals: NormalSource::default(),
     };
     let msg = mfrl::population::particles::check_settings(&sw, &erg.m, &s)
         .unwrap_err()
@@ -261,4 +264,173 @@ fn swarm_population_cli_contract_and_resume() {
     assert_eq!(e.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&e.stderr).contains("ergodic"));
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The block sampler's draw (src/population/normal.rs) is rand_distr's `StandardNormal` call for
+/// call: from two copies of one generator, 2·10⁵ draws give the same bits and leave the copies in
+/// the same state, through every path of the ziggurat (the fast path, the wedges, and the tail
+/// beyond r = 3.654, each hit here: counted). A wrong table entry, a wrong uniform or a wrong
+/// acceptance test changes some draw.
+#[test]
+fn normal_block_is_rand_distr_draw_for_draw() {
+    use mfrl::population::normal::ziggurat;
+    use rand::{Rng, RngCore};
+    let mut a = Pcg64::seed_from_u64(11);
+    let mut b = a.clone();
+    let (mut tail, mut slow) = (0, 0);
+    for k in 0..200_000 {
+        let x: f64 = a.sample(rand_distr::StandardNormal);
+        let before = b.clone();
+        let y = ziggurat(b.next_u64(), &mut b);
+        assert_eq!(x.to_bits(), y.to_bits(), "draw {k}: {x} against {y}");
+        let mut once = before.clone();
+        once.next_u64();
+        if once != b {
+            slow += 1;
+        }
+        if x.abs() > 3.6541528853610088 {
+            tail += 1;
+        }
+    }
+    assert!(a == b, "the generators' states differ after the draws");
+    assert!(tail > 10 && slow > 1000, "tail {tail}, slow {slow}");
+}
+
+/// The block's draws are standard normals: 10⁶ of them (four interleaved streams), the fraction
+/// under each of Φ⁻¹(0.001), Φ⁻¹(0.025), −1, 0, 1, Φ⁻¹(0.975) within 4.5 binomial standard errors
+/// of its probability, and the correlation of consecutive draws (two different streams) and of
+/// draws four apart (one stream) within 4.5/√n of 0. Reading the tables one layer off, or a lane
+/// repeating another lane's words, fails.
+#[test]
+fn normal_block_draws_are_standard_normal() {
+    use mfrl::population::normal::NormalBlock;
+    let mut rng = Pcg64::seed_from_u64(3);
+    let mut nb = NormalBlock::from_rng(&mut rng);
+    let n = 1_000_000;
+    let mut z = vec![0.0; n];
+    for c in z.chunks_mut(256) {
+        nb.fill(c);
+    }
+    let nf = n as f64;
+    for (q, p) in [
+        (-3.090232306167813, 0.001),
+        (-1.959963984540054, 0.025),
+        (-1.0, 0.15865525393145707),
+        (0.0, 0.5),
+        (1.0, 0.8413447460685429),
+        (1.959963984540054, 0.975),
+    ] {
+        let f = z.iter().filter(|&&x| x < q).count() as f64 / nf;
+        let se = (p * (1.0 - p) / nf).sqrt();
+        assert!((f - p).abs() < 4.5 * se, "P(Z < {q}) = {f}, expected {p} ± {se}");
+    }
+    for lag in [1, 4] {
+        let c: f64 = z.windows(lag + 1).map(|w| w[0] * w[lag]).sum::<f64>() / nf;
+        assert!(c.abs() < 4.5 / nf.sqrt(), "lag {lag}: correlation {c}");
+    }
+}
+
+/// The particle kernel (blocks, passes without branches, the AVX2 build where the CPU has it)
+/// against the plain per-particle scheme written out here, fed the same normals: the same
+/// positions and the same histogram bit for bit, for Euler and Heun, one and three sub-steps, and
+/// N not a multiple of the block. With σ = 400 a sub-step moves a particle by several periods: the
+/// kernel's exact wrap keeps every position in [0, N_p) and the histogram a density.
+#[test]
+fn particle_kernel_is_the_per_particle_scheme() {
+    use mfrl::population::particles::BLOCK;
+    use mfrl::population::normal::NormalBlock;
+    let (sw, erg) = setup();
+    let np = 64usize;
+    let npf = np as f64;
+    let reference = |u: &mut [f64], z: &[Vec<f64>], k: usize, heun: bool, hist: &mut [f64]| {
+        let p = sw.params();
+        let dts = p.dt / k as f64;
+        let mut drift: Vec<f64> = erg
+            .a
+            .iter()
+            .map(|x| x.clamp(-p.a_max, p.a_max) * npf * dts)
+            .collect();
+        drift.push(drift[0]);
+        let slope: Vec<f64> = (0..np).map(|i| drift[i + 1] - drift[i]).collect();
+        let sd = p.sigma * npf * dts.sqrt();
+        let b = |v: f64| {
+            let i = (v as usize).min(np - 1);
+            drift[i] + (v - i as f64) * slope[i]
+        };
+        let wrap = |mut v: f64| {
+            if !(0.0..npf).contains(&v) {
+                v -= npf * (v / npf).floor();
+                if v >= npf {
+                    v = 0.0;
+                }
+            }
+            v
+        };
+        let mut counts = vec![0u64; np];
+        for (j, x) in u.iter_mut().enumerate() {
+            let (blk, off) = (j / BLOCK, j % BLOCK);
+            let mut v = *x;
+            for s in 0..k {
+                let w = sd * z[blk * k + s][off];
+                let b0 = b(v);
+                v = if heun {
+                    let pred = wrap(v + b0 + w);
+                    wrap(v + 0.5 * (b0 + b(pred)) + w)
+                } else {
+                    wrap(v + b0 + w)
+                };
+            }
+            *x = v;
+            counts[((v + 0.5) as usize) % np] += 1;
+        }
+        let scale = npf / u.len() as f64;
+        for (o, c) in hist.iter_mut().zip(&counts) {
+            *o = *c as f64 * scale;
+        }
+    };
+    let n = 1000;
+    for (scheme, heun) in [(ParticleScheme::Euler, false), (ParticleScheme::Heun, true)] {
+        for k in [1, 3] {
+            let ps = Particles::new(&sw, n, k).unwrap().with_scheme(scheme);
+            let mut rng = Pcg64::seed_from_u64(8);
+            let u0 = ps.sample(&erg.m, &mut rng).unwrap();
+            let mut nb = NormalBlock::from_rng(&mut rng);
+            let blocks = (n as usize).div_ceil(BLOCK);
+            let z: Vec<Vec<f64>> = (0..blocks * k)
+                .map(|i| {
+                    let len = if i / k == blocks - 1 { n as usize - (blocks - 1) * BLOCK } else { BLOCK };
+                    let mut v = vec![0.0; len];
+                    nb.fill(&mut v);
+                    v
+                })
+                .collect();
+            let mut served = 0;
+            let (mut u, mut hist) = (u0.clone(), vec![0.0; np]);
+            ps.step_with(&mut u, &erg.a, &mut hist, &mut |out| {
+                out.copy_from_slice(&z[served]);
+                served += 1;
+            })
+            .unwrap();
+            assert_eq!(served, blocks * k);
+            let (mut v, mut hv) = (u0.clone(), vec![0.0; np]);
+            reference(&mut v, &z, k, heun, &mut hv);
+            for (j, (x, y)) in u.iter().zip(&v).enumerate() {
+                assert_eq!(x.to_bits(), y.to_bits(), "{scheme:?}, K = {k}, particle {j}");
+            }
+            assert_eq!(hist, hv, "{scheme:?}, K = {k}");
+        }
+    }
+    let wide = SwarmParams {
+        sigma: 400.0,
+        ..SwarmParams::default()
+    }
+    .build()
+    .unwrap();
+    let ps = Particles::new(&wide, 5000, 1).unwrap();
+    let mut rng = Pcg64::seed_from_u64(2);
+    let mut u = ps.sample(&erg.m, &mut rng).unwrap();
+    let mut hist = vec![0.0; np];
+    ps.step(&mut u, &erg.a, &mut rng, &mut hist).unwrap();
+    assert!(u.iter().all(|v| (0.0..npf).contains(v)));
+    assert!((wide.h() * hist.iter().sum::<f64>() - 1.0).abs() < 1e-12);
 }
