@@ -27,7 +27,7 @@ mfrl population --model cyber --agents 64,128,256,512,1024 --paths 400000 --hori
 mfrl bench-learners --suite standard --learners mfq-projected,mfq-interpolated,best-constant --population 100,1000,10000 --seeds 3 --out "$OUT/bench-learners-population"
 # measured 36 min on 2 cores (proofs/population.md P4, DDPG on agents; timed when that section was written)
 mfrl bench-learners --suite standard --learners ddpg --models cyber,swarm-64 --population 100,1000,10000 --seeds 2 --out "$OUT/bench-learners-ddpg-population"
-# measured 65 s on 2 cores shared with another build (proofs/population.md P5, which gives 38 s; the swarm's particles and the Miller–Madow bias)
+# measured 42 s on 2 cores shared with a mutation run (32 s of CPU; proofs/population.md P5, the swarm's particles and the Miller–Madow bias)
 mfrl population --model swarm --policy ergodic --agents 640,1280,2560,5120,10240 --paths 200
 # measured 22 s on 2 cores, beside another command (proofs/population.md, the bias against N under a constant policy)
 mfrl population --model cyber --policy constant:5 --agents 20,40,80,160,320,640 --paths 40000 --horizon 10
