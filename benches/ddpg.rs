@@ -1,7 +1,9 @@
 //! Criterion benchmark of one DDPG training step (critic and actor update and soft target update;
 //! batch 16; widths 300 and 300), on one thread, for the cyber dimensions (state 4, action 4) and
 //! the swarm dimensions at N_p = 64 (state 64, action 64); steps per second; in f32 (the default)
-//! and f64.
+//! and f64. Beside it, `fma_peak`: this core's measured f32 FMA throughput (twelve independent
+//! 8-lane AVX2 accumulators, where the CPU has AVX2 and FMA), the peak a step's fraction is taken
+//! of (scripts/performance.py, proofs/performance.md).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 
@@ -56,5 +58,47 @@ fn ddpg_step(c: &mut Criterion) {
     bench_one::<f64, _>(c, "swarm64", &swarm);
 }
 
-criterion_group!(benches, ddpg_step);
+/// Twelve independent accumulators of eight f32 lanes, `n` rounds of one FMA each: 96·n FMAs with
+/// no dependency shorter than twelve FMAs apart (more than the FMA latency times the pipes).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn fma_rounds(n: usize, x: f32) -> f32 {
+    use std::arch::x86_64::*;
+    let (a, b) = (_mm256_set1_ps(x), _mm256_set1_ps(0.999_999));
+    let mut acc = [_mm256_set1_ps(1.0); 12];
+    for _ in 0..n {
+        for v in acc.iter_mut() {
+            *v = _mm256_fmadd_ps(*v, b, a);
+        }
+    }
+    let mut s = _mm256_setzero_ps();
+    for v in acc {
+        s = _mm256_add_ps(s, v);
+    }
+    let mut out = [0.0f32; 8];
+    _mm256_storeu_ps(out.as_mut_ptr(), s);
+    out.iter().sum()
+}
+
+fn fma_peak(c: &mut Criterion) {
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = c;
+    #[cfg(target_arch = "x86_64")]
+    {
+        if !(std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")) {
+            println!("fma_peak: no AVX2 and FMA on this CPU; not measured");
+            return;
+        }
+        let n = 100_000usize;
+        let mut g = c.benchmark_group("fma_peak");
+        g.throughput(Throughput::Elements((96 * n) as u64));
+        g.bench_function("avx2_fma_f32", |b| {
+            // SAFETY: the CPU supports AVX2 and FMA (checked above).
+            b.iter(|| unsafe { fma_rounds(std::hint::black_box(n), 1e-3) })
+        });
+        g.finish();
+    }
+}
+
+criterion_group!(benches, ddpg_step, fma_peak);
 criterion_main!(benches);

@@ -1,0 +1,163 @@
+#!/usr/bin/env python3
+"""Regenerates proofs/performance.md's table (between its markers) from one run of the criterion
+benches on this machine: the swarm's particle kernel beside the kernel of stop 30 and the numpy peer,
+the normal draws, DDPG's training step beside this core's measured FMA peak, and MFQ on a declared
+model beside the built-in one. Every figure of the table comes from this run.
+
+Usage: python3 scripts/performance.py [--no-run]   (--no-run: rebuild the table from
+target/criterion as the last run left it). The numpy peer needs a python3 with numpy (or
+MFRL_PYTHON naming one); PyTorch's figure is not measured here (benches/pytorch_ddpg_step.py).
+Benches run on one thread each; the load average at the start and the end is printed in the
+page, since a second process on the core halves a wall-clock figure.
+"""
+import json
+import os
+import platform
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+CRIT = ROOT / "target" / "criterion"
+PAGE = ROOT / "proofs" / "performance.md"
+BEGIN, END = "<!-- performance:begin -->", "<!-- performance:end -->"
+
+BENCHES = [
+    ("population", "swarm_particle|normal_draws"),
+    ("ddpg", ""),
+    ("mfq", "mfq_cyber_declared"),
+]
+
+
+def run_benches():
+    peer = None
+    for bench, filt in BENCHES:
+        cmd = ["cargo", "bench", "--bench", bench]
+        if filt:
+            cmd += ["--", filt]
+        print("+", " ".join(cmd), flush=True)
+        out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+        if out.returncode != 0:
+            sys.exit(f"{' '.join(cmd)} failed:\n{out.stderr[-2000:]}")
+        m = re.search(r"numpy_euler_particle_steps_per_s ([0-9.e+]+)", out.stdout)
+        if m:
+            peer = float(m.group(1))
+            (CRIT / "numpy_peer.txt").write_text(m.group(1) + "\n")
+        elif "peer not measured" in out.stdout:
+            print(out.stdout[out.stdout.index("peer not measured"):].splitlines()[0])
+    return peer
+
+
+def median_ns(bid):
+    """criterion's median time per iteration (ns) and its 95% interval for benchmark `bid`."""
+    d = json.loads((CRIT / bid / "new" / "estimates.json").read_text())["median"]
+    return d["point_estimate"], d["confidence_interval"]["lower_bound"], d["confidence_interval"]["upper_bound"]
+
+
+def elements(bid):
+    b = json.loads((CRIT / bid / "new" / "benchmark.json").read_text())
+    return b["throughput"]["Elements"]
+
+
+def rate(bid):
+    """(elements per second at the median, the interval's low and high ends)."""
+    t, lo, hi = median_ns(bid)
+    n = elements(bid)
+    return n / t * 1e9, n / hi * 1e9, n / lo * 1e9
+
+
+def fmt(x):
+    e = int(f"{x:e}".split("e")[1])
+    return f"{x / 10**e:.2f}·10^{e}" if abs(e) > 2 else f"{x:.3g}"
+
+
+def ddpg_macs(sd, ad, width=300, batch=16):
+    """Multiply–adds of one `update` (src/learn/ddpg.rs): the target actor's and target critic's
+    forward passes, the critic's forward and full backward pass (dW of every layer, dX of all but
+    the first), the actor's forward, the critic's forward and its backward in the action columns
+    only (dX of the layers after the first, ad columns of the first), the actor's full backward."""
+    actor = [(sd, width), (width, width), (width, ad)]
+    critic = [(sd + ad, width), (width, width), (width, 1)]
+    fwd = lambda net: sum(i * o for i, o in net)
+    later = lambda net: sum(i * o for i, o in net[1:])
+    full = lambda net: fwd(net) + later(net)
+    per = (fwd(actor) + fwd(critic) + fwd(critic) + full(critic) + fwd(actor) + fwd(critic)
+           + later(critic) + ad * width + full(actor))
+    return per * batch
+
+
+def machine():
+    model = "unknown CPU"
+    flags = ""
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name") and model == "unknown CPU":
+                model = line.split(":", 1)[1].strip()
+            if line.startswith("flags") and not flags:
+                fl = line.split(":", 1)[1].split()
+                flags = ", ".join(f for f in ["avx2", "fma", "avx512f"] if f in fl) or "no AVX2"
+    except OSError:
+        pass
+    return f"{model} ({flags}; {os.cpu_count()} logical CPUs; {platform.system()} {platform.machine()})"
+
+
+def table(peer, load0, load1):
+    rows = []
+    e_new, e_lo, e_hi = rate("swarm_particle_step/euler/100000")
+    h_new, h_lo, h_hi = rate("swarm_particle_step/heun/100000")
+    e_old = rate("swarm_particle_step_legacy/euler/100000")[0]
+    h_old = rate("swarm_particle_step_legacy/heun/100000")[0]
+    rows.append(("particles, Euler–Maruyama (N = 10⁵, particle-steps/s)", e_new, (e_lo, e_hi), e_old,
+                 f"numpy {fmt(peer)} ({e_new / peer:.1f}×)" if peer else "numpy: not measured", "≥ 10^8"))
+    rows.append(("particles, Heun", h_new, (h_lo, h_hi), h_old, "", "≥ 6·10^7"))
+    z_new = rate("normal_draws/normal_block/100000")
+    z_old = rate("normal_draws/rand_distr_pcg64/100000")
+    rows.append(("normal draws (per s)", z_new[0], z_new[1:], z_old[0], "", ""))
+    peak = rate("fma_peak/avx2_fma_f32") if (CRIT / "fma_peak").exists() else None
+    lines = []
+    for name, sd, ad in [("cyber", 4, 4), ("swarm64", 64, 64)]:
+        t, lo, hi = median_ns(f"ddpg_step/{name}_f32/300x300")
+        macs = ddpg_macs(sd, ad)
+        frac = f"{macs / (t * 1e-9) / peak[0]:.0%} of peak" if peak else "peak not measured"
+        rows.append((f"DDPG step, {name}, f32 (ms; {macs / 1e6:.2f}·10^6 multiply–adds)", t / 1e6,
+                     (lo / 1e6, hi / 1e6), None, frac, "≥ 60 % of peak"))
+    b = rate("mfq_cyber_declared_episode/builtin/10")
+    d = rate("mfq_cyber_declared_episode/declared/10")
+    rows.append(("MFQ on models/cyber.toml (Q-updates/s)", d[0], d[1:], None,
+                 f"built-in {fmt(b[0])}: {d[0] / b[0]:.2f} of it", "≥ 0.8 of the built-in"))
+    out = [f"Measured {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} on {machine()}, one thread "
+           f"per bench; load average {load0:.2f} at the start, {load1:.2f} at the end "
+           "(a load above 1 on this machine means another process shared the cores, and the wall-clock "
+           "figures are lower than on a quiet core). Figures: criterion's median, [95 % interval].",
+           ""]
+    if peak:
+        out.append(f"This core's f32 FMA peak, measured (`fma_peak`, 12 independent 8-lane AVX2 FMA "
+                   f"chains): {fmt(peak[0])} FMA/s, i.e. {peak[0] / 16 / 1e9:.2f} GHz × 16 "
+                   "(two 256-bit FMA pipes of eight lanes).")
+        out.append("")
+    out += ["| figure | now | 95 % interval | before (stop 30's code, same run) | peer / ratio | target |",
+            "| --- | --- | --- | --- | --- | --- |"]
+    for name, v, (lo, hi), old, peer_s, target in rows:
+        out.append(f"| {name} | {fmt(v)} | [{fmt(lo)}, {fmt(hi)}] | {fmt(old) if old else '—'} | "
+                   f"{peer_s or '—'} | {target or '—'} |")
+    return "\n".join(out)
+
+
+def main():
+    load0 = os.getloadavg()[0]
+    if "--no-run" not in sys.argv:
+        peer = run_benches()
+    else:
+        f = CRIT / "numpy_peer.txt"
+        peer = float(f.read_text()) if f.exists() else None
+    load1 = os.getloadavg()[0]
+    page = PAGE.read_text()
+    i, j = page.index(BEGIN) + len(BEGIN), page.index(END)
+    PAGE.write_text(page[:i] + "\n" + table(peer, load0, load1) + "\n" + page[j:])
+    print(f"wrote {PAGE.relative_to(ROOT)}")
+
+
+if __name__ == "__main__":
+    main()
