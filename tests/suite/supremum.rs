@@ -325,3 +325,39 @@ fn branch_and_bound_propagates_nan() {
     assert!(later.witness[0] > 0.6);
     assert_eq!(later.tag, 3);
 }
+
+/// Only a strict improvement moves the climb: on a constant function no move improves, so every
+/// round evaluates each of the d(d − 1) = 6 directions once and halves t, from 0.25 while
+/// t ≥ 0.01 (0.25, 0.125, 0.0625, 0.03125, 0.015625: 5 rounds, 30 evaluations), and the climb ends
+/// where it started. Accepting an equal value instead walks the plateau until the budget ends.
+#[test]
+fn compass_search_moves_only_on_a_strict_improvement() {
+    let start = vec![0.2, 0.3, 0.5];
+    let s = SupSettings {
+        starts: 1,
+        first_step: 0.25,
+        min_step: 0.01,
+        max_evals: 1000,
+    };
+    let r = maximise(|_: &[f64]| 1.0, std::slice::from_ref(&start), &s);
+    assert_eq!(r.evaluations, 1 + 30, "{r:?}");
+    assert_eq!(r.argmax, start);
+    assert_eq!(r.value, 1.0);
+}
+
+/// Ties keep the first sample point: f(μ) = −min(‖μ − p₁‖, ‖μ − p₂‖) has its sup 0 at p₁ and p₂,
+/// both in the sample (p₁ first), and no climb improves on either; the result is p₁, the first of
+/// the sample's points that attains the sup, whichever climb ran last.
+#[test]
+fn compass_search_keeps_the_first_of_tied_maximisers() {
+    let (p1, p2) = (vec![0.2, 0.3, 0.5], vec![0.5, 0.3, 0.2]);
+    let f = |mu: &[f64]| -dist(mu, &p1).min(dist(mu, &p2));
+    let sample = vec![p1.clone(), p2.clone(), vec![1.0 / 3.0; 3]];
+    let s = SupSettings {
+        starts: 3,
+        ..SupSettings::default()
+    };
+    let r = maximise(f, &sample, &s);
+    assert_eq!(r.value, 0.0);
+    assert_eq!(r.argmax, p1, "{r:?}");
+}
