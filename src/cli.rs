@@ -400,6 +400,8 @@ enum Cmd {
         /// Uniform μ₀ in the policy-gap sample.
         #[arg(long, default_value_t = 20)]
         gap_sample: usize,
+        #[command(flatten)]
+        robust: RobustArgs,
     },
     /// Check Theorem 2 or Corollary 3 numerically on a learner's Q-table.
     Check {
@@ -428,6 +430,8 @@ enum Cmd {
         /// The point's key (the `key` of its row), with `--sweep-config`.
         #[arg(long)]
         point: Option<String>,
+        #[command(flatten)]
+        robust: RobustArgs,
     },
     /// Robustness profiles: the cost of each radius's robust policy (exact, or a learner's over
     /// seeds) under drifted noise laws, and the best radius per drift; writes CSV, JSON,
@@ -456,16 +460,17 @@ enum Cmd {
         /// policy most).
         #[arg(long)]
         worst: Option<usize>,
-        /// The order q ≥ 1 of the Wasserstein distance.
-        #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
-        order: f64,
-        /// The noise parameter whose values give the ground metric (needed when a model file has
-        /// several).
+        /// The order q ≥ 1 of the Wasserstein distance [default: the model file's [robust], else 1].
+        #[arg(long, allow_negative_numbers = true)]
+        order: Option<f64>,
+        /// The noise parameter whose values give the ground metric [default: the model file's
+        /// [robust], else the only noise list].
         #[arg(long)]
         ground: Option<String>,
-        /// The dual's sup over λ: exact, peer or a comma-separated list of λ ≥ 0.
-        #[arg(long, default_value = "exact")]
-        lambda_grid: String,
+        /// The dual's sup over λ: exact, peer or a comma-separated list of λ ≥ 0 [default: the
+        /// model file's [robust], else exact].
+        #[arg(long)]
+        lambda_grid: Option<String>,
         /// A tabular learner of the registry (default: the exact robust policy).
         #[arg(long)]
         learner: Option<String>,
@@ -577,6 +582,8 @@ enum Cmd {
         /// The output folder (reused: finished runs are skipped).
         #[arg(long)]
         out: PathBuf,
+        #[command(flatten)]
+        robust: RobustArgs,
     },
     /// Run every check in paper_checks/ and write DIR/report.md and DIR/report.json.
     PaperChecks {
@@ -672,25 +679,39 @@ impl Cmd {
     }
 }
 
-/// The robust problem's flags (`solve --radius`): a Wasserstein-q ball of radius m around the
-/// common noise's law, on the same outcomes (src/exact/robust.rs, proofs/robust.md).
+/// The robust problem's flags: a Wasserstein-q ball of radius m around the common noise's law, on
+/// the same outcomes (src/exact/robust.rs, proofs/robust.md R8); each flag given overrides the
+/// model file's `[robust]`.
 #[derive(Args, Debug, Clone)]
 struct RobustArgs {
     /// The radius m ≥ 0 of the Wasserstein ball around the noise law (0: the nominal problem);
-    /// the worst law in the ball is fought by robust value iteration.
+    /// overrides the model file's [robust] radius.
     #[arg(long, allow_negative_numbers = true)]
     radius: Option<f64>,
-    /// The order q ≥ 1 of the Wasserstein distance (ground cost |x_e − x_e'|^q).
-    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
-    order: f64,
-    /// The noise parameter whose values x_e give the ground metric (cyber: v_h; a model file: the
-    /// name in [noise], needed when it has several).
+    /// The order q ≥ 1 of the Wasserstein distance (ground cost d(e, e')^q) [default: the model
+    /// file's, else 1].
+    #[arg(long, allow_negative_numbers = true)]
+    order: Option<f64>,
+    /// The noise parameter whose values x_e give the ground metric |x_e − x_e'| (cyber: v_h; a
+    /// model file: the name in [noise]) [default: the model file's [robust], else the only one].
     #[arg(long)]
     ground: Option<String>,
     /// The dual's sup over λ: exact (at its breakpoints), peer (the grid {0} ∪ linspace(0,100,26) ∪
-    /// geomspace(1,1000,20)) or a comma-separated list of λ ≥ 0.
-    #[arg(long, default_value = "exact")]
-    lambda_grid: String,
+    /// geomspace(1,1000,20)) or a comma-separated list of λ ≥ 0 [default: the model file's, else
+    /// exact].
+    #[arg(long)]
+    lambda_grid: Option<String>,
+}
+
+impl RobustArgs {
+    fn overrides(&self) -> crate::exact::robust::BallOverrides {
+        crate::exact::robust::BallOverrides {
+            radius: self.radius,
+            order: self.order,
+            ground: self.ground.clone(),
+            lambda_grid: self.lambda_grid.clone(),
+        }
+    }
 }
 
 fn dispatch(cli: Cli, registry: &Registry) -> Result<()> {
@@ -706,14 +727,31 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<()> {
             eval_noise,
             robust,
         } => {
-            if let Some(radius) = robust.radius {
-                let cfg = common.resolve()?;
-                let model = cfg.finite_model()?;
+            if let Some(p) = common
+                .model_file
+                .as_deref()
+                .filter(|p| crate::lq::is_lq_file(p))
+            {
+                if !robust.overrides().is_empty() {
+                    return Err(Error::range(
+                        "radius",
+                        "given",
+                        "nothing for an LQ model (it has no finite common noise)",
+                    ));
+                }
+                emit(common.json, &crate::lq::cli_solve(p)?);
+                return Ok(());
+            }
+            let cfg = common.resolve()?;
+            let model = cfg.finite_model()?;
+            let ball = model.ball(&robust.overrides())?;
+            // the robust report: for --radius (0 included), or the model file's radius > 0
+            if let Some(ball) = ball.filter(|b| b.radius_from_flag || b.is_robust()) {
                 if solver != "vi" && solver != "all" {
                     return Err(Error::range(
                         "solver",
                         &solver,
-                        "vi or all with --radius: robust policy evaluation is the adversary's \
+                        "vi or all with a radius: robust policy evaluation is the adversary's \
                          control problem, not PI's linear solve (proofs/robust.md R1)",
                     ));
                 }
@@ -725,16 +763,18 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<()> {
                         } else {
                             "--eval-noise"
                         },
-                        "flags of `solve --radius`: --grid, --order, --ground, --lambda-grid",
+                        "flags of `solve` with a radius: --grid, --radius, --order, --ground, \
+                         --lambda-grid",
                     ));
                 }
-                let (name, xs) = model.noise_values(robust.ground.as_deref())?;
-                let mut amb =
-                    crate::exact::robust::Ambiguity::from_values(&xs, radius, robust.order)?;
-                amb.lambda = crate::exact::robust::LambdaRule::parse(&robust.lambda_grid)?;
                 let inits = crate::model::MeanFieldModel::standard_starts(&model);
-                let rep =
-                    crate::exact::robust::robust_report(&model, grid, amb, Some(name), &inits)?;
+                let rep = crate::exact::robust::robust_report(
+                    &model,
+                    grid,
+                    ball.ambiguity,
+                    ball.ground,
+                    &inits,
+                )?;
                 emit(common.json, &rep);
                 if !rep.accurate {
                     warn_inaccurate(Some(format!(
@@ -745,21 +785,11 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<()> {
                 }
                 return Ok(());
             }
-            if let Some(p) = common
-                .model_file
-                .as_deref()
-                .filter(|p| crate::lq::is_lq_file(p))
-            {
-                emit(common.json, &crate::lq::cli_solve(p)?);
-                return Ok(());
-            }
-            let cfg = common.resolve()?;
             let values_all = match values.as_deref() {
                 None | Some("none") => false,
                 Some("all") => true,
                 Some(other) => return Err(Error::unknown("values", other, "all, none")),
             };
-            let model = cfg.finite_model()?;
             let which = SolverName::parse_list(&solver)?;
             let eval = eval_model(&model, eval_noise.as_deref())?;
             let inits = crate::model::MeanFieldModel::standard_starts(&model);
@@ -989,9 +1019,11 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<()> {
             common,
             learn,
             gap_sample,
+            robust,
         } => {
             let cfg = common.resolve()?;
             let model = cfg.finite_model()?;
+            let ball = model.ball(&robust.overrides())?;
             let eval = EvalSettings {
                 reference: cfg.reference.clone(),
                 gap_sample,
@@ -999,7 +1031,14 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<()> {
             };
             emit(
                 common.json,
-                &crate::app::mfq::mfq_report(&model, learn.grid, &learn.mfq_settings()?, &eval)?,
+                &crate::app::mfq::mfq_report_and_table(
+                    &model,
+                    learn.grid,
+                    &learn.mfq_settings()?,
+                    &eval,
+                    ball.as_ref().map(|b| &b.ambiguity),
+                )?
+                .0,
             );
         }
         Cmd::Check {
@@ -1011,12 +1050,20 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<()> {
             tau,
             sweep_config,
             point,
+            robust,
         } => {
             use crate::theory::checks::{corollary3, learn_on, theorem2, CheckSettings, Context};
             if which != "theorem2" && which != "corollary3" {
                 return Err(Error::unknown("check", &which, "theorem2, corollary3"));
             }
             if let Some(sc) = sweep_config {
+                if !robust.overrides().is_empty() {
+                    return Err(Error::range(
+                        "radius",
+                        "given",
+                        "nothing with --sweep-config (the point's settings are the sweep's)",
+                    ));
+                }
                 let mut cfg = crate::sweep::SweepConfig::load(&sc)?;
                 if let Some(l) = &learner {
                     // as `mfrl sweep --learner` does
@@ -1055,6 +1102,18 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<()> {
             }
             let cfg = common.resolve()?;
             let model = cfg.finite_model()?;
+            if let Some(b) = model.ball(&robust.overrides())?.filter(|b| b.is_robust()) {
+                // radius 0 is the nominal check, bit for bit; a radius > 0 is refused until the
+                // robust check exists (proofs/robust.md R9 carries the proof's steps over)
+                return Err(Error::range(
+                    "radius",
+                    b.ambiguity.radius,
+                    format!(
+                        "0 for `check {which}`: the robust check is not implemented yet \
+                         (proofs/robust.md R9)"
+                    ),
+                ));
+            }
             let spec = learn.spec(learner.as_deref().unwrap_or("mfq"))?;
             let l = registry.build_tabular(&spec, &learn.context())?;
             let settings = CheckSettings {
@@ -1106,9 +1165,18 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<()> {
         } => {
             let cfg = common.resolve()?;
             let model = cfg.finite_model()?;
-            let (name, xs) = model.noise_values(ground.as_deref())?;
-            let mut metric = crate::exact::robust::Ambiguity::from_values(&xs, 0.0, order)?;
-            metric.lambda = crate::exact::robust::LambdaRule::parse(&lambda_grid)?;
+            // the ground metric, order and λ rule of the model's ball; each radius replaces its
+            // radius
+            let ball = model
+                .ball(&crate::exact::robust::BallOverrides {
+                    radius: Some(0.0),
+                    order,
+                    ground,
+                    lambda_grid,
+                })?
+                .expect("a radius is given");
+            let metric = ball.ambiguity;
+            let name = ball.ground.unwrap_or_else(|| "metric".into());
             let spec = match learner {
                 None => {
                     if !set.is_empty() {
@@ -1248,6 +1316,7 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<()> {
             mc_paths,
             exact_leaves,
             out,
+            robust,
         } => {
             use crate::app::bench::{BenchOptions, Suite};
             let population = match population.as_deref() {
@@ -1266,6 +1335,7 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<()> {
                 eval_seed,
                 mc_paths,
                 exact_leaves,
+                robust: robust.overrides(),
             };
             // bad options (a model file, a model name, a population size) are refused before
             // anything is written

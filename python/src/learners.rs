@@ -373,7 +373,7 @@ pub fn mfq(
     };
     let m = model.model.clone();
     let (rep, table) = interruptible(py, move || {
-        mfrl::app::mfq::mfq_report_and_table(&*m, grid, &s, &eval).py()
+        mfrl::app::mfq::mfq_report_and_table(&*m, grid, &s, &eval, None).py()
     })?;
     let np = table.grid.size();
     let q = Array2::from_shape_vec((np, table.n_feedbacks), table.values)

@@ -20,6 +20,7 @@ use crate::learn::ddpg::DdpgConfig;
 use crate::learn::registry::{LearnerContext, LearnerSpec, Registry};
 use crate::learn::{Env, EnvKind, Learner};
 use crate::lq::env::LqFlowSettings;
+use crate::model::any::FiniteModel;
 use crate::model::cyber::CyberParams;
 use crate::model::random::RandomModel;
 use crate::model::swarm::{SwarmParams, SwarmSim};
@@ -284,10 +285,11 @@ impl Suite {
                 budgets,
             });
         }
-        let (finite, swarm, default_name): (Option<Box<dyn MeanFieldModel>>, _, String) = match src
-        {
+        let (finite, swarm, default_name): (Option<Box<FiniteModel>>, _, String) = match src {
             ModelSource::Cyber => (
-                Some(Box::new(e.cyber.clone().unwrap_or_default().build()?)),
+                Some(Box::new(FiniteModel::Cyber(
+                    e.cyber.clone().unwrap_or_default().build()?,
+                ))),
                 None,
                 "cyber".into(),
             ),
@@ -297,19 +299,19 @@ impl Suite {
                 (None, Some(p.clone()), format!("swarm-{}", p.n_p))
             }
             ModelSource::Random { seed, d } => (
-                Some(Box::new(RandomModel::new(
+                Some(Box::new(FiniteModel::Random(RandomModel::new(
                     seed,
                     d,
                     e.gamma.unwrap_or(0.8),
                     e.noise.unwrap_or(false),
-                )?)),
+                )?))),
                 None,
                 format!("random-{seed}"),
             ),
             ModelSource::File(f) => {
                 let m = crate::model::declared::Declared::load(&f)?;
                 let name = m.name().to_string();
-                (Some(Box::new(m)), None, name)
+                (Some(Box::new(FiniteModel::Declared(m))), None, name)
             }
         };
         let n = match (e.grid, &finite) {
@@ -379,6 +381,34 @@ pub struct BenchOptions {
     /// Leaves of the noise tree taken exactly per μ₀ (`--exact-leaves`; default: the suite's).
     #[serde(default)]
     pub exact_leaves: Option<usize>,
+    /// `--radius`, `--order`, `--ground`, `--lambda-grid`: the robust ball of every finite model
+    /// of the run, over its model file's `[robust]` (proofs/robust.md R8); a model whose ball has
+    /// radius > 0 is scored against its exact robust Q̌ and its robust learners get the ball.
+    #[serde(
+        default,
+        skip_serializing_if = "crate::exact::robust::BallOverrides::is_empty"
+    )]
+    pub robust: crate::exact::robust::BallOverrides,
+}
+
+/// The robust ball of a model of the run (radius > 0; None: the nominal problem): its model
+/// file's `[robust]` under the options' flags; a radius > 0 on the swarm or an LQ model is an
+/// error naming `radius`.
+pub fn model_ball(
+    m: &SuiteModel,
+    o: &crate::exact::robust::BallOverrides,
+) -> Result<Option<crate::exact::robust::Ambiguity>> {
+    match &m.finite {
+        Some(f) => Ok(f.ball(o)?.filter(|b| b.is_robust()).map(|b| b.ambiguity)),
+        None => match o.radius.filter(|&r| r != 0.0) {
+            Some(r) => Err(Error::range(
+                "radius",
+                r,
+                format!("0 for {}: it has no finite common noise", m.name),
+            )),
+            None => Ok(None),
+        },
+    }
 }
 
 /// A model of the suite and how learners are set up on it.
@@ -386,7 +416,7 @@ pub struct SuiteModel {
     /// The name in reports.
     pub name: String,
     /// The finite model, or None for the swarm.
-    pub finite: Option<Box<dyn MeanFieldModel>>,
+    pub finite: Option<Box<FiniteModel>>,
     /// The swarm oracle's parameters (for the swarm entry).
     pub swarm: Option<SwarmParams>,
     /// The LQ model (for an LQ entry).
@@ -658,10 +688,19 @@ pub fn journal_settings(
         .map(|m| {
             (
                 m.name.clone(),
-                if m.lq.is_some() || !m.settings.is_empty() || !m.budgets.is_empty() {
-                    serde_json::json!({"grid": m.n, "budget": m.budget, "learners": m.learners, "ddpg": m.ddpg, "lq": m.lq_flow, "settings": m.settings, "budgets": m.budgets})
-                } else {
-                    serde_json::json!({"grid": m.n, "budget": m.budget, "learners": m.learners, "ddpg": m.ddpg})
+                {
+                    let mut v = if m.lq.is_some() || !m.settings.is_empty() || !m.budgets.is_empty()
+                    {
+                        serde_json::json!({"grid": m.n, "budget": m.budget, "learners": m.learners, "ddpg": m.ddpg, "lq": m.lq_flow, "settings": m.settings, "budgets": m.budgets})
+                    } else {
+                        serde_json::json!({"grid": m.n, "budget": m.budget, "learners": m.learners, "ddpg": m.ddpg})
+                    };
+                    // a robust model's ball (a model the run leaves out may fail to have one:
+                    // check_options refuses only the models kept)
+                    if let Ok(Some(a)) = model_ball(m, &opts.robust) {
+                        v["robust"] = serde_json::to_value(a).expect("the ball serialises");
+                    }
+                    v
                 },
             )
         })
@@ -758,6 +797,7 @@ pub fn check_options(opts: &BenchOptions, registry: &Registry) -> Result<Vec<Sui
         }
     }
     for m in &models {
+        model_ball(m, &opts.robust)?;
         for name in m.budgets.keys() {
             registry.get(name)?;
         }
@@ -814,7 +854,7 @@ pub fn run(
         .collect();
     let eval = run_eval(opts)?;
     eval.check()?;
-    let harnesses: Vec<(Harness<'_>, &SuiteModel)> = models
+    let harnesses: Vec<(Harness<'_>, &SuiteModel, _)> = models
         .iter()
         .map(|m| {
             let problem = match (&m.finite, &m.swarm, &m.lq) {
@@ -835,7 +875,15 @@ pub fn run(
                     unreachable!("every suite model is finite, the swarm or LQ")
                 }
             };
-            Ok((Harness::new(problem, &eval)?, m))
+            let h = Harness::new(problem, &eval)?;
+            let ball = model_ball(m, &opts.robust)?;
+            let h = match (&ball, &m.finite) {
+                (Some(a), Some(f)) => {
+                    h.with_robust(crate::app::mfq::robust_scoring(f.as_ref(), m.n, a)?)?
+                }
+                _ => h,
+            };
+            Ok((h, m, ball))
         })
         .collect::<Result<_>>()?;
     let pops: Vec<Option<u64>> = std::iter::once(None)
@@ -844,8 +892,9 @@ pub fn run(
     let mut tasks = Vec::new();
     let mut left_out = Vec::new();
     let mut skipped = 0;
-    for (h, m) in &harnesses {
-        let ctx = m.context();
+    for (h, m, ball) in &harnesses {
+        let mut ctx = m.context();
+        ctx.ambiguity = ball.clone();
         let names: Vec<String> = match &opts.learners {
             Some(ls) => ls.clone(),
             None => m.default_learners(registry),
@@ -1100,7 +1149,11 @@ fn lq_plot(dir: &Path, name: &str, reports: &[LearnerReport]) -> Result<String> 
 fn write_report(
     dir: &Path,
     results: &[SeedResult],
-    harnesses: &[(Harness<'_>, &SuiteModel)],
+    harnesses: &[(
+        Harness<'_>,
+        &SuiteModel,
+        Option<crate::exact::robust::Ambiguity>,
+    )],
 ) -> Result<(Vec<BenchRow>, Vec<BenchRow>)> {
     let mut groups: BTreeMap<(String, String, u64, Option<u64>), Vec<SeedResult>> = BTreeMap::new();
     for r in results {
@@ -1171,7 +1224,7 @@ fn write_report(
            SE ≤ b; *not decided* when the Monte-Carlo error is too large to tell (SE > b, or g just \
            below −(b + 2·SE)); *below the optimum* (a defect of the reference, flagged) only when \
            g < −(b + 3·SE).\n\n";
-    for (h, m) in harnesses {
+    for (h, m, _) in harnesses {
         let name = h.problem().name();
         let rows: Vec<&&LearnerReport> = top
             .iter()

@@ -1,6 +1,9 @@
 //! `mfrl mfq`: MFQ (Algorithm 1) through the simulator on Š_n, measured by the harness
 //! ([`crate::eval::Harness`]): ε = ‖Q̌_N − Q̌‖∞ and the policy gap, with MFQ's own figures
-//! (episodes, updates per second, the covering time of (A4)).
+//! (episodes, updates per second, the covering time of (A4)). On a robust problem (`--radius m`
+//! or the model file's `[robust]`, m > 0) ε is measured against the exact robust Q̌ of the ball
+//! instead, and `robust` adds the table's robust figures ([`crate::eval::RobustScore`]); the
+//! policy gap stays the nominal one (against the certified nominal reference).
 
 use serde::Serialize;
 
@@ -35,6 +38,10 @@ pub struct MfqReport {
     pub kappa: f64,
     /// The seed.
     pub seed: u64,
+    /// On a robust problem (radius > 0): the table's robust figures (ε above is then its
+    /// `q_error`, against the exact robust Q̌); absent otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub robust: Option<crate::eval::RobustScore>,
 }
 
 /// Runs MFQ with `settings` on Š_n through the simulator of `model` and measures it.
@@ -44,7 +51,24 @@ pub fn mfq_report(
     settings: &crate::learn::mfq::MfqSettings,
     eval: &EvalSettings,
 ) -> Result<MfqReport> {
-    mfq_report_and_table(model, n, settings, eval).map(|(r, _)| r)
+    mfq_report_and_table(model, n, settings, eval, None).map(|(r, _)| r)
+}
+
+/// The harness's robust problem for a ball `a` on Š_n of `model`: δ_worst the outcome whose δ law
+/// costs the nominal optimal policy most ([`crate::app::robust_profile::worst_outcome`]), the
+/// drifts 0 (the nominal law) and 1 (δ_worst).
+pub fn robust_scoring(
+    model: &dyn MeanFieldModel,
+    n: usize,
+    a: &crate::exact::robust::Ambiguity,
+) -> Result<crate::eval::RobustScoring> {
+    let grid = SimplexGrid::new(n, model.n_states())?;
+    let mdp = crate::exact::ProjectedMdp::build(model, grid)?;
+    Ok(crate::eval::RobustScoring {
+        ambiguity: a.clone(),
+        worst: crate::app::robust_profile::worst_outcome(&mdp)?,
+        drifts: vec![0.0, 1.0],
+    })
 }
 
 /// [`mfq_report`] with the learned table Q̌_N itself (the Python bindings' `mfrl.mfq`).
@@ -53,6 +77,7 @@ pub fn mfq_report_and_table(
     n: usize,
     settings: &crate::learn::mfq::MfqSettings,
     eval: &EvalSettings,
+    robust: Option<&crate::exact::robust::Ambiguity>,
 ) -> Result<(MfqReport, crate::learn::QTable)> {
     use crate::learn::mfq::MfqLearner;
     let grid = SimplexGrid::new(n, model.n_states())?;
@@ -69,6 +94,11 @@ pub fn mfq_report_and_table(
         },
         eval,
     )?;
+    // radius 0 is the nominal problem: the harness is left as it is, bit for bit
+    let harness = match robust.filter(|a| !a.is_nominal()) {
+        Some(a) => harness.with_robust(robust_scoring(model, n, a)?)?,
+        None => harness,
+    };
     let (learned, m) = learner.learn_with_result(&sim, budget, settings.seed)?;
     let table = learned.q_table.clone().expect("MFQ has a table");
     let points = model
@@ -100,6 +130,7 @@ pub fn mfq_report_and_table(
         grid: crate::exact::solve::GridInfo::of(&grid),
         kappa: settings.kappa,
         seed: settings.seed,
+        robust: r.robust,
     };
     Ok((report, table))
 }
@@ -111,7 +142,30 @@ impl std::fmt::Display for MfqReport {
             "MFQ ({:?}) on Š_{}: {} episodes, {} updates, {:.3e} updates/s",
             self.variant, self.grid.n, self.episodes, self.updates, self.updates_per_second
         )?;
-        writeln!(f, "  ε = ‖Q̌_N − Q̌‖∞ = {:.4e}", self.eps)?;
+        match &self.robust {
+            None => writeln!(f, "  ε = ‖Q̌_N − Q̌‖∞ = {:.4e}", self.eps)?,
+            Some(r) => {
+                writeln!(
+                    f,
+                    "  robust problem: Wasserstein-{} ball of radius {}, λ rule {}",
+                    r.order, r.radius, r.lambda_grid
+                )?;
+                writeln!(
+                    f,
+                    "  ε = ‖Q̌_N − Q̌_robust‖∞ = {:.4e} (to the nominal Q̌: {})",
+                    self.eps,
+                    r.q_error_nominal
+                        .map_or("not computed".into(), |x| format!("{x:.4e}"))
+                )?;
+                for v in &r.values {
+                    writeln!(
+                        f,
+                        "  greedy policy's mean value on the grid under drift {} towards outcome {}: {:.8}",
+                        v.drift, r.worst, v.mean_value
+                    )?;
+                }
+            }
+        }
         let g = &self.policy_gap;
         writeln!(
             f,

@@ -197,6 +197,46 @@ impl Ambiguity {
     }
 }
 
+/// What the command line says about the ball (`--radius`, `--order`, `--ground`,
+/// `--lambda-grid`): each given flag overrides the model file's `[robust]` (proofs/robust.md R8).
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct BallOverrides {
+    /// `--radius` m ≥ 0.
+    pub radius: Option<f64>,
+    /// `--order` q ≥ 1.
+    pub order: Option<f64>,
+    /// `--ground`: the noise parameter whose values give the ground metric.
+    pub ground: Option<String>,
+    /// `--lambda-grid`: exact, peer or a list of λ ≥ 0.
+    pub lambda_grid: Option<String>,
+}
+
+impl BallOverrides {
+    /// Whether no flag is given.
+    pub fn is_empty(&self) -> bool {
+        *self == BallOverrides::default()
+    }
+}
+
+/// A model's ball as a command resolves it ([`crate::model::any::FiniteModel::ball`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Ball {
+    /// The ball and its λ rule.
+    pub ambiguity: Ambiguity,
+    /// The noise parameter whose values give the ground metric (null for an explicit metric or a
+    /// model without common noise).
+    pub ground: Option<String>,
+    /// Whether `--radius` was given (else the radius is the model file's).
+    pub radius_from_flag: bool,
+}
+
+impl Ball {
+    /// Whether the ball makes the problem robust (radius > 0).
+    pub fn is_robust(&self) -> bool {
+        !self.ambiguity.is_nominal()
+    }
+}
+
 /// g(λ) = Σ_e p̂_e min_e' (v_e' + λ c(e, e')) − λ b.
 fn dual_objective(probs: &[f64], v: &[f64], cost: &[f64], budget: f64, lambda: f64) -> f64 {
     let k = probs.len();

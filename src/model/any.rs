@@ -73,6 +73,92 @@ impl FiniteModel {
         }
     }
 
+    /// The model's robust ball (proofs/robust.md R8): the model file's `[robust]` with each flag of
+    /// `o` overriding it; None when neither declares a radius (the nominal problem, and then no
+    /// other flag may be given). The ground metric is, in this order: `--ground`'s noise values,
+    /// the file's `metric`, the file's `ground`, the model's only noise list (cyber: v_H). A model
+    /// without common noise takes radius 0 only (a trivial 1 × 1 metric) and no `--ground`.
+    pub fn ball(
+        &self,
+        o: &crate::exact::robust::BallOverrides,
+    ) -> Result<Option<crate::exact::robust::Ball>> {
+        use crate::exact::robust::{Ambiguity, Ball, LambdaRule};
+        let decl = match self {
+            FiniteModel::Declared(m) => m.robust().cloned(),
+            _ => None,
+        };
+        if o.radius.is_none() && decl.is_none() {
+            let needs =
+                "nothing without a radius (--radius m, or [robust] radius in the model file)";
+            if let Some(q) = o.order {
+                return Err(Error::range("order", q, needs));
+            }
+            if let Some(g) = &o.ground {
+                return Err(Error::range("ground", g, needs));
+            }
+            if let Some(l) = &o.lambda_grid {
+                return Err(Error::range("lambda-grid", l, needs));
+            }
+            return Ok(None);
+        }
+        let radius = o.radius.or(decl.as_ref().map(|d| d.radius)).unwrap_or(0.0);
+        if !(radius.is_finite() && radius >= 0.0) {
+            return Err(Error::range("radius", radius, "a finite radius m ≥ 0"));
+        }
+        let order = o.order.or(decl.as_ref().map(|d| d.order)).unwrap_or(1.0);
+        if !(order.is_finite() && order >= 1.0) {
+            return Err(Error::range("order", order, "a finite order q ≥ 1"));
+        }
+        let lambda = LambdaRule::parse(
+            o.lambda_grid
+                .as_deref()
+                .or(decl.as_ref().and_then(|d| d.lambda_grid.as_deref()))
+                .unwrap_or("exact"),
+        )?;
+        let k = self.noise_probs().len();
+        let (mut ambiguity, ground) = if k < 2 {
+            if radius > 0.0 {
+                return Err(Error::range(
+                    "radius",
+                    radius,
+                    "0 for a model without common noise (one outcome: no other law to fear)",
+                ));
+            }
+            if let Some(g) = &o.ground {
+                return Err(Error::range(
+                    "ground",
+                    g,
+                    "nothing: this model has no common noise, so no ground metric",
+                ));
+            }
+            (Ambiguity::from_metric(vec![0.0], 1, 0.0, order)?, None)
+        } else if let Some(g) = &o.ground {
+            let (name, xs) = self.noise_values(Some(g))?;
+            (Ambiguity::from_values(&xs, radius, order)?, Some(name))
+        } else if let Some(m) = decl.as_ref().and_then(|d| d.metric.clone()) {
+            (Ambiguity::from_metric(m, k, radius, order)?, None)
+        } else {
+            match self.noise_values(decl.as_ref().and_then(|d| d.ground.as_deref())) {
+                Ok((name, xs)) => (Ambiguity::from_values(&xs, radius, order)?, Some(name)),
+                // radius 0 needs no metric: the discrete one stands in where the outcomes have
+                // no values (a random model)
+                Err(_) if radius == 0.0 && matches!(self, FiniteModel::Random(_)) => {
+                    let m = (0..k * k)
+                        .map(|r| if r / k == r % k { 0.0 } else { 1.0 })
+                        .collect();
+                    (Ambiguity::from_metric(m, k, 0.0, order)?, None)
+                }
+                Err(e) => return Err(e),
+            }
+        };
+        ambiguity.lambda = lambda;
+        Ok(Some(Ball {
+            ambiguity,
+            ground,
+            radius_from_flag: o.radius.is_some(),
+        }))
+    }
+
     /// The model's name (cyber, or the file's `name`).
     pub fn name(&self) -> &str {
         match self {

@@ -105,6 +105,24 @@ pub struct DeclaredOverrides {
     pub noise_probs: Option<Vec<f64>>,
 }
 
+/// A model file's `[robust]` section (proofs/robust.md R8): the Wasserstein-q ball of radius m
+/// around the noise law that robust commands use unless `--radius`, `--order`, `--ground` or
+/// `--lambda-grid` override it (checked at load: m ≥ 0, q ≥ 1, `ground` a noise parameter,
+/// `metric` a metric on the K outcomes; a model without common noise only radius 0).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RobustDecl {
+    /// `radius`, m ≥ 0 (default 0: the nominal problem).
+    pub radius: f64,
+    /// `order`, q ≥ 1 (default 1).
+    pub order: f64,
+    /// `ground`: the noise parameter whose values x give d(e, e') = |x_e − x_e'|.
+    pub ground: Option<String>,
+    /// `metric`: an explicit ground metric, row-major K × K.
+    pub metric: Option<Vec<f64>>,
+    /// `lambda_grid`: the dual's λ rule as [`crate::exact::robust::LambdaRule::parse`] reads it.
+    pub lambda_grid: Option<String>,
+}
+
 /// The largest |Ã| a model file may declare.
 pub const MAX_FEEDBACKS: usize = 65_536;
 /// The largest |Ã|·K (feedbacks times noise outcomes).
@@ -365,6 +383,11 @@ impl Declared {
     /// The noise parameters: each name with its value per common-noise outcome (`[noise]`).
     pub fn noise_params(&self) -> &[(String, Vec<f64>)] {
         &self.spec.noise
+    }
+
+    /// The `[robust]` section, if the file declares one.
+    pub fn robust(&self) -> Option<&RobustDecl> {
+        self.spec.robust.as_ref()
     }
 
     /// The file it was read from.

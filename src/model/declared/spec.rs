@@ -51,6 +51,8 @@ pub(super) struct Spec {
     pub(super) reward: Formula,
     pub(super) reward_is_cost: bool,
     pub(super) starts: Option<Vec<Vec<f64>>>,
+    /// `[robust]`: the ambiguity set on the noise law, if declared.
+    pub(super) robust: Option<super::RobustDecl>,
 }
 
 fn is_ident(s: &str) -> bool {
@@ -165,6 +167,7 @@ impl Spec {
                 "dynamics",
                 "reward",
                 "starts",
+                "robust",
             ],
         )?;
         let name = parse_name(origin, &doc)?;
@@ -188,6 +191,7 @@ impl Spec {
         } = parse_dynamics(origin, &doc, &states, &names)?;
         let (reward, is_cost) = parse_reward(origin, &doc, &states, &names)?;
         let starts = parse_starts(origin, &doc, d)?;
+        let robust = parse_robust(origin, &doc, &noise, probs.len())?;
         Ok(Spec {
             origin: origin.to_string(),
             name,
@@ -206,6 +210,7 @@ impl Spec {
             reward,
             reward_is_cost: is_cost,
             starts,
+            robust,
         })
     }
 }
@@ -706,6 +711,185 @@ fn parse_starts(origin: &str, doc: &toml::Table, d: usize) -> Result<Option<Vec<
         }
     };
     Ok(starts)
+}
+
+/// `[robust]`: the Wasserstein ball around the noise law (proofs/robust.md R8): `radius` m ≥ 0
+/// (default 0), `order` q ≥ 1 (default 1), the ground metric as the name of a noise list
+/// (`ground`, d(e, e') = |x_e − x_e'|) or an explicit K × K matrix (`metric`, rows of numbers,
+/// checked to be a metric), and the dual's λ rule (`lambda_grid`: "exact", "peer" or a list).
+/// A model without common noise (one outcome) may declare only radius 0 and no ground metric.
+fn parse_robust(
+    origin: &str,
+    doc: &toml::Table,
+    noise: &Named,
+    k: usize,
+) -> Result<Option<super::RobustDecl>> {
+    use crate::exact::robust::{Ambiguity, LambdaRule};
+    let Some(v) = doc.get("robust") else {
+        return Ok(None);
+    };
+    let t = table(origin, "robust", v)?;
+    unknown_keys(
+        origin,
+        "robust",
+        t,
+        &["radius", "order", "ground", "metric", "lambda_grid"],
+    )?;
+    let radius = match t.get("radius") {
+        Some(x) => number(origin, "robust.radius", x)?,
+        None => 0.0,
+    };
+    if radius < 0.0 {
+        return Err(merr(
+            origin,
+            "robust.radius",
+            format!("{radius} is out of range: allowed a radius m ≥ 0"),
+        ));
+    }
+    let order = match t.get("order") {
+        Some(x) => number(origin, "robust.order", x)?,
+        None => 1.0,
+    };
+    if order < 1.0 {
+        return Err(merr(
+            origin,
+            "robust.order",
+            format!("{order} is out of range: allowed an order q ≥ 1"),
+        ));
+    }
+    let lambda_grid = match t.get("lambda_grid") {
+        None => None,
+        Some(toml::Value::String(s)) => Some(s.clone()),
+        Some(x @ toml::Value::Array(_)) => Some(
+            number_list(origin, "robust.lambda_grid", x)?
+                .iter()
+                .map(|v| format!("{v:?}"))
+                .collect::<Vec<_>>()
+                .join(","),
+        ),
+        Some(x) => {
+            return Err(merr(
+                origin,
+                "robust.lambda_grid",
+                format!(
+                    "expected \"exact\", \"peer\" or a list of λ ≥ 0, found {}",
+                    x.type_str()
+                ),
+            ))
+        }
+    };
+    if let Some(l) = &lambda_grid {
+        LambdaRule::parse(l).map_err(|e| merr(origin, "robust.lambda_grid", e.to_string()))?;
+    }
+    let ground = match t.get("ground") {
+        None => None,
+        Some(toml::Value::String(s)) => {
+            if !noise.iter().any(|(n, _)| n == s) {
+                let names: Vec<&str> = noise.iter().map(|(n, _)| n.as_str()).collect();
+                return Err(merr(
+                    origin,
+                    "robust.ground",
+                    if names.is_empty() {
+                        format!(
+                            "`{s}`: this model has no common noise ([noise]), so no ground metric"
+                        )
+                    } else {
+                        format!(
+                            "`{s}` is not a noise parameter: expected one of {}",
+                            names.join(", ")
+                        )
+                    },
+                ));
+            }
+            Some(s.clone())
+        }
+        Some(x) => {
+            return Err(merr(
+                origin,
+                "robust.ground",
+                format!(
+                    "expected the name of a noise parameter, found {}",
+                    x.type_str()
+                ),
+            ))
+        }
+    };
+    let metric = match t.get("metric") {
+        None => None,
+        Some(x) => {
+            if ground.is_some() {
+                return Err(merr(
+                    origin,
+                    "robust.metric",
+                    "give ground (a noise parameter's name) or metric (a matrix), not both",
+                ));
+            }
+            let rows = x.as_array().ok_or_else(|| {
+                merr(
+                    origin,
+                    "robust.metric",
+                    format!(
+                        "expected a K × K matrix (a list of rows), found {}",
+                        x.type_str()
+                    ),
+                )
+            })?;
+            if rows.len() != k {
+                return Err(merr(
+                    origin,
+                    "robust.metric",
+                    format!(
+                        "{} rows, but noise.prob has K = {k} outcomes: a K × K matrix",
+                        rows.len()
+                    ),
+                ));
+            }
+            let mut flat = Vec::with_capacity(k * k);
+            for (i, r) in rows.iter().enumerate() {
+                let key = format!("robust.metric[{i}]");
+                let row = number_list(origin, &key, r)?;
+                if row.len() != k {
+                    return Err(merr(
+                        origin,
+                        &key,
+                        format!(
+                            "{} entries, but noise.prob has K = {k} outcomes: a K × K matrix",
+                            row.len()
+                        ),
+                    ));
+                }
+                flat.extend(row);
+            }
+            Some(flat)
+        }
+    };
+    if k < 2 {
+        if radius > 0.0 {
+            return Err(merr(
+                origin,
+                "robust.radius",
+                format!("{radius}: a model without common noise (one outcome) has only radius 0"),
+            ));
+        }
+        if metric.is_some() {
+            return Err(merr(
+                origin,
+                "robust.metric",
+                "a model without common noise (one outcome) has no ground metric",
+            ));
+        }
+    }
+    if let Some(m) = &metric {
+        Ambiguity::from_metric(m.clone(), k, radius, order)
+            .map_err(|e| merr(origin, "robust.metric", e.to_string()))?;
+    }
+    Ok(Some(super::RobustDecl {
+        radius,
+        order,
+        ground,
+        metric,
+        lambda_grid,
+    }))
 }
 
 /// A finite law: every probability in [0, 1], summing to 1 (tolerance 1e-9).
