@@ -30,6 +30,7 @@ mod projected_tables;
 mod readme;
 mod reference;
 mod robust;
+mod robust_files;
 mod simplex;
 mod solve_checks;
 mod solvers_agree;

@@ -4,6 +4,7 @@
 
 use mfrl::app::bench::{BenchOptions, Suite};
 use mfrl::learn::registry::Registry;
+use mfrl::model::MeanFieldModel;
 
 fn write(name: &str, text: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("mfrl-suites-{}-{name}", std::process::id()));
@@ -132,6 +133,7 @@ fn a_user_suite_mixes_sources() {
         eval_seed: 0,
         mc_paths: None,
         exact_leaves: None,
+        robust: Default::default(),
     };
     let r = mfrl::app::bench::run(&opts, &Registry::builtin(), &out, false).unwrap();
     let rows: Vec<(&str, &str)> = r
