@@ -141,6 +141,7 @@ fn robust_mfq_updates(c: &mut Criterion) {
             w: 0.7,
             coverage_passes: 0,
             updates,
+            projection: Default::default(),
         };
         g.bench_function(name, |b| {
             b.iter(|| robust_mfq(&sim, &grid, black_box(&s), 0).unwrap())

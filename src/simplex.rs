@@ -394,6 +394,46 @@ pub fn dist(a: &[f64], b: &[f64]) -> f64 {
         .sqrt()
 }
 
+/// How the projection on Š_n breaks exact ties between equidistant grid points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum TieRule {
+    /// [`SimplexGrid::project_rank`]: the unit to the lower index (the crate's projection).
+    #[default]
+    Nearest,
+    /// [`SimplexGrid::project_rank_ties_high`]: the lexicographically smaller point (the
+    /// choice of the peer's KDTree in every tie of their SIS grid, proofs/robust.md R7).
+    TiesHigh,
+}
+
+impl TieRule {
+    /// Parses `nearest` or `ties-high`.
+    pub fn parse(s: &str) -> Result<Self> {
+        match s {
+            "nearest" => Ok(TieRule::Nearest),
+            "ties-high" => Ok(TieRule::TiesHigh),
+            _ => Err(Error::unknown("projection", s, "nearest, ties-high")),
+        }
+    }
+
+    /// The rule's name, as [`TieRule::parse`] reads it.
+    pub fn name(self) -> &'static str {
+        match self {
+            TieRule::Nearest => "nearest",
+            TieRule::TiesHigh => "ties-high",
+        }
+    }
+
+    /// The grid point of `mu` under the rule (its rank).
+    #[inline]
+    pub fn project(self, grid: &SimplexGrid, mu: &[f64]) -> usize {
+        match self {
+            TieRule::Nearest => grid.project_rank(mu),
+            TieRule::TiesHigh => grid.project_rank_ties_high(mu),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -244,6 +244,26 @@ class Model:
         )
         return Solution(rep, extra, points=points, values=values, policy=policy, q=q)
 
+    def solve_robust(
+        self,
+        grid: int = 20,
+        radius: Optional[float] = None,
+        order: Optional[float] = None,
+        ground: Optional[str] = None,
+        lambda_grid: Optional[str] = None,
+        starts: Optional[ArrayLike] = None,
+    ) -> Report:
+        """The robust projected problem on Š_grid (``mfrl solve --radius``, proofs/robust.md):
+        robust value iteration against the worst noise law in the Wasserstein-``order`` ball of
+        radius ``radius`` around the model's law, ground metric |x_e − x_e'| on the values of
+        the noise parameter ``ground``, the dual's sup over λ by ``lambda_grid`` (``"exact"``,
+        ``"peer"`` or a comma-separated list). Each argument given overrides the model file's
+        ``[robust]``; with neither, ``radius`` is missing (``ValueError``). The report is the
+        CLI's JSON (``vi``, ``residual_exact_operator``, ``points``, ``checks``, ``accurate``),
+        with the arrays ``values`` (robust V̌ on the grid) and ``policy``."""
+        rep, values, policy = self._m._solve_robust(grid, radius, order, ground, lambda_grid, starts)
+        return Report(rep, None, values=values, policy=policy)
+
     def reference(
         self,
         grid: int = 20,
@@ -456,6 +476,10 @@ def mfq(
     seed: int = 0,
     gap_sample: int = 20,
     reference: Optional[Dict[str, Any]] = None,
+    radius: Optional[float] = None,
+    order: Optional[float] = None,
+    ground: Optional[str] = None,
+    lambda_grid: Optional[str] = None,
     **settings: Any,
 ) -> MfqReport:
     """MFQ (Algorithm 1) on Š_grid through the simulator, measured by the harness (``mfrl mfq``):
@@ -463,8 +487,21 @@ def mfq(
     ``policy_gap`` (the harness's), ``points``, and the table ``q``. ``settings``: ``kappa``
     (κ ∈ (½, 1), default 0.75), ``episodes`` (N_epi, 1000), ``variant`` (``projected`` or
     ``interpolated``), ``visit`` (``exploring-starts`` or ``trajectory``), ``epsilon``,
-    ``restart``."""
-    rep, q = _native.mfq(_native_model(model), grid, seed, gap_sample, reference, **settings)
+    ``restart``. ``radius``, ``order``, ``ground``, ``lambda_grid``: the robust ball over the
+    model file's ``[robust]`` (as the CLI's flags): with a radius > 0, ``eps`` is measured
+    against the exact robust Q̌ and ``robust`` holds the table's robust figures."""
+    rep, q = _native.mfq(
+        _native_model(model),
+        grid,
+        seed,
+        gap_sample,
+        reference,
+        radius,
+        order,
+        ground,
+        lambda_grid,
+        **settings,
+    )
     return MfqReport(rep, None, q=q)
 
 
@@ -486,6 +523,10 @@ def bench_learners(
     eval_seed: int = 0,
     mc_paths: Optional[int] = None,
     exact_leaves: Optional[int] = None,
+    radius: Optional[float] = None,
+    order: Optional[float] = None,
+    ground: Optional[str] = None,
+    lambda_grid: Optional[str] = None,
 ) -> BenchReport:
     """Every learner on every model of a suite at budgets B/100, B/10, B of simulator calls,
     scored by the harness (``mfrl bench-learners``).
@@ -496,7 +537,8 @@ def bench_learners(
     table's n), ``budget``. A Python learner sees only the simulator (``reset``, ``step``,
     ``sample_step``, ``step_many``), which refuses calls beyond its budget. ``out``: the folder of
     ``results.jsonl``, ``results.csv``, ``report.md`` and the plots (default a new temporary
-    folder; a rerun resumes). The other arguments are the CLI's flags.
+    folder; a rerun resumes). The other arguments are the CLI's flags (``radius``, ``order``,
+    ``ground``, ``lambda_grid``: the robust ball of every finite model, over its ``[robust]``).
     """
     return BenchReport(
         _native.bench_learners(
@@ -511,6 +553,10 @@ def bench_learners(
             eval_seed,
             mc_paths,
             exact_leaves,
+            radius,
+            order,
+            ground,
+            lambda_grid,
         )
     )
 

@@ -137,6 +137,15 @@ class Model:
         npt.NDArray[np.uintp],
         npt.NDArray[np.float64],
     ]: ...
+    def _solve_robust(
+        self,
+        grid: int = 20,
+        radius: Optional[float] = None,
+        order: Optional[float] = None,
+        ground: Optional[str] = None,
+        lambda_grid: Optional[str] = None,
+        starts: Any = None,
+    ) -> Tuple[Dict[str, Any], npt.NDArray[np.float64], npt.NDArray[np.uintp]]: ...
     def _reference(
         self, grid: int = 20, starts: Any = None, settings: Optional[Dict[str, Any]] = None
     ) -> Tuple[Dict[str, Any], ReferenceFunction]: ...
@@ -188,6 +197,10 @@ def mfq(
     seed: int = 0,
     gap_sample: int = 20,
     reference: Optional[Dict[str, Any]] = None,
+    radius: Optional[float] = None,
+    order: Optional[float] = None,
+    ground: Optional[str] = None,
+    lambda_grid: Optional[str] = None,
     **settings: Any,
 ) -> Tuple[Dict[str, Any], npt.NDArray[np.float64]]: ...
 def bench_learners(
@@ -202,6 +215,10 @@ def bench_learners(
     eval_seed: int = 0,
     mc_paths: Optional[int] = None,
     exact_leaves: Optional[int] = None,
+    radius: Optional[float] = None,
+    order: Optional[float] = None,
+    ground: Optional[str] = None,
+    lambda_grid: Optional[str] = None,
 ) -> Dict[str, Any]: ...
 def sweep(config: _Path, out: _Path, shard: str = "1/1", learner: Any = None) -> Dict[str, Any]: ...
 def ddpg(

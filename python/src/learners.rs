@@ -351,7 +351,8 @@ pub fn learn(
 
 /// MFQ (Algorithm 1) measured by the harness (`mfrl mfq`): (report, Q̌_N).
 #[pyfunction]
-#[pyo3(signature = (model, grid = 4, seed = 0, gap_sample = 20, reference = None, **settings))]
+#[pyo3(signature = (model, grid = 4, seed = 0, gap_sample = 20, reference = None, radius = None, order = None, ground = None, lambda_grid = None, **settings))]
+#[allow(clippy::too_many_arguments)]
 pub fn mfq(
     py: Python<'_>,
     model: &Model,
@@ -359,8 +360,23 @@ pub fn mfq(
     seed: u64,
     gap_sample: usize,
     reference: Option<&Bound<'_, PyAny>>,
+    radius: Option<f64>,
+    order: Option<f64>,
+    ground: Option<String>,
+    lambda_grid: Option<String>,
     settings: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<(Py<PyAny>, Py<PyAny>)> {
+    // the robust ball (`--radius` …): the model's [robust] under these arguments
+    let ball = model
+        .model
+        .ball(&mfrl::exact::robust::BallOverrides {
+            radius,
+            order,
+            ground,
+            lambda_grid,
+        })
+        .py()?
+        .map(|b| b.ambiguity);
     let given = settings_of(settings)?;
     let s = mfrl::learn::mfq::MfqSpec::resolve(grid, &given)
         .py()?
@@ -373,7 +389,7 @@ pub fn mfq(
     };
     let m = model.model.clone();
     let (rep, table) = interruptible(py, move || {
-        mfrl::app::mfq::mfq_report_and_table(&*m, grid, &s, &eval, None).py()
+        mfrl::app::mfq::mfq_report_and_table(&*m, grid, &s, &eval, ball.as_ref()).py()
     })?;
     let np = table.grid.size();
     let q = Array2::from_shape_vec((np, table.n_feedbacks), table.values)
@@ -400,7 +416,7 @@ fn run_info<T>(
 
 /// `mfrl bench-learners` with Python learners beside the registry's.
 #[pyfunction]
-#[pyo3(signature = (out, suite = "standard".to_string(), learners = None, budget = None, seeds = None, models = None, model_files = vec![], population = vec![], eval_seed = 0, mc_paths = None, exact_leaves = None))]
+#[pyo3(signature = (out, suite = "standard".to_string(), learners = None, budget = None, seeds = None, models = None, model_files = vec![], population = vec![], eval_seed = 0, mc_paths = None, exact_leaves = None, radius = None, order = None, ground = None, lambda_grid = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn bench_learners(
     py: Python<'_>,
@@ -415,6 +431,10 @@ pub fn bench_learners(
     eval_seed: u64,
     mc_paths: Option<usize>,
     exact_leaves: Option<usize>,
+    radius: Option<f64>,
+    order: Option<f64>,
+    ground: Option<String>,
+    lambda_grid: Option<String>,
 ) -> PyResult<Py<PyAny>> {
     use mfrl::app::bench::{BenchOptions, Suite};
     let errors = PyErrors::default();
@@ -448,6 +468,12 @@ pub fn bench_learners(
         eval_seed,
         mc_paths,
         exact_leaves,
+        robust: mfrl::exact::robust::BallOverrides {
+            radius,
+            order,
+            ground,
+            lambda_grid,
+        },
     };
     mfrl::app::bench::check_run(&opts, &registry, &out).py()?;
     let rep = interruptible(py, move || {

@@ -486,6 +486,55 @@ impl Model {
         ))
     }
 
+    /// The robust projected problem on Š_grid (`mfrl solve --radius`): robust value iteration
+    /// against the worst law of the model's ball ([robust] under these arguments), with its
+    /// a-posteriori check; returns (report, values, policy). No radius anywhere is an error
+    /// naming `radius`.
+    #[pyo3(signature = (grid = 20, radius = None, order = None, ground = None, lambda_grid = None, starts = None))]
+    #[allow(clippy::type_complexity, clippy::too_many_arguments)]
+    fn _solve_robust<'py>(
+        &self,
+        py: Python<'py>,
+        grid: usize,
+        radius: Option<f64>,
+        order: Option<f64>,
+        ground: Option<String>,
+        lambda_grid: Option<String>,
+        starts: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<(
+        Py<PyAny>,
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<usize>>,
+    )> {
+        let ball = self
+            .model
+            .ball(&mfrl::exact::robust::BallOverrides {
+                radius,
+                order,
+                ground,
+                lambda_grid,
+            })
+            .py()?
+            .ok_or_else(|| {
+                PyValueError::new_err(
+                    "parameter `radius` is missing: give radius (or declare [robust] radius in \
+                     the model file)",
+                )
+            })?;
+        let inits = self.starts_or_default(starts)?;
+        let model = self.model.clone();
+        let rep = interruptible(py, move || {
+            mfrl::exact::robust::robust_report(&*model, grid, ball.ambiguity, ball.ground, &inits)
+                .py()
+        })?;
+        let report = convert::to_py(py, &rep)?;
+        Ok((
+            report,
+            rep.vi.values.clone().into_pyarray(py),
+            rep.vi.policy.clone().into_pyarray(py),
+        ))
+    }
+
     /// The certified reference (`mfrl reference`): (report, V* as a function).
     #[pyo3(signature = (grid = 20, starts = None, settings = None))]
     fn _reference(

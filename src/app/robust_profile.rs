@@ -48,28 +48,7 @@ pub struct ProfileSettings {
     pub projection: TieRule,
 }
 
-/// How the projection on Š_n breaks exact ties between equidistant grid points.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum TieRule {
-    /// [`SimplexGrid::project_rank`]: the unit to the lower index (the crate's projection).
-    #[default]
-    Nearest,
-    /// [`SimplexGrid::project_rank_ties_high`]: the lexicographically smaller point (the
-    /// choice of the peer's KDTree in every tie of their SIS grid, proofs/robust.md R7).
-    TiesHigh,
-}
-
-impl TieRule {
-    /// Parses `nearest` or `ties-high`.
-    pub fn parse(s: &str) -> Result<Self> {
-        match s {
-            "nearest" => Ok(TieRule::Nearest),
-            "ties-high" => Ok(TieRule::TiesHigh),
-            _ => Err(Error::unknown("projection", s, "nearest, ties-high")),
-        }
-    }
-}
+pub use crate::simplex::TieRule;
 
 impl ProfileSettings {
     /// Checks the lists: non-empty, finite, radii ≥ 0, drifts in [0, 1], seeds ≥ 1 for a learner.
@@ -110,12 +89,20 @@ impl ProfileSettings {
                 ));
             }
         }
-        if self.learner.is_some() && self.projection == TieRule::TiesHigh {
-            return Err(Error::range(
-                "projection",
-                "ties-high",
-                "nearest with --learner (a learner projects by its grid's own rule)",
-            ));
+        if let (Some(l), TieRule::TiesHigh) = (&self.learner, self.projection) {
+            // the learner's transitions and the evaluation must project alike
+            if let Some(v) = l.settings.get("projection") {
+                if v.as_str() != Some("ties-high") {
+                    return Err(Error::range(
+                        "projection",
+                        "ties-high",
+                        format!(
+                            "the learner's own projection setting ({v}) with --learner: \
+                             the learned transitions and the evaluation project alike"
+                        ),
+                    ));
+                }
+            }
         }
         if self.learner.is_some() && self.seeds.is_empty() {
             return Err(Error::range("seeds", 0, "≥ 1 for a learner"));
@@ -284,9 +271,20 @@ pub fn run<M: MeanFieldModel>(
             ..LearnerContext::default()
         })
     };
+    // with ties-high the learner projects its transitions the same way (its `projection`
+    // setting, which a learner without one refuses by name)
+    let learner_spec = |spec: &LearnerSpec| -> LearnerSpec {
+        let mut spec = spec.clone();
+        if s.projection == TieRule::TiesHigh {
+            spec.settings
+                .entry("projection")
+                .or_insert_with(|| "ties-high".into());
+        }
+        spec
+    };
     if let Some(spec) = &s.learner {
         for &m in &s.radii {
-            registry.build_tabular(spec, &ctx(m)?)?;
+            registry.build_tabular(&learner_spec(spec), &ctx(m)?)?;
         }
     }
     let seeds: Vec<Option<u64>> = match &s.learner {
@@ -340,7 +338,7 @@ pub fn run<M: MeanFieldModel>(
             let start = std::time::Instant::now();
             let row = match (&s.learner, seed) {
                 (Some(spec), Some(seed)) => {
-                    let l = registry.build_tabular(spec, &ctx(m)?)?;
+                    let l = registry.build_tabular(&learner_spec(spec), &ctx(m)?)?;
                     let sim = crate::model::Sampled::new(model);
                     let env = crate::learn::Env::Finite(&sim);
                     let budget = l.budget(env).ok_or_else(|| {
@@ -359,8 +357,9 @@ pub fn run<M: MeanFieldModel>(
                         worst,
                         drifts: s.drifts.clone(),
                     };
-                    let rq = crate::eval::exact_robust_q(model, &t.grid, &scoring.ambiguity)?;
-                    let fig = crate::eval::robust_figures(model, t, &scoring, &rq, None)?;
+                    // on the profile's projected problem: its grid and its tie rule
+                    let rq = crate::eval::exact_robust_q_on(&mdp, &scoring.ambiguity)?;
+                    let fig = crate::eval::robust_figures_on(&mdp, t, &scoring, &rq, None)?;
                     ProfileRow {
                         radius: m,
                         seed: Some(seed),

@@ -700,8 +700,15 @@ pub fn exact_robust_q(
     grid: &SimplexGrid,
     a: &crate::exact::robust::Ambiguity,
 ) -> Result<(Vec<f64>, Status)> {
-    let mdp = ProjectedMdp::build(model, grid.clone())?;
-    let rmdp = crate::exact::robust::RobustMdp::new(&mdp, a.clone())?;
+    exact_robust_q_on(&ProjectedMdp::build(model, grid.clone())?, a)
+}
+
+/// [`exact_robust_q`] on a projected problem already built (e.g. with another tie rule).
+pub fn exact_robust_q_on(
+    mdp: &ProjectedMdp,
+    a: &crate::exact::robust::Ambiguity,
+) -> Result<(Vec<f64>, Status)> {
+    let rmdp = crate::exact::robust::RobustMdp::new(mdp, a.clone())?;
     let sol = crate::exact::robust::robust_value_iteration(
         &rmdp,
         crate::exact::solve::VI_TOL,
@@ -720,15 +727,39 @@ pub fn robust_figures(
     rq: &(Vec<f64>, Status),
     nominal_q: Option<&[f64]>,
 ) -> Result<RobustScore> {
+    robust_figures_on(
+        &ProjectedMdp::build(model, t.grid.clone())?,
+        t,
+        r,
+        rq,
+        nominal_q,
+    )
+}
+
+/// [`robust_figures`] on the projected problem `mdp` of the table's grid (built with the tie
+/// rule the evaluation follows).
+pub fn robust_figures_on(
+    mdp: &ProjectedMdp,
+    t: &crate::learn::QTable,
+    r: &RobustScoring,
+    rq: &(Vec<f64>, Status),
+    nominal_q: Option<&[f64]>,
+) -> Result<RobustScore> {
     use crate::exact::robust::{drifted_law, greedy_of_table, mean_value_under};
-    let mdp = ProjectedMdp::build(model, t.grid.clone())?;
+    if mdp.grid.n() != t.grid.n() || mdp.n_feedbacks != t.n_feedbacks {
+        return Err(Error::range(
+            "grid",
+            t.grid.n(),
+            format!("the evaluation's grid Š_{}", mdp.grid.n()),
+        ));
+    }
     let policy = greedy_of_table(&t.values, t.n_feedbacks);
     let mut values = Vec::with_capacity(r.drifts.len());
     for &p in &r.drifts {
         let law = drifted_law(&mdp.probs, p, r.worst)?;
         values.push(DriftValue {
             drift: p,
-            mean_value: mean_value_under(&mdp, &policy, &law)?,
+            mean_value: mean_value_under(mdp, &policy, &law)?,
         });
     }
     Ok(RobustScore {

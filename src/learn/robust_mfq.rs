@@ -109,6 +109,9 @@ pub struct RobustMfqSettings {
     pub coverage_passes: usize,
     /// Q-updates after the warm-up.
     pub updates: u64,
+    /// The projection's rule in exact ties, for the transition table Proj Φ(μ̌, ã, e)
+    /// (proofs/robust.md R7: `ties-high` is the peer's KDTree's choice on their SIS grid).
+    pub projection: crate::simplex::TieRule,
 }
 
 impl RobustMfqSettings {
@@ -194,7 +197,7 @@ pub fn robust_mfq(
             let p = i * nj + j;
             for e in 0..k {
                 reward[p] = sim.step_at(mu, j, e, &mut out[..d]);
-                next[p * k + e] = grid.project_rank(&out[..d]) as u32;
+                next[p * k + e] = s.projection.project(grid, &out[..d]) as u32;
             }
         }
     }
@@ -326,6 +329,7 @@ impl RobustMfqLearner {
         details["grid"] = self.n.into();
         details["w"] = self.settings.w.into();
         details["ambiguity"] = serde_json::to_value(&self.settings.ambiguity).expect("serialises");
+        details["projection"] = self.settings.projection.name().into();
         let report = TrainingReport {
             status: Default::default(),
             status_note: None,
@@ -406,6 +410,12 @@ pub struct RobustMfqSpec {
     pub coverage_passes: usize,
     /// Q-updates after the warm-up.
     pub updates: u64,
+    /// The projection's rule in exact ties of the transition table: `nearest` (the crate's
+    /// [`crate::simplex::SimplexGrid::project_rank`]) or `ties-high` (the lexicographically
+    /// smaller point, the peer's choice on their SIS grid, proofs/robust.md R7). The learned
+    /// table is a table on Š_n all the same; an evaluation that follows the peer projects the
+    /// same way (`robust-profile --projection ties-high`).
+    pub projection: String,
 }
 
 impl RobustMfqSpec {
@@ -422,12 +432,14 @@ impl RobustMfqSpec {
             w: 0.7,
             coverage_passes: 0,
             updates: 1_000_000,
+            projection: "nearest".into(),
         }
     }
 
     /// The learner (settings checked).
     pub fn learner(&self) -> Result<RobustMfqLearner> {
         let lambda = LambdaRule::parse(&self.lambda_grid)?;
+        let projection = crate::simplex::TieRule::parse(&self.projection)?;
         let ambiguity = if self.metric.is_empty() {
             if !(self.radius.is_finite() && self.radius >= 0.0) {
                 return Err(Error::range("radius", self.radius, "a finite radius m ≥ 0"));
@@ -457,6 +469,7 @@ impl RobustMfqSpec {
                 w: self.w,
                 coverage_passes: self.coverage_passes,
                 updates: self.updates,
+                projection,
             },
         )
     }

@@ -372,6 +372,7 @@ fn robust_mfq_converges_to_the_robust_q_of_its_rule() {
             w: 0.7,
             coverage_passes: 0,
             updates: 1_000_000,
+            projection: Default::default(),
         };
         let r = robust_mfq(&sim, &grid, &s, 1).unwrap();
         let err = sup_distance(&r.q, q);
@@ -713,4 +714,81 @@ fn the_harness_scores_a_robust_learner_against_the_robust_q() {
         rs.values[1].mean_value < rs.values[0].mean_value,
         "the drift costs"
     );
+}
+
+/// Robust MFQ with the peer's tie rule (its setting `projection = "ties-high"`, which
+/// `robust-profile --projection ties-high` gives it) reproduces their published learned SIS entry
+/// at large M: p = 1, best M = 0.75, 1.13817204295 (20 seeds, an interval of width 1e-11;
+/// `paper_results/best_radius_by_p.csv` of their repository). Every seed here gives it to 1e-9
+/// (their evaluation stops at a 10⁻¹⁰ step; measured 6e-11) after 2·10⁵ updates (there the grid's
+/// maximiser is λ = 0 and the target does not depend on the draw, proofs/robust.md R6); with the
+/// crate's projection the same learner gives 1.13393300 (R7), more than 1e-3 away. A learner
+/// setting that contradicts the profile's rule is refused by name. About 2 s.
+#[test]
+fn robust_mfq_with_the_peers_tie_rule_reproduces_their_large_radius_entry() {
+    let base = std::env::temp_dir().join(format!("mfrl-robust-ties-{}", std::process::id()));
+    let run = |name: &str, extra: &[&str]| -> Vec<f64> {
+        let dir = base.join(name);
+        let _ = std::fs::remove_dir_all(&dir);
+        let args = [
+            &[
+                "--radii",
+                "0.75",
+                "--drifts",
+                "1",
+                "--lambda-grid",
+                "peer",
+                "--learner",
+                "robust-mfq",
+                "--seeds",
+                "2",
+                "--set",
+                "updates=200000",
+                "--json",
+            ][..],
+            extra,
+        ]
+        .concat();
+        let o = profile(&dir, &args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        std::fs::read_to_string(dir.join("rows.jsonl"))
+            .unwrap()
+            .lines()
+            .map(|l| {
+                serde_json::from_str::<serde_json::Value>(l).unwrap()["costs"][0]
+                    .as_f64()
+                    .unwrap()
+            })
+            .collect()
+    };
+    let published = 1.13817204295;
+    let high = run("high", &["--projection", "ties-high"]);
+    assert_eq!(high.len(), 2);
+    for c in &high {
+        assert!((c - published).abs() < 1e-9, "{c} vs {published}");
+    }
+    let same = run(
+        "set",
+        &["--projection", "ties-high", "--set", "projection=ties-high"],
+    );
+    assert_eq!(same, high);
+    for c in run("nearest", &[]) {
+        assert!((c - published).abs() > 1e-3, "{c}");
+    }
+    let o = profile(
+        &base.join("bad"),
+        &[
+            "--radii",
+            "0.75",
+            "--learner",
+            "robust-mfq",
+            "--projection",
+            "ties-high",
+            "--set",
+            "projection=nearest",
+        ],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("`projection`"), "{err}");
 }
