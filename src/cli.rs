@@ -478,7 +478,8 @@ enum Cmd {
         #[arg(long, default_value_t = 5)]
         seeds: u64,
         /// The projection's rule in exact ties: nearest (the crate's: the unit to the lower index)
-        /// or ties-high (the lexicographically smaller point); exact policies only.
+        /// or ties-high (the lexicographically smaller point, the peer's); with --learner the
+        /// learner's `projection` setting follows it (robust-mfq has one).
         #[arg(long, default_value = "nearest")]
         projection: String,
         /// Any setting of the learner, KEY=VALUE (repeatable).
