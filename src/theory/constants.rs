@@ -70,29 +70,25 @@ fn vertex(d: usize, k: usize) -> Vec<f64> {
     v
 }
 
-/// L_Φ (see the module docs).
-pub fn lipschitz_phi<M: MeanFieldModel + ?Sized>(model: &M) -> Constant {
-    if !model.is_quadratic() {
-        if let Some(b) = model.lipschitz_bounds() {
-            return Constant::new(b.phi, b.phi_certified, b.phi_how);
-        }
-    }
+/// Per (ã, e), row-major |Ã| × K: max over the vertices of ‖DΦ^{ã,e}|_T‖₂ by central differences
+/// (the Lipschitz constant of Φ^{ã,e} when Φ is quadratic, T1; an estimate otherwise).
+pub fn outcome_lipschitz_phi<M: MeanFieldModel + ?Sized>(model: &M) -> Vec<f64> {
     let d = model.n_states();
     let basis = tangent_basis(d);
     let h = 1e-3;
-    let mut best: f64 = 0.0;
+    let k = model.noise_probs().len();
+    let mut out = Vec::with_capacity(model.n_feedbacks() * k);
     let (mut plus, mut minus) = ([0.0; MAX_STATES], [0.0; MAX_STATES]);
     for j in 0..model.n_feedbacks() {
-        let mut acc = 0.0;
-        for (e, p) in model.noise_probs().iter().enumerate() {
+        for e in 0..k {
             let mut worst: f64 = 0.0;
-            for k in 0..d {
-                let mu = vertex(d, k);
+            for v in 0..d {
+                let mu = vertex(d, v);
                 // Jacobian times basis: d × (d−1), column c = (Φ(μ + h b_c) − Φ(μ − h b_c))/2h.
                 let mut jac = vec![0.0; d * (d - 1)];
                 for (c, b) in basis.iter().enumerate() {
-                    let up: Vec<f64> = mu.iter().zip(b).map(|(m, v)| m + h * v).collect();
-                    let dn: Vec<f64> = mu.iter().zip(b).map(|(m, v)| m - h * v).collect();
+                    let up: Vec<f64> = mu.iter().zip(b).map(|(m, x)| m + h * x).collect();
+                    let dn: Vec<f64> = mu.iter().zip(b).map(|(m, x)| m - h * x).collect();
                     model.step(&up, j, e, &mut plus[..d]);
                     model.step(&dn, j, e, &mut minus[..d]);
                     for r in 0..d {
@@ -101,6 +97,25 @@ pub fn lipschitz_phi<M: MeanFieldModel + ?Sized>(model: &M) -> Constant {
                 }
                 worst = worst.max(spectral_norm(&jac, d, d - 1));
             }
+            out.push(worst);
+        }
+    }
+    out
+}
+
+/// L_Φ (see the module docs).
+pub fn lipschitz_phi<M: MeanFieldModel + ?Sized>(model: &M) -> Constant {
+    if !model.is_quadratic() {
+        if let Some(b) = model.lipschitz_bounds() {
+            return Constant::new(b.phi, b.phi_certified, b.phi_how);
+        }
+    }
+    let l = outcome_lipschitz_phi(model);
+    let probs = model.noise_probs();
+    let mut best: f64 = 0.0;
+    for row in l.chunks(probs.len()) {
+        let mut acc = 0.0;
+        for (p, worst) in probs.iter().zip(row) {
             acc += p * worst;
         }
         best = best.max(acc);
@@ -109,6 +124,60 @@ pub fn lipschitz_phi<M: MeanFieldModel + ?Sized>(model: &M) -> Constant {
         best,
         model.is_quadratic(),
         "max over ã of Σ_e p_e max over vertices of ‖DΦ|_T‖₂ (central differences, exact for quadratic Φ)",
+    )
+}
+
+/// L_Φ^B of the robust problem (proofs/robust.md R9): the worst law of the ball in place of p̂,
+/// max over ã of sup_{p ∈ B} Σ_e p_e L_{ã,e} = max_ã −W(−L_{ã,·}) (the exact dual, R2) for the
+/// exact λ rule, and max over (ã, e) of L_{ã,e} for a λ grid (whose operator is 1-Lipschitz only
+/// in the sup over outcomes). Radius 0 is [`lipschitz_phi`]. A model that is not quadratic and
+/// bounds only the expectation (interval arithmetic, T9) gets the certified but loose
+/// L_Φ/min_e p_e ≥ max_{ã,e} L_{ã,e} (infinite when an outcome has probability 0).
+pub fn lipschitz_phi_robust<M: MeanFieldModel + ?Sized>(
+    model: &M,
+    ball: &crate::exact::robust::Ambiguity,
+) -> Constant {
+    use crate::exact::robust::{worst_case_dual, LambdaRule};
+    if ball.is_nominal() {
+        return lipschitz_phi(model);
+    }
+    let probs = model.noise_probs();
+    if !model.is_quadratic() {
+        if let Some(b) = model.lipschitz_bounds() {
+            let pmin = probs.iter().cloned().fold(f64::INFINITY, f64::min);
+            return Constant::new(
+                if pmin > 0.0 { b.phi / pmin } else { f64::INFINITY },
+                b.phi_certified && pmin > 0.0,
+                format!(
+                    "L_Φ/min_e p_e ≥ max over (ã, e) of L_{{ã,e}}, with L_Φ: {} (the bound is on the expectation only)",
+                    b.phi_how
+                ),
+            );
+        }
+    }
+    let l = outcome_lipschitz_phi(model);
+    let (cost, budget) = (ball.cost(), ball.budget());
+    let mut best: f64 = 0.0;
+    let mut neg = vec![0.0; probs.len()];
+    for row in l.chunks(probs.len()) {
+        let v = match &ball.lambda {
+            LambdaRule::Exact => {
+                for (n, x) in neg.iter_mut().zip(row) {
+                    *n = -x;
+                }
+                -worst_case_dual(probs, &neg, &cost, budget).0
+            }
+            LambdaRule::Grid(_) => row.iter().cloned().fold(0.0, f64::max),
+        };
+        best = best.max(v);
+    }
+    Constant::new(
+        best,
+        model.is_quadratic(),
+        match &ball.lambda {
+            LambdaRule::Exact => "max over ã of sup over the ball of Σ_e p_e max over vertices of ‖DΦ^{ã,e}|_T‖₂ (the exact dual; central differences, exact for quadratic Φ)",
+            LambdaRule::Grid(_) => "max over (ã, e) of max over vertices of ‖DΦ^{ã,e}|_T‖₂ (a λ grid: the sup over every law; central differences, exact for quadratic Φ)",
+        },
     )
 }
 

@@ -792,3 +792,94 @@ fn robust_mfq_with_the_peers_tie_rule_reproduces_their_large_radius_entry() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("`projection`"), "{err}");
 }
+
+/// L_Φ^B of the robust problem (proofs/robust.md R9), on the cyber model with three noise
+/// outcomes (quadratic: each L_{ã,e} is exact by T1's vertex argument): radius 0 is L_Φ to the
+/// bit; it grows with the radius from L_Φ to max_{ã,e} L_{ã,e}, which a ball containing every law
+/// (W_1 radius ≥ the diameter 0.6 of v_H) attains and a λ grid takes at any radius; and it
+/// bounds the worst-law Lipschitz ratio sup_{p∈B} Σ_e p_e ‖Φ_e(x) − Φ_e(y)‖/‖x − y‖ on random
+/// and near-vertex pairs, which reaches 99% of it (so half of it would fail).
+#[test]
+fn robust_lipschitz_constant_of_the_ball() {
+    use mfrl::theory::constants::{lipschitz_phi, lipschitz_phi_robust, outcome_lipschitz_phi};
+    let m = noisy_cyber();
+    let ball = |r: f64| Ambiguity::from_values(&[0.3, 0.6, 0.9], r, 1.0).unwrap();
+    let nominal = lipschitz_phi(&m);
+    assert!(nominal.certified());
+    assert_eq!(
+        lipschitz_phi_robust(&m, &ball(0.0)).value.to_bits(),
+        nominal.value.to_bits()
+    );
+    let l = outcome_lipschitz_phi(&m);
+    let top = l.iter().cloned().fold(0.0, f64::max);
+    let mut last = nominal.value;
+    for r in [0.01, 0.05, 0.2, 0.6] {
+        let c = lipschitz_phi_robust(&m, &ball(r));
+        assert!(c.certified());
+        assert!(
+            c.value >= last - 1e-15 && c.value <= top + 1e-15,
+            "{r}: {}",
+            c.value
+        );
+        last = c.value;
+    }
+    assert!(
+        last > nominal.value + 1e-6,
+        "the ball's constant {last} is the nominal one"
+    );
+    assert!((lipschitz_phi_robust(&m, &ball(1.0)).value - top).abs() < 1e-14);
+    let mut g = ball(0.05);
+    g.lambda = LambdaRule::peer();
+    assert_eq!(lipschitz_phi_robust(&m, &g).value, top);
+    // the audit: the worst-law ratio over sampled pairs stays below L_Φ^B and comes close to it
+    let a = ball(0.05);
+    let bound = lipschitz_phi_robust(&m, &a).value;
+    let (cost, budget) = (a.cost(), a.budget());
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+    let (d, k) = (4, 3);
+    let mut seen: f64 = 0.0;
+    let (mut fx, mut fy) = ([0.0; 4], [0.0; 4]);
+    for t in 0..4000 {
+        let x = if t % 2 == 0 {
+            let mut v = vec![0.0; d];
+            v[t / 2 % d] = 1.0;
+            v
+        } else {
+            mfrl::simplex::uniform_simplex(d, &mut rng)
+        };
+        // a short step along a random tangent direction (near a vertex the Jacobian's norm is
+        // attained)
+        let mut y = mfrl::simplex::uniform_simplex(d, &mut rng);
+        let s = if t % 2 == 0 { 1e-4 } else { 1.0 };
+        for (yi, xi) in y.iter_mut().zip(&x) {
+            *yi = xi + s * (*yi - xi);
+        }
+        let dist = x
+            .iter()
+            .zip(&y)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        if dist == 0.0 {
+            continue;
+        }
+        for j in 0..m.n_feedbacks() {
+            let neg: Vec<f64> = (0..k)
+                .map(|e| {
+                    m.step(&x, j, e, &mut fx);
+                    m.step(&y, j, e, &mut fy);
+                    -fx.iter()
+                        .zip(&fy)
+                        .map(|(a, b)| (a - b).powi(2))
+                        .sum::<f64>()
+                        .sqrt()
+                        / dist
+                })
+                .collect();
+            let ratio = -worst_case_dual(m.noise_probs(), &neg, &cost, budget).0;
+            assert!(ratio <= bound * (1.0 + 1e-9), "{ratio} > {bound}");
+            seen = seen.max(ratio);
+        }
+    }
+    assert!(seen > 0.99 * bound, "sampled {seen} of {bound}");
+}
