@@ -3,6 +3,10 @@
 #
 #   scripts/mutants.sh run SCOPE [--shard K/N]   run one scope (or one shard of it); its results
 #                                                are kept in proofs/mutation/SCOPE/ (per shard)
+#   scripts/mutants.sh rerun SCOPE               re-test the scope's recorded survivors (missed and
+#                                                unviable) with the current tests, the scope's files
+#                                                unchanged since its run; the records are updated
+#                                                and run.txt notes the re-test's commit
 #   scripts/mutants.sh report                    regenerate the tables of proofs/mutation.md
 #   scripts/mutants.sh check [SCOPE...]          the gate: exit 1 when a scope's score is under its
 #                                                floor (proofs/mutation/floors.txt) or it has no run
@@ -95,6 +99,53 @@ EOR
     echo "recorded in $dest"
     python3 scripts/mutation_report.py
     python3 scripts/mutation_report.py --check "$scope" ;;
+  rerun)
+    scope=${2:?scope}
+    line=$(scope_line "$scope")
+    files=$(echo "$line" | cut -d'|' -f2)
+    mods=$(echo "$line" | cut -d'|' -f3- )
+    filter="test(/^(${mods})::/) - test(=learners::example_binary_runs_subcommands_for_its_learner)"
+    dest="proofs/mutation/$scope"
+    [ -f "$dest/run.txt" ] || { echo "no recorded run of $scope (a sharded run is re-run shard by shard)" >&2; exit 2; }
+    rec=$(awk '$1=="commit"{print $2}' "$dest/run.txt")
+    if ! git diff --quiet "$rec" -- $files; then
+      echo "the files of $scope changed since its run at $rec: run the scope again" >&2; exit 2
+    fi
+    fargs=(); for f in $files; do fargs+=(--file "$f"); done
+    rargs=()
+    while IFS= read -r m; do
+      [ -n "$m" ] && rargs+=(-F "^$(python3 -c 'import re,sys; print(re.escape(sys.argv[1]))' "$m")\$")
+    done < <(cat "$dest/missed.txt" "$dest/unviable.txt")
+    if [ ${#rargs[@]} -eq 0 ]; then echo "$scope has no survivors to re-test"; exit 0; fi
+    out="mutants.out-$scope-rerun"
+    start=$(date +%s)
+    set +e
+    cargo mutants --in-place --test-tool nextest --profile mutants --baseline run \
+      "${fargs[@]}" "${rargs[@]}" --output "$out" -C --test=suite -- -E "$filter"
+    rc=$?
+    set -e
+    if [ $rc -ne 0 ] && [ $rc -ne 2 ] && [ $rc -ne 3 ]; then
+      echo "cargo mutants failed (exit $rc): records not changed" >&2; exit $rc
+    fi
+    python3 - "$dest" "$out/mutants.out" "$(git rev-parse HEAD)" "$(( $(date +%s) - start ))" <<'PY'
+import sys, os, time
+dest, out, commit, secs = sys.argv[1:5]
+kinds = ["caught", "missed", "timeout", "unviable"]
+read = lambda p: [l.rstrip("\n") for l in open(p)] if os.path.exists(p) else []
+rec = {k: [l for l in read(os.path.join(dest, k + ".txt")) if l.strip()] for k in kinds}
+new = {k: [l for l in read(os.path.join(out, k + ".txt")) if l.strip()] for k in kinds}
+tested = {m for k in kinds for m in new[k]}
+for k in kinds:
+    rec[k] = sorted({m for m in rec[k] if m not in tested} | set(new[k]))
+    with open(os.path.join(dest, k + ".txt"), "w") as f:
+        f.writelines(m + "\n" for m in rec[k])
+with open(os.path.join(dest, "run.txt"), "a") as f:
+    f.write(f"rerun_commit {commit}\nrerun_mutants {len(tested)}\nrerun_seconds {secs}\n"
+            f"rerun_date {time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}\n")
+print(f"re-tested {len(tested)} survivors: " + ", ".join(f"{len(new[k])} {k}" for k in kinds))
+PY
+    python3 scripts/mutation_report.py
+    python3 scripts/mutation_report.py --check "$scope" ;;
   report)
     python3 scripts/mutation_report.py ;;
   check)
@@ -105,5 +156,5 @@ EOR
     cargo mutants --in-place --test-tool nextest --profile mutants --in-diff /tmp/mfrl-mutants.diff \
       -C --test=suite ;;
   *)
-    sed -n '2,17p' "$0"; exit 2 ;;
+    sed -n '2,21p' "$0"; exit 2 ;;
 esac

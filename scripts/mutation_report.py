@@ -133,6 +133,7 @@ def table():
         denom = viable - len(missed_eq)
         score = detected / denom if denom else None
         commits = sorted({x.get("commit", "") for x in r["runs"]})
+        reruns = sorted({x["rerun_commit"] for x in r["runs"] if x.get("rerun_commit")})
         secs = sum(float(x.get("seconds", 0)) for x in r["runs"])
         st = [stale(c, files) for c in commits]
         rows.append(
@@ -151,6 +152,7 @@ def table():
                 score=score,
                 floor=fl.get(scope),
                 commits=commits,
+                reruns=reruns,
                 stale=any(s for s in st if s),
                 per_mutant=secs / n if n else None,
                 filter=r["runs"][0].get("filter", ""),
@@ -187,7 +189,9 @@ def render(rows, tot, survivors, unused):
             f"| {r['scope']} | {r['files']} | {r['mutants']}{note} | {r['caught']} | "
             f"{r['timeout']} | {r['missed']} | {r['eq']} | {r['unviable']} | {pct(r['raw'])} | "
             f"{pct(r['score'])} | {'' if r['floor'] is None else str(r['floor']) + ' %'} | "
-            f"{r['per_mutant']:.0f} | {', '.join(c[:10] for c in r['commits'])}{st} |"
+            f"{r['per_mutant']:.0f} | {', '.join(c[:10] for c in r['commits'])}"
+            + (f" (survivors re-tested at {', '.join(c[:10] for c in r['reruns'])})" if r["reruns"] else "")
+            + f"{st} |"
         )
     viable = tot["mutants"] - tot["unviable"]
     det = tot["caught"] + tot["timeout"]
