@@ -85,7 +85,9 @@ fn fma_peak(c: &mut Criterion) {
     let _ = c;
     #[cfg(target_arch = "x86_64")]
     {
-        if !(std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")) {
+        if !(std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma"))
+        {
             println!("fma_peak: no AVX2 and FMA on this CPU; not measured");
             return;
         }

@@ -189,7 +189,10 @@ fn numpy_peer() {
         }
         Ok(o) => println!(
             "peer not measured: {py} {script} failed ({}); install numpy or set MFRL_PYTHON",
-            String::from_utf8_lossy(&o.stderr).lines().last().unwrap_or("")
+            String::from_utf8_lossy(&o.stderr)
+                .lines()
+                .last()
+                .unwrap_or("")
         ),
         Err(e) => println!("peer not measured: {py}: {e}"),
     }

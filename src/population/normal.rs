@@ -25,11 +25,14 @@ use rand::{Rng, RngCore, SeedableRng};
 use rand_distr::Open01;
 use rand_pcg::{Pcg64, Pcg64Mcg};
 
-/// The ziggurat's r = x_1: where the tail begins.
+/// The ziggurat's r = x_1: where the tail begins. (The tables' literals are rand_distr's as they
+/// are written there, with more digits than an f64 holds; each rounds to the same f64.)
+#[allow(clippy::excessive_precision)]
 const R: f64 = 3.654152885361008796;
 
 /// The layers' right edges x_i (x_0 = v/f(r) for the base layer, x_256 = 0).
 #[rustfmt::skip]
+#[allow(clippy::excessive_precision)]
 static X: [f64; 257] = [
     3.910757959537090045, 3.654152885361008796, 3.449278298560964462, 3.320244733839166074,
     3.224575052047029100, 3.147889289517149969, 3.083526132001233044, 3.027837791768635434,
@@ -100,6 +103,7 @@ static X: [f64; 257] = [
 
 /// f(x_i) = exp(−x_i²/2).
 #[rustfmt::skip]
+#[allow(clippy::excessive_precision)]
 static F: [f64; 257] = [
     0.000477467764586655, 0.001260285930498598, 0.002609072746106363, 0.004037972593371872,
     0.005522403299264754, 0.007050875471392110, 0.008616582769422917, 0.010214971439731100,

@@ -269,8 +269,8 @@ fn swarm_population_cli_contract_and_resume() {
 /// The block sampler's draw (src/population/normal.rs) is rand_distr's `StandardNormal` call for
 /// call: from two copies of one generator, 2·10⁵ draws give the same bits and leave the copies in
 /// the same state, through every path of the ziggurat (the fast path, the wedges, and the tail
-/// beyond r = 3.654, each hit here: counted). A wrong table entry, a wrong uniform or a wrong
-/// acceptance test changes some draw.
+/// beyond r = 3.654, each hit here: counted, the tail by the draws beyond 3.66 > r, which only it
+/// gives). A wrong table entry, a wrong uniform or a wrong acceptance test changes some draw.
 #[test]
 fn normal_block_is_rand_distr_draw_for_draw() {
     use mfrl::population::normal::ziggurat;
@@ -288,7 +288,7 @@ fn normal_block_is_rand_distr_draw_for_draw() {
         if once != b {
             slow += 1;
         }
-        if x.abs() > 3.6541528853610088 {
+        if x.abs() > 3.66 {
             tail += 1;
         }
     }
@@ -322,7 +322,10 @@ fn normal_block_draws_are_standard_normal() {
     ] {
         let f = z.iter().filter(|&&x| x < q).count() as f64 / nf;
         let se = (p * (1.0 - p) / nf).sqrt();
-        assert!((f - p).abs() < 4.5 * se, "P(Z < {q}) = {f}, expected {p} ± {se}");
+        assert!(
+            (f - p).abs() < 4.5 * se,
+            "P(Z < {q}) = {f}, expected {p} ± {se}"
+        );
     }
     for lag in [1, 4] {
         let c: f64 = z.windows(lag + 1).map(|w| w[0] * w[lag]).sum::<f64>() / nf;
@@ -337,8 +340,8 @@ fn normal_block_draws_are_standard_normal() {
 /// kernel's exact wrap keeps every position in [0, N_p) and the histogram a density.
 #[test]
 fn particle_kernel_is_the_per_particle_scheme() {
-    use mfrl::population::particles::BLOCK;
     use mfrl::population::normal::NormalBlock;
+    use mfrl::population::particles::BLOCK;
     let (sw, erg) = setup();
     let np = 64usize;
     let npf = np as f64;
@@ -398,7 +401,11 @@ fn particle_kernel_is_the_per_particle_scheme() {
             let blocks = (n as usize).div_ceil(BLOCK);
             let z: Vec<Vec<f64>> = (0..blocks * k)
                 .map(|i| {
-                    let len = if i / k == blocks - 1 { n as usize - (blocks - 1) * BLOCK } else { BLOCK };
+                    let len = if i / k == blocks - 1 {
+                        n as usize - (blocks - 1) * BLOCK
+                    } else {
+                        BLOCK
+                    };
                     let mut v = vec![0.0; len];
                     nb.fill(&mut v);
                     v
@@ -415,7 +422,11 @@ fn particle_kernel_is_the_per_particle_scheme() {
             let (mut v, mut hv) = (u0.clone(), vec![0.0; np]);
             reference(&mut v, &z, k, heun, &mut hv);
             for (j, (x, y)) in u.iter().zip(&v).enumerate() {
-                assert_eq!(x.to_bits(), y.to_bits(), "{scheme:?}, K = {k}, particle {j}");
+                assert_eq!(
+                    x.to_bits(),
+                    y.to_bits(),
+                    "{scheme:?}, K = {k}, particle {j}"
+                );
             }
             assert_eq!(hist, hv, "{scheme:?}, K = {k}");
         }
