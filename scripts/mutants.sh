@@ -7,6 +7,10 @@
 #                                                unviable) with the current tests, the scope's files
 #                                                unchanged since its run; the records are updated
 #                                                and run.txt notes the re-test's commit
+#   scripts/mutants.sh record-partial SCOPE [C]  record what a stopped `run SCOPE` tested (its
+#                                                mutants.out-SCOPE, run at commit C, default HEAD;
+#                                                the files must be unchanged), marked partial: the report
+#                                                shows it and the gate fails it until a full run
 #   scripts/mutants.sh report                    regenerate the tables of proofs/mutation.md
 #   scripts/mutants.sh check [SCOPE...]          the gate: exit 1 when a scope's score is under its
 #                                                floor (proofs/mutation/floors.txt) or it has no run
@@ -146,6 +150,41 @@ print(f"re-tested {len(tested)} survivors: " + ", ".join(f"{len(new[k])} {k}" fo
 PY
     python3 scripts/mutation_report.py
     python3 scripts/mutation_report.py --check "$scope" ;;
+  record-partial)
+    scope=${2:?scope}
+    commit=${3:-$(git rev-parse HEAD)}
+    line=$(scope_line "$scope")
+    files=$(echo "$line" | cut -d'|' -f2)
+    mods=$(echo "$line" | cut -d'|' -f3- )
+    if ! git diff --quiet "$commit" -- $files; then
+      echo "the files of $scope changed since $commit: the run's mutants are not these files'" >&2; exit 2
+    fi
+    out="mutants.out-$scope"
+    [ -f "$out/mutants.out/outcomes.json" ] || { echo "no run of $scope in $out" >&2; exit 2; }
+    dest="proofs/mutation/$scope"
+    mkdir -p "$dest"
+    for k in caught missed timeout unviable; do
+      sort "$out/mutants.out/$k.txt" > "$dest/$k.txt" 2>/dev/null || : > "$dest/$k.txt"
+    done
+    fargs=(); for f in $files; do fargs+=(--file "$f"); done
+    planned=$(cargo mutants --list "${fargs[@]}" 2>/dev/null | wc -l)
+    total=$(cat "$dest"/{caught,missed,timeout,unviable}.txt | wc -l)
+    # from the list written at the start to the last outcome written
+    secs=$(( $(stat -c %Y "$out/mutants.out/outcomes.json") - $(stat -c %Y "$out/mutants.out/mutants.json") ))
+    cat > "$dest/run.txt" <<EOR
+commit $commit
+files $files
+filter test(/^(${mods})::/) - test(=learners::example_binary_runs_subcommands_for_its_learner)
+shard partial
+planned $planned
+mutants $total
+seconds $secs
+seconds_per_mutant $(awk "BEGIN{printf \"%.1f\", $secs/($total>0?$total:1)}")
+cores $(nproc)
+date $(date -u +%FT%TZ)
+EOR
+    echo "recorded $total of $planned mutants of $scope (partial) in $dest"
+    python3 scripts/mutation_report.py ;;
   report)
     python3 scripts/mutation_report.py ;;
   check)
@@ -156,5 +195,5 @@ PY
     cargo mutants --in-place --test-tool nextest --profile mutants --in-diff /tmp/mfrl-mutants.diff \
       -C --test=suite ;;
   *)
-    sed -n '2,21p' "$0"; exit 2 ;;
+    sed -n '2,/^# Each/p' "$0" | sed '$d'; exit 2 ;;
 esac

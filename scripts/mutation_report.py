@@ -104,13 +104,18 @@ def scope_results(scope):
         runs.append(read_run(os.path.join(p, "run.txt")))
     shards = [r.get("shard", "all") for r in runs]
     complete = "all" in shards
-    if not complete and shards:
+    if "partial" in shards:
+        # a run stopped before its end (scripts/mutants.sh record-partial): what it tested
+        complete = False
+    elif not complete and shards:
         n = int(shards[0].split("/")[1])
         complete = sorted(int(s.split("/")[0]) for s in shards) == list(range(1, n + 1))
         # cargo-mutants numbers shards from 0
         complete = complete or sorted(int(s.split("/")[0]) for s in shards) == list(range(n))
     res["runs"] = runs
     res["complete"] = complete
+    planned = [int(r["planned"]) for r in runs if r.get("planned")]
+    res["planned"] = planned[0] if len(planned) == 1 and len(runs) == 1 else None
     return res
 
 
@@ -142,6 +147,7 @@ def table():
                 files=files,
                 run=True,
                 complete=r["complete"],
+                planned=r["planned"],
                 mutants=n,
                 caught=len(r["caught"]),
                 timeout=len(r["timeout"]),
@@ -183,7 +189,9 @@ def render(rows, tot, survivors, unused):
                 f"{'' if r['floor'] is None else str(r['floor']) + ' %'} | | |"
             )
             continue
-        note = "" if r["complete"] else " (some shards)"
+        total = r.get("planned")
+        note = "" if r["complete"] else (
+            f" of {total} (a partial run)" if total else " (some shards)")
         st = " **files changed since**" if r["stale"] else ""
         out.append(
             f"| {r['scope']} | {r['files']} | {r['mutants']}{note} | {r['caught']} | "
@@ -197,7 +205,7 @@ def render(rows, tot, survivors, unused):
     det = tot["caught"] + tot["timeout"]
     s_raw = det / viable if viable else None
     s = det / (viable - tot["eq"]) if viable - tot["eq"] else None
-    ran = [r["scope"] for r in rows if r["run"]]
+    ran = [r["scope"] + ("" if r["complete"] else " (incomplete)") for r in rows if r["run"]]
     notrun = [r["scope"] for r in rows if not r["run"]]
     out.append("")
     out.append(
@@ -256,10 +264,11 @@ def main():
                 bad += 1
                 continue
             fl = r["floor"]
-            ok = fl is None or (r["score"] is not None and 100 * r["score"] >= fl)
+            # an incomplete run (some shards, or stopped before its end) has no scope score yet
+            ok = r["complete"] and (fl is None or (r["score"] is not None and 100 * r["score"] >= fl))
             print(
                 f"{r['scope']}: score {pct(r['score'])} (raw {pct(r['raw'])}), floor "
-                f"{'none' if fl is None else str(fl) + ' %'}{'' if r['complete'] else ', some shards'}"
+                f"{'none' if fl is None else str(fl) + ' %'}{'' if r['complete'] else ', an incomplete run'}"
                 f"{', files changed since the run' if r['stale'] else ''}: {'ok' if ok else 'UNDER THE FLOOR'}"
             )
             bad += not ok
