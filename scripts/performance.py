@@ -103,7 +103,7 @@ def machine():
     return f"{model} ({flags}; {os.cpu_count()} logical CPUs; {platform.system()} {platform.machine()})"
 
 
-def table(peer, load0, load1):
+def table(peer, load0, load1, when):
     rows = []
     e_new, e_lo, e_hi = rate("swarm_particle_step/euler/100000")
     h_new, h_lo, h_hi = rate("swarm_particle_step/heun/100000")
@@ -127,7 +127,7 @@ def table(peer, load0, load1):
     d = rate("mfq_cyber_declared_episode/declared/10")
     rows.append(("MFQ on models/cyber.toml (Q-updates/s)", d[0], d[1:], None,
                  f"built-in {fmt(b[0])}: {d[0] / b[0]:.2f} of it", "≥ 0.8 of the built-in"))
-    out = [f"Measured {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} on {machine()}, one thread "
+    out = [f"Measured {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime(when))} on {machine()}, one thread "
            f"per bench; load average {load0:.2f} at the start, {load1:.2f} at the end "
            "(a load above 1 on this machine means another process shared the cores, and the wall-clock "
            "figures are lower than on a quiet core). Figures: criterion's median, [95 % interval].",
@@ -147,15 +147,21 @@ def table(peer, load0, load1):
 
 def main():
     load0 = os.getloadavg()[0]
+    meta = CRIT / "performance_meta.json"
     if "--no-run" not in sys.argv:
         peer = run_benches()
+        load1 = os.getloadavg()[0]
+        when = time.time()
+        meta.write_text(json.dumps({"load0": load0, "load1": load1, "when": when}))
     else:
         f = CRIT / "numpy_peer.txt"
         peer = float(f.read_text()) if f.exists() else None
-    load1 = os.getloadavg()[0]
+        m = json.loads(meta.read_text()) if meta.exists() else {}
+        load0, load1 = m.get("load0", float("nan")), m.get("load1", float("nan"))
+        when = m.get("when", time.time())
     page = PAGE.read_text()
     i, j = page.index(BEGIN) + len(BEGIN), page.index(END)
-    PAGE.write_text(page[:i] + "\n" + table(peer, load0, load1) + "\n" + page[j:])
+    PAGE.write_text(page[:i] + "\n" + table(peer, load0, load1, when) + "\n" + page[j:])
     print(f"wrote {PAGE.relative_to(ROOT)}")
 
 
