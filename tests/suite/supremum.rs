@@ -361,3 +361,23 @@ fn compass_search_keeps_the_first_of_tied_maximisers() {
     assert_eq!(r.value, 0.0);
     assert_eq!(r.argmax, p1, "{r:?}");
 }
+
+/// The refinement's count is exact: each round splits the (at most) 32 open cells with the
+/// largest bounds into two children each, and the budget is checked before a round. From the root
+/// (1 cell) the rounds split 1, 2, 4, 8, 16, 32 cells (127 cells), and with a budget of 150 one
+/// more round of 32 (64 children): 191 cells. A batch of 33 would give 193.
+#[test]
+fn branch_and_bound_splits_in_batches_of_32() {
+    let c = [0.137, 0.291, 0.402, 0.17];
+    let b = branch_and_bound(
+        4,
+        lipschitz_bound(&c),
+        |_, _| false,
+        &BoundSettings {
+            max_cells: 150,
+            rel_tol: 0.0,
+        },
+    );
+    assert_eq!(b.stop, "cell budget reached");
+    assert_eq!(b.cells, 191, "{b:?}");
+}
