@@ -4,7 +4,8 @@
 #   scripts/mutants.sh run SCOPE [--shard K/N]   run one scope (or one shard of it); its results
 #                                                are kept in proofs/mutation/SCOPE/ (per shard)
 #   scripts/mutants.sh rerun SCOPE               re-test the scope's recorded survivors (missed and
-#                                                unviable) with the current tests, the scope's files
+#                                                unviable, less those argued equivalent) with the
+#                                                current tests, the scope's files
 #                                                unchanged since its run; the records are updated
 #                                                and run.txt notes the re-test's commit
 #   scripts/mutants.sh record-partial SCOPE [C]  record what a stopped `run SCOPE` tested (its
@@ -119,7 +120,7 @@ EOR
     rargs=()
     while IFS= read -r m; do
       [ -n "$m" ] && rargs+=(-F "^$(python3 -c 'import re,sys; print(re.escape(sys.argv[1]))' "$m")\$")
-    done < <(cat "$dest/missed.txt" "$dest/unviable.txt")
+    done < <(cat "$dest/missed.txt" "$dest/unviable.txt" | grep -vxF -f <(grep -v '^[#[:space:]]' proofs/mutation/equivalent.txt) || true)
     if [ ${#rargs[@]} -eq 0 ]; then echo "$scope has no survivors to re-test"; exit 0; fi
     out="mutants.out-$scope-rerun"
     start=$(date +%s)
