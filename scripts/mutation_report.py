@@ -269,7 +269,8 @@ def main():
             print(
                 f"{r['scope']}: score {pct(r['score'])} (raw {pct(r['raw'])}), floor "
                 f"{'none' if fl is None else str(fl) + ' %'}{'' if r['complete'] else ', an incomplete run'}"
-                f"{', files changed since the run' if r['stale'] else ''}: {'ok' if ok else 'UNDER THE FLOOR'}"
+                f"{', files changed since the run' if r['stale'] else ''}: "
+                f"{'ok' if ok else ('UNDER THE FLOOR' if r['complete'] else 'INCOMPLETE: FAILS THE GATE')}"
             )
             bad += not ok
         sys.exit(1 if bad else 0)
