@@ -246,6 +246,15 @@ impl NormalBlock {
         }
     }
 
+    /// The draw whose first word is `b` (a rejected word continues on the fifth stream).
+    #[inline(always)]
+    fn draw(&mut self, b: u64) -> f64 {
+        match fast(b) {
+            Some(x) => x,
+            None => slow(b, &mut self.spare),
+        }
+    }
+
     /// Fills `out` with independent standard normals.
     #[inline]
     pub fn fill(&mut self, out: &mut [f64]) {
@@ -258,18 +267,12 @@ impl NormalBlock {
                 self.lanes[3].next_u64(),
             ];
             for (o, b) in q.iter_mut().zip(w) {
-                *o = match fast(b) {
-                    Some(x) => x,
-                    None => slow(b, &mut self.spare),
-                };
+                *o = self.draw(b);
             }
         }
         for o in quads.into_remainder() {
             let b = self.lanes[0].next_u64();
-            *o = match fast(b) {
-                Some(x) => x,
-                None => slow(b, &mut self.spare),
-            };
+            *o = self.draw(b);
         }
     }
 }
