@@ -8,6 +8,9 @@
 #                                                current tests, the scope's files
 #                                                unchanged since its run; the records are updated
 #                                                and run.txt notes the re-test's commit
+#   scripts/mutants.sh resume SCOPE              test the mutants a partial run did not reach (the
+#                                                scope's files unchanged since its run) and fold
+#                                                them into its records: complete once all are in
 #   scripts/mutants.sh record-partial SCOPE [C]  record what a stopped `run SCOPE` tested (its
 #                                                mutants.out-SCOPE, run at commit C, default HEAD;
 #                                                the files must be unchanged), marked partial: the report
@@ -49,6 +52,42 @@ EOF
 )
 
 scope_line() { echo "$SCOPES" | grep "^$1|" || { echo "unknown scope '$1'; scopes: $(echo "$SCOPES" | cut -d'|' -f1 | tr '\n' ' ')" >&2; exit 2; }; }
+
+# merge_records DEST OUT SECS LABEL: fold the outcomes of a re-test or a resumed run (OUT, a
+# mutants.out folder) into the scope's records (DEST): each mutant it tested takes its new outcome,
+# the others keep theirs; run.txt notes LABEL's commit, count, time and date. With LABEL = resume,
+# a partial run whose records now hold every planned mutant becomes a complete one (shard all).
+merge_records() {
+  python3 - "$1" "$2" "$(git rev-parse HEAD)" "$3" "$4" <<'PY'
+import sys, os, time
+dest, out, commit, secs, label = sys.argv[1:6]
+kinds = ["caught", "missed", "timeout", "unviable"]
+read = lambda p: [l.rstrip("\n") for l in open(p)] if os.path.exists(p) else []
+rec = {k: [l for l in read(os.path.join(dest, k + ".txt")) if l.strip()] for k in kinds}
+new = {k: [l for l in read(os.path.join(out, k + ".txt")) if l.strip()] for k in kinds}
+tested = {m for k in kinds for m in new[k]}
+for k in kinds:
+    rec[k] = sorted({m for m in rec[k] if m not in tested} | set(new[k]))
+    with open(os.path.join(dest, k + ".txt"), "w") as f:
+        f.writelines(m + "\n" for m in rec[k])
+run = os.path.join(dest, "run.txt")
+lines = read(run)
+total = sum(len(rec[k]) for k in kinds)
+planned = [int(l.split()[1]) for l in lines if l.startswith("planned ")]
+if label == "resume" and planned and total >= planned[0]:
+    lines = [("shard all" if l.startswith("shard ") else f"mutants {total}" if l.startswith("mutants ") else l)
+             for l in lines]
+    lines.append(f"completed_by_resume {planned[0]} of {planned[0]}")
+elif label == "resume":
+    lines = [f"mutants {total}" if l.startswith("mutants ") else l for l in lines]
+lines += [f"{label}_commit {commit}", f"{label}_mutants {len(tested)}", f"{label}_seconds {secs}",
+          f"{label}_date {time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}"]
+with open(run, "w") as f:
+    f.writelines(l + "\n" for l in lines)
+print(f"{label}: tested {len(tested)} mutants: " + ", ".join(f"{len(new[k])} {k}" for k in kinds)
+      + f"; the scope's records hold {total}" + (f" of {planned[0]} planned" if planned else ""))
+PY
+}
 
 cmd=${1:-}
 case $cmd in
@@ -132,23 +171,39 @@ EOR
     if [ $rc -ne 0 ] && [ $rc -ne 2 ] && [ $rc -ne 3 ]; then
       echo "cargo mutants failed (exit $rc): records not changed" >&2; exit $rc
     fi
-    python3 - "$dest" "$out/mutants.out" "$(git rev-parse HEAD)" "$(( $(date +%s) - start ))" <<'PY'
-import sys, os, time
-dest, out, commit, secs = sys.argv[1:5]
-kinds = ["caught", "missed", "timeout", "unviable"]
-read = lambda p: [l.rstrip("\n") for l in open(p)] if os.path.exists(p) else []
-rec = {k: [l for l in read(os.path.join(dest, k + ".txt")) if l.strip()] for k in kinds}
-new = {k: [l for l in read(os.path.join(out, k + ".txt")) if l.strip()] for k in kinds}
-tested = {m for k in kinds for m in new[k]}
-for k in kinds:
-    rec[k] = sorted({m for m in rec[k] if m not in tested} | set(new[k]))
-    with open(os.path.join(dest, k + ".txt"), "w") as f:
-        f.writelines(m + "\n" for m in rec[k])
-with open(os.path.join(dest, "run.txt"), "a") as f:
-    f.write(f"rerun_commit {commit}\nrerun_mutants {len(tested)}\nrerun_seconds {secs}\n"
-            f"rerun_date {time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}\n")
-print(f"re-tested {len(tested)} survivors: " + ", ".join(f"{len(new[k])} {k}" for k in kinds))
-PY
+    merge_records "$dest" "$out/mutants.out" "$(( $(date +%s) - start ))" rerun
+    python3 scripts/mutation_report.py
+    python3 scripts/mutation_report.py --check "$scope" ;;
+  resume)
+    scope=${2:?scope}
+    line=$(scope_line "$scope")
+    files=$(echo "$line" | cut -d'|' -f2)
+    mods=$(echo "$line" | cut -d'|' -f3- )
+    filter="test(/^(${mods})::/) - test(=learners::example_binary_runs_subcommands_for_its_learner)"
+    dest="proofs/mutation/$scope"
+    grep -qx 'shard partial' "$dest/run.txt" 2>/dev/null || { echo "$scope has no partial run to resume" >&2; exit 2; }
+    rec=$(awk '$1=="commit"{print $2}' "$dest/run.txt")
+    if ! git diff --quiet "$rec" -- $files; then
+      echo "the files of $scope changed since its run at $rec: run the scope again" >&2; exit 2
+    fi
+    fargs=(); for f in $files; do fargs+=(--file "$f"); done
+    rargs=()
+    while IFS= read -r m; do
+      [ -n "$m" ] && rargs+=(-F "^$(python3 -c 'import re,sys; print(re.escape(sys.argv[1]))' "$m")\$")
+    done < <(cargo mutants --list "${fargs[@]}" 2>/dev/null | grep -vxF -f <(cat "$dest"/{caught,missed,timeout,unviable}.txt) || true)
+    if [ ${#rargs[@]} -eq 0 ]; then echo "$scope: every planned mutant is recorded"; exit 0; fi
+    echo "resuming $scope: $(( ${#rargs[@]} / 2 )) mutants not yet tested"
+    out="mutants.out-$scope-resume"
+    start=$(date +%s)
+    set +e
+    cargo mutants --in-place --test-tool nextest --profile mutants --baseline run \
+      "${fargs[@]}" "${rargs[@]}" --output "$out" -C --test=suite -- -E "$filter"
+    rc=$?
+    set -e
+    if [ $rc -ne 0 ] && [ $rc -ne 2 ] && [ $rc -ne 3 ]; then
+      echo "cargo mutants failed (exit $rc): records not changed" >&2; exit $rc
+    fi
+    merge_records "$dest" "$out/mutants.out" "$(( $(date +%s) - start ))" resume
     python3 scripts/mutation_report.py
     python3 scripts/mutation_report.py --check "$scope" ;;
   record-partial)

@@ -139,7 +139,9 @@ def table():
         score = detected / denom if denom else None
         commits = sorted({x.get("commit", "") for x in r["runs"]})
         reruns = sorted({x["rerun_commit"] for x in r["runs"] if x.get("rerun_commit")})
-        secs = sum(float(x.get("seconds", 0)) for x in r["runs"])
+        resumes = sorted({x["resume_commit"] for x in r["runs"] if x.get("resume_commit")})
+        # a resumed run's time is its first part's and the resume's (re-tests are not counted)
+        secs = sum(float(x.get("seconds", 0)) + float(x.get("resume_seconds", 0)) for x in r["runs"])
         st = [stale(c, files) for c in commits]
         rows.append(
             dict(
@@ -159,6 +161,7 @@ def table():
                 floor=fl.get(scope),
                 commits=commits,
                 reruns=reruns,
+                resumes=resumes,
                 stale=any(s for s in st if s),
                 per_mutant=secs / n if n else None,
                 filter=r["runs"][0].get("filter", ""),
@@ -198,6 +201,7 @@ def render(rows, tot, survivors, unused):
             f"{r['timeout']} | {r['missed']} | {r['eq']} | {r['unviable']} | {pct(r['raw'])} | "
             f"{pct(r['score'])} | {'' if r['floor'] is None else str(r['floor']) + ' %'} | "
             f"{r['per_mutant']:.0f} | {', '.join(c[:10] for c in r['commits'])}"
+            + (f" (resumed at {', '.join(c[:10] for c in r['resumes'])})" if r["resumes"] else "")
             + (f" (survivors re-tested at {', '.join(c[:10] for c in r['reruns'])})" if r["reruns"] else "")
             + f"{st} |"
         )
