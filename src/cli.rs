@@ -1103,20 +1103,19 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<()> {
             }
             let cfg = common.resolve()?;
             let model = cfg.finite_model()?;
-            if let Some(b) = model.ball(&robust.overrides())?.filter(|b| b.is_robust()) {
-                // radius 0 is the nominal check, bit for bit; a radius > 0 is refused until the
-                // robust check exists (proofs/robust.md R9 carries the proof's steps over)
-                return Err(Error::range(
-                    "radius",
-                    b.ambiguity.radius,
-                    format!(
-                        "0 for `check {which}`: the robust check is not implemented yet \
-                         (proofs/robust.md R9)"
-                    ),
-                ));
-            }
-            let spec = learn.spec(learner.as_deref().unwrap_or("mfq"))?;
-            let l = registry.build_tabular(&spec, &learn.context())?;
+            // radius 0 is the nominal check, bit for bit; a radius > 0 is the robust check
+            // (proofs/robust.md R9; Corollary 3 follows from Theorem 2's ε' on the robust Q as
+            // on the nominal one), with robust MFQ as the default learner
+            let ball = model.ball(&robust.overrides())?.filter(|b| b.is_robust());
+            let default_learner = if ball.is_some() { "robust-mfq" } else { "mfq" };
+            let spec = learn.spec(learner.as_deref().unwrap_or(default_learner))?;
+            let l = registry.build_tabular(
+                &spec,
+                &LearnerContext {
+                    ambiguity: ball.as_ref().map(|b| b.ambiguity.clone()),
+                    ..learn.context()
+                },
+            )?;
             let settings = CheckSettings {
                 n: learn.grid,
                 seed: learn.seed,
@@ -1137,7 +1136,7 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<()> {
                     "a learner with a budget of its own (a setting such as `episodes`)",
                 )
             })?;
-            let ctx = Context::build(&model, &settings)?;
+            let ctx = Context::build_with(&model, &settings, ball.as_ref().map(|b| &b.ambiguity))?;
             let learned = learn_on(&model, l.as_ref(), budget, learn.seed)?;
             if which == "theorem2" {
                 let t2 = theorem2(&ctx, &learned)?;

@@ -33,6 +33,7 @@ use rand_pcg::Pcg64;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use super::robust::WorstCase;
 use super::Status;
 use crate::bellman::{backup, greedy, model_greedy, model_q, rollout};
 use crate::error::{check_distribution, Error, Result};
@@ -186,6 +187,48 @@ pub struct InterpolatedPolicy<'a, M: ?Sized> {
     /// ‖TW − W‖∞/(1 − γ) at the stop: a bound on the distance to the interpolated problem's fixed
     /// point.
     pub stop_bound: f64,
+    /// The robust problem's W (a ball around the noise law, [`InterpolatedPolicy::build_robust`]);
+    /// `None`: the expectation.
+    worst: Option<WorstCase>,
+}
+
+/// The interpolation rows of every point of the fine grid Š_m: per (i, j, e), the d (rank,
+/// weight) pairs of I at Φ^{j,e}(μ̌_i), padded with weight 0, and the rewards f̃(μ̌_i, j).
+fn interpolation_rows<M: MeanFieldModel + ?Sized>(
+    model: &M,
+    grid: &SimplexGrid,
+    m: usize,
+) -> Result<Vec<InterpRow>> {
+    let d = model.n_states();
+    let nj = model.n_feedbacks();
+    let k = model.noise_probs().len();
+    crate::resources::check_memory(
+        "reference.fine_grid",
+        m,
+        grid.size() as u64 * nj as u64 * (k as u64 * d as u64 * 16 + 8) * 2,
+        "the fine grid's interpolation tables",
+    )?;
+    Ok((0..grid.size())
+        .into_par_iter()
+        .map(|i| {
+            let mu = grid.point(i);
+            let mut out = [0.0; MAX_STATES];
+            let mut w = Vec::with_capacity(d);
+            let mut tab = Vec::with_capacity(nj * k * d);
+            let mut rew = Vec::with_capacity(nj);
+            for j in 0..nj {
+                rew.push(model.reward(&mu, j));
+                for e in 0..k {
+                    model.step(&mu, j, e, &mut out[..d]);
+                    grid.interpolate_into(&out[..d], &mut w);
+                    for s in 0..d {
+                        tab.push(w.get(s).map_or((0, 0.0), |&(r, x)| (r as u32, x)));
+                    }
+                }
+            }
+            (tab, rew)
+        })
+        .collect())
 }
 
 impl<'a, M: MeanFieldModel + ?Sized> InterpolatedPolicy<'a, M> {
@@ -198,34 +241,7 @@ impl<'a, M: MeanFieldModel + ?Sized> InterpolatedPolicy<'a, M> {
         let nj = model.n_feedbacks();
         let probs = model.noise_probs().to_vec();
         let k = probs.len();
-        crate::resources::check_memory(
-            "reference.fine_grid",
-            m,
-            grid.size() as u64 * nj as u64 * (k as u64 * d as u64 * 16 + 8) * 2,
-            "the fine grid's interpolation tables",
-        )?;
-        // Per (i, j, e): d (rank, weight) pairs, padded with weight 0.
-        let rows: Vec<InterpRow> = (0..grid.size())
-            .into_par_iter()
-            .map(|i| {
-                let mu = grid.point(i);
-                let mut out = [0.0; MAX_STATES];
-                let mut w = Vec::with_capacity(d);
-                let mut tab = Vec::with_capacity(nj * k * d);
-                let mut rew = Vec::with_capacity(nj);
-                for j in 0..nj {
-                    rew.push(model.reward(&mu, j));
-                    for e in 0..k {
-                        model.step(&mu, j, e, &mut out[..d]);
-                        grid.interpolate_into(&out[..d], &mut w);
-                        for s in 0..d {
-                            tab.push(w.get(s).map_or((0, 0.0), |&(r, x)| (r as u32, x)));
-                        }
-                    }
-                }
-                (tab, rew)
-            })
-            .collect();
+        let rows = interpolation_rows(model, &grid, m)?;
         let g = model.gamma();
         let n = grid.size();
         // Q(i, j) of the interpolated problem for values v
@@ -292,17 +308,81 @@ impl<'a, M: MeanFieldModel + ?Sized> InterpolatedPolicy<'a, M> {
             iterations,
             status,
             stop_bound,
+            worst: None,
         })
     }
 
-    /// π(μ): the greedy feedback of f̃(μ, ã) + γ E I[W](Φ^ã(μ)) (first maximiser).
+    /// The robust semi-Lagrangian problem on Š_m: W(μ̌) = max_ã f̃(μ̌, ã) + γ 𝒲(I[W](Φ^{ã,·}(μ̌)))
+    /// with 𝒲 the worst-case expectation over the ball ([`WorstCase`]), solved by value iteration
+    /// from 0 to the certified stop γ/(1−γ)‖W_k − W_{k−1}‖∞ ≤ `tol` (the operator is a
+    /// γ-contraction: I averages and 𝒲 is monotone and commutes with constants, proofs/robust.md
+    /// R1), at most `max_iter` sweeps. Policy iteration is not offered (evaluating a policy against
+    /// the worst law is the adversary's control problem, proofs/robust.md R1).
+    pub fn build_robust(
+        model: &'a M,
+        m: usize,
+        worst: WorstCase,
+        tol: f64,
+        max_iter: usize,
+    ) -> Result<Self> {
+        let d = model.n_states();
+        let grid = SimplexGrid::new(m, d)?;
+        let nj = model.n_feedbacks();
+        let k = model.noise_probs().len();
+        let rows = interpolation_rows(model, &grid, m)?;
+        let g = model.gamma();
+        let q_of = |v: &[f64], i: usize, j: usize| {
+            let (tab, rew) = &rows[i];
+            let next: Vec<f64> = (0..k)
+                .map(|e| {
+                    let base = (j * k + e) * d;
+                    tab[base..base + d]
+                        .iter()
+                        .map(|&(r, x)| x * v[r as usize])
+                        .sum()
+                })
+                .collect();
+            rew[j] + g * worst.eval(&next)
+        };
+        let sol = super::vi::iterate(grid.size(), g, tol, max_iter, |v, out, policy| {
+            out.par_iter_mut()
+                .zip(policy.par_iter_mut())
+                .enumerate()
+                .for_each(|(i, (o, p))| (*p, *o) = greedy(nj, |j| q_of(v, i, j)));
+        });
+        let v = sol.values;
+        let res = crate::metrics::sup_of(
+            (0..grid.size()).map(|i| (greedy(nj, |j| q_of(&v, i, j)).1 - v[i]).abs()),
+        );
+        let stop_bound = res / (1.0 - g);
+        let status = if sol.status == Status::Converged && stop_bound.is_nan() {
+            Status::Failed
+        } else {
+            sol.status
+        };
+        Ok(InterpolatedPolicy {
+            model,
+            grid,
+            values: v,
+            iterations: sol.iterations,
+            status,
+            stop_bound,
+            worst: Some(worst),
+        })
+    }
+
+    /// π(μ): the greedy feedback of f̃(μ, ã) + γ E I[W](Φ^ã(μ)) (first maximiser); on the robust
+    /// problem, with the worst-case expectation over the ball in place of E.
     pub fn action(&self, mu: &[f64]) -> usize {
         let mut w = Vec::with_capacity(self.model.n_states());
-        model_greedy(self.model, mu, |nu| {
+        let value = |nu: &[f64]| {
             self.grid.interpolate_into(nu, &mut w);
             w.iter().map(|&(r, x)| x * self.values[r]).sum::<f64>()
-        })
-        .0
+        };
+        match &self.worst {
+            Some(wc) => wc.model_greedy(self.model, mu, value).0,
+            None => model_greedy(self.model, mu, value).0,
+        }
     }
 
     /// I\[W\](μ), the interpolated fine-grid value.
@@ -445,16 +525,25 @@ fn maximised_residual<M, V>(
     v: &V,
     points: &[Vec<f64>],
     s: &crate::supremum::SupSettings,
+    worst: Option<&WorstCase>,
 ) -> crate::supremum::Supremum
 where
     M: MeanFieldModel + ?Sized,
     V: Fn(&[f64]) -> f64 + Sync,
 {
-    crate::supremum::maximise(
-        |mu| crate::metrics::true_bellman_residual_at(model, v, mu),
-        points,
-        s,
-    )
+    match worst {
+        // the robust operator's residual: |max_ã f̃ + γ 𝒲(V(Φ^{ã,·}(μ))) − V(μ)|
+        Some(w) => crate::supremum::maximise(
+            |mu| (w.model_greedy(model, mu, v).1 - v(mu)).abs(),
+            points,
+            s,
+        ),
+        None => crate::supremum::maximise(
+            |mu| crate::metrics::true_bellman_residual_at(model, v, mu),
+            points,
+            s,
+        ),
+    }
 }
 
 /// The residual's sample: every point of Š_{sample_grid} and `sample_random` uniform points.
@@ -494,7 +583,7 @@ where
         }
         v
     };
-    let sup = maximised_residual(model, &value, &points, &settings.sup);
+    let sup = maximised_residual(model, &value, &points, &settings.sup, None);
     let (residual, worst) = (sup.value, sup.argmax.clone());
     let max_std_error = *max_se.lock().expect("no panics while held");
     // With δ = truncation + 3 SE ≥ sup|V̂ − V^π|: |TV^π − V^π| ≤ residual + (1+γ)δ.
@@ -531,11 +620,27 @@ where
     M: MeanFieldModel + ?Sized,
     W: Fn(&[f64]) -> f64 + Sync,
 {
+    certify_function_with(model, w, settings, None)
+}
+
+/// [`certify_function`] for the robust operator of the ball of `worst` (`None`: the nominal
+/// one): ‖W − V_R‖∞ ≤ ‖T_R W − W‖∞/(1−γ), since T_R is a γ-contraction on bounded functions of
+/// the simplex with fixed point V_R (proofs/robust.md R1, R9).
+pub fn certify_function_with<M, W>(
+    model: &M,
+    w: W,
+    settings: &ReferenceSettings,
+    worst: Option<&WorstCase>,
+) -> Result<Certificate>
+where
+    M: MeanFieldModel + ?Sized,
+    W: Fn(&[f64]) -> f64 + Sync,
+{
     settings.check()?;
     let start = Instant::now();
     let d = model.n_states();
     let points = sample_points(settings, d)?;
-    let sup = maximised_residual(model, &w, &points, &settings.sup);
+    let sup = maximised_residual(model, &w, &points, &settings.sup, worst);
     Ok(Certificate {
         residual: sup.value,
         residual_sampled: sup.sampled,
@@ -570,12 +675,36 @@ pub struct Reference<'a, M: ?Sized> {
     pub certificate: Certificate,
     horizon: usize,
     interpolated: bool,
+    worst: Option<WorstCase>,
 }
+
+/// The most sweeps of the robust reference's value iteration (γ = 0.999 needs about 3·10⁴ to
+/// its stop); reaching it is the certificate's `fine_status`, and the certificate still holds.
+pub const ROBUST_MAX_SWEEPS: usize = 200_000;
 
 impl<'a, M: MeanFieldModel + ?Sized> Reference<'a, M> {
     /// Builds the candidate and certifies it (see the module docs).
     pub fn build(model: &'a M, settings: &ReferenceSettings) -> Result<Self> {
+        Self::build_with(model, settings, None)
+    }
+
+    /// The reference for the robust problem of a ball around the noise law (proofs/robust.md
+    /// R9), or the nominal one for `None` or radius 0 (bit for bit [`Reference::build`]): with a
+    /// radius > 0, the interpolated fine-grid value of robust value iteration
+    /// ([`InterpolatedPolicy::build_robust`], stopped at 10⁻¹²·(1 + max|f̃|/(1−γ))), certified by the
+    /// robust operator's residual over the sample ([`certify_function_with`]); Q(μ, ã) = f̃ + γ
+    /// 𝒲(V(Φ^{ã,·}(μ))) is then within γ·bound of the robust Q (𝒲 is 1-Lipschitz in sup norm).
+    /// `method = "rollout"` is refused with a radius: a rollout evaluates a policy under one law,
+    /// and evaluating it against the worst law is the adversary's control problem.
+    pub fn build_with(
+        model: &'a M,
+        settings: &ReferenceSettings,
+        ball: Option<&super::robust::Ambiguity>,
+    ) -> Result<Self> {
         settings.check()?;
+        if let Some(b) = ball.filter(|b| !b.is_nominal()) {
+            return Self::build_robust(model, settings, b);
+        }
         let start = Instant::now();
         let policy = InterpolatedPolicy::build(model, settings.fine_grid, settings.max_sweeps)?;
         let horizon = truncation_horizon(model.gamma(), model.reward_bound(), settings.truncation);
@@ -623,7 +752,60 @@ impl<'a, M: MeanFieldModel + ?Sized> Reference<'a, M> {
             certificate,
             horizon,
             interpolated,
+            worst: None,
         })
+    }
+
+    fn build_robust(
+        model: &'a M,
+        settings: &ReferenceSettings,
+        ball: &super::robust::Ambiguity,
+    ) -> Result<Self> {
+        if settings.method == ReferenceMethod::Rollout {
+            return Err(Error::range(
+                "reference.method",
+                "rollout",
+                "auto or interpolated with a radius > 0 (a rollout evaluates a policy under one \
+                 noise law; against the worst law in the ball it is the adversary's control problem)",
+            ));
+        }
+        let start = Instant::now();
+        let worst = WorstCase::new(model.noise_probs(), ball)?;
+        let g = model.gamma();
+        let tol = 1e-12 * (1.0 + model.reward_bound() / (1.0 - g));
+        let policy = InterpolatedPolicy::build_robust(
+            model,
+            settings.fine_grid,
+            worst.clone(),
+            tol,
+            ROBUST_MAX_SWEEPS,
+        )?;
+        let mut certificate =
+            certify_function_with(model, |x| policy.value(x), settings, Some(&worst))?;
+        certificate.fine_status = policy.status;
+        certificate.note = Some(format!(
+            "robust: the worst law in the Wasserstein-{} ball of radius {} ({}); W by robust value \
+             iteration on Š_{} ({} sweeps), certified by the robust operator's residual",
+            ball.order,
+            ball.radius,
+            ball.lambda.spec(),
+            settings.fine_grid,
+            policy.iterations
+        ));
+        certificate.seconds = start.elapsed().as_secs_f64();
+        Ok(Reference {
+            policy,
+            settings: settings.clone(),
+            certificate,
+            horizon: 0,
+            interpolated: true,
+            worst: Some(worst),
+        })
+    }
+
+    /// The robust problem's worst-case expectation, if the reference is robust.
+    pub fn worst_case(&self) -> Option<&WorstCase> {
+        self.worst.as_ref()
     }
 
     /// V^π(μ) (and its Monte-Carlo standard error): the reference for V*(μ), with
@@ -642,9 +824,13 @@ impl<'a, M: MeanFieldModel + ?Sized> Reference<'a, M> {
         )
     }
 
-    /// Q(μ, ã) = f̃(μ, ã) + γ E V^π(Φ^ã(μ)), within γ·bound of the true Q.
+    /// Q(μ, ã) = f̃(μ, ã) + γ E V^π(Φ^ã(μ)), within γ·bound of the true Q (robust: with the
+    /// worst-case expectation over the ball in place of E).
     pub fn q(&self, mu: &[f64], feedback: usize) -> f64 {
-        model_q(self.policy.model, mu, feedback, |nu| self.value(nu).0)
+        match &self.worst {
+            Some(w) => w.model_q(self.policy.model, mu, feedback, |nu| self.value(nu).0),
+            None => model_q(self.policy.model, mu, feedback, |nu| self.value(nu).0),
+        }
     }
 
     /// The model the reference was built for.

@@ -384,6 +384,96 @@ pub fn worst_case_lp(
     })
 }
 
+/// The worst-case expectation W under a ball around the nominal law p̂, for values given at the
+/// outcomes (module docs; proofs/robust.md R2, R9): the exact dual at its breakpoints or the sup
+/// over a λ grid, by the ball's rule; radius 0 is the expectation Σ_e p̂_e v_e in index order
+/// (the nominal backup's sum, [`crate::bellman::backup`]). It is what the robust reference and the
+/// robust Theorem 2 check use at points of the simplex off the grid.
+#[derive(Debug, Clone)]
+pub struct WorstCase {
+    probs: Vec<f64>,
+    cost: Vec<f64>,
+    budget: f64,
+    lambda: LambdaRule,
+    nominal: bool,
+}
+
+impl WorstCase {
+    /// W for the nominal law `probs` under `ambiguity` (its outcomes must be the law's).
+    pub fn new(probs: &[f64], ambiguity: &Ambiguity) -> Result<Self> {
+        if ambiguity.outcomes != probs.len() {
+            return Err(Error::range(
+                "robust.metric",
+                ambiguity.outcomes,
+                format!("the model's {} common-noise outcomes", probs.len()),
+            ));
+        }
+        if probs.len() < 2 && !ambiguity.is_nominal() {
+            return Err(Error::range(
+                "radius",
+                ambiguity.radius,
+                "0 for a model without common noise (one outcome: no other law to fear)",
+            ));
+        }
+        Ok(WorstCase {
+            probs: probs.to_vec(),
+            cost: ambiguity.cost(),
+            budget: ambiguity.budget(),
+            lambda: ambiguity.lambda.clone(),
+            nominal: ambiguity.is_nominal(),
+        })
+    }
+
+    /// W(v) for v_e the value after outcome e.
+    #[inline]
+    pub fn eval(&self, v: &[f64]) -> f64 {
+        if self.nominal {
+            let mut ev = 0.0;
+            for (p, x) in self.probs.iter().zip(v) {
+                ev += p * x;
+            }
+            return ev;
+        }
+        match &self.lambda {
+            LambdaRule::Exact => worst_case_dual(&self.probs, v, &self.cost, self.budget).0,
+            LambdaRule::Grid(g) => worst_case_on_grid(&self.probs, v, &self.cost, self.budget, g).0,
+        }
+    }
+
+    /// The robust Q(μ, ã) = f̃(μ, ã) + γ W(V(Φ^{ã,·}(μ))) of the known model for any function V of
+    /// μ (the robust eq. (8); radius 0 is [`crate::bellman::model_q`] bit for bit).
+    pub fn model_q<M: crate::model::MeanFieldModel + ?Sized>(
+        &self,
+        model: &M,
+        mu: &[f64],
+        feedback: usize,
+        mut v: impl FnMut(&[f64]) -> f64,
+    ) -> f64 {
+        if self.nominal {
+            return crate::bellman::model_q(model, mu, feedback, v);
+        }
+        let d = model.n_states();
+        let mut out = [0.0; crate::simplex::MAX_STATES];
+        let vals: Vec<f64> = (0..self.probs.len())
+            .map(|e| {
+                model.step(mu, feedback, e, &mut out[..d]);
+                v(&out[..d])
+            })
+            .collect();
+        model.reward(mu, feedback) + model.gamma() * self.eval(&vals)
+    }
+
+    /// The robust (T V)(μ) and its greedy feedback ([`crate::bellman::greedy`]'s tie rule).
+    pub fn model_greedy<M: crate::model::MeanFieldModel + ?Sized>(
+        &self,
+        model: &M,
+        mu: &[f64],
+        mut v: impl FnMut(&[f64]) -> f64,
+    ) -> (usize, f64) {
+        crate::bellman::greedy(model.n_feedbacks(), |j| self.model_q(model, mu, j, &mut v))
+    }
+}
+
 /// The projected problem with an ambiguity set on its noise law.
 #[derive(Debug, Clone)]
 pub struct RobustMdp<'a> {

@@ -174,6 +174,10 @@ pub struct LipschitzBounds {
     pub phi_certified: bool,
     /// How it was obtained.
     pub phi_how: String,
+    /// Per (ã, e), row-major |Ã| × K: the bound on sup_μ ‖DΦ^{ã,e}(μ)|_T‖₂ behind `phi` (which is
+    /// max over ã of Σ_e p_e of these), when `phi` is a proved bound; `None` otherwise. The robust
+    /// L_Φ^B takes the worst law of the ball over these (proofs/robust.md R9 T1).
+    pub phi_outcomes: Option<Vec<f64>>,
     /// The bound on L_f̃.
     pub f: f64,
     /// Whether it is a proved upper bound.

@@ -78,6 +78,12 @@ pub struct SweepGrid {
     /// The tabular learner whose table is checked, a name of the learner registry (default mfq;
     /// `mfrl sweep --learner` overrides).
     pub learner: String,
+    /// Radii m ≥ 0 of the Wasserstein ball around the common noise's law (an axis of the points
+    /// with noise; empty: not an axis, the nominal problem, or a model file's `[robust]` radius):
+    /// a point with m > 0 is the robust check (proofs/robust.md R9) against the robust Q̌ and
+    /// the robust reference, its ball's order, ground metric and λ rule the model file's
+    /// `[robust]` or the defaults (order 1, the noise values, the exact rule; cyber: v_H).
+    pub radius: Vec<f64>,
 }
 
 impl Default for SweepGrid {
@@ -99,6 +105,7 @@ impl Default for SweepGrid {
             sample_random: CheckSettings::default().sample_random,
             taus: vec![0.1, 1.0, 10.0, 100.0, 1000.0],
             learner: "mfq".into(),
+            radius: Vec::new(),
         }
     }
 }
@@ -137,6 +144,9 @@ pub struct Block {
     /// The learner's other settings' axes.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub settings: Option<std::collections::BTreeMap<String, Vec<serde_json::Value>>>,
+    /// Radii of the ball.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub radius: Option<Vec<f64>>,
 }
 
 impl Block {
@@ -159,7 +169,8 @@ impl Block {
             noise_amplitude,
             seeds,
             variant,
-            settings
+            settings,
+            radius
         );
         g
     }
@@ -319,6 +330,11 @@ impl SweepConfig {
                 return Err(Error::range("sweep.noise_amplitude", a, "[0, 1]"));
             }
         }
+        for &r in &s.radius {
+            if !(r.is_finite() && r >= 0.0) {
+                return Err(Error::range("sweep.radius", r, "a finite radius m ≥ 0"));
+            }
+        }
         if s.gap_sample > 0 && s.gap_paths < 2 {
             return Err(Error::range("sweep.gap_paths", s.gap_paths, "≥ 2"));
         }
@@ -381,7 +397,10 @@ impl SweepConfig {
         }
         for p in self.points() {
             if !matches!(parse_model(&p.model)?, ModelSpec::File(_)) {
-                p.model(self, None)?;
+                let m = p.model(self, None)?;
+                p.ambiguity(&m)?;
+            } else if p.radius.is_some() {
+                p.ambiguity(&p.model(self, None)?)?;
             }
         }
         Ok(())
@@ -433,6 +452,19 @@ impl SweepConfig {
                 None if model.ends_with(".toml") => vec![false],
                 None => s.noise.clone(),
             };
+            // a model file's own [robust] radius > 0, when the sweep gives no radius axis
+            let file_radius = if s.radius.is_empty() && model.ends_with(".toml") {
+                parse_model(model)
+                    .ok()
+                    .and_then(|m| match m {
+                        ModelSpec::File(f) => Declared::load(&self.base_dir.join(f)).ok(),
+                        _ => None,
+                    })
+                    .and_then(|d| d.robust().map(|r| r.radius))
+                    .filter(|&r| r > 0.0)
+            } else {
+                None
+            };
             // an empty list of a learner setting is not an axis: one value, the learner's default
             let opt = |v: Vec<Option<serde_json::Value>>| if v.is_empty() { vec![None] } else { v };
             let kappas = opt(s.kappa.iter().map(|&k| Some(k.into())).collect());
@@ -447,7 +479,15 @@ impl SweepConfig {
                 } else {
                     vec![None]
                 };
-                for &noise_amplitude in &amps {
+                // the radius is an axis of the points with noise
+                let radii: Vec<Option<f64>> = if noise && !s.radius.is_empty() {
+                    s.radius.iter().map(|&r| Some(r)).collect()
+                } else {
+                    vec![file_radius.filter(|_| noise)]
+                };
+                for (&noise_amplitude, &radius) in
+                    amps.iter().flat_map(|a| radii.iter().map(move |r| (a, r)))
+                {
                     for &gamma in &s.gamma {
                         for &n in &s.n {
                             for kappa in &kappas {
@@ -472,6 +512,7 @@ impl SweepConfig {
                                                     }),
                                                     settings: settings.clone(),
                                                     noise_amplitude,
+                                                    radius,
                                                 });
                                             }
                                         }
@@ -556,6 +597,10 @@ pub struct SweepPoint {
     /// [`SweepGrid::noise_amplitude`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub noise_amplitude: Option<f64>,
+    /// The radius of the ball around the noise law (absent: the nominal problem; see
+    /// [`SweepGrid::radius`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radius: Option<f64>,
 }
 
 impl SweepPoint {
@@ -578,6 +623,9 @@ impl SweepPoint {
         }
         if let Some(a) = self.noise_amplitude {
             k += &format!(" noise_amplitude={a}");
+        }
+        if let Some(r) = self.radius {
+            k += &format!(" radius={r}");
         }
         // the cyber model's and MFQ's keys are those of sweeps from before these axes
         if !is_mfq(&self.learner) {
@@ -614,6 +662,36 @@ impl SweepPoint {
             grid: self.n,
             ..LearnerContext::default()
         }
+    }
+
+    /// The point's ball on its model (`model`, [`SweepPoint::model`]): `None` for the nominal
+    /// problem (no radius, or 0), else the model's ball ([`FiniteModel::ball`]: a model file's
+    /// `[robust]` order, ground and λ rule) at the point's radius; a radius > 0 on a model with
+    /// no noise values (a random model) is an error naming `radius`.
+    pub fn ambiguity(
+        &self,
+        model: &FiniteModel,
+    ) -> Result<Option<crate::exact::robust::Ambiguity>> {
+        let Some(r) = self.radius else {
+            return Ok(None);
+        };
+        let o = crate::exact::robust::BallOverrides {
+            radius: Some(r),
+            ..Default::default()
+        };
+        let ball = model.ball(&o).map_err(|e| match e {
+            Error::OutOfRange {
+                param,
+                value,
+                range,
+            } => Error::OutOfRange {
+                param: format!("sweep.radius ({param} of {})", self.model),
+                value,
+                range,
+            },
+            e => e,
+        })?;
+        Ok(ball.map(|b| b.ambiguity).filter(|a| !a.is_nominal()))
     }
 
     /// The point's model: `files` holds the loaded model files ([`SweepConfig::load_files`]).
@@ -905,7 +983,11 @@ pub const ROW_FORMAT: u32 = 2;
 pub fn run_point(cfg: &SweepConfig, registry: &Registry, p: &SweepPoint) -> Result<SweepRow> {
     let start = std::time::Instant::now();
     let model = p.model(cfg, None)?;
-    let ctx = Context::build(&model, &check_settings(cfg, p))?;
+    let ctx = Context::build_with(
+        &model,
+        &check_settings(cfg, p),
+        p.ambiguity(&model)?.as_ref(),
+    )?;
     let mut row = check_point(cfg, registry, p, &model, &ctx)?;
     row.seconds = start.elapsed().as_secs_f64();
     Ok(row)
@@ -930,8 +1012,8 @@ pub fn check_settings(cfg: &SweepConfig, p: &SweepPoint) -> CheckSettings {
 /// the exact Q̌, the sample and the constants depend on nothing else), so it is built once.
 fn group_key(p: &SweepPoint) -> String {
     format!(
-        "{} {} {} {} {} {:?}",
-        p.model, p.n, p.gamma, p.noise, p.seed, p.noise_amplitude
+        "{} {} {} {} {} {:?} {:?}",
+        p.model, p.n, p.gamma, p.noise, p.seed, p.noise_amplitude, p.radius
     )
 }
 
@@ -954,7 +1036,10 @@ fn run_group(
         Ok(m) => m,
         Err(e) => return points.iter().for_each(|p| done(p, Err(e.to_string()))),
     };
-    let ctx = match Context::build(&model, &check_settings(cfg, first)) {
+    let ctx = match first
+        .ambiguity(&model)
+        .and_then(|a| Context::build_with(&model, &check_settings(cfg, first), a.as_ref()))
+    {
         Ok(c) => c,
         Err(e) => return points.iter().for_each(|p| done(p, Err(e.to_string()))),
     };
@@ -986,7 +1071,12 @@ pub fn point_reports(
     crate::theory::checks::Corollary3Report,
     crate::learn::Learned,
 )> {
-    let learner = registry.build_tabular(&p.spec(), &p.context())?;
+    // a robust learner gets the point's ball (the context's)
+    let lctx = LearnerContext {
+        ambiguity: p.ambiguity(model)?,
+        ..p.context()
+    };
+    let learner = registry.build_tabular(&p.spec(), &lctx)?;
     let sim = crate::model::Sampled::new(model);
     let budget = learner.budget(Env::Finite(&sim)).ok_or_else(|| {
         Error::unknown(
@@ -1011,7 +1101,11 @@ pub fn run_point_reports(
     crate::theory::checks::Corollary3Report,
 )> {
     let model = p.model(cfg, None)?;
-    let ctx = Context::build(&model, &check_settings(cfg, p))?;
+    let ctx = Context::build_with(
+        &model,
+        &check_settings(cfg, p),
+        p.ambiguity(&model)?.as_ref(),
+    )?;
     let (t2, c3, _) = point_reports(cfg, registry, p, &model, &ctx)?;
     Ok((t2, c3))
 }
@@ -1042,7 +1136,9 @@ fn check_point(
             .count();
         bad as f64 / np as f64
     });
-    let gap = if cfg.sweep.gap_sample > 0 {
+    // a robust point's policy gap would need the policy's value against the worst law, the
+    // adversary's control problem (proofs/robust.md R1): not computed, null
+    let gap = if cfg.sweep.gap_sample > 0 && ctx.robust.is_none() {
         let es = crate::eval::EvalSettings {
             reference: cfg.reference.clone(),
             gap_sample: cfg.sweep.gap_sample,
@@ -1255,6 +1351,7 @@ pub fn journal_settings(
                 "seeds",
                 "variant",
                 "settings",
+                "radius",
             ] {
                 g.remove(axis);
             }

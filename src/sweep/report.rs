@@ -238,12 +238,12 @@ fn learner_key(r: &SweepRow) -> String {
     )
 }
 
-/// The problem's coordinates of a point: model, n, γ, noise and its amplitude.
+/// The problem's coordinates of a point: model, n, γ, noise, its amplitude and the ball's radius.
 fn problem_key(r: &SweepRow) -> String {
     let p = &r.point;
     format!(
-        "{} {} {} {} {:?}",
-        p.model, p.n, p.gamma, p.noise, p.noise_amplitude
+        "{} {} {} {} {:?} {:?}",
+        p.model, p.n, p.gamma, p.noise, p.noise_amplitude, p.radius
     )
 }
 
@@ -251,13 +251,14 @@ fn problem_key(r: &SweepRow) -> String {
 /// settings used at the most grid sizes n (ties: the larger N_epi), so that a block of rows
 /// that varies N_epi or κ at one n does not enter the tables against n.
 pub fn design_rows(rows: &[SweepRow]) -> Vec<&SweepRow> {
-    type Cell = (String, u64, bool, Option<u64>);
+    type Cell = (String, u64, bool, Option<u64>, Option<u64>);
     let cell = |r: &SweepRow| -> Cell {
         (
             r.point.model.clone(),
             r.point.gamma.to_bits(),
             r.point.noise,
             r.point.noise_amplitude.map(f64::to_bits),
+            r.point.radius.map(f64::to_bits),
         )
     };
     let mut ns: BTreeMap<(Cell, String), std::collections::BTreeSet<usize>> = BTreeMap::new();
@@ -368,7 +369,16 @@ fn argmax<'a>(rows: &[&'a SweepRow], f: impl Fn(&SweepRow) -> f64) -> Option<&'a
 
 /// The series of ε against N_epi: rows that share every coordinate but N_epi (and the seed),
 /// with at least three N_epi.
-type RateKey = (String, usize, u64, u64, bool, Option<u64>, String);
+type RateKey = (
+    String,
+    usize,
+    u64,
+    u64,
+    bool,
+    Option<u64>,
+    String,
+    Option<u64>,
+);
 
 fn rate_series(rows: &[SweepRow]) -> BTreeMap<RateKey, Vec<&SweepRow>> {
     let mut m: BTreeMap<RateKey, Vec<&SweepRow>> = BTreeMap::new();
@@ -382,6 +392,7 @@ fn rate_series(rows: &[SweepRow]) -> BTreeMap<RateKey, Vec<&SweepRow>> {
             p.noise,
             p.noise_amplitude.map(f64::to_bits),
             settings_label(&p.settings),
+            p.radius.map(f64::to_bits),
         ))
         .or_default()
         .push(r);
@@ -482,9 +493,14 @@ pub fn claims(rows: &[SweepRow]) -> Claims {
     det.retain(|_, v| v.len() > 1);
     let det_same = det.values().filter(|v| same_bits(v)).count();
     t += &format!(
-        "{} points, {} distinct problems (model, n, γ, noise and its amplitude: step 2, step 3 and ε' − ε depend on nothing else); the other axes (κ, N_epi, visits, seeds) vary the learner only. ",
+        "{} points, {} distinct problems (model, n, γ, noise{}: step 2, step 3 and ε' − ε depend on nothing else); the other axes (κ, N_epi, visits, seeds) vary the learner only. ",
         rows.len(),
-        problems.len()
+        problems.len(),
+        if rows.iter().any(|r| r.point.radius.is_some()) {
+            ", its amplitude and the ball's radius"
+        } else {
+            " and its amplitude"
+        }
     );
     if !det.is_empty() {
         t += &format!(
@@ -950,6 +966,13 @@ pub fn write_report(dir: &Path, rows: &[SweepRow]) -> Result<()> {
             "# Sweep report\n\nNo finished points yet.\n",
         );
     }
+    // a robust point (a radius, proofs/robust.md R9) is its own problem in every table and
+    // sentence below: its model is labelled with the radius (the CSV and JSON above keep the fields)
+    for r in rows.iter_mut() {
+        if let Some(m) = r.point.radius {
+            r.point.model = format!("{} (radius {m})", model_label(&r.point.model));
+        }
+    }
     let c = claims(&rows);
     write(
         &dir.join("claims.md"),
@@ -1123,6 +1146,7 @@ fn write_csv(dir: &Path, rows: &[SweepRow]) -> Result<()> {
                 "noise_amplitude",
                 p.noise_amplitude.map_or(String::new(), |a| a.to_string()),
             ),
+            ("radius", p.radius.map_or(String::new(), |r| r.to_string())),
             (
                 "settings",
                 if p.settings.is_empty() {

@@ -227,6 +227,26 @@ impl Step {
     }
 }
 
+/// The robust Theorem 2 check (proofs/robust.md R9): the ball, and what differs from the nominal
+/// check. Q̌_R is robust value iteration's (no policy iteration, R1), so it carries its certified
+/// stop into every step that uses it.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RobustCheck {
+    /// The radius m > 0 of the Wasserstein ball around the noise law.
+    pub radius: f64,
+    /// Its order q.
+    pub order: f64,
+    /// The λ rule of the robust operator (exact, peer, or a list).
+    pub lambda_grid: String,
+    /// The nominal L_Φ (the expectation under p̂), beside the robust L_Φ^B the bounds use.
+    pub l_phi_nominal: f64,
+    /// The certified bound γ·(γ/(1−γ)‖V_k − V_{k−1}‖∞) of robust value iteration's Q̌_R: its
+    /// distance to the robust projected Q̌; added to step 1's and step 2's intervals and to ε.
+    pub exact_q_error: f64,
+    /// Robust value iteration's sweeps on Š_n.
+    pub exact_iterations: usize,
+}
+
 /// Everything the checks need that does not depend on the learner, computed once.
 pub struct Context<'a, M: ?Sized> {
     /// The model (for the exact solution and the reference; a learner sees only its simulator).
@@ -249,6 +269,8 @@ pub struct Context<'a, M: ?Sized> {
     pub q_ref_sample: Vec<f64>,
     /// The constants.
     pub constants: Constants,
+    /// The robust problem's ball and what it changes (`None`: the nominal check).
+    pub robust: Option<RobustCheck>,
     /// The trivial bound (max f̃ − min f̃)/(1 − γ) on any difference of two Q-tables in range.
     pub trivial_bound: f64,
     /// Step 3's sup (it does not depend on the learner), computed once: (sampled, best, witness,
@@ -332,20 +354,60 @@ pub fn empirical_l_v<M: MeanFieldModel + ?Sized>(
 impl<'a, M: MeanFieldModel + ?Sized> Context<'a, M> {
     /// Solves the projected problem exactly, builds the reference, the sample and the constants.
     pub fn build(model: &'a M, settings: &CheckSettings) -> Result<Self> {
+        Self::build_with(model, settings, None)
+    }
+
+    /// [`Context::build`] for the robust problem of a ball around the noise law (proofs/robust.md
+    /// R9), or the nominal check for `None` or radius 0 (bit for bit): Q̌_R by robust value
+    /// iteration to a certified stop, the robust reference ([`Reference::build_with`]), and the
+    /// robust constants L_Φ^B ([`super::constants::lipschitz_phi_robust`]) and L_V^B = L_f̃/(1 −
+    /// γL_Φ^B) (R9 T1–T2). ε' and the steps' bounds keep the paper's form with these constants
+    /// (R9 T4–T6).
+    pub fn build_with(
+        model: &'a M,
+        settings: &CheckSettings,
+        ball: Option<&crate::exact::robust::Ambiguity>,
+    ) -> Result<Self> {
+        let ball = ball.filter(|b| !b.is_nominal());
         let d = model.n_states();
         let nj = model.n_feedbacks();
         let grid = SimplexGrid::new(settings.n, d)?;
         let mdp = ProjectedMdp::build(model, grid.clone())?;
-        let exact = pi::policy_iteration(&mdp, settings.exact_max_iter);
-        let q_exact = mdp.q_table(&exact.values);
-        let reference = Reference::build(model, &settings.reference)?;
+        let (q_exact, exact_status, robust) = match ball {
+            None => {
+                let exact = pi::policy_iteration(&mdp, settings.exact_max_iter);
+                (mdp.q_table(&exact.values), exact.status, None)
+            }
+            Some(b) => {
+                use crate::exact::robust::{robust_value_iteration, RobustMdp};
+                let rmdp = RobustMdp::new(&mdp, b.clone())?;
+                let g = model.gamma();
+                let tol = 1e-12 * (1.0 + model.reward_bound() / (1.0 - g));
+                let sol =
+                    robust_value_iteration(&rmdp, tol, crate::exact::reference::ROBUST_MAX_SWEEPS);
+                let bound = sol.error_bound.unwrap_or(f64::INFINITY);
+                let info = RobustCheck {
+                    radius: b.radius,
+                    order: b.order,
+                    lambda_grid: b.lambda.spec(),
+                    l_phi_nominal: lipschitz_phi(model).value,
+                    exact_q_error: g * bound,
+                    exact_iterations: sol.iterations,
+                };
+                (rmdp.q_table(&sol.values), sol.status, Some(info))
+            }
+        };
+        let reference = Reference::build_with(model, &settings.reference, ball)?;
         let grid_pts: Vec<Vec<f64>> = (0..grid.size()).map(|i| grid.point(i)).collect();
         let q_ref_grid = q_rows(&reference, &grid_pts, nj);
         let sample = theorem2_sample(&grid, settings.seed, settings.sample_random)?;
         let q_ref_sample = q_rows(&reference, &sample, nj);
         let g = model.gamma();
         let lf = lipschitz_f(model);
-        let lphi = lipschitz_phi(model);
+        let lphi = match ball {
+            Some(b) => super::constants::lipschitz_phi_robust(model, b),
+            None => lipschitz_phi(model),
+        };
         let lv = lipschitz_v(g, &lf, &lphi, || {
             empirical_l_v(&reference, d, settings.seed)
         });
@@ -356,7 +418,8 @@ impl<'a, M: MeanFieldModel + ?Sized> Context<'a, M> {
             settings: settings.clone(),
             grid,
             q_exact,
-            exact_status: exact.status,
+            exact_status,
+            robust,
             reference,
             q_ref_grid,
             sample,
@@ -482,6 +545,9 @@ pub struct Theorem2Report {
     pub audits: Vec<super::audit::Audit>,
     /// Whether every audit holds (if not, `holds` rests on a wrong ingredient).
     pub audits_hold: bool,
+    /// The robust check's ball and what it changes (null: the nominal check; proofs/robust.md R9).
+    #[serde(default)]
+    pub robust: Option<RobustCheck>,
 }
 
 impl Theorem2Report {
@@ -675,7 +741,14 @@ pub fn theorem2_with<M: MeanFieldModel + ?Sized>(
     let c = &ctx.constants;
     let (lf, lphi, lv, es) = (c.l_f.value, c.l_phi.value, c.l_v.value, c.eps_s.value);
     let measured = sup_distance(&t.values, &ctx.q_exact);
-    let eps = claimed_eps.unwrap_or(measured);
+    // the robust Q̌_R is value iteration's, within δ of the robust projected Q̌ (0: policy
+    // iteration's nominal Q̌, exact): the true ‖Q̌_N − Q̌‖∞ is in [measured − δ, measured + δ]
+    let delta = ctx.robust.as_ref().map_or(0.0, |r| r.exact_q_error);
+    let eps = match (claimed_eps, &ctx.robust) {
+        (Some(e), _) => e,
+        (None, None) => measured,
+        (None, Some(_)) => measured + delta,
+    };
     let eps_prime = eps + ctx.eps_s_part();
     // the two sups over μ: on the sample (with the precomputed Q_ref), then climbed
     let sampled = |table: &[f64]| -> Vec<f64> {
@@ -749,12 +822,21 @@ pub fn theorem2_with<M: MeanFieldModel + ?Sized>(
         eps,
         triv,
     );
-    // step 1 is a max over a finite table, computed exactly
-    let step1 = step1.with_bounds(
-        Some(measured),
-        Some(measured),
-        Some("a max over Š_n × Ã, computed exactly".into()),
-    );
+    // step 1 is a max over a finite table, computed exactly (robust: up to VI's stop δ)
+    let step1 = match &ctx.robust {
+        None => step1.with_bounds(
+            Some(measured),
+            Some(measured),
+            Some("a max over Š_n × Ã, computed exactly".into()),
+        ),
+        Some(_) => step1.with_bounds(
+            Some((measured - delta).max(0.0)),
+            Some(measured + delta),
+            Some(format!(
+                "a max over Š_n × Ã against robust value iteration's Q̌_R, within δ = {delta:.3e} of the robust Q̌ (its certified stop)"
+            )),
+        ),
+    };
     let p2 = ctx.grid.point(s2_at.0);
     let steps = vec![
         step1,
@@ -766,9 +848,13 @@ pub fn theorem2_with<M: MeanFieldModel + ?Sized>(
             triv,
         )
         .with_bounds(
-            Some(s2 - rho),
-            Some(s2 + rho),
-            Some("a max over Š_n × Ã, exact given the reference's bound ρ_Q".into()),
+            Some(s2 - rho - delta),
+            Some(s2 + rho + delta),
+            Some(if ctx.robust.is_some() {
+                "a max over Š_n × Ã, exact given the reference's bound ρ_Q and robust value iteration's stop δ".into()
+            } else {
+                "a max over Š_n × Ã, exact given the reference's bound ρ_Q".into()
+            }),
         )
         .with_witness(Witness {
             mu: p2.clone(),
@@ -866,6 +952,7 @@ pub fn theorem2_with<M: MeanFieldModel + ?Sized>(
         mfq: r.details.clone(),
         training: r.clone(),
         exact_status: ctx.exact_status,
+        robust: ctx.robust.clone(),
     })
 }
 
@@ -960,7 +1047,12 @@ pub fn corollary3<M: MeanFieldModel + ?Sized>(
     let nj = ctx.model.n_feedbacks();
     let tol = 2.0 * ctx.reference.q_bound() + 1e-12;
     let np = ctx.grid.size();
-    let eps_prime = sup_distance(&t.values, &ctx.q_exact) + ctx.eps_s_part();
+    // robust: ε against value iteration's Q̌_R, plus its certified stop δ (as in Theorem 2)
+    let eps = match &ctx.robust {
+        None => sup_distance(&t.values, &ctx.q_exact),
+        Some(r) => sup_distance(&t.values, &ctx.q_exact) + r.exact_q_error,
+    };
+    let eps_prime = eps + ctx.eps_s_part();
     let mut tied = 0;
     let mut k_a = f64::INFINITY;
     for i in 0..np {
@@ -1052,6 +1144,19 @@ impl std::fmt::Display for Theorem2Report {
             "  ε = {:.4e}, trivial bound {:.4e}",
             self.eps, self.trivial_bound
         )?;
+        if let Some(r) = &self.robust {
+            writeln!(
+                f,
+                "  robust: Wasserstein-{} ball of radius {} (λ rule {}); Q̌_R by robust value iteration ({} sweeps, within {:.2e}); L_Φ^B = {:.6} against the nominal L_Φ = {:.6} (proofs/robust.md R9)",
+                r.order,
+                r.radius,
+                r.lambda_grid,
+                r.exact_iterations,
+                r.exact_q_error,
+                self.constants.l_phi.value,
+                r.l_phi_nominal
+            )?;
+        }
         for (k, c) in self.constants.all() {
             writeln!(f, "  {k} = {:.6} ({:?})", c.value, c.label)?;
         }

@@ -142,20 +142,36 @@ pub fn lipschitz_phi_robust<M: MeanFieldModel + ?Sized>(
         return lipschitz_phi(model);
     }
     let probs = model.noise_probs();
+    // per (ã, e): the declared model's proved interval bounds, else the vertex argument (T1)
+    let mut how_outcomes = None;
     if !model.is_quadratic() {
         if let Some(b) = model.lipschitz_bounds() {
-            let pmin = probs.iter().cloned().fold(f64::INFINITY, f64::min);
-            return Constant::new(
-                if pmin > 0.0 { b.phi / pmin } else { f64::INFINITY },
-                b.phi_certified && pmin > 0.0,
-                format!(
-                    "L_Φ/min_e p_e ≥ max over (ã, e) of L_{{ã,e}}, with L_Φ: {} (the bound is on the expectation only)",
-                    b.phi_how
-                ),
-            );
+            match b.phi_outcomes {
+                Some(l) => how_outcomes = Some((l, b.phi_how)),
+                None => {
+                    // an estimate of the expectation only: every outcome's constant is at most
+                    // L_Φ/min_e p_e (an estimate too, labelled so)
+                    let pmin = probs.iter().cloned().fold(f64::INFINITY, f64::min);
+                    return Constant::new(
+                        if pmin > 0.0 { b.phi / pmin } else { f64::INFINITY },
+                        false,
+                        format!(
+                            "L_Φ/min_e p_e ≥ max over (ã, e) of L_{{ã,e}}, with L_Φ: {} (the bound is on the expectation only)",
+                            b.phi_how
+                        ),
+                    );
+                }
+            }
         }
     }
-    let l = outcome_lipschitz_phi(model);
+    let declared = how_outcomes.is_some();
+    let (l, outcomes_how) = how_outcomes.unwrap_or_else(|| {
+        (
+            outcome_lipschitz_phi(model),
+            "max over vertices of ‖DΦ^{ã,e}|_T‖₂ (central differences, exact for quadratic Φ)"
+                .to_string(),
+        )
+    });
     let (cost, budget) = (ball.cost(), ball.budget());
     let mut best: f64 = 0.0;
     let mut neg = vec![0.0; probs.len()];
@@ -173,10 +189,10 @@ pub fn lipschitz_phi_robust<M: MeanFieldModel + ?Sized>(
     }
     Constant::new(
         best,
-        model.is_quadratic(),
+        model.is_quadratic() || declared,
         match &ball.lambda {
-            LambdaRule::Exact => "max over ã of sup over the ball of Σ_e p_e max over vertices of ‖DΦ^{ã,e}|_T‖₂ (the exact dual; central differences, exact for quadratic Φ)",
-            LambdaRule::Grid(_) => "max over (ã, e) of max over vertices of ‖DΦ^{ã,e}|_T‖₂ (a λ grid: the sup over every law; central differences, exact for quadratic Φ)",
+            LambdaRule::Exact => format!("max over ã of sup over the ball of Σ_e p_e L_{{ã,e}} (the exact dual), L_{{ã,e}}: {outcomes_how}"),
+            LambdaRule::Grid(_) => format!("max over (ã, e) of L_{{ã,e}} (a λ grid: the sup over every law), L_{{ã,e}}: {outcomes_how}"),
         },
     )
 }

@@ -31,6 +31,7 @@ mod readme;
 mod reference;
 mod robust;
 mod robust_files;
+mod robust_theorem2;
 mod simplex;
 mod solve_checks;
 mod solvers_agree;

@@ -71,7 +71,7 @@ fn two_outcomes_in_closed_form() {
     }
 }
 
-fn noisy_cyber() -> mfrl::model::cyber::Cyber {
+pub(super) fn noisy_cyber() -> mfrl::model::cyber::Cyber {
     CyberParams {
         common_noise: Some(CommonNoise {
             v_h: vec![0.3, 0.6, 0.9],

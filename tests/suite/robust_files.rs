@@ -390,10 +390,11 @@ fn mfq_takes_the_ball_and_radius_zero_is_nominal() {
     refused(&["mfq", "--model", "cyber", "--radius", "0.1"], "`radius`");
 }
 
-/// `check`: radius 0 is the nominal check to the bit; a radius > 0 is refused by name (the robust
-/// check is not implemented, proofs/robust.md R9).
+/// `check`: radius 0 is the nominal check to the bit; a radius > 0 (here the model file's) is
+/// the robust check (proofs/robust.md R9), robust MFQ its default learner, with the ball in the
+/// report; a negative radius is refused by name.
 #[test]
-fn check_radius_zero_is_nominal_and_a_radius_is_refused() {
+fn check_radius_zero_is_nominal_and_a_radius_is_robust() {
     let base = [
         "check",
         "theorem2",
@@ -422,17 +423,22 @@ fn check_radius_zero_is_nominal_and_a_radius_is_refused() {
         "check",
         &sis_with("[robust]\nradius = 0.1\nground = \"beta\""),
     );
-    refused(
-        &[
-            "check",
-            "theorem2",
-            "--model-file",
-            f.to_str().unwrap(),
-            "--grid",
-            "2",
-        ],
-        "`radius`",
-    );
+    let args = [
+        "check",
+        "theorem2",
+        "--model-file",
+        f.to_str().unwrap(),
+        "--grid",
+        "4",
+        "--set",
+        "updates=20000",
+        "--json",
+    ];
+    let robust = json(&args);
+    assert_eq!(robust["learner"], "robust-mfq");
+    assert_eq!(robust["robust"]["radius"], 0.1);
+    assert_eq!(robust["training"]["details"]["ambiguity"]["radius"], 0.1);
+    refused(&[&args[..], &["--radius", "-1"]].concat(), "`radius`");
 }
 
 /// `bench-learners`: the file's ball scores every learner against the exact robust Q̌ and gives

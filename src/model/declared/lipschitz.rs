@@ -192,6 +192,7 @@ impl Declared {
             phi: phi_v,
             phi_certified,
             phi_how,
+            phi_outcomes: phi_certified.then(|| phi.iter().map(|s| s.bound).collect()),
             f: f_v,
             f_certified,
             f_how,
