@@ -39,11 +39,11 @@ SCOPES=$(cat <<'EOF'
 simplex|src/simplex.rs|simplex|projected_tables|supremum
 supremum|src/supremum.rs|supremum
 bellman|src/bellman.rs|bellman|projected_tables|reference|cyber|solvers_agree
-exact|src/exact/mod.rs src/exact/vi.rs src/exact/pi.rs src/exact/lp.rs src/exact/solve.rs src/exact/robust.rs|exact|solvers_agree|solve_checks|projected_tables|cyber|statuses|robust|cli
-reference|src/exact/reference.rs|reference|verdicts|learners|theorem2
+exact|src/exact/mod.rs src/exact/vi.rs src/exact/pi.rs src/exact/lp.rs src/exact/solve.rs src/exact/robust.rs|exact|solvers_agree|solve_checks|projected_tables|cyber|statuses|robust|robust_theorem2|cli
+reference|src/exact/reference.rs|reference|verdicts|learners|theorem2|robust_theorem2
 ergodic|src/exact/ergodic.rs src/exact/ergodic_newton.rs|ergodic|ergodic_newton|swarm|particles
 metrics|src/metrics.rs|metrics|solvers_agree|ergodic|teeth
-theory|src/theory/mod.rs src/theory/constants.rs src/theory/audit.rs src/theory/checks.rs|theory|constants|audit|checks|theorem2|teeth|corollary3|verdicts
+theory|src/theory/mod.rs src/theory/constants.rs src/theory/audit.rs src/theory/checks.rs|theory|constants|audit|checks|theorem2|teeth|corollary3|verdicts|robust_theorem2
 mfq|src/learn/mfq.rs|mfq|learners
 nn|src/learn/nn.rs|nn|ddpg
 formula|src/model/formula/mod.rs src/model/formula/interval.rs|formula|interval|declared|cli_models
