@@ -299,6 +299,8 @@ enum Cmd {
         /// The projected problem's grid to compare with.
         #[arg(long, default_value_t = 20)]
         grid: usize,
+        #[command(flatten)]
+        robust: RobustArgs,
     },
     /// Roll out a policy on the unprojected dynamics.
     Rollout {
@@ -804,13 +806,25 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<()> {
             emit(common.json, &rep);
             warn_inaccurate(rep.accuracy_warning());
         }
-        Cmd::Reference { common, grid } => {
+        Cmd::Reference {
+            common,
+            grid,
+            robust,
+        } => {
             let cfg = common.resolve()?;
             let model = cfg.finite_model()?;
             let inits = crate::model::MeanFieldModel::standard_starts(&model);
+            // a radius > 0 (the flag's or the model file's) is the robust reference
+            let ball = model.ball(&robust.overrides())?.filter(|b| b.is_robust());
             emit(
                 common.json,
-                &crate::exact::reference::reference_report(&model, &cfg.reference, &inits, grid)?,
+                &crate::exact::reference::reference_report_with(
+                    &model,
+                    &cfg.reference,
+                    &inits,
+                    grid,
+                    ball.as_ref().map(|b| &b.ambiguity),
+                )?,
             );
         }
         Cmd::Rollout {

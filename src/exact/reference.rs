@@ -676,6 +676,7 @@ pub struct Reference<'a, M: ?Sized> {
     horizon: usize,
     interpolated: bool,
     worst: Option<WorstCase>,
+    ball: Option<super::robust::Ambiguity>,
 }
 
 /// The most sweeps of the robust reference's value iteration (γ = 0.999 needs about 3·10⁴ to
@@ -753,6 +754,7 @@ impl<'a, M: MeanFieldModel + ?Sized> Reference<'a, M> {
             horizon,
             interpolated,
             worst: None,
+            ball: None,
         })
     }
 
@@ -800,6 +802,7 @@ impl<'a, M: MeanFieldModel + ?Sized> Reference<'a, M> {
             horizon: 0,
             interpolated: true,
             worst: Some(worst),
+            ball: Some(ball.clone()),
         })
     }
 
@@ -892,6 +895,10 @@ pub struct ReferenceReport {
     pub projected_grid: usize,
     /// Sweeps of the fine-grid semi-Lagrangian iteration.
     pub fine_iterations: usize,
+    /// The ball of a robust reference (proofs/robust.md R9; null: the nominal problem); the
+    /// projected values are then robust value iteration's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ball: Option<super::robust::Ambiguity>,
 }
 
 /// Builds the reference and evaluates it at `inits`; compares with the projected problem on Š_n
@@ -911,6 +918,24 @@ pub fn reference_report<M: MeanFieldModel + ?Sized>(
     reference_report_of(&r, inits, projected_grid)
 }
 
+/// [`reference_report`] for the robust problem of a ball (`None` or radius 0: the nominal one,
+/// bit for bit): the robust reference, compared with robust value iteration on Š_n.
+pub fn reference_report_with<M: MeanFieldModel + ?Sized>(
+    model: &M,
+    settings: &ReferenceSettings,
+    inits: &[Vec<f64>],
+    projected_grid: usize,
+    ball: Option<&super::robust::Ambiguity>,
+) -> Result<ReferenceReport> {
+    let d = model.n_states();
+    for (i, mu) in inits.iter().enumerate() {
+        check_distribution(&format!("init[{i}]"), mu, d)?;
+    }
+    SimplexGrid::new(projected_grid, d)?;
+    let r = Reference::build_with(model, settings, ball)?;
+    reference_report_of(&r, inits, projected_grid)
+}
+
 /// [`reference_report`] of a reference already built (the Python bindings keep one per model and
 /// settings, for V*(μ) at any μ).
 pub fn reference_report_of<M: MeanFieldModel + ?Sized>(
@@ -926,7 +951,15 @@ pub fn reference_report_of<M: MeanFieldModel + ?Sized>(
     let settings = &r.settings;
     let grid = SimplexGrid::new(projected_grid, d)?;
     let mdp = super::ProjectedMdp::build(model, grid.clone())?;
-    let vhat = super::solve::run_solver(&mdp, super::SolverName::Vi).values;
+    let vhat = match &r.ball {
+        None => super::solve::run_solver(&mdp, super::SolverName::Vi).values,
+        Some(b) => {
+            let rmdp = super::robust::RobustMdp::new(&mdp, b.clone())?;
+            let g = model.gamma();
+            let tol = 1e-12 * (1.0 + model.reward_bound() / (1.0 - g));
+            super::robust::robust_value_iteration(&rmdp, tol, ROBUST_MAX_SWEEPS).values
+        }
+    };
     let points = inits
         .iter()
         .map(|mu| {
@@ -950,6 +983,7 @@ pub fn reference_report_of<M: MeanFieldModel + ?Sized>(
         settings: settings.clone(),
         projected_grid,
         fine_iterations: r.policy.iterations,
+        ball: r.ball.clone(),
     })
 }
 
@@ -961,6 +995,15 @@ impl std::fmt::Display for ReferenceReport {
             "reference ({:?}): residual {:.2e} on {} sample points, bound {:.2e}, {:.2} s",
             c.label, c.residual, c.sample_size, c.bound, c.seconds
         )?;
+        if let Some(b) = &self.ball {
+            writeln!(
+                f,
+                "  robust: Wasserstein-{} ball of radius {} (λ rule {}); the projected values are robust value iteration's",
+                b.order,
+                b.radius,
+                b.lambda.spec()
+            )?;
+        }
         for p in &self.points {
             writeln!(
                 f,

@@ -296,3 +296,40 @@ sample_random = 10
     let e = bad.check().unwrap_err().to_string();
     assert!(e.contains("sweep.radius"), "{e}");
 }
+
+/// `mfrl reference --radius`: the robust reference, its projected values robust value
+/// iteration's (those `solve --radius` prints, to its stop), its ball in the report, and its
+/// values below the nominal reference's (the worst law in the ball is no better than p̂).
+#[test]
+fn reference_cli_takes_the_ball() {
+    let run = |args: &[&str]| -> serde_json::Value {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_mfrl"))
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice(&o.stdout).unwrap()
+    };
+    let f = ["--model-file", "models/sis-robust.toml", "--grid", "12"];
+    let r = run(&[&["reference"], &f[..], &["--radius", "0.25", "--json"]].concat());
+    let s = run(&[&["solve"], &f[..], &["--radius", "0.25", "--json"]].concat());
+    let n = run(&[&["reference"], &f[..], &["--json"]].concat());
+    assert_eq!(r["ball"]["radius"], 0.25);
+    assert!(n.get("ball").is_none());
+    let pts = r["points"].as_array().unwrap();
+    for (k, p) in pts.iter().enumerate() {
+        let pv = p["projected_value"].as_f64().unwrap();
+        let sv = s["points"][k]["value"].as_f64().unwrap();
+        assert!((pv - sv).abs() < 1e-10, "{pv} vs solve's {sv}");
+        let (v, b) = (p["value"].as_f64().unwrap(), p["bound"].as_f64().unwrap());
+        let (vn, bn) = (
+            n["points"][k]["value"].as_f64().unwrap(),
+            n["points"][k]["bound"].as_f64().unwrap(),
+        );
+        assert!(v <= vn + b + bn, "robust {v} above nominal {vn}");
+    }
+    // at the interior start the ball costs more than both bounds
+    let gap = n["points"][0]["value"].as_f64().unwrap() - pts[0]["value"].as_f64().unwrap();
+    assert!(gap > 0.02, "{gap}");
+}
