@@ -8,7 +8,7 @@
 # measured wall time.
 #
 # Usage: scripts/doc-commands.sh [OUT]   (OUT defaults to out/doc-commands; every command's output
-# goes to stdout, with its name and its time on stderr). About 40 minutes in all on 2 cores.
+# goes to stdout, with its name and its time on stderr). About 75 minutes in all on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-out/doc-commands}
@@ -39,3 +39,11 @@ mfrl rollout --model cyber --policy reference --init 0,0,0,1 --horizon 10 --json
 mfrl rollout --model cyber --policy reference --init 1,0,0,0 --horizon 10 --json
 # measured 115 s on 2 cores shared with another build (proofs/lq.md §8, the LQ models of the standard suite)
 mfrl bench-learners --suite standard --models lq-tutorial,lq-2d --out "$OUT/bench-learners-lq"
+# measured 4 min 13 s on 2 cores shared with two other jobs (proofs/robust.md R11, the peer's SIS row with 20 seeds of robust MFQ)
+mfrl robust-profile --model-file models/sis-robust.toml --radii 0,0.005,0.01,0.02,0.03,0.04,0.05,0.06,0.08,0.1,0.15,0.2,0.3,0.5,0.75,1 --drifts 0,0.125,0.25,0.375,0.5,0.625,0.75,0.875,1 --lambda-grid peer --projection ties-high --learner robust-mfq --seeds 20 --set updates=1000000 --set w=0.7 --out "$OUT/peer-seeds-sis"
+# measured 14 min 35 s on 2 cores shared with two other jobs (proofs/robust.md R11, the peer's SEIR row with 20 seeds of robust MFQ)
+mfrl robust-profile --model-file models/seir-robust.toml --grid 8 --radii 0,0.005,0.01,0.02,0.03,0.04,0.05,0.06,0.08,0.1,0.15,0.2,0.3,0.5,0.75,1 --drifts 0,0.125,0.25,0.375,0.5,0.625,0.75,0.875,1 --lambda-grid peer --projection ties-high --learner robust-mfq --seeds 20 --set updates=3000000 --set w=0.7 --out "$OUT/peer-seeds-seir"
+# measured 15 min 21 s on 2 cores shared with two other jobs (proofs/robust.md R11, the peer's systemic-risk row with 20 seeds of robust MFQ)
+mfrl robust-profile --model-file models/sysrisk-robust.toml --grid 5 --radii 0,0.05,0.1,0.2,0.3,0.4,0.5,0.6,0.75,1 --drifts 0,0.125,0.25,0.375,0.5,0.625,0.75,0.875,1 --lambda-grid peer --projection ties-high --learner robust-mfq --seeds 20 --set updates=5000000 --set w=0.75 --out "$OUT/peer-seeds-sysrisk"
+# measured 5.5 s on 2 cores shared with two other jobs (proofs/robust.md R11, the SEIR's exact profile over the peer's 16 radii; here to keep cargo test short)
+mfrl robust-profile --model-file models/seir-robust.toml --grid 8 --radii 0,0.005,0.01,0.02,0.03,0.04,0.05,0.06,0.08,0.1,0.15,0.2,0.3,0.5,0.75,1 --drifts 0,0.125,0.25,0.375,0.5,0.625,0.75,0.875,1 --lambda-grid peer --projection ties-high --out "$OUT/peer-seeds-seir-exact"

@@ -106,8 +106,9 @@ def main():
             elif r["stage"] == "stage1_idealized" and (r["n_disc"], r["a_disc"]) == GRID[r["example"]]:
                 ideal[key] = float(r["cost"])
     table = ["| entry | M | published (their 95% bootstrap interval) | ours, 20 seeds: mean [95% t] | "
-             "exact policy here (ties-high) | theirs idealized (KDTree) | published in our interval? |",
-             "|---|---|---|---|---|---|---|"]
+             "exact policy here (ties-high) | theirs idealized (KDTree) | published in our interval? | "
+             "their 20 seeds against ours (difference, combined 95% half-width) |",
+             "|---|---|---|---|---|---|---|---|"]
     gaps = ["| entry | M | their 20 seeds − their idealized [95% t] | our 20 seeds − our idealized "
             "[95% t] | learning gaps (difference, combined 95% half-width) | model: our idealized − "
             "theirs |", "|---|---|---|---|---|---|"]
@@ -127,16 +128,19 @@ def main():
         ]:
             name = f"{ex} p = {p:g}"
             if (m, p) not in learned:
-                table.append(f"| {name} | {m:g} | {fmt(pub_cost)} | (radius not run) | | | |")
+                table.append(f"| {name} | {m:g} | {fmt(pub_cost)} | (radius not run) | | | | |")
                 continue
             o_mean, o_ci, _ = mean_ci(learned[(m, p)])
             t_mean, t_ci, _ = mean_ci(seeds[(ex, m, p)])
             o_ideal, t_ideal = exact[(m, p)][0], ideal[(ex, m, p)]
             verdict = "inside" if inside(pub_cost, o_ci, tau) else "outside"
-            table.append(f"| {name} | {m:g} | {fmt(pub_cost)} {fmt_ci(pub_ci)} | {fmt(o_mean)} "
-                         f"{fmt_ci(o_ci)} | {fmt(o_ideal)} | {fmt(t_ideal)} | {verdict} |")
             h_o = 0.0 if o_ci is None else (o_ci[1] - o_ci[0]) / 2
             h_t = 0.0 if t_ci is None else (t_ci[1] - t_ci[0]) / 2
+            two = math.hypot(h_o, h_t) + tau
+            direct = "consistent" if abs(o_mean - t_mean) <= two else "different"
+            table.append(f"| {name} | {m:g} | {fmt(pub_cost)} {fmt_ci(pub_ci)} | {fmt(o_mean)} "
+                         f"{fmt_ci(o_ci)} | {fmt(o_ideal)} | {fmt(t_ideal)} | {verdict} | "
+                         f"{direct} ({o_mean - t_mean:+.3g}, ±{two:.2g}) |")
             g_o, g_t = o_mean - o_ideal, t_mean - t_ideal
             comb = math.hypot(h_o, h_t) + 2 * tau
             agree = "consistent" if abs(g_o - g_t) <= comb else "different"
@@ -165,16 +169,36 @@ def main():
             continue
         learned = ours(folders[ex].split(",")[0])
         drifts = sorted({q for (_, q) in learned})
-        row = []
+        tau = GAMMA[ex] / (1 - GAMMA[ex]) * 1e-10
+        row, near = [], 0
         for q in drifts:
-            means = {m: statistics.fmean(v) for (m, d), v in learned.items() if d == q}
-            mine = min(means, key=lambda m: (means[m], m))
-            theirs = float(published[(ex, q)]["best_M"]) if (ex, q) in published else None
-            row.append((q, mine, theirs))
-        same = sum(1 for _, a, b in row if a == b)
+            cells = {m: mean_ci(v) for (m, d), v in learned.items() if d == q}
+            mine = min(cells, key=lambda m: (cells[m][0], m))
+            theirs = float(published[(ex, q)]["best_M"])
+            # the published best radius is "not told apart" from ours when its mean here is
+            # within the two cells' combined 95% half-width of our least mean
+            half = lambda m: 0.0 if cells[m][1] is None else (cells[m][1][1] - cells[m][1][0]) / 2
+            tied = theirs in cells and (
+                cells[theirs][0] - cells[mine][0] <= math.hypot(half(theirs), half(mine)) + tau)
+            near += tied
+            row.append((q, mine, theirs, tied))
+        exact = ours(folders[ex].split(",")[1])
+        e_best = [min((m for (m, d) in exact if d == q), key=lambda m: (exact[(m, q)][0], m))
+                  for q in drifts]
+        t_best = []
+        for q in drifts:
+            c = {m: v for (e, m, d), v in ideal.items() if e == ex and d == q}
+            t_best.append(min(c, key=lambda m: (c[m], m)) if c else None)
+        notes.append(f"- {ex}, the idealized policies' best radius per drift p = "
+                     + ", ".join(f"{q:g}" for q in drifts)
+                     + ": theirs (KDTree ties) " + ", ".join(f"{m:g}" for m in t_best)
+                     + "; ours (ties-high) " + ", ".join(f"{m:g}" for m in e_best) + ".")
+        same = sum(1 for _, a, b, _ in row if a == b)
         notes.append(f"- {ex}, the best radius per drift p (ours/published): "
-                     + ", ".join(f"{q:g}: {a:g}/{b:g}" for q, a, b in row)
-                     + f" — {same} of {len(row)} the same.")
+                     + ", ".join(f"{q:g}: {a:g}/{b:g}" + ("" if a == b else (" (not told apart)" if t else " (told apart)"))
+                                 for q, a, b, t in row)
+                     + f" — {same} of {len(row)} the same; the published radius is not told apart "
+                       f"from ours by our 20 seeds at {near} of {len(row)}.")
     print("\n".join(table))
     print()
     print("\n".join(gaps))
