@@ -508,6 +508,11 @@ enum Cmd {
         /// The tabular learner whose table is checked (default: the config's, else mfq).
         #[arg(long)]
         learner: Option<String>,
+        /// Radii m ≥ 0 of the Wasserstein ball around the noise law, comma-separated: replaces the
+        /// config's `[sweep] radius` axis (a point with m > 0 is the robust check, proofs/robust.md
+        /// R9).
+        #[arg(long)]
+        radius: Option<String>,
     },
     /// Join sweep shards into one report.
     Merge {
@@ -1257,10 +1262,16 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<()> {
             out,
             shard,
             learner,
+            radius,
         } => {
             let mut cfg = crate::sweep::SweepConfig::load(&config)?;
             if let Some(l) = learner {
                 cfg.sweep.learner = l;
+            }
+            if let Some(r) = radius {
+                // every block's axis ([[also]] blocks that name their own radii keep them)
+                cfg.sweep.radius = parse_nonneg_list("radius", &r, "comma-separated radii m ≥ 0")?;
+                cfg.check()?;
             }
             let shard = crate::sweep::parse_shard(&shard)?;
             // a folder of other settings is refused before anything is written there

@@ -158,6 +158,17 @@ pub fn ticks(a: f64, b: f64, log: bool) -> (Vec<f64>, Vec<f64>) {
             }
             bold.sort_by(f64::total_cmp);
         }
+        if bold.len() < 2 {
+            // a range inside one step of the mantissas (e.g. 0.11 to 0.13): the linear axis's
+            // ticks of the values, at their logarithms
+            let (bl, _) = ticks(10f64.powf(a), 10f64.powf(b), false);
+            bold = bl
+                .into_iter()
+                .filter(|&v| v > 0.0)
+                .map(f64::log10)
+                .filter(|&u| inside(u))
+                .collect();
+        }
         let light = (k0..=k1)
             .flat_map(|k| (1..10).map(move |m| (m as f64 * 10f64.powi(k as i32)).log10()))
             .filter(|&u| inside(u))
@@ -222,11 +233,12 @@ fn log_label(u: f64) -> String {
         return decade_label(10f64.powf(u.round()));
     }
     let m = 10f64.powf(u - k);
-    let m = (m * 10.0).round() / 10.0;
+    let m = (m * 100.0).round() / 100.0;
     let m = if (m - m.round()).abs() < 1e-9 {
         format!("{}", m.round() as i64)
     } else {
-        format!("{m:.1}")
+        // up to two decimals (a narrow axis's linear ticks, e.g. 1.15·10⁻¹), no trailing zero
+        format!("{m:.2}").trim_end_matches('0').to_string()
     };
     format!("{m}·{}", decade_label(10f64.powf(k)))
 }
@@ -477,6 +489,20 @@ mod tests {
         assert!(labels.contains(&"5·10⁻²".to_string()), "{labels:?}");
         assert!(labels.contains(&"2·10⁻¹".to_string()), "{labels:?}");
         assert!(b.len() >= 2);
+    }
+
+    #[test]
+    fn a_narrow_log_axis_gets_linear_ticks() {
+        // 0.111 .. 0.13 holds no decade and no m·10ᵏ of the mantissa lists: the linear ticks
+        // 0.115, 0.12, 0.125, 0.13 of the values, labelled with their own mantissas
+        let (b, _) = ticks(0.111f64.log10(), 0.13f64.log10(), true);
+        let labels: Vec<String> = b.iter().map(|&u| log_label(u)).collect();
+        assert!(b.len() >= 2, "{labels:?}");
+        assert!(labels.contains(&"1.2·10⁻¹".to_string()), "{labels:?}");
+        assert!(labels.contains(&"1.15·10⁻¹".to_string()), "{labels:?}");
+        for &u in &b {
+            assert!((0.111..=0.13 + 1e-12).contains(&10f64.powf(u)), "{u}");
+        }
     }
 
     #[test]
