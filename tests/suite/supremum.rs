@@ -381,3 +381,39 @@ fn branch_and_bound_splits_in_batches_of_32() {
     assert_eq!(b.stop, "cell budget reached");
     assert_eq!(b.cells, 191, "{b:?}");
 }
+
+/// Which of equal longest edges a split halves decides every later cell (and so the bits of every
+/// certified bound): the first in vertex order. The root simplex of Δ² has three equal edges; its
+/// split halves (e0, e1), so its two children are centred at the centroids (1/6, 1/2, 1/3) and
+/// (1/2, 1/6, 1/3) of {m, e1, e2} and {e0, m, e2}, m = (½, ½, 0) (halving the last one, (e1, e2),
+/// would centre them at (1/3, 1/6, 1/2) and (1/3, 1/2, 1/6)).
+#[test]
+fn a_split_halves_the_first_longest_edge() {
+    let seen = std::sync::Mutex::new(Vec::new());
+    let b = branch_and_bound(
+        3,
+        |x, r| {
+            seen.lock().unwrap().push(x.to_vec());
+            CellBound {
+                value: 0.0,
+                tag: 0,
+                upper: 1.0 + r,
+            }
+        },
+        |_, _| false,
+        &BoundSettings {
+            max_cells: 3,
+            rel_tol: 0.0,
+        },
+    );
+    assert_eq!(b.cells, 3);
+    let seen = seen.into_inner().unwrap();
+    assert_eq!(seen.len(), 3, "{seen:?}");
+    let near = |a: &[f64], b: [f64; 3]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-15);
+    for want in [[1.0 / 6.0, 0.5, 1.0 / 3.0], [0.5, 1.0 / 6.0, 1.0 / 3.0]] {
+        assert!(
+            seen[1..].iter().any(|c| near(c, want)),
+            "{want:?} not in {seen:?}"
+        );
+    }
+}
