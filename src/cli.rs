@@ -752,7 +752,7 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<()> {
             }
             let cfg = common.resolve()?;
             let model = cfg.finite_model()?;
-            let ball = model.ball(&robust.overrides())?;
+            let ball = cfg.ball(&model, &robust.overrides())?;
             // the robust report: for --radius (0 included), or the model file's radius > 0
             if let Some(ball) = ball.filter(|b| b.radius_from_flag || b.is_robust()) {
                 if solver != "vi" && solver != "all" {
@@ -820,7 +820,9 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<()> {
             let model = cfg.finite_model()?;
             let inits = crate::model::MeanFieldModel::standard_starts(&model);
             // a radius > 0 (the flag's or the model file's) is the robust reference
-            let ball = model.ball(&robust.overrides())?.filter(|b| b.is_robust());
+            let ball = cfg
+                .ball(&model, &robust.overrides())?
+                .filter(|b| b.is_robust());
             emit(
                 common.json,
                 &crate::exact::reference::reference_report_with(
@@ -1043,7 +1045,7 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<()> {
         } => {
             let cfg = common.resolve()?;
             let model = cfg.finite_model()?;
-            let ball = model.ball(&robust.overrides())?;
+            let ball = cfg.ball(&model, &robust.overrides())?;
             let eval = EvalSettings {
                 reference: cfg.reference.clone(),
                 gap_sample,
@@ -1125,7 +1127,9 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<()> {
             // radius 0 is the nominal check, bit for bit; a radius > 0 is the robust check
             // (proofs/robust.md R9; Corollary 3 follows from Theorem 2's ε' on the robust Q as
             // on the nominal one), with robust MFQ as the default learner
-            let ball = model.ball(&robust.overrides())?.filter(|b| b.is_robust());
+            let ball = cfg
+                .ball(&model, &robust.overrides())?
+                .filter(|b| b.is_robust());
             let default_learner = if ball.is_some() { "robust-mfq" } else { "mfq" };
             let spec = learn.spec(learner.as_deref().unwrap_or(default_learner))?;
             let l = registry.build_tabular(
@@ -1186,13 +1190,16 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<()> {
             let model = cfg.finite_model()?;
             // the ground metric, order and λ rule of the model's ball; each radius replaces its
             // radius
-            let ball = model
-                .ball(&crate::exact::robust::BallOverrides {
-                    radius: Some(0.0),
-                    order,
-                    ground,
-                    lambda_grid,
-                })?
+            let ball = cfg
+                .ball(
+                    &model,
+                    &crate::exact::robust::BallOverrides {
+                        radius: Some(0.0),
+                        order,
+                        ground,
+                        lambda_grid,
+                    },
+                )?
                 .expect("a radius is given");
             let metric = ball.ambiguity;
             let name = ball.ground.unwrap_or_else(|| "metric".into());

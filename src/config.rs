@@ -87,6 +87,89 @@ pub struct Config {
     pub ddpg: Option<DdpgConfig>,
     /// The swarm DDPG evaluation horizon, in units of time (default 5).
     pub eval_time: Option<f64>,
+    /// `[robust]`: the ball around the common noise's law of a built-in model (cyber with
+    /// `[cyber.common_noise]`), as a model file's `[robust]` declares it (proofs/robust.md R8);
+    /// `--radius`, `--order`, `--ground`, `--lambda-grid` override it.
+    pub robust: Option<ConfigRobust>,
+}
+
+/// A config's `[robust]` (see [`Config::robust`]): `radius` m ≥ 0 (default 0), `order` q ≥ 1
+/// (default 1), `ground` (a noise parameter: cyber's `v_h`) or an explicit `metric` (K rows of K),
+/// and `lambda_grid` ("exact", "peer" or a comma-separated list of λ ≥ 0).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConfigRobust {
+    /// The radius m ≥ 0.
+    #[serde(default)]
+    pub radius: f64,
+    /// The order q ≥ 1.
+    #[serde(default = "one")]
+    pub order: f64,
+    /// The noise parameter of the ground metric.
+    pub ground: Option<String>,
+    /// An explicit ground metric, K rows of K.
+    pub metric: Option<Vec<Vec<f64>>>,
+    /// The dual's λ rule.
+    pub lambda_grid: Option<String>,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+impl ConfigRobust {
+    /// The declaration the models' ball reads, checked: m ≥ 0, q ≥ 1, a square metric, a λ rule
+    /// that parses (the rest, a metric's axioms and the ground's name, when the ball is formed).
+    pub fn decl(&self) -> Result<crate::model::declared::RobustDecl> {
+        if !(self.radius.is_finite() && self.radius >= 0.0) {
+            return Err(Error::range(
+                "robust.radius",
+                self.radius,
+                "a finite radius m ≥ 0",
+            ));
+        }
+        if !(self.order.is_finite() && self.order >= 1.0) {
+            return Err(Error::range(
+                "robust.order",
+                self.order,
+                "a finite order q ≥ 1",
+            ));
+        }
+        if self.ground.is_some() && self.metric.is_some() {
+            return Err(Error::range(
+                "robust.metric",
+                "given with robust.ground",
+                "one of ground and metric",
+            ));
+        }
+        let metric = match &self.metric {
+            Some(rows) => {
+                let k = rows.len();
+                if rows.iter().any(|r| r.len() != k) {
+                    return Err(Error::range(
+                        "robust.metric",
+                        format!(
+                            "{k} rows of lengths {:?}",
+                            rows.iter().map(|r| r.len()).collect::<Vec<_>>()
+                        ),
+                        "K rows of K numbers",
+                    ));
+                }
+                Some(rows.concat())
+            }
+            None => None,
+        };
+        if let Some(l) = &self.lambda_grid {
+            crate::exact::robust::LambdaRule::parse(l)?;
+        }
+        Ok(crate::model::declared::RobustDecl {
+            radius: self.radius,
+            order: self.order,
+            ground: self.ground.clone(),
+            metric,
+            lambda_grid: self.lambda_grid.clone(),
+        })
+    }
 }
 
 /// A random model named on the command line.
@@ -248,6 +331,17 @@ impl Config {
     /// The effective model (cyber when none is named).
     pub fn model_name(&self) -> ModelName {
         self.model.unwrap_or_default()
+    }
+
+    /// The ball of `model` under the flags `o`: the model file's `[robust]`, or this config's for
+    /// a built-in model ([`FiniteModel::ball_with`]).
+    pub fn ball(
+        &self,
+        model: &FiniteModel,
+        o: &crate::exact::robust::BallOverrides,
+    ) -> Result<Option<crate::exact::robust::Ball>> {
+        let decl = self.robust.as_ref().map(|r| r.decl()).transpose()?;
+        model.ball_with(o, decl.as_ref())
     }
 
     /// The finite model of the config: the declared model file if one is named, else the cyber

@@ -392,6 +392,11 @@ def check_theorem2(
     sample: int = 200,
     reference: Optional[Dict[str, Any]] = None,
     training: Optional[Dict[str, Any]] = None,
+    *,
+    radius: Optional[float] = None,
+    order: Optional[float] = None,
+    ground: Optional[str] = None,
+    lambda_grid: Optional[str] = None,
 ) -> Theorem2Report:
     """Check Theorem 2 and each step of its proof (appendix C) on ``q_table``.
 
@@ -403,8 +408,15 @@ def check_theorem2(
     ``lhs_lower`` and ``lhs_upper`` (certified), the ``verdict`` (certified, refuted or
     undecided), the ``constants`` with their labels, the ``steps`` and the ``audits``.
     ``training``: a training report to echo (e.g. ``learn(...).training``), else an empty one.
+    ``radius`` (with ``order``, ``ground``, ``lambda_grid``; else the model file's ``[robust]``):
+    a radius m > 0 is the robust check (proofs/robust.md R9), ``q_table`` then a table of the
+    robust problem, checked against robust value iteration's Q̌ and the robust reference with the
+    ball's constants; the report's ``robust`` gives the ball. Radius 0 is the nominal check.
     """
-    rep = _native.check_theorem2(_native_model(model), q_table, grid, seed, sample, reference, training)
+    rep = _native.check_theorem2(
+        _native_model(model), q_table, grid, seed, sample, reference, training,
+        radius, order, ground, lambda_grid,
+    )
     return Theorem2Report(rep)
 
 
@@ -417,12 +429,19 @@ def check_corollary3(
     sample: int = 200,
     reference: Optional[Dict[str, Any]] = None,
     training: Optional[Dict[str, Any]] = None,
+    *,
+    radius: Optional[float] = None,
+    order: Optional[float] = None,
+    ground: Optional[str] = None,
+    lambda_grid: Optional[str] = None,
 ) -> Corollary3Report:
     """Check Corollary 3 (the softmax policy of ``q_table`` at each temperature τ of ``taus``)
     with ``mfrl check corollary3``'s settings: ``taus`` [{``tau``, ``lhs``, ``bound``, ``holds``,
-    ``slack``, ``informative``, ``worst_point``}], ``k_a``, ``assumption_b_as_stated``, ``note``."""
+    ``slack``, ``informative``, ``worst_point``}], ``k_a``, ``assumption_b_as_stated``, ``note``;
+    ``radius`` … as in :func:`check_theorem2` (the robust Q and ε')."""
     rep = _native.check_corollary3(
-        _native_model(model), q_table, grid, list(taus), seed, sample, reference, training
+        _native_model(model), q_table, grid, list(taus), seed, sample, reference, training,
+        radius, order, ground, lambda_grid,
     )
     return Corollary3Report(rep)
 

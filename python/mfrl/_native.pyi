@@ -171,6 +171,10 @@ def check_theorem2(
     sample: int = 200,
     reference: Optional[Dict[str, Any]] = None,
     training: Optional[Dict[str, Any]] = None,
+    radius: Optional[float] = None,
+    order: Optional[float] = None,
+    ground: Optional[str] = None,
+    lambda_grid: Optional[str] = None,
 ) -> Dict[str, Any]: ...
 def check_corollary3(
     model: Model,
@@ -181,6 +185,10 @@ def check_corollary3(
     sample: int = 200,
     reference: Optional[Dict[str, Any]] = None,
     training: Optional[Dict[str, Any]] = None,
+    radius: Optional[float] = None,
+    order: Optional[float] = None,
+    ground: Optional[str] = None,
+    lambda_grid: Optional[str] = None,
 ) -> Dict[str, Any]: ...
 def gap_verdict(gap: float, bound: float, std_error: float) -> Optional[str]: ...
 def learn(

@@ -86,6 +86,27 @@ fn py_np<'py>(q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
         .call_method1("ascontiguousarray", (q, "float64"))
 }
 
+/// The robust ball of the check: the model's `[robust]` under the arguments (as the CLI's flags);
+/// `None` for the nominal problem (no radius, or 0).
+fn ball_of(
+    model: &FiniteModel,
+    radius: Option<f64>,
+    order: Option<f64>,
+    ground: Option<String>,
+    lambda_grid: Option<String>,
+) -> PyResult<Option<mfrl::exact::robust::Ambiguity>> {
+    Ok(model
+        .ball(&mfrl::exact::robust::BallOverrides {
+            radius,
+            order,
+            ground,
+            lambda_grid,
+        })
+        .py()?
+        .filter(|b| b.is_robust())
+        .map(|b| b.ambiguity))
+}
+
 fn settings(
     grid: usize,
     seed: u64,
@@ -103,7 +124,7 @@ fn settings(
 
 /// Theorem 2 on `q_table` (`mfrl check theorem2`'s report).
 #[pyfunction]
-#[pyo3(signature = (model, q_table, grid, seed = 0, sample = 200, reference = None, training = None))]
+#[pyo3(signature = (model, q_table, grid, seed = 0, sample = 200, reference = None, training = None, radius = None, order = None, ground = None, lambda_grid = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn check_theorem2(
     py: Python<'_>,
@@ -114,12 +135,17 @@ pub fn check_theorem2(
     sample: usize,
     reference: Option<&Bound<'_, PyAny>>,
     training: Option<&Bound<'_, PyAny>>,
+    radius: Option<f64>,
+    order: Option<f64>,
+    ground: Option<String>,
+    lambda_grid: Option<String>,
 ) -> PyResult<Py<PyAny>> {
+    let ball = ball_of(&model.model, radius, order, ground, lambda_grid)?;
     let learned = learned_of(&model.model, q_table, grid, training)?;
     let s = settings(grid, seed, sample, reference)?;
     let m: Arc<FiniteModel> = model.model.clone();
     let rep = interruptible(py, move || {
-        let ctx = Context::build(&*m, &s).py()?;
+        let ctx = Context::build_with(&*m, &s, ball.as_ref()).py()?;
         theorem2(&ctx, &learned).py()
     })?;
     convert::to_py(py, &rep)
@@ -127,7 +153,7 @@ pub fn check_theorem2(
 
 /// Corollary 3 on `q_table` (`mfrl check corollary3`'s report).
 #[pyfunction]
-#[pyo3(signature = (model, q_table, grid, taus = vec![0.1, 1.0, 10.0, 100.0, 1000.0], seed = 0, sample = 200, reference = None, training = None))]
+#[pyo3(signature = (model, q_table, grid, taus = vec![0.1, 1.0, 10.0, 100.0, 1000.0], seed = 0, sample = 200, reference = None, training = None, radius = None, order = None, ground = None, lambda_grid = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn check_corollary3(
     py: Python<'_>,
@@ -139,17 +165,22 @@ pub fn check_corollary3(
     sample: usize,
     reference: Option<&Bound<'_, PyAny>>,
     training: Option<&Bound<'_, PyAny>>,
+    radius: Option<f64>,
+    order: Option<f64>,
+    ground: Option<String>,
+    lambda_grid: Option<String>,
 ) -> PyResult<Py<PyAny>> {
     if taus.is_empty() || taus.iter().any(|t| !(t.is_finite() && *t > 0.0)) {
         return Err(PyValueError::new_err(format!(
             "parameter `taus` = {taus:?} is out of range: allowed a non-empty list of positive finite numbers"
         )));
     }
+    let ball = ball_of(&model.model, radius, order, ground, lambda_grid)?;
     let learned = learned_of(&model.model, q_table, grid, training)?;
     let s = settings(grid, seed, sample, reference)?;
     let m: Arc<FiniteModel> = model.model.clone();
     let rep = interruptible(py, move || {
-        let ctx = Context::build(&*m, &s).py()?;
+        let ctx = Context::build_with(&*m, &s, ball.as_ref()).py()?;
         corollary3(&ctx, &learned, &taus).py()
     })?;
     convert::to_py(py, &rep)

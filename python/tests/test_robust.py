@@ -55,3 +55,27 @@ def test_bad_balls_raise_value_error_naming_the_parameter(call, words):
 def test_a_model_without_common_noise_takes_no_radius():
     with pytest.raises(ValueError, match="radius"):
         mfrl.Model.builtin("cyber").solve_robust(grid=4, radius=0.1)
+
+
+def test_check_theorem2_with_a_radius_equals_cli(cli):
+    """The robust check (proofs/robust.md R9) on robust MFQ's table: the same ε, ε', left side
+    and ball as `mfrl check theorem2 --radius`, whose learner is the same robust MFQ (the ball's
+    metric given here as its setting); radius 0 is the nominal check; a bad radius raises."""
+    m = mfrl.Model.from_toml(SIS)
+    beta = [0.5, 0.81, 1.8]
+    metric = [abs(a - b) for a in beta for b in beta]
+    learned = mfrl.learn(m, "robust-mfq", grid=4, radius=0.25, metric=metric, updates=20000)
+    rep = mfrl.check_theorem2(m, learned.q, 4, radius=0.25).to_dict()
+    _, want = cli(
+        "check", "theorem2", "--model-file", str(SIS), "--grid", "4", "--radius", "0.25",
+        "--set", "updates=20000", "--sample", "200",
+    )
+    for k in ["eps", "eps_prime", "lhs", "lhs_upper", "verdict", "robust"]:
+        same(rep[k], want[k], k)
+    assert rep["robust"]["radius"] == 0.25
+    nominal = mfrl.check_theorem2(m, learned.q, 4).to_dict()
+    zero = mfrl.check_theorem2(m, learned.q, 4, radius=0).to_dict()
+    assert nominal.get("robust") is None and zero.get("robust") is None
+    assert nominal["eps"] == zero["eps"] and nominal["eps"] != rep["eps"]
+    with pytest.raises(ValueError, match="radius"):
+        mfrl.check_corollary3(m, learned.q, 4, radius=-1)

@@ -82,10 +82,28 @@ impl FiniteModel {
         &self,
         o: &crate::exact::robust::BallOverrides,
     ) -> Result<Option<crate::exact::robust::Ball>> {
+        self.ball_with(o, None)
+    }
+
+    /// [`FiniteModel::ball`] with `builtin` as the declaration of a built-in model (a config's
+    /// `[robust]`, [`crate::config::Config::robust`]); a model file's own `[robust]` is its
+    /// declaration, and a `builtin` beside a model file is refused by name.
+    pub fn ball_with(
+        &self,
+        o: &crate::exact::robust::BallOverrides,
+        builtin: Option<&crate::model::declared::RobustDecl>,
+    ) -> Result<Option<crate::exact::robust::Ball>> {
         use crate::exact::robust::{Ambiguity, Ball, LambdaRule};
-        let decl = match self {
-            FiniteModel::Declared(m) => m.robust().cloned(),
-            _ => None,
+        let decl = match (self, builtin) {
+            (FiniteModel::Declared(_), Some(_)) => {
+                return Err(Error::range(
+                    "robust",
+                    "a config's [robust]",
+                    "nothing beside a model file: its own [robust] declares the ball",
+                ))
+            }
+            (FiniteModel::Declared(m), None) => m.robust().cloned(),
+            (_, b) => b.cloned(),
         };
         if o.radius.is_none() && decl.is_none() {
             let needs =

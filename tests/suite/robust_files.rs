@@ -597,3 +597,50 @@ fn robust_profile_uses_the_files_metric() {
     let same = prof(f.to_str().unwrap(), "0.5,1", "same");
     assert!(values.iter().zip(&same).any(|(a, b)| (a - b).abs() > 1e-6));
 }
+
+/// A config's `[robust]` declares the ball of a built-in model (cyber with a common noise) as a
+/// model file's does: `solve` with it gives the report of `--radius` on the same config without
+/// it; the flags override it; beside a model file it is refused, and so is a bad radius, by name.
+#[test]
+fn a_configs_robust_section_declares_the_builtin_models_ball() {
+    let noise = "[cyber.common_noise]\nv_h = [0.3, 0.6, 0.9]\nprob = [0.25, 0.5, 0.25]\n";
+    let dir = std::env::temp_dir().join(format!("mfrl-config-robust-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = |name: &str, extra: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, format!("{noise}{extra}")).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let plain = cfg("plain.toml", "");
+    let declared = cfg("robust.toml", "[robust]\nradius = 0.1\nground = \"v_h\"\n");
+    let by_flag = json(&[
+        "solve", "--config", &plain, "--grid", "6", "--radius", "0.1", "--json",
+    ]);
+    let by_file = json(&["solve", "--config", &declared, "--grid", "6", "--json"]);
+    assert_eq!(untimed(by_flag.clone()), untimed(by_file));
+    assert_eq!(by_flag["ambiguity"]["radius"], 0.1);
+    let wider = json(&[
+        "solve", "--config", &declared, "--grid", "6", "--radius", "0.2", "--json",
+    ]);
+    assert_eq!(wider["ambiguity"]["radius"], 0.2);
+    let with_file = dir.join("file.toml");
+    std::fs::write(&with_file, "[robust]\nradius = 0.1\n").unwrap();
+    let with_file = with_file.to_str().unwrap().to_string();
+    let sis = sis_with("");
+    let p = write("config-robust-sis", &sis);
+    refused(
+        &[
+            "solve",
+            "--config",
+            &with_file,
+            "--model-file",
+            p.to_str().unwrap(),
+            "--grid",
+            "4",
+        ],
+        "`robust`",
+    );
+    let bad = cfg("bad.toml", "[robust]\nradius = -1\n");
+    refused(&["solve", "--config", &bad, "--grid", "4"], "robust.radius");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -383,7 +383,8 @@ fn branch_and_bound_splits_in_batches_of_32() {
 }
 
 /// Which of equal longest edges a split halves decides every later cell (and so the bits of every
-/// certified bound): the first in vertex order. The root simplex of Δ² has three equal edges; its
+/// certified bound): the first in vertex order; and among cells of equal value the witness is the
+/// first evaluated. The root simplex of Δ² has three equal edges; its
 /// split halves (e0, e1), so its two children are centred at the centroids (1/6, 1/2, 1/3) and
 /// (1/2, 1/6, 1/3) of {m, e1, e2} and {e0, m, e2}, m = (½, ½, 0) (halving the last one, (e1, e2),
 /// would centre them at (1/3, 1/6, 1/2) and (1/3, 1/2, 1/6)).
@@ -407,6 +408,13 @@ fn a_split_halves_the_first_longest_edge() {
         },
     );
     assert_eq!(b.cells, 3);
+    // every cell's value is 0: the witness stays the first cell's centre (ties keep the first)
+    assert_eq!(b.best, 0.0);
+    assert!(
+        b.witness.iter().all(|x| (x - 1.0 / 3.0).abs() < 1e-15),
+        "{:?}",
+        b.witness
+    );
     let seen = seen.into_inner().unwrap();
     assert_eq!(seen.len(), 3, "{seen:?}");
     let near = |a: &[f64], b: [f64; 3]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-15);
@@ -416,4 +424,70 @@ fn a_split_halves_the_first_longest_edge() {
             "{want:?} not in {seen:?}"
         );
     }
+}
+
+/// The cells split are the documented ones: with every upper bound equal, branch-and-bound splits
+/// the oldest cells first, 32 at a time, each at its first longest edge. A breadth-first
+/// subdivision written out here evaluates the same centres for a budget of 150 cells, which ends
+/// inside a generation (1 + 2 + … + 64 = 127, then batches of 32 of the 128 cells of the next),
+/// so a heap that broke ties otherwise, or another batch size, would evaluate other cells.
+#[test]
+fn equal_bounds_split_the_oldest_cells_first() {
+    let seen = std::sync::Mutex::new(Vec::new());
+    let b = branch_and_bound(
+        3,
+        |x, _| {
+            seen.lock().unwrap().push(x.to_vec());
+            CellBound {
+                value: -x[0],
+                tag: 0,
+                upper: 1.0,
+            }
+        },
+        |_, _| false,
+        &BoundSettings {
+            max_cells: 150,
+            rel_tol: 0.0,
+        },
+    );
+    let centre = |v: &[Vec<f64>]| -> Vec<f64> {
+        (0..3)
+            .map(|i| v.iter().map(|p| p[i]).sum::<f64>() / v.len() as f64)
+            .collect()
+    };
+    let root: Vec<Vec<f64>> = (0..3)
+        .map(|k| (0..3).map(|i| if i == k { 1.0 } else { 0.0 }).collect())
+        .collect();
+    let mut want = vec![centre(&root)];
+    let mut queue = std::collections::VecDeque::from([root]);
+    let mut cells = 1;
+    while cells < 150 {
+        let batch: Vec<_> = (0..32).filter_map(|_| queue.pop_front()).collect();
+        for v in batch {
+            let (mut a, mut c, mut len) = (0, 1, -1.0);
+            for i in 0..3 {
+                for j in i + 1..3 {
+                    if dist(&v[i], &v[j]) > len {
+                        (a, c, len) = (i, j, dist(&v[i], &v[j]));
+                    }
+                }
+            }
+            let mid: Vec<f64> = (0..3).map(|i| 0.5 * (v[a][i] + v[c][i])).collect();
+            let (mut left, mut right) = (v.clone(), v.clone());
+            left[a] = mid.clone();
+            right[c] = mid;
+            for child in [left, right] {
+                cells += 1;
+                want.push(centre(&child));
+                queue.push_back(child);
+            }
+        }
+    }
+    let key = |v: &Vec<f64>| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let mut got: Vec<_> = seen.into_inner().unwrap().iter().map(key).collect();
+    let mut want: Vec<_> = want.iter().map(key).collect();
+    got.sort();
+    want.sort();
+    assert_eq!(b.cells, 1 + 2 + 4 + 8 + 16 + 32 + 64 + 64);
+    assert_eq!(got, want);
 }
