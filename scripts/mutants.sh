@@ -89,6 +89,42 @@ print(f"{label}: tested {len(tested)} mutants: " + ", ".join(f"{len(new[k])} {k}
 PY
 }
 
+# retest SCOPE LABEL: test the scope's mutants named on standard input (one a line), with its
+# test filter, the scope's files unchanged since its recorded run, and fold the outcomes into its
+# records (merge_records; LABEL is rerun or resume), then the report and the gate.
+retest() {
+  local scope=$1 label=$2 line files mods filter dest rec out start rc
+  line=$(scope_line "$scope")
+  files=$(echo "$line" | cut -d'|' -f2)
+  mods=$(echo "$line" | cut -d'|' -f3- )
+  filter="test(/^(${mods})::/) - test(=learners::example_binary_runs_subcommands_for_its_learner)"
+  dest="proofs/mutation/$scope"
+  rec=$(awk '$1=="commit"{print $2}' "$dest/run.txt")
+  if ! git diff --quiet "$rec" -- $files; then
+    echo "the files of $scope changed since its run at $rec: run the scope again" >&2; exit 2
+  fi
+  local fargs=() rargs=() f m
+  for f in $files; do fargs+=(--file "$f"); done
+  while IFS= read -r m; do
+    [ -n "$m" ] && rargs+=(-F "^$(python3 -c 'import re,sys; print(re.escape(sys.argv[1]))' "$m")\$")
+  done
+  if [ ${#rargs[@]} -eq 0 ]; then echo "$scope: no mutants to $label"; exit 0; fi
+  echo "$label $scope: $(( ${#rargs[@]} / 2 )) mutants"
+  out="mutants.out-$scope-$label"
+  start=$(date +%s)
+  set +e
+  cargo mutants --in-place --test-tool nextest --profile mutants --baseline run \
+    "${fargs[@]}" "${rargs[@]}" --output "$out" -C --test=suite -- -E "$filter" </dev/null
+  rc=$?
+  set -e
+  if [ $rc -ne 0 ] && [ $rc -ne 2 ] && [ $rc -ne 3 ]; then
+    echo "cargo mutants failed (exit $rc): records not changed" >&2; exit $rc
+  fi
+  merge_records "$dest" "$out/mutants.out" "$(( $(date +%s) - start ))" "$label"
+  python3 scripts/mutation_report.py
+  python3 scripts/mutation_report.py --check "$scope"
+}
+
 cmd=${1:-}
 case $cmd in
   list)
@@ -145,67 +181,18 @@ EOR
     python3 scripts/mutation_report.py --check "$scope" ;;
   rerun)
     scope=${2:?scope}
-    line=$(scope_line "$scope")
-    files=$(echo "$line" | cut -d'|' -f2)
-    mods=$(echo "$line" | cut -d'|' -f3- )
-    filter="test(/^(${mods})::/) - test(=learners::example_binary_runs_subcommands_for_its_learner)"
-    dest="proofs/mutation/$scope"
-    [ -f "$dest/run.txt" ] || { echo "no recorded run of $scope (a sharded run is re-run shard by shard)" >&2; exit 2; }
-    rec=$(awk '$1=="commit"{print $2}' "$dest/run.txt")
-    if ! git diff --quiet "$rec" -- $files; then
-      echo "the files of $scope changed since its run at $rec: run the scope again" >&2; exit 2
-    fi
-    fargs=(); for f in $files; do fargs+=(--file "$f"); done
-    rargs=()
-    while IFS= read -r m; do
-      [ -n "$m" ] && rargs+=(-F "^$(python3 -c 'import re,sys; print(re.escape(sys.argv[1]))' "$m")\$")
-    done < <(cat "$dest/missed.txt" "$dest/unviable.txt" | grep -vxF -f <(grep -v '^[#[:space:]]' proofs/mutation/equivalent.txt) || true)
-    if [ ${#rargs[@]} -eq 0 ]; then echo "$scope has no survivors to re-test"; exit 0; fi
-    out="mutants.out-$scope-rerun"
-    start=$(date +%s)
-    set +e
-    cargo mutants --in-place --test-tool nextest --profile mutants --baseline run \
-      "${fargs[@]}" "${rargs[@]}" --output "$out" -C --test=suite -- -E "$filter"
-    rc=$?
-    set -e
-    if [ $rc -ne 0 ] && [ $rc -ne 2 ] && [ $rc -ne 3 ]; then
-      echo "cargo mutants failed (exit $rc): records not changed" >&2; exit $rc
-    fi
-    merge_records "$dest" "$out/mutants.out" "$(( $(date +%s) - start ))" rerun
-    python3 scripts/mutation_report.py
-    python3 scripts/mutation_report.py --check "$scope" ;;
+    [ -f "proofs/mutation/$scope/run.txt" ] || { echo "no recorded run of $scope (a sharded run is re-run shard by shard)" >&2; exit 2; }
+    cat "proofs/mutation/$scope/missed.txt" "proofs/mutation/$scope/unviable.txt" |
+      { grep -vxF -f <(grep -v '^[#[:space:]]' proofs/mutation/equivalent.txt) || true; } |
+      retest "$scope" rerun ;;
   resume)
     scope=${2:?scope}
-    line=$(scope_line "$scope")
-    files=$(echo "$line" | cut -d'|' -f2)
-    mods=$(echo "$line" | cut -d'|' -f3- )
-    filter="test(/^(${mods})::/) - test(=learners::example_binary_runs_subcommands_for_its_learner)"
     dest="proofs/mutation/$scope"
     grep -qx 'shard partial' "$dest/run.txt" 2>/dev/null || { echo "$scope has no partial run to resume" >&2; exit 2; }
-    rec=$(awk '$1=="commit"{print $2}' "$dest/run.txt")
-    if ! git diff --quiet "$rec" -- $files; then
-      echo "the files of $scope changed since its run at $rec: run the scope again" >&2; exit 2
-    fi
-    fargs=(); for f in $files; do fargs+=(--file "$f"); done
-    rargs=()
-    while IFS= read -r m; do
-      [ -n "$m" ] && rargs+=(-F "^$(python3 -c 'import re,sys; print(re.escape(sys.argv[1]))' "$m")\$")
-    done < <(cargo mutants --list "${fargs[@]}" 2>/dev/null | grep -vxF -f <(cat "$dest"/{caught,missed,timeout,unviable}.txt) || true)
-    if [ ${#rargs[@]} -eq 0 ]; then echo "$scope: every planned mutant is recorded"; exit 0; fi
-    echo "resuming $scope: $(( ${#rargs[@]} / 2 )) mutants not yet tested"
-    out="mutants.out-$scope-resume"
-    start=$(date +%s)
-    set +e
-    cargo mutants --in-place --test-tool nextest --profile mutants --baseline run \
-      "${fargs[@]}" "${rargs[@]}" --output "$out" -C --test=suite -- -E "$filter"
-    rc=$?
-    set -e
-    if [ $rc -ne 0 ] && [ $rc -ne 2 ] && [ $rc -ne 3 ]; then
-      echo "cargo mutants failed (exit $rc): records not changed" >&2; exit $rc
-    fi
-    merge_records "$dest" "$out/mutants.out" "$(( $(date +%s) - start ))" resume
-    python3 scripts/mutation_report.py
-    python3 scripts/mutation_report.py --check "$scope" ;;
+    fargs=(); for f in $(scope_line "$scope" | cut -d'|' -f2); do fargs+=(--file "$f"); done
+    cargo mutants --list "${fargs[@]}" 2>/dev/null |
+      { grep -vxF -f <(cat "$dest"/{caught,missed,timeout,unviable}.txt) || true; } |
+      retest "$scope" resume ;;
   record-partial)
     scope=${2:?scope}
     commit=${3:-$(git rev-parse HEAD)}
