@@ -86,23 +86,35 @@ fn py_np<'py>(q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
         .call_method1("ascontiguousarray", (q, "float64"))
 }
 
-/// The robust ball of the check: the model's `[robust]` under the arguments (as the CLI's flags);
-/// `None` for the nominal problem (no radius, or 0).
-fn ball_of(
+/// The model's robust ball under the Python arguments `radius`, `order`, `ground`,
+/// `lambda_grid` (as the CLI's flags over the model file's `[robust]`, `FiniteModel::ball`); `None`
+/// when neither gives a radius.
+pub(crate) fn ball_of(
     model: &FiniteModel,
     radius: Option<f64>,
     order: Option<f64>,
     ground: Option<String>,
     lambda_grid: Option<String>,
-) -> PyResult<Option<mfrl::exact::robust::Ambiguity>> {
-    Ok(model
+) -> PyResult<Option<mfrl::exact::robust::Ball>> {
+    model
         .ball(&mfrl::exact::robust::BallOverrides {
             radius,
             order,
             ground,
             lambda_grid,
         })
-        .py()?
+        .py()
+}
+
+/// The check's ball: `None` for the nominal problem (no radius, or 0).
+fn robust_ambiguity(
+    model: &FiniteModel,
+    radius: Option<f64>,
+    order: Option<f64>,
+    ground: Option<String>,
+    lambda_grid: Option<String>,
+) -> PyResult<Option<mfrl::exact::robust::Ambiguity>> {
+    Ok(ball_of(model, radius, order, ground, lambda_grid)?
         .filter(|b| b.is_robust())
         .map(|b| b.ambiguity))
 }
@@ -140,7 +152,7 @@ pub fn check_theorem2(
     ground: Option<String>,
     lambda_grid: Option<String>,
 ) -> PyResult<Py<PyAny>> {
-    let ball = ball_of(&model.model, radius, order, ground, lambda_grid)?;
+    let ball = robust_ambiguity(&model.model, radius, order, ground, lambda_grid)?;
     let learned = learned_of(&model.model, q_table, grid, training)?;
     let s = settings(grid, seed, sample, reference)?;
     let m: Arc<FiniteModel> = model.model.clone();
@@ -175,7 +187,7 @@ pub fn check_corollary3(
             "parameter `taus` = {taus:?} is out of range: allowed a non-empty list of positive finite numbers"
         )));
     }
-    let ball = ball_of(&model.model, radius, order, ground, lambda_grid)?;
+    let ball = robust_ambiguity(&model.model, radius, order, ground, lambda_grid)?;
     let learned = learned_of(&model.model, q_table, grid, training)?;
     let s = settings(grid, seed, sample, reference)?;
     let m: Arc<FiniteModel> = model.model.clone();

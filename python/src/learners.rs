@@ -367,15 +367,7 @@ pub fn mfq(
     settings: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<(Py<PyAny>, Py<PyAny>)> {
     // the robust ball (`--radius` …): the model's [robust] under these arguments
-    let ball = model
-        .model
-        .ball(&mfrl::exact::robust::BallOverrides {
-            radius,
-            order,
-            ground,
-            lambda_grid,
-        })
-        .py()?
+    let ball = crate::checks::ball_of(&model.model, radius, order, ground, lambda_grid)?
         .map(|b| b.ambiguity);
     let given = settings_of(settings)?;
     let s = mfrl::learn::mfq::MfqSpec::resolve(grid, &given)

@@ -506,15 +506,7 @@ impl Model {
         Bound<'py, PyArray1<f64>>,
         Bound<'py, PyArray1<usize>>,
     )> {
-        let ball = self
-            .model
-            .ball(&mfrl::exact::robust::BallOverrides {
-                radius,
-                order,
-                ground,
-                lambda_grid,
-            })
-            .py()?
+        let ball = crate::checks::ball_of(&self.model, radius, order, ground, lambda_grid)?
             .ok_or_else(|| {
                 PyValueError::new_err(
                     "parameter `radius` is missing: give radius (or declare [robust] radius in \
