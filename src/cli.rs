@@ -511,7 +511,7 @@ enum Cmd {
         /// Radii m ≥ 0 of the Wasserstein ball around the noise law, comma-separated: replaces the
         /// config's `[sweep] radius` axis (a point with m > 0 is the robust check, proofs/robust.md
         /// R9).
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         radius: Option<String>,
     },
     /// Join sweep shards into one report.

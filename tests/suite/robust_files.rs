@@ -644,3 +644,21 @@ fn a_configs_robust_section_declares_the_builtin_models_ball() {
     refused(&["solve", "--config", &bad, "--grid", "4"], "robust.radius");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `mfrl sweep --radius LIST` replaces the config's radius axis; a negative or unreadable radius
+/// is refused by name before anything is written.
+#[test]
+fn sweep_radius_flag_is_checked() {
+    let out = std::env::temp_dir().join(format!("mfrl-sweep-radius-{}", std::process::id()));
+    let out = out.to_str().unwrap();
+    let base = [
+        "sweep",
+        "--config",
+        "configs/sweep-robust.toml",
+        "--out",
+        out,
+    ];
+    refused(&[&base[..], &["--radius", "-1"]].concat(), "`radius`");
+    refused(&[&base[..], &["--radius", "0.1,x"]].concat(), "`radius`");
+    assert!(!std::path::Path::new(out).exists());
+}
