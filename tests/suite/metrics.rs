@@ -116,3 +116,36 @@ fn sups_of_edge_cases() {
     assert_eq!(sup_distance(&[1.0, -2.0, 3.0], &[1.5, 1.0, 3.0]), 3.0);
     assert!(sup_distance(&[1.0, f64::NAN], &[1.0, 0.0]).is_nan());
 }
+
+/// `true_bellman_residual` is the largest |TV − V| over the points and the first point attaining
+/// it, computed here point by point with the model's own backup (model_greedy); a NaN value at a
+/// point makes the result NaN at the first such point. V = 0 on the cyber model: |TV| = max_ã f̃.
+#[test]
+fn true_bellman_residual_is_the_pointwise_max() {
+    use mfrl::bellman::model_greedy;
+    use mfrl::metrics::true_bellman_residual;
+    let m = mfrl::model::cyber::CyberParams::default().build().unwrap();
+    let points: Vec<Vec<f64>> = vec![
+        vec![0.25, 0.25, 0.25, 0.25],
+        vec![1.0, 0.0, 0.0, 0.0],
+        vec![0.1, 0.2, 0.3, 0.4],
+        vec![0.0, 0.0, 0.0, 1.0],
+    ];
+    let v = |mu: &[f64]| 0.3 * mu[0] - 0.2 * mu[3];
+    let per: Vec<f64> = points
+        .iter()
+        .map(|mu| (model_greedy(&m, mu, v).1 - v(mu)).abs())
+        .collect();
+    let (k, want) = per
+        .iter()
+        .enumerate()
+        .fold((0, 0.0), |b, (i, &r)| if r > b.1 { (i, r) } else { b });
+    assert!(want > 0.1, "{per:?}");
+    let (got, at) = true_bellman_residual(&m, v, &points);
+    assert_eq!((got.to_bits(), at), (want.to_bits(), k));
+    // NaN at the second and fourth points: NaN, at the second
+    let bad = |mu: &[f64]| if mu[1] == 0.0 { f64::NAN } else { v(mu) };
+    let (nan, at) = true_bellman_residual(&m, bad, &points);
+    assert!(nan.is_nan());
+    assert_eq!(at, 1);
+}
