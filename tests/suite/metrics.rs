@@ -119,7 +119,8 @@ fn sups_of_edge_cases() {
 
 /// `true_bellman_residual` is the largest |TV − V| over the points and the first point attaining
 /// it, computed here point by point with the model's own backup (model_greedy); a NaN value at a
-/// point makes the result NaN at the first such point. V = 0 on the cyber model: |TV| = max_ã f̃.
+/// point makes the result NaN at the first such point; among equal residuals the first point is
+/// returned.
 #[test]
 fn true_bellman_residual_is_the_pointwise_max() {
     use mfrl::bellman::model_greedy;
@@ -143,6 +144,10 @@ fn true_bellman_residual_is_the_pointwise_max() {
     assert!(want > 0.1, "{per:?}");
     let (got, at) = true_bellman_residual(&m, v, &points);
     assert_eq!((got.to_bits(), at), (want.to_bits(), k));
+    // the maximiser repeated last: ties keep the first point
+    let mut twice = points.clone();
+    twice.push(points[k].clone());
+    assert_eq!(true_bellman_residual(&m, v, &twice).1, k);
     // NaN at the second and fourth points: NaN, at the second
     let bad = |mu: &[f64]| if mu[1] == 0.0 { f64::NAN } else { v(mu) };
     let (nan, at) = true_bellman_residual(&m, bad, &points);
