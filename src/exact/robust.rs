@@ -488,20 +488,8 @@ pub struct RobustMdp<'a> {
 impl<'a> RobustMdp<'a> {
     /// The robust problem of `mdp` under `ambiguity` (its outcomes must be the mdp's).
     pub fn new(mdp: &'a ProjectedMdp, ambiguity: Ambiguity) -> Result<Self> {
-        if ambiguity.outcomes != mdp.n_noise() {
-            return Err(Error::range(
-                "robust.metric",
-                ambiguity.outcomes,
-                format!("the model's {} common-noise outcomes", mdp.n_noise()),
-            ));
-        }
-        if mdp.n_noise() < 2 && !ambiguity.is_nominal() {
-            return Err(Error::range(
-                "radius",
-                ambiguity.radius,
-                "0 for a model without common noise (one outcome: no other law to fear)",
-            ));
-        }
+        // the same checks as the worst case at a point of the simplex (outcomes, radius)
+        WorstCase::new(&mdp.probs, &ambiguity)?;
         Ok(RobustMdp {
             mdp,
             cost: ambiguity.cost(),
