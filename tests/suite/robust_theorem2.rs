@@ -333,3 +333,17 @@ fn reference_cli_takes_the_ball() {
     let gap = n["points"][0]["value"].as_f64().unwrap() - pts[0]["value"].as_f64().unwrap();
     assert!(gap > 0.02, "{gap}");
 }
+
+/// A rollout evaluates a policy under one noise law: the robust reference refuses it by name.
+#[test]
+fn robust_reference_refuses_the_rollout_method() {
+    let m = super::robust::noisy_cyber();
+    let s = mfrl::exact::reference::ReferenceSettings {
+        method: mfrl::exact::reference::ReferenceMethod::Rollout,
+        ..quick_reference()
+    };
+    let e = Reference::build_with(&m, &s, Some(&ball(0.1)))
+        .err()
+        .expect("refused");
+    assert!(e.to_string().contains("reference.method"), "{e}");
+}
