@@ -34,7 +34,10 @@ export PROPTEST_RNG_SEED=20261214
 # scope | files | test modules (regex alternatives over the test names' first component)
 # A scope's modules are the ones that test its files directly: each test process rebuilds its
 # shared contexts under nextest, so a wide filter (supremum's once included theorem2 and verdicts:
-# a 256 s baseline) multiplies the cost of every mutant.
+# a 256 s baseline) multiplies the cost of every mutant. metrics' once included teeth (six tests
+# of about 20 s each, a 189 s baseline); they call none of its functions but sup_of and
+# sup_distance, which metrics' own tests check, so they were dropped (a resumed or re-tested run
+# records the filter it used in run.txt).
 SCOPES=$(cat <<'EOF'
 simplex|src/simplex.rs|simplex|projected_tables|supremum
 supremum|src/supremum.rs|supremum
@@ -42,7 +45,7 @@ bellman|src/bellman.rs|bellman|projected_tables|reference|cyber|solvers_agree
 exact|src/exact/mod.rs src/exact/vi.rs src/exact/pi.rs src/exact/lp.rs src/exact/solve.rs src/exact/robust.rs|exact|solvers_agree|solve_checks|projected_tables|cyber|statuses|robust|robust_theorem2|cli
 reference|src/exact/reference.rs|reference|verdicts|learners|theorem2|robust_theorem2
 ergodic|src/exact/ergodic.rs src/exact/ergodic_newton.rs|ergodic|ergodic_newton|swarm|particles
-metrics|src/metrics.rs|metrics|solvers_agree|ergodic|teeth
+metrics|src/metrics.rs|metrics|solvers_agree|ergodic
 theory|src/theory/mod.rs src/theory/constants.rs src/theory/audit.rs src/theory/checks.rs|theory|constants|audit|checks|theorem2|teeth|corollary3|verdicts|robust_theorem2
 mfq|src/learn/mfq.rs|mfq|learners
 nn|src/learn/nn.rs|nn|ddpg
@@ -53,14 +56,14 @@ EOF
 
 scope_line() { echo "$SCOPES" | grep "^$1|" || { echo "unknown scope '$1'; scopes: $(echo "$SCOPES" | cut -d'|' -f1 | tr '\n' ' ')" >&2; exit 2; }; }
 
-# merge_records DEST OUT SECS LABEL: fold the outcomes of a re-test or a resumed run (OUT, a
+# merge_records DEST OUT SECS LABEL FILTER: fold the outcomes of a re-test or a resumed run (OUT, a
 # mutants.out folder) into the scope's records (DEST): each mutant it tested takes its new outcome,
-# the others keep theirs; run.txt notes LABEL's commit, count, time and date. With LABEL = resume,
+# the others keep theirs; run.txt notes LABEL's commit, test filter, count, time and date. With LABEL = resume,
 # a partial run whose records now hold every planned mutant becomes a complete one (shard all).
 merge_records() {
-  python3 - "$1" "$2" "$(git rev-parse HEAD)" "$3" "$4" <<'PY'
+  python3 - "$1" "$2" "$(git rev-parse HEAD)" "$3" "$4" "$5" <<'PY'
 import sys, os, time
-dest, out, commit, secs, label = sys.argv[1:6]
+dest, out, commit, secs, label, filt = sys.argv[1:7]
 kinds = ["caught", "missed", "timeout", "unviable"]
 read = lambda p: [l.rstrip("\n") for l in open(p)] if os.path.exists(p) else []
 rec = {k: [l for l in read(os.path.join(dest, k + ".txt")) if l.strip()] for k in kinds}
@@ -80,7 +83,8 @@ if label == "resume" and planned and total >= planned[0]:
     lines.append(f"completed_by_resume {planned[0]} of {planned[0]}")
 elif label == "resume":
     lines = [f"mutants {total}" if l.startswith("mutants ") else l for l in lines]
-lines += [f"{label}_commit {commit}", f"{label}_mutants {len(tested)}", f"{label}_seconds {secs}",
+lines += [f"{label}_commit {commit}", f"{label}_filter {filt}", f"{label}_mutants {len(tested)}",
+          f"{label}_seconds {secs}",
           f"{label}_date {time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}"]
 with open(run, "w") as f:
     f.writelines(l + "\n" for l in lines)
@@ -120,7 +124,7 @@ retest() {
   if [ $rc -ne 0 ] && [ $rc -ne 2 ] && [ $rc -ne 3 ]; then
     echo "cargo mutants failed (exit $rc): records not changed" >&2; exit $rc
   fi
-  merge_records "$dest" "$out/mutants.out" "$(( $(date +%s) - start ))" "$label"
+  merge_records "$dest" "$out/mutants.out" "$(( $(date +%s) - start ))" "$label" "$filter"
   python3 scripts/mutation_report.py
   python3 scripts/mutation_report.py --check "$scope"
 }
