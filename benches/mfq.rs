@@ -4,7 +4,7 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 
-use mfrl::learn::mfq::{mfq, MfqSettings, Variant, Visit};
+use mfrl::learn::mfq::{mfq, mfq_with, MfqSettings, Variant, Visit};
 use mfrl::model::cyber::Cyber;
 use mfrl::model::Sampled;
 use mfrl::simplex::SimplexGrid;
@@ -31,8 +31,9 @@ fn mfq_updates(c: &mut Criterion) {
     g.finish();
 }
 
-/// The same episode on models/cyber.toml (the declared model computes the same bits; the issue's
-/// target is at least half the built-in's Q-updates per second).
+/// The same episodes on models/cyber.toml (the declared model computes the same bits; the issue's
+/// target is at least 0.8 of the built-in's Q-updates per second), tabulated (as `mfq` runs) and
+/// with the simulator called at every update.
 fn mfq_declared(c: &mut Criterion) {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/cyber.toml");
     let file = mfrl::model::declared::Declared::load(&path).unwrap();
@@ -55,8 +56,45 @@ fn mfq_declared(c: &mut Criterion) {
     g.bench_with_input(BenchmarkId::new("declared", n), &n, |b, _| {
         b.iter(|| mfq(&declared, &grid, &s).unwrap())
     });
+    // the simulator called at every update (no tabulated transitions): the step's own speed
+    g.bench_with_input(BenchmarkId::new("builtin_untabulated", n), &n, |b, _| {
+        b.iter(|| mfq_with(&builtin, &grid, &s, false).unwrap())
+    });
+    g.bench_with_input(BenchmarkId::new("declared_untabulated", n), &n, |b, _| {
+        b.iter(|| mfq_with(&declared, &grid, &s, false).unwrap())
+    });
     g.finish();
 }
 
-criterion_group!(benches, mfq_updates, mfq_declared);
+/// One step Φ(μ, ã, e) and its reward on cyber, built-in and declared, over the 16 feedbacks at
+/// the 286 points of Š_10 (what the tabulated MFQ no longer repeats; rollouts and the exact
+/// tables still do).
+fn cyber_step(c: &mut Criterion) {
+    use mfrl::model::MeanFieldModel;
+    use std::hint::black_box;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/cyber.toml");
+    let declared = mfrl::model::declared::Declared::load(&path).unwrap();
+    let builtin = Cyber::default_model();
+    let grid = SimplexGrid::new(10, 4).unwrap();
+    let pts = grid.points_flat();
+    let calls = grid.size() * 16;
+    let mut g = c.benchmark_group("cyber_step");
+    g.throughput(Throughput::Elements(calls as u64));
+    fn all<M: MeanFieldModel>(m: &M, pts: &[f64]) -> f64 {
+        let mut out = [0.0; 4];
+        let mut s = 0.0;
+        for mu in pts.chunks_exact(4) {
+            for j in 0..16 {
+                m.step(black_box(mu), j, 0, &mut out);
+                s += out[0] + m.reward(black_box(mu), j);
+            }
+        }
+        s
+    }
+    g.bench_function("builtin", |b| b.iter(|| all(&builtin, &pts)));
+    g.bench_function("declared", |b| b.iter(|| all(&declared, &pts)));
+    g.finish();
+}
+
+criterion_group!(benches, mfq_updates, mfq_declared, cyber_step);
 criterion_main!(benches);

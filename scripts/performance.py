@@ -27,7 +27,7 @@ BEGIN, END = "<!-- performance:begin -->", "<!-- performance:end -->"
 BENCHES = [
     ("population", "swarm_particle|normal_draws"),
     ("ddpg", ""),
-    ("mfq", "mfq_cyber_declared"),
+    ("mfq", "mfq_cyber_declared|cyber_step"),
 ]
 
 
@@ -125,8 +125,18 @@ def table(peer, load0, load1, when):
                      (lo / 1e6, hi / 1e6), None, frac, "≥ 60 % of peak"))
     b = rate("mfq_cyber_declared_episode/builtin/10")
     d = rate("mfq_cyber_declared_episode/declared/10")
-    rows.append(("MFQ on models/cyber.toml (Q-updates/s)", d[0], d[1:], None,
-                 f"built-in {fmt(b[0])}: {d[0] / b[0]:.2f} of it", "≥ 0.8 of the built-in"))
+    bu = rate("mfq_cyber_declared_episode/builtin_untabulated/10")
+    du = rate("mfq_cyber_declared_episode/declared_untabulated/10")
+    # `before`: the same episodes with the simulator called at every update (stop 32's MFQ)
+    rows.append(("MFQ on models/cyber.toml (Q-updates/s; 10 episodes, transitions tabulated)", d[0],
+                 d[1:], du[0], f"built-in {fmt(b[0])}: {d[0] / b[0]:.2f} of it", "≥ 0.8 of the built-in"))
+    rows.append(("the same, the simulator called at every update (the declared step's own speed)",
+                 du[0], du[1:], None, f"built-in {fmt(bu[0])}: {du[0] / bu[0]:.2f} of it", "—"))
+    sb = median_ns("cyber_step/builtin")
+    sd = median_ns("cyber_step/declared")
+    n = elements("cyber_step/declared")
+    rows.append(("one step and reward on cyber, declared (ns a call)", sd[0] / n, (sd[1] / n, sd[2] / n),
+                 None, f"built-in {sb[0] / n:.1f} ns: {sb[0] / sd[0]:.2f} of its speed", "—"))
     out = [f"Measured {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime(when))} on {machine()}, one thread "
            f"per bench; load average {load0:.2f} at the start, {load1:.2f} at the end "
            "(a load above 1 on this machine means another process shared the cores, and the wall-clock "
@@ -137,7 +147,7 @@ def table(peer, load0, load1, when):
                    f"chains): {fmt(peak[0])} FMA/s, i.e. {peak[0] / 16 / 1e9:.2f} GHz × 16 "
                    "(two 256-bit FMA pipes of eight lanes).")
         out.append("")
-    out += ["| figure | now | 95 % interval | before (stop 30's code, same run) | peer / ratio | target |",
+    out += ["| figure | now | 95 % interval | before (same run: below) | peer / ratio | target |",
             "| --- | --- | --- | --- | --- | --- |"]
     for name, v, (lo, hi), old, peer_s, target in rows:
         out.append(f"| {name} | {fmt(v)} | [{fmt(lo)}, {fmt(hi)}] | {fmt(old) if old else '—'} | "

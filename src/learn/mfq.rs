@@ -16,6 +16,11 @@
 //!   point, Σ_k w_k max_ã' Q̌(μ̌_k, ã') (the kernel idea of Gu, Guo, Wei & Xu, MFC-K-Q), with the
 //!   same number of simulator calls.
 //!
+//! **Tabulated transitions.** MFQ steps only from grid points; where the simulator shows its
+//! outcomes (the exact model behind [`crate::model::Sampled`]), each (μ̌, ã, e)'s Φ and f̃ are
+//! kept the first time they are computed and read back later, with the simulator's own draw of
+//! e, so the bits do not change ([`mfq_with`] turns it off).
+//!
 //! Same seed, same bits: the only randomness is the [`rand_pcg::Pcg64`] seeded from `seed`.
 
 use std::time::Instant;
@@ -114,7 +119,8 @@ pub struct MfqResult {
     pub q: Vec<f64>,
     /// Episodes run.
     pub episodes: usize,
-    /// Q-updates (= simulator calls).
+    /// Q-updates (= samples of the simulator, the budget; [`MfqResult::evaluations`] counts
+    /// those computed).
     pub updates: u64,
     /// Seconds.
     pub seconds: f64,
@@ -124,17 +130,96 @@ pub struct MfqResult {
     pub covering_time: Option<u64>,
     /// Pairs never visited.
     pub unvisited: usize,
+    /// Whether the transitions were tabulated ([`mfq_with`]).
+    pub tabulated: bool,
+    /// The simulator's evaluations: `updates` without tabulation; with it, the distinct
+    /// (μ̌, ã, e) computed (each at most once).
+    pub evaluations: u64,
     /// Exploring starts: sup over Š of the change of max_ã Q̌ during each episode (thinned to at
     /// most 256 points); trajectory: the fraction of pairs visited, every |Š|·|Ã| updates.
     #[serde(skip)]
     pub curve: Vec<CurvePoint>,
 }
 
-/// Runs MFQ on `grid` through the simulator `sim` (the known model is out of reach).
+/// The most memory the tabulated transitions may take (beyond it MFQ calls the simulator at every
+/// update).
+pub const TABULATE_MAX_BYTES: u64 = 256 << 20;
+
+/// Each (μ̌, ã, e)'s next distribution Φ(μ̌, ã, e) and reward f̃(μ̌, ã), kept the first time the
+/// simulator computes them. Only for a simulator that shows its outcomes
+/// ([`Simulator::outcomes`]): its step at a given outcome is a function of (μ, ã, e), and its
+/// draw of e is the draw of [`Simulator::sample_step`], so a tabulated run has the bits of an
+/// untabulated one (`tabulated_mfq_has_the_bits_of_the_simulator_run`). The learner still
+/// sees one sample per update; it is the same sample, computed once.
+struct Tabulated<'a> {
+    sim: &'a dyn crate::model::OutcomeSimulator,
+    k: usize,
+    d: usize,
+    known: Vec<bool>,
+    next: Vec<f64>,
+    reward: Vec<f64>,
+    evaluations: u64,
+}
+
+impl<'a> Tabulated<'a> {
+    fn new(sim: &'a dyn crate::model::OutcomeSimulator, pairs: usize, d: usize) -> Option<Self> {
+        let k = sim.nominal_probs().len();
+        let cells = pairs.checked_mul(k)?;
+        let bytes = (cells as u64).checked_mul((d as u64 + 1) * 8 + 1)?;
+        (bytes <= TABULATE_MAX_BYTES).then(|| Tabulated {
+            sim,
+            k,
+            d,
+            known: vec![false; cells],
+            next: vec![0.0; cells * d],
+            reward: vec![0.0; cells],
+            evaluations: 0,
+        })
+    }
+
+    /// The sampled step of pair p = (μ̌, ã_j), μ̌ = `mu`: writes Φ into `out`, returns f̃.
+    #[inline]
+    fn sample_step(
+        &mut self,
+        p: usize,
+        mu: &[f64],
+        j: usize,
+        rng: &mut Pcg64,
+        out: &mut [f64],
+    ) -> f64 {
+        let e = self.sim.sample_outcome(rng);
+        let c = p * self.k + e;
+        let d = self.d;
+        let next = &mut self.next[c * d..(c + 1) * d];
+        if !self.known[c] {
+            self.reward[c] = self.sim.step_at(mu, j, e, next);
+            self.known[c] = true;
+            self.evaluations += 1;
+        }
+        out[..d].copy_from_slice(next);
+        self.reward[c]
+    }
+}
+
+/// Runs MFQ on `grid` through the simulator `sim` (the known model is out of reach), with its
+/// transitions tabulated where the simulator allows it ([`mfq_with`]).
 pub fn mfq<S: Simulator + ?Sized>(
     sim: &S,
     grid: &SimplexGrid,
     s: &MfqSettings,
+) -> Result<MfqResult> {
+    mfq_with(sim, grid, s, true)
+}
+
+/// [`mfq`], with `tabulate` = false calling the simulator at every update (the run a tabulated
+/// one is tested against). With `tabulate`, a simulator that shows its outcomes and whose table
+/// of |Š|·|Ã|·K transitions fits in [`TABULATE_MAX_BYTES`] is evaluated once per (μ̌, ã, e)
+/// ([`MfqResult::evaluations`]); the bits are the same.
+pub fn mfq_with<S: Simulator + ?Sized>(
+    sim: &S,
+    grid: &SimplexGrid,
+    s: &MfqSettings,
+    tabulate: bool,
 ) -> Result<MfqResult> {
     s.check()?;
     let d = sim.n_states();
@@ -163,6 +248,17 @@ pub fn mfq<S: Simulator + ?Sized>(
     let mut w: Vec<Weighted> = Vec::with_capacity(d);
     let start = Instant::now();
     let mut updates: u64 = 0;
+    let mut tab = if tabulate {
+        sim.outcomes().and_then(|o| Tabulated::new(o, pairs, d))
+    } else {
+        None
+    };
+    let tabulated = tab.is_some();
+    let mut sample =
+        |p: usize, mu: &[f64], j: usize, rng: &mut Pcg64, out: &mut [f64]| match &mut tab {
+            Some(t) => t.sample_step(p, mu, j, rng, out),
+            None => sim.sample_step(mu, j, rng, out),
+        };
     let target_value = |vm: &[f64], mu: &[f64], w: &mut Vec<Weighted>| -> f64 {
         match s.variant {
             Variant::Projected => vm[grid.project_rank(mu)],
@@ -213,7 +309,7 @@ pub fn mfq<S: Simulator + ?Sized>(
                         (p / nj, p % nj)
                     };
                     let mu = &pts[i * d..(i + 1) * d];
-                    let f = sim.sample_step(mu, j, &mut rng, &mut out[..d]);
+                    let f = sample(p, mu, j, &mut rng, &mut out[..d]);
                     let target = f + g * target_value(&vmax, &out[..d], &mut w);
                     q[p] = (1.0 - alpha) * q[p] + alpha * target;
                 }
@@ -249,7 +345,7 @@ pub fn mfq<S: Simulator + ?Sized>(
                 };
                 let p = i * nj + j;
                 let mu = &pts[i * d..(i + 1) * d];
-                let f = sim.sample_step(mu, j, &mut rng, &mut out[..d]);
+                let f = sample(p, mu, j, &mut rng, &mut out[..d]);
                 let next = grid.project_rank(&out[..d]);
                 let tv = match s.variant {
                     Variant::Projected => greedy_row(&q[next * nj..(next + 1) * nj]).1,
@@ -283,6 +379,7 @@ pub fn mfq<S: Simulator + ?Sized>(
         }
     }
     let seconds = start.elapsed().as_secs_f64();
+    let evaluations = tab.as_ref().map_or(updates, |t| t.evaluations);
     Ok(MfqResult {
         q,
         episodes: s.episodes,
@@ -291,6 +388,8 @@ pub fn mfq<S: Simulator + ?Sized>(
         updates_per_second: updates as f64 / seconds.max(1e-12),
         covering_time,
         unvisited,
+        tabulated,
+        evaluations,
         curve,
     })
 }

@@ -224,3 +224,93 @@ fn interpolated_variant_converges_to_its_exact_target() {
         "projected Q̌ {apart} from the target, ε {e2}"
     );
 }
+
+/// A simulator that hides its outcomes (as a finite population's does): MFQ cannot tabulate it.
+struct Opaque<S>(S);
+
+impl<S: mfrl::model::Simulator> mfrl::model::Simulator for Opaque<S> {
+    fn n_states(&self) -> usize {
+        self.0.n_states()
+    }
+    fn n_actions(&self) -> usize {
+        self.0.n_actions()
+    }
+    fn n_feedbacks(&self) -> usize {
+        self.0.n_feedbacks()
+    }
+    fn gamma(&self) -> f64 {
+        self.0.gamma()
+    }
+    fn sample_step(
+        &self,
+        mu: &[f64],
+        feedback: usize,
+        rng: &mut rand_pcg::Pcg64,
+        out: &mut [f64],
+    ) -> f64 {
+        self.0.sample_step(mu, feedback, rng, out)
+    }
+}
+
+/// Tabulated transitions (each (μ̌, ã, e) computed once) give the bits of the run that calls the
+/// simulator at every update, for both visits and both targets, under a common noise of two and
+/// three outcomes (a table indexed without the outcome, or a draw of e other than the simulator's,
+/// gives other bits); a simulator that hides its outcomes is not tabulated.
+#[test]
+fn tabulated_mfq_has_the_bits_of_the_simulator_run() {
+    use mfrl::learn::mfq::mfq_with;
+    let noisy = mfrl::model::cyber::CyberParams {
+        common_noise: Some(mfrl::model::cyber::CommonNoise {
+            v_h: vec![0.3, 0.9],
+            prob: vec![0.5, 0.5],
+        }),
+        ..Default::default()
+    };
+    let cyber = Sampled::new(noisy.build().unwrap());
+    let sis = Sampled::new(
+        mfrl::model::declared::Declared::load(std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/models/sis.toml"
+        )))
+        .unwrap(),
+    );
+    let sims: [(&dyn mfrl::model::Simulator, usize, usize); 2] = [(&cyber, 4, 2), (&sis, 10, 3)];
+    for (sim, n, k) in sims {
+        let g = SimplexGrid::new(n, sim.n_states()).unwrap();
+        let pairs = (g.size() * sim.n_feedbacks()) as u64;
+        for visit in [
+            Visit::ExploringStarts,
+            Visit::Trajectory {
+                epsilon: 0.2,
+                restart: 30,
+            },
+        ] {
+            for variant in [Variant::Projected, Variant::Interpolated] {
+                let s = settings(12, 5, visit, variant);
+                let tab = mfq_with(sim, &g, &s, true).unwrap();
+                let plain = mfq_with(sim, &g, &s, false).unwrap();
+                assert!(tab.tabulated && !plain.tabulated);
+                let bits = |q: &[f64]| q.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&tab.q), bits(&plain.q), "{visit:?} {variant:?}");
+                assert_eq!(plain.evaluations, plain.updates);
+                assert_eq!(tab.updates, plain.updates);
+                // each (μ̌, ã, e) at most once; exploring starts meet every pair in each episode
+                assert!(tab.evaluations <= pairs * k as u64, "{}", tab.evaluations);
+                if visit == Visit::ExploringStarts {
+                    assert!(tab.evaluations >= pairs, "{}", tab.evaluations);
+                }
+            }
+        }
+    }
+    let opaque = Opaque(Sampled::new(noisy.build().unwrap()));
+    let g = SimplexGrid::new(4, 4).unwrap();
+    let s = settings(3, 5, Visit::ExploringStarts, Variant::Projected);
+    let r = mfq_with(&opaque, &g, &s, true).unwrap();
+    assert!(!r.tabulated);
+    assert_eq!(r.evaluations, r.updates);
+    assert_eq!(
+        r.q,
+        mfq_with(&cyber, &g, &s, true).unwrap().q,
+        "the opaque simulator samples as the model does"
+    );
+}
