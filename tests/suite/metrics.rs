@@ -72,6 +72,30 @@ fn ergodic_checks_measure_their_formulas() {
     }
 }
 
+/// The diffusion coefficient is σ²/2: at σ = 2 the same inputs give F = (σ²/2)Δm/h − flux =
+/// (7, −8, 1, −2), mean −½, so the Fokker–Planck residual is 7.5 over the scale 9, where σ = 1
+/// gives ½ (a coefficient of ½, σ/σ or 1/σ², would not see σ).
+#[test]
+fn ergodic_checks_scale_the_diffusion_by_sigma_squared() {
+    let m = [1.0, 2.0, 1.0, 1.0];
+    let flux = [1.0, 0.0, -1.0, 2.0];
+    let w = [2.0, 2.0, 0.5, 1.0];
+    let p = [2.0, 0.0, -1.0, 3.0];
+    let c = ergodic_checks(2.0, &m, &flux, &w, &p, 1.0, 3.0);
+    close(
+        c["fokker_planck"].value,
+        7.5 / 9.0,
+        "fokker_planck at σ = 2",
+    );
+    let c = ergodic_checks(0.5, &m, &flux, &w, &p, 1.0, 3.0);
+    // σ²/2 = 1/8: F = (−1/2, −1/2, 1, −2), mean −1/2; scale max(1/2 + 1, 1/2, 1, 2) = 2
+    close(
+        c["fokker_planck"].value,
+        1.5 / 2.0,
+        "fokker_planck at σ = ½",
+    );
+}
+
 /// A case where the checks hold exactly (the uniform density, zero flux, J = 1 + λ), and the same
 /// with one density value 0. Without gradients, the checks that need them (hjb, control,
 /// periodic) are absent, not 0.
