@@ -24,6 +24,11 @@ pub struct MfqReport {
     pub updates: u64,
     /// Updates per second.
     pub updates_per_second: f64,
+    /// Whether MFQ tabulated the transitions ([`crate::learn::mfq::mfq_with`]: the same bits).
+    pub tabulated: bool,
+    /// The simulator's evaluations: the distinct (μ̌, ã, e) computed when tabulated, else
+    /// `updates`.
+    pub evaluations: u64,
     /// The covering time of (A4), measured.
     pub covering_time: Option<u64>,
     /// The value gap of the learned greedy policy on the true dynamics.
@@ -123,6 +128,8 @@ pub fn mfq_report_and_table(
         episodes: m.episodes,
         updates: m.updates,
         updates_per_second: m.updates_per_second,
+        tabulated: m.tabulated,
+        evaluations: m.evaluations,
         covering_time: m.covering_time,
         policy_gap: r.policy_gap.expect("finite problem"),
         points,
@@ -139,8 +146,14 @@ impl std::fmt::Display for MfqReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(
             f,
-            "MFQ ({:?}) on Š_{}: {} episodes, {} updates, {:.3e} updates/s",
-            self.variant, self.grid.n, self.episodes, self.updates, self.updates_per_second
+            "MFQ ({:?}) on Š_{}: {} episodes, {} updates, {:.3e} updates/s ({} simulator evaluations{})",
+            self.variant,
+            self.grid.n,
+            self.episodes,
+            self.updates,
+            self.updates_per_second,
+            self.evaluations,
+            if self.tabulated { ", transitions tabulated" } else { "" }
         )?;
         match &self.robust {
             None => writeln!(f, "  ε = ‖Q̌_N − Q̌‖∞ = {:.4e}", self.eps)?,
