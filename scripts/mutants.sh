@@ -93,6 +93,30 @@ print(f"{label}: tested {len(tested)} mutants: " + ", ".join(f"{len(new[k])} {k}
 PY
 }
 
+# record DEST OUT COMMIT FILES FILTER SHARD SECS PLANNED: a run's outcomes (OUT, a mutants.out-*
+# folder) become the scope's records (DEST: the four lists, sorted, and run.txt; PLANNED, the
+# scope's mutant count, only for a partial run).
+record() {
+  local dest=$1 out=$2 commit=$3 files=$4 filter=$5 shard=$6 secs=$7 planned=$8 k total
+  mkdir -p "$dest"
+  for k in caught missed timeout unviable; do
+    sort "$out/mutants.out/$k.txt" > "$dest/$k.txt" 2>/dev/null || : > "$dest/$k.txt"
+  done
+  total=$(cat "$dest"/{caught,missed,timeout,unviable}.txt | wc -l)
+  {
+    echo "commit $commit"
+    echo "files $files"
+    echo "filter $filter"
+    echo "shard $shard"
+    [ -n "$planned" ] && echo "planned $planned"
+    echo "mutants $total"
+    echo "seconds $secs"
+    echo "seconds_per_mutant $(awk "BEGIN{printf \"%.1f\", $secs/($total>0?$total:1)}")"
+    echo "cores $(nproc)"
+    echo "date $(date -u +%FT%TZ)"
+  } > "$dest/run.txt"
+}
+
 # retest SCOPE LABEL: test the scope's mutants named on standard input (one a line), with its
 # test filter, the scope's files unchanged since its recorded run, and fold the outcomes into its
 # records (merge_records; LABEL is rerun or resume), then the report and the gate.
@@ -163,23 +187,8 @@ case $cmd in
     if [ $rc -ne 0 ] && [ $rc -ne 2 ] && [ $rc -ne 3 ]; then
       echo "cargo mutants failed (exit $rc): results not recorded" >&2; exit $rc
     fi
-    mkdir -p "$dest"
-    for k in caught missed timeout unviable; do
-      sort "$out/mutants.out/$k.txt" > "$dest/$k.txt" 2>/dev/null || : > "$dest/$k.txt"
-    done
-    total=$(cat "$dest"/{caught,missed,timeout,unviable}.txt | wc -l)
-    secs=$(( $(date +%s) - start ))
-    cat > "$dest/run.txt" <<EOR
-commit $(git rev-parse HEAD)
-files $files
-filter $filter
-shard ${shard:-all}
-mutants $total
-seconds $secs
-seconds_per_mutant $(awk "BEGIN{printf \"%.1f\", $secs/($total>0?$total:1)}")
-cores $(nproc)
-date $(date -u +%FT%TZ)
-EOR
+    record "$dest" "$out" "$(git rev-parse HEAD)" "$files" "$filter" "${shard:-all}" \
+      "$(( $(date +%s) - start ))" ""
     echo "recorded in $dest"
     python3 scripts/mutation_report.py
     python3 scripts/mutation_report.py --check "$scope" ;;
@@ -209,28 +218,14 @@ EOR
     out="mutants.out-$scope"
     [ -f "$out/mutants.out/outcomes.json" ] || { echo "no run of $scope in $out" >&2; exit 2; }
     dest="proofs/mutation/$scope"
-    mkdir -p "$dest"
-    for k in caught missed timeout unviable; do
-      sort "$out/mutants.out/$k.txt" > "$dest/$k.txt" 2>/dev/null || : > "$dest/$k.txt"
-    done
     fargs=(); for f in $files; do fargs+=(--file "$f"); done
     planned=$(cargo mutants --list "${fargs[@]}" 2>/dev/null | wc -l)
-    total=$(cat "$dest"/{caught,missed,timeout,unviable}.txt | wc -l)
     # from the list written at the start to the last outcome written
     secs=$(( $(stat -c %Y "$out/mutants.out/outcomes.json") - $(stat -c %Y "$out/mutants.out/mutants.json") ))
-    cat > "$dest/run.txt" <<EOR
-commit $commit
-files $files
-filter test(/^(${mods})::/) - test(=learners::example_binary_runs_subcommands_for_its_learner)
-shard partial
-planned $planned
-mutants $total
-seconds $secs
-seconds_per_mutant $(awk "BEGIN{printf \"%.1f\", $secs/($total>0?$total:1)}")
-cores $(nproc)
-date $(date -u +%FT%TZ)
-EOR
-    echo "recorded $total of $planned mutants of $scope (partial) in $dest"
+    record "$dest" "$out" "$commit" "$files" \
+      "test(/^(${mods})::/) - test(=learners::example_binary_runs_subcommands_for_its_learner)" \
+      partial "$secs" "$planned"
+    echo "recorded $(cat "$dest"/{caught,missed,timeout,unviable}.txt | wc -l) of $planned mutants of $scope (partial) in $dest"
     python3 scripts/mutation_report.py ;;
   report)
     python3 scripts/mutation_report.py ;;
