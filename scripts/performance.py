@@ -152,6 +152,10 @@ def table(peer, load0, load1, when):
     for name, v, (lo, hi), old, peer_s, target in rows:
         out.append(f"| {name} | {fmt(v)} | [{fmt(lo)}, {fmt(hi)}] | {fmt(old) if old else '—'} | "
                    f"{peer_s or '—'} | {target or '—'} |")
+    out += ["", "*Before*, measured in the same run: for the particles, stop 30's kernel "
+            "(`swarm_particle_step_legacy`); for the normal draws, rand_distr's `StandardNormal` on "
+            "one `Pcg64`; for MFQ, the same episodes with the simulator called at every update "
+            "(`mfq_with(…, false)`, stop 32's MFQ)."]
     return "\n".join(out)
 
 
