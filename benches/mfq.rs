@@ -1,6 +1,8 @@
-//! Criterion benchmark of MFQ (Algorithm 1) on the cyber model: one episode of exploring starts
-//! (every pair of Š_n × Ã updated once, each update one simulator call), in Q-updates per second,
-//! for n = 10, 20 and both targets.
+//! Criterion benchmark of MFQ (Algorithm 1) on the cyber model: ten episodes of exploring starts
+//! (every pair of Š_n × Ã updated once an episode), in Q-updates per second, for n = 10, 20 and
+//! both targets. Since stop 33 `mfq` tabulates the transitions (each (μ̌, ã, e) computed once, the
+//! same bits), so these figures are not comparable with earlier ones; the `_untabulated` rows
+//! call the simulator at every update, as MFQ did before.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 

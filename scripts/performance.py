@@ -128,15 +128,19 @@ def table(peer, load0, load1, when):
     bu = rate("mfq_cyber_declared_episode/builtin_untabulated/10")
     du = rate("mfq_cyber_declared_episode/declared_untabulated/10")
     # `before`: the same episodes with the simulator called at every update (stop 32's MFQ)
-    rows.append(("MFQ on models/cyber.toml (Q-updates/s; 10 episodes, transitions tabulated)", d[0],
-                 d[1:], du[0], f"built-in {fmt(b[0])}: {d[0] / b[0]:.2f} of it", "≥ 0.8 of the built-in"))
-    rows.append(("the same, the simulator called at every update (the declared step's own speed)",
-                 du[0], du[1:], None, f"built-in {fmt(bu[0])}: {du[0] / bu[0]:.2f} of it", "—"))
+    met = lambda r: "met" if r >= 0.8 else "not met"
+    rows.append(("MFQ on models/cyber.toml (Q-updates/s; 10 episodes on Š_10, K = 1, transitions "
+                 "tabulated)", d[0], d[1:], du[0],
+                 f"built-in {fmt(b[0])}: {d[0] / b[0]:.2f} of it", f"≥ 0.8 of the built-in ({met(d[0] / b[0])})"))
+    rows.append(("the same MFQ, the simulator called at every update", du[0], du[1:], None,
+                 f"built-in {fmt(bu[0])}: {du[0] / bu[0]:.2f} of it",
+                 f"≥ 0.8 of the built-in ({met(du[0] / bu[0])})"))
     sb = median_ns("cyber_step/builtin")
     sd = median_ns("cyber_step/declared")
     n = elements("cyber_step/declared")
     rows.append(("one step and reward on cyber, declared (ns a call)", sd[0] / n, (sd[1] / n, sd[2] / n),
-                 None, f"built-in {sb[0] / n:.1f} ns: {sb[0] / sd[0]:.2f} of its speed", "—"))
+                 None, f"built-in {sb[0] / n:.1f} ns: the declared model at {sb[0] / sd[0]:.2f} of "
+                 "the built-in's speed", "—"))
     out = [f"Measured {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime(when))} on {machine()}, one thread "
            f"per bench; load average {load0:.2f} at the start, {load1:.2f} at the end "
            "(a load above 1 on this machine means another process shared the cores, and the wall-clock "

@@ -162,11 +162,22 @@ struct Tabulated<'a> {
 }
 
 impl<'a> Tabulated<'a> {
-    fn new(sim: &'a dyn crate::model::OutcomeSimulator, pairs: usize, d: usize) -> Option<Self> {
+    /// None (MFQ then calls the simulator at every update) when the table would take more than
+    /// [`TABULATE_MAX_BYTES`] or, beside MFQ's own `mfq_bytes`, more than half the memory
+    /// available ([`crate::resources::check_memory`]).
+    fn new(
+        sim: &'a dyn crate::model::OutcomeSimulator,
+        pairs: usize,
+        d: usize,
+        mfq_bytes: u64,
+    ) -> Option<Self> {
         let k = sim.nominal_probs().len();
         let cells = pairs.checked_mul(k)?;
         let bytes = (cells as u64).checked_mul((d as u64 + 1) * 8 + 1)?;
-        (bytes <= TABULATE_MAX_BYTES).then(|| Tabulated {
+        let fits = bytes <= TABULATE_MAX_BYTES
+            && crate::resources::check_memory("grid.n", "", bytes + mfq_bytes, "MFQ's tables")
+                .is_ok();
+        fits.then(|| Tabulated {
             sim,
             k,
             d,
@@ -201,8 +212,9 @@ impl<'a> Tabulated<'a> {
     }
 }
 
-/// Runs MFQ on `grid` through the simulator `sim` (the known model is out of reach), with its
-/// transitions tabulated where the simulator allows it ([`mfq_with`]).
+/// Runs MFQ on `grid` through the simulator `sim` (the known model is out of reach: MFQ sees
+/// samples only, though it may keep them, [`mfq_with`]), with its transitions tabulated where the
+/// simulator shows its outcomes.
 pub fn mfq<S: Simulator + ?Sized>(
     sim: &S,
     grid: &SimplexGrid,
@@ -233,12 +245,8 @@ pub fn mfq_with<S: Simulator + ?Sized>(
     let np = grid.size();
     let nj = sim.n_feedbacks();
     let pairs = np * nj;
-    crate::resources::check_memory(
-        "grid.n",
-        grid.n(),
-        pairs as u64 * 12 + np as u64 * (d as u64 + 1) * 8,
-        "MFQ's table",
-    )?;
+    let mfq_bytes = pairs as u64 * 12 + np as u64 * (d as u64 + 1) * 8;
+    crate::resources::check_memory("grid.n", grid.n(), mfq_bytes, "MFQ's table")?;
     let g = sim.gamma();
     let pts = grid.points_flat();
     let mut rng = Pcg64::seed_from_u64(s.seed);
@@ -249,7 +257,8 @@ pub fn mfq_with<S: Simulator + ?Sized>(
     let start = Instant::now();
     let mut updates: u64 = 0;
     let mut tab = if tabulate {
-        sim.outcomes().and_then(|o| Tabulated::new(o, pairs, d))
+        sim.outcomes()
+            .and_then(|o| Tabulated::new(o, pairs, d, mfq_bytes))
     } else {
         None
     };

@@ -329,8 +329,11 @@ pub trait Simulator: Sync {
     /// Executes feedback `feedback` at μ: samples the common noise with `rng`, writes the next
     /// distribution into `out` and returns the reward f̃(μ, ã).
     fn sample_step(&self, mu: &[f64], feedback: usize, rng: &mut Pcg64, out: &mut [f64]) -> f64;
-    /// The same simulator with its common noise's outcomes in view ([`OutcomeSimulator`]), for a
-    /// learner that needs them (robust MFQ); `None` (the default) hides them.
+    /// The same simulator with its common noise's outcomes in view ([`OutcomeSimulator`], whose
+    /// contract it must keep), for a learner that needs them (robust MFQ) or tabulates them (MFQ,
+    /// [`crate::learn::mfq::mfq_with`]); `None` (the default) hides them. A wrapper that changes
+    /// how the inner simulator samples (counts its calls, draws from another law, adds noise)
+    /// must not forward the inner one's.
     fn outcomes(&self) -> Option<&dyn OutcomeSimulator> {
         None
     }
@@ -340,7 +343,12 @@ pub trait Simulator: Sync {
 /// believes, and the transition at a chosen outcome. This is what the robust target of Laurière,
 /// Neufeld and Park's robust Q-learning needs (its λ is chosen under p̂ from the next values at
 /// every outcome, [`crate::learn::robust_mfq`]); their code reads the same from its precomputed
-/// transition table. A nominal learner never asks for it.
+/// transition table. MFQ uses it to compute each (μ̌, ã, e) once ([`crate::learn::mfq`]).
+///
+/// **Contract.** [`Simulator::sample_step`]`(μ, ã, rng, out)` is, bit for bit and draw for draw,
+/// `step_at(μ, ã, sample_outcome(rng), out)`; `step_at` is a function of its arguments (no state,
+/// no draw) and writes all of `out[..d]`; `sample_outcome` draws from `nominal_probs`, which is
+/// the law `sample_step` samples. [`Sampled`] keeps it by construction.
 pub trait OutcomeSimulator: Simulator {
     /// The nominal law p̂ of the common noise (K probabilities).
     fn nominal_probs(&self) -> &[f64];

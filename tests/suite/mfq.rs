@@ -255,7 +255,8 @@ impl<S: mfrl::model::Simulator> mfrl::model::Simulator for Opaque<S> {
 /// Tabulated transitions (each (μ̌, ã, e) computed once) give the bits of the run that calls the
 /// simulator at every update, for both visits and both targets, under a common noise of two and
 /// three outcomes (a table indexed without the outcome, or a draw of e other than the simulator's,
-/// gives other bits); a simulator that hides its outcomes is not tabulated.
+/// gives other bits), on the built-in cyber model, models/sis.toml (a map) and a declared rates
+/// model; a simulator that hides its outcomes is not tabulated.
 #[test]
 fn tabulated_mfq_has_the_bits_of_the_simulator_run() {
     use mfrl::learn::mfq::mfq_with;
@@ -274,7 +275,34 @@ fn tabulated_mfq_has_the_bits_of_the_simulator_run() {
         )))
         .unwrap(),
     );
-    let sims: [(&dyn mfrl::model::Simulator, usize, usize); 2] = [(&cyber, 4, 2), (&sis, 10, 3)];
+    // a declared `rates` model (the kind of models/cyber.toml) under a common noise of two outcomes
+    let rates = Sampled::new(
+        mfrl::model::declared::Declared::from_toml(
+            r#"
+name = "three"
+states = ["A", "B", "C"]
+gamma = 0.8
+[noise]
+prob = [0.3, 0.7]
+z = [0.1, 0.9]
+[actions]
+A.u = [0.0, 1.0]
+[dynamics]
+kind = "rates"
+dt = 0.2
+scheme = "euler"
+rate.A.B = "a.A.u * (z + mu.C)"
+rate.B.C = "0.5 + z*mu.A"
+rate.C.A = "0.4"
+[reward]
+cost = "mu.B + 0.3*a.A.u"
+"#,
+            "three",
+        )
+        .unwrap(),
+    );
+    let sims: [(&dyn mfrl::model::Simulator, usize, usize); 3] =
+        [(&cyber, 4, 2), (&sis, 10, 3), (&rates, 8, 2)];
     for (sim, n, k) in sims {
         let g = SimplexGrid::new(n, sim.n_states()).unwrap();
         let pairs = (g.size() * sim.n_feedbacks()) as u64;
