@@ -4,7 +4,8 @@
 #   scripts/mutants.sh run SCOPE [--shard K/N]   run one scope (or one shard of it); its results
 #                                                are kept in proofs/mutation/SCOPE/ (per shard)
 #   scripts/mutants.sh rerun SCOPE               re-test the scope's recorded survivors (missed and
-#                                                unviable, less those argued equivalent) with the
+#                                                unviable, less those argued equivalent) and its
+#                                                timeouts (a loaded machine can time a test out) with the
 #                                                current tests, the scope's files
 #                                                unchanged since its run; the records are updated
 #                                                and run.txt notes the re-test's commit
@@ -195,7 +196,8 @@ case $cmd in
   rerun)
     scope=${2:?scope}
     [ -f "proofs/mutation/$scope/run.txt" ] || { echo "no recorded run of $scope (a sharded run is re-run shard by shard)" >&2; exit 2; }
-    cat "proofs/mutation/$scope/missed.txt" "proofs/mutation/$scope/unviable.txt" |
+    cat "proofs/mutation/$scope/missed.txt" "proofs/mutation/$scope/unviable.txt" \
+        "proofs/mutation/$scope/timeout.txt" |
       { grep -vxF -f <(grep -v '^[#[:space:]]' proofs/mutation/equivalent.txt) || true; } |
       retest "$scope" rerun ;;
   resume)
