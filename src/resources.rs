@@ -3,9 +3,26 @@
 
 use crate::error::{Error, Result};
 
+thread_local! {
+    static LIMIT: std::cell::Cell<Option<u64>> = const { std::cell::Cell::new(None) };
+}
+
+/// Runs `f` with [`available_memory`] taken as `bytes` on this thread (tests of the refusals, which
+/// cannot set `MFRL_MEMORY_LIMIT` for one test among threads).
+pub fn with_memory_limit<R>(bytes: u64, f: impl FnOnce() -> R) -> R {
+    let old = LIMIT.with(|l| l.replace(Some(bytes)));
+    let r = f();
+    LIMIT.with(|l| l.set(old));
+    r
+}
+
 /// The memory this process may use, in bytes: `MemAvailable` of /proc/meminfo where there is one
-/// (Linux), else 4 GiB. `MFRL_MEMORY_LIMIT` (bytes) overrides it, for tests and shared machines.
+/// (Linux), else 4 GiB. `MFRL_MEMORY_LIMIT` (bytes) overrides it, for tests and shared machines,
+/// and [`with_memory_limit`] overrides both on one thread.
 pub fn available_memory() -> u64 {
+    if let Some(v) = LIMIT.with(|l| l.get()) {
+        return v;
+    }
     if let Some(v) = std::env::var("MFRL_MEMORY_LIMIT")
         .ok()
         .and_then(|s| s.trim().parse::<u64>().ok())

@@ -342,3 +342,35 @@ cost = "mu.B + 0.3*a.A.u"
         "the opaque simulator samples as the model does"
     );
 }
+
+/// MFQ refuses, naming `grid.n`, a grid whose tables need more than half the memory available:
+/// the table Q̌ (8 bytes a pair), the visit order or counts (4 a pair), max_ã Q̌ (8 a point) and
+/// the points (8·d a point), B = 12·|Š|·|Ã| + 8·|Š|·(d + 1). With B + T (T the transitions' table:
+/// 8·(d + 1) + 1 bytes per (μ̌, ã, e)) over half the memory it runs untabulated, the same bits.
+#[test]
+fn mfq_refuses_a_grid_beyond_memory_and_tabulates_only_what_fits() {
+    use mfrl::learn::mfq::mfq_with;
+    use mfrl::resources::with_memory_limit;
+    let noisy = mfrl::model::cyber::CyberParams {
+        common_noise: Some(mfrl::model::cyber::CommonNoise {
+            v_h: vec![0.3, 0.9],
+            prob: vec![0.5, 0.5],
+        }),
+        ..Default::default()
+    };
+    let sim = Sampled::new(noisy.build().unwrap());
+    let g = SimplexGrid::new(5, 4).unwrap();
+    let (np, pairs, d, k) = (g.size() as u64, g.size() as u64 * 16, 4u64, 2u64);
+    let b = 12 * pairs + 8 * np * (d + 1);
+    let t = pairs * k * (8 * (d + 1) + 1);
+    let s = settings(2, 1, Visit::ExploringStarts, Variant::Projected);
+    let err = with_memory_limit(2 * b - 1, || mfq_with(&sim, &g, &s, true)).unwrap_err();
+    assert!(err.to_string().contains("grid.n"), "{err}");
+    let plain = with_memory_limit(2 * b, || mfq_with(&sim, &g, &s, true)).unwrap();
+    assert!(!plain.tabulated);
+    let short = with_memory_limit(2 * (b + t) - 1, || mfq_with(&sim, &g, &s, true)).unwrap();
+    assert!(!short.tabulated);
+    let tab = with_memory_limit(2 * (b + t), || mfq_with(&sim, &g, &s, true)).unwrap();
+    assert!(tab.tabulated);
+    assert_eq!(tab.q, plain.q);
+}
