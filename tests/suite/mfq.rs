@@ -374,3 +374,40 @@ fn mfq_refuses_a_grid_beyond_memory_and_tabulates_only_what_fits() {
     assert!(tab.tabulated);
     assert_eq!(tab.q, plain.q);
 }
+
+/// The learning curve is thinned to at most 256 points: with E episodes it keeps the end of
+/// episode t (calls (t + 1)·|Š|·|Ã|) where t + 1 is a multiple of ⌈E/256⌉, and the last episode's
+/// end; for both visits (exploring starts: the sup change of max Q̌; trajectory: the fraction of
+/// pairs visited, nondecreasing, ending at 1 − unvisited/pairs).
+#[test]
+fn the_learning_curve_keeps_every_thin_th_episode_and_the_last() {
+    let sim = Sampled::new(Cyber::default_model());
+    let g = SimplexGrid::new(1, 4).unwrap();
+    let pairs = (g.size() * 16) as u64;
+    for visit in [
+        Visit::ExploringStarts,
+        Visit::Trajectory {
+            epsilon: 0.5,
+            restart: 7,
+        },
+    ] {
+        for episodes in [10usize, 601] {
+            let r = mfq(&sim, &g, &settings(episodes, 3, visit, Variant::Projected)).unwrap();
+            let thin = episodes.div_ceil(256).max(1);
+            let want: Vec<u64> = (0..episodes)
+                .filter(|t| (t + 1) % thin == 0 || t + 1 == episodes)
+                .map(|t| (t as u64 + 1) * pairs)
+                .collect();
+            let calls: Vec<u64> = r.curve.iter().map(|c| c.calls).collect();
+            assert_eq!(calls, want, "{visit:?}, {episodes} episodes");
+            assert!(calls.len() <= 256);
+            if let Visit::Trajectory { .. } = visit {
+                assert!(r.curve.windows(2).all(|w| w[0].value <= w[1].value));
+                let last = r.curve.last().unwrap().value;
+                assert_eq!(last, 1.0 - r.unvisited as f64 / pairs as f64);
+            } else {
+                assert!(r.curve.iter().all(|c| c.value >= 0.0));
+            }
+        }
+    }
+}
