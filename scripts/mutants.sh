@@ -210,7 +210,7 @@ case $cmd in
       retest "$scope" resume ;;
   record-partial)
     scope=${2:?scope}
-    commit=${3:-$(git rev-parse HEAD)}
+    commit=$(git rev-parse "${3:-HEAD}")
     line=$(scope_line "$scope")
     files=$(echo "$line" | cut -d'|' -f2)
     mods=$(echo "$line" | cut -d'|' -f3- )
