@@ -410,4 +410,40 @@ fn the_learning_curve_keeps_every_thin_th_episode_and_the_last() {
             }
         }
     }
+    // exploring starts: the point at the end of episode t is sup over Š of |max Q̌_t − max Q̌_{t−1}|,
+    // Q̌_t from a run of t episodes (the same seed draws the same first t episodes; Q̌_0 = 0)
+    let noisy = mfrl::model::cyber::CyberParams {
+        common_noise: Some(mfrl::model::cyber::CommonNoise {
+            v_h: vec![0.3, 0.9],
+            prob: vec![0.5, 0.5],
+        }),
+        ..Default::default()
+    };
+    let sim = Sampled::new(noisy.build().unwrap());
+    let g = SimplexGrid::new(3, 4).unwrap();
+    let run = |e: usize| {
+        mfq(
+            &sim,
+            &g,
+            &settings(e, 9, Visit::ExploringStarts, Variant::Projected),
+        )
+    };
+    let curve = run(5).unwrap().curve;
+    let vmax = |q: &[f64]| -> Vec<f64> {
+        q.chunks(16)
+            .map(|r| r.iter().cloned().fold(f64::NEG_INFINITY, f64::max))
+            .collect()
+    };
+    let mut before = vec![0.0; g.size()];
+    for t in 1..=5 {
+        let now = vmax(&run(t).unwrap().q);
+        let want = now
+            .iter()
+            .zip(&before)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert_eq!(curve[t - 1].value, want, "episode {t}");
+        assert!(want > 0.0);
+        before = now;
+    }
 }
