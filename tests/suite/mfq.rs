@@ -18,19 +18,24 @@ fn settings(episodes: usize, seed: u64, visit: Visit, variant: Variant) -> MfqSe
     }
 }
 
-/// Same seed, same bits; with a common noise a different seed gives a different table. (Without
-/// noise the exploring-starts table does not depend on the seed at all: every target is taken from
-/// the table at the start of the episode, so the shuffled order cannot matter.)
-#[test]
-fn same_seed_same_bits() {
-    let noisy = mfrl::model::cyber::CyberParams {
+/// The cyber model with a common noise of two equally likely attack intensities.
+fn noisy_cyber() -> Sampled<Cyber> {
+    let p = mfrl::model::cyber::CyberParams {
         common_noise: Some(mfrl::model::cyber::CommonNoise {
             v_h: vec![0.3, 0.9],
             prob: vec![0.5, 0.5],
         }),
         ..Default::default()
     };
-    let sim = Sampled::new(noisy.build().unwrap());
+    Sampled::new(p.build().unwrap())
+}
+
+/// Same seed, same bits; with a common noise a different seed gives a different table. (Without
+/// noise the exploring-starts table does not depend on the seed at all: every target is taken from
+/// the table at the start of the episode, so the shuffled order cannot matter.)
+#[test]
+fn same_seed_same_bits() {
+    let sim = noisy_cyber();
     let g = SimplexGrid::new(4, 4).unwrap();
     for visit in [
         Visit::ExploringStarts,
@@ -260,14 +265,7 @@ impl<S: mfrl::model::Simulator> mfrl::model::Simulator for Opaque<S> {
 #[test]
 fn tabulated_mfq_has_the_bits_of_the_simulator_run() {
     use mfrl::learn::mfq::mfq_with;
-    let noisy = mfrl::model::cyber::CyberParams {
-        common_noise: Some(mfrl::model::cyber::CommonNoise {
-            v_h: vec![0.3, 0.9],
-            prob: vec![0.5, 0.5],
-        }),
-        ..Default::default()
-    };
-    let cyber = Sampled::new(noisy.build().unwrap());
+    let cyber = noisy_cyber();
     let sis = Sampled::new(
         mfrl::model::declared::Declared::load(std::path::Path::new(concat!(
             env!("CARGO_MANIFEST_DIR"),
@@ -330,7 +328,7 @@ cost = "mu.B + 0.3*a.A.u"
             }
         }
     }
-    let opaque = Opaque(Sampled::new(noisy.build().unwrap()));
+    let opaque = Opaque(noisy_cyber());
     let g = SimplexGrid::new(4, 4).unwrap();
     let s = settings(3, 5, Visit::ExploringStarts, Variant::Projected);
     let r = mfq_with(&opaque, &g, &s, true).unwrap();
@@ -351,14 +349,7 @@ cost = "mu.B + 0.3*a.A.u"
 fn mfq_refuses_a_grid_beyond_memory_and_tabulates_only_what_fits() {
     use mfrl::learn::mfq::mfq_with;
     use mfrl::resources::with_memory_limit;
-    let noisy = mfrl::model::cyber::CyberParams {
-        common_noise: Some(mfrl::model::cyber::CommonNoise {
-            v_h: vec![0.3, 0.9],
-            prob: vec![0.5, 0.5],
-        }),
-        ..Default::default()
-    };
-    let sim = Sampled::new(noisy.build().unwrap());
+    let sim = noisy_cyber();
     let g = SimplexGrid::new(5, 4).unwrap();
     let (np, pairs, d, k) = (g.size() as u64, g.size() as u64 * 16, 4u64, 2u64);
     let b = 12 * pairs + 8 * np * (d + 1);
@@ -412,14 +403,7 @@ fn the_learning_curve_keeps_every_thin_th_episode_and_the_last() {
     }
     // exploring starts: the point at the end of episode t is sup over Š of |max Q̌_t − max Q̌_{t−1}|,
     // Q̌_t from a run of t episodes (the same seed draws the same first t episodes; Q̌_0 = 0)
-    let noisy = mfrl::model::cyber::CyberParams {
-        common_noise: Some(mfrl::model::cyber::CommonNoise {
-            v_h: vec![0.3, 0.9],
-            prob: vec![0.5, 0.5],
-        }),
-        ..Default::default()
-    };
-    let sim = Sampled::new(noisy.build().unwrap());
+    let sim = noisy_cyber();
     let g = SimplexGrid::new(3, 4).unwrap();
     let run = |e: usize| {
         mfq(
