@@ -5,7 +5,7 @@ use mfrl::exact::{pi, ProjectedMdp};
 use mfrl::learn::mfq::{mfq, MfqSettings, Variant, Visit};
 use mfrl::metrics::sup_distance;
 use mfrl::model::cyber::Cyber;
-use mfrl::model::Sampled;
+use mfrl::model::{Sampled, Simulator};
 use mfrl::simplex::SimplexGrid;
 
 fn settings(episodes: usize, seed: u64, visit: Visit, variant: Variant) -> MfqSettings {
@@ -430,4 +430,47 @@ fn the_learning_curve_keeps_every_thin_th_episode_and_the_last() {
         assert!(want > 0.0);
         before = now;
     }
+}
+
+/// The learner's budget sets MFQ's episodes (⌊budget / (|Š|·|Ã|)⌋) and the call's seed replaces
+/// the settings' one: `learn_with_result` gives the bits of `mfq` run with those two, and not those
+/// of the settings it was built with (one episode, seed 1). Under a common noise the seed matters
+/// (see `same_seed_same_bits`), and the episodes differ (3 against 1).
+#[test]
+fn the_learner_runs_the_budgets_episodes_with_the_calls_seed() {
+    use mfrl::learn::mfq::MfqLearner;
+    let sim = noisy_cyber();
+    let g = SimplexGrid::new(4, 4).unwrap();
+    let pairs = (g.size() * sim.n_feedbacks()) as u64;
+    let built = settings(1, 1, Visit::ExploringStarts, Variant::Projected);
+    let learner = MfqLearner::new(4, built).unwrap();
+    let (learned, r) = learner.learn_with_result(&sim, 3 * pairs + 5, 29).unwrap();
+    let direct = mfq(
+        &sim,
+        &g,
+        &settings(3, 29, Visit::ExploringStarts, Variant::Projected),
+    )
+    .unwrap();
+    assert_eq!(r.episodes, 3);
+    assert_eq!(r.updates, 3 * pairs);
+    let table = learned.q_table.unwrap().values;
+    assert_eq!(table.len(), direct.q.len());
+    for (a, b) in table.iter().zip(&direct.q) {
+        assert_eq!(a.to_bits(), b.to_bits());
+    }
+    // and the two settings left out give other tables: the test can tell them apart
+    let other_seed = mfq(
+        &sim,
+        &g,
+        &settings(3, 1, Visit::ExploringStarts, Variant::Projected),
+    )
+    .unwrap();
+    assert_ne!(other_seed.q, direct.q);
+    let other_episodes = mfq(
+        &sim,
+        &g,
+        &settings(1, 29, Visit::ExploringStarts, Variant::Projected),
+    )
+    .unwrap();
+    assert_ne!(other_episodes.q, direct.q);
 }
