@@ -3,7 +3,8 @@
 //! the swarm dimensions at N_p = 64 (state 64, action 64); steps per second; in f32 (the default)
 //! and f64. Beside it, `fma_peak`: this core's measured f32 FMA throughput (twelve independent
 //! 8-lane AVX2 accumulators, where the CPU has AVX2 and FMA), the peak a step's fraction is taken
-//! of (scripts/performance.py, proofs/performance.md).
+//! of (scripts/performance.py, proofs/performance.md), and `products`: the step's three f32 products
+//! of a 300 → 300 layer alone, by the crate's kernels and by faer.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 
@@ -102,5 +103,69 @@ fn fma_peak(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, ddpg_step, fma_peak);
+/// The three f32 products of a 300 → 300 layer on a batch of 16 (1.44·10⁶ multiply–adds each),
+/// by this crate's kernels (src/learn/kernels.rs) and by faer (what the step used before), so each
+/// kernel's fraction of `fma_peak` can be read off (scripts/performance.py).
+fn products(c: &mut Criterion) {
+    use faer::linalg::matmul::matmul;
+    use faer::{Accum, MatMut, MatRef, Par};
+    use mfrl::learn::kernels::{bcast, dot};
+    let (b, n) = (16usize, 300usize);
+    let v = |len: usize, s: f32| -> Vec<f32> {
+        (0..len).map(|i| ((i as f32 * s).sin()) * 0.1).collect()
+    };
+    let (x, w, dz) = (v(b * n, 0.37), v(n * n, 0.11), v(b * n, 0.23));
+    let mut z = vec![0.0f32; b * n];
+    let mut gw = vec![0.0f32; n * n];
+    let mut g = c.benchmark_group("products");
+    g.throughput(Throughput::Elements((b * n * n) as u64));
+    g.bench_function("forward/kernel", |bn| {
+        bn.iter(|| bcast(&mut z, n, &x, (n, 1), &w, n, (b, n, n), true))
+    });
+    g.bench_function("forward/faer", |bn| {
+        bn.iter(|| {
+            matmul(
+                MatMut::from_row_major_slice_mut(&mut z, b, n),
+                Accum::Add,
+                MatRef::from_row_major_slice(&x, b, n),
+                MatRef::from_column_major_slice(&w, n, n).transpose(),
+                1.0f32,
+                Par::Seq,
+            )
+        })
+    });
+    g.bench_function("weight_grad/kernel", |bn| {
+        bn.iter(|| bcast(&mut gw, n, &x, (1, n), &dz, n, (n, b, n), false))
+    });
+    g.bench_function("weight_grad/faer", |bn| {
+        bn.iter(|| {
+            matmul(
+                MatMut::from_column_major_slice_mut(&mut gw, n, n),
+                Accum::Replace,
+                MatRef::from_row_major_slice(&dz, b, n).transpose(),
+                MatRef::from_row_major_slice(&x, b, n),
+                1.0f32,
+                Par::Seq,
+            )
+        })
+    });
+    g.bench_function("input_grad/kernel", |bn| {
+        bn.iter(|| dot(&mut z, n, &dz, n, &w, n, (b, n, n)))
+    });
+    g.bench_function("input_grad/faer", |bn| {
+        bn.iter(|| {
+            matmul(
+                MatMut::from_row_major_slice_mut(&mut z, b, n),
+                Accum::Replace,
+                MatRef::from_row_major_slice(&dz, b, n),
+                MatRef::from_column_major_slice(&w, n, n),
+                1.0f32,
+                Par::Seq,
+            )
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, ddpg_step, fma_peak, products);
 criterion_main!(benches);

@@ -49,7 +49,7 @@ ergodic|src/exact/ergodic.rs src/exact/ergodic_newton.rs|ergodic|ergodic_newton|
 metrics|src/metrics.rs|metrics|solvers_agree|ergodic
 theory|src/theory/mod.rs src/theory/constants.rs src/theory/audit.rs src/theory/checks.rs|theory|constants|audit|checks|theorem2|teeth|corollary3|verdicts|robust_theorem2
 mfq|src/learn/mfq.rs|mfq|learners
-nn|src/learn/nn.rs|nn|ddpg
+nn|src/learn/nn.rs src/learn/kernels.rs|nn|kernels|ddpg
 formula|src/model/formula/mod.rs src/model/formula/interval.rs|formula|interval|declared|cli_models
 declared|src/model/declared/checks.rs src/model/declared/lipschitz.rs src/model/declared/compile.rs|declared|checks|lipschitz|compile|cli_models
 EOF

@@ -21,6 +21,7 @@
 
 pub mod baselines;
 pub mod ddpg;
+pub mod kernels;
 pub mod lq;
 pub mod mfq;
 pub mod nn;

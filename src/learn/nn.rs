@@ -1,5 +1,7 @@
 //! A small dense-network core for DDPG: fully connected layers, ReLU / tanh / sigmoid, forward and
-//! hand-derived backward passes on row-major batches (matrix products by faer, sequential), and Adam.
+//! hand-derived backward passes on row-major batches, and Adam. The matrix products are faer's
+//! (sequential) in f64 and the register-blocked kernels of [`super::kernels`] in f32 (AVX2 + FMA
+//! chosen at run time, a portable loop with the same bits elsewhere).
 //!
 //! Parameters live in one flat vector (per layer: W, n_out × n_in stored column-major, then b), so
 //! Adam, soft target updates and checkpoints are loops over a slice. Column-major W makes the
@@ -66,10 +68,52 @@ pub trait Real:
     fn is_nan(self) -> bool;
     /// Finite?
     fn is_finite(self) -> bool;
+
+    /// The forward product `z (batch × n_out) += x (batch × n_in) · Wᵀ`, W column-major
+    /// n_out × n_in. f64: faer's; f32: [`super::kernels::bcast`].
+    fn product_forward(z: &mut [Self], x: &[Self], w: &[Self], batch: usize, n_in: usize) {
+        let n_out = w.len() / n_in.max(1);
+        matmul(
+            mat_mut(z, batch, n_out),
+            Accum::Add,
+            mat(x, batch, n_in),
+            MatRef::from_column_major_slice(w, n_out, n_in).transpose(),
+            Self::ONE,
+            Par::Seq,
+        );
+    }
+
+    /// The weight gradient `gw (column-major n_out × n_in) = dzᵀ · x`, dz batch × n_out and x
+    /// batch × n_in. f64: faer's; f32: [`super::kernels::bcast`] on xᵀ's strides.
+    fn product_weight_grad(gw: &mut [Self], dz: &[Self], x: &[Self], batch: usize, n_in: usize) {
+        let n_out = gw.len() / n_in.max(1);
+        matmul(
+            MatMut::from_column_major_slice_mut(gw, n_out, n_in),
+            Accum::Replace,
+            mat(dz, batch, n_out).transpose(),
+            mat(x, batch, n_in),
+            Self::ONE,
+            Par::Seq,
+        );
+    }
+
+    /// The input gradient `dx (batch × nc) = dz (batch × n_out) · W_c`, W_c column-major
+    /// n_out × nc (columns of W). f64: faer's; f32: [`super::kernels::dot`].
+    fn product_input_grad(dx: &mut [Self], dz: &[Self], wc: &[Self], batch: usize, n_out: usize) {
+        let nc = wc.len() / n_out.max(1);
+        matmul(
+            mat_mut(&mut dx[..batch * nc], batch, nc),
+            Accum::Replace,
+            mat(dz, batch, n_out),
+            MatRef::from_column_major_slice(wc, n_out, nc),
+            Self::ONE,
+            Par::Seq,
+        );
+    }
 }
 
 macro_rules! real {
-    ($t:ty, $name:literal) => {
+    ($t:ty, $name:literal, { $($products:item)* }) => {
         impl Real for $t {
             const ZERO: Self = 0.0;
             const ONE: Self = 1.0;
@@ -106,11 +150,37 @@ macro_rules! real {
             fn is_finite(self) -> bool {
                 <$t>::is_finite(self)
             }
+            $($products)*
         }
     };
 }
-real!(f64, "f64");
-real!(f32, "f32");
+real!(f64, "f64", {});
+real!(f32, "f32", {
+    fn product_forward(z: &mut [f32], x: &[f32], w: &[f32], batch: usize, n_in: usize) {
+        let n_out = w.len() / n_in.max(1);
+        // Z[b, o] += Σ_i x[b, i]·Wt[i, o], Wt = the column-major W read row-major (n_in × n_out)
+        super::kernels::bcast(z, n_out, x, (n_in, 1), w, n_out, (batch, n_in, n_out), true);
+    }
+    fn product_weight_grad(gw: &mut [f32], dz: &[f32], x: &[f32], batch: usize, n_in: usize) {
+        let n_out = gw.len() / n_in.max(1);
+        // Gt[i, o] = Σ_b x[b, i]·dz[b, o]: A = xᵀ (strides 1, n_in), Gt row-major = gw
+        super::kernels::bcast(
+            gw,
+            n_out,
+            x,
+            (1, n_in),
+            dz,
+            n_out,
+            (n_in, batch, n_out),
+            false,
+        );
+    }
+    fn product_input_grad(dx: &mut [f32], dz: &[f32], wc: &[f32], batch: usize, n_out: usize) {
+        let nc = wc.len() / n_out.max(1);
+        // dx[b, c] = dz[b, :]·(column c of W), each column contiguous
+        super::kernels::dot(dx, nc, dz, n_out, wc, n_out, (batch, n_out, nc));
+    }
+});
 
 /// An activation function.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -279,14 +349,7 @@ impl<T: Real> Mlp<T> {
             for _ in 0..batch {
                 z.extend_from_slice(b);
             }
-            matmul(
-                mat_mut(z, batch, ly.n_out),
-                Accum::Add,
-                mat(&head[l], batch, ly.n_in),
-                MatRef::from_column_major_slice(w, ly.n_out, ly.n_in).transpose(),
-                T::ONE,
-                Par::Seq,
-            );
+            T::product_forward(z, &head[l], w, batch, ly.n_in);
             let act = ly.act;
             if act != Activation::Identity {
                 for v in z.iter_mut() {
@@ -353,14 +416,7 @@ impl<T: Real> Mlp<T> {
             if let Some(grad) = grad.as_deref_mut() {
                 let (gw, gb) = grad[ly.offset..ly.offset + ly.n_out * (ly.n_in + 1)]
                     .split_at_mut(ly.n_out * ly.n_in);
-                matmul(
-                    MatMut::from_column_major_slice_mut(gw, ly.n_out, ly.n_in),
-                    Accum::Replace,
-                    mat(&dz, batch, ly.n_out).transpose(),
-                    mat(&tape.acts[l], batch, ly.n_in),
-                    T::ONE,
-                    Par::Seq,
-                );
+                T::product_weight_grad(gw, &dz, &tape.acts[l], batch, ly.n_in);
                 gb.copy_from_slice(&dz[..ly.n_out]);
                 for r in 1..batch {
                     for (g, d) in gb.iter_mut().zip(&dz[r * ly.n_out..(r + 1) * ly.n_out]) {
@@ -371,27 +427,13 @@ impl<T: Real> Mlp<T> {
             let w = &self.params[ly.offset..ly.offset + ly.n_out * ly.n_in];
             if l > 0 {
                 let mut dx = vec![T::ZERO; batch * ly.n_in];
-                matmul(
-                    mat_mut(&mut dx, batch, ly.n_in),
-                    Accum::Replace,
-                    mat(&dz, batch, ly.n_out),
-                    MatRef::from_column_major_slice(w, ly.n_out, ly.n_in),
-                    T::ONE,
-                    Par::Seq,
-                );
+                T::product_input_grad(&mut dx, &dz, w, batch, ly.n_out);
                 da = dx;
             } else if let Some(di) = dinput.as_deref_mut() {
                 // W is column-major, so the columns `cols` are one contiguous block
                 let nc = cols.len();
                 let wc = &w[cols.start * ly.n_out..cols.end * ly.n_out];
-                matmul(
-                    mat_mut(&mut di[..batch * nc], batch, nc),
-                    Accum::Replace,
-                    mat(&dz, batch, ly.n_out),
-                    MatRef::from_column_major_slice(wc, ly.n_out, nc),
-                    T::ONE,
-                    Par::Seq,
-                );
+                T::product_input_grad(&mut di[..batch * nc], &dz, wc, batch, ly.n_out);
                 da = dz;
             } else {
                 da = dz;
@@ -499,34 +541,50 @@ impl<T: Real> Adam<T> {
         self.step_impl(params, g, Some((target, tau)))
     }
 
-    fn step_impl(&mut self, params: &mut [T], g: &[T], track: Option<(&mut [T], f64)>) {
-        assert!(g.len() == params.len() && self.m.len() == params.len());
+    /// Counts a step and gives its constants `[β₁, β₂, α_t, ε̂, τ, 1 − τ]` (in T).
+    fn begin_step(&mut self, tau: f64) -> [T; 6] {
         self.t += 1;
         let (b1, b2) = (self.beta1, self.beta2);
         let t = self.t.min(i32::MAX as u64) as i32;
         let c1 = 1.0 - b1.powi(t);
         let c2 = (1.0 - b2.powi(t)).sqrt();
+        [b1, b2, self.lr * c2 / c1, self.eps * c2, tau, 1.0 - tau].map(T::of)
+    }
+
+    fn step_impl(&mut self, params: &mut [T], g: &[T], track: Option<(&mut [T], f64)>) {
+        assert!(g.len() == params.len() && self.m.len() == params.len());
         let (tau, target) = match track {
             Some((t, tau)) => (tau, t),
             None => (0.0, &mut [][..]),
         };
-        let c = [b1, b2, self.lr * c2 / c1, self.eps * c2, tau, 1.0 - tau].map(T::of);
-        let (m, v) = (&mut self.m[..], &mut self.v[..]);
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                // SAFETY: the CPU supports AVX-512F (checked just above).
-                unsafe { adam_avx512(params, g, m, v, target, c) };
-                return;
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2 (checked just above).
-                unsafe { adam_avx2(params, g, m, v, target, c) };
-                return;
-            }
-        }
-        adam_kernel(params, g, m, v, target, c);
+        let c = self.begin_step(tau);
+        adam_run(params, g, &mut self.m, &mut self.v, target, c);
     }
+}
+
+/// [`adam_kernel`] built for AVX-512 or AVX2 when the CPU has them (the same bits: see there).
+fn adam_run<T: Real>(
+    params: &mut [T],
+    g: &[T],
+    m: &mut [T],
+    v: &mut [T],
+    target: &mut [T],
+    c: [T; 6],
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports AVX-512F (checked just above).
+            unsafe { adam_avx512(params, g, m, v, target, c) };
+            return;
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            unsafe { adam_avx2(params, g, m, v, target, c) };
+            return;
+        }
+    }
+    adam_kernel(params, g, m, v, target, c);
 }
 
 /// The Adam update loop. Rust never contracts a·b + c into an FMA, and sqrt and / are correctly

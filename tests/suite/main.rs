@@ -16,6 +16,7 @@ mod declared;
 mod docs_commands;
 mod ergodic;
 mod fuzz_cli;
+mod kernels;
 mod learners;
 mod lq;
 mod lq_learners;

@@ -207,12 +207,17 @@ fn adam_descends() {
 }
 
 /// The f32 network is the f64 one rounded: with the same (f32-representable) parameters and inputs,
-/// outputs and gradients agree to f32 precision (relative 1e-4 on a 3-layer tanh network).
+/// outputs, parameter gradients and input gradients agree to f32 precision. The f32 products are
+/// the kernels of src/learn/kernels.rs, the f64 ones faer's, so this checks the kernels' wiring
+/// (the forward layout, dW through xᵀ's strides, dX and the critic's column block) on widths and a
+/// batch that reach every tail (37 and 29 units, batch 7). Each is compared in absolute error
+/// against its largest entry: measured 7·10⁻⁸ to 3·10⁻⁷ of it (`--nocapture` prints them); the
+/// bound 1e-5 is f32's precision (6·10⁻⁸) with room for three layers, far below one dropped term.
 #[test]
 fn f32_network_agrees_with_f64() {
     let mut rng = Pcg64::seed_from_u64(11);
     let n64: Mlp<f64> = Mlp::new(
-        &[5, 20, 20, 3],
+        &[5, 37, 29, 3],
         Activation::Tanh,
         Activation::Tanh,
         2.0,
@@ -227,31 +232,52 @@ fn f32_network_agrees_with_f64() {
         params: n32.params.iter().map(|&p| p as f64).collect(),
         ..n64
     };
-    let x: Vec<f32> = (0..4 * 5).map(|_| rng.random_range(-1.0f32..1.0)).collect();
+    let batch = 7;
+    let x: Vec<f32> = (0..batch * 5)
+        .map(|_| rng.random_range(-1.0f32..1.0))
+        .collect();
     let x64: Vec<f64> = x.iter().map(|&v| v as f64).collect();
     let (mut t32, mut t64) = (Tape::default(), Tape::default());
-    let o32 = n32.forward(&x, 4, &mut t32).to_vec();
-    let o64 = n64.forward(&x64, 4, &mut t64).to_vec();
-    for (a, b) in o32.iter().zip(&o64) {
-        assert!(
-            rel(*a as f64, *b) < 1e-4 || (*a as f64 - b).abs() < 1e-6,
-            "{a} vs {b}"
-        );
-    }
-    let c = vec![1.0; 12];
+    let o32 = n32.forward(&x, batch, &mut t32).to_vec();
+    let o64 = n64.forward(&x64, batch, &mut t64).to_vec();
+    let c: Vec<f64> = (0..batch * 3)
+        .map(|_| rng.random_range(-1.0..1.0))
+        .collect();
+    let c32: Vec<f32> = c.iter().map(|&v| v as f32).collect();
     let mut g32 = vec![0.0f32; n32.params.len()];
     let mut g64 = vec![0.0f64; n64.params.len()];
-    n32.backward(
-        &t32,
-        &c.iter().map(|&v| v as f32).collect::<Vec<_>>(),
-        &mut g32,
-        None,
-    );
-    n64.backward(&t64, &c, &mut g64, None);
-    let scale = g64.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    for (a, b) in g32.iter().zip(&g64) {
-        assert!((*a as f64 - b).abs() < 1e-4 * scale, "{a} vs {b}");
+    let mut d32 = vec![0.0f32; batch * 5];
+    let mut d64 = vec![0.0f64; batch * 5];
+    n32.backward(&t32, &c32, &mut g32, Some(&mut d32));
+    n64.backward(&t64, &c, &mut g64, Some(&mut d64));
+    let mut cols32 = vec![0.0f32; batch * 3];
+    let mut cols64 = vec![0.0f64; batch * 3];
+    n32.backward_input_cols(&t32, &c32, 1..4, &mut cols32);
+    n64.backward_input_cols(&t64, &c, 1..4, &mut cols64);
+    let close = |a: &[f32], b: &[f64]| {
+        let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(scale > 0.0);
+        let worst = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| (*x as f64 - y).abs() / scale)
+            .fold(0.0f64, f64::max);
+        assert!(worst < 1e-5, "{worst:e} of the largest");
+        worst
+    };
+    let worst = [
+        close(&o32, &o64),
+        close(&g32, &g64),
+        close(&d32, &d64),
+        close(&cols32, &cols64),
+    ];
+    // the column block is the full input gradient's columns 1..4
+    for r in 0..batch {
+        for j in 0..3 {
+            assert_eq!(cols32[r * 3 + j].to_bits(), d32[r * 5 + 1 + j].to_bits());
+        }
     }
+    eprintln!("outputs, gradients, input gradients, columns: {worst:?} of the largest");
 }
 
 /// The fused Adam step with soft target update gives the same bits as Adam then the soft update.
