@@ -11,7 +11,9 @@
 #                                                and run.txt notes the re-test's commit
 #   scripts/mutants.sh resume SCOPE              test the mutants a partial run did not reach (the
 #                                                scope's files unchanged since its run) and fold
-#                                                them into its records: complete once all are in
+#                                                them into its records: complete once all are in;
+#                                                a resume or rerun stopped by an interrupt keeps the
+#                                                mutants it finished (the next resume goes on)
 #   scripts/mutants.sh record-partial SCOPE [C]  record what a stopped `run SCOPE` tested (its
 #                                                mutants.out-SCOPE, run at commit C, default HEAD;
 #                                                the files must be unchanged), marked partial: the report
@@ -146,8 +148,16 @@ retest() {
     "${fargs[@]}" "${rargs[@]}" --output "$out" -C --test=suite -- -E "$filter" </dev/null
   rc=$?
   set -e
+  if [ $rc -eq 1 ] || [ $rc -eq 4 ]; then
+    echo "cargo mutants failed (exit $rc: usage, or the baseline failed): records not changed" >&2; exit $rc
+  fi
   if [ $rc -ne 0 ] && [ $rc -ne 2 ] && [ $rc -ne 3 ]; then
-    echo "cargo mutants failed (exit $rc): records not changed" >&2; exit $rc
+    # stopped before its end (an interrupt: cargo mutants lists a mutant only once its outcome
+    # is final): keep the outcomes it has, so that nothing tested is lost and `resume` goes on
+    echo "cargo mutants stopped (exit $rc): keeping the $(cat "$out"/mutants.out/{caught,missed,timeout,unviable}.txt 2>/dev/null | wc -l) mutants it finished" >&2
+    merge_records "$dest" "$out/mutants.out" "$(( $(date +%s) - start ))" "$label" "$filter"
+    python3 scripts/mutation_report.py
+    exit $rc
   fi
   merge_records "$dest" "$out/mutants.out" "$(( $(date +%s) - start ))" "$label" "$filter"
   python3 scripts/mutation_report.py
