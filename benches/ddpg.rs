@@ -81,6 +81,27 @@ unsafe fn fma_rounds(n: usize, x: f32) -> f32 {
     out.iter().sum()
 }
 
+/// [`fma_rounds`] with sixteen-lane AVX-512 FMAs: 192·n FMAs. On a core whose 512-bit FMAs are
+/// split over two 256-bit pipes (AMD Zen 4) it gives the AVX2 figure; on one with a 512-bit FMA
+/// pipe or two, more.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn fma_rounds_512(n: usize, x: f32) -> f32 {
+    use std::arch::x86_64::*;
+    let (a, b) = (_mm512_set1_ps(x), _mm512_set1_ps(0.999_999));
+    let mut acc = [_mm512_set1_ps(1.0); 12];
+    for _ in 0..n {
+        for v in acc.iter_mut() {
+            *v = _mm512_fmadd_ps(*v, b, a);
+        }
+    }
+    let mut s = _mm512_setzero_ps();
+    for v in acc {
+        s = _mm512_add_ps(s, v);
+    }
+    _mm512_reduce_add_ps(s)
+}
+
 fn fma_peak(c: &mut Criterion) {
     #[cfg(not(target_arch = "x86_64"))]
     let _ = c;
@@ -99,6 +120,13 @@ fn fma_peak(c: &mut Criterion) {
             // SAFETY: the CPU supports AVX2 and FMA (checked above).
             b.iter(|| unsafe { fma_rounds(std::hint::black_box(n), 1e-3) })
         });
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            g.throughput(Throughput::Elements((192 * n) as u64));
+            g.bench_function("avx512_fma_f32", |b| {
+                // SAFETY: the CPU supports AVX-512F (checked just above).
+                b.iter(|| unsafe { fma_rounds_512(std::hint::black_box(n), 1e-3) })
+            });
+        }
         g.finish();
     }
 }
@@ -109,7 +137,7 @@ fn fma_peak(c: &mut Criterion) {
 fn products(c: &mut Criterion) {
     use faer::linalg::matmul::matmul;
     use faer::{Accum, MatMut, MatRef, Par};
-    use mfrl::learn::kernels::{bcast, dot};
+    use mfrl::learn::kernels::{bcast, bcast_on, dot, Isa};
     let (b, n) = (16usize, 300usize);
     let v = |len: usize, s: f32| -> Vec<f32> {
         (0..len).map(|i| ((i as f32 * s).sin()) * 0.1).collect()
@@ -122,6 +150,12 @@ fn products(c: &mut Criterion) {
     g.bench_function("forward/kernel", |bn| {
         bn.iter(|| bcast(&mut z, n, &x, (n, 1), &w, n, (b, n, n), true))
     });
+    if Isa::best() == Isa::Avx512 {
+        // the AVX2 kernel on the same CPU (what `kernel` runs where there is no AVX-512)
+        g.bench_function("forward/kernel_avx2", |bn| {
+            bn.iter(|| bcast_on(Isa::Avx2Fma, &mut z, n, &x, (n, 1), &w, n, (b, n, n), true))
+        });
+    }
     g.bench_function("forward/faer", |bn| {
         bn.iter(|| {
             matmul(
@@ -137,6 +171,23 @@ fn products(c: &mut Criterion) {
     g.bench_function("weight_grad/kernel", |bn| {
         bn.iter(|| bcast(&mut gw, n, &x, (1, n), &dz, n, (n, b, n), false))
     });
+    if Isa::best() == Isa::Avx512 {
+        g.bench_function("weight_grad/kernel_avx2", |bn| {
+            bn.iter(|| {
+                bcast_on(
+                    Isa::Avx2Fma,
+                    &mut gw,
+                    n,
+                    &x,
+                    (1, n),
+                    &dz,
+                    n,
+                    (n, b, n),
+                    false,
+                )
+            })
+        });
+    }
     g.bench_function("weight_grad/faer", |bn| {
         bn.iter(|| {
             matmul(

@@ -123,6 +123,16 @@ def table(peer, load0, load1, when):
         frac = f"{macs / (t * 1e-9) / peak[0]:.0%} of peak" if peak else "peak not measured"
         rows.append((f"DDPG step, {name}, f32 (ms; {macs / 1e6:.2f}·10^6 multiply–adds)", t / 1e6,
                      (lo / 1e6, hi / 1e6), None, frac, "≥ 60 % of peak"))
+    for kind, what in [("forward", "Z = X·Wᵀ (broadcast tiles)"), ("weight_grad", "dW = dZᵀ·X (broadcast tiles)"),
+                       ("input_grad", "dX = dZ·W (dot tiles)")]:
+        bid = f"products/{kind}/kernel"
+        if not (CRIT / bid).exists():
+            continue
+        k = rate(bid)
+        f = rate(f"products/{kind}/faer")
+        pk = (lambda r: f"{r / peak[0]:.0%} of peak") if peak else (lambda r: "peak not measured")
+        rows.append((f"f32 product {what}, 16 × 300 × 300 (multiply–adds/s)", k[0], k[1:], f[0],
+                     f"{pk(k[0])}; faer {pk(f[0])}", "—"))
     b = rate("mfq_cyber_declared_episode/builtin/10")
     d = rate("mfq_cyber_declared_episode/declared/10")
     bu = rate("mfq_cyber_declared_episode/builtin_untabulated/10")
@@ -159,7 +169,8 @@ def table(peer, load0, load1, when):
     out += ["", "*Before*, measured in the same run: for the particles, stop 30's kernel "
             "(`swarm_particle_step_legacy`); for the normal draws, rand_distr's `StandardNormal` on "
             "one `Pcg64`; for MFQ, the same episodes with the simulator called at every update "
-            "(`mfq_with(…, false)`, stop 32's MFQ)."]
+            "(`mfq_with(…, false)`, stop 32's MFQ); for the f32 products, faer's `matmul` on the same "
+            "operands (what the DDPG step used until stop 33)."]
     return "\n".join(out)
 
 

@@ -15,15 +15,20 @@
 //!
 //! The portable path computes these orders with `f32::mul_add`, a correctly rounded fused
 //! multiply–add (IEEE 754 fusedMultiplyAdd), which is what `vfmadd231ps` computes lane by lane. The
-//! AVX2 + FMA path is chosen at run time (`is_x86_feature_detected!`), as Adam's loop is; a CPU with
-//! AVX-512 runs it too (no AVX-512 variant: no machine here to test one on).
+//! instruction set is chosen at run time ([`Isa::best`], by `is_x86_feature_detected!`, as Adam's
+//! loop is): AVX-512F, else AVX2 + FMA, else the portable loop; [`bcast_on`] and [`dot_on`] run a
+//! given one, which is how the tests compare every path the CPU has with the portable loop.
 //!
-//! Blocking (x86-64, 16 ymm registers): the broadcast form keeps a 6 × 16 tile of C in 12
+//! Blocking (x86-64). AVX2 (16 ymm registers): the broadcast form keeps a 6 × 16 tile of C in 12
 //! accumulators, loading 2 vectors of B and broadcasting 6 elements of A per p (12 FMAs to 8
 //! loads), columns outer and rows inner; past 128 p it works in k-blocks of 128, so that a panel of
 //! B and A's rows stay in L1 while every row block reads them (C is reloaded between blocks, which
-//! leaves each element's chain as it is). The dot form keeps a 4 × 3 tile (12 accumulators, 3
-//! vectors of B and one of A per eight p), columns outer. Tails use masked loads and stores.
+//! leaves each element's chain as it is). AVX-512 (32 zmm registers): the broadcast form's tile is
+//! 8 × 32 in 16 accumulators (a batch of 16 is two row blocks, where the AVX2 tiles split it 6, 6,
+//! 4), in the same k-blocks. The dot form keeps a 4 × 3 tile (12 accumulators, 3 vectors of B and
+//! one of A per eight p), columns outer, on AVX2 and AVX-512 alike: its bits are defined by eight
+//! partial sums, which a 16-lane register would hold only as two columns or two rows at a time
+//! (a shuffle per load); not written. Tails use masked loads and stores.
 //! Measured against faer on the step's 16 × 300 × 300 shapes: `products` in benches/ddpg.rs.
 
 /// `C (m × n, row stride ldc) ← C₀ + A·B`, with `A(r, p) = a[r·ars + p·acs]` (any strides, so Xᵀ
@@ -40,6 +45,34 @@ pub fn bcast(
     (m, k, n): (usize, usize, usize),
     accumulate: bool,
 ) {
+    bcast_on(
+        Isa::best(),
+        c,
+        ldc,
+        a,
+        (ars, acs),
+        b,
+        ldb,
+        (m, k, n),
+        accumulate,
+    )
+}
+
+/// [`bcast`] on the instruction set `isa` (every one gives the same bits; the tests run each that
+/// the CPU has). Panics if the CPU lacks `isa` or a slice is too short.
+#[allow(clippy::too_many_arguments)]
+pub fn bcast_on(
+    isa: Isa,
+    c: &mut [f32],
+    ldc: usize,
+    a: &[f32],
+    (ars, acs): (usize, usize),
+    b: &[f32],
+    ldb: usize,
+    (m, k, n): (usize, usize, usize),
+    accumulate: bool,
+) {
+    assert!(isa.supported(), "bcast_on: this CPU lacks {isa:?}");
     if m == 0 || n == 0 {
         return;
     }
@@ -65,24 +98,26 @@ pub fn bcast(
     );
     #[cfg(target_arch = "x86_64")]
     {
-        if avx2_fma() {
-            let p = x86::Bcast {
-                c: c.as_mut_ptr(),
-                ldc,
-                a: a.as_ptr(),
-                ars,
-                acs,
-                b: b.as_ptr(),
-                ldb,
-                m,
-                k,
-                accumulate,
-            };
-            // SAFETY: the CPU has AVX2 and FMA (checked just above); every index the kernel reads
-            // or writes is below the bounds asserted above (it touches rows < m, columns < n and
-            // p < k only; masked lanes are not accessed).
-            unsafe { x86::bcast(p, n) };
-            return;
+        let p = x86::Bcast {
+            c: c.as_mut_ptr(),
+            ldc,
+            a: a.as_ptr(),
+            ars,
+            acs,
+            b: b.as_ptr(),
+            ldb,
+            m,
+            k,
+            accumulate,
+        };
+        match isa {
+            // SAFETY: the CPU has AVX-512F (asserted above: `supported`); every index the kernel
+            // reads or writes is below the bounds asserted above (rows < m, columns < n, p < k
+            // only; masked lanes are not accessed, and AVX-512's masked loads do not fault there).
+            Isa::Avx512 => return unsafe { x512::bcast(p, n) },
+            // SAFETY: the CPU has AVX2 and FMA (`supported`); the same bounds.
+            Isa::Avx2Fma => return unsafe { x86::bcast(p, n) },
+            Isa::Portable => {}
         }
     }
     bcast_portable(c, ldc, a, (ars, acs), b, ldb, (m, k, n), accumulate)
@@ -123,6 +158,23 @@ pub fn dot(
     ldb: usize,
     (m, k, n): (usize, usize, usize),
 ) {
+    dot_on(Isa::best(), c, ldc, a, lda, b, ldb, (m, k, n))
+}
+
+/// [`dot`] on the instruction set `isa` (the same bits on every one; [`Isa::Avx512`] runs the
+/// AVX2 kernel, see the module's docs). Panics if the CPU lacks `isa` or a slice is too short.
+#[allow(clippy::too_many_arguments)]
+pub fn dot_on(
+    isa: Isa,
+    c: &mut [f32],
+    ldc: usize,
+    a: &[f32],
+    lda: usize,
+    b: &[f32],
+    ldb: usize,
+    (m, k, n): (usize, usize, usize),
+) {
+    assert!(isa.supported(), "dot_on: this CPU lacks {isa:?}");
     if m == 0 || n == 0 {
         return;
     }
@@ -137,7 +189,7 @@ pub fn dot(
     assert!(k <= ldb && (n - 1) * ldb + k <= b.len(), "dot: B too short");
     #[cfg(target_arch = "x86_64")]
     {
-        if avx2_fma() {
+        if isa != Isa::Portable {
             let p = x86::Dot {
                 c: c.as_mut_ptr(),
                 ldc,
@@ -148,8 +200,8 @@ pub fn dot(
                 m,
                 k,
             };
-            // SAFETY: as in `bcast`: AVX2 and FMA are present, and the kernel stays inside the
-            // asserted bounds (rows < m, columns < n, p < k; masked lanes are not accessed).
+            // SAFETY: as in `bcast_on`: AVX2 and FMA are present (`supported`: AVX-512 here means
+            // AVX-512F with AVX2 and FMA), and the kernel stays inside the asserted bounds (rows < m, columns < n, p < k; masked lanes are not accessed).
             unsafe { x86::dot(p, n) };
             return;
         }
@@ -192,6 +244,43 @@ pub fn dot_portable(
 pub fn reduce8(l: [f32; 8]) -> f32 {
     let s = [l[0] + l[4], l[1] + l[5], l[2] + l[6], l[3] + l[7]];
     (s[0] + s[2]) + (s[1] + s[3])
+}
+
+/// The instruction sets the kernels run on; [`Isa::best`] is the one [`bcast`] and [`dot`] use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Isa {
+    /// [`bcast_portable`] and [`dot_portable`].
+    Portable,
+    /// AVX2 with FMA (16 ymm registers).
+    Avx2Fma,
+    /// AVX-512F, with AVX2 and FMA (32 zmm registers): the broadcast form's 8 × 32 tiles; the dot
+    /// form runs the AVX2 kernel.
+    Avx512,
+}
+
+impl Isa {
+    /// Every variant, in order of preference (the last is always supported).
+    pub const ALL: [Isa; 3] = [Isa::Avx512, Isa::Avx2Fma, Isa::Portable];
+
+    /// Whether this CPU runs `self`.
+    pub fn supported(self) -> bool {
+        match self {
+            Isa::Portable => true,
+            Isa::Avx2Fma => avx2_fma(),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => avx2_fma() && std::arch::is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            Isa::Avx512 => false,
+        }
+    }
+
+    /// The first supported of [`Isa::ALL`].
+    pub fn best() -> Isa {
+        Isa::ALL
+            .into_iter()
+            .find(|i| i.supported())
+            .unwrap_or(Isa::Portable)
+    }
 }
 
 /// Whether the AVX2 + FMA kernels run on this CPU.
@@ -474,6 +563,126 @@ mod x86 {
             for (i, row) in acc.iter().enumerate() {
                 for (cc, x) in row.iter().enumerate() {
                     *p.c.add((r0 + i) * p.ldc + j0 + cc) = reduce8(*x);
+                }
+            }
+        }
+    }
+}
+
+/// The broadcast form on AVX-512F: 8 × 32 tiles of C in 16 zmm accumulators (2 vectors of B and 8
+/// broadcasts of A per p), columns outer and rows inner, in the k-blocks of the AVX2 kernel. A
+/// lane still holds one column's chain over p in order, so the bits are the portable loop's.
+#[cfg(target_arch = "x86_64")]
+mod x512 {
+    use super::x86::Bcast;
+    use core::arch::x86_64::*;
+
+    /// As in the AVX2 kernel: a 32-column panel of B over KC rows is 16 KiB.
+    const KC: usize = 128;
+
+    /// The first `last` lanes (1..=16).
+    #[inline]
+    fn mask(last: usize) -> __mmask16 {
+        debug_assert!((1..=16).contains(&last));
+        (u32::MAX >> (32 - last)) as __mmask16
+    }
+
+    #[target_feature(enable = "avx512f")]
+    pub unsafe fn bcast(p: Bcast, n: usize) {
+        // SAFETY (all calls below): the tiles cover rows < m and columns < n, in the caller's
+        // bounds.
+        unsafe {
+            let mut p0 = 0;
+            while p0 < p.k {
+                let kc = KC.min(p.k - p0);
+                let q = Bcast {
+                    a: p.a.add(p0 * p.acs),
+                    b: p.b.add(p0 * p.ldb),
+                    k: kc,
+                    accumulate: p.accumulate || p0 > 0,
+                    ..p
+                };
+                let mut j = 0;
+                while j + 32 <= n {
+                    rows::<2>(q, j, 0xffff);
+                    j += 32;
+                }
+                let rem = n - j;
+                if rem > 16 {
+                    rows::<2>(q, j, mask(rem - 16))
+                } else if rem > 0 {
+                    rows::<1>(q, j, mask(rem))
+                }
+                p0 += kc;
+            }
+        }
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn rows<const V: usize>(p: Bcast, j: usize, last: __mmask16) {
+        // SAFETY: rows r..r+R < m.
+        unsafe {
+            let mut r = 0;
+            while r + 8 <= p.m {
+                tile::<8, V>(p, r, j, last);
+                r += 8;
+            }
+            match p.m - r {
+                7 => tile::<7, V>(p, r, j, last),
+                6 => tile::<6, V>(p, r, j, last),
+                5 => tile::<5, V>(p, r, j, last),
+                4 => tile::<4, V>(p, r, j, last),
+                3 => tile::<3, V>(p, r, j, last),
+                2 => tile::<2, V>(p, r, j, last),
+                1 => tile::<1, V>(p, r, j, last),
+                _ => {}
+            }
+        }
+    }
+
+    /// One R × (16·V) tile of C; the last vector's lanes are `last`.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn tile<const R: usize, const V: usize>(
+        p: Bcast,
+        r0: usize,
+        j0: usize,
+        last: __mmask16,
+    ) {
+        let mk = |v: usize| if v == V - 1 { last } else { 0xffff };
+        // SAFETY: rows r0..r0+R and the tile's lanes lie in the caller's bounds; masked lanes are
+        // neither read nor written (AVX-512 masked accesses do not fault on them).
+        unsafe {
+            let mut acc = [[_mm512_setzero_ps(); V]; R];
+            if p.accumulate {
+                for (i, row) in acc.iter_mut().enumerate() {
+                    for (v, x) in row.iter_mut().enumerate() {
+                        let q = p.c.add((r0 + i) * p.ldc + j0 + 16 * v);
+                        *x = _mm512_maskz_loadu_ps(mk(v), q);
+                    }
+                }
+            }
+            let mut ap = p.a.add(r0 * p.ars);
+            let mut bp = p.b.add(j0);
+            for _ in 0..p.k {
+                let mut bv = [_mm512_setzero_ps(); V];
+                for (v, x) in bv.iter_mut().enumerate() {
+                    *x = _mm512_maskz_loadu_ps(mk(v), bp.add(16 * v));
+                }
+                for (i, row) in acc.iter_mut().enumerate() {
+                    let x = _mm512_set1_ps(*ap.add(i * p.ars));
+                    for (v, y) in row.iter_mut().enumerate() {
+                        *y = _mm512_fmadd_ps(x, bv[v], *y);
+                    }
+                }
+                ap = ap.add(p.acs);
+                bp = bp.add(p.ldb);
+            }
+            for (i, row) in acc.iter().enumerate() {
+                for (v, x) in row.iter().enumerate() {
+                    let q = p.c.add((r0 + i) * p.ldc + j0 + 16 * v);
+                    _mm512_mask_storeu_ps(q, mk(v), *x);
                 }
             }
         }

@@ -1,7 +1,7 @@
 //! A small dense-network core for DDPG: fully connected layers, ReLU / tanh / sigmoid, forward and
 //! hand-derived backward passes on row-major batches, and Adam. The matrix products are faer's
-//! (sequential) in f64 and the register-blocked kernels of [`super::kernels`] in f32 (AVX2 + FMA
-//! chosen at run time, a portable loop with the same bits elsewhere).
+//! (sequential) in f64 and the register-blocked kernels of [`super::kernels`] in f32 (AVX-512 or
+//! AVX2 + FMA chosen at run time, a portable loop with the same bits elsewhere).
 //!
 //! Parameters live in one flat vector (per layer: W, n_out × n_in stored column-major, then b), so
 //! Adam, soft target updates and checkpoints are loops over a slice. Column-major W makes the

@@ -1,8 +1,11 @@
-//! The f32 product kernels (src/learn/kernels.rs): the dispatched path (AVX2 + FMA here) gives the
-//! portable loop's bits, both are within the a-priori error bound of the exact product, and no
-//! store lands outside the C block.
+//! The f32 product kernels (src/learn/kernels.rs): each instruction set the CPU has (AVX-512 and
+//! AVX2 + FMA, or AVX2 + FMA alone, on the machines here) gives the portable loop's bits, the
+//! dispatched kernels are within the a-priori error bound of the exact product, and no store lands
+//! outside the C block.
 
-use mfrl::learn::kernels::{avx2_fma, bcast, bcast_portable, dot, dot_portable, reduce8};
+use mfrl::learn::kernels::{
+    avx2_fma, bcast, bcast_on, bcast_portable, dot, dot_on, dot_portable, reduce8, Isa,
+};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 
@@ -14,25 +17,48 @@ fn bits(v: &[f32]) -> Vec<u32> {
     v.iter().map(|x| x.to_bits()).collect()
 }
 
-/// Shapes that reach every tile: rows 1..=9 (blocks of 4 and each tail), columns across the 24-wide
-/// panels' tails (1, 7, 8, 9, 16, 17, 23, 24, 25, 300 = 12·24 + 12), and k from 0 to past a vector.
-const ROWS: [usize; 6] = [1, 2, 3, 4, 7, 16];
-const COLS: [usize; 11] = [1, 3, 7, 8, 9, 16, 17, 23, 24, 25, 300];
-const KS: [usize; 8] = [0, 1, 4, 7, 8, 9, 17, 300];
+/// Shapes that reach every tile of both broadcast kernels: rows across the AVX2 kernel's blocks of 6
+/// and the AVX-512 kernel's blocks of 8 with each tail (1..=7, 9, 13, 16), columns across the
+/// 16-wide (AVX2) and 32-wide (AVX-512) panels and their masked tails (1, 7, 8, 9, 15, 16, 17, 24,
+/// 31, 32, 33, 48, 300 = 9·32 + 12), and k from 0 to past a vector and past the k-block of 128.
+const ROWS: [usize; 10] = [1, 2, 3, 4, 5, 6, 7, 9, 13, 16];
+const COLS: [usize; 13] = [1, 7, 8, 9, 15, 16, 17, 24, 31, 32, 33, 48, 300];
+const KS: [usize; 9] = [0, 1, 4, 7, 8, 9, 17, 129, 300];
 
-/// On this machine the dispatched kernel is the AVX2 one (the comparison below is then between two
-/// paths); elsewhere both sides are the portable loop.
-#[test]
-fn the_machine_runs_the_avx2_kernels() {
-    if cfg!(target_arch = "x86_64")
-        && std::arch::is_x86_feature_detected!("avx2")
-        && std::arch::is_x86_feature_detected!("fma")
-    {
-        assert!(avx2_fma());
-    }
+/// The instruction sets this CPU runs, the portable loop left out (it is the reference).
+fn simd_isas() -> Vec<Isa> {
+    Isa::ALL
+        .into_iter()
+        .filter(|i| *i != Isa::Portable && i.supported())
+        .collect()
 }
 
-/// The broadcast form: dispatched = portable, bit for bit, for both the forward layout
+/// Where the CPU has AVX2 and FMA (or AVX-512F too) the kernels detect it, the dispatched kernel is
+/// the best of them, and the comparisons below run each; elsewhere there is only the portable loop.
+#[test]
+fn the_machine_runs_its_best_kernels() {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let avx2 = std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma");
+        let avx512 = avx2 && std::arch::is_x86_feature_detected!("avx512f");
+        assert_eq!(avx2_fma(), avx2);
+        assert_eq!(Isa::Avx2Fma.supported(), avx2);
+        assert_eq!(Isa::Avx512.supported(), avx512);
+        let best = if avx512 {
+            Isa::Avx512
+        } else if avx2 {
+            Isa::Avx2Fma
+        } else {
+            Isa::Portable
+        };
+        assert_eq!(Isa::best(), best);
+        println!("kernels: {:?} (tested: {:?})", Isa::best(), simd_isas());
+    }
+    assert!(Isa::Portable.supported());
+}
+
+/// The broadcast form: each instruction set = portable, bit for bit, for both the forward layout
 /// (A row-major, accumulating into C) and the weight gradient's (A = Xᵀ by strides, C replaced),
 /// with a row stride of C wider than n whose padding must stay untouched (NaN sentinels).
 #[test]
@@ -58,13 +84,27 @@ fn broadcast_kernel_has_the_portable_bits_and_writes_only_its_block() {
                         }
                     }
                     let accumulate = !transposed;
-                    let (mut c1, mut c2) = (c0.clone(), c0.clone());
-                    bcast(&mut c1, ldc, &a, strides, &b, ldb, (m, k, n), accumulate);
+                    let mut c2 = c0.clone();
                     bcast_portable(&mut c2, ldc, &a, strides, &b, ldb, (m, k, n), accumulate);
-                    assert_eq!(bits(&c1), bits(&c2), "m {m} n {n} k {k} t {transposed}");
-                    for r in 0..m {
-                        for j in n..ldc {
-                            assert!(c1[r * ldc + j].is_nan(), "padding written at ({r}, {j})");
+                    for isa in simd_isas() {
+                        let mut c1 = c0.clone();
+                        bcast_on(
+                            isa,
+                            &mut c1,
+                            ldc,
+                            &a,
+                            strides,
+                            &b,
+                            ldb,
+                            (m, k, n),
+                            accumulate,
+                        );
+                        let at = format!("{isa:?} m {m} n {n} k {k} t {transposed}");
+                        assert_eq!(bits(&c1), bits(&c2), "{at}");
+                        for r in 0..m {
+                            for j in n..ldc {
+                                assert!(c1[r * ldc + j].is_nan(), "{at}: padding at ({r}, {j})");
+                            }
                         }
                     }
                 }
@@ -73,7 +113,7 @@ fn broadcast_kernel_has_the_portable_bits_and_writes_only_its_block() {
     }
 }
 
-/// The dot form: dispatched = portable, bit for bit, for every k mod 8 (the masked tail), with
+/// The dot form: each instruction set = portable, bit for bit, for every k mod 8 (the masked tail), with
 /// padding columns of C untouched.
 #[test]
 fn dot_kernel_has_the_portable_bits_and_writes_only_its_block() {
@@ -90,13 +130,16 @@ fn dot_kernel_has_the_portable_bits_and_writes_only_its_block() {
                         c0[r * ldc + j] = f32::NAN;
                     }
                 }
-                let (mut c1, mut c2) = (c0.clone(), c0.clone());
-                dot(&mut c1, ldc, &a, lda, &b, ldb, (m, k, n));
+                let mut c2 = c0.clone();
                 dot_portable(&mut c2, ldc, &a, lda, &b, ldb, (m, k, n));
-                assert_eq!(bits(&c1), bits(&c2), "m {m} n {n} k {k}");
-                for r in 0..m {
-                    for j in n..ldc {
-                        assert!(c1[r * ldc + j].is_nan(), "padding written at ({r}, {j})");
+                for isa in simd_isas() {
+                    let mut c1 = c0.clone();
+                    dot_on(isa, &mut c1, ldc, &a, lda, &b, ldb, (m, k, n));
+                    assert_eq!(bits(&c1), bits(&c2), "{isa:?} m {m} n {n} k {k}");
+                    for r in 0..m {
+                        for j in n..ldc {
+                            assert!(c1[r * ldc + j].is_nan(), "{isa:?}: padding at ({r}, {j})");
+                        }
                     }
                 }
             }
