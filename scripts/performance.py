@@ -115,7 +115,10 @@ def table(peer, load0, load1, when):
     z_new = rate("normal_draws/normal_block/100000")
     z_old = rate("normal_draws/rand_distr_pcg64/100000")
     rows.append(("normal draws (per s)", z_new[0], z_new[1:], z_old[0], "", ""))
-    peak = rate("fma_peak/avx2_fma_f32") if (CRIT / "fma_peak").exists() else None
+    # the measured peak: the larger of the AVX2 and (where the CPU has it) AVX-512 FMA loops
+    peaks = {isa: rate(f"fma_peak/{isa}_fma_f32") for isa in ["avx2", "avx512"]
+             if (CRIT / "fma_peak" / f"{isa}_fma_f32").exists()}
+    peak = max(peaks.values(), key=lambda r: r[0]) if peaks else None
     lines = []
     for name, sd, ad in [("cyber", 4, 4), ("swarm64", 64, 64)]:
         t, lo, hi = median_ns(f"ddpg_step/{name}_f32/300x300")
@@ -131,8 +134,10 @@ def table(peer, load0, load1, when):
         k = rate(bid)
         f = rate(f"products/{kind}/faer")
         pk = (lambda r: f"{r / peak[0]:.0%} of peak") if peak else (lambda r: "peak not measured")
+        a2 = f"products/{kind}/kernel_avx2"
+        avx2 = f"; the AVX2 kernel {pk(rate(a2)[0])}" if (CRIT / a2).exists() else ""
         rows.append((f"f32 product {what}, 16 × 300 × 300 (multiply–adds/s)", k[0], k[1:], f[0],
-                     f"{pk(k[0])}; faer {pk(f[0])}", "—"))
+                     f"{pk(k[0])}{avx2}; faer {pk(f[0])}", "—"))
     b = rate("mfq_cyber_declared_episode/builtin/10")
     d = rate("mfq_cyber_declared_episode/declared/10")
     bu = rate("mfq_cyber_declared_episode/builtin_untabulated/10")
@@ -157,9 +162,12 @@ def table(peer, load0, load1, when):
            "figures are lower than on a quiet core). Figures: criterion's median, [95 % interval].",
            ""]
     if peak:
-        out.append(f"This core's f32 FMA peak, measured (`fma_peak`, 12 independent 8-lane AVX2 FMA "
-                   f"chains): {fmt(peak[0])} FMA/s, i.e. {peak[0] / 16 / 1e9:.2f} GHz × 16 "
-                   "(two 256-bit FMA pipes of eight lanes).")
+        both = " and ".join(f"{isa.upper()} {fmt(r[0])}" for isa, r in peaks.items())
+        out.append(f"This core's f32 FMA peak, measured (`fma_peak`: 12 independent FMA chains of 8 "
+                   f"lanes (AVX2) and of 16 lanes (AVX-512, where the CPU has it): {both} FMA/s): "
+                   f"{fmt(peak[0])} FMA/s, i.e. {peak[0] / 16 / 1e9:.2f} GHz × 16 "
+                   "(two 256-bit FMA pipes of eight lanes; a core whose AVX-512 FMAs run on the same "
+                   "two pipes, as AMD's Zen 4 does, reaches the same figure with both).")
         out.append("")
     out += ["| figure | now | 95 % interval | before (same run: below) | peer / ratio | target |",
             "| --- | --- | --- | --- | --- | --- |"]

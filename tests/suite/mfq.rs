@@ -474,3 +474,50 @@ fn the_learner_runs_the_budgets_episodes_with_the_calls_seed() {
     .unwrap();
     assert_ne!(other_episodes.q, direct.q);
 }
+
+/// Where |Ã| is not a power of two (three actions in one state, |Ã| = 3: MFQ then splits a pair's
+/// index into (μ̌, ã) by a division, not a shift) the exploring-starts table converges to Q̌
+/// (policy iteration on the same grid) as on cyber: ε at 4000 episodes is below a quarter of ε at
+/// 250, and below 1e-3 of Q̌'s size (measured: 1.4e-2 and 1.2e-4, |Q̌| = 0.67). A pair split the wrong way updates other entries, and the
+/// table does not approach Q̌.
+#[test]
+fn converges_to_the_projected_q_when_the_feedbacks_are_not_a_power_of_two() {
+    use mfrl::model::declared::Declared;
+    let m = Declared::from_toml(
+        r#"
+name = "three-actions"
+states = ["A", "B"]
+gamma = 0.7
+[actions]
+A.u = [0.0, 0.5, 1.0]
+[dynamics]
+kind = "rates"
+dt = 0.2
+scheme = "euler"
+rate.A.B = "0.1 + a.A.u * mu.B"
+rate.B.A = "0.3 + 0.5 * mu.A"
+[reward]
+cost = "mu.B + 0.2 * a.A.u * mu.A"
+"#,
+        "three-actions",
+    )
+    .unwrap();
+    let g = SimplexGrid::new(8, 2).unwrap();
+    let mdp = ProjectedMdp::build(&m, g.clone()).unwrap();
+    let sim = Sampled::new(m);
+    assert_eq!(sim.n_feedbacks(), 3);
+    let q = mdp.q_table(&pi::policy_iteration(&mdp, 100).values);
+    let size = q.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let run = |e| {
+        mfq(
+            &sim,
+            &g,
+            &settings(e, 1, Visit::ExploringStarts, Variant::Projected),
+        )
+        .unwrap()
+        .q
+    };
+    let (e1, e2) = (sup_distance(&run(250), &q), sup_distance(&run(4000), &q));
+    println!("ε {e1:e} at 250 episodes, {e2:e} at 4000; |Q̌| {size}");
+    assert!(e2 < 0.25 * e1 && e2 < 1e-3 * size, "{e1} {e2} (|Q̌| {size})");
+}
