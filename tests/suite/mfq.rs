@@ -521,3 +521,79 @@ cost = "mu.B + 0.2 * a.A.u * mu.A"
     println!("ε {e1:e} at 250 episodes, {e2:e} at 4000; |Q̌| {size}");
     assert!(e2 < 0.25 * e1 && e2 < 1e-3 * size, "{e1} {e2} (|Q̌| {size})");
 }
+
+/// The trajectory visit is the loop its docs describe: an implementation of that description
+/// written here, drawing from the stream seeded by `seed` in the documented order (the start point;
+/// at each step a restart draw every `restart` steps after the first, the ε draw, the explored
+/// feedback, then the simulator's draw of the common noise), gives the same table bit for bit,
+/// the same covering time and the same count of unvisited pairs. A restart at another step, an ε
+/// test the wrong way, a greedy choice from another row, or a step from another point draws or
+/// updates differently and changes the table. The second run sets ε to the stream's first ε draw
+/// u: the test is strict (u < ε explores, so that P(explore) = ε exactly for draws on the 2⁻⁵³
+/// lattice of [0, 1)), and a draw equal to ε exploits.
+#[test]
+fn the_trajectory_visit_is_the_documented_loop() {
+    use mfrl::bellman::greedy_row;
+    use rand::{Rng, SeedableRng};
+    let sim = noisy_cyber();
+    let g = SimplexGrid::new(3, 4).unwrap();
+    let (restart, episodes, seed, kappa) = (7usize, 30usize, 11u64, 0.75);
+    let (np, nj, d) = (g.size(), sim.n_feedbacks(), sim.n_states());
+    let pts = g.points_flat();
+    let documented = |eps: f64| {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+        let (mut q, mut visits) = (vec![0.0f64; np * nj], vec![0u32; np * nj]);
+        let mut out = vec![0.0; d];
+        let mut cover = None;
+        let mut i = rng.random_range(0..np);
+        for step in 0..episodes * np * nj {
+            if step > 0 && step % restart == 0 {
+                i = rng.random_range(0..np);
+            }
+            let j = if rng.random::<f64>() < eps {
+                rng.random_range(0..nj)
+            } else {
+                greedy_row(&q[i * nj..(i + 1) * nj]).0
+            };
+            let p = i * nj + j;
+            let f = sim.sample_step(&pts[i * d..(i + 1) * d], j, &mut rng, &mut out);
+            let next = g.project_rank(&out);
+            let target = f + sim.gamma() * greedy_row(&q[next * nj..(next + 1) * nj]).1;
+            let alpha = (1.0 + visits[p] as f64).powf(-kappa);
+            visits[p] += 1;
+            if cover.is_none() && visits.iter().all(|&v| v > 0) {
+                cover = Some(step as u64 + 1);
+            }
+            q[p] = (1.0 - alpha) * q[p] + alpha * target;
+            i = next;
+        }
+        let unvisited = visits.iter().filter(|&&v| v == 0).count();
+        (q, cover, unvisited)
+    };
+    let run = |eps: f64| {
+        let visit = Visit::Trajectory {
+            epsilon: eps,
+            restart,
+        };
+        let s = MfqSettings {
+            kappa,
+            ..settings(episodes, seed, visit, Variant::Projected)
+        };
+        mfq(&sim, &g, &s).unwrap()
+    };
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let got = run(0.5);
+    let (q, cover, unvisited) = documented(0.5);
+    assert_eq!(bits(&got.q), bits(&q));
+    assert!(cover.is_some(), "the test's run must cover every pair");
+    assert_eq!(got.covering_time, cover);
+    assert_eq!((got.unvisited, unvisited), (0, 0));
+    // ε = the first ε draw of the stream (after the start point's draw)
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+    let _start = rng.random_range(0..np);
+    let u: f64 = rng.random();
+    let got = run(u);
+    let (q, cover, unvisited) = documented(u);
+    assert_eq!(bits(&got.q), bits(&q), "ε = the first draw {u}");
+    assert_eq!((got.covering_time, got.unvisited), (cover, unvisited));
+}
