@@ -530,7 +530,9 @@ cost = "mu.B + 0.2 * a.A.u * mu.A"
 /// test the wrong way, a greedy choice from another row, or a step from another point draws or
 /// updates differently and changes the table. The second run sets ε to the stream's first ε draw
 /// u: the test is strict (u < ε explores, so that P(explore) = ε exactly for draws on the 2⁻⁵³
-/// lattice of [0, 1)), and a draw equal to ε exploits.
+/// lattice of [0, 1)), and a draw equal to ε exploits. Both targets: the projected one, max over
+/// the row of Proj μ', and the interpolated one, Σ_k w_k max_ã' Q̌(μ̌_k, ã') over the barycentric
+/// weights of μ' (summed in the weights' order).
 #[test]
 fn the_trajectory_visit_is_the_documented_loop() {
     use mfrl::bellman::greedy_row;
@@ -540,7 +542,7 @@ fn the_trajectory_visit_is_the_documented_loop() {
     let (restart, episodes, seed, kappa) = (7usize, 30usize, 11u64, 0.75);
     let (np, nj, d) = (g.size(), sim.n_feedbacks(), sim.n_states());
     let pts = g.points_flat();
-    let documented = |eps: f64| {
+    let documented = |eps: f64, variant: Variant| {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
         let (mut q, mut visits) = (vec![0.0f64; np * nj], vec![0u32; np * nj]);
         let mut out = vec![0.0; d];
@@ -558,7 +560,16 @@ fn the_trajectory_visit_is_the_documented_loop() {
             let p = i * nj + j;
             let f = sim.sample_step(&pts[i * d..(i + 1) * d], j, &mut rng, &mut out);
             let next = g.project_rank(&out);
-            let target = f + sim.gamma() * greedy_row(&q[next * nj..(next + 1) * nj]).1;
+            let row_max = |r: usize| greedy_row(&q[r * nj..(r + 1) * nj]).1;
+            let tv = match variant {
+                Variant::Projected => row_max(next),
+                Variant::Interpolated => {
+                    let mut w = Vec::new();
+                    g.interpolate_into(&out, &mut w);
+                    w.iter().map(|&(r, x)| x * row_max(r)).sum()
+                }
+            };
+            let target = f + sim.gamma() * tv;
             let alpha = (1.0 + visits[p] as f64).powf(-kappa);
             visits[p] += 1;
             if cover.is_none() && visits.iter().all(|&v| v > 0) {
@@ -570,30 +581,32 @@ fn the_trajectory_visit_is_the_documented_loop() {
         let unvisited = visits.iter().filter(|&&v| v == 0).count();
         (q, cover, unvisited)
     };
-    let run = |eps: f64| {
+    let run = |eps: f64, variant: Variant| {
         let visit = Visit::Trajectory {
             epsilon: eps,
             restart,
         };
         let s = MfqSettings {
             kappa,
-            ..settings(episodes, seed, visit, Variant::Projected)
+            ..settings(episodes, seed, visit, variant)
         };
         mfq(&sim, &g, &s).unwrap()
     };
     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-    let got = run(0.5);
-    let (q, cover, unvisited) = documented(0.5);
-    assert_eq!(bits(&got.q), bits(&q));
-    assert!(cover.is_some(), "the test's run must cover every pair");
-    assert_eq!(got.covering_time, cover);
-    assert_eq!((got.unvisited, unvisited), (0, 0));
+    for variant in [Variant::Projected, Variant::Interpolated] {
+        let got = run(0.5, variant);
+        let (q, cover, unvisited) = documented(0.5, variant);
+        assert_eq!(bits(&got.q), bits(&q), "{variant:?}");
+        assert!(cover.is_some(), "the test's run must cover every pair");
+        assert_eq!(got.covering_time, cover);
+        assert_eq!((got.unvisited, unvisited), (0, 0));
+    }
     // ε = the first ε draw of the stream (after the start point's draw)
     let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
     let _start = rng.random_range(0..np);
     let u: f64 = rng.random();
-    let got = run(u);
-    let (q, cover, unvisited) = documented(u);
+    let got = run(u, Variant::Projected);
+    let (q, cover, unvisited) = documented(u, Variant::Projected);
     assert_eq!(bits(&got.q), bits(&q), "ε = the first draw {u}");
     assert_eq!((got.covering_time, got.unvisited), (cover, unvisited));
 }
