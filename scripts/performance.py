@@ -124,8 +124,10 @@ def table(peer, load0, load1, when):
         t, lo, hi = median_ns(f"ddpg_step/{name}_f32/300x300")
         macs = ddpg_macs(sd, ad)
         frac = f"{macs / (t * 1e-9) / peak[0]:.0%} of peak" if peak else "peak not measured"
+        goal = "≥ 60 % of peak" + (f" ({'met' if macs / (t * 1e-9) >= 0.6 * peak[0] else 'not met'})"
+                                    if peak else "")
         rows.append((f"DDPG step, {name}, f32 (ms; {macs / 1e6:.2f}·10^6 multiply–adds)", t / 1e6,
-                     (lo / 1e6, hi / 1e6), None, frac, "≥ 60 % of peak"))
+                     (lo / 1e6, hi / 1e6), None, frac, goal))
     for kind, what in [("forward", "Z = X·Wᵀ (broadcast tiles)"), ("weight_grad", "dW = dZᵀ·X (broadcast tiles)"),
                        ("input_grad", "dX = dZ·W (dot tiles)")]:
         bid = f"products/{kind}/kernel"

@@ -610,3 +610,42 @@ fn the_trajectory_visit_is_the_documented_loop() {
     assert_eq!(bits(&got.q), bits(&q), "ε = the first draw {u}");
     assert_eq!((got.covering_time, got.unvisited), (cover, unvisited));
 }
+
+/// The greedy feedback of a learned table (`mfq::greedy`, what `TablePolicy` plays): at μ the
+/// projected reading takes the first maximiser of the row of Proj μ, the interpolated one the
+/// first maximiser over ã of Σ_k w_k Q̌(μ̌_k, ã) with μ's barycentric weights; both computed here
+/// from their definitions, on a random table at 200 random points of the simplex, where the two
+/// readings disagree at some points (so neither can pass for the other).
+#[test]
+fn the_greedy_feedback_of_a_table_reads_it_as_documented() {
+    use mfrl::learn::mfq::greedy;
+    use rand::{Rng, SeedableRng};
+    let g = SimplexGrid::new(4, 3).unwrap();
+    let nj = 5;
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+    let q: Vec<f64> = (0..g.size() * nj).map(|_| rng.random::<f64>()).collect();
+    let first_max =
+        |v: &dyn Fn(usize) -> f64| (0..nj).fold(0, |b, j| if v(j) > v(b) { j } else { b });
+    let mut disagree = 0;
+    for _ in 0..200 {
+        let mut mu: Vec<f64> = (0..3).map(|_| -rng.random::<f64>().ln()).collect();
+        let s: f64 = mu.iter().sum();
+        mu.iter_mut().for_each(|x| *x /= s);
+        let i = g.project_rank(&mu);
+        let proj = first_max(&|j| q[i * nj + j]);
+        assert_eq!(greedy(&q, nj, &g, Variant::Projected, &mu), proj, "{mu:?}");
+        let mut w = Vec::new();
+        g.interpolate_into(&mu, &mut w);
+        let interp = first_max(&|j| w.iter().map(|&(r, x)| x * q[r * nj + j]).sum::<f64>());
+        assert_eq!(
+            greedy(&q, nj, &g, Variant::Interpolated, &mu),
+            interp,
+            "{mu:?}"
+        );
+        disagree += usize::from(proj != interp);
+    }
+    assert!(
+        disagree > 0,
+        "the two readings agree everywhere: the test cannot tell them apart"
+    );
+}
