@@ -649,3 +649,32 @@ fn the_greedy_feedback_of_a_table_reads_it_as_documented() {
         "the two readings agree everywhere: the test cannot tell them apart"
     );
 }
+
+/// The learner's budget, for the harness: one episode (|Š|·|Ã| Q-updates) is the least it accepts
+/// (a budget of exactly one episode runs, one call fewer is refused with an error naming `budget`
+/// and the least), and its own budget is its settings' episodes times |Š|·|Ã|.
+#[test]
+fn the_learners_budget_is_its_episodes_of_every_pair() {
+    use mfrl::learn::mfq::MfqLearner;
+    use mfrl::learn::{Env, Learner};
+    let sim = noisy_cyber();
+    let g = SimplexGrid::new(3, 4).unwrap();
+    let pairs = (g.size() * sim.n_feedbacks()) as u64;
+    let learner = MfqLearner::new(
+        3,
+        settings(7, 1, Visit::ExploringStarts, Variant::Projected),
+    )
+    .unwrap();
+    assert_eq!(learner.min_budget(Env::Finite(&sim)), pairs);
+    assert_eq!(learner.budget(Env::Finite(&sim)), Some(7 * pairs));
+    let (_, r) = learner.learn_with_result(&sim, pairs, 2).unwrap();
+    assert_eq!((r.episodes, r.updates), (1, pairs));
+    let e = match learner.learn_with_result(&sim, pairs - 1, 2) {
+        Err(e) => e.to_string(),
+        Ok(_) => panic!("a budget under one episode was accepted"),
+    };
+    assert!(
+        e.contains("budget") && e.contains(&format!("≥ {pairs}")),
+        "{e}"
+    );
+}
