@@ -532,7 +532,8 @@ cost = "mu.B + 0.2 * a.A.u * mu.A"
 /// u: the test is strict (u < ε explores, so that P(explore) = ε exactly for draws on the 2⁻⁵³
 /// lattice of [0, 1)), and a draw equal to ε exploits. Both targets: the projected one, max over
 /// the row of Proj μ', and the interpolated one, Σ_k w_k max_ã' Q̌(μ̌_k, ã') over the barycentric
-/// weights of μ' (summed in the weights' order).
+/// weights of μ' (summed in the weights' order). The learning curve is the fraction of pairs
+/// visited after each episode's worth of updates, and the rate is updates over seconds.
 #[test]
 fn the_trajectory_visit_is_the_documented_loop() {
     use mfrl::bellman::greedy_row;
@@ -547,6 +548,7 @@ fn the_trajectory_visit_is_the_documented_loop() {
         let (mut q, mut visits) = (vec![0.0f64; np * nj], vec![0u32; np * nj]);
         let mut out = vec![0.0; d];
         let mut cover = None;
+        let mut curve = Vec::new();
         let mut i = rng.random_range(0..np);
         for step in 0..episodes * np * nj {
             if step > 0 && step % restart == 0 {
@@ -577,9 +579,14 @@ fn the_trajectory_visit_is_the_documented_loop() {
             }
             q[p] = (1.0 - alpha) * q[p] + alpha * target;
             i = next;
+            if (step + 1) % (np * nj) == 0 {
+                // an episode's worth of updates: the fraction of pairs visited so far
+                let unseen = visits.iter().filter(|&&v| v == 0).count();
+                curve.push((step as u64 + 1, 1.0 - unseen as f64 / (np * nj) as f64));
+            }
         }
         let unvisited = visits.iter().filter(|&&v| v == 0).count();
-        (q, cover, unvisited)
+        (q, cover, unvisited, curve)
     };
     let run = |eps: f64, variant: Variant| {
         let visit = Visit::Trajectory {
@@ -595,8 +602,18 @@ fn the_trajectory_visit_is_the_documented_loop() {
     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
     for variant in [Variant::Projected, Variant::Interpolated] {
         let got = run(0.5, variant);
-        let (q, cover, unvisited) = documented(0.5, variant);
+        let (q, cover, unvisited, curve) = documented(0.5, variant);
         assert_eq!(bits(&got.q), bits(&q), "{variant:?}");
+        // the curve: every episode's point (30 episodes, under the 256 kept), in bits
+        let points: Vec<(u64, u64)> = got
+            .curve
+            .iter()
+            .map(|c| (c.calls, c.value.to_bits()))
+            .collect();
+        let want: Vec<(u64, u64)> = curve.iter().map(|&(c, v)| (c, v.to_bits())).collect();
+        assert_eq!(points, want);
+        let rate = got.updates as f64 / got.seconds.max(1e-12);
+        assert_eq!(got.updates_per_second.to_bits(), rate.to_bits());
         assert!(cover.is_some(), "the test's run must cover every pair");
         assert_eq!(got.covering_time, cover);
         assert_eq!((got.unvisited, unvisited), (0, 0));
@@ -606,7 +623,7 @@ fn the_trajectory_visit_is_the_documented_loop() {
     let _start = rng.random_range(0..np);
     let u: f64 = rng.random();
     let got = run(u, Variant::Projected);
-    let (q, cover, unvisited) = documented(u, Variant::Projected);
+    let (q, cover, unvisited, _) = documented(u, Variant::Projected);
     assert_eq!(bits(&got.q), bits(&q), "ε = the first draw {u}");
     assert_eq!((got.covering_time, got.unvisited), (cover, unvisited));
 }
@@ -677,4 +694,75 @@ fn the_learners_budget_is_its_episodes_of_every_pair() {
         e.contains("budget") && e.contains(&format!("≥ {pairs}")),
         "{e}"
     );
+}
+
+/// MFQ as data (`MfqSpec` and its registry entries): no settings resolve to the defaults on the
+/// grid and given ones override them; ε outside [0, 1] and a restart period of 0 are refused with
+/// an error naming the setting, whatever the visit, and the ends ε = 0, ε = 1, restart = 1 are
+/// accepted; the three entries are `mfq`, `mfq-projected` and `mfq-interpolated`, each builds its
+/// learner, and a fixed entry refuses the other target, naming the setting, where `mfq` takes
+/// both.
+#[test]
+fn mfq_as_data_resolves_checks_and_builds() {
+    use mfrl::learn::mfq::{entries, MfqSpec, VisitName};
+    use mfrl::learn::registry::LearnerContext;
+    use serde_json::{json, Map, Value};
+    let obj = |v: Value| match v {
+        Value::Object(m) => m,
+        _ => unreachable!("an object literal"),
+    };
+    assert_eq!(
+        MfqSpec::resolve(6, &Map::new()).unwrap(),
+        MfqSpec::defaults(6, Variant::Projected)
+    );
+    let given = obj(json!({"epsilon": 0.1, "visit": "trajectory", "restart": 9}));
+    let s = MfqSpec::resolve(6, &given).unwrap();
+    assert_eq!(
+        (s.grid, s.epsilon, s.visit, s.restart),
+        (6, 0.1, VisitName::Trajectory, 9)
+    );
+    let cases = [
+        (1.5, 5, Some("epsilon")),
+        (-0.1, 5, Some("epsilon")),
+        (0.3, 0, Some("restart")),
+        (0.0, 1, None),
+        (1.0, 1, None),
+    ];
+    for (epsilon, restart, bad) in cases {
+        for visit in [VisitName::ExploringStarts, VisitName::Trajectory] {
+            let spec = MfqSpec {
+                epsilon,
+                restart,
+                visit,
+                ..MfqSpec::defaults(4, Variant::Projected)
+            };
+            match (spec.check(), bad) {
+                (Ok(()), None) => {}
+                (Err(e), Some(name)) => assert!(e.to_string().contains(name), "{e}"),
+                (r, b) => {
+                    panic!("ε {epsilon}, restart {restart}: {r:?}; expected an error on {b:?}")
+                }
+            }
+        }
+    }
+    let es = entries();
+    let names: Vec<&str> = es.iter().map(|e| e.name.as_str()).collect();
+    assert_eq!(names, ["mfq", "mfq-projected", "mfq-interpolated"]);
+    let ctx = LearnerContext::default();
+    for e in &es {
+        for v in ["projected", "interpolated"] {
+            let other = e.name != "mfq" && e.name != format!("mfq-{v}");
+            match e.build(&obj(json!({ "variant": v })), &ctx) {
+                Ok(l) => {
+                    assert!(!other, "{} took variant {v}", e.name);
+                    assert_eq!(l.name(), format!("mfq-{v}"));
+                }
+                Err(err) => {
+                    assert!(other, "{}: {err}", e.name);
+                    let want = format!("variant of learner {}", e.name);
+                    assert!(err.to_string().contains(&want), "{err}");
+                }
+            }
+        }
+    }
 }
