@@ -41,6 +41,15 @@ def run_benches():
         out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
         if out.returncode != 0:
             sys.exit(f"{' '.join(cmd)} failed:\n{out.stderr[-2000:]}")
+        if bench == "ddpg":
+            # the peak again, right after the steps and products: a host whose speed drifts during
+            # the run shows as two different peaks, and the fractions are given against both
+            first = {isa: rate(f"fma_peak/{isa}_fma_f32") for isa in ["avx2", "avx512"]
+                     if (CRIT / "fma_peak" / f"{isa}_fma_f32").exists()}
+            again = subprocess.run(cmd + ["--", "fma_peak"], cwd=ROOT, capture_output=True, text=True)
+            if again.returncode != 0:
+                sys.exit(f"the second fma_peak run failed:\n{again.stderr[-2000:]}")
+            (CRIT / "fma_peak_first.json").write_text(json.dumps(first))
         m = re.search(r"numpy_euler_particle_steps_per_s ([0-9.e+]+)", out.stdout)
         if m:
             peer = float(m.group(1))
@@ -119,24 +128,32 @@ def table(peer, load0, load1, when):
     peaks = {isa: rate(f"fma_peak/{isa}_fma_f32") for isa in ["avx2", "avx512"]
              if (CRIT / "fma_peak" / f"{isa}_fma_f32").exists()}
     peak = max(peaks.values(), key=lambda r: r[0]) if peaks else None
+    # the peak measured before the steps (the second figure, `peak`, is from just after them)
+    ff = CRIT / "fma_peak_first.json"
+    first = json.loads(ff.read_text()) if ff.exists() else {}
+    peak0 = max((v for v in first.values()), key=lambda r: r[0]) if first else None
+    if peak and peak0 and peak0[0] > peak[0]:
+        peak, peak0 = peak0, peak  # `peak`: the larger, so the fractions below are not flattered
     lines = []
     for name, sd, ad in [("cyber", 4, 4), ("swarm64", 64, 64)]:
         t, lo, hi = median_ns(f"ddpg_step/{name}_f32/300x300")
         macs = ddpg_macs(sd, ad)
         frac = f"{macs / (t * 1e-9) / peak[0]:.0%} of peak" if peak else "peak not measured"
+        if peak and peak0:
+            frac += f" ({macs / (t * 1e-9) / peak0[0]:.0%} of the other peak measured)"
         goal = "≥ 60 % of peak" + (f" ({'met' if macs / (t * 1e-9) >= 0.6 * peak[0] else 'not met'})"
                                     if peak else "")
         rows.append((f"DDPG step, {name}, f32 (ms; {macs / 1e6:.2f}·10^6 multiply–adds)", t / 1e6,
                      (lo / 1e6, hi / 1e6), None, frac, goal))
     for kind, what in [("forward", "Z = X·Wᵀ (broadcast tiles)"), ("weight_grad", "dW = dZᵀ·X (broadcast tiles)"),
                        ("input_grad", "dX = dZ·W (dot tiles)")]:
-        bid = f"products/{kind}/kernel"
+        bid = f"products/{kind}_kernel"  # criterion's folder for the id "{kind}/kernel"
         if not (CRIT / bid).exists():
             continue
         k = rate(bid)
-        f = rate(f"products/{kind}/faer")
+        f = rate(f"products/{kind}_faer")
         pk = (lambda r: f"{r / peak[0]:.0%} of peak") if peak else (lambda r: "peak not measured")
-        a2 = f"products/{kind}/kernel_avx2"
+        a2 = f"products/{kind}_kernel_avx2"
         avx2 = f"; the AVX2 kernel {pk(rate(a2)[0])}" if (CRIT / a2).exists() else ""
         rows.append((f"f32 product {what}, 16 × 300 × 300 (multiply–adds/s)", k[0], k[1:], f[0],
                      f"{pk(k[0])}{avx2}; faer {pk(f[0])}", "—"))
@@ -165,9 +182,12 @@ def table(peer, load0, load1, when):
            ""]
     if peak:
         both = " and ".join(f"{isa.upper()} {fmt(r[0])}" for isa, r in peaks.items())
+        if first:
+            both = ("before the steps " + " and ".join(f"{isa.upper()} {fmt(r[0])}" for isa, r in first.items())
+                    + ", after them " + both)
         out.append(f"This core's f32 FMA peak, measured (`fma_peak`: 12 independent FMA chains of 8 "
                    f"lanes (AVX2) and of 16 lanes (AVX-512, where the CPU has it): {both} FMA/s): "
-                   f"{fmt(peak[0])} FMA/s, i.e. {peak[0] / 16 / 1e9:.2f} GHz × 16 "
+                   f"the larger, {fmt(peak[0])} FMA/s, i.e. {peak[0] / 16 / 1e9:.2f} GHz × 16 "
                    "(two 256-bit FMA pipes of eight lanes; a core whose AVX-512 FMAs run on the same "
                    "two pipes, as AMD's Zen 4 does, reaches the same figure with both).")
         out.append("")
