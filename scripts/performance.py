@@ -190,6 +190,14 @@ def table(peer, load0, load1, when):
                    f"the larger, {fmt(peak[0])} FMA/s, i.e. {peak[0] / 16 / 1e9:.2f} GHz × 16 "
                    "(two 256-bit FMA pipes of eight lanes; a core whose AVX-512 FMAs run on the same "
                    "two pipes, as AMD's Zen 4 does, reaches the same figure with both).")
+        if peak0:
+            drift = 1 - peak0[0] / peak[0]
+            if drift > 0.05:
+                out.append("")
+                out.append(f"**The host's speed drifted during this run**: the two measurements of the peak "
+                           f"differ by {drift:.0%}. Ratios of benches measured minutes apart (a step's "
+                           "fraction of the peak, the MFQ rows' ratio to the built-in) carry that drift "
+                           "beyond criterion's intervals; rerun on a quiet machine before quoting them.")
         out.append("")
     out += ["| figure | now | 95 % interval | before (same run: below) | peer / ratio | target |",
             "| --- | --- | --- | --- | --- | --- |"]
