@@ -49,6 +49,10 @@
 
 #![warn(missing_docs)]
 #![deny(clippy::float_cmp)]
+// `n % k == 0` is kept (clippy suggests `is_multiple_of`, stable since 1.87, once the MSRV passed
+// it): the tested files would change under their mutation records (proofs/mutation.md) for no
+// change in behaviour.
+#![allow(clippy::manual_is_multiple_of)]
 
 pub mod app;
 pub mod bellman;
