@@ -148,13 +148,17 @@ retest() {
     "${fargs[@]}" "${rargs[@]}" --output "$out" -C --test=suite -- -E "$filter" </dev/null
   rc=$?
   set -e
-  if [ $rc -eq 1 ] || [ $rc -eq 4 ]; then
+  local done_n
+  done_n=$(cat "$out"/mutants.out/{caught,missed,timeout,unviable}.txt 2>/dev/null | wc -l)
+  # exit 4: the baseline failed; exit 1 with nothing tested: a usage error (an interrupt also
+  # exits 1, after the mutants it finished, which are kept below)
+  if [ $rc -eq 4 ] || { [ $rc -eq 1 ] && [ "$done_n" -eq 0 ]; }; then
     echo "cargo mutants failed (exit $rc: usage, or the baseline failed): records not changed" >&2; exit $rc
   fi
   if [ $rc -ne 0 ] && [ $rc -ne 2 ] && [ $rc -ne 3 ]; then
     # stopped before its end (an interrupt: cargo mutants lists a mutant only once its outcome
     # is final): keep the outcomes it has, so that nothing tested is lost and `resume` goes on
-    echo "cargo mutants stopped (exit $rc): keeping the $(cat "$out"/mutants.out/{caught,missed,timeout,unviable}.txt 2>/dev/null | wc -l) mutants it finished" >&2
+    echo "cargo mutants stopped (exit $rc): keeping the $done_n mutants it finished" >&2
     merge_records "$dest" "$out/mutants.out" "$(( $(date +%s) - start ))" "$label" "$filter"
     python3 scripts/mutation_report.py
     exit $rc
