@@ -218,5 +218,6 @@ fn products(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, ddpg_step, fma_peak, products);
+// the peak first, so that scripts/performance.py measures it before the steps and again after them
+criterion_group!(benches, fma_peak, ddpg_step, products);
 criterion_main!(benches);
