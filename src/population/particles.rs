@@ -19,9 +19,10 @@
 //!   pass per part of the sub-step (interpolation, the move, the wrap onto the torus), each a loop
 //!   without branches over positions kept as one array (a move longer than N_p, which the one-period
 //!   wrap misses, is caught by a check of the block and wrapped exactly); the histogram is counted
-//!   from the block after its last sub-step, into four interleaved counts per cell. The AVX2 build
-//!   of the kernel is chosen at run time where the CPU has it, with the same bits as the portable
-//!   one. Before this kernel (to stop 30) each draw was rand_distr's `StandardNormal` on the path's
+//!   from the block after its last sub-step (the block's cells in one pass, then the increments),
+//!   into four interleaved counts per cell. Table and cell indices are computed as `i32` so that
+//!   those passes vectorise, hence N_p ≤ [`MAX_POINTS`]. The AVX2 build of the kernel and of the
+//!   count is chosen at run time where the CPU has it, with the same bits as the portable one. Before this kernel (to stop 30) each draw was rand_distr's `StandardNormal` on the path's
 //!   own `Pcg64`; the draws now come from streams seeded from it, so a seed gives other (equally
 //!   distributed) paths than it did then, and a `population` journal from then does not resume
 //!   ([`ParticleSettings::normals`]).
@@ -97,6 +98,13 @@ impl<'a> Particles<'a> {
         if !(1..=10_000).contains(&substeps) {
             return Err(Error::range("substeps", substeps, "1 ≤ K ≤ 10000"));
         }
+        if swarm.n_p() > MAX_POINTS {
+            return Err(Error::range(
+                "swarm.n_p",
+                swarm.n_p(),
+                format!("N_p ≤ 2³¹ − 1 = {MAX_POINTS} for the particle kernel (its cell indices are 32-bit)"),
+            ));
+        }
         crate::resources::check_memory(
             "agents",
             agents,
@@ -161,9 +169,9 @@ impl<'a> Particles<'a> {
     /// The histogram density of positions `u` into `out` (N_p entries, h·Σ = 1).
     pub fn histogram(&self, u: &[f64], out: &mut [f64]) {
         let np = self.swarm.n_p();
-        let mut counts = vec![0u64; np];
+        let (mut counts, npf) = (vec![0u64; np], np as f64);
         for &v in u {
-            counts[cell(v, np)] += 1;
+            counts[cell(v, npf, np) as usize] += 1;
         }
         let scale = np as f64 / u.len() as f64;
         for (o, c) in out.iter_mut().zip(&counts) {
@@ -232,7 +240,7 @@ impl<'a> Particles<'a> {
                 normals(z);
                 k.substep(block, z);
             }
-            count_cells(block, &mut counts);
+            k.count(block, &mut counts);
         }
         let scale = npf / u.len() as f64;
         for (o, c) in hist.iter_mut().zip(&counts) {
@@ -270,6 +278,26 @@ impl Kernel<'_> {
         }
         substep_impl(self, u, z)
     }
+
+    /// Adds a block's positions to the cell counts ([`count_cells`], its AVX2 build where the CPU
+    /// has it: integer counts, the same either way).
+    fn count(&self, u: &[f64], counts: &mut [[u64; 4]]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above).
+                unsafe { count_cells_avx2(u, counts) };
+                return;
+            }
+        }
+        count_cells(u, counts)
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn count_cells_avx2(u: &[f64], counts: &mut [[u64; 4]]) {
+    count_cells(u, counts)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -278,11 +306,19 @@ unsafe fn substep_avx2(k: &Kernel<'_>, u: &mut [f64], z: &[f64]) {
     substep_impl(k, u, z)
 }
 
+/// The largest N_p the kernel takes: its cell and table indices are computed as `i32` (a
+/// conversion that vectorises).
+pub const MAX_POINTS: usize = i32::MAX as usize;
+
 /// The interpolated drift at position v (the linear interpolation between the grid points around
-/// v); v is clamped into [0, N_p − 1] for the index, so any v reads inside the tables.
+/// v); v is clamped into [0, N_p − 1] for the index, so any v reads inside the tables (`f64::max`
+/// takes a NaN to 0). The index is the truncation of the clamped v, as `i32` (N_p ≤
+/// [`MAX_POINTS`]) so that the pass vectorises, and its integer clamp below `drift.len()` lets the
+/// compiler drop the bounds checks.
 #[inline(always)]
 fn interpolate(drift: &[f64], slope: &[f64], last: f64, v: f64) -> f64 {
-    let i = v.max(0.0).min(last) as usize;
+    let i = (v.max(0.0).min(last) as i32).max(0) as usize;
+    let i = i.min(drift.len() - 1).min(slope.len() - 1);
     drift[i] + (v - i as f64) * slope[i]
 }
 
@@ -311,10 +347,14 @@ fn wrap_slow(v: f64, npf: f64) -> f64 {
     }
 }
 
-/// Applies [`wrap_slow`] to what [`wrap_fast`] left outside [0, N_p) (rare: checked in one pass).
+/// Applies [`wrap_slow`] to what [`wrap_fast`] left outside [0, N_p) (rare: checked in one pass,
+/// a reduction without branches, so that it vectorises).
 #[inline(always)]
 fn wrap_rest(v: &mut [f64], npf: f64) {
-    if v.iter().any(|x| !(0.0..npf).contains(x)) {
+    let outside = v
+        .iter()
+        .fold(false, |out, &x| out | !((x >= 0.0) & (x < npf)));
+    if outside {
         for x in v.iter_mut() {
             if !(0.0..npf).contains(x) {
                 *x = wrap_slow(*x, npf);
@@ -360,23 +400,41 @@ fn substep_impl(k: &Kernel<'_>, u: &mut [f64], z: &[f64]) {
     wrap_rest(u, npf);
 }
 
-/// Adds a block's positions to the interleaved cell counts (particle k to copy k mod 4).
+/// Adds a block's positions to the interleaved cell counts (particle k to copy k mod 4): the
+/// cells of the block in one pass (it vectorises), then the increments, four at a time.
+#[inline(always)]
 fn count_cells(u: &[f64], counts: &mut [[u64; 4]]) {
     let np = counts.len();
-    for (k, &v) in u.iter().enumerate() {
-        counts[cell(v, np)][k & 3] += 1;
+    let npf = np as f64;
+    let mut cells = [0u32; BLOCK];
+    let n = u.len().min(BLOCK);
+    let cells = &mut cells[..n];
+    for (c, &v) in cells.iter_mut().zip(u) {
+        *c = cell(v, npf, np);
+    }
+    let mut quads = cells.chunks_exact(4);
+    for q in &mut quads {
+        counts[q[0] as usize][0] += 1;
+        counts[q[1] as usize][1] += 1;
+        counts[q[2] as usize][2] += 1;
+        counts[q[3] as usize][3] += 1;
+    }
+    for (k, &c) in quads.remainder().iter().enumerate() {
+        counts[c as usize][k] += 1;
     }
 }
 
-/// The histogram cell of grid point i holds [i − ½, i + ½) (grid units, periodic).
-#[inline]
-fn cell(v: f64, np: usize) -> usize {
-    let c = (v + 0.5) as usize;
-    if c >= np {
-        (c - np).min(np - 1)
-    } else {
-        c
-    }
+/// The histogram cell of grid point i holds [i − ½, i + ½) (grid units, periodic): for v in
+/// [0, N_p), the truncation of v + ½, N_p taken to 0. Computed in floating point so that it
+/// vectorises: w = v + ½, less N_p where w ≥ N_p (exact: N_p ≤ w < 2N_p there, Sterbenz's lemma),
+/// truncated as `i32` (saturating, NaN to 0) and clamped into [0, N_p − 1]; for any v that is the
+/// cell of stop 34's integer form (the truncation as `usize`, less N_p when ≥ N_p, clamped), since
+/// N_p ≤ [`MAX_POINTS`].
+#[inline(always)]
+fn cell(v: f64, npf: f64, np: usize) -> u32 {
+    let w = v + 0.5;
+    let w = if w >= npf { w - npf } else { w };
+    (w as i32).clamp(0, np as i32 - 1) as u32
 }
 
 /// Settings of [`evaluate`].

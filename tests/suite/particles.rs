@@ -445,3 +445,67 @@ fn particle_kernel_is_the_per_particle_scheme() {
     assert!(u.iter().all(|v| (0.0..npf).contains(v)));
     assert!((wide.h() * hist.iter().sum::<f64>() - 1.0).abs() < 1e-12);
 }
+
+/// `Particles::histogram` puts each position in the cell of stop 34's integer form (the
+/// truncation of v + ½ as `usize`, less N_p when it reaches N_p, clamped to N_p − 1), written out
+/// here, for positions at and around every edge: the half-integer cell bounds, N_p and 2N_p, far
+/// outside on both sides, ±∞ and NaN (a position the kernel never leaves outside [0, N_p), but the
+/// method takes any).
+#[test]
+fn histogram_cells_are_the_integer_form_at_every_edge() {
+    let (sw, _) = setup();
+    let np = sw.n_p();
+    let npf = np as f64;
+    let ps = Particles::new(&sw, 1, 1).unwrap();
+    let integer_cell = |v: f64| {
+        let c = (v + 0.5) as usize;
+        if c >= np {
+            (c - np).min(np - 1)
+        } else {
+            c
+        }
+    };
+    let below = |x: f64| f64::from_bits(x.to_bits() - 1);
+    let mut u = vec![
+        0.0,
+        -0.0,
+        0.49,
+        0.5,
+        below(0.5),
+        npf - 0.5,
+        below(npf - 0.5),
+        below(npf),
+        npf,
+        1.5 * npf,
+        2.0 * npf - 0.5,
+        below(2.0 * npf - 0.5),
+        2.0 * npf,
+        1e300,
+        -0.3,
+        -1e300,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NAN,
+        f64::MAX,
+        i32::MAX as f64 + 7.0,
+    ];
+    u.extend((0..4 * np).map(|i| i as f64 * 0.25 + 0.125));
+    let mut counts = vec![0u64; np];
+    for &v in &u {
+        counts[integer_cell(v)] += 1;
+    }
+    let scale = npf / u.len() as f64;
+    let expected: Vec<f64> = counts.iter().map(|&c| c as f64 * scale).collect();
+    let mut got = vec![0.0; np];
+    ps.histogram(&u, &mut got);
+    for (i, (g, e)) in got.iter().zip(&expected).enumerate() {
+        assert_eq!(g.to_bits(), e.to_bits(), "cell {i}");
+    }
+    // one position at a time, so that a cell off by one is named
+    for &v in &u {
+        let mut h = vec![0.0; np];
+        ps.histogram(&[v], &mut h);
+        let c = h.iter().position(|&x| x > 0.0).unwrap();
+        assert_eq!(c, integer_cell(v), "position {v:e}");
+    }
+}
