@@ -8,27 +8,19 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 
-use mfrl::learn::ddpg::{init, update, DdpgConfig, Precision, Workspace};
+use mfrl::learn::ddpg::{update, Workspace};
 use mfrl::learn::nn::Real;
 use mfrl::model::cyber::{Cyber, RelaxedCyber};
 use mfrl::model::swarm::{SwarmParams, SwarmSim};
 use mfrl::model::ContinuousSimulator;
 
+mod common;
+#[cfg(target_arch = "x86_64")]
+use common::{fma_rounds, fma_rounds_512};
+
 fn bench_one<T: Real, S: ContinuousSimulator>(c: &mut Criterion, name: &str, sim: &S) {
-    let cfg = DdpgConfig {
-        episodes: 1,
-        steps: 200,
-        buffer: 1000,
-        precision: if T::NAME == "f32" {
-            Precision::F32
-        } else {
-            Precision::F64
-        },
-        ..DdpgConfig::default()
-    };
-    let mut st = init::<T, _>(sim, &cfg).unwrap();
-    // fill the buffer with 200 transitions of one episode
-    mfrl::learn::ddpg::train(sim, &cfg, &mut st, 1, |_| Ok(()), |_| {}).unwrap();
+    // the buffer filled with 200 transitions of one episode
+    let (cfg, mut st) = common::step_state::<T, _>(sim);
     let mut g = c.benchmark_group("ddpg_step");
     g.throughput(Throughput::Elements(1));
     let mut work = Workspace::<T>::default();
@@ -57,49 +49,6 @@ fn ddpg_step(c: &mut Criterion) {
     bench_one::<f64, _>(c, "cyber", &cyber);
     bench_one::<f32, _>(c, "swarm64", &swarm);
     bench_one::<f64, _>(c, "swarm64", &swarm);
-}
-
-/// Twelve independent accumulators of eight f32 lanes, `n` rounds of one FMA each: 96·n FMAs with
-/// no dependency shorter than twelve FMAs apart (more than the FMA latency times the pipes).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn fma_rounds(n: usize, x: f32) -> f32 {
-    use std::arch::x86_64::*;
-    let (a, b) = (_mm256_set1_ps(x), _mm256_set1_ps(0.999_999));
-    let mut acc = [_mm256_set1_ps(1.0); 12];
-    for _ in 0..n {
-        for v in acc.iter_mut() {
-            *v = _mm256_fmadd_ps(*v, b, a);
-        }
-    }
-    let mut s = _mm256_setzero_ps();
-    for v in acc {
-        s = _mm256_add_ps(s, v);
-    }
-    let mut out = [0.0f32; 8];
-    _mm256_storeu_ps(out.as_mut_ptr(), s);
-    out.iter().sum()
-}
-
-/// [`fma_rounds`] with sixteen-lane AVX-512 FMAs: 192·n FMAs. On a core whose 512-bit FMAs are
-/// split over two 256-bit pipes (AMD Zen 4) it gives the AVX2 figure; on one with a 512-bit FMA
-/// pipe or two, more.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn fma_rounds_512(n: usize, x: f32) -> f32 {
-    use std::arch::x86_64::*;
-    let (a, b) = (_mm512_set1_ps(x), _mm512_set1_ps(0.999_999));
-    let mut acc = [_mm512_set1_ps(1.0); 12];
-    for _ in 0..n {
-        for v in acc.iter_mut() {
-            *v = _mm512_fmadd_ps(*v, b, a);
-        }
-    }
-    let mut s = _mm512_setzero_ps();
-    for v in acc {
-        s = _mm512_add_ps(s, v);
-    }
-    _mm512_reduce_add_ps(s)
 }
 
 fn fma_peak(c: &mut Criterion) {

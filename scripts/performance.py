@@ -27,6 +27,7 @@ BEGIN, END = "<!-- performance:begin -->", "<!-- performance:end -->"
 BENCHES = [
     ("population", "swarm_particle|normal_draws"),
     ("ddpg", ""),
+    ("step_over_peak", ""),
     ("mfq", "mfq_cyber_declared|cyber_step"),
 ]
 
@@ -97,6 +98,38 @@ def ddpg_macs(sd, ad, width=300, batch=16):
     return per * batch
 
 
+def median_interval(xs):
+    """The median of xs and its distribution-free 95 % interval: the order statistics x_(k) and
+    x_(n+1-k), k the largest with P(Bin(n, 1/2) < k) <= 0.025 (the sign test's interval; it holds
+    for any continuous law of independent rounds)."""
+    from math import comb
+    xs, n = sorted(xs), len(xs)
+    cdf, k = 0.0, 0
+    while True:
+        nxt = cdf + comb(n, k) / 2 ** n  # P(Bin(n, 1/2) <= k)
+        if nxt > 0.025:
+            break
+        cdf, k = nxt, k + 1
+    # P(Bin < k) <= 0.025 with k >= 1 needs n >= 6
+    if k == 0:
+        return xs[n // 2], None, None
+    return xs[n // 2], xs[k - 1], xs[n - k]
+
+
+def paired():
+    """The step's fraction of the peak, both measured in each round of benches/step_over_peak.rs:
+    {name: (median, low, high, rounds)} or None where the bench did not run."""
+    f = CRIT / "step_over_peak.json"
+    if not f.exists():
+        return None
+    rounds = json.loads(f.read_text())["rounds"]
+    out = {}
+    for name, sd, ad in [("cyber", 4, 4), ("swarm64", 64, 64)]:
+        macs = ddpg_macs(sd, ad)
+        out[name] = median_interval([macs / r[name] / r["peak"] for r in rounds]) + (len(rounds),)
+    return out
+
+
 def machine():
     model = "unknown CPU"
     flags = ""
@@ -134,17 +167,34 @@ def table(peer, load0, load1, when):
     peak0 = max((v for v in first.values()), key=lambda r: r[0]) if first else None
     if peak and peak0 and peak0[0] > peak[0]:
         peak, peak0 = peak0, peak  # `peak`: the larger, so the fractions below are not flattered
-    lines = []
+    pair = paired()
     for name, sd, ad in [("cyber", 4, 4), ("swarm64", 64, 64)]:
         t, lo, hi = median_ns(f"ddpg_step/{name}_f32/300x300")
         macs = ddpg_macs(sd, ad)
         frac = f"{macs / (t * 1e-9) / peak[0]:.0%} of peak" if peak else "peak not measured"
         if peak and peak0:
             frac += f" ({macs / (t * 1e-9) / peak0[0]:.0%} of the other peak measured)"
-        goal = "≥ 60 % of peak" + (f" ({'met' if macs / (t * 1e-9) >= 0.6 * peak[0] else 'not met'})"
-                                    if peak else "")
+        if pair:
+            goal = "≥ 60 % of peak: the paired row decides"
+        else:
+            goal = "≥ 60 % of peak" + (f" ({'met' if macs / (t * 1e-9) >= 0.6 * peak[0] else 'not met'})"
+                                        if peak else "")
         rows.append((f"DDPG step, {name}, f32 (ms; {macs / 1e6:.2f}·10^6 multiply–adds)", t / 1e6,
                      (lo / 1e6, hi / 1e6), None, frac, goal))
+        if pair:
+            m, plo, phi, n = pair[name]
+            if plo is None:
+                verdict = "too few rounds for an interval"
+            elif plo >= 0.6:
+                verdict = "met: the interval is above 60 %"
+            elif phi < 0.6:
+                verdict = "not met: the interval is below 60 %"
+            else:
+                verdict = "undecided: the interval holds 60 %"
+            rows.append((f"the same step's fraction of the peak, paired (`step_over_peak`: {n} rounds, "
+                         "each the peak and the step in the same 0.1 s; the median over the rounds)",
+                         f"{m:.1%}", (f"{plo:.1%}", f"{phi:.1%}") if plo is not None else ("—", "—"),
+                         None, "—", f"≥ 60 % ({verdict})"))
     for kind, what in [("forward", "Z = X·Wᵀ (broadcast tiles)"), ("weight_grad", "dW = dZᵀ·X (broadcast tiles)"),
                        ("input_grad", "dX = dZ·W (dot tiles)")]:
         bid = f"products/{kind}_kernel"  # criterion's folder for the id "{kind}/kernel"
@@ -202,7 +252,8 @@ def table(peer, load0, load1, when):
     out += ["| figure | now | 95 % interval | before (same run: below) | peer / ratio | target |",
             "| --- | --- | --- | --- | --- | --- |"]
     for name, v, (lo, hi), old, peer_s, target in rows:
-        out.append(f"| {name} | {fmt(v)} | [{fmt(lo)}, {fmt(hi)}] | {fmt(old) if old else '—'} | "
+        f = (lambda x: x) if isinstance(v, str) else fmt  # a row may come formatted (a fraction)
+        out.append(f"| {name} | {f(v)} | [{f(lo)}, {f(hi)}] | {fmt(old) if old else '—'} | "
                    f"{peer_s or '—'} | {target or '—'} |")
     out += ["", "*Before*, measured in the same run: for the particles, stop 30's kernel "
             "(`swarm_particle_step_legacy`); for the normal draws, rand_distr's `StandardNormal` on "

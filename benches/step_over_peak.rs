@@ -1,0 +1,137 @@
+//! DDPG's f32 training step as a fraction of this core's FMA peak, the two measured in the same
+//! second. benches/ddpg.rs measures the peak and the steps with criterion, minutes apart; on a
+//! host whose speed drifts over minutes (proofs/performance.md) their ratio then carries the
+//! drift. Here each of R rounds runs the peak's loops (AVX2, and AVX-512 where the CPU has it;
+//! the larger figure is the round's peak) for about 10 ms each, then cyber's step and the swarm
+//! step at N_p = 64, each for about 40 ms, and keeps the round's peak and mean step times; a
+//! first round is a warm-up and is not kept. The round's fraction is the step's multiply–adds
+//! over its time, divided by the round's peak; scripts/performance.py counts the multiply–adds
+//! (`ddpg_macs`) and gives the fractions' median with its distribution-free 95 % interval.
+//!
+//! Run: `cargo bench --bench step_over_peak` (about 8 s); writes
+//! target/criterion/step_over_peak.json and prints the rounds' median figures.
+
+use std::time::{Duration, Instant};
+
+use mfrl::learn::ddpg::{update, DdpgConfig, TrainState, Workspace};
+use mfrl::model::cyber::{Cyber, RelaxedCyber};
+use mfrl::model::swarm::{SwarmParams, SwarmSim};
+use mfrl::model::ContinuousSimulator;
+
+mod common;
+
+/// Rounds kept (odd, so that the median is one round's).
+const ROUNDS: usize = 61;
+
+/// FMA/s of the larger of the peak's loops, each run for about `each`.
+#[cfg(target_arch = "x86_64")]
+fn peak(each: Duration) -> Option<f64> {
+    use std::hint::black_box;
+    if !(std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma"))
+    {
+        return None;
+    }
+    let n = 20_000usize;
+    let time = |f: &dyn Fn() -> f32, fmas: usize| {
+        let (start, mut calls) = (Instant::now(), 0usize);
+        while start.elapsed() < each {
+            black_box(f());
+            calls += 1;
+        }
+        (calls * fmas) as f64 / start.elapsed().as_secs_f64()
+    };
+    // SAFETY: the CPU supports AVX2 and FMA (checked above).
+    let mut best = time(
+        &|| unsafe { common::fma_rounds(black_box(n), 1e-3) },
+        96 * n,
+    );
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the CPU supports AVX-512F (checked just above).
+        best = best.max(time(
+            &|| unsafe { common::fma_rounds_512(black_box(n), 1e-3) },
+            192 * n,
+        ));
+    }
+    Some(best)
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn peak(_: Duration) -> Option<f64> {
+    None
+}
+
+/// One DDPG step's set-up, and the mean time of the steps run for about `each`.
+struct Step<'a, S: ContinuousSimulator> {
+    sim: &'a S,
+    cfg: DdpgConfig,
+    st: TrainState<f32>,
+    work: Workspace<f32>,
+}
+
+impl<'a, S: ContinuousSimulator> Step<'a, S> {
+    fn new(sim: &'a S) -> Self {
+        let (cfg, st) = common::step_state::<f32, _>(sim);
+        Step {
+            sim,
+            cfg,
+            st,
+            work: Workspace::default(),
+        }
+    }
+
+    fn time(&mut self, each: Duration) -> f64 {
+        let (start, mut steps) = (Instant::now(), 0usize);
+        while start.elapsed() < each {
+            std::hint::black_box(update(
+                &mut self.st.agent,
+                &self.st.buffer,
+                &self.cfg,
+                self.sim.gamma(),
+                &mut self.st.rng,
+                &mut self.work,
+            ));
+            steps += 1;
+        }
+        start.elapsed().as_secs_f64() / steps as f64
+    }
+}
+
+fn main() {
+    let cyber = RelaxedCyber::new(Cyber::default_model()).unwrap();
+    let swarm = SwarmSim::new(SwarmParams::default().build().unwrap());
+    let (mut c, mut s) = (Step::new(&cyber), Step::new(&swarm));
+    let (pk, st) = (Duration::from_millis(10), Duration::from_millis(40));
+    let mut rounds = Vec::with_capacity(ROUNDS);
+    for r in 0..=ROUNDS {
+        let Some(p) = peak(pk) else {
+            println!("step_over_peak: no AVX2 and FMA on this CPU; the peak is not measured");
+            return;
+        };
+        let (tc, ts) = (c.time(st), s.time(st));
+        if r > 0 {
+            rounds.push((p, tc, ts));
+        }
+    }
+    let json: Vec<String> = rounds
+        .iter()
+        .map(|(p, tc, ts)| format!("{{\"peak\": {p:e}, \"cyber\": {tc:e}, \"swarm64\": {ts:e}}}"))
+        .collect();
+    let dir = std::path::Path::new(
+        &std::env::var("CARGO_TARGET_DIR").unwrap_or_else(|_| "target".into()),
+    )
+    .join("criterion");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("step_over_peak.json");
+    std::fs::write(&path, format!("{{\"rounds\": [{}]}}\n", json.join(", "))).unwrap();
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    println!(
+        "step_over_peak: {ROUNDS} rounds, medians: peak {:.3e} FMA/s, cyber step {:.1} µs, swarm64 step {:.1} µs; rounds in {}",
+        median(rounds.iter().map(|r| r.0).collect()),
+        median(rounds.iter().map(|r| r.1).collect()) * 1e6,
+        median(rounds.iter().map(|r| r.2).collect()) * 1e6,
+        path.display()
+    );
+}
