@@ -1,5 +1,5 @@
 //! DDPG's f32 training step as a fraction of this core's FMA peak, the two measured in the same
-//! second. benches/ddpg.rs measures the peak and the steps with criterion, minutes apart; on a
+//! tenth of a second. benches/ddpg.rs measures the peak and the steps with criterion, minutes apart; on a
 //! host whose speed drifts over minutes (proofs/performance.md) their ratio then carries the
 //! drift. Here each of R rounds runs the peak's loops (AVX2, and AVX-512 where the CPU has it;
 //! the larger figure is the round's peak) for about 10 ms each, then cyber's step and the swarm
@@ -97,6 +97,13 @@ impl<'a, S: ContinuousSimulator> Step<'a, S> {
 }
 
 fn main() {
+    let dir = std::path::Path::new(
+        &std::env::var("CARGO_TARGET_DIR").unwrap_or_else(|_| "target".into()),
+    )
+    .join("criterion");
+    let path = dir.join("step_over_peak.json");
+    // a file of an earlier run is not this run's: gone before anything is measured
+    let _ = std::fs::remove_file(&path);
     let cyber = RelaxedCyber::new(Cyber::default_model()).unwrap();
     let swarm = SwarmSim::new(SwarmParams::default().build().unwrap());
     let (mut c, mut s) = (Step::new(&cyber), Step::new(&swarm));
@@ -116,12 +123,7 @@ fn main() {
         .iter()
         .map(|(p, tc, ts)| format!("{{\"peak\": {p:e}, \"cyber\": {tc:e}, \"swarm64\": {ts:e}}}"))
         .collect();
-    let dir = std::path::Path::new(
-        &std::env::var("CARGO_TARGET_DIR").unwrap_or_else(|_| "target".into()),
-    )
-    .join("criterion");
     std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("step_over_peak.json");
     std::fs::write(&path, format!("{{\"rounds\": [{}]}}\n", json.join(", "))).unwrap();
     let median = |mut v: Vec<f64>| {
         v.sort_by(f64::total_cmp);

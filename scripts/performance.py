@@ -116,11 +116,12 @@ def median_interval(xs):
     return xs[n // 2], xs[k - 1], xs[n - k]
 
 
-def paired():
+def paired(since=None):
     """The step's fraction of the peak, both measured in each round of benches/step_over_peak.rs:
-    {name: (median, low, high, rounds)} or None where the bench did not run."""
+    {name: (median, low, high, rounds)}, or None where the bench did not run (or, with `since`,
+    left no file written after that time: a file of an earlier run is not this run's)."""
     f = CRIT / "step_over_peak.json"
-    if not f.exists():
+    if not f.exists() or (since is not None and f.stat().st_mtime < since):
         return None
     rounds = json.loads(f.read_text())["rounds"]
     out = {}
@@ -145,7 +146,7 @@ def machine():
     return f"{model} ({flags}; {os.cpu_count()} logical CPUs; {platform.system()} {platform.machine()})"
 
 
-def table(peer, load0, load1, when):
+def table(peer, load0, load1, when, start=None):
     rows = []
     e_new, e_lo, e_hi = rate("swarm_particle_step/euler/100000")
     h_new, h_lo, h_hi = rate("swarm_particle_step/heun/100000")
@@ -167,7 +168,7 @@ def table(peer, load0, load1, when):
     peak0 = max((v for v in first.values()), key=lambda r: r[0]) if first else None
     if peak and peak0 and peak0[0] > peak[0]:
         peak, peak0 = peak0, peak  # `peak`: the larger, so the fractions below are not flattered
-    pair = paired()
+    pair = paired(start)
     for name, sd, ad in [("cyber", 4, 4), ("swarm64", 64, 64)]:
         t, lo, hi = median_ns(f"ddpg_step/{name}_f32/300x300")
         macs = ddpg_macs(sd, ad)
@@ -186,7 +187,7 @@ def table(peer, load0, load1, when):
             if plo is None:
                 verdict = "too few rounds for an interval"
             elif plo >= 0.6:
-                verdict = "met: the interval is above 60 %"
+                verdict = "met: the interval's low end is at least 60 %"
             elif phi < 0.6:
                 verdict = "not met: the interval is below 60 %"
             else:
@@ -266,20 +267,22 @@ def table(peer, load0, load1, when):
 def main():
     load0 = os.getloadavg()[0]
     meta = CRIT / "performance_meta.json"
+    start = time.time()
     if "--no-run" not in sys.argv:
         peer = run_benches()
         load1 = os.getloadavg()[0]
         when = time.time()
-        meta.write_text(json.dumps({"load0": load0, "load1": load1, "when": when}))
+        meta.write_text(json.dumps({"load0": load0, "load1": load1, "when": when, "start": start}))
     else:
         f = CRIT / "numpy_peer.txt"
         peer = float(f.read_text()) if f.exists() else None
         m = json.loads(meta.read_text()) if meta.exists() else {}
         load0, load1 = m.get("load0", float("nan")), m.get("load1", float("nan"))
         when = m.get("when", time.time())
+        start = m.get("start")
     page = PAGE.read_text()
     i, j = page.index(BEGIN) + len(BEGIN), page.index(END)
-    PAGE.write_text(page[:i] + "\n" + table(peer, load0, load1, when) + "\n" + page[j:])
+    PAGE.write_text(page[:i] + "\n" + table(peer, load0, load1, when, start) + "\n" + page[j:])
     print(f"wrote {PAGE.relative_to(ROOT)}")
 
 

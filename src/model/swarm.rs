@@ -40,6 +40,11 @@ use serde::{Deserialize, Serialize};
 use crate::error::{check_open, check_positive, discount_per_step, Error, Result};
 
 /// I₀(2), the normalising constant of the ergodic density (Abramowitz & Stegun 9.6.10, summed).
+/// The largest N_p: the particle kernel computes its cell and table indices as `i32`
+/// (src/population/particles.rs), and no solver of this crate reaches it (the oracle's arrays alone
+/// would take 16 GiB each).
+pub const MAX_N_P: usize = i32::MAX as usize;
+
 pub const I0_2: f64 = 2.279_585_302_336_067;
 /// J* = ln I₀(2), the optimal long-run average reward (proofs/swarm_ergodic.md).
 pub const J_STAR: f64 = 0.823_993_541_482_956_1;
@@ -138,8 +143,12 @@ impl SwarmParams {
 
     /// Checks the parameters and builds the oracle.
     pub fn build(&self) -> Result<Swarm> {
-        if self.n_p < 3 {
-            return Err(Error::range("swarm.n_p", self.n_p, "N_p ≥ 3"));
+        if !(3..=MAX_N_P).contains(&self.n_p) {
+            return Err(Error::range(
+                "swarm.n_p",
+                self.n_p,
+                format!("3 ≤ N_p ≤ 2³¹ − 1 = {MAX_N_P}"),
+            ));
         }
         check_positive("swarm.sigma", self.sigma)?;
         check_positive("swarm.dt", self.dt)?;

@@ -21,7 +21,7 @@
 //!   wrap misses, is caught by a check of the block and wrapped exactly); the histogram is counted
 //!   from the block after its last sub-step (the block's cells in one pass, then the increments),
 //!   into four interleaved counts per cell. Table and cell indices are computed as `i32` so that
-//!   those passes vectorise, hence N_p ≤ [`MAX_POINTS`]. The AVX2 build of the kernel and of the
+//!   those passes vectorise, hence N_p ≤ [`crate::model::swarm::MAX_N_P`]. The AVX2 build of the kernel and of the
 //!   count is chosen at run time where the CPU has it, with the same bits as the portable one. Before this kernel (to stop 30) each draw was rand_distr's `StandardNormal` on the path's
 //!   own `Pcg64`; the draws now come from streams seeded from it, so a seed gives other (equally
 //!   distributed) paths than it did then, and a `population` journal from then does not resume
@@ -97,13 +97,6 @@ impl<'a> Particles<'a> {
         }
         if !(1..=10_000).contains(&substeps) {
             return Err(Error::range("substeps", substeps, "1 ≤ K ≤ 10000"));
-        }
-        if swarm.n_p() > MAX_POINTS {
-            return Err(Error::range(
-                "swarm.n_p",
-                swarm.n_p(),
-                format!("N_p ≤ 2³¹ − 1 = {MAX_POINTS} for the particle kernel (its cell indices are 32-bit)"),
-            ));
         }
         crate::resources::check_memory(
             "agents",
@@ -306,14 +299,10 @@ unsafe fn substep_avx2(k: &Kernel<'_>, u: &mut [f64], z: &[f64]) {
     substep_impl(k, u, z)
 }
 
-/// The largest N_p the kernel takes: its cell and table indices are computed as `i32` (a
-/// conversion that vectorises).
-pub const MAX_POINTS: usize = i32::MAX as usize;
-
 /// The interpolated drift at position v (the linear interpolation between the grid points around
 /// v); v is clamped into [0, N_p − 1] for the index, so any v reads inside the tables (`f64::max`
 /// takes a NaN to 0). The index is the truncation of the clamped v, as `i32` (N_p ≤
-/// [`MAX_POINTS`]) so that the pass vectorises, and its integer clamp below `drift.len()` lets the
+/// [`crate::model::swarm::MAX_N_P`]) so that the pass vectorises, and its integer clamp below `drift.len()` lets the
 /// compiler drop the bounds checks.
 #[inline(always)]
 fn interpolate(drift: &[f64], slope: &[f64], last: f64, v: f64) -> f64 {
@@ -404,6 +393,7 @@ fn substep_impl(k: &Kernel<'_>, u: &mut [f64], z: &[f64]) {
 /// cells of the block in one pass (it vectorises), then the increments, four at a time.
 #[inline(always)]
 fn count_cells(u: &[f64], counts: &mut [[u64; 4]]) {
+    debug_assert!(u.len() <= BLOCK, "a block has at most BLOCK particles");
     let np = counts.len();
     let npf = np as f64;
     let mut cells = [0u32; BLOCK];
@@ -424,12 +414,16 @@ fn count_cells(u: &[f64], counts: &mut [[u64; 4]]) {
     }
 }
 
-/// The histogram cell of grid point i holds [i − ½, i + ½) (grid units, periodic): for v in
-/// [0, N_p), the truncation of v + ½, N_p taken to 0. Computed in floating point so that it
-/// vectorises: w = v + ½, less N_p where w ≥ N_p (exact: N_p ≤ w < 2N_p there, Sterbenz's lemma),
-/// truncated as `i32` (saturating, NaN to 0) and clamped into [0, N_p − 1]; for any v that is the
-/// cell of stop 34's integer form (the truncation as `usize`, less N_p when ≥ N_p, clamped), since
-/// N_p ≤ [`MAX_POINTS`].
+/// The histogram cell of grid point i holds the positions v with fl(v + ½) in [i, i + 1) (grid
+/// units, periodic; [i − ½, i + ½) up to the rounding of v + ½): for v in [0, N_p), the
+/// truncation of w = fl(v + ½), N_p taken to 0. Computed in floating point so that it vectorises:
+/// w less N_p where w ≥ N_p, truncated as `i32` (saturating, NaN to 0) and clamped into
+/// [0, N_p − 1]. For every f64 v that is the cell of stop 34's integer form (w truncated as
+/// `usize`, less N_p when ≥ N_p, clamped to N_p − 1), since N_p ≤
+/// [`crate::model::swarm::MAX_N_P`]: for w < N_p (negatives, −∞) both truncate w alike; for
+/// N_p ≤ w ≤ 2N_p, w − N_p is exact (Sterbenz's lemma); for w > 2N_p (+∞ included), fl(w − N_p) ≥
+/// N_p (rounding is monotone, N_p is a float), so both clamp to N_p − 1; NaN gives 0 in both
+/// (the unit test `cell_is_the_integer_form`).
 #[inline(always)]
 fn cell(v: f64, npf: f64, np: usize) -> u32 {
     let w = v + 0.5;
@@ -750,5 +744,71 @@ impl crate::model::ContinuousSimulator for ParticleSimulator<'_> {
         let mut hist = vec![0.0; m.len()];
         self.ps.histogram(&u, &mut hist);
         hist
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::cell;
+    use crate::model::swarm::MAX_N_P;
+
+    /// The integer form of stop 34 (the truncation of v + ½ as `usize`, less N_p when it reaches
+    /// N_p, clamped to N_p − 1).
+    fn integer_cell(v: f64, np: usize) -> usize {
+        let c = (v + 0.5) as usize;
+        if c >= np {
+            (c - np).min(np - 1)
+        } else {
+            c
+        }
+    }
+
+    /// `cell` against the integer form at N_p = 3, 64, 2³⁰ + 1 and the largest N_p: every
+    /// half-integer and integer point near 0, N_p and 2N_p and one ulp either side, ±0, ±∞, NaN,
+    /// the extremes, and 10⁵ random bit patterns.
+    #[test]
+    fn cell_is_the_integer_form() {
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            state
+        };
+        let random: Vec<f64> = (0..100_000).map(|_| f64::from_bits(next())).collect();
+        for np in [3usize, 64, (1 << 30) + 1, MAX_N_P] {
+            let npf = np as f64;
+            let mut vs = vec![
+                0.0,
+                -0.0,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::NAN,
+                f64::MAX,
+                f64::MIN,
+                f64::MIN_POSITIVE,
+                -f64::MIN_POSITIVE,
+                i32::MAX as f64,
+                i32::MAX as f64 + 7.0,
+                u64::MAX as f64,
+            ];
+            for base in [0.0, npf, 2.0 * npf] {
+                for k in -3i64..=3 {
+                    for half in [0.0, 0.5] {
+                        let x = base + k as f64 + half;
+                        vs.extend([x.next_down(), x, x.next_up()]);
+                    }
+                }
+            }
+            vs.extend(&random);
+            for &v in &vs {
+                assert_eq!(
+                    cell(v, npf, np) as usize,
+                    integer_cell(v, np),
+                    "N_p = {np}, v = {v:e} ({:#x})",
+                    v.to_bits()
+                );
+            }
+        }
     }
 }

@@ -336,7 +336,7 @@ fn normal_block_draws_are_standard_normal() {
 /// The particle kernel (blocks, passes without branches, the AVX2 build where the CPU has it)
 /// against the plain per-particle scheme written out here, fed the same normals: the same
 /// positions and the same histogram bit for bit, for Euler and Heun, one and three sub-steps, and
-/// N not a multiple of the block. With σ = 400 a sub-step moves a particle by several periods: the
+/// N neither a multiple of the block nor of 4. With σ = 400 a sub-step moves a particle by several periods: the
 /// kernel's exact wrap keeps every position in [0, N_p) and the histogram a density.
 #[test]
 fn particle_kernel_is_the_per_particle_scheme() {
@@ -391,7 +391,8 @@ fn particle_kernel_is_the_per_particle_scheme() {
             *o = *c as f64 * scale;
         }
     };
-    let n = 1000;
+    // 1003: the last block's 235 particles reach the count's remainder (not a multiple of 4)
+    let n = 1003;
     for (scheme, heun) in [(ParticleScheme::Euler, false), (ParticleScheme::Heun, true)] {
         for k in [1, 3] {
             let ps = Particles::new(&sw, n, k).unwrap().with_scheme(scheme);
@@ -446,7 +447,9 @@ fn particle_kernel_is_the_per_particle_scheme() {
     assert!((wide.h() * hist.iter().sum::<f64>() - 1.0).abs() < 1e-12);
 }
 
-/// `Particles::histogram` puts each position in the cell of stop 34's integer form (the
+/// `Particles::histogram` (the scalar call of the kernel's cell; the unit test
+/// `cell_is_the_integer_form` tests the cell itself at other N_p) puts each position in the cell
+/// of stop 34's integer form (the
 /// truncation of v + ½ as `usize`, less N_p when it reaches N_p, clamped to N_p − 1), written out
 /// here, for positions at and around every edge: the half-integer cell bounds, N_p and 2N_p, far
 /// outside on both sides, ±∞ and NaN (a position the kernel never leaves outside [0, N_p), but the

@@ -230,7 +230,26 @@ fn bad_input() {
     .build()
     .unwrap_err()
     .to_string();
-    assert!(e.contains("swarm.n_p") && e.contains("≥ 3"), "{e}");
+    assert!(e.contains("swarm.n_p") && e.contains("3 ≤ N_p ≤"), "{e}");
+    // the particle kernel's 32-bit indices: refused before anything is allocated
+    let too_many = mfrl::model::swarm::MAX_N_P + 1;
+    let e = SwarmParams {
+        n_p: too_many,
+        ..SwarmParams::default()
+    }
+    .build()
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("swarm.n_p") && e.contains(&too_many.to_string()) && e.contains("2147483647"),
+        "{e}"
+    );
+    assert!(SwarmParams {
+        n_p: 1 << 20,
+        ..SwarmParams::default()
+    }
+    .build()
+    .is_ok_and(|s| s.n_p() == 1 << 20));
     assert!(solve_ergodic(2, 1.0, ErgodicScheme::Centred)
         .unwrap_err()
         .to_string()
