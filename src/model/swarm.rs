@@ -39,12 +39,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{check_open, check_positive, discount_per_step, Error, Result};
 
-/// I₀(2), the normalising constant of the ergodic density (Abramowitz & Stegun 9.6.10, summed).
 /// The largest N_p: the particle kernel computes its cell and table indices as `i32`
 /// (src/population/particles.rs), and no solver of this crate reaches it (the oracle's arrays alone
 /// would take 16 GiB each).
 pub const MAX_N_P: usize = i32::MAX as usize;
 
+/// I₀(2), the normalising constant of the ergodic density (Abramowitz & Stegun 9.6.10, summed).
 pub const I0_2: f64 = 2.279_585_302_336_067;
 /// J* = ln I₀(2), the optimal long-run average reward (proofs/swarm_ergodic.md).
 pub const J_STAR: f64 = 0.823_993_541_482_956_1;
