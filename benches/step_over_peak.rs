@@ -9,7 +9,10 @@
 //! (`ddpg_macs`) and gives the fractions' median with its distribution-free 95 % interval.
 //!
 //! Run: `cargo bench --bench step_over_peak` (about 8 s); writes
-//! target/criterion/step_over_peak.json and prints the rounds' median figures.
+//! target/criterion/step_over_peak.json and prints the rounds' median figures. With
+//! `STEP_ALONE=1` it first times each step alone for 1 s, three times: the step's time depends
+//! on where the allocator placed its buffers (proofs/performance.md, "The fraction, paired"), and
+//! this separates that from the pairing.
 
 use std::time::{Duration, Instant};
 
@@ -108,6 +111,20 @@ fn main() {
     let swarm = SwarmSim::new(SwarmParams::default().build().unwrap());
     let (mut c, mut s) = (Step::new(&cyber), Step::new(&swarm));
     let (pk, st) = (Duration::from_millis(10), Duration::from_millis(40));
+    if std::env::var_os("STEP_ALONE").is_some() {
+        // the steps alone, not between the peak's loops (a diagnostic: the module docs)
+        for _ in 0..3 {
+            let (tc, ts) = (
+                c.time(Duration::from_secs(1)),
+                s.time(Duration::from_secs(1)),
+            );
+            println!(
+                "alone: cyber {:.1} µs, swarm64 {:.1} µs",
+                tc * 1e6,
+                ts * 1e6
+            );
+        }
+    }
     let mut rounds = Vec::with_capacity(ROUNDS);
     for r in 0..=ROUNDS {
         let Some(p) = peak(pk) else {
