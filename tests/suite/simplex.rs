@@ -161,3 +161,21 @@ fn deep_hole_rejects_bad_bases() {
         "wrong length, right sum"
     );
 }
+
+/// `points_flat` is every grid point in rank order, row after row: the points of `point(r)`
+/// concatenated, size × d entries.
+#[test]
+fn points_flat_is_the_points_in_rank_order() {
+    for (n, d) in [(1, 2), (3, 2), (4, 3), (2, 5), (5, 4)] {
+        let g = SimplexGrid::new(n, d).unwrap();
+        let flat = g.points_flat();
+        assert_eq!(flat.len(), g.size() * d, "n = {n}, d = {d}");
+        for r in 0..g.size() {
+            assert_eq!(
+                &flat[r * d..(r + 1) * d],
+                g.point(r).as_slice(),
+                "n = {n}, d = {d}, rank {r}"
+            );
+        }
+    }
+}
