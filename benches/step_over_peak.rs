@@ -10,9 +10,12 @@
 //!
 //! Run: `cargo bench --bench step_over_peak` (about 8 s); writes
 //! target/criterion/step_over_peak.json and prints the rounds' median figures. With
-//! `STEP_ALONE=1` it first times each step alone for 1 s, three times: the step's time depends
-//! on where the allocator placed its buffers (proofs/performance.md, "The fraction, paired"), and
-//! this separates that from the pairing.
+//! `STEP_ALONE=1` it first prints how many allocations a step makes once its workspace is warm
+//! (none), then times each step alone for 1 s, three times, which separates the step's own time
+//! from the pairing. Run it with `GLIBC_TUNABLES=glibc.malloc.mmap_threshold=4096` (or
+//! `=33554432`) to see that the step's time no longer depends on where the allocator puts its
+//! buffers (it did, by 1.7×, until Adam's loads came before its stores and the step stopped
+//! allocating: proofs/performance.md, "The fraction, paired").
 
 use std::time::{Duration, Instant};
 
@@ -63,6 +66,30 @@ fn peak(_: Duration) -> Option<f64> {
     None
 }
 
+/// The system allocator, counting its allocations: `STEP_ALONE` prints how many one step makes
+/// once its workspace is warm (none: ddpg::Workspace).
+struct Counting;
+
+static ALLOCATIONS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+// SAFETY: every call is passed to the system allocator unchanged.
+unsafe impl std::alloc::GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: std::alloc::Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        unsafe { std::alloc::System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: std::alloc::Layout) {
+        unsafe { std::alloc::System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: std::alloc::Layout, size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        unsafe { std::alloc::System.realloc(ptr, layout, size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
 /// One DDPG step's set-up, and the mean time of the steps run for about `each`.
 struct Step<'a, S: ContinuousSimulator> {
     sim: &'a S,
@@ -82,9 +109,17 @@ impl<'a, S: ContinuousSimulator> Step<'a, S> {
         }
     }
 
+    /// The allocations (and reallocations) of one step, after one that warms the workspace.
+    fn allocations(&mut self) -> usize {
+        self.time(Duration::ZERO);
+        let before = ALLOCATIONS.load(std::sync::atomic::Ordering::Relaxed);
+        self.time(Duration::ZERO);
+        ALLOCATIONS.load(std::sync::atomic::Ordering::Relaxed) - before
+    }
+
     fn time(&mut self, each: Duration) -> f64 {
         let (start, mut steps) = (Instant::now(), 0usize);
-        while start.elapsed() < each {
+        while steps == 0 || start.elapsed() < each {
             std::hint::black_box(update(
                 &mut self.st.agent,
                 &self.st.buffer,
@@ -113,6 +148,11 @@ fn main() {
     let (pk, st) = (Duration::from_millis(10), Duration::from_millis(40));
     if std::env::var_os("STEP_ALONE").is_some() {
         // the steps alone, not between the peak's loops (a diagnostic: the module docs)
+        println!(
+            "allocations in one step after the first: cyber {}, swarm64 {}",
+            c.allocations(),
+            s.allocations()
+        );
         for _ in 0..3 {
             let (tc, ts) = (
                 c.time(Duration::from_secs(1)),

@@ -282,10 +282,25 @@ pub struct CurvePoint {
 
 /// Reused buffers of the updates (not part of a checkpoint: only capacity).
 #[derive(Debug, Clone)]
+/// After the first update, an update allocates nothing: its time then does not depend on where
+/// the allocator puts buffers (proofs/performance.md, "The fraction, paired").
 pub struct Workspace<T: Real = f32> {
     gc: Vec<T>,
     ga: Vec<T>,
     tapes: [Tape<T>; 5],
+    /// The minibatch's (M, a), M, f̃ and M', then the networks' inputs and outputs.
+    ma: Vec<T>,
+    ms: Vec<T>,
+    r: Vec<T>,
+    m2: Vec<T>,
+    a2: Vec<T>,
+    xa2: Vec<T>,
+    y: Vec<T>,
+    dq: Vec<T>,
+    api: Vec<T>,
+    xpi: Vec<T>,
+    dout: Vec<T>,
+    da: Vec<T>,
 }
 
 impl<T: Real> Default for Workspace<T> {
@@ -294,6 +309,18 @@ impl<T: Real> Default for Workspace<T> {
             gc: Vec::new(),
             ga: Vec::new(),
             tapes: Default::default(),
+            ma: Vec::new(),
+            ms: Vec::new(),
+            r: Vec::new(),
+            m2: Vec::new(),
+            a2: Vec::new(),
+            xa2: Vec::new(),
+            y: Vec::new(),
+            dq: Vec::new(),
+            api: Vec::new(),
+            xpi: Vec::new(),
+            dout: Vec::new(),
+            da: Vec::new(),
         }
     }
 }
@@ -496,10 +523,26 @@ fn update_impl<T: Real>(
 ) -> UpdateStats {
     let (sd, ad, w) = (buf.sd, buf.ad, buf.row());
     let nb = cfg.batch;
-    let mut ma = Vec::with_capacity(nb * (sd + ad));
-    let mut m2 = Vec::with_capacity(nb * sd);
-    let mut ms = Vec::with_capacity(nb * sd);
-    let mut r = Vec::with_capacity(nb);
+    let Workspace {
+        gc,
+        ga,
+        tapes,
+        ma,
+        ms,
+        r,
+        m2,
+        a2,
+        xa2,
+        y,
+        dq,
+        api,
+        xpi,
+        dout,
+        da,
+    } = work;
+    for v in [&mut *ma, &mut *ms, &mut *r, &mut *m2, &mut *xa2, &mut *xpi] {
+        v.clear();
+    }
     for _ in 0..nb {
         let i = rng.random_range(0..buf.len);
         let row = &buf.data[i * w..(i + 1) * w];
@@ -509,29 +552,30 @@ fn update_impl<T: Real>(
         m2.extend(row[sd + ad + 1..].iter().map(|&v| T::of(v)));
     }
     // y_i = f̃_i + γ Q'(M_{i+1}, π'(M_{i+1}))
-    let [t, tc, ta, tq, _] = &mut work.tapes;
-    let a2 = agent.actor_target.forward(&m2, nb, t).to_vec();
-    let mut xa2 = Vec::with_capacity(nb * (sd + ad));
+    let [t, tc, ta, tq, _] = tapes;
+    a2.clear();
+    a2.extend_from_slice(agent.actor_target.forward(m2, nb, t));
     for i in 0..nb {
         xa2.extend_from_slice(&m2[i * sd..(i + 1) * sd]);
         xa2.extend_from_slice(&a2[i * ad..(i + 1) * ad]);
     }
-    let q2 = agent.critic_target.forward(&xa2, nb, t).to_vec();
+    let q2 = agent.critic_target.forward(xa2, nb, t);
     let g = T::of(gamma);
-    let y: Vec<T> = (0..nb).map(|i| r[i] + g * q2[i]).collect();
+    y.clear();
+    y.extend((0..nb).map(|i| r[i] + g * q2[i]));
     // critic: minimise (1/N) Σ (y − Q)²
-    let q = agent.critic.forward(&ma, nb, tc).to_vec();
+    let q = agent.critic.forward(ma, nb, tc);
     let loss = q
         .iter()
-        .zip(&y)
+        .zip(y.iter())
         .map(|(&a, &b)| (a - b).f64().powi(2))
         .sum::<f64>()
         / nb as f64;
     let two_n = T::of(2.0 / nb as f64);
-    let dq: Vec<T> = q.iter().zip(&y).map(|(&a, &b)| two_n * (a - b)).collect();
-    let gc = &mut work.gc;
+    dq.clear();
+    dq.extend(q.iter().zip(y.iter()).map(|(&a, &b)| two_n * (a - b)));
     gc.resize(agent.critic.params.len(), T::ZERO); // overwritten by backward
-    agent.critic.backward(tc, &dq, gc, None);
+    agent.critic.backward(tc, dq, gc, None);
     // critic step and its target's soft update in one pass (the target is not read again here)
     agent.critic_opt.step_and_track(
         &mut agent.critic.params,
@@ -540,22 +584,21 @@ fn update_impl<T: Real>(
         cfg.tau,
     );
     // actor: ascend (1/N) Σ Q(M, π(M)), i.e. descend its negative through ∇_a Q
-    let api = agent.actor.forward(&ms, nb, ta).to_vec();
-    let mut xpi = Vec::with_capacity(nb * (sd + ad));
+    api.clear();
+    api.extend_from_slice(agent.actor.forward(ms, nb, ta));
     for i in 0..nb {
         xpi.extend_from_slice(&ms[i * sd..(i + 1) * sd]);
         xpi.extend_from_slice(&api[i * ad..(i + 1) * ad]);
     }
-    let qpi = agent.critic.forward(&xpi, nb, tq).to_vec();
+    let qpi = agent.critic.forward(xpi, nb, tq);
     let actor_q = qpi.iter().map(|v| v.f64()).sum::<f64>() / nb as f64;
-    let dout = vec![T::of(-1.0 / nb as f64); nb];
-    let mut da = vec![T::ZERO; nb * ad];
-    agent
-        .critic
-        .backward_input_cols(tq, &dout, sd..sd + ad, &mut da);
-    let ga = &mut work.ga;
+    dout.clear();
+    dout.resize(nb, T::of(-1.0 / nb as f64));
+    da.clear();
+    da.resize(nb * ad, T::ZERO);
+    agent.critic.backward_input_cols(tq, dout, sd..sd + ad, da);
     ga.resize(agent.actor.params.len(), T::ZERO); // overwritten by backward
-    agent.actor.backward(ta, &da, ga, None);
+    agent.actor.backward(ta, da, ga, None);
     agent.actor_opt.step_and_track(
         &mut agent.actor.params,
         ga,

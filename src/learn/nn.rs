@@ -266,6 +266,9 @@ pub struct Tape<T: Real = f64> {
     acts: Vec<Vec<T>>,
     /// The scaled output.
     pub out: Vec<T>,
+    /// The backward pass's two buffers of d(loss)/d(activations), kept so that a step reuses
+    /// them rather than allocates (the step's time then does not depend on the allocator).
+    grads: [Vec<T>; 2],
 }
 
 impl<T: Real> Default for Tape<T> {
@@ -274,6 +277,7 @@ impl<T: Real> Default for Tape<T> {
             batch: 0,
             acts: Vec::new(),
             out: Vec::new(),
+            grads: Default::default(),
         }
     }
 }
@@ -365,12 +369,19 @@ impl<T: Real> Mlp<T> {
 
     /// Backward pass: writes d(loss)/d(params) into `grad` (same layout as `params`) given
     /// `dout` = d(loss)/d(out) (batch × n_out), and writes d(loss)/d(input) into `dinput` if given.
-    pub fn backward(&self, tape: &Tape<T>, dout: &[T], grad: &mut [T], dinput: Option<&mut [T]>) {
+    /// The tape is `&mut` only for its reused buffers: the forward pass's values are not changed.
+    pub fn backward(
+        &self,
+        tape: &mut Tape<T>,
+        dout: &[T],
+        grad: &mut [T],
+        dinput: Option<&mut [T]>,
+    ) {
         self.backward_impl(tape, dout, Some(grad), dinput, 0..self.n_in())
     }
 
     /// d(loss)/d(input) only (no parameter gradient: what the actor's update needs of the critic).
-    pub fn backward_input(&self, tape: &Tape<T>, dout: &[T], dinput: &mut [T]) {
+    pub fn backward_input(&self, tape: &mut Tape<T>, dout: &[T], dinput: &mut [T]) {
         self.backward_impl(tape, dout, None, Some(dinput), 0..self.n_in())
     }
 
@@ -378,7 +389,7 @@ impl<T: Real> Mlp<T> {
     /// critic's gradient in the action, without the state's columns).
     pub fn backward_input_cols(
         &self,
-        tape: &Tape<T>,
+        tape: &mut Tape<T>,
         dout: &[T],
         cols: std::ops::Range<usize>,
         dinput: &mut [T],
@@ -389,7 +400,7 @@ impl<T: Real> Mlp<T> {
 
     fn backward_impl(
         &self,
-        tape: &Tape<T>,
+        tape: &mut Tape<T>,
         dout: &[T],
         grad: Option<&mut [T]>,
         dinput: Option<&mut [T]>,
@@ -398,25 +409,34 @@ impl<T: Real> Mlp<T> {
         let mut grad = grad;
         let batch = tape.batch;
         let nl = self.layers.len();
-        let mut da: Vec<T> = dout.iter().map(|&v| v * self.out_scale).collect();
+        let [da, dx] = &mut tape.grads;
+        da.clear();
+        da.extend(dout.iter().map(|&v| v * self.out_scale));
         let mut dinput = dinput;
         for l in (0..nl).rev() {
             let ly = &self.layers[l];
             let a = &tape.acts[l + 1];
             let act = ly.act;
-            let dz: Vec<T> = match act {
-                Activation::Identity => da,
-                Activation::Relu => da
-                    .iter()
-                    .zip(a)
-                    .map(|(&d, &a)| if a > T::ZERO { d } else { T::ZERO })
-                    .collect(),
-                _ => da.iter().zip(a).map(|(&d, &a)| d * act.df(a)).collect(),
-            };
+            // dz = da ⊙ σ'(a), in place (da is not needed again)
+            match act {
+                Activation::Identity => {}
+                Activation::Relu => {
+                    // a NaN activation gives 0, as σ' does
+                    for (d, &a) in da.iter_mut().zip(a) {
+                        *d = if a > T::ZERO { *d } else { T::ZERO };
+                    }
+                }
+                _ => {
+                    for (d, &a) in da.iter_mut().zip(a) {
+                        *d *= act.df(a);
+                    }
+                }
+            }
+            let dz = &*da;
             if let Some(grad) = grad.as_deref_mut() {
                 let (gw, gb) = grad[ly.offset..ly.offset + ly.n_out * (ly.n_in + 1)]
                     .split_at_mut(ly.n_out * ly.n_in);
-                T::product_weight_grad(gw, &dz, &tape.acts[l], batch, ly.n_in);
+                T::product_weight_grad(gw, dz, &tape.acts[l], batch, ly.n_in);
                 gb.copy_from_slice(&dz[..ly.n_out]);
                 for r in 1..batch {
                     for (g, d) in gb.iter_mut().zip(&dz[r * ly.n_out..(r + 1) * ly.n_out]) {
@@ -426,17 +446,15 @@ impl<T: Real> Mlp<T> {
             }
             let w = &self.params[ly.offset..ly.offset + ly.n_out * ly.n_in];
             if l > 0 {
-                let mut dx = vec![T::ZERO; batch * ly.n_in];
-                T::product_input_grad(&mut dx, &dz, w, batch, ly.n_out);
-                da = dx;
+                // overwritten by the product
+                dx.resize(batch * ly.n_in, T::ZERO);
+                T::product_input_grad(dx, dz, w, batch, ly.n_out);
+                std::mem::swap(da, dx);
             } else if let Some(di) = dinput.as_deref_mut() {
                 // W is column-major, so the columns `cols` are one contiguous block
                 let nc = cols.len();
                 let wc = &w[cols.start * ly.n_out..cols.end * ly.n_out];
-                T::product_input_grad(&mut di[..batch * nc], &dz, wc, batch, ly.n_out);
-                da = dz;
-            } else {
-                da = dz;
+                T::product_input_grad(&mut di[..batch * nc], dz, wc, batch, ly.n_out);
             }
         }
     }
@@ -602,18 +620,30 @@ fn adam_kernel<T: Real>(
     let [b1, b2, at, eh, tau, keep] = c;
     let (d1, d2) = (T::ONE - b1, T::ONE - b2);
     let it = params.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut());
+    // Every load of an element comes before its stores. The arrays are separate allocations,
+    // which glibc places at one offset modulo 4096 once they exceed its mmap threshold (128 KiB);
+    // a load issued after a store to another array at the same offset then waits on a false
+    // store-to-load dependency ("4K aliasing"), which made this pass 1.7x slower
+    // (proofs/performance.md, "The fraction, paired"). The arithmetic is unchanged.
     if target.is_empty() {
         for (((p, &gk), mk), vk) in it {
-            *mk = b1 * *mk + d1 * gk;
-            *vk = b2 * *vk + d2 * gk * gk;
-            *p -= at * *mk / (vk.sqrt() + eh);
+            let (p0, m0, v0) = (*p, *mk, *vk);
+            let m1 = b1 * m0 + d1 * gk;
+            let v1 = b2 * v0 + d2 * gk * gk;
+            *mk = m1;
+            *vk = v1;
+            *p = p0 - at * m1 / (v1.sqrt() + eh);
         }
     } else {
         for ((((p, &gk), mk), vk), t) in it.zip(target.iter_mut()) {
-            *mk = b1 * *mk + d1 * gk;
-            *vk = b2 * *vk + d2 * gk * gk;
-            *p -= at * *mk / (vk.sqrt() + eh);
-            *t = tau * *p + keep * *t;
+            let (p0, m0, v0, t0) = (*p, *mk, *vk, *t);
+            let m1 = b1 * m0 + d1 * gk;
+            let v1 = b2 * v0 + d2 * gk * gk;
+            let p1 = p0 - at * m1 / (v1.sqrt() + eh);
+            *mk = m1;
+            *vk = v1;
+            *p = p1;
+            *t = tau * p1 + keep * t0;
         }
     }
 }

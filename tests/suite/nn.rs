@@ -78,7 +78,7 @@ proptest! {
         net.forward(&x, batch, &mut tape);
         let mut g = vec![0.0; net.params.len()];
         let mut gx = vec![0.0; x.len()];
-        net.backward(&tape, &c, &mut g, Some(&mut gx));
+        net.backward(&mut tape, &c, &mut g, Some(&mut gx));
         let h = 1e-6;
         for k in 0..net.params.len() {
             let keep = net.params[k];
@@ -122,7 +122,7 @@ fn tanh_network_gradients_exact() {
     let mut tape = Tape::default();
     net.forward(&x, 3, &mut tape);
     let mut g = vec![0.0; net.params.len()];
-    net.backward(&tape, &c, &mut g, None);
+    net.backward(&mut tape, &c, &mut g, None);
     let mut worst: f64 = 0.0;
     for k in 0..net.params.len() {
         let keep = net.params[k];
@@ -200,7 +200,7 @@ fn adam_descends() {
             .map(|(o, y)| 2.0 * (o - y) / 32.0)
             .collect();
         let mut g = vec![0.0; net.params.len()];
-        net.backward(&t, &d, &mut g, None);
+        net.backward(&mut t, &d, &mut g, None);
         adam.step(&mut net.params, &g);
     }
     assert!(mse(&net) < l0 / 100.0, "{} vs {l0}", mse(&net));
@@ -248,12 +248,12 @@ fn f32_network_agrees_with_f64() {
     let mut g64 = vec![0.0f64; n64.params.len()];
     let mut d32 = vec![0.0f32; batch * 5];
     let mut d64 = vec![0.0f64; batch * 5];
-    n32.backward(&t32, &c32, &mut g32, Some(&mut d32));
-    n64.backward(&t64, &c, &mut g64, Some(&mut d64));
+    n32.backward(&mut t32, &c32, &mut g32, Some(&mut d32));
+    n64.backward(&mut t64, &c, &mut g64, Some(&mut d64));
     let mut cols32 = vec![0.0f32; batch * 3];
     let mut cols64 = vec![0.0f64; batch * 3];
-    n32.backward_input_cols(&t32, &c32, 1..4, &mut cols32);
-    n64.backward_input_cols(&t64, &c, 1..4, &mut cols64);
+    n32.backward_input_cols(&mut t32, &c32, 1..4, &mut cols32);
+    n64.backward_input_cols(&mut t64, &c, 1..4, &mut cols64);
     let close = |a: &[f32], b: &[f64]| {
         let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         assert!(scale > 0.0);
@@ -359,7 +359,7 @@ fn input_gradient_of_some_columns() {
     net.forward(&x, 5, &mut t);
     let d = vec![0.2; 5];
     let mut some = vec![0.0; 5 * 3];
-    net.backward_input_cols(&t, &d, 4..7, &mut some);
+    net.backward_input_cols(&mut t, &d, 4..7, &mut some);
     let mut xx = x.clone();
     for b in 0..5 {
         for c in 0..3 {
@@ -377,4 +377,67 @@ fn input_gradient_of_some_columns() {
             );
         }
     }
+}
+
+/// The tape keeps the backward pass's buffers between calls (so that a DDPG step allocates
+/// nothing): a backward pass on a tape that a larger network's passes left full of other values
+/// gives the same bits as on a fresh tape, for the parameter gradient, the input gradient and
+/// some input columns, in f64 and f32.
+#[test]
+fn a_reused_tape_gives_the_bits_of_a_fresh_one() {
+    fn check<T: mfrl::learn::nn::Real>(seed: u64) {
+        let mut rng = Pcg64::seed_from_u64(seed);
+        let big: Mlp<T> = Mlp::new(
+            &[9, 40, 33, 2],
+            Activation::Tanh,
+            Activation::Identity,
+            2.0,
+            &mut rng,
+        );
+        let net: Mlp<T> = Mlp::new(
+            &[5, 12, 7, 1],
+            Activation::Relu,
+            Activation::Tanh,
+            3.0,
+            &mut rng,
+        );
+        let batch = 6;
+        let of = |v: Vec<f64>| v.into_iter().map(T::of).collect::<Vec<T>>();
+        let xb = of((0..8 * 9).map(|_| rng.random_range(-1.0..1.0)).collect());
+        let x = of((0..batch * 5)
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect());
+        let d = of((0..batch).map(|_| rng.random_range(-1.0..1.0)).collect());
+        let run = |tape: &mut Tape<T>| {
+            net.forward(&x, batch, tape);
+            let (mut g, mut gx, mut cols) = (
+                vec![T::ZERO; net.params.len()],
+                vec![T::ZERO; batch * 5],
+                vec![T::ZERO; batch * 2],
+            );
+            net.backward(tape, &d, &mut g, Some(&mut gx));
+            net.backward_input_cols(tape, &d, 3..5, &mut cols);
+            [g, gx, cols].map(|v| v.iter().map(|t| t.f64().to_bits()).collect::<Vec<u64>>())
+        };
+        let fresh = run(&mut Tape::default());
+        let mut used = Tape::default();
+        big.forward(&xb, 8, &mut used);
+        let (mut gb, mut gxb) = (vec![T::ZERO; big.params.len()], vec![T::ZERO; 8 * 9]);
+        big.backward(&mut used, &of(vec![0.5; 16]), &mut gb, Some(&mut gxb));
+        assert_eq!(
+            run(&mut used),
+            fresh,
+            "{}: a used tape changed the gradients",
+            T::NAME
+        );
+        // and again on the same tape (its buffers now sized for `net`)
+        assert_eq!(
+            run(&mut used),
+            fresh,
+            "{}: a second reuse changed them",
+            T::NAME
+        );
+    }
+    check::<f64>(11);
+    check::<f32>(12);
 }
