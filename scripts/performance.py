@@ -240,7 +240,7 @@ def table(peer, load0, load1, when, start=None):
                    f"lanes (AVX2) and of 16 lanes (AVX-512, where the CPU has it): {both} FMA/s): "
                    f"the larger, {fmt(peak[0])} FMA/s, i.e. {peak[0] / 16 / 1e9:.2f} GHz × 16 "
                    "(two 256-bit FMA pipes of eight lanes; a core whose AVX-512 FMAs run on the same "
-                   "two pipes, as AMD's Zen 4 does, reaches the same figure with both).")
+                   "two pipes, as AMD's Zen 4 does, reaches about the same figure with both).")
         if peak0:
             drift = 1 - peak0[0] / peak[0]
             if drift > 0.05:
