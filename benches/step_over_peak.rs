@@ -9,7 +9,9 @@
 //! (`ddpg_macs`) and gives the fractions' median with its distribution-free 95 % interval.
 //!
 //! Run: `cargo bench --bench step_over_peak` (about 8 s); writes
-//! target/criterion/step_over_peak.json and prints the rounds' median figures. With
+//! target/criterion/step_over_peak.json and prints the rounds' median figures. Under
+//! `MFRL_ISA=avx2` the step runs the AVX2 kernels and the peak is the AVX2 loop's alone (what an
+//! AVX2-only CPU runs), written to step_over_peak-avx2.json. With
 //! `STEP_ALONE=1` it first prints how many allocations a step makes once its workspace is warm
 //! (none), then times each step alone for 1 s, three times, which separates the step's own time
 //! from the pairing. Run it with `GLIBC_TUNABLES=glibc.malloc.mmap_threshold=4096` (or
@@ -51,7 +53,8 @@ fn peak(each: Duration) -> Option<f64> {
         &|| unsafe { common::fma_rounds(black_box(n), 1e-3) },
         96 * n,
     );
-    if std::arch::is_x86_feature_detected!("avx512f") {
+    // under `MFRL_ISA=avx2` the step runs the AVX2 kernels, and its peak is the AVX2 loop's
+    if mfrl::learn::kernels::Isa::best() == mfrl::learn::kernels::Isa::Avx512 {
         // SAFETY: the CPU supports AVX-512F (checked just above).
         best = best.max(time(
             &|| unsafe { common::fma_rounds_512(black_box(n), 1e-3) },
@@ -139,7 +142,15 @@ fn main() {
         &std::env::var("CARGO_TARGET_DIR").unwrap_or_else(|_| "target".into()),
     )
     .join("criterion");
-    let path = dir.join("step_over_peak.json");
+    // a run under MFRL_ISA (the kernels capped) writes its own file
+    if let Err(e) = mfrl::learn::kernels::Isa::cap() {
+        eprintln!("step_over_peak: {e}");
+        std::process::exit(2);
+    }
+    let path = dir.join(match std::env::var("MFRL_ISA") {
+        Ok(v) if !v.is_empty() => format!("step_over_peak-{v}.json"),
+        _ => "step_over_peak.json".into(),
+    });
     // a file of an earlier run is not this run's: gone before anything is measured
     let _ = std::fs::remove_file(&path);
     let cyber = RelaxedCyber::new(Cyber::default_model()).unwrap();

@@ -25,21 +25,25 @@ PAGE = ROOT / "proofs" / "performance.md"
 BEGIN, END = "<!-- performance:begin -->", "<!-- performance:end -->"
 
 BENCHES = [
-    ("population", "swarm_particle|normal_draws"),
-    ("ddpg", ""),
-    ("step_over_peak", ""),
-    ("mfq", "mfq_cyber_declared|cyber_step"),
+    ("population", "swarm_particle|normal_draws", {}),
+    ("ddpg", "", {}),
+    ("step_over_peak", "", {}),
+    # the AVX2 kernels against the AVX2 loop's peak: what an AVX2-only CPU runs (on one, the same
+    # as the row above; src/learn/kernels.rs, `Isa::best`)
+    ("step_over_peak", "", {"MFRL_ISA": "avx2"}),
+    ("mfq", "mfq_cyber_declared|cyber_step", {}),
 ]
 
 
 def run_benches():
     peer = None
-    for bench, filt in BENCHES:
+    for bench, filt, env in BENCHES:
         cmd = ["cargo", "bench", "--bench", bench]
         if filt:
             cmd += ["--", filt]
-        print("+", " ".join(cmd), flush=True)
-        out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+        print("+", *(f"{k}={v}" for k, v in env.items()), " ".join(cmd), flush=True)
+        out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True,
+                             env={**os.environ, **env})
         if out.returncode != 0:
             sys.exit(f"{' '.join(cmd)} failed:\n{out.stderr[-2000:]}")
         if bench == "ddpg":
@@ -116,11 +120,12 @@ def median_interval(xs):
     return xs[n // 2], xs[k - 1], xs[n - k]
 
 
-def paired(since=None):
+def paired(since=None, isa=None):
     """The step's fraction of the peak, both measured in each round of benches/step_over_peak.rs:
     {name: (median, low, high, rounds)}, or None where the bench did not run (or, with `since`,
-    left no file written after that time: a file of an earlier run is not this run's)."""
-    f = CRIT / "step_over_peak.json"
+    left no file written after that time: a file of an earlier run is not this run's). With `isa`,
+    the run under MFRL_ISA=isa."""
+    f = CRIT / (f"step_over_peak-{isa}.json" if isa else "step_over_peak.json")
     if not f.exists() or (since is not None and f.stat().st_mtime < since):
         return None
     rounds = json.loads(f.read_text())["rounds"]
@@ -129,6 +134,22 @@ def paired(since=None):
         macs = ddpg_macs(sd, ad)
         out[name] = median_interval([macs / r[name] / r["peak"] for r in rounds]) + (len(rounds),)
     return out
+
+
+def paired_row(p, label):
+    """A table row for one step's paired fraction `p` = (median, low, high, rounds), with the
+    verdict on the 60 % target read from the interval."""
+    m, plo, phi, n = p
+    if plo is None:
+        verdict = "too few rounds for an interval"
+    elif plo >= 0.6:
+        verdict = "met: the interval's low end is at least 60 %"
+    elif phi < 0.6:
+        verdict = "not met: the interval is below 60 %"
+    else:
+        verdict = "undecided: the interval holds 60 %"
+    return (label.format(n=n), f"{m:.1%}", (f"{plo:.1%}", f"{phi:.1%}") if plo is not None else ("—", "—"),
+            None, "—", f"≥ 60 % ({verdict})")
 
 
 def machine():
@@ -169,6 +190,7 @@ def table(peer, load0, load1, when, start=None):
     if peak and peak0 and peak0[0] > peak[0]:
         peak, peak0 = peak0, peak  # `peak`: the larger, so the fractions below are not flattered
     pair = paired(start)
+    pair_avx2 = paired(start, "avx2")
     for name, sd, ad in [("cyber", 4, 4), ("swarm64", 64, 64)]:
         t, lo, hi = median_ns(f"ddpg_step/{name}_f32/300x300")
         macs = ddpg_macs(sd, ad)
@@ -183,19 +205,12 @@ def table(peer, load0, load1, when, start=None):
         rows.append((f"DDPG step, {name}, f32 (ms; {macs / 1e6:.2f}·10^6 multiply–adds)", t / 1e6,
                      (lo / 1e6, hi / 1e6), None, frac, goal))
         if pair:
-            m, plo, phi, n = pair[name]
-            if plo is None:
-                verdict = "too few rounds for an interval"
-            elif plo >= 0.6:
-                verdict = "met: the interval's low end is at least 60 %"
-            elif phi < 0.6:
-                verdict = "not met: the interval is below 60 %"
-            else:
-                verdict = "undecided: the interval holds 60 %"
-            rows.append((f"the same step's fraction of the peak, paired (`step_over_peak`: {n} rounds, "
-                         "each the peak and the step in the same 0.1 s; the median over the rounds)",
-                         f"{m:.1%}", (f"{plo:.1%}", f"{phi:.1%}") if plo is not None else ("—", "—"),
-                         None, "—", f"≥ 60 % ({verdict})"))
+            rows.append(paired_row(pair[name], "the same step's fraction of the peak, paired "
+                                   "(`step_over_peak`: {n} rounds, each the peak and the step in the "
+                                   "same 0.1 s; the median over the rounds)"))
+        if pair_avx2 and "avx512f" in machine():
+            rows.append(paired_row(pair_avx2[name], "the same, with the AVX2 kernels against the AVX2 "
+                                   "loop's peak (`MFRL_ISA=avx2`: what an AVX2-only CPU runs; {n} rounds)"))
     for kind, what in [("forward", "Z = X·Wᵀ (broadcast tiles)"), ("weight_grad", "dW = dZᵀ·X (broadcast tiles)"),
                        ("input_grad", "dX = dZ·W (dot tiles)")]:
         bid = f"products/{kind}_kernel"  # criterion's folder for the id "{kind}/kernel"

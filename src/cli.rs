@@ -1534,6 +1534,11 @@ where
             return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
         }
     };
+    // a bad MFRL_ISA is refused before any work (the kernels would ignore it)
+    if let Err(e) = crate::learn::kernels::Isa::cap() {
+        eprintln!("error: {e}");
+        return ExitCode::from(2);
+    }
     match dispatch(cli, registry) {
         Ok(()) if REFUTED.load(std::sync::atomic::Ordering::SeqCst) => ExitCode::from(4),
         Ok(()) if INACCURATE.load(std::sync::atomic::Ordering::SeqCst) => ExitCode::from(3),

@@ -25,6 +25,10 @@ pub struct RunInfo {
     pub seed: Option<u64>,
     /// CPU features detected at run time that select different kernels (and so can change bits).
     pub cpu_features: Vec<String>,
+    /// The instruction set of the network core's kernels and Adam's loop (`avx512`, `avx2` or
+    /// `portable`: `learn::kernels::Isa::best`, which `MFRL_ISA` caps; every one gives the same
+    /// bits).
+    pub kernels: String,
     /// Start time, seconds since the Unix epoch.
     pub started: f64,
     /// End time, seconds since the Unix epoch (None while running).
@@ -79,6 +83,7 @@ impl RunInfo {
             config,
             seed,
             cpu_features: cpu_features(),
+            kernels: crate::learn::kernels::Isa::best().name().into(),
             started: now(),
             finished: None,
             status: "running".into(),

@@ -90,6 +90,8 @@ where
     T: Send + 'static,
     F: FnOnce() -> PyResult<T> + Send + 'static,
 {
+    // a bad MFRL_ISA (the kernels' instruction-set cap) is refused before any work, as the CLI does
+    crate::convert::OrPy::py(mfrl::learn::kernels::Isa::cap())?;
     if IN_WORKER.with(|w| w.get()) || !on_main_thread(py)? {
         // a callback of a running call (a Python learner or policy calling the library again),
         // or a Python thread other than the main one, where no signal is delivered: run here with

@@ -16,8 +16,10 @@
 //! The portable path computes these orders with `f32::mul_add`, a correctly rounded fused
 //! multiply–add (IEEE 754 fusedMultiplyAdd), which is what `vfmadd231ps` computes lane by lane. The
 //! instruction set is chosen at run time ([`Isa::best`], by `is_x86_feature_detected!`, as Adam's
-//! loop is): AVX-512F, else AVX2 + FMA, else the portable loop; [`bcast_on`] and [`dot_on`] run a
-//! given one, which is how the tests compare every path the CPU has with the portable loop.
+//! loop is): AVX-512F, else AVX2 + FMA, else the portable loop, at most the one that the
+//! environment variable `MFRL_ISA` (`avx512`, `avx2` or `portable`) names; [`bcast_on`] and
+//! [`dot_on`] run a given one, which is how the tests compare every path the CPU has with the
+//! portable loop.
 //!
 //! Blocking (x86-64). AVX2 (16 ymm registers): the broadcast form keeps a 6 × 16 tile of C in 12
 //! accumulators, loading 2 vectors of B and broadcasting 6 elements of A per p (12 FMAs to 8
@@ -274,14 +276,64 @@ impl Isa {
         }
     }
 
-    /// The first supported of [`Isa::ALL`].
+    /// The first supported of [`Isa::ALL`] that the environment variable `MFRL_ISA` allows
+    /// ([`Isa::cap`]), read once per process. Every instruction set gives the same bits, so the
+    /// cap changes only the speed: it measures the AVX2 path on an AVX-512 CPU (benches/
+    /// step_over_peak.rs) or checks the portable one. An invalid value is refused where a run
+    /// starts (the CLI exits 2, Python raises `ValueError`: both call [`Isa::cap`] first); if it
+    /// reaches here, it is ignored.
     pub fn best() -> Isa {
-        Isa::ALL
-            .into_iter()
-            .find(|i| i.supported())
-            .unwrap_or(Isa::Portable)
+        static BEST: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
+        *BEST.get_or_init(|| {
+            let cap = Isa::cap().ok().flatten().unwrap_or(Isa::Avx512);
+            Isa::ALL
+                .into_iter()
+                .skip_while(|&i| i != cap)
+                .find(|i| i.supported())
+                .unwrap_or(Isa::Portable)
+        })
+    }
+
+    /// Its name: `avx512`, `avx2` or `portable` (what `MFRL_ISA` takes).
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Avx512 => "avx512",
+            Isa::Avx2Fma => "avx2",
+            Isa::Portable => "portable",
+        }
+    }
+
+    /// The instruction set named `avx512`, `avx2` or `portable` ([`Isa::name`]).
+    pub fn parse(name: &str) -> Option<Isa> {
+        match name {
+            "avx512" => Some(Isa::Avx512),
+            "avx2" => Some(Isa::Avx2Fma),
+            "portable" => Some(Isa::Portable),
+            _ => None,
+        }
+    }
+
+    /// The cap that `MFRL_ISA` sets on [`Isa::best`]: `None` where it is unset or empty, an error
+    /// naming the variable and its values where it names no instruction set.
+    pub fn cap() -> crate::Result<Option<Isa>> {
+        match std::env::var(ISA_VAR) {
+            Err(std::env::VarError::NotPresent) => Ok(None),
+            Ok(v) if v.is_empty() => Ok(None),
+            Ok(v) => Isa::parse(&v)
+                .map(Some)
+                .ok_or_else(|| crate::Error::range(ISA_VAR, v, "avx512, avx2 or portable")),
+            Err(std::env::VarError::NotUnicode(v)) => Err(crate::Error::range(
+                ISA_VAR,
+                v.to_string_lossy(),
+                "avx512, avx2 or portable",
+            )),
+        }
     }
 }
+
+/// The environment variable that caps the instruction set of the kernels and of Adam's loop
+/// ([`Isa::best`]).
+pub const ISA_VAR: &str = "MFRL_ISA";
 
 /// Whether the AVX2 + FMA kernels run on this CPU.
 #[cfg(target_arch = "x86_64")]

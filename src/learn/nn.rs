@@ -580,7 +580,8 @@ impl<T: Real> Adam<T> {
     }
 }
 
-/// [`adam_kernel`] built for AVX-512 or AVX2 when the CPU has them (the same bits: see there).
+/// [`adam_kernel`] built for AVX-512 or AVX2 when the CPU has them and `MFRL_ISA` allows them
+/// ([`super::kernels::Isa::best`]; the same bits: see there).
 fn adam_run<T: Real>(
     params: &mut [T],
     g: &[T],
@@ -591,15 +592,13 @@ fn adam_run<T: Real>(
 ) {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU supports AVX-512F (checked just above).
-            unsafe { adam_avx512(params, g, m, v, target, c) };
-            return;
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above).
-            unsafe { adam_avx2(params, g, m, v, target, c) };
-            return;
+        use super::kernels::Isa;
+        match Isa::best() {
+            // SAFETY: `best` gives only an instruction set the CPU supports (AVX-512F, with AVX2).
+            Isa::Avx512 => return unsafe { adam_avx512(params, g, m, v, target, c) },
+            // SAFETY: as above (AVX2 and FMA).
+            Isa::Avx2Fma => return unsafe { adam_avx2(params, g, m, v, target, c) },
+            Isa::Portable => {}
         }
     }
     adam_kernel(params, g, m, v, target, c);

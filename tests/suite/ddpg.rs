@@ -7,6 +7,7 @@ use std::process::Command;
 use mfrl::learn::ddpg::{
     act, act_final, init, load, save, train, DdpgConfig, FinalPolicy, Precision, TrainState,
 };
+use mfrl::learn::kernels::Isa;
 use mfrl::learn::nn::Real;
 use mfrl::model::cyber::{Cyber, CyberParams, RelaxedCyber};
 use mfrl::model::swarm::{SwarmParams, SwarmSim};
@@ -188,6 +189,81 @@ fn cli(args: &[&str]) -> serde_json::Value {
         String::from_utf8_lossy(&out.stderr)
     );
     serde_json::from_slice(&out.stdout).unwrap()
+}
+
+/// `MFRL_ISA` caps the kernels' and Adam's instruction set: 10 episodes of the quick cyber run
+/// leave the same state.json (networks, moments, RNG) byte for byte on the portable loop, on AVX2
+/// and on the CPU's best (run.json's `kernels` names the one that ran); a value that names no instruction set exits 2 and names the variable.
+#[test]
+fn every_instruction_set_gives_the_same_run() {
+    let cfgp = format!(
+        "{}/configs/ddpg-cyber-quick.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let run = |isa: Option<&str>| {
+        let d = tmp(&format!("isa-{}", isa.unwrap_or("best")));
+        let mut c = Command::new(env!("CARGO_BIN_EXE_mfrl"));
+        c.args([
+            "ddpg",
+            "--config",
+            &cfgp,
+            "--stop-after",
+            "10",
+            "--json",
+            "--out",
+        ])
+        .arg(&d);
+        match isa {
+            Some(v) => c.env("MFRL_ISA", v),
+            None => c.env_remove("MFRL_ISA"),
+        };
+        let out = c.output().unwrap();
+        (out, d)
+    };
+    let (out, best) = run(None);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let state = std::fs::read(best.join("state.json")).unwrap();
+    let kernels = |d: &std::path::Path| {
+        let info: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(d.join("run.json")).unwrap()).unwrap();
+        info["kernels"].as_str().unwrap().to_string()
+    };
+    let uncapped = Isa::ALL.into_iter().find(|i| i.supported()).unwrap();
+    assert_eq!(kernels(&best), uncapped.name());
+    for isa in ["avx2", "portable"] {
+        let (out, d) = run(Some(isa));
+        assert!(
+            out.status.success(),
+            "{isa}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        // the cap ran: the best instruction set at or below it
+        let ran = Isa::ALL
+            .into_iter()
+            .skip_while(|i| i.name() != isa)
+            .find(|i| i.supported())
+            .unwrap();
+        assert_eq!(kernels(&d), ran.name(), "MFRL_ISA={isa}");
+        assert!(
+            std::fs::read(d.join("state.json")).unwrap() == state,
+            "MFRL_ISA={isa} changed the run's state"
+        );
+    }
+    let (out, d) = run(Some("avx3"));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("MFRL_ISA") && err.contains("avx512, avx2 or portable"),
+        "{err}"
+    );
+    assert!(
+        !d.join("state.json").exists(),
+        "a refused run wrote a state"
+    );
 }
 
 /// The quick cyber config improves the value (direction, not the final targets) and the CLI's
