@@ -601,6 +601,9 @@ enum Cmd {
         /// The small versions (as in `cargo test`).
         #[arg(long)]
         quick: bool,
+        /// Only these checks (comma-separated names, as in the report; default: every check).
+        #[arg(long)]
+        only: Option<String>,
         /// Output folder.
         #[arg(long, default_value = "paper-checks")]
         out: PathBuf,
@@ -1379,9 +1382,21 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<()> {
         }
         Cmd::Learners { json } => emit(json, &registry.info()),
         Cmd::LqGradient(a) => emit(a.json, &crate::lq::run_gradient(&a.args())?),
-        Cmd::PaperChecks { json, quick, out } => {
-            let results = with_run_info(&out, serde_json::json!({"quick": quick}), None, || {
-                crate::paper_checks::run_all_in(quick, &out)
+        Cmd::PaperChecks {
+            json,
+            quick,
+            only,
+            out,
+        } => {
+            let names: Vec<&str> = match &only {
+                Some(list) => list.split(',').map(str::trim).collect(),
+                None => crate::paper_checks::NAMES.to_vec(),
+            };
+            // refused before the output folder is touched
+            crate::paper_checks::check_names(&names)?;
+            let cfg = serde_json::json!({"quick": quick, "only": only});
+            let results = with_run_info(&out, cfg, None, || {
+                crate::paper_checks::run_some_in(quick, &names, &out)
             })?;
             let md = crate::paper_checks::write_reports(&results, &out)?;
             emit(json, &crate::paper_checks::Summary::of(results, md, &out));

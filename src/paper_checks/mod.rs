@@ -89,10 +89,33 @@ pub const NAMES: [&str; 8] = [
 /// reusing the results already there, so a killed run loses at most the check in progress; the
 /// DDPG checks keep their checkpoints in `out/work/NAME` and resume from them.
 pub fn run_all_in(quick: bool, out: &std::path::Path) -> crate::Result<Vec<CheckResult>> {
+    run_some_in(quick, &NAMES, out)
+}
+
+/// An error naming the first of `names` that is not a check of [`NAMES`], and the list.
+pub fn check_names(names: &[&str]) -> crate::Result<()> {
+    match names.iter().find(|n| !NAMES.contains(n)) {
+        Some(bad) => Err(crate::Error::range(
+            "--only",
+            bad,
+            format!("a comma-separated list of: {}", NAMES.join(", ")),
+        )),
+        None => Ok(()),
+    }
+}
+
+/// [`run_all_in`] for the checks `names` only (each one of [`NAMES`], else an error naming it and
+/// the list), in report order.
+pub fn run_some_in(
+    quick: bool,
+    names: &[&str],
+    out: &std::path::Path,
+) -> crate::Result<Vec<CheckResult>> {
+    check_names(names)?;
     let checks = out.join("checks");
     std::fs::create_dir_all(&checks).map_err(|e| crate::Error::io("write", &checks, e))?;
     let mut results = Vec::new();
-    for name in NAMES {
+    for name in NAMES.into_iter().filter(|n| names.contains(n)) {
         let path = checks.join(format!("{name}.json"));
         let done = std::fs::read_to_string(&path)
             .ok()

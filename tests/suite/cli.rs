@@ -133,14 +133,29 @@ fn rollout_contract() {
     assert!((o["value"].as_f64().unwrap() - want).abs() < 1e-15);
 }
 
-// About 20 s on 2 cores: it runs every quick paper check through the CLI (the report and the one
-// known failing finding are what it checks; `paper_checks/` runs the same checks in-process).
+// The quick paper checks through the CLI, four of them (`--only`; about 3 s): the report, the one
+// known failing finding, a rerun's reuse and the DDPG checkpoints are what it checks. Every check
+// runs in-process in `paper_checks/` (until stop 36 this test ran all eight again, 15 to 30 s).
 #[test]
 fn paper_checks_writes_reports() {
     let dir = std::env::temp_dir().join(format!("mfrl-pc-{}", std::process::id()));
-    let o = json(&["paper-checks", "--quick", "--out", dir.to_str().unwrap()]);
+    let _ = std::fs::remove_dir_all(&dir);
+    let only = "cyber_mu10,corollary3,cyber_stationary,cyber_ddpg";
+    let args = ["paper-checks", "--quick", "--only", only, "--out"];
+    let o = json(&[&args[..], &[dir.to_str().unwrap()]].concat());
+    // in report order, whatever the order given
+    let names: Vec<&str> = o["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        ["cyber_stationary", "cyber_mu10", "corollary3", "cyber_ddpg"]
+    );
     // one known finding fails (the paper's μ_10 is the limit, not the flow at t = 10:
-    // proofs/cyber_stationary.md C2); every other check passes
+    // proofs/cyber_stationary.md C2); the other checks pass
     assert_eq!(o["failed"], 1, "{o}");
     let failing: Vec<&Value> = o["checks"]
         .as_array()
@@ -151,20 +166,40 @@ fn paper_checks_writes_reports() {
     assert_eq!(failing[0]["name"], "cyber_mu10");
     assert!(dir.join("report.md").exists() && dir.join("report.json").exists());
     // each check was written as it finished; a rerun reuses them (here: a marked result is kept)
-    let saved = dir.join("checks").join("theorem2.json");
+    let saved = dir.join("checks").join("corollary3.json");
     let mut v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&saved).unwrap()).unwrap();
     v["result"]["ours"] = "reused".into();
     std::fs::write(&saved, v.to_string()).unwrap();
-    let o = json(&["paper-checks", "--quick", "--out", dir.to_str().unwrap()]);
-    let t2 = o["checks"]
+    let o = json(&[&args[..], &[dir.to_str().unwrap()]].concat());
+    let c3 = o["checks"]
         .as_array()
         .unwrap()
         .iter()
-        .find(|c| c["name"] == "theorem2")
+        .find(|c| c["name"] == "corollary3")
         .unwrap()
         .clone();
-    assert_eq!(t2["ours"], "reused");
+    assert_eq!(c3["ours"], "reused");
+    // a check that is not one is refused, naming the flag and the list, before anything is written
+    let bad = std::env::temp_dir().join(format!("mfrl-pc-bad-{}", std::process::id()));
+    let out = Command::new(env!("CARGO_BIN_EXE_mfrl"))
+        .args([
+            "paper-checks",
+            "--quick",
+            "--only",
+            "theorem2,nope",
+            "--out",
+        ])
+        .arg(&bad)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--only") && err.contains("nope") && err.contains("swarm_ddpg"),
+        "{err}"
+    );
+    assert!(!bad.exists(), "a refused run made its folder");
     // the DDPG checks' checkpoints are there for a killed run to resume from
     assert!(dir.join("work/cyber_ddpg/state.json").exists());
 }

@@ -250,8 +250,12 @@ fn the_check_verdict_rule() {
 }
 
 /// Step 3 on the cyber model at n = 4: its certified upper bound is at least every value of the
-/// step's left side found by a dense search (Š_24 and 3000 uniform points; the review found
-/// 0.1127 at one μ), and the witness reproduces the reported left side.
+/// step's left side found by a search written here, apart from the crate's maximiser (the review
+/// found 0.1127 at one μ): 300 uniform points, then a pattern search from the best 3 (mass moved
+/// between two states, steps 1/32 halved down to 1/1024). Each value is a rollout per feedback,
+/// about 6 ms a point, which is what this test's 16 s go on. Until stop 36 it enumerated Š_24 and
+/// 3000 uniform points (39 s), whose largest value was 0.1208; this search finds 0.1280. And the
+/// witness reproduces the reported left side.
 #[test]
 fn step3_upper_bound_is_above_every_value_found() {
     let m = mfrl::model::cyber::CyberParams::default().build().unwrap();
@@ -293,14 +297,39 @@ fn step3_upper_bound_is_above_every_value_found() {
             .map(|j| (ctx.q_ref_grid[i * nj + j] - ctx.reference.q(mu, j)).abs())
             .fold(0.0, f64::max)
     };
-    let mut pts: Vec<Vec<f64>> = {
-        let g = mfrl::simplex::SimplexGrid::new(24, 4).unwrap();
-        (0..g.size()).map(|i| g.point(i)).collect()
-    };
     let mut rng = <rand_pcg::Pcg64 as rand::SeedableRng>::seed_from_u64(7);
-    pts.extend((0..3000).map(|_| mfrl::simplex::uniform_simplex(4, &mut rng)));
-    let found = pts.iter().map(|p| f(p)).fold(0.0, f64::max);
-    assert!(found >= 0.1127, "the review's value: {found}");
+    let mut pts: Vec<(f64, Vec<f64>)> = (0..300)
+        .map(|_| {
+            let p = mfrl::simplex::uniform_simplex(4, &mut rng);
+            (f(&p), p)
+        })
+        .collect();
+    pts.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut found = pts[0].0;
+    for (mut v, mut p) in pts.into_iter().take(3) {
+        let mut step = 1.0 / 32.0;
+        while step >= 1.0 / 1024.0 {
+            let mut better = None;
+            for (i, j) in (0..4).flat_map(|i| (0..4).map(move |j| (i, j))) {
+                if i == j || p[i] < step {
+                    continue;
+                }
+                let mut q = p.clone();
+                q[i] -= step;
+                q[j] += step;
+                let fq = f(&q);
+                if fq > better.as_ref().map_or(v, |b: &(f64, Vec<f64>)| b.0) {
+                    better = Some((fq, q));
+                }
+            }
+            match better {
+                Some((fq, q)) => (v, p) = (fq, q),
+                None => step /= 2.0,
+            }
+        }
+        found = found.max(v);
+    }
+    assert!(found >= 0.1208, "the enumeration's value: {found}");
     assert!(
         upper >= found + 2.0 * rho,
         "upper {upper} below a value found {found}"
