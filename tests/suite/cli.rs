@@ -387,11 +387,20 @@ fn command_line_wins_over_the_config_file() {
 }
 
 /// `check theorem2 --learner` takes a built-in tabular learner, and refuses one without a table.
+/// On the sweeps' small reference (Š_16), which takes 7.4 s where the default one takes 11.9 s.
 #[test]
 fn check_takes_a_learner() {
+    let cfg = std::env::temp_dir().join(format!("mfrl-cli-small-ref-{}.toml", std::process::id()));
+    std::fs::write(
+        &cfg,
+        "[reference]\nfine_grid = 16\nsample_grid = 4\nsample_random = 40\n",
+    )
+    .unwrap();
     let o = json(&[
         "check",
         "theorem2",
+        "--config",
+        cfg.to_str().unwrap(),
         "--grid",
         "3",
         "--episodes",

@@ -395,11 +395,19 @@ fn mfq_takes_the_ball_and_radius_zero_is_nominal() {
 /// report; a negative radius is refused by name.
 #[test]
 fn check_radius_zero_is_nominal_and_a_radius_is_robust() {
+    // the reference on Š_16 (the sweeps' small one), which halves each check's time (7.6 s to
+    // 3.5 s alone); radius 0 against none is what is compared, on any reference
+    let cfg = write(
+        "check-reference",
+        "[reference]\nfine_grid = 16\nsample_grid = 4\nsample_random = 40\n",
+    );
     let base = [
         "check",
         "theorem2",
         "--model",
         "cyber",
+        "--config",
+        cfg.to_str().unwrap(),
         "--grid",
         "2",
         "--episodes",
@@ -408,7 +416,7 @@ fn check_radius_zero_is_nominal_and_a_radius_is_robust() {
         "5",
         "--json",
     ];
-    // two checks of about 4 s each (step 3's branch-and-bound); its notes carry its seconds
+    // step 3's notes carry its branch-and-bound's seconds
     let notes = |mut v: serde_json::Value| {
         v["upper_note"] = serde_json::Value::Null;
         for s in v["steps"].as_array_mut().unwrap() {
