@@ -89,3 +89,12 @@ def test_ddpg_equals_cli(cli, tmp_path):
     same(kw.report.to_dict() | {"out": None}, want | {"out": None})
     with pytest.raises(ValueError, match="episodez"):
         mfrl.ddpg(model="cyber", out=tmp_path / "bad", episodez=3)
+
+
+def test_a_bad_isa_cap_is_refused(tmp_path, monkeypatch):
+    # MFRL_ISA caps the network core's instruction set; a value naming none is refused before any
+    # work, naming the variable and its values, as the CLI does (exit 2)
+    monkeypatch.setenv("MFRL_ISA", "avx3")
+    with pytest.raises(ValueError, match=r"MFRL_ISA.*avx512, avx2 or portable"):
+        mfrl.ddpg(model="cyber", out=tmp_path / "isa", episodes=1, steps=5, hidden=[8, 8])
+    assert not (tmp_path / "isa").exists()
