@@ -55,7 +55,7 @@ fn peak(each: Duration) -> Option<f64> {
     );
     // under `MFRL_ISA=avx2` the step runs the AVX2 kernels, and its peak is the AVX2 loop's
     if mfrl::learn::kernels::Isa::best() == mfrl::learn::kernels::Isa::Avx512 {
-        // SAFETY: the CPU supports AVX-512F (checked just above).
+        // SAFETY: `Isa::best` gives Avx512 only where the CPU supports AVX-512F (and AVX2, FMA).
         best = best.max(time(
             &|| unsafe { common::fma_rounds_512(black_box(n), 1e-3) },
             192 * n,

@@ -32,10 +32,14 @@ def read_lines(path):
 
 
 def read_run(path):
-    out = {}
+    """run.txt's keys (a key written again, as each resume and re-test appends its own, keeps
+    its last value) and, under "all", every value of each key in order."""
+    out, every = {}, {}
     for l in read_lines(path):
         k, _, v = l.partition(" ")
         out[k] = v
+        every.setdefault(k, []).append(v)
+    out["all"] = every
     return out
 
 
@@ -138,10 +142,11 @@ def table():
         denom = viable - len(missed_eq)
         score = detected / denom if denom else None
         commits = sorted({x.get("commit", "") for x in r["runs"]})
-        reruns = sorted({x["rerun_commit"] for x in r["runs"] if x.get("rerun_commit")})
-        resumes = sorted({x["resume_commit"] for x in r["runs"] if x.get("resume_commit")})
-        # a resumed run's time is its first part's and the resume's (re-tests are not counted)
-        secs = sum(float(x.get("seconds", 0)) + float(x.get("resume_seconds", 0)) for x in r["runs"])
+        reruns = sorted({c for x in r["runs"] for c in x["all"].get("rerun_commit", [])})
+        resumes = sorted({c for x in r["runs"] for c in x["all"].get("resume_commit", [])})
+        # a resumed run's time is its first part's and every resume's (re-tests are not counted)
+        secs = sum(float(x.get("seconds", 0)) + sum(float(v) for v in x["all"].get("resume_seconds", []))
+                   for x in r["runs"])
         st = [stale(c, files) for c in commits]
         rows.append(
             dict(

@@ -1,7 +1,9 @@
 //! `DIR/run.json`, written by every command that takes `--out DIR`: what produced the folder, so
 //! a result can be traced and reproduced — the crate version, the git commit it was built from
-//! (when known), the resolved config, the seed, the CPU features that change the bits (faer and
-//! the network core pick kernels by them), start and end time, and the status.
+//! (when known), the resolved config, the seed, the CPU features (faer picks its kernels by them,
+//! which can change the bits of its f64 products; the network core's f32 kernels and Adam give
+//! the same bits on every instruction set, and `kernels` names the one that ran), start and end
+//! time, and the status.
 
 use std::path::Path;
 use std::time::{SystemTime, UNIX_EPOCH};
@@ -25,9 +27,9 @@ pub struct RunInfo {
     pub seed: Option<u64>,
     /// CPU features detected at run time that select different kernels (and so can change bits).
     pub cpu_features: Vec<String>,
-    /// The instruction set of the network core's kernels and Adam's loop (`avx512`, `avx2` or
-    /// `portable`: `learn::kernels::Isa::best`, which `MFRL_ISA` caps; every one gives the same
-    /// bits).
+    /// The instruction set of the network core's f32 kernels and of Adam's loop (`avx512`, `avx2`
+    /// or `portable`: `learn::kernels::Isa::best`, which `MFRL_ISA` caps; every one gives the
+    /// same bits). The f64 network's products are faer's, which `MFRL_ISA` does not cap.
     pub kernels: String,
     /// Start time, seconds since the Unix epoch.
     pub started: f64,

@@ -93,13 +93,17 @@ pub fn run_all_in(quick: bool, out: &std::path::Path) -> crate::Result<Vec<Check
 }
 
 /// An error naming the first of `names` that is not a check of [`NAMES`], and the list.
+/// An empty list, or an empty name in it, is refused too.
 pub fn check_names(names: &[&str]) -> crate::Result<()> {
+    let allowed = || format!("a comma-separated list of: {}", NAMES.join(", "));
+    if names.is_empty() {
+        return Err(crate::Error::range("--only", "no check", allowed()));
+    }
     match names.iter().find(|n| !NAMES.contains(n)) {
-        Some(bad) => Err(crate::Error::range(
-            "--only",
-            bad,
-            format!("a comma-separated list of: {}", NAMES.join(", ")),
-        )),
+        Some(bad) if bad.is_empty() => {
+            Err(crate::Error::range("--only", "an empty name", allowed()))
+        }
+        Some(bad) => Err(crate::Error::range("--only", format!("`{bad}`"), allowed())),
         None => Ok(()),
     }
 }
@@ -158,7 +162,8 @@ struct Saved {
     result: CheckResult,
 }
 
-/// The Markdown report of a set of results.
+/// The Markdown report of a set of results (the checks of [`NAMES`] without a result are named
+/// below the table as not run).
 pub fn markdown(results: &[CheckResult]) -> String {
     let mut s = String::from("# Paper checks\n\n| check | claim | section | paper | ours | tolerance | result |\n| --- | --- | --- | --- | --- | --- | --- |\n");
     let esc = |t: &str| t.replace('|', "\\|");
@@ -176,6 +181,16 @@ pub fn markdown(results: &[CheckResult]) -> String {
                 (true, Some(false)) => "holds, vacuous here",
                 (true, _) => "pass",
             }
+        ));
+    }
+    let missing: Vec<&str> = NAMES
+        .into_iter()
+        .filter(|n| !results.iter().any(|r| r.name == *n))
+        .collect();
+    if !missing.is_empty() {
+        s.push_str(&format!(
+            "\nNot run here (`--only`): {}.\n",
+            missing.join(", ")
         ));
     }
     s

@@ -164,7 +164,13 @@ fn paper_checks_writes_reports() {
         .filter(|c| c["pass"] == false)
         .collect();
     assert_eq!(failing[0]["name"], "cyber_mu10");
-    assert!(dir.join("report.md").exists() && dir.join("report.json").exists());
+    assert!(dir.join("report.json").exists());
+    // the report names what `--only` left out
+    let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(
+        md.contains("Not run here (`--only`): swarm_ergodic, theorem2, population, swarm_ddpg."),
+        "{md}"
+    );
     // each check was written as it finished; a rerun reuses them (here: a marked result is kept)
     let saved = dir.join("checks").join("corollary3.json");
     let mut v: serde_json::Value =
@@ -387,7 +393,7 @@ fn command_line_wins_over_the_config_file() {
 }
 
 /// `check theorem2 --learner` takes a built-in tabular learner, and refuses one without a table.
-/// On the sweeps' small reference (Š_16), which takes 7.4 s where the default one takes 11.9 s.
+/// On the sweeps' small reference (Š_16): about 7.7 s alone, where the default one took 11.9 s.
 #[test]
 fn check_takes_a_learner() {
     let cfg = std::env::temp_dir().join(format!("mfrl-cli-small-ref-{}.toml", std::process::id()));

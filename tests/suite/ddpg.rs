@@ -408,6 +408,42 @@ fn action_repeat_stores_k_step_transitions() {
     .contains("ddpg.action_repeat"));
 }
 
+/// After its first update a DDPG update allocates nothing (its buffers live in the `Workspace`
+/// and the `Tape`s), in f32 and f64, so its time does not depend on where the allocator puts
+/// buffers (proofs/performance.md, "The cause, and the fix"). The first update does allocate,
+/// which shows that the count sees the update's allocations.
+#[test]
+fn a_warm_update_allocates_nothing() {
+    fn check<T: Real>() {
+        let sim = RelaxedCyber::new(Cyber::default_model()).unwrap();
+        let cfg = DdpgConfig {
+            precision: precision::<T>(),
+            ..small()
+        };
+        let mut s = init::<T, _>(&sim, &cfg).unwrap();
+        train(&sim, &cfg, &mut s, 1, |_| Ok(()), |_| {}).unwrap();
+        let mut work = mfrl::learn::ddpg::Workspace::<T>::default();
+        let mut step = |s: &mut TrainState<T>| {
+            let before = super::allocations_here();
+            std::hint::black_box(mfrl::learn::ddpg::update(
+                &mut s.agent,
+                &s.buffer,
+                &cfg,
+                0.9,
+                &mut s.rng,
+                &mut work,
+            ));
+            super::allocations_here() - before
+        };
+        assert!(step(&mut s) > 0, "{}: the first update allocates", T::NAME);
+        for _ in 0..3 {
+            assert_eq!(step(&mut s), 0, "{}: a warm update allocated", T::NAME);
+        }
+    }
+    check::<f32>();
+    check::<f64>();
+}
+
 /// `final_policy = "target"` evaluates π' (the target actor), "actor" evaluates π; after training
 /// they differ.
 #[test]
