@@ -100,9 +100,7 @@ pub fn check_names(names: &[&str]) -> crate::Result<()> {
         return Err(crate::Error::range("--only", "no check", allowed()));
     }
     match names.iter().find(|n| !NAMES.contains(n)) {
-        Some(bad) if bad.is_empty() => {
-            Err(crate::Error::range("--only", "an empty name", allowed()))
-        }
+        Some(&"") => Err(crate::Error::range("--only", "an empty name", allowed())),
         Some(bad) => Err(crate::Error::range("--only", format!("`{bad}`"), allowed())),
         None => Ok(()),
     }
