@@ -45,6 +45,8 @@ fn strip(rows: Vec<mfrl::sweep::SweepRow>) -> Vec<(String, u64, u64, bool)> {
     v
 }
 
+// About 11 s alone, 21 s beside the other tests: the tiny sweep's four points, then the two that
+// the simulated kill lost, each a Theorem 2 check with its certified bounds.
 #[test]
 fn resume_after_a_kill() {
     let cfg = tiny();

@@ -357,6 +357,8 @@ fn tiny_sweep(dir: &std::path::Path) -> PathBuf {
 /// A sweep row and `check theorem2 --sweep-config C --point KEY` are one computation: the same
 /// bits. And a rerun into the folder with another learner is refused (exit 2, naming the field),
 /// where it used to reuse the MFQ rows as the other learner's; a new value on an axis resumes.
+// About 12 s alone, 24 s beside the other tests: four Theorem 2 checks through the CLI (the
+// sweep's two points, the check of one of them, the resumed third), each with its certified bounds.
 #[test]
 fn one_route_for_a_point_and_a_journal_that_refuses_other_settings() {
     let d = tmpdir("sweep");
