@@ -179,3 +179,25 @@ fn points_flat_is_the_points_in_rank_order() {
         }
     }
 }
+
+/// `project_into` off the simplex, where the floors of n·μ sum past n (which a μ on the simplex
+/// cannot do): it takes one unit from each of the smallest remainders among the coordinates that
+/// have one (lower index first among equal remainders) until the composition sums to n. At
+/// n = 4, μ = (0.85, 0.85, 0.01): the floors (3, 3, 0) exceed 4 by 2, the remainders are
+/// (0.4, 0.4, 0.04), and the third coordinate has no unit to give, so the answer is (2, 2, 0).
+/// The crate's callers give points on the simplex; this pins the branch that guards the rest.
+#[test]
+fn projection_of_a_point_past_the_simplex_gives_a_composition_of_n() {
+    let g = SimplexGrid::new(4, 3).unwrap();
+    let mut k = [9u32; 3];
+    g.project_into(&[0.85, 0.85, 0.01], &mut k);
+    assert_eq!(k, [2, 2, 0]);
+    // and every coordinate has a unit to give: the smallest remainders lose theirs first
+    g.project_into(&[0.6, 0.9, 0.55], &mut k);
+    // 4μ = (2.4, 3.6, 2.2): floors (2, 3, 2) exceed 4 by 3; remainders 0.4, 0.6, 0.2 lose in the
+    // order third, first, second
+    assert_eq!(k, [1, 2, 1]);
+    // equal remainders: the lower indices lose first (4μ = (2.2, 2.2, 2.2), 2 too many)
+    g.project_into(&[0.55, 0.55, 0.55], &mut k);
+    assert_eq!(k, [1, 1, 2]);
+}
