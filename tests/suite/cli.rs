@@ -393,13 +393,14 @@ fn command_line_wins_over_the_config_file() {
 }
 
 /// `check theorem2 --learner` takes a built-in tabular learner, and refuses one without a table.
-/// On the sweeps' small reference (Š_16): about 7.7 s alone, where the default one took 11.9 s.
+/// On the sweeps' small reference (Š_16, rollouts truncated at 1e-6): about 5.2 s alone, where the
+/// default one took 11.9 s.
 #[test]
 fn check_takes_a_learner() {
     let cfg = std::env::temp_dir().join(format!("mfrl-cli-small-ref-{}.toml", std::process::id()));
     std::fs::write(
         &cfg,
-        "[reference]\nfine_grid = 16\nsample_grid = 4\nsample_random = 40\n",
+        "[reference]\ntruncation = 1e-6\nfine_grid = 16\nsample_grid = 4\nsample_random = 40\n",
     )
     .unwrap();
     let o = json(&[

@@ -3,7 +3,7 @@
 //! ‖softmax_τ(x) − argmaxe(x)‖₂ ≤ 2n e^{−τδ} (C2).
 
 use super::common;
-use common::{cases, quick_reference};
+use common::{cases, quick_reference, tight_reference};
 
 use mfrl::learn::mfq::{MfqLearner, MfqSettings};
 use mfrl::learn::Learned;
@@ -91,7 +91,9 @@ fn cyber_corollary3_findings() {
     let r = |n| {
         let s = CheckSettings {
             n,
-            reference: quick_reference(),
+            // the default truncation: K_A's tie tolerance is 2ρ, which the quick one's
+            // ρ ≈ 1.2e-5 would make 0.7 % of K_A at n = 8
+            reference: tight_reference(),
             sample_random: 20,
             ..CheckSettings::default()
         };

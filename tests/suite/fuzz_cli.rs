@@ -467,13 +467,13 @@ fn every_numeric_flag_refuses_out_of_range_and_runs_in_range() {
     let quick = dir.join("quick.toml");
     std::fs::write(
         &quick,
-        "[reference]\nfine_grid = 8\nsample_grid = 3\nsample_random = 10\nmc_paths = 4\n",
+        "[reference]\ntruncation = 1e-6\nfine_grid = 8\nsample_grid = 3\nsample_random = 10\nmc_paths = 4\n",
     )
     .unwrap();
     let ddpg = dir.join("ddpg.toml");
     std::fs::write(
         &ddpg,
-        "model = \"cyber\"\n[ddpg]\nepisodes = 2\nsteps = 10\nhidden = [8, 8]\nbuffer = 100\n[reference]\nfine_grid = 8\nsample_grid = 3\nsample_random = 10\n",
+        "model = \"cyber\"\n[ddpg]\nepisodes = 2\nsteps = 10\nhidden = [8, 8]\nbuffer = 100\n[reference]\ntruncation = 1e-6\nfine_grid = 8\nsample_grid = 3\nsample_random = 10\n",
     )
     .unwrap();
     let q = quick.to_str().unwrap();

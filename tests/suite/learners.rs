@@ -304,7 +304,7 @@ fn example_binary_runs_subcommands_for_its_learner() {
         &config,
         "[sweep]\nn = [2, 3]\ngamma = [0.87]\nkappa = [0.75]\nepisodes = [30]\nnoise = [false]\n\
          seeds = [0]\nvariant = [\"projected\"]\nsample_random = 10\ntaus = [1.0, 10.0]\n\
-         [reference]\nfine_grid = 8\nsample_grid = 4\nsample_random = 10\n\
+         [reference]\ntruncation = 1e-6\nfine_grid = 8\nsample_grid = 4\nsample_random = 10\n\
          [bound]\nmax_cells = 300\nrel_tol = 1e-2\n",
     )
     .unwrap();

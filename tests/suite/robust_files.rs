@@ -395,11 +395,11 @@ fn mfq_takes_the_ball_and_radius_zero_is_nominal() {
 /// report; a negative radius is refused by name.
 #[test]
 fn check_radius_zero_is_nominal_and_a_radius_is_robust() {
-    // the reference on Š_16 (the sweeps' small one), which halves each check's time (7.6 s to
-    // 3.5 s alone); radius 0 against none is what is compared, on any reference
+    // the reference on Š_16 (the sweeps' small one) with rollouts truncated at 1e-6, which
+    // halves each check's time; radius 0 against none is what is compared, on any reference
     let cfg = write(
         "check-reference",
-        "[reference]\nfine_grid = 16\nsample_grid = 4\nsample_random = 40\n",
+        "[reference]\ntruncation = 1e-6\nfine_grid = 16\nsample_grid = 4\nsample_random = 40\n",
     );
     let base = [
         "check",

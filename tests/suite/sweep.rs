@@ -21,6 +21,7 @@ variant = ["projected"]
 sample_random = 5
 taus = [1.0, 10.0]
 [reference]
+truncation = 1e-6
 fine_grid = 8
 sample_grid = 3
 sample_random = 10
@@ -45,7 +46,7 @@ fn strip(rows: Vec<mfrl::sweep::SweepRow>) -> Vec<(String, u64, u64, bool)> {
     v
 }
 
-// About 11 s alone, 21 s beside the other tests: the tiny sweep's four points, then the two that
+// About 7.6 s alone, 14 s beside the other tests: the tiny sweep's four points, then the two that
 // the simulated kill lost, each a Theorem 2 check with its certified bounds.
 #[test]
 fn resume_after_a_kill() {
@@ -222,6 +223,7 @@ variant = ["projected"]
 sample_random = 5
 taus = [1.0]
 [reference]
+truncation = 1e-6
 fine_grid = 8
 sample_grid = 3
 sample_random = 10
@@ -282,6 +284,7 @@ variant = ["projected"]
 sample_random = 5
 taus = [1.0, 10.0]
 [reference]
+truncation = 1e-6
 fine_grid = 8
 sample_grid = 3
 sample_random = 10

@@ -3,7 +3,7 @@
 //! (proofs/theorem2.md T7 names each one beside the step it attacks).
 
 use super::common;
-use common::{light_sup, quick_reference};
+use common::{light_sup, quick_reference, tight_reference};
 
 use mfrl::exact::reference::Reference;
 use mfrl::learn::mfq::{MfqLearner, MfqSettings};
@@ -141,7 +141,7 @@ fn understated_covering_radius_fails_its_audit() {
 #[test]
 fn shifted_reference_fails_its_audits() {
     let m = Cyber::default_model();
-    let s = quick_reference();
+    let s = tight_reference();
     let r = Reference::build(&m, &s).unwrap();
     let rho = r.certificate.bound;
     assert!(rho > 0.0 && rho < 1e-9);

@@ -210,8 +210,8 @@ fn unconverged_exact_solve_is_a_status() {
 /// bound 0.234, so step 3 is proved, not only measured. For the main left side the certified upper
 /// bound is at least the maximised value (a bound below a value found is wrong); Theorem 2 itself is
 /// vacuous at n = 4 (ε' above the trivial bound), so its `certified` says nothing and is not asserted.
-// About 25 s on 2 cores: the certified upper bounds are a branch and bound over the simplex's
-// cells (the default cell budget), the part of the check this test is about.
+// About 8 s alone, 19 s beside the other tests: the certified upper bounds are a branch and bound
+// over the simplex's cells (the default cell budget), the part of the check this test is about.
 #[test]
 fn sups_are_maximised() {
     let m = CyberParams::default().build().unwrap();

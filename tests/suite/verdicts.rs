@@ -347,7 +347,7 @@ fn tiny_sweep(dir: &std::path::Path) -> PathBuf {
         &p,
         "[sweep]\nn = [2, 3]\ngamma = [0.87]\nkappa = [0.75]\nepisodes = [30]\nnoise = [false]\nseeds = [0]\n\
          variant = [\"projected\"]\nsample_random = 10\ntaus = [1.0]\n\
-         [reference]\nfine_grid = 8\nsample_grid = 3\nsample_random = 10\n\
+         [reference]\ntruncation = 1e-6\nfine_grid = 8\nsample_grid = 3\nsample_random = 10\n\
          [bound]\nmax_cells = 300\nrel_tol = 1e-3\n",
     )
     .unwrap();
@@ -357,7 +357,7 @@ fn tiny_sweep(dir: &std::path::Path) -> PathBuf {
 /// A sweep row and `check theorem2 --sweep-config C --point KEY` are one computation: the same
 /// bits. And a rerun into the folder with another learner is refused (exit 2, naming the field),
 /// where it used to reuse the MFQ rows as the other learner's; a new value on an axis resumes.
-// About 12 s alone, 24 s beside the other tests: four Theorem 2 checks through the CLI (the
+// About 8 s alone, 15 s beside the other tests: four Theorem 2 checks through the CLI (the
 // sweep's two points, the check of one of them, the resumed third), each with its certified bounds.
 #[test]
 fn one_route_for_a_point_and_a_journal_that_refuses_other_settings() {

@@ -12,14 +12,29 @@ pub fn cases(n: u32) -> u32 {
 }
 
 /// A small reference (fine grid 16, a residual sample of Š_4 and 60 uniform points): enough for the
-/// cyber and random models, whose candidate policies are exact (bounds ~1e-11, proofs/reference.md).
+/// cyber and random models, whose candidate policies are exact (bounds ~1e-11 at the default
+/// truncation, proofs/reference.md). Its rollouts stop at γ^H·C_f/(1−γ) < 1e-6, not 1e-12: on
+/// cyber that halves their horizon (103 steps, not 202) and most of these tests' time (the
+/// rollouts are most of it), and the truncation enters the certificate's bound, so every bound
+/// stays valid and wider: 1.2e-5 on cyber, not 1.3e-11. The CLI tests' configs set
+/// `truncation = 1e-6` in `[reference]` for the same reason; [`tight_reference`] keeps the default
+/// for the tests where the bound's size matters.
 pub fn quick_reference() -> ReferenceSettings {
     ReferenceSettings {
         fine_grid: 16,
         sample_grid: 4,
         sample_random: 60,
         mc_paths: 8,
+        truncation: 1e-6,
         ..ReferenceSettings::default()
+    }
+}
+
+/// [`quick_reference`] at the default truncation (1e-12), whose bound is ~1e-11.
+pub fn tight_reference() -> ReferenceSettings {
+    ReferenceSettings {
+        truncation: ReferenceSettings::default().truncation,
+        ..quick_reference()
     }
 }
 
