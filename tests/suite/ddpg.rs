@@ -193,7 +193,8 @@ fn cli(args: &[&str]) -> serde_json::Value {
 
 /// `MFRL_ISA` caps the kernels' and Adam's instruction set: 10 episodes of the quick cyber run
 /// leave the same state.json (networks, moments, RNG) byte for byte on the portable loop, on AVX2
-/// and on the CPU's best (run.json's `kernels` names the one that ran); a value that names no instruction set exits 2 and names the variable.
+/// and on the CPU's best (run.json's `kernels` names the one that ran); a value that names no
+/// instruction set, or is not UTF-8, exits 2 and names the variable.
 #[test]
 fn every_instruction_set_gives_the_same_run() {
     let cfgp = format!(
@@ -264,6 +265,25 @@ fn every_instruction_set_gives_the_same_run() {
         !d.join("state.json").exists(),
         "a refused run wrote a state"
     );
+    // a value that is not UTF-8 is refused the same way (lossily printed), not ignored
+    #[cfg(unix)]
+    {
+        use std::os::unix::ffi::OsStrExt;
+        let d = tmp("isa-not-utf8");
+        let out = Command::new(env!("CARGO_BIN_EXE_mfrl"))
+            .args(["ddpg", "--config", &cfgp, "--stop-after", "1", "--out"])
+            .arg(&d)
+            .env("MFRL_ISA", std::ffi::OsStr::from_bytes(b"avx2\xff"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(
+            err.contains("MFRL_ISA") && err.contains("avx2\u{fffd}"),
+            "{err}"
+        );
+        assert!(!d.join("state.json").exists());
+    }
 }
 
 /// The quick cyber config improves the value (direction, not the final targets) and the CLI's
