@@ -2,7 +2,9 @@
 # Mutation testing of the numerical core (cargo mutants; .cargo/mutants.toml; proofs/mutation.md).
 #
 #   scripts/mutants.sh run SCOPE [--shard K/N]   run one scope (or one shard of it); its results
-#                                                are kept in proofs/mutation/SCOPE/ (per shard)
+#                                                are kept in proofs/mutation/SCOPE/ (per shard);
+#                                                stopped by an interrupt, an unsharded run keeps
+#                                                the mutants it finished, marked partial
 #   scripts/mutants.sh rerun SCOPE               re-test the scope's recorded survivors (missed and
 #                                                unviable, less those argued equivalent) and its
 #                                                timeouts (a loaded machine can time a test out) with the
@@ -198,9 +200,25 @@ case $cmd in
       -- -E "$filter"
     rc=$?
     set -e
-    # cargo mutants: 0 all caught, 2 some missed, 3 some timed out, 4 the baseline failed
-    if [ $rc -ne 0 ] && [ $rc -ne 2 ] && [ $rc -ne 3 ]; then
+    # cargo mutants: 0 all caught, 2 some missed, 3 some timed out, 4 the baseline failed; 1 a
+    # usage error or an interrupt (after the mutants it finished: it lists a mutant only once its
+    # outcome is final)
+    done_n=$(cat "$out"/mutants.out/{caught,missed,timeout,unviable}.txt 2>/dev/null | wc -l)
+    if [ $rc -eq 4 ] || { [ $rc -ne 0 ] && [ $rc -ne 2 ] && [ $rc -ne 3 ] && [ "$done_n" -eq 0 ]; }; then
       echo "cargo mutants failed (exit $rc): results not recorded" >&2; exit $rc
+    fi
+    if [ $rc -ne 0 ] && [ $rc -ne 2 ] && [ $rc -ne 3 ]; then
+      # stopped before its end: keep what it finished, marked partial (as record-partial does),
+      # so that `resume` goes on from there; a shard's partial run is not kept (run it again)
+      if [ -n "$shard" ]; then
+        echo "cargo mutants stopped (exit $rc): a shard's partial run is not recorded" >&2; exit $rc
+      fi
+      planned=$(cargo mutants --list "${fargs[@]}" 2>/dev/null | wc -l)
+      record "$dest" "$out" "$(git rev-parse HEAD)" "$files" "$filter" partial \
+        "$(( $(date +%s) - start ))" "$planned"
+      echo "cargo mutants stopped (exit $rc): recorded the $done_n of $planned mutants it finished (partial) in $dest" >&2
+      python3 scripts/mutation_report.py
+      exit $rc
     fi
     record "$dest" "$out" "$(git rev-parse HEAD)" "$files" "$filter" "${shard:-all}" \
       "$(( $(date +%s) - start ))" ""

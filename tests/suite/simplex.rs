@@ -43,6 +43,20 @@ proptest! {
         prop_assert_eq!(g.point(g.project_rank(&mu)), p);
     }
 
+    /// The projection with ties broken the other way (`project_rank_ties_high`) is also a
+    /// Euclidean nearest grid point (brute force over all of Š_n), and away from exact ties it is
+    /// the same point as `project_rank`.
+    #[test]
+    fn projection_ties_high_is_nearest((n, d, mu) in (1usize..9, 2usize..6).prop_flat_map(|(n, d)| (Just(n), Just(d), arb_simplex(d)))) {
+        let g = SimplexGrid::new(n, d).unwrap();
+        let p = g.point(g.project_rank_ties_high(&mu));
+        prop_assert!((p.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        let best = brute_nearest(&all_points(&g), &mu);
+        prop_assert!(dist(&p, &mu) <= best + 1e-12, "ties-high proj {} vs brute {}", dist(&p, &mu), best);
+        // random μ has no exact tie of remainders (almost surely)
+        prop_assert_eq!(g.project_rank_ties_high(&mu), g.project_rank(&mu));
+    }
+
     /// Barycentric weights: ≥ 0, sum 1, at most d vertices, reproduce μ and affine functions.
     #[test]
     fn interpolation_is_barycentric((n, d, mu, a, b) in (1usize..12, 2usize..6).prop_flat_map(|(n, d)| (Just(n), Just(d), arb_simplex(d), prop::collection::vec(-3.0f64..3.0, d), -2.0f64..2.0))) {
@@ -135,6 +149,26 @@ fn tie_rule_lower_index_first() {
     assert_eq!(g.project_checked(&[0.5, 0.5]).unwrap(), vec![1.0, 0.0]);
 }
 
+/// `project_rank_ties_high` gives an exact tie's units to the higher indices (the
+/// lexicographically smaller of the equidistant points), by hand: on 2 states at n = 1 the unit
+/// of (½, ½) goes to the second; on 3 states the remainders of (⅓, ⅓, ⅓) tie, at n = 1 the one
+/// unit goes to the third state and at n = 2 (remainders ⅔) the two go to the second and third;
+/// at n = 4, μ = (0.3, 0.45, 0.25) has floors (1, 1, 1) and remainders (0.2, 0.8, 0.0), so the
+/// unit goes to the second state however ties are broken.
+#[test]
+fn tie_rule_ties_high_higher_index_first() {
+    let cases: [(usize, &[f64], &[f64]); 4] = [
+        (1, &[0.5, 0.5], &[0.0, 1.0]),
+        (1, &[1.0 / 3.0; 3], &[0.0, 0.0, 1.0]),
+        (2, &[1.0 / 3.0; 3], &[0.0, 0.5, 0.5]),
+        (4, &[0.3, 0.45, 0.25], &[0.25, 0.5, 0.25]),
+    ];
+    for (n, mu, want) in cases {
+        let g = SimplexGrid::new(n, mu.len()).unwrap();
+        assert_eq!(g.point(g.project_rank_ties_high(mu)), want, "n = {n}, μ = {mu:?}");
+    }
+}
+
 /// A grid whose size overflows 64 bits is refused by name, not wrapped into a small size (the
 /// size C(n+d−1, d−1) of n = 10⁹ on 16 states is about 10¹²⁰).
 #[test]
@@ -185,7 +219,8 @@ fn points_flat_is_the_points_in_rank_order() {
 /// have one (lower index first among equal remainders) until the composition sums to n. At
 /// n = 4, μ = (0.85, 0.85, 0.01): the floors (3, 3, 0) exceed 4 by 2, the remainders are
 /// (0.4, 0.4, 0.04), and the third coordinate has no unit to give, so the answer is (2, 2, 0).
-/// The crate's callers give points on the simplex; this pins the branch that guards the rest.
+/// The crate's callers give points on the simplex; this pins the branch that guards the rest, in
+/// `project_into` and in `project_rank_ties_high`.
 #[test]
 fn projection_of_a_point_past_the_simplex_gives_a_composition_of_n() {
     let g = SimplexGrid::new(4, 3).unwrap();
@@ -200,4 +235,9 @@ fn projection_of_a_point_past_the_simplex_gives_a_composition_of_n() {
     // equal remainders: the lower indices lose first (4μ = (2.2, 2.2, 2.2), 2 too many)
     g.project_into(&[0.55, 0.55, 0.55], &mut k);
     assert_eq!(k, [1, 1, 2]);
+    // project_rank_ties_high: the same, but among equal remainders the higher index loses first
+    let pt = |mu: &[f64]| g.point(g.project_rank_ties_high(mu));
+    assert_eq!(pt(&[0.85, 0.85, 0.01]), [0.5, 0.5, 0.0]);
+    assert_eq!(pt(&[0.6, 0.9, 0.55]), [0.25, 0.5, 0.25]);
+    assert_eq!(pt(&[0.55, 0.55, 0.55]), [0.5, 0.25, 0.25]);
 }
