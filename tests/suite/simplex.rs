@@ -165,7 +165,11 @@ fn tie_rule_ties_high_higher_index_first() {
     ];
     for (n, mu, want) in cases {
         let g = SimplexGrid::new(n, mu.len()).unwrap();
-        assert_eq!(g.point(g.project_rank_ties_high(mu)), want, "n = {n}, μ = {mu:?}");
+        assert_eq!(
+            g.point(g.project_rank_ties_high(mu)),
+            want,
+            "n = {n}, μ = {mu:?}"
+        );
     }
 }
 
