@@ -551,6 +551,9 @@ fn non_mfrl_lines_are_current() {
     }
 }
 
+/// proofs/*.md's commands: each runs as shown, or is in scripts/doc-commands.sh with its time.
+// About 14 s alone, 18–23 s beside the other tests: it runs every documented command of
+// proofs/ that takes under about 10 s, as many at once as there are cores.
 #[test]
 fn proofs_commands_run_or_are_in_the_slow_script() {
     let mut allowed = BTreeSet::new();
