@@ -61,12 +61,12 @@ EOF
 
 scope_line() { echo "$SCOPES" | grep "^$1|" || { echo "unknown scope '$1'; scopes: $(echo "$SCOPES" | cut -d'|' -f1 | tr '\n' ' ')" >&2; exit 2; }; }
 
-# merge_records DEST OUT SECS LABEL FILTER: fold the outcomes of a re-test or a resumed run (OUT, a
+# merge_records DEST OUT SECS LABEL FILTER COMMIT: fold the outcomes of a re-test or a resumed run (OUT, a
 # mutants.out folder) into the scope's records (DEST): each mutant it tested takes its new outcome,
-# the others keep theirs; run.txt notes LABEL's commit, test filter, count, time and date. With LABEL = resume,
+# the others keep theirs; run.txt notes LABEL's commit (COMMIT, the one tested), test filter, count, time and date. With LABEL = resume,
 # a partial run whose records now hold every planned mutant becomes a complete one (shard all).
 merge_records() {
-  python3 - "$1" "$2" "$(git rev-parse HEAD)" "$3" "$4" "$5" <<'PY'
+  python3 - "$1" "$2" "$6" "$3" "$4" "$5" <<'PY'
 import sys, os, time
 dest, out, commit, secs, label, filt = sys.argv[1:7]
 kinds = ["caught", "missed", "timeout", "unviable"]
@@ -145,27 +145,36 @@ retest() {
   echo "$label $scope: $(( ${#rargs[@]} / 2 )) mutants"
   out="mutants.out-$scope-$label"
   start=$(date +%s)
+  local commit
+  commit=$(git rev-parse HEAD)   # the tests' commit, whatever is committed while it runs
+  rm -rf "$out"   # an earlier re-test's lists are not this one's (see `run`)
   set +e
+  trap ':' INT TERM HUP   # stop cargo mutants, not this script (see `run`)
   cargo mutants --in-place --test-tool nextest --profile mutants --baseline run \
     "${fargs[@]}" "${rargs[@]}" --output "$out" -C --test=suite -- -E "$filter" </dev/null
   rc=$?
+  trap - INT TERM HUP
   set -e
   local done_n
-  done_n=$(cat "$out"/mutants.out/{caught,missed,timeout,unviable}.txt 2>/dev/null | wc -l)
+  done_n=$(cat "$out"/mutants.out/{caught,missed,timeout,unviable}.txt 2>/dev/null | wc -l || true)
   # exit 4: the baseline failed; exit 1 with nothing tested: a usage error (an interrupt also
   # exits 1, after the mutants it finished, which are kept below)
-  if [ $rc -eq 4 ] || { [ $rc -eq 1 ] && [ "$done_n" -eq 0 ]; }; then
+  if [ $rc -eq 4 ] || { [ $rc -ne 0 ] && [ $rc -ne 2 ] && [ $rc -ne 3 ] && [ "$done_n" -eq 0 ]; }; then
     echo "cargo mutants failed (exit $rc: usage, or the baseline failed): records not changed" >&2; exit $rc
   fi
   if [ $rc -ne 0 ] && [ $rc -ne 2 ] && [ $rc -ne 3 ]; then
     # stopped before its end (an interrupt: cargo mutants lists a mutant only once its outcome
     # is final): keep the outcomes it has, so that nothing tested is lost and `resume` goes on
+    if ! git diff --quiet "$rec" -- $files; then
+      echo "cargo mutants stopped (exit $rc) and the files of $scope differ from $rec (a mutant left in place? git diff): records not changed; the lists are in $out" >&2
+      exit $rc
+    fi
     echo "cargo mutants stopped (exit $rc): keeping the $done_n mutants it finished" >&2
-    merge_records "$dest" "$out/mutants.out" "$(( $(date +%s) - start ))" "$label" "$filter"
+    merge_records "$dest" "$out/mutants.out" "$(( $(date +%s) - start ))" "$label" "$filter" "$commit"
     python3 scripts/mutation_report.py
     exit $rc
   fi
-  merge_records "$dest" "$out/mutants.out" "$(( $(date +%s) - start ))" "$label" "$filter"
+  merge_records "$dest" "$out/mutants.out" "$(( $(date +%s) - start ))" "$label" "$filter" "$commit"
   python3 scripts/mutation_report.py
   python3 scripts/mutation_report.py --check "$scope"
 }
@@ -190,7 +199,14 @@ case $cmd in
     fargs=(); for f in $files; do fargs+=(--file "$f"); done
     sargs=(); [ -n "$shard" ] && sargs=(--shard "$shard")
     start=$(date +%s)
+    commit=$(git rev-parse HEAD)   # the commit tested, whatever is committed while it runs
+    # an earlier run's lists are not this run's (cargo mutants moves them aside only once it has
+    # started, so a run that fails before would leave them to be recorded below)
+    rm -rf "$out"
     set +e
+    # SIGINT, SIGTERM or SIGHUP stop cargo mutants (which lists the mutants it finished) and not
+    # this script, which then records them
+    trap ':' INT TERM HUP
     # the test binary goes to the build and the test phase (-C), so that a mutant rebuilds the
     # crate, the one test binary and the `mfrl` binary it runs, and nothing else (not the library's
     # unit-test harness, a second full build of the crate: the few unit tests of these files are
@@ -199,11 +215,12 @@ case $cmd in
       "${fargs[@]}" "${sargs[@]}" --output "$out" -C --test=suite \
       -- -E "$filter"
     rc=$?
+    trap - INT TERM HUP
     set -e
     # cargo mutants: 0 all caught, 2 some missed, 3 some timed out, 4 the baseline failed; 1 a
     # usage error or an interrupt (after the mutants it finished: it lists a mutant only once its
     # outcome is final)
-    done_n=$(cat "$out"/mutants.out/{caught,missed,timeout,unviable}.txt 2>/dev/null | wc -l)
+    done_n=$(cat "$out"/mutants.out/{caught,missed,timeout,unviable}.txt 2>/dev/null | wc -l || true)
     if [ $rc -eq 4 ] || { [ $rc -ne 0 ] && [ $rc -ne 2 ] && [ $rc -ne 3 ] && [ "$done_n" -eq 0 ]; }; then
       echo "cargo mutants failed (exit $rc): results not recorded" >&2; exit $rc
     fi
@@ -213,14 +230,25 @@ case $cmd in
       if [ -n "$shard" ]; then
         echo "cargo mutants stopped (exit $rc): a shard's partial run is not recorded" >&2; exit $rc
       fi
+      # a mutant left in the source (cargo mutants killed before it restored the file) would make
+      # the files not the run's: nothing is recorded then
+      if ! git diff --quiet "$commit" -- $files; then
+        echo "cargo mutants stopped (exit $rc) and the files of $scope differ from $commit (a mutant left in place? git diff): results not recorded; the lists are in $out" >&2
+        exit $rc
+      fi
+      # a complete run on record is not replaced by a partial one
+      if grep -qx 'shard all' "$dest/run.txt" 2>/dev/null; then
+        echo "cargo mutants stopped (exit $rc): $dest holds a complete run, kept; this run's $done_n mutants are in $out" >&2
+        exit $rc
+      fi
       planned=$(cargo mutants --list "${fargs[@]}" 2>/dev/null | wc -l)
-      record "$dest" "$out" "$(git rev-parse HEAD)" "$files" "$filter" partial \
+      record "$dest" "$out" "$commit" "$files" "$filter" partial \
         "$(( $(date +%s) - start ))" "$planned"
       echo "cargo mutants stopped (exit $rc): recorded the $done_n of $planned mutants it finished (partial) in $dest" >&2
       python3 scripts/mutation_report.py
       exit $rc
     fi
-    record "$dest" "$out" "$(git rev-parse HEAD)" "$files" "$filter" "${shard:-all}" \
+    record "$dest" "$out" "$commit" "$files" "$filter" "${shard:-all}" \
       "$(( $(date +%s) - start ))" ""
     echo "recorded in $dest"
     python3 scripts/mutation_report.py

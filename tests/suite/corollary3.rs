@@ -91,8 +91,8 @@ fn cyber_corollary3_findings() {
     let r = |n| {
         let s = CheckSettings {
             n,
-            // the default truncation: K_A's tie tolerance is 2ρ, which the quick one's
-            // ρ ≈ 1.2e-5 would make 0.7 % of K_A at n = 8
+            // the default truncation: K_A's tie tolerance is 2ρ_Q + 1e-12, which the quick
+            // reference (ρ_Q ≈ 1.05e-5 on cyber) would make 0.6 % of K_A at n = 8
             reference: tight_reference(),
             sample_random: 20,
             ..CheckSettings::default()

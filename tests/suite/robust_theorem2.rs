@@ -222,7 +222,6 @@ gap_sample = 2
 [sweep.settings]
 updates = [100000]
 [reference]
-truncation = 1e-6
 fine_grid = 8
 sample_grid = 3
 sample_random = 10

@@ -284,7 +284,6 @@ variant = ["projected"]
 sample_random = 5
 taus = [1.0, 10.0]
 [reference]
-truncation = 1e-6
 fine_grid = 8
 sample_grid = 3
 sample_random = 10

@@ -45,7 +45,7 @@ fn cyber16(m: &Cyber) -> (Context<'_, Cyber>, Learned) {
 }
 
 /// The cyber16 context and table, built once for every test here that uses them (a build takes
-/// about 4 s on a free core, 8 s on a loaded one): each test holds the lock, and the guard puts
+/// a few seconds): each test holds the lock, and the guard puts
 /// back the constants, Q̌, Q_ref on the grid, the table and step 3's cache when dropped, also when
 /// the test fails.
 struct Shared {

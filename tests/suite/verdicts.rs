@@ -253,7 +253,7 @@ fn the_check_verdict_rule() {
 /// step's left side found by a search written here, apart from the crate's maximiser (the review
 /// found 0.1127 at one μ): 300 uniform points, then a pattern search from the best 3 (mass moved
 /// between two states, steps 1/32 halved down to 1/1024). Each value is a rollout per feedback,
-/// about 6 ms a point, which is what this test's 16 s go on. Until stop 36 it enumerated Š_24 and
+/// which is what this test's time goes on (13–17 s beside the other tests, stop 37). Until stop 36 it enumerated Š_24 and
 /// 3000 uniform points (39 s), whose largest value was 0.1208; this search finds 0.1280. And the
 /// witness reproduces the reported left side.
 #[test]
