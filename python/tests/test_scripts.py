@@ -31,6 +31,7 @@ def shuffled(n, seed=0):
 
 
 def test_median_interval_matches_the_sign_test_table(perf):
+    # the median is x_(n//2 + 1), the upper one for an even n (11 of 1..20)
     # n = 20: the 95 % interval of the median is (x_(6), x_(15)) (the sign test's table, e.g.
     # Conover, Practical Nonparametric Statistics, 3rd ed., Table A3: P(Bin(20, 1/2) <= 5) = 0.0207)
     assert perf.median_interval(shuffled(20)) == (11.0, 6.0, 15.0)
@@ -78,16 +79,18 @@ def test_paired_fraction_reads_this_runs_rounds(perf, tmp_path, monkeypatch):
     # n = 7: P(Bin(7, 1/2) = 0) = 1/128 <= 0.025 < 8/128, so the interval is the range
     assert n == 7 and (m, lo, hi) == pytest.approx((0.58, 0.55, 0.61), rel=1e-12)
     assert perf.paired(isa="avx2")["swarm64"][:3] == pytest.approx((0.5, 0.5, 0.5), rel=1e-12)
-    # a file older than the run is not this run's
+    # a file older than the run is not this run's; one written since is
     old = f.stat().st_mtime
     os.utime(f, (old - 100, old - 100))
     assert perf.paired(since=old - 50, isa="avx2") is None
+    assert perf.paired(since=old - 150, isa="avx2")["cyber"][0] == pytest.approx(0.58, rel=1e-12)
 
 
 @pytest.mark.parametrize("p, verdict", [
     ((0.62, 0.60, 0.63, 61), "met"),
     ((0.58, 0.57, 0.599, 61), "not met"),
     ((0.60, 0.595, 0.61, 61), "undecided"),
+    ((0.59, 0.58, 0.60, 61), "undecided"),  # an interval that reaches 60 % does not refute it
     ((0.60, None, None, 5), "too few rounds"),
 ])
 def test_paired_row_reads_the_verdict_from_the_interval(perf, p, verdict):
