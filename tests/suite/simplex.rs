@@ -78,6 +78,41 @@ proptest! {
     }
 }
 
+/// Interpolation where fractional parts of n·(cumulative μ) tie exactly (the property test above
+/// almost surely draws none). The vertex between two tied parts has weight 0 and is left out, so
+/// the order of the tie does not matter; this pins the answer, by hand. At n = 2 on 3 states,
+/// μ = (¼, 0, ¾) has cumulative parts (0.5, 0.5), floors (0, 0): the vertices are (0, 0, 2)/2
+/// with weight 1 − 0.5 and (1, 0, 1)/2 with weight 0.5 − 0; the one between has weight 0. At
+/// n = 4 on 4 states, μ = (⅛, ⅛, ⅛, ⅝) has parts (0.5, 0, 0.5) and floors (0, 1, 1): the vertices
+/// (0, 1, 0, 3)/4 and (1, 0, 1, 2)/4 with weight ½ each (the tie of the first and third parts,
+/// where the third is inserted last, is left out; the second part, 0, gives the last vertex weight
+/// 0.5 − 0 and the first 1 − 0.5).
+#[test]
+fn interpolation_at_exact_ties_of_the_fractional_parts() {
+    let cases: [(usize, &[f64], Vec<(Vec<f64>, f64)>); 2] = [
+        (
+            2,
+            &[0.25, 0.0, 0.75],
+            vec![(vec![0.0, 0.0, 1.0], 0.5), (vec![0.5, 0.0, 0.5], 0.5)],
+        ),
+        (
+            4,
+            &[0.125, 0.125, 0.125, 0.625],
+            vec![
+                (vec![0.0, 0.25, 0.0, 0.75], 0.5),
+                (vec![0.25, 0.0, 0.25, 0.5], 0.5),
+            ],
+        ),
+    ];
+    for (n, mu, want) in cases {
+        let g = SimplexGrid::new(n, mu.len()).unwrap();
+        let mut w = Vec::new();
+        g.interpolate_into(mu, &mut w);
+        let got: Vec<(Vec<f64>, f64)> = w.iter().map(|&(r, x)| (g.point(r), x)).collect();
+        assert_eq!(got, want, "n = {n}, μ = {mu:?}");
+    }
+}
+
 #[test]
 fn rank_unrank_is_a_bijection() {
     for d in 2..=6 {
