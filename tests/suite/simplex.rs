@@ -89,7 +89,9 @@ proptest! {
 /// 0.5 − 0 and the first 1 − 0.5).
 #[test]
 fn interpolation_at_exact_ties_of_the_fractional_parts() {
-    let cases: [(usize, &[f64], Vec<(Vec<f64>, f64)>); 2] = [
+    // (n, μ, the (vertex, weight) pairs in the order interpolate_into gives them)
+    type Case<'a> = (usize, &'a [f64], Vec<(Vec<f64>, f64)>);
+    let cases: [Case; 2] = [
         (
             2,
             &[0.25, 0.0, 0.75],
