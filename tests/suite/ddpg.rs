@@ -201,8 +201,9 @@ fn every_instruction_set_gives_the_same_run() {
         "{}/configs/ddpg-cyber-quick.toml",
         env!("CARGO_MANIFEST_DIR")
     );
-    let run = |isa: Option<&str>| {
-        let d = tmp(&format!("isa-{}", isa.unwrap_or("best")));
+    let run = |isa: Option<&std::ffi::OsStr>| {
+        let name = isa.map_or("best".into(), |v| v.to_string_lossy().into_owned());
+        let d = tmp(&format!("isa-{}", name.replace('\u{fffd}', "-bad")));
         let mut c = Command::new(env!("CARGO_BIN_EXE_mfrl"));
         c.args([
             "ddpg",
@@ -236,7 +237,7 @@ fn every_instruction_set_gives_the_same_run() {
     let uncapped = Isa::ALL.into_iter().find(|i| i.supported()).unwrap();
     assert_eq!(kernels(&best), uncapped.name());
     for isa in ["avx2", "portable"] {
-        let (out, d) = run(Some(isa));
+        let (out, d) = run(Some(isa.as_ref()));
         assert!(
             out.status.success(),
             "{isa}: {}",
@@ -254,7 +255,7 @@ fn every_instruction_set_gives_the_same_run() {
             "MFRL_ISA={isa} changed the run's state"
         );
     }
-    let (out, d) = run(Some("avx3"));
+    let (out, d) = run(Some("avx3".as_ref()));
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(
@@ -269,13 +270,7 @@ fn every_instruction_set_gives_the_same_run() {
     #[cfg(unix)]
     {
         use std::os::unix::ffi::OsStrExt;
-        let d = tmp("isa-not-utf8");
-        let out = Command::new(env!("CARGO_BIN_EXE_mfrl"))
-            .args(["ddpg", "--config", &cfgp, "--stop-after", "1", "--out"])
-            .arg(&d)
-            .env("MFRL_ISA", std::ffi::OsStr::from_bytes(b"avx2\xff"))
-            .output()
-            .unwrap();
+        let (out, d) = run(Some(std::ffi::OsStr::from_bytes(b"avx2\xff")));
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{err}");
         assert!(
