@@ -59,6 +59,11 @@ declared|src/model/declared/checks.rs src/model/declared/lipschitz.rs src/model/
 EOF
 )
 
+# same_code COMMIT FILE...: whether the files' code is the commit's; a change of whole comment
+# lines, line for line, changes no mutant nor its name, and so keeps a scope's records
+# (mutation_report.py's code_changed)
+same_code() { python3 scripts/mutation_report.py --same-code "$@"; }
+
 scope_line() { echo "$SCOPES" | grep "^$1|" || { echo "unknown scope '$1'; scopes: $(echo "$SCOPES" | cut -d'|' -f1 | tr '\n' ' ')" >&2; exit 2; }; }
 
 # merge_records DEST OUT SECS LABEL FILTER COMMIT: fold the outcomes of a re-test or a resumed run (OUT, a
@@ -133,7 +138,7 @@ retest() {
   filter="test(/^(${mods})::/) - test(=learners::example_binary_runs_subcommands_for_its_learner)"
   dest="proofs/mutation/$scope"
   rec=$(awk '$1=="commit"{print $2}' "$dest/run.txt")
-  if ! git diff --quiet "$rec" -- $files; then
+  if ! same_code "$rec" $files; then
     echo "the files of $scope changed since its run at $rec: run the scope again" >&2; exit 2
   fi
   local fargs=() rargs=() f m
@@ -165,7 +170,7 @@ retest() {
   if [ $rc -ne 0 ] && [ $rc -ne 2 ] && [ $rc -ne 3 ]; then
     # stopped before its end (an interrupt: cargo mutants lists a mutant only once its outcome
     # is final): keep the outcomes it has, so that nothing tested is lost and `resume` goes on
-    if ! git diff --quiet "$rec" -- $files; then
+    if ! same_code "$rec" $files; then
       echo "cargo mutants stopped (exit $rc) and the files of $scope differ from $rec (a mutant left in place? git diff): records not changed; the lists are in $out" >&2
       exit $rc
     fi
@@ -232,7 +237,7 @@ case $cmd in
       fi
       # a mutant left in the source (cargo mutants killed before it restored the file) would make
       # the files not the run's: nothing is recorded then
-      if ! git diff --quiet "$commit" -- $files; then
+      if ! same_code "$commit" $files; then
         echo "cargo mutants stopped (exit $rc) and the files of $scope differ from $commit (a mutant left in place? git diff): results not recorded; the lists are in $out" >&2
         exit $rc
       fi
@@ -274,7 +279,7 @@ case $cmd in
     line=$(scope_line "$scope")
     files=$(echo "$line" | cut -d'|' -f2)
     mods=$(echo "$line" | cut -d'|' -f3- )
-    if ! git diff --quiet "$commit" -- $files; then
+    if ! same_code "$commit" $files; then
       echo "the files of $scope changed since $commit: the run's mutants are not these files'" >&2; exit 2
     fi
     out="mutants.out-$scope"

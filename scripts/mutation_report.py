@@ -6,6 +6,9 @@
     scripts/mutation_report.py --check [SCOPE...]  the gate: exit 1 when a scope (default: every
                                         scope) scores under its floor (proofs/mutation/floors.txt)
                                         or has no recorded run
+    scripts/mutation_report.py --same-code COMMIT FILE...  exit 0 when the files' code is the
+                                        commit's (changes of whole comment lines aside: see
+                                        `code_changed`), 1 when it differs (scripts/mutants.sh's check)
 
 Per scope, proofs/mutation/SCOPE/ holds cargo-mutants' lists (caught, missed, timeout, unviable),
 either directly or per shard (shard-K-of-N/), and run.txt (commit, files, filter, time). A missed
@@ -78,16 +81,42 @@ def scope_order():
     return [(l.split("|")[0], l.split("|")[1]) for l in block.splitlines() if l.strip()]
 
 
+def code_changed(commit, files, root=ROOT):
+    """Whether the files' code differs from the commit's: True, False, or None when git fails.
+    A change of whole comment lines, line for line (as many lines removed as added, in the same
+    place, each a `//` line on both sides), is not a change of code: it changes no mutant, nor
+    any mutant's name (its line and column), so the results recorded at the commit still hold."""
+    r = subprocess.run(
+        ["git", "diff", "-U0", "--no-color", "--no-ext-diff", commit, "--"] + files,
+        cwd=root,
+        capture_output=True,
+        text=True,
+    )
+    if r.returncode != 0:
+        return None
+    hunk = re.compile(r"^@@ -(\d+)(?:,(\d+))? \+(\d+)(?:,(\d+))? @@")
+    for l in r.stdout.splitlines():
+        if l.startswith(("diff ", "index ", "--- ", "+++ ")):
+            continue
+        m = hunk.match(l)
+        if m:
+            a, b, c, d = (int(x) if x is not None else 1 for x in m.groups())
+            if (a, b) != (c, d):
+                return True
+        elif l.startswith(("-", "+")):
+            if not l[1:].lstrip().startswith("//"):
+                return True
+        else:
+            return True  # a mode change, a rename, a binary file: not a comment
+    return False
+
+
 def stale(commit, files):
-    """Whether the scope's files changed since the commit its results were recorded at."""
+    """Whether the scope's files changed (their code: `code_changed`) since the commit its
+    results were recorded at."""
     if not commit:
         return None
-    r = subprocess.run(
-        ["git", "diff", "--quiet", commit, "--"] + files.split(),
-        cwd=ROOT,
-        capture_output=True,
-    )
-    return None if r.returncode not in (0, 1) else r.returncode == 1
+    return code_changed(commit, files.split())
 
 
 def scope_results(scope):
@@ -255,6 +284,14 @@ def replace_between(path, begin, end, text):
 
 
 def main():
+    if sys.argv[1:2] == ["--same-code"]:
+        # scripts/mutants.sh's check that a scope's files are as at its recorded run
+        if len(sys.argv) < 4:
+            sys.exit("usage: mutation_report.py --same-code COMMIT FILE...")
+        changed = code_changed(sys.argv[2], sys.argv[3:])
+        if changed is None:
+            sys.exit(f"git diff {sys.argv[2]} failed")
+        sys.exit(1 if changed else 0)
     rows, tot, survivors, unused = table()
     text, s_raw, s, ran, notrun = render(rows, tot, survivors, unused)
     if "--check" in sys.argv:
