@@ -229,8 +229,8 @@ impl SimplexGrid {
     }
 
     /// The rank of the nearest grid point with exact ties broken the other way: among equal
-    /// remainders the unit goes to the higher index, so of two equidistant points the
-    /// lexicographically smaller composition wins ([`SimplexGrid::project_rank`] gives it to the
+    /// remainders the unit goes to the higher index, so for μ on the simplex the lexicographically
+    /// smaller of two equidistant points wins ([`SimplexGrid::project_rank`] gives the unit to the
     /// lower index). On the SIS benchmark of Laurière, Neufeld and Park this is the choice their
     /// scipy `KDTree.query` made in all five exact ties; on their SEIR and systemic-risk grids the
     /// tree's choice follows no such rule (proofs/robust.md R7).
