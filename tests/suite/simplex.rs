@@ -282,3 +282,63 @@ fn projection_of_a_point_past_the_simplex_gives_a_composition_of_n() {
     assert_eq!(pt(&[0.6, 0.9, 0.55]), [0.25, 0.5, 0.25]);
     assert_eq!(pt(&[0.55, 0.55, 0.55]), [0.5, 0.25, 0.25]);
 }
+
+/// `uniform_simplex` draws Dirichlet(1, …, 1): each coordinate's law is Beta(1, d − 1), whose
+/// CDF is 1 − (1 − t)^(d−1). The Kolmogorov–Smirnov statistic √n·D of 20 000 draws exceeds 1.95
+/// with probability 0.1 % under that law (Kolmogorov's limit law); normalised draws of another
+/// law fail it by far (e.g. −ln(1 + u) in place of the exponential −ln(1 − u): √n·D ≈ 17–24).
+#[test]
+fn uniform_simplex_has_dirichlet_one_marginals() {
+    let n = 20_000;
+    for d in [2usize, 3, 5] {
+        let mut rng = Pcg64::seed_from_u64(20261224 + d as u64);
+        let draws: Vec<Vec<f64>> = (0..n).map(|_| uniform_simplex(d, &mut rng)).collect();
+        for p in &draws {
+            assert_eq!(p.len(), d);
+            assert!(p.iter().all(|&x| (0.0..=1.0).contains(&x)), "{p:?}");
+            assert!((p.iter().sum::<f64>() - 1.0).abs() < 1e-15, "{p:?}");
+        }
+        for j in 0..d {
+            let mut xs: Vec<f64> = draws.iter().map(|p| p[j]).collect();
+            xs.sort_by(f64::total_cmp);
+            let cdf = |t: f64| 1.0 - (1.0 - t).powi(d as i32 - 1);
+            let ks = xs
+                .iter()
+                .enumerate()
+                .map(|(i, &x)| {
+                    let f = cdf(x);
+                    ((i + 1) as f64 / n as f64 - f)
+                        .abs()
+                        .max((f - i as f64 / n as f64).abs())
+                })
+                .fold(0.0, f64::max);
+            let stat = ks * (n as f64).sqrt();
+            assert!(stat < 1.95, "d = {d}, coordinate {j}: √n·D = {stat}");
+        }
+    }
+}
+
+/// `TieRule` reads its two names (and nothing else: the error names the setting and the
+/// choices), writes them back, and projects as the rule it names: on the exact tie (½, ½) at
+/// n = 1 the two rules give the two different points, (1, 0) and (0, 1).
+#[test]
+fn tie_rules_parse_name_and_project() {
+    use mfrl::simplex::TieRule;
+    assert_eq!(TieRule::parse("nearest").unwrap(), TieRule::Nearest);
+    assert_eq!(TieRule::parse("ties-high").unwrap(), TieRule::TiesHigh);
+    assert_eq!(TieRule::default(), TieRule::Nearest);
+    for rule in [TieRule::Nearest, TieRule::TiesHigh] {
+        assert_eq!(TieRule::parse(rule.name()).unwrap(), rule);
+    }
+    for bad in ["", "Nearest", "ties_high", "high"] {
+        let e = TieRule::parse(bad).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            format!("unknown projection `{bad}`: expected one of nearest, ties-high")
+        );
+    }
+    let g = SimplexGrid::new(1, 2).unwrap();
+    let mu = [0.5, 0.5];
+    assert_eq!(g.point(TieRule::Nearest.project(&g, &mu)), vec![1.0, 0.0]);
+    assert_eq!(g.point(TieRule::TiesHigh.project(&g, &mu)), vec![0.0, 1.0]);
+}
