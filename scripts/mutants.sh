@@ -64,6 +64,14 @@ EOF
 # (mutation_report.py's code_changed)
 same_code() { python3 scripts/mutation_report.py --same-code "$@"; }
 
+# The crate's opt-level in a scope's run (CARGO_PROFILE_MUTANTS_OPT_LEVEL; the dependencies stay
+# at 3): 0 for the scopes whose tests are light, where a one-line change rebuilds in about 8 s
+# against 25-70 s at opt-level 1 and the tests take a few seconds more; 1 (the profile's) for the
+# others, whose tests run about 10x slower at 0 (proofs/mutation.md, "Cost per mutant"). run.txt
+# records the level of each run, re-test and resume.
+OPT0_SCOPES="simplex formula declared"
+opt_level() { case " $OPT0_SCOPES " in *" $1 "*) echo 0 ;; *) echo 1 ;; esac; }
+
 scope_line() { echo "$SCOPES" | grep "^$1|" || { echo "unknown scope '$1'; scopes: $(echo "$SCOPES" | cut -d'|' -f1 | tr '\n' ' ')" >&2; exit 2; }; }
 
 # merge_records DEST OUT SECS LABEL FILTER COMMIT: fold the outcomes of a re-test or a resumed run (OUT, a
@@ -95,6 +103,7 @@ elif label == "resume":
     lines = [f"mutants {total}" if l.startswith("mutants ") else l for l in lines]
 lines += [f"{label}_commit {commit}", f"{label}_filter {filt}", f"{label}_mutants {len(tested)}",
           f"{label}_seconds {secs}",
+          f"{label}_opt_level {os.environ.get('CARGO_PROFILE_MUTANTS_OPT_LEVEL', '1')}",
           f"{label}_date {time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}"]
 with open(run, "w") as f:
     f.writelines(l + "\n" for l in lines)
@@ -123,6 +132,7 @@ record() {
     echo "seconds $secs"
     echo "seconds_per_mutant $(awk "BEGIN{printf \"%.1f\", $secs/($total>0?$total:1)}")"
     echo "cores $(nproc)"
+    echo "opt_level ${CARGO_PROFILE_MUTANTS_OPT_LEVEL:-1}"
     echo "date $(date -u +%FT%TZ)"
   } > "$dest/run.txt"
 }
@@ -153,6 +163,8 @@ retest() {
   local commit
   commit=$(git rev-parse HEAD)   # the tests' commit, whatever is committed while it runs
   rm -rf "$out"   # an earlier re-test's lists are not this one's (see `run`)
+  export CARGO_PROFILE_MUTANTS_OPT_LEVEL
+  CARGO_PROFILE_MUTANTS_OPT_LEVEL=$(opt_level "$scope")
   set +e
   trap ':' INT TERM HUP   # stop cargo mutants, not this script (see `run`)
   cargo mutants --in-place --test-tool nextest --profile mutants --baseline run \
@@ -208,6 +220,8 @@ case $cmd in
     # an earlier run's lists are not this run's (cargo mutants moves them aside only once it has
     # started, so a run that fails before would leave them to be recorded below)
     rm -rf "$out"
+    export CARGO_PROFILE_MUTANTS_OPT_LEVEL
+    CARGO_PROFILE_MUTANTS_OPT_LEVEL=$(opt_level "$scope")
     set +e
     # SIGINT, SIGTERM or SIGHUP stop cargo mutants (which lists the mutants it finished) and not
     # this script, which then records them
@@ -289,6 +303,8 @@ case $cmd in
     planned=$(cargo mutants --list "${fargs[@]}" 2>/dev/null | wc -l)
     # from the list written at the start to the last outcome written
     secs=$(( $(stat -c %Y "$out/mutants.out/outcomes.json") - $(stat -c %Y "$out/mutants.out/mutants.json") ))
+    # the level `run` uses for the scope (the stopped run's, unless the table changed since)
+    CARGO_PROFILE_MUTANTS_OPT_LEVEL=$(opt_level "$scope")
     record "$dest" "$out" "$commit" "$files" \
       "test(/^(${mods})::/) - test(=learners::example_binary_runs_subcommands_for_its_learner)" \
       partial "$secs" "$planned"
