@@ -1,12 +1,17 @@
 //! Records the git commit the crate is built from (for `run.json`), when built inside a git
-//! checkout; otherwise nothing.
+//! checkout of this crate; otherwise nothing.
 //!
-//! The script reruns when HEAD moves: it names HEAD's file and the checked-out branch's ref
-//! (loose, and `packed-refs`) as git resolves them, so that a worktree (where `.git` is a file,
-//! not a folder) works too. It names only paths that exist: cargo treats a missing path as
-//! changed, and would rerun the script, and rebuild the crate, on every build.
+//! The script reruns when HEAD moves: it names HEAD's file, HEAD's reflog (appended at every
+//! commit and checkout), a reftable repository's table folder and, on a branch, the branch's
+//! loose ref, `packed-refs` and the branch refs' folder (a commit on a branch that was only in
+//! `packed-refs` writes its loose ref there), each as git resolves it, so that a worktree (where
+//! `.git` is a file, not a folder) works too. It names only paths that exist: cargo treats a
+//! missing path as changed, and would rerun the script, and rebuild the crate, on every build.
+//! Only a checkout of this crate itself counts: a copy vendored inside another repository
+//! records no commit (that repository's HEAD would not be this crate's). Uncommitted changes are
+//! not recorded.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// The trimmed standard output of `git ARGS`, or None when git fails or is absent.
@@ -22,10 +27,22 @@ fn git(args: &[&str]) -> Option<String> {
 
 fn main() {
     let mut watched = Vec::new();
-    if git(&["rev-parse", "--is-inside-work-tree"]).as_deref() == Some("true") {
-        let mut names = vec!["HEAD".to_string(), "packed-refs".to_string()];
+    let mut commit = String::new();
+    let here = std::env::var("CARGO_MANIFEST_DIR").ok().map(PathBuf::from);
+    let top = git(&["rev-parse", "--show-toplevel"]).map(PathBuf::from);
+    let own_checkout = match (
+        here.and_then(|p| p.canonicalize().ok()),
+        top.and_then(|p| p.canonicalize().ok()),
+    ) {
+        (Some(h), Some(t)) => h == t,
+        _ => false,
+    };
+    if own_checkout {
+        let mut names = vec!["HEAD".to_string(), "logs/HEAD".into(), "reftable".into()];
+        // on a branch, its ref moves without HEAD's file: watch it where it may be (a detached
+        // HEAD moves only with HEAD's file, and a commit on another branch is not this build's)
         if let Some(branch) = git(&["symbolic-ref", "-q", "HEAD"]) {
-            names.push(branch);
+            names.extend([branch, "packed-refs".into(), "refs/heads".into()]);
         }
         for name in names {
             if let Some(path) = git(&["rev-parse", "--git-path", &name]) {
@@ -34,6 +51,7 @@ fn main() {
                 }
             }
         }
+        commit = git(&["rev-parse", "HEAD"]).unwrap_or_default();
     }
     if watched.is_empty() {
         // outside a checkout: run once (cargo's default would rerun on any file's change)
@@ -42,6 +60,5 @@ fn main() {
     for path in &watched {
         println!("cargo:rerun-if-changed={path}");
     }
-    let commit = git(&["rev-parse", "HEAD"]).unwrap_or_default();
     println!("cargo:rustc-env=MFRL_GIT_COMMIT={commit}");
 }

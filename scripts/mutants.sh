@@ -29,7 +29,8 @@
 #
 # Each scope runs only the test modules that exercise it (a nextest filter over the one test
 # binary tests/suite), with fail-fast, under the `mutants` profile
-# (dependencies at opt-level 3, the crate at opt-level 1, incremental), after a verified baseline;
+# (dependencies at opt-level 3, the crate at opt-level 1, or 0 for the scopes in OPT0_SCOPES,
+# incremental), after a verified baseline;
 # a mutant's tests time out at 3× the baseline's. Needs cargo-mutants and cargo-nextest
 # (`cargo install cargo-mutants cargo-nextest`).
 set -euo pipefail

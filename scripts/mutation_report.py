@@ -81,33 +81,110 @@ def scope_order():
     return [(l.split("|")[0], l.split("|")[1]) for l in block.splitlines() if l.strip()]
 
 
+def line_starts_in_code(text):
+    """For each line of the Rust source `text`, whether it starts outside any string literal
+    (plain, byte or raw) and block comment (nested), by a small lexer; char literals are skipped
+    so that a '"' does not open a string, and a lifetime's quote is left alone."""
+    out, i, n = [], 0, len(text)
+    state, depth, hashes = "code", 0, 0
+    at_line_start = True
+    while i < n:
+        if at_line_start:
+            out.append(state == "code")
+            at_line_start = False
+        c = text[i]
+        if c == "\n":
+            at_line_start = True
+            i += 1
+            continue
+        if state == "code":
+            if text.startswith("//", i):
+                j = text.find("\n", i)
+                i = n if j < 0 else j
+            elif text.startswith("/*", i):
+                state, depth, i = "block", 1, i + 2
+            elif c == '"':
+                state, i = "str", i + 1
+            elif c == "r" and re.match(r'r#*"', text[i:]) and (i == 0 or not (text[i - 1].isalnum() or text[i - 1] == "_") or text[i - 1] == "b"):
+                m = re.match(r'r(#*)"', text[i:])
+                state, hashes, i = "raw", len(m.group(1)), i + len(m.group(0))
+            elif c == "'":
+                if text.startswith("\\", i + 1):
+                    j = text.find("'", i + 3)
+                    i = n if j < 0 else j + 1
+                elif i + 2 < n and text[i + 2] == "'" and text[i + 1] != "\n":
+                    i += 3
+                else:
+                    i += 1  # a lifetime or a label
+            else:
+                i += 1
+        elif state == "block":
+            if text.startswith("/*", i):
+                depth, i = depth + 1, i + 2
+            elif text.startswith("*/", i):
+                depth, i = depth - 1, i + 2
+                if depth == 0:
+                    state = "code"
+            else:
+                i += 1
+        elif state == "str":
+            if c == "\\":
+                i += 2 if i + 1 < n and text[i + 1] != "\n" else 1
+            elif c == '"':
+                state, i = "code", i + 1
+            else:
+                i += 1
+        else:  # raw string
+            if c == '"' and text.startswith("#" * hashes, i + 1):
+                state, i = "code", i + 1 + hashes
+            else:
+                i += 1
+    return out
+
+
 def code_changed(commit, files, root=ROOT):
     """Whether the files' code differs from the commit's: True, False, or None when git fails.
-    A change of whole comment lines, line for line (as many lines removed as added, in the same
-    place, each a `//` line on both sides), is not a change of code: it changes no mutant, nor
-    any mutant's name (its line and column), so the results recorded at the commit still hold."""
-    r = subprocess.run(
-        ["git", "diff", "-U0", "--no-color", "--no-ext-diff", commit, "--"] + files,
-        cwd=root,
-        capture_output=True,
-        text=True,
-    )
-    if r.returncode != 0:
-        return None
-    hunk = re.compile(r"^@@ -(\d+)(?:,(\d+))? \+(\d+)(?:,(\d+))? @@")
-    for l in r.stdout.splitlines():
-        if l.startswith(("diff ", "index ", "--- ", "+++ ")):
+    A change of whole comment lines, line for line (the same number of lines, and each line that
+    differs a `//` line on both sides that starts outside any string literal and block comment:
+    `line_starts_in_code`), is not a change of code: it changes no mutant, nor any mutant's name
+    (its line and column), so the results recorded at the commit still hold. Doc comments
+    (`///`, `//!`) count as comments only in a file that does not mention clap, whose derives
+    read them as help text."""
+    for f in files:
+        old = subprocess.run(["git", "show", f"{commit}:{f}"], cwd=root, capture_output=True)
+        if old.returncode != 0:
+            ok = subprocess.run(["git", "rev-parse", "--verify", "--quiet", f"{commit}^{{commit}}"], cwd=root, capture_output=True)
+            if ok.returncode != 0:
+                return None
+            if os.path.exists(os.path.join(root, f)):
+                return True  # a file added since
+            continue  # absent then and now
+        path = os.path.join(root, f)
+        if not os.path.exists(path):
+            return True  # a file deleted since
+        with open(path, "rb") as fh:
+            new_b = fh.read()
+        if new_b == old.stdout:
             continue
-        m = hunk.match(l)
-        if m:
-            a, b, c, d = (int(x) if x is not None else 1 for x in m.groups())
-            if (a, b) != (c, d):
+        try:
+            a, b = old.stdout.decode("utf-8"), new_b.decode("utf-8")
+        except UnicodeDecodeError:
+            return True
+        la, lb = a.split("\n"), b.split("\n")
+        if len(la) != len(lb):
+            return True
+        ca, cb = line_starts_in_code(a), line_starts_in_code(b)
+        docs_read = "clap" in a or "clap" in b
+        for k, (x, y) in enumerate(zip(la, lb)):
+            if x == y:
+                continue
+            xs, ys = x.lstrip(), y.lstrip()
+            if not (k < len(ca) and k < len(cb) and ca[k] and cb[k]):
                 return True
-        elif l.startswith(("-", "+")):
-            if not l[1:].lstrip().startswith("//"):
+            if not (xs.startswith("//") and ys.startswith("//")):
                 return True
-        else:
-            return True  # a mode change, a rename, a binary file: not a comment
+            if docs_read and (xs.startswith(("///", "//!")) or ys.startswith(("///", "//!"))):
+                return True
     return False
 
 

@@ -30,15 +30,21 @@ def report():
     return mod
 
 
+def git(repo, *args):
+    subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@t", *args], cwd=repo, check=True, capture_output=True)
+
+
+def commit(repo, text):
+    (repo / "a.rs").write_text(text)
+    git(repo, "commit", "-qam", "next")
+
+
 @pytest.fixture
 def repo(tmp_path):
-    def git(*args):
-        subprocess.run(["git", *args], cwd=tmp_path, check=True, capture_output=True)
-
-    git("init", "-q")
+    git(tmp_path, "init", "-q")
     (tmp_path / "a.rs").write_text(CODE)
-    git("add", "a.rs")
-    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "one")
+    git(tmp_path, "add", "a.rs")
+    git(tmp_path, "commit", "-qm", "one")
     return tmp_path
 
 
@@ -62,6 +68,52 @@ def test_code_and_line_shifts_void_the_records(report, repo):
     # a line of code turned into a comment, and a comment into code
     assert changed(report, repo, CODE.replace("    a + b", "    // a + b")) is True
     assert changed(report, repo, CODE.replace("// plain", "let _c = 0;")) is True
+
+
+def test_comment_lines_inside_strings_and_block_comments_are_code(report, repo):
+    # a `//` line inside a multi-line string literal is the string's text
+    text = CODE + 'pub const S: &str = "a\\\n// b";\n'
+    commit(repo, text)
+    assert changed(report, repo, text.replace("// b", "// c")) is True
+    # so is one inside a raw string, and one inside a (nested) block comment is the comment's
+    # text but follows no rule of ours: both count as changes
+    for before, after in [
+        ('pub const R: &str = r#"x\n// b\n"#;\n', 'pub const R: &str = r#"x\n// c\n"#;\n'),
+        ("/* a /* b */\n// b\n*/\n", "/* a /* b */\n// c\n*/\n"),
+    ]:
+        base = CODE + before
+        commit(repo, base)
+        assert changed(report, repo, base) is False
+        assert changed(report, repo, CODE + after) is True, after
+        # and a comment after the block or string, back in code, is a comment
+        assert changed(report, repo, base + "// tail\n") is True  # a line added
+    # a char literal '"' does not open a string: the comment below it is a comment
+    base = CODE + "pub const Q: char = '\"';\n// q\n"
+    commit(repo, base)
+    assert changed(report, repo, base.replace("// q", "// r")) is False
+
+
+def test_a_removed_line_that_looks_like_a_diff_header_is_code(report, repo):
+    # `-- b` at column 0 would print as `--- b` in a diff, like a file header
+    text = CODE.replace("    a + b", "-- b")
+    assert changed(report, repo, text) is True
+
+
+def test_doc_comments_are_code_where_clap_reads_them(report, repo):
+    clap = "use clap::Parser;\n" + CODE
+    commit(repo, clap)
+    assert changed(report, repo, clap.replace("/// The sum.", "/// The total.")) is True
+    assert changed(report, repo, clap.replace("// plain", "// the plain sum")) is False
+
+
+def test_added_and_deleted_files(report, repo):
+    (repo / "a.rs").unlink()
+    assert report.code_changed("HEAD", ["a.rs"], root=repo) is True
+    (repo / "a.rs").write_text(CODE)
+    (repo / "b.rs").write_text("// new\n")
+    assert report.code_changed("HEAD", ["a.rs", "b.rs"], root=repo) is True
+    (repo / "b.rs").unlink()
+    assert report.code_changed("HEAD", ["a.rs", "b.rs"], root=repo) is False
 
 
 def test_an_unknown_commit_is_neither(report, repo):

@@ -116,11 +116,20 @@ fn precedence_and_associativity() {
         ("6 < 2 + 3", 0.0),
         ("(1 < 2) + 1", 2.0),
         ("1 + 2 * 3 >= 7", 1.0),
-        ("-x * y", -6.0),
         ("x - -y", 5.0),
     ] {
         assert_eq!(ev(src, &ENV), want, "{src}");
     }
+}
+
+#[test]
+fn unary_minus_binds_looser_than_power_and_tighter_than_products() {
+    // (−x)·y and −(x·y) have the same bits, so the trees are compared
+    let neg = |e: Expr| Expr::Neg(Box::new(e));
+    let bin = |op, a: Expr, b: Expr| Expr::Bin(op, Box::new(a), Box::new(b));
+    assert_eq!(p("-x * y"), bin(Bin::Mul, neg(Expr::Var(0)), Expr::Var(1)));
+    assert_eq!(p("-x ^ 2"), neg(Expr::PowI(Box::new(Expr::Var(0)), 2)));
+    assert_eq!(p("x - -y"), bin(Bin::Sub, Expr::Var(0), neg(Expr::Var(1))));
 }
 
 #[test]

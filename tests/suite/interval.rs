@@ -338,7 +338,8 @@ fn random_boxes_enclose_values_and_gradients() {
                 assert!(encloses(d.v, v), "{src} at {pt:?}: {v} not in {:?}", d.v);
                 let g = grad(pt[0], pt[1], pt[2]);
                 for k in 0..3 {
-                    // the closed form is computed in floats: allow its rounding
+                    // the closed form is computed in floats, a few roundings of 2⁻⁵³ each: 10⁻¹²
+                    // is thousands of them, and still far below the O(1) error of a wrong rule
                     let tol = 1e-12 * (1.0 + g[k].abs());
                     assert!(
                         d.g[k].lo - tol <= g[k] && g[k] <= d.g[k].hi + tol,

@@ -286,17 +286,20 @@ fn projection_of_a_point_past_the_simplex_gives_a_composition_of_n() {
 /// `uniform_simplex` draws Dirichlet(1, …, 1): each coordinate's law is Beta(1, d − 1), whose
 /// CDF is 1 − (1 − t)^(d−1). The Kolmogorov–Smirnov statistic √n·D of 20 000 draws exceeds 1.95
 /// with probability 0.1 % under that law (Kolmogorov's limit law); normalised draws of another
-/// law fail it by far (e.g. −ln(1 + u) in place of the exponential −ln(1 − u): √n·D ≈ 17–24).
+/// law fail it by far (e.g. −ln(1 + u) in place of the exponential −ln(1 − u): √n·D ≈ 16–24).
 #[test]
 fn uniform_simplex_has_dirichlet_one_marginals() {
     let n = 20_000;
     for d in [2usize, 3, 5] {
         let mut rng = Pcg64::seed_from_u64(20261224 + d as u64);
         let draws: Vec<Vec<f64>> = (0..n).map(|_| uniform_simplex(d, &mut rng)).collect();
+        // the sum's rounding: s = Σx to (d − 1)u relative, each quotient to u, their sum to
+        // (d − 1)u, with u = 2⁻⁵³: below 2d·u = d·ε
+        let tol = d as f64 * f64::EPSILON;
         for p in &draws {
             assert_eq!(p.len(), d);
             assert!(p.iter().all(|&x| (0.0..=1.0).contains(&x)), "{p:?}");
-            assert!((p.iter().sum::<f64>() - 1.0).abs() < 1e-15, "{p:?}");
+            assert!((p.iter().sum::<f64>() - 1.0).abs() <= tol, "{p:?}");
         }
         for j in 0..d {
             let mut xs: Vec<f64> = draws.iter().map(|p| p[j]).collect();
@@ -341,4 +344,20 @@ fn tie_rules_parse_name_and_project() {
     let mu = [0.5, 0.5];
     assert_eq!(g.point(TieRule::Nearest.project(&g, &mu)), vec![1.0, 0.0]);
     assert_eq!(g.point(TieRule::TiesHigh.project(&g, &mu)), vec![0.0, 1.0]);
+}
+
+/// A draw u = 0 exactly (rand's f64 is uniform on [0, 1), so 0 is a possible draw) is the
+/// exponential −ln(1 − 0) = −0, a coordinate 0 of the point, not a NaN: a Pcg64 state whose
+/// first two draws are exactly 0 (the generator's state chosen so that its output's two halves
+/// are equal, which makes the first output 0) gives the point (0, 0, 1) on 3 states.
+#[test]
+fn uniform_simplex_takes_a_zero_draw_to_a_zero_coordinate() {
+    use rand::Rng;
+    let rng = Pcg64::new(0xec80_8b1d_306a_6c44_5ae9_c142_5717_8dc9, 0);
+    let mut probe = rng.clone();
+    let u: [f64; 3] = [probe.random(), probe.random(), probe.random()];
+    assert_eq!(&u[..2], &[0.0, 0.0], "the state's first draws: {u:?}");
+    let p = uniform_simplex(3, &mut rng.clone());
+    assert!(p.iter().all(|x| x.is_finite()), "{p:?}");
+    assert_eq!(p, vec![0.0, 0.0, 1.0]);
 }
