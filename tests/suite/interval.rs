@@ -337,15 +337,13 @@ fn random_boxes_enclose_values_and_gradients() {
                 let v = e.eval(&pt);
                 assert!(encloses(d.v, v), "{src} at {pt:?}: {v} not in {:?}", d.v);
                 let g = grad(pt[0], pt[1], pt[2]);
-                for k in 0..3 {
+                for (k, (&gk, dk)) in g.iter().zip(&d.g).enumerate() {
                     // the closed form is computed in floats, a few roundings of 2⁻⁵³ each: 10⁻¹²
                     // is thousands of them, and still far below the O(1) error of a wrong rule
-                    let tol = 1e-12 * (1.0 + g[k].abs());
+                    let tol = 1e-12 * (1.0 + gk.abs());
                     assert!(
-                        d.g[k].lo - tol <= g[k] && g[k] <= d.g[k].hi + tol,
-                        "{src} at {pt:?}: d/d{k} = {} not in {:?}",
-                        g[k],
-                        d.g[k]
+                        dk.lo - tol <= gk && gk <= dk.hi + tol,
+                        "{src} at {pt:?}: d/d{k} = {gk} not in {dk:?}"
                     );
                 }
             }
