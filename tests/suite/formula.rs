@@ -212,6 +212,12 @@ fn nesting_and_length_limits_are_exact() {
     assert!(err(&format!("{}x", "-".repeat(64)))
         .message
         .contains("nested too deeply"));
+    // the limit is on depth, not on count: a level is left when its group ends, so 100 groups,
+    // negations or calls side by side parse (each is one level below the formula)
+    for (term, value) in [("(x)", 2.0), ("-x", -2.0), ("min(x, 3)", 2.0)] {
+        let src = vec![term; 100].join(" + ");
+        assert_eq!(ev(&src, &ENV), 100.0 * value, "{src}");
+    }
     // a sum at MAX_TOKENS tokens parses; one token more is refused at the first one past it
     let sum = |terms: usize| format!("-1{}", "+1".repeat(terms));
     assert_eq!(MAX_TOKENS, 2000);
