@@ -3,13 +3,13 @@
 //!
 //! The script reruns when HEAD moves: it names HEAD's file, HEAD's reflog (appended at every
 //! commit and checkout), a reftable repository's table folder and, on a branch, the branch's
-//! loose ref, `packed-refs` and the branch refs' folder (a commit on a branch that was only in
-//! `packed-refs` writes its loose ref there), each as git resolves it, so that a worktree (where
-//! `.git` is a file, not a folder) works too. It names only paths that exist: cargo treats a
-//! missing path as changed, and would rerun the script, and rebuild the crate, on every build.
-//! Only a checkout of this crate itself counts: a copy vendored inside another repository
-//! records no commit (that repository's HEAD would not be this crate's). Uncommitted changes are
-//! not recorded.
+//! loose ref and `packed-refs`, or, while the branch is only in `packed-refs`, the branch refs'
+//! folder (a commit then writes its loose ref there), each as git resolves it, so that a
+//! worktree (where `.git` is a file, not a folder) works too. It names only paths that exist:
+//! cargo treats a missing path as changed, and would rerun the script, and rebuild the crate, on
+//! every build. Only a checkout of this crate itself counts: a copy vendored inside another
+//! repository records no commit (that repository's HEAD would not be this crate's). Uncommitted
+//! changes are not recorded.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -40,9 +40,15 @@ fn main() {
     if own_checkout {
         let mut names = vec!["HEAD".to_string(), "logs/HEAD".into(), "reftable".into()];
         // on a branch, its ref moves without HEAD's file: watch it where it may be (a detached
-        // HEAD moves only with HEAD's file, and a commit on another branch is not this build's)
+        // HEAD moves only with HEAD's file, and a commit on another branch is not this build's);
+        // the refs folder only while the branch has no loose ref, since any branch's commit
+        // touches it, and each rerun rebuilds the crate
         if let Some(branch) = git(&["symbolic-ref", "-q", "HEAD"]) {
-            names.extend([branch, "packed-refs".into(), "refs/heads".into()]);
+            let loose = git(&["rev-parse", "--git-path", &branch]);
+            if !loose.as_deref().is_some_and(|p| Path::new(p).exists()) {
+                names.push("refs/heads".into());
+            }
+            names.extend([branch, "packed-refs".into()]);
         }
         for name in names {
             if let Some(path) = git(&["rev-parse", "--git-path", &name]) {

@@ -83,7 +83,7 @@ def scope_order():
 
 def line_starts_in_code(text):
     """For each line of the Rust source `text`, whether it starts outside any string literal
-    (plain, byte or raw) and block comment (nested), by a small lexer; char literals are skipped
+    (plain, byte, C or raw) and block comment (nested), by a small lexer; char literals are skipped
     so that a '"' does not open a string, and a lifetime's quote is left alone."""
     out, i, n = [], 0, len(text)
     state, depth, hashes = "code", 0, 0
@@ -105,7 +105,7 @@ def line_starts_in_code(text):
                 state, depth, i = "block", 1, i + 2
             elif c == '"':
                 state, i = "str", i + 1
-            elif c == "r" and re.match(r'r#*"', text[i:]) and (i == 0 or not (text[i - 1].isalnum() or text[i - 1] == "_") or text[i - 1] == "b"):
+            elif c == "r" and re.match(r'r#*"', text[i:]) and (i == 0 or not (text[i - 1].isalnum() or text[i - 1] == "_") or text[i - 1] in "bc"):
                 m = re.match(r'r(#*)"', text[i:])
                 state, hashes, i = "raw", len(m.group(1)), i + len(m.group(0))
             elif c == "'":
@@ -140,6 +140,13 @@ def line_starts_in_code(text):
             else:
                 i += 1
     return out
+
+
+def doc_kind(line):
+    """`///` or `//!` for a doc comment line (stripped), "" for a plain one (`////` is plain)."""
+    if line.startswith("///") and not line.startswith("////"):
+        return "///"
+    return "//!" if line.startswith("//!") else ""
 
 
 def code_changed(commit, files, root=ROOT):
@@ -183,7 +190,10 @@ def code_changed(commit, files, root=ROOT):
                 return True
             if not (xs.startswith("//") and ys.startswith("//")):
                 return True
-            if docs_read and (xs.startswith(("///", "//!")) or ys.startswith(("///", "//!"))):
+            # a plain comment made a doc comment (or the reverse) is an attribute added (removed)
+            if doc_kind(xs) != doc_kind(ys):
+                return True
+            if docs_read and doc_kind(xs):
                 return True
     return False
 
@@ -273,7 +283,8 @@ def table():
                 commits=commits,
                 reruns=reruns,
                 resumes=resumes,
-                stale=any(s for s in st if s),
+                # a commit git cannot read (a shallow clone) counts as stale, as in mutants.sh
+                stale=any(s is not False for s in st),
                 per_mutant=secs / n if n else None,
                 filter=r["runs"][0].get("filter", ""),
             )
@@ -367,7 +378,7 @@ def main():
             sys.exit("usage: mutation_report.py --same-code COMMIT FILE...")
         changed = code_changed(sys.argv[2], sys.argv[3:])
         if changed is None:
-            sys.exit(f"git diff {sys.argv[2]} failed")
+            sys.exit(f"git could not read commit {sys.argv[2]} or the files at it")
         sys.exit(1 if changed else 0)
     rows, tot, survivors, unused = table()
     text, s_raw, s, ran, notrun = render(rows, tot, survivors, unused)

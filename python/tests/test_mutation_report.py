@@ -93,6 +93,18 @@ def test_comment_lines_inside_strings_and_block_comments_are_code(report, repo):
     assert changed(report, repo, base.replace("// q", "// r")) is False
 
 
+def test_a_comment_made_a_doc_comment_is_code(report, repo):
+    assert changed(report, repo, CODE.replace("// plain", "/// plain")) is True
+    assert changed(report, repo, CODE.replace("/// Of two numbers.", "// Of two numbers.")) is True
+    assert changed(report, repo, CODE.replace("/// Of two numbers.", "//! Of two numbers.")) is True
+
+
+def test_a_comment_inside_a_c_raw_string_is_code(report, repo):
+    base = CODE + 'pub const C: &core::ffi::CStr = cr#"a\n// b\n"#;\n'
+    commit(repo, base)
+    assert changed(report, repo, base.replace("// b", "// c")) is True
+
+
 def test_a_removed_line_that_looks_like_a_diff_header_is_code(report, repo):
     # `-- b` at column 0 would print as `--- b` in a diff, like a file header
     text = CODE.replace("    a + b", "-- b")

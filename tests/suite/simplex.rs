@@ -348,8 +348,9 @@ fn tie_rules_parse_name_and_project() {
 
 /// A draw u = 0 exactly (rand's f64 is uniform on [0, 1), so 0 is a possible draw) is the
 /// exponential −ln(1 − 0) = −0, a coordinate 0 of the point, not a NaN: a Pcg64 state whose
-/// first two draws are exactly 0 (the generator's state chosen so that its output's two halves
-/// are equal, which makes the first output 0) gives the point (0, 0, 1) on 3 states.
+/// first two draws are exactly 0 (chosen so that its first step leaves the 128-bit state at 0,
+/// whose output is 0, and the next at 1, whose output's top 53 bits are 0) gives the point
+/// (0, 0, 1) on 3 states.
 #[test]
 fn uniform_simplex_takes_a_zero_draw_to_a_zero_coordinate() {
     use rand::Rng;
