@@ -361,6 +361,8 @@ const CORPUS: &[&str] = &[
     "x + 2 * y",
     "2 * x + 3 * y - 0.5 * mu.S",
     "x - 2 * y",
+    "x * y - 2 * z",
+    "x * y + 2 * z",
     "x * y",
     "x - y",
     "x / y",
@@ -449,6 +451,13 @@ fn programs_have_their_documented_shapes_and_stacks() {
         vec![Op::ScaledPair(3.0, Bin::Sub, 0, 1)]
     );
     assert_eq!(ops("x / y"), vec![Op::VarVar(Bin::Div, 0, 1)]);
+    // the fused forms also run on the stack machine, when the program starts otherwise
+    assert_eq!(
+        ops("x * y - 2 * z"),
+        vec![Op::VarVar(Bin::Mul, 0, 1), Op::SubMulConstVar(2.0, 2)]
+    );
+    assert_eq!(shape("x * y - 2 * z"), Shape::General);
+    assert_eq!(shape("x * y + 2 * z"), Shape::General);
     assert_eq!(
         ops("1 - 2 * x + 0.5 * y"),
         vec![
@@ -473,6 +482,9 @@ fn programs_have_their_documented_shapes_and_stacks() {
     assert_eq!(stack("(x + y) * (z + w)"), 2);
     assert_eq!(stack("x / (y / (z / w))"), 3);
     assert_eq!(stack("clamp(x, y, z)"), 3);
+    // a comparison takes two and gives one
+    assert_eq!(stack("x < y"), 2);
+    assert_eq!(stack("(x < y) + (z < w)"), 3);
     assert_eq!(stack("clamp(x, y, z) + min(w, x)"), 3);
     assert_eq!(stack("-(-(-(x * y)))"), 1);
     // 4 variables pushed, then x − y in one op
