@@ -1,6 +1,7 @@
 """Shared helpers: the `mfrl` CLI binary (the Rust crate's, built by `cargo build --release`) and
 a comparison of two JSON reports that allows only timings to differ."""
 
+import importlib.util
 import json
 import math
 import re
@@ -21,6 +22,14 @@ DURATION = re.compile(r"\b\d+(\.\d+)? s\b")
 def timing(key):
     """Whether a field measures time (a duration, a rate, a clock reading `…_at`)."""
     return key in TIMINGS or key.endswith("_at")
+
+
+def load_script(name):
+    """The module scripts/NAME.py (plain Python, no crate build needed), for its tests."""
+    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 
 def cli_path():

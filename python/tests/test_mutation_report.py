@@ -3,14 +3,12 @@
 mark a scope stale): a change of whole comment lines, line for line, keeps the records; any other
 change voids them. Plain Python and git, in a scratch repository."""
 
-import importlib.util
-import pathlib
 import shutil
 import subprocess
 
 import pytest
+from conftest import load_script
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.skipif(shutil.which("git") is None, reason="needs git")
 
 CODE = """/// The sum.
@@ -24,10 +22,7 @@ pub fn add(a: u32, b: u32) -> u32 {
 
 @pytest.fixture(scope="module")
 def report():
-    spec = importlib.util.spec_from_file_location("mutation_report", ROOT / "scripts" / "mutation_report.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("mutation_report")
 
 
 def git(repo, *args):
@@ -77,16 +72,13 @@ def test_comment_lines_inside_strings_and_block_comments_are_code(report, repo):
     assert changed(report, repo, text.replace("// b", "// c")) is True
     # so is one inside a raw string, and one inside a (nested) block comment is the comment's
     # text but follows no rule of ours: both count as changes
-    for before, after in [
-        ('pub const R: &str = r#"x\n// b\n"#;\n', 'pub const R: &str = r#"x\n// c\n"#;\n'),
-        ("/* a /* b */\n// b\n*/\n", "/* a /* b */\n// c\n*/\n"),
-    ]:
-        base = CODE + before
+    for block in ['pub const R: &str = r#"x\n// b\n"#;\n', "/* a /* b */\n// b\n*/\n"]:
+        base = CODE + block + "// tail\n"
         commit(repo, base)
         assert changed(report, repo, base) is False
-        assert changed(report, repo, CODE + after) is True, after
-        # and a comment after the block or string, back in code, is a comment
-        assert changed(report, repo, base + "// tail\n") is True  # a line added
+        assert changed(report, repo, base.replace("// b", "// c")) is True, block
+        # after the string or the block ends, back in code, a comment is a comment again
+        assert changed(report, repo, base.replace("// tail", "// end")) is False, block
     # a char literal '"' does not open a string: the comment below it is a comment
     base = CODE + "pub const Q: char = '\"';\n// q\n"
     commit(repo, base)

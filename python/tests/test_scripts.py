@@ -3,25 +3,20 @@ median's distribution-free interval, the paired fraction of the FMA peak read fr
 benches/step_over_peak.rs's rounds, the step's multiply–adds and the verdict on the 60 % target.
 These run without the crate built (the script is plain Python)."""
 
-import importlib.util
 import json
 import os
-import pathlib
 import random
 from fractions import Fraction
 from math import comb
 
 import pytest
+from conftest import load_script
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")
 def perf():
-    spec = importlib.util.spec_from_file_location("performance", ROOT / "scripts" / "performance.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("performance")
 
 
 def shuffled(n, seed=0):
