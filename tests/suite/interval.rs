@@ -197,6 +197,20 @@ fn min_max_and_clamp_pick_a_side_or_take_the_hull() {
             iv(1.0, 2.0),
             [hull, hull],
         ),
+        // touching the other way round: the second operand's box below the first's (min), above
+        // it (max)
+        (
+            "min(x, y)",
+            [(1.0, 2.0), (0.0, 1.0)],
+            iv(0.0, 1.0),
+            [hull, hull],
+        ),
+        (
+            "max(x, y)",
+            [(0.0, 1.0), (1.0, 2.0)],
+            iv(1.0, 2.0),
+            [hull, hull],
+        ),
         // clamp(x, lo, hi) = min(max(x, lo), hi)
         (
             "clamp(x, 0, 1)",
