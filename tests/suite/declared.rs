@@ -557,6 +557,286 @@ fn an_euler_step_beyond_the_largest_exit_rate_is_refused_with_the_largest_dt() {
     );
 }
 
+/// The check grid Š_m of the load-time checks is the largest m ≤ 8 whose points times |Ã|·K
+/// are at most the budget of 4·10⁶ evaluations. Sixteen states, |Ã| = 2 and K = 5 (|Ã|·K = 10):
+/// |Š_8| = C(23, 15) = 490 314 gives 4 903 140 evaluations, over the budget, and
+/// |Š_7| = C(22, 15) = 170 544 gives 1 705 440, within it, so m = 7. (|Ã| + K = 7 would keep
+/// Š_8: 3 432 198.) The template, with |Ã|·K = 4 on two states, keeps m = 8.
+#[test]
+fn the_check_grid_is_the_finest_within_the_evaluation_budget() {
+    use mfrl::model::declared::{CHECK_BUDGET, CHECK_GRID};
+    assert_eq!((CHECK_GRID, CHECK_BUDGET), (8, 4_000_000));
+    let states: Vec<String> = (0..16).map(|i| format!("s{i}")).collect();
+    let mut text = format!(
+        "name = \"wide\"\nstates = [{}]\ngamma = 0.5\n",
+        states
+            .iter()
+            .map(|s| format!("\"{s}\""))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    text += "[noise]\nprob = [0.2, 0.2, 0.2, 0.2, 0.2]\n[actions]\ns0.u = [0, 1]\n";
+    text += "[dynamics]\nkind = \"map\"\n";
+    for s in &states {
+        text += &format!("next.{s} = \"mu.{s}\"\n");
+    }
+    text += "[reward]\nreward = \"mu.s0 - 0.1*a.s0.u\"\n";
+    let m = Declared::from_toml(&text, "wide.toml").unwrap();
+    assert_eq!((m.n_feedbacks(), m.noise_probs().len()), (2, 5));
+    assert_eq!(
+        (
+            SimplexGrid::new(8, 16).unwrap().size(),
+            SimplexGrid::new(7, 16).unwrap().size()
+        ),
+        (490_314, 170_544)
+    );
+    assert_eq!(m.check_grid(), 7);
+    let good = Declared::from_toml(GOOD, "good.toml").unwrap();
+    assert_eq!(good.check_grid(), 8);
+}
+
+/// Where a load-time check fails, the error says at which point, feedback and noise outcome:
+/// a start of the model (off the check grid) is named as one, the feedback and the outcome are
+/// the ones whose programs failed (each (ã, e) has its own), and a probability of exactly
+/// −10⁻¹² (the tolerance NEG_TOL) is accepted where −2·10⁻¹² is not.
+#[test]
+fn a_failed_check_names_the_start_the_feedback_and_the_outcome() {
+    // negative only near μ_S = 0.3: no point of Š_8 (μ_S = k/8) comes within 0.001 of it
+    let near = GOOD
+        .replace(
+            "P.I.I = \"k\"",
+            "P.I.I = \"1 - (mu.S - 0.3)*(mu.S - 0.3) + 1e-6\"",
+        )
+        .replace(
+            "P.I.S = \"1 - k\"",
+            "P.I.S = \"(mu.S - 0.3)*(mu.S - 0.3) - 1e-6\"",
+        );
+    assert!(Declared::from_toml(&near, "near.toml").is_ok());
+    let e = err(&format!("starts = [[0.3, 0.7]]\n{near}"));
+    assert!(
+        e.contains("dynamics.P.I.S")
+            && e.contains("negative probability")
+            && e.contains("μ = (S = 0.3000, I = 0.7000) (a start of the model)"),
+        "{e}"
+    );
+    // negative only for the feedback u = 1 under the second noise outcome (c = 1)
+    let text = GOOD
+        .replace("beta = [0.4, 0.8]", "beta = [0.4, 0.8]\nc = [0.0, 1.0]")
+        .replace(
+            "P.S.S = \"1 - beta*mu.I*a.S.u\"",
+            "P.S.S = \"1 - beta*mu.I*a.S.u + 0.5*c*a.S.u\"",
+        )
+        .replace(
+            "P.S.I = \"beta*mu.I*a.S.u\"",
+            "P.S.I = \"beta*mu.I*a.S.u - 0.5*c*a.S.u\"",
+        );
+    let e = err(&text);
+    assert!(
+        e.contains("dynamics.P.S.I")
+            && e.contains("negative probability")
+            && e.contains("a point of the check grid Š_8")
+            && e.contains("feedback (S: 1, I: 0), noise outcome 1"),
+        "{e}"
+    );
+    // the tolerance's edge: −10⁻¹² is allowed, −2·10⁻¹² is not
+    let edge = GOOD
+        .replace("P.I.I = \"k\"", "P.I.I = \"1 + 1e-12\"")
+        .replace("P.I.S = \"1 - k\"", "P.I.S = \"-1e-12\"");
+    assert!(Declared::from_toml(&edge, "edge.toml").is_ok());
+    let e = err(&edge.replace("1e-12", "2e-12"));
+    assert!(
+        e.contains("dynamics.P.I.S") && e.contains("negative probability (-2e-12)"),
+        "{e}"
+    );
+}
+
+/// A two-state rates model whose exit rate 3·μ_S·μ_I has its sup 3/4 at μ_S = 1/2, a point of
+/// every check grid (the sampled lower bound). Its enclosure over the boxes of Š_m (half-width
+/// 1/m around each point, proofs/theorem2.md T9) is largest around that point:
+/// U_m = 3·((m/2 + 1)/m)², rounded outwards: U_8 = 1.171875, U_16 = 0.94921875,
+/// U_32 = 0.8466796875, U_64 = 0.797607421875. The load refines the cover (doubling m, up to 64)
+/// while Δt·U_m > 1 ≥ Δt·(the sampled rate), and keeps the smallest bound.
+fn rates_text(dt: f64) -> String {
+    format!(
+        "name = \"r\"\nstates = [\"S\", \"I\"]\ndiscount = 0.5\n[dynamics]\nkind = \"rates\"\n\
+         dt = {dt:?}\nscheme = \"euler\"\nrate.S.I = \"3*mu.S*mu.I\"\nrate.I.S = \"0.5\"\n\
+         [reward]\ncost = \"mu.I\"\n"
+    )
+}
+
+/// `hi` is `want` rounded outwards by at most a few floats (relative 10⁻¹⁴).
+fn near_above(hi: f64, want: f64) -> bool {
+    hi >= want && hi <= want * (1.0 + 1e-14)
+}
+
+#[test]
+fn the_exit_rate_bound_is_refined_until_it_decides_the_step() {
+    let load = |dt: f64| Declared::from_toml(&rates_text(dt), "r.toml");
+    let bound = |dt: f64| load(dt).unwrap().max_exit_rate().unwrap();
+    // Δt·U_8 ≤ 1: no refinement
+    let u8 = bound(0.1);
+    assert!(near_above(u8, 1.171875), "{u8}");
+    // Δt = 1.1: U_8 and U_16 cannot decide (1.29, 1.04), U_32 can (0.93)
+    let u32 = bound(1.1);
+    assert!(near_above(u32, 0.8466796875), "{u32}");
+    // Δt·U_m = 1 exactly decides at once (I + ΔtR keeps a zero diagonal: still stochastic)
+    let mut dt = 1.0 / u8;
+    while dt * u8 > 1.0 {
+        dt = dt.next_down();
+    }
+    assert_eq!(dt * u8, 1.0, "no Δt with Δt·U_8 = 1 in f64 near {dt}");
+    assert_eq!(bound(dt).to_bits(), u8.to_bits());
+    // Δt = 1.3: U_64 still cannot decide (1.037), and the cover stops at Š_64
+    let e = load(1.3).unwrap_err().to_string();
+    assert!(
+        e.contains("dynamics.dt")
+            && e.contains("allowed (0, 1.253750] for the Euler scheme")
+            && e.contains("a certified bound 0.797607")
+            && e.contains("the largest sampled one is 0.750000"),
+        "{e}"
+    );
+    // beyond the sampled rate: refused at once, with the sampled rate's Δt
+    let e = load(1.4).unwrap_err().to_string();
+    assert!(
+        e.contains("allowed (0, 1.333333]") && e.contains("of S"),
+        "{e}"
+    );
+}
+
+/// The refinement stops where the next cover's points times |Ã|·K exceed 4× the check budget
+/// (1.6·10⁷): ten states, |Ã| = 2 and K = 4, the exit rate 4·μ_0·μ_1 (sampled sup 1 at
+/// μ_0 = μ_1 = 1/2, enclosure 4·(5/8)² = 1.5625 on Š_8). At Δt = 0.85 the bound on Š_8 cannot
+/// decide (1.33), and Š_16 would cost |Š_16|·8 = C(25, 9)·8 = 16 343 800 evaluations, so the
+/// load stops with the bound of Š_8 and refuses Δt, naming both bounds.
+#[test]
+fn the_exit_rate_refinement_stops_at_the_budget() {
+    let states: Vec<String> = (0..10).map(|i| format!("s{i}")).collect();
+    let text =
+        format!(
+        "name = \"r10\"\nstates = [{}]\ndiscount = 0.5\n[noise]\nprob = [0.25, 0.25, 0.25, 0.25]\n\
+         [actions]\ns0.u = [0, 1]\n[dynamics]\nkind = \"rates\"\ndt = 0.85\nscheme = \"euler\"\n\
+         rate.s0.s1 = \"4*mu.s0*mu.s1\"\n[reward]\ncost = \"mu.s1 + 0.1*a.s0.u\"\n",
+        states.iter().map(|s| format!("\"{s}\"")).collect::<Vec<_>>().join(", ")
+    );
+    assert_eq!(SimplexGrid::new(16, 10).unwrap().size(), 2_042_975);
+    let e = err(&text);
+    assert!(
+        e.contains("dynamics.dt")
+            && e.contains("allowed (0, 0.640000] for the Euler scheme")
+            && e.contains("a certified bound 1.562500")
+            && e.contains("the largest sampled one is 1.000000"),
+        "{e}"
+    );
+    // with Δt = 0.6 the bound of Š_8 decides
+    let m = Declared::from_toml(&text.replace("dt = 0.85", "dt = 0.6"), "r10.toml").unwrap();
+    assert_eq!(m.check_grid(), 8);
+    assert!(near_above(m.max_exit_rate().unwrap(), 1.5625));
+}
+
+/// One refinement, then the budget: nine states, K = 6, the exit rate 4·μ_0·μ_1, Δt = 0.85.
+/// U_8 = 1.5625 cannot decide (1.33); Š_16 costs |Š_16|·6 = C(24, 8)·6 = 4 412 826 evaluations,
+/// within 1.6·10⁷ (though over the check budget of 4·10⁶), and gives U_16 = 4·(9/16)² = 1.265625,
+/// which cannot decide either (1.08); Š_32 would cost C(40, 8)·6 = 461 428 110 (and its
+/// 76 904 685 points are over the simplex grid's own cap of 5·10⁷, which must stop the
+/// refinement, not fail the load). So the load refuses Δt with the bound of Š_16.
+#[test]
+fn the_exit_rate_refinement_goes_past_the_check_budget_up_to_four_times_it() {
+    let states: Vec<String> = (0..9).map(|i| format!("s{i}")).collect();
+    let text = format!(
+        "name = \"r9\"\nstates = [{}]\ndiscount = 0.5\n[noise]\nprob = [{}]\n\
+         [dynamics]\nkind = \"rates\"\ndt = 0.85\nscheme = \"euler\"\n\
+         rate.s0.s1 = \"4*mu.s0*mu.s1\"\n[reward]\ncost = \"mu.s1\"\n",
+        states
+            .iter()
+            .map(|s| format!("\"{s}\""))
+            .collect::<Vec<_>>()
+            .join(", "),
+        vec!["0.125"; 2]
+            .into_iter()
+            .chain(vec!["0.1875"; 4])
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    assert_eq!(SimplexGrid::new(16, 9).unwrap().size(), 735_471);
+    assert!(SimplexGrid::new(32, 9).is_err());
+    let e = err(&text);
+    assert!(
+        e.contains("dynamics.dt")
+            && e.contains("allowed (0, 0.790123] for the Euler scheme")
+            && e.contains("a certified bound 1.265625")
+            && e.contains("the largest sampled one is 1.000000"),
+        "{e}"
+    );
+}
+
+/// The edges of the step's checks, where Δt·(rate) is exactly 1 (Euler) or 10⁶ (expm) in f64:
+/// allowed (Euler's I + ΔtR then has a zero diagonal and is still stochastic; expm's
+/// uniformization takes 10⁶ sub-steps), and refused a float above.
+#[test]
+fn the_step_checks_allow_their_edges() {
+    let text = |rate: &str, dt: f64, scheme: &str| {
+        format!(
+            "name = \"e\"\nstates = [\"S\", \"I\"]\ndiscount = 0.5\n[dynamics]\nkind = \"rates\"\n\
+             dt = {dt:?}\nscheme = \"{scheme}\"\nrate.S.I = \"{rate}\"\n[reward]\ncost = \"mu.I\"\n"
+        )
+    };
+    let load = |t: String| Declared::from_toml(&t, "e.toml");
+    // Euler with a constant rate 3: the sampled rate is 3, its enclosure 3 rounded up one float;
+    // Δt = fl(1/3) gives Δt·3 = 1 and Δt·(3 + ulp) = 1 in f64
+    let third = 1.0f64 / 3.0;
+    let up = 3.0f64.next_up();
+    assert_eq!((third * 3.0, third * up), (1.0, 1.0));
+    let m = load(text("3", third, "euler")).unwrap();
+    assert_eq!(m.max_exit_rate(), Some(up));
+    let e = load(text("3", third.next_up(), "euler"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("dynamics.dt") && e.contains("allowed (0, 0.333333]"),
+        "{e}"
+    );
+    // expm with a constant rate 10⁶: Δt = 1 − 2⁻⁵³ gives Δt·(10⁶ + ulp) = 10⁶ in f64
+    let q = 1e6f64.next_up();
+    let dt = 1.0f64.next_down();
+    assert_eq!(dt * q, 1e6);
+    let m = load(text("1e6", dt, "expm")).unwrap();
+    assert_eq!(m.max_exit_rate(), Some(q));
+    let e = load(text("1e6", 1.0, "expm")).unwrap_err().to_string();
+    assert!(
+        e.contains("dynamics.dt")
+            && e.contains("allowed (0, 1.000000e0] for the exponential scheme")
+            && e.contains("q ≤ 1000000.000000"),
+        "{e}"
+    );
+    // expm with a rate the boxes cannot bound (a pole at μ_S = 0.3, between the grid's points):
+    // refused whatever Δt
+    let pole = "1/((mu.S - 0.3)*(mu.S - 0.3))";
+    let e = load(text(pole, 1e-9, "expm")).unwrap_err().to_string();
+    assert!(
+        e.contains("dynamics.dt")
+            && e.contains("for the exponential scheme")
+            && e.contains("q ≤ inf"),
+        "{e}"
+    );
+}
+
+/// A map's entries may dip to −10⁻¹² (NEG_TOL) and no further.
+#[test]
+fn a_map_entry_may_be_negative_up_to_the_tolerance() {
+    let text = |eps: &str| {
+        format!(
+            "name = \"m\"\nstates = [\"A\", \"B\"]\ngamma = 0.5\n[dynamics]\nkind = \"map\"\n\
+             next.A = \"mu.A - {eps}\"\nnext.B = \"mu.B + {eps}\"\n[reward]\nreward = \"mu.A\"\n"
+        )
+    };
+    assert!(Declared::from_toml(&text("1e-12"), "m.toml").is_ok());
+    let e = err(&text("2e-12"));
+    assert!(
+        e.contains("dynamics.next.A") && e.contains("negative entry (-2e-12)"),
+        "{e}"
+    );
+}
+
 #[test]
 fn the_overrides_are_checked() {
     use mfrl::model::declared::DeclaredOverrides;

@@ -149,7 +149,10 @@ impl Declared {
         let jk = (self.n_feedbacks * self.n_noise) as u64;
         while dt * upper > 1.0 && dt * lower <= 1.0 && m < 64 {
             m *= 2;
-            if SimplexGrid::new(m, d)?.size() as u64 * jk > 4 * CHECK_BUDGET {
+            // a cover too large for the grid's own cap is over the budget too (not an error)
+            let affordable =
+                SimplexGrid::new(m, d).is_ok_and(|g| g.size() as u64 * jk <= 4 * CHECK_BUDGET);
+            if !affordable {
                 break;
             }
             upper = upper.min(self.enclosed_exit_rate(m));
