@@ -837,6 +837,258 @@ fn a_map_entry_may_be_negative_up_to_the_tolerance() {
     );
 }
 
+/// A rates model whose rates depend on the feedback and the noise outcome (|Ã| = 2, K = 3):
+/// r_SI = (1 + c_e)(0.5 + u_j), a constant per (ã, e), largest (3) at the last pair (u = 1,
+/// c = 1), and r_IS = 0.25 + c_e·μ_S. Each (ã, e) has its own programs, flows, sampled rate and
+/// enclosure: the Euler step is μ + Δt·(inflows − outflows) for each of the six, the certified
+/// bound is 3 rounded up one float, and the refusal of a long step names that pair's feedback.
+#[test]
+fn rates_under_every_feedback_and_noise_outcome_are_read_for_their_own_pair() {
+    let text = |dt: f64| {
+        format!(
+            "name = \"rj\"\nstates = [\"S\", \"I\"]\ndiscount = 0.5\n[noise]\nprob = [0.2, 0.3, 0.5]\n\
+             c = [0.0, 0.5, 1.0]\n[actions]\nS.u = [0, 1]\n[dynamics]\nkind = \"rates\"\n\
+             dt = {dt:?}\nscheme = \"euler\"\nrate.S.I = \"(1 + c)*(0.5 + a.S.u)\"\n\
+             rate.I.S = \"0.25 + c*mu.S\"\n[reward]\ncost = \"mu.I\"\n"
+        )
+    };
+    let m = Declared::from_toml(&text(0.1), "rj.toml").unwrap();
+    assert_eq!((m.n_feedbacks(), m.noise_probs().len()), (2, 3));
+    assert_eq!(m.max_exit_rate(), Some(3.0f64.next_up()));
+    let c = [0.0, 0.5, 1.0];
+    let mut out = [0.0; 2];
+    for mu in [[1.0, 0.0], [0.3, 0.7], [0.0, 1.0]] {
+        for j in 0..2 {
+            for (e, &ce) in c.iter().enumerate() {
+                let r_si: f64 = (1.0 + ce) * (0.5 + j as f64);
+                let r_is: f64 = 0.25 + ce * mu[0];
+                let (f_si, f_is) = (r_si * mu[0], r_is * mu[1]);
+                let want = [mu[0] + 0.1 * (f_is - f_si), mu[1] + 0.1 * (f_si - f_is)];
+                m.step(&mu, j, e, &mut out);
+                assert_eq!(
+                    out.map(f64::to_bits),
+                    want.map(f64::to_bits),
+                    "μ = {mu:?}, ã = {j}, e = {e}: {out:?} vs {want:?}"
+                );
+            }
+        }
+    }
+    let e = err(&text(0.5));
+    assert!(
+        e.contains("dynamics.dt")
+            && e.contains("allowed (0, 0.333333] for the Euler scheme")
+            && e.contains("the exit rate 3.000000 of S")
+            && e.contains("feedback 1"),
+        "{e}"
+    );
+}
+
+/// Two rates out of one state add up in its exit rate (S → I at 1, S → R at 2: 3, rounded up
+/// at each sum); and at a tie (a constant rate, the same at every point) the witness named is
+/// the first point of Š_8 in rank order.
+#[test]
+fn the_exit_rate_sums_a_states_outflows_and_names_the_first_witness() {
+    let text = |dt: f64| {
+        format!(
+            "name = \"r3\"\nstates = [\"S\", \"I\", \"R\"]\ndiscount = 0.5\n[dynamics]\nkind = \"rates\"\n\
+             dt = {dt:?}\nscheme = \"euler\"\nrate.S.I = \"1\"\nrate.S.R = \"2\"\nrate.I.R = \"0.5\"\n\
+             [reward]\ncost = \"mu.I\"\n"
+        )
+    };
+    let q = Declared::from_toml(&text(0.1), "r3.toml")
+        .unwrap()
+        .max_exit_rate()
+        .unwrap();
+    assert!(q >= 3.0 && q <= 3.0f64.next_up().next_up(), "{q}");
+    let first = SimplexGrid::new(8, 3).unwrap().point(0);
+    let e = err(&text(0.5));
+    let at = format!(
+        "the exit rate 3.000000 of S μ = (S = {:.4}, I = {:.4}, R = {:.4}), feedback 0",
+        first[0], first[1], first[2]
+    );
+    assert!(e.contains(&at), "`{at}` not in: {e}");
+}
+
+/// The reward's range over the simplex: exact at the vertices for a reward affine in μ (the
+/// boxes' enclosure of 2μ_A + μ_B would reach 2.125), the boxes' enclosure otherwise (μ_A·μ_B:
+/// [0, 1/4] on the simplex, (5/8)² = 0.390625 on the box around (1/2, 1/2), each end rounded
+/// outwards), and refused where the enclosure is unbounded (exp(700·(μ_A + μ_B)) is e^700 on the
+/// simplex, but its boxes reach e^875, over f64's range).
+#[test]
+fn the_reward_range_is_exact_for_affine_rewards_and_enclosed_otherwise() {
+    let text = |reward: &str| {
+        format!(
+            "name = \"w\"\nstates = [\"A\", \"B\"]\ngamma = 0.5\n[dynamics]\nkind = \"map\"\n\
+             next.A = \"mu.A\"\nnext.B = \"mu.B\"\n[reward]\nreward = \"{reward}\"\n"
+        )
+    };
+    let range = |reward: &str| {
+        Declared::from_toml(&text(reward), "w.toml")
+            .unwrap()
+            .reward_range()
+    };
+    assert_eq!(range("2*mu.A + mu.B"), (1.0, 2.0));
+    let (lo, hi) = range("mu.A*mu.B");
+    assert!(lo <= 0.0 && lo > -1e-300, "{lo}");
+    assert!(near_above(hi, 0.390625), "{hi}");
+    let e = err(&text("exp(700*mu.A + 700*mu.B)"));
+    assert!(
+        e.contains("reward.reward")
+            && e.contains("could not be bounded on the simplex")
+            && e.contains("Š_8 is ["),
+        "{e}"
+    );
+}
+
+/// A reward that reads a noise parameter is the expectation over the noise outcomes; one that
+/// does not is read once per feedback, whatever K.
+#[test]
+fn a_noisy_reward_is_averaged_and_a_plain_one_read_per_feedback() {
+    let text = |reward: &str| {
+        format!(
+            "name = \"n\"\nstates = [\"A\", \"B\"]\ngamma = 0.5\n[noise]\nprob = [0.2, 0.3, 0.5]\n\
+             c = [0.0, 0.5, 1.0]\n[actions]\nA.u = [0, 1]\n[dynamics]\nkind = \"map\"\n\
+             next.A = \"(1 - 0.1*c)*mu.A\"\nnext.B = \"mu.B + 0.1*c*mu.A\"\n[reward]\n\
+             reward = \"{reward}\"\n"
+        )
+    };
+    let mu = [0.6, 0.4];
+    let m = Declared::from_toml(&text("c*mu.A - 0.1*a.A.u"), "n.toml").unwrap();
+    for j in 0..2 {
+        let want = 0.2 * (0.0 * 0.6 - 0.1 * j as f64)
+            + 0.3 * (0.5 * 0.6 - 0.1 * j as f64)
+            + 0.5 * (1.0 * 0.6 - 0.1 * j as f64);
+        assert!((m.reward(&mu, j) - want).abs() < 1e-15, "ã = {j}");
+    }
+    let m = Declared::from_toml(&text("mu.A - 0.1*a.A.u"), "n.toml").unwrap();
+    assert_eq!(m.reward(&mu, 0), 0.6);
+    assert_eq!(m.reward(&mu, 1), 0.6 - 0.1);
+}
+
+/// The load refuses a formula whose compiled program needs a stack deeper than MAX_STACK (160),
+/// and accepts one that needs exactly 160. Nesting within the parser's 64 levels reaches past it:
+/// each level of `mu.A < mu.B + mu.A*(…)` holds three pending operands.
+#[test]
+fn a_formula_deeper_than_the_stack_limit_is_refused_and_one_at_it_loads() {
+    use mfrl::model::formula::{parse, MAX_STACK};
+    assert_eq!(MAX_STACK, 160);
+    let names = |n: &str| match n {
+        "mu.A" => Some(0),
+        "mu.B" => Some(1),
+        _ => None,
+    };
+    let nested = |n: usize, inner: &str| {
+        format!(
+            "{}{inner}{}",
+            "mu.A < mu.B + mu.A*(".repeat(n),
+            ")".repeat(n)
+        )
+    };
+    let inners = ["mu.A", "mu.A - mu.B*mu.A", "mu.A - mu.B*(mu.A - mu.B*mu.A)"];
+    let find = |depth: usize| {
+        (1..=63)
+            .flat_map(|n| inners.iter().map(move |i| nested(n, i)))
+            .find(|f| parse(f, &names).unwrap().compile().stack == depth)
+            .unwrap_or_else(|| panic!("no formula of the family compiles to a stack of {depth}"))
+    };
+    let model = |f: &str| {
+        format!(
+            "name = \"s\"\nstates = [\"A\", \"B\"]\ngamma = 0.5\n[dynamics]\nkind = \"map\"\n\
+             next.A = \"mu.A\"\nnext.B = \"mu.B\"\n[reward]\nreward = \"{f}\"\n"
+        )
+    };
+    assert!(Declared::from_toml(&model(&find(160)), "s.toml").is_ok());
+    let e = err(&model(&find(161)));
+    assert!(
+        e.contains("reward.reward") && e.contains("needs a stack of 161 (more than 160)"),
+        "{e}"
+    );
+}
+
+/// A rates model under the exponential scheme has no polynomial step, so its constants go
+/// through the interval bounds, where the step reward is −Δt·cost: cost μ_I at Δt = 0.1 gives
+/// f̃ = −0.1·μ_I, whose gradient along the unit tangent (1, −1)/√2 is 0.1/√2.
+#[test]
+fn an_expm_model_is_not_quadratic_and_its_reward_constant_carries_dt() {
+    let text =
+        "name = \"x\"\nstates = [\"S\", \"I\"]\ndiscount = 0.5\n[dynamics]\nkind = \"rates\"\n\
+                dt = 0.1\nscheme = \"expm\"\nrate.S.I = \"0.5 + mu.I\"\nrate.I.S = \"0.3\"\n\
+                [reward]\ncost = \"mu.I\"\n";
+    let m = Declared::from_toml(text, "x.toml").unwrap();
+    assert!(!m.is_quadratic());
+    let lf = lipschitz_f(&m);
+    let want = 0.1 / 2f64.sqrt();
+    assert!(lf.certified(), "{}", lf.how);
+    assert!(
+        lf.value >= want * (1.0 - 1e-12) && lf.value <= 1.01 * want,
+        "{} vs {want}",
+        lf.value
+    );
+    // the same model under Euler is quadratic (μ + Δt·(rates affine in μ)·μ)
+    let e = Declared::from_toml(&text.replace("expm", "euler"), "x.toml").unwrap();
+    assert!(e.is_quadratic());
+}
+
+/// What `is_quadratic` and `discontinuous` say, which choose the constants' method: a map with a
+/// reward of degree 2 is quadratic and one of degree 3 is not; a model with no comparison on μ
+/// is continuous, one with a comparison names its formula.
+#[test]
+fn the_analysis_flags_degree_and_comparisons() {
+    let text = |reward: &str, next_a: &str, next_b: &str| {
+        format!(
+            "name = \"q\"\nstates = [\"A\", \"B\"]\ngamma = 0.5\n[dynamics]\nkind = \"map\"\n\
+             next.A = \"{next_a}\"\nnext.B = \"{next_b}\"\n[reward]\nreward = \"{reward}\"\n"
+        )
+    };
+    let load = |t: String| Declared::from_toml(&t, "q.toml").unwrap();
+    let m = load(text("mu.A*mu.B", "mu.A", "mu.B"));
+    assert!(m.is_quadratic());
+    assert_eq!(m.discontinuous(), None);
+    let m = load(text("mu.A*mu.A*mu.B", "mu.A", "mu.B"));
+    assert!(!m.is_quadratic());
+    let m = load(text(
+        "mu.A",
+        "mu.A + 0.1*mu.B*(mu.A > 0.5)",
+        "mu.B - 0.1*mu.B*(mu.A > 0.5)",
+    ));
+    assert_eq!(m.discontinuous(), Some("dynamics.next.A"));
+}
+
+/// A reward that reads no noise parameter has the same certified constant whatever the noise
+/// law: the noise enters its bound only through the rewards that read it (a non-polynomial
+/// reward, so that the constant comes from the interval bound).
+#[test]
+fn a_noise_free_reward_has_the_same_constant_under_any_noise_law() {
+    let text = |noise: &str| {
+        format!(
+            "name = \"k\"\nstates = [\"A\", \"B\"]\ngamma = 0.5\n{noise}[dynamics]\nkind = \"map\"\n\
+             next.A = \"mu.A\"\nnext.B = \"mu.B\"\n[reward]\nreward = \"exp(mu.A)\"\n"
+        )
+    };
+    let one = Declared::from_toml(&text(""), "k.toml").unwrap();
+    let three = Declared::from_toml(
+        &text("[noise]\nprob = [0.1, 0.2, 0.7]\nc = [0.0, 0.5, 1.0]\n"),
+        "k.toml",
+    )
+    .unwrap();
+    let (a, b) = (lipschitz_f(&one), lipschitz_f(&three));
+    assert!(a.certified() && b.certified(), "{} / {}", a.how, b.how);
+    assert_eq!(
+        a.value.to_bits(),
+        b.value.to_bits(),
+        "{} vs {}",
+        a.value,
+        b.value
+    );
+    // e^1 / √2, the gradient's largest tangent part, at the vertex μ_A = 1
+    let want = 1f64.exp() / 2f64.sqrt();
+    assert!(
+        a.value >= want * (1.0 - 1e-12) && a.value <= 1.01 * want,
+        "{}",
+        a.value
+    );
+}
+
 #[test]
 fn the_overrides_are_checked() {
     use mfrl::model::declared::DeclaredOverrides;

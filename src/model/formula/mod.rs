@@ -740,8 +740,8 @@ pub enum Shape {
     General,
 }
 
-/// The largest stack a program may use ([`Expr::compile`] of a parsed formula stays below it: the
-/// parser limits nesting to 64).
+/// The largest stack a program may use (a declared model refuses a formula that needs more: the
+/// parser limits nesting to 64, and each level can hold several pending operands).
 pub const MAX_STACK: usize = 160;
 
 impl Program {
