@@ -1089,6 +1089,80 @@ fn a_noise_free_reward_has_the_same_constant_under_any_noise_law() {
     );
 }
 
+/// Estimated constants (a comparison on μ): the largest central difference over Š_16, moved
+/// inside the simplex. Φ_A = 0.8μ_A + 0.1μ_B·1(μ_A > 0.3) has slope 0.8 below the jump and 0.7
+/// above it along the unit tangent, so L_Φ = 0.8 (no point of Š_16, moved inside, has the jump
+/// within its difference step); the reward 0.6μ_A + 0.2·1(μ_A > 0.3) has L_f̃ = 0.6/√2.
+#[test]
+fn estimated_constants_are_the_largest_central_differences() {
+    let text = "name = \"j\"\nstates = [\"A\", \"B\"]\ngamma = 0.5\n[dynamics]\nkind = \"map\"\n\
+                next.A = \"0.8*mu.A + 0.1*mu.B*(mu.A > 0.3)\"\n\
+                next.B = \"mu.B + 0.2*mu.A - 0.1*mu.B*(mu.A > 0.3)\"\n\
+                [reward]\nreward = \"0.6*mu.A + 0.2*(mu.A > 0.3)\"\n";
+    let m = Declared::from_toml(text, "j.toml").unwrap();
+    let (lphi, lf) = (lipschitz_phi(&m), lipschitz_f(&m));
+    assert!(!lphi.certified() && !lf.certified());
+    assert!((lphi.value - 0.8).abs() < 1e-9, "{}", lphi.value);
+    let want_f = 0.6 / 2f64.sqrt();
+    assert!((lf.value - want_f).abs() < 1e-9, "{} vs {want_f}", lf.value);
+}
+
+/// Certified constants of a three-state map that is linear on the boxes (Φ = Mμ with every entry
+/// of M in (0, 1), under a clamp that makes it non-polynomial but that no box reaches): the bound
+/// is ‖M·B‖₂ for an orthonormal basis B of the tangent space, up to its rounding, and the reward
+/// μ_A + 2μ_B has L_f̃ = ‖(1, 2, 0) − 1‖₂ = √2.
+#[test]
+fn a_linear_three_state_map_has_its_operator_norm_as_constant() {
+    let m_cols = [[0.6, 0.3, 0.1], [0.1, 0.7, 0.2], [0.2, 0.2, 0.6]]; // column x: M[·][x]
+    let names = ["A", "B", "C"];
+    let mut text = String::from(
+        "name = \"l3\"\nstates = [\"A\", \"B\", \"C\"]\ngamma = 0.5\n[dynamics]\nkind = \"map\"\n",
+    );
+    for (y, name) in names.iter().enumerate() {
+        text += &format!(
+            "next.{name} = \"clamp({}*mu.A + {}*mu.B + {}*mu.C, 0, 1)\"\n",
+            m_cols[0][y], m_cols[1][y], m_cols[2][y]
+        );
+    }
+    text += "[reward]\nreward = \"mu.A + 2*mu.B\"\n";
+    let model = Declared::from_toml(&text, "l3.toml").unwrap();
+    assert!(!model.is_quadratic());
+    // σ_max(M·B), B = [(1, −1, 0)/√2, (1, 1, −2)/√6], from the 2 × 2 Gram matrix
+    let (s2, s6) = (2f64.sqrt(), 6f64.sqrt());
+    let b = [[1.0 / s2, -1.0 / s2, 0.0], [1.0 / s6, 1.0 / s6, -2.0 / s6]];
+    let mb: Vec<[f64; 3]> = b
+        .iter()
+        .map(|v| {
+            let mut out = [0.0; 3];
+            for (y, o) in out.iter_mut().enumerate() {
+                *o = (0..3).map(|x| m_cols[x][y] * v[x]).sum();
+            }
+            out
+        })
+        .collect();
+    let dot = |u: &[f64; 3], w: &[f64; 3]| u.iter().zip(w).map(|(p, q)| p * q).sum::<f64>();
+    let (ga, gb, gc) = (
+        dot(&mb[0], &mb[0]),
+        dot(&mb[0], &mb[1]),
+        dot(&mb[1], &mb[1]),
+    );
+    let sigma = ((ga + gc) / 2.0 + (((ga - gc) / 2.0).powi(2) + gb * gb).sqrt()).sqrt();
+    let lphi = lipschitz_phi(&model);
+    assert!(lphi.certified(), "{}", lphi.how);
+    assert!(
+        lphi.value >= sigma * (1.0 - 1e-12) && lphi.value <= sigma * (1.0 + 1e-9),
+        "{} vs {sigma}",
+        lphi.value
+    );
+    let lf = lipschitz_f(&model);
+    assert!(lf.certified(), "{}", lf.how);
+    assert!(
+        lf.value >= s2 * (1.0 - 1e-12) && lf.value <= s2 * (1.0 + 1e-9),
+        "{}",
+        lf.value
+    );
+}
+
 #[test]
 fn the_overrides_are_checked() {
     use mfrl::model::declared::DeclaredOverrides;
