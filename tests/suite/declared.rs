@@ -938,6 +938,14 @@ fn the_reward_range_is_exact_for_affine_rewards_and_enclosed_otherwise() {
             && e.contains("Š_8 is ["),
         "{e}"
     );
+    // an enclosure with one undefined end is no bound either: 10³⁰⁹ folds to +∞, and
+    // 1/(∞ − 1/(μ_A − 0.3)²) is 0 at every point, but on a box around the pole ∞ − [−∞, ∞] has
+    // the lower end ∞ − ∞ (NaN), and its reciprocal the upper end 1/NaN
+    let e = err(&text("1/(1e308*10 - 1/((mu.A - 0.3)*(mu.A - 0.3)))"));
+    assert!(
+        e.contains("reward.reward") && e.contains("could not be bounded on the simplex"),
+        "{e}"
+    );
 }
 
 /// A reward that reads a noise parameter is the expectation over the noise outcomes; one that
