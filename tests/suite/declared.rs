@@ -248,6 +248,32 @@ fn sis_constants_are_certified_at_their_closed_forms() {
     );
 }
 
+/// SIS's bound per (ã, e), behind L_Φ: next.I = keep·μ_I + β_e·μ_I·μ_S·u_j (the clamp is never
+/// active: its largest value, at β = 1.8 and u = 1, is 0.868), whose derivative along the unit
+/// tangent is keep + β_e·u_j·(1 − 2μ_I), largest at μ_I = 0: L_{j,e} = 0.7 + β_e·u_j, each
+/// bounded within the branch and bound's 1 % of it, in the order |Ã| × K.
+#[test]
+fn sis_bounds_per_feedback_and_noise_outcome_are_at_their_closed_forms() {
+    use mfrl::model::MeanFieldModel;
+    let m = model_file("sis.toml");
+    let b = m
+        .lipschitz_bounds()
+        .expect("non-polynomial: interval bounds");
+    let per = b.phi_outcomes.expect("certified");
+    let (u, beta) = ([0.0, 0.25, 0.5, 0.75, 1.0], [0.5, 0.81, 1.8]);
+    assert_eq!(per.len(), u.len() * beta.len());
+    for (j, uj) in u.iter().enumerate() {
+        for (e, be) in beta.iter().enumerate() {
+            let want = 0.7 + be * uj;
+            let got = per[j * beta.len() + e];
+            assert!(
+                got >= want - 1e-12 && got <= 1.01 * want,
+                "ã = {j}, e = {e}: {got} vs {want}"
+            );
+        }
+    }
+}
+
 /// A comparison on μ makes the constants estimated, and the report names the formula.
 #[test]
 fn a_discontinuous_formula_makes_the_constant_estimated_and_is_named() {
