@@ -254,7 +254,6 @@ fn sis_constants_are_certified_at_their_closed_forms() {
 /// bounded within the branch and bound's 1 % of it, in the order |Ã| × K.
 #[test]
 fn sis_bounds_per_feedback_and_noise_outcome_are_at_their_closed_forms() {
-    use mfrl::model::MeanFieldModel;
     let m = model_file("sis.toml");
     let b = m
         .lipschitz_bounds()
@@ -705,7 +704,8 @@ fn the_exit_rate_bound_is_refined_until_it_decides_the_step() {
     // Δt = 1.1: U_8 and U_16 cannot decide (1.29, 1.04), U_32 can (0.93)
     let u32 = bound(1.1);
     assert!(near_above(u32, 0.8466796875), "{u32}");
-    // Δt·U_m = 1 exactly decides at once (I + ΔtR keeps a zero diagonal: still stochastic)
+    // Δt·U_m = 1 exactly decides at once (the bound then leaves I + ΔtR's diagonal ≥ 0: still
+    // stochastic)
     let mut dt = 1.0 / u8;
     while dt * u8 > 1.0 {
         dt = dt.next_down();
@@ -797,7 +797,8 @@ fn the_exit_rate_refinement_goes_past_the_check_budget_up_to_four_times_it() {
 
 /// The edges of the step's checks, where Δt·(rate) is exactly 1 (Euler) or 10⁶ (expm) in f64:
 /// allowed (Euler's I + ΔtR then has a zero diagonal and is still stochastic; expm's
-/// uniformization takes 10⁶ sub-steps), and refused a float above.
+/// uniformization takes 10⁶ sub-steps), and refused above: by the certified bound one float
+/// above, by the sampled rate itself two floats above.
 #[test]
 fn the_step_checks_allow_their_edges() {
     let text = |rate: &str, dt: f64, scheme: &str| {
@@ -814,11 +815,22 @@ fn the_step_checks_allow_their_edges() {
     assert_eq!((third * 3.0, third * up), (1.0, 1.0));
     let m = load(text("3", third, "euler")).unwrap();
     assert_eq!(m.max_exit_rate(), Some(up));
+    // one float above: Δt·3 = 1 + 2⁻⁵³ rounds to 1, Δt·(3 + ulp) = 1 + 2⁻⁵² does not
     let e = load(text("3", third.next_up(), "euler"))
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("dynamics.dt") && e.contains("allowed (0, 0.333333]"),
+        e.contains("dynamics.dt")
+            && e.contains("allowed (0, 0.333333]")
+            && e.contains("a certified bound 3.000000"),
+        "{e}"
+    );
+    // two floats above: Δt·3 = 1 + 2⁻⁵², over 1 at the sampled rate
+    let e = load(text("3", third.next_up().next_up(), "euler"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("allowed (0, 0.333333]") && e.contains("the exit rate 3.000000 of S"),
         "{e}"
     );
     // expm with a constant rate 10⁶: Δt = 1 − 2⁻⁵³ gives Δt·(10⁶ + ulp) = 10⁶ in f64
@@ -936,7 +948,7 @@ fn the_exit_rate_sums_a_states_outflows_and_names_the_first_witness() {
 }
 
 /// The reward's range over the simplex: exact at the vertices for a reward affine in μ (the
-/// boxes' enclosure of 2μ_A + μ_B would reach 2.125), the boxes' enclosure otherwise (μ_A·μ_B:
+/// boxes' enclosure of 2μ_A + μ_B would be [0.75, 2.25]), the boxes' enclosure otherwise (μ_A·μ_B:
 /// [0, 1/4] on the simplex, (5/8)² = 0.390625 on the box around (1/2, 1/2), each end rounded
 /// outwards), and refused where the enclosure is unbounded (exp(700·(μ_A + μ_B)) is e^700 on the
 /// simplex, but its boxes reach e^875, over f64's range).
@@ -965,9 +977,10 @@ fn the_reward_range_is_exact_for_affine_rewards_and_enclosed_otherwise() {
         "{e}"
     );
     // an enclosure with one undefined end is no bound either: 10³⁰⁹ folds to +∞, and
-    // 1/(∞ − 1/(μ_A − 0.3)²) is 0 at every point, but on a box around the pole ∞ − [−∞, ∞] has
-    // the lower end ∞ − ∞ (NaN), and its reciprocal the upper end 1/NaN
-    let e = err(&text("1/(1e308*10 - 1/((mu.A - 0.3)*(mu.A - 0.3)))"));
+    // exp(−(∞ − 1/(μ_A − 0.3)²)) is 0 at every check point (μ_A = k/8), but on a box around the
+    // pole ∞ − [−∞, ∞] has the lower end ∞ − ∞ (NaN), and the exponential of its negation
+    // encloses to [−5·10⁻³²⁴, NaN] (every other box gives [−5·10⁻³²⁴, 5·10⁻³²⁴])
+    let e = err(&text("exp(-(1e308*10 - 1/((mu.A - 0.3)*(mu.A - 0.3))))"));
     assert!(
         e.contains("reward.reward") && e.contains("could not be bounded on the simplex"),
         "{e}"
@@ -992,11 +1005,14 @@ fn a_noisy_reward_is_averaged_and_a_plain_one_read_per_feedback() {
         let want = 0.2 * (0.0 * 0.6 - 0.1 * j as f64)
             + 0.3 * (0.5 * 0.6 - 0.1 * j as f64)
             + 0.5 * (1.0 * 0.6 - 0.1 * j as f64);
-        assert!((m.reward(&mu, j) - want).abs() < 1e-15, "ã = {j}");
+        // the same operations in the same order as the load's average: the same bits
+        assert_eq!(m.reward(&mu, j).to_bits(), want.to_bits(), "ã = {j}");
     }
     let m = Declared::from_toml(&text("mu.A - 0.1*a.A.u"), "n.toml").unwrap();
     assert_eq!(m.reward(&mu, 0), 0.6);
     assert_eq!(m.reward(&mu, 1), 0.6 - 0.1);
+    // read once, not averaged: the average 0.2·0.9 + 0.3·0.9 + 0.5·0.9 is 0.9000000000000001
+    assert_eq!(m.reward(&[0.9, 0.1], 0).to_bits(), 0.9f64.to_bits());
 }
 
 /// The load refuses a formula whose compiled program needs a stack deeper than MAX_STACK (160),
@@ -1053,6 +1069,8 @@ fn an_expm_model_is_not_quadratic_and_its_reward_constant_carries_dt() {
     let lf = lipschitz_f(&m);
     let want = 0.1 / 2f64.sqrt();
     assert!(lf.certified(), "{}", lf.how);
+    // a proved bound: at least the constant (less the closed form's rounding) and within the
+    // branch and bound's target of 1 % above the largest sample
     assert!(
         lf.value >= want * (1.0 - 1e-12) && lf.value <= 1.01 * want,
         "{} vs {want}",
@@ -1114,7 +1132,8 @@ fn a_noise_free_reward_has_the_same_constant_under_any_noise_law() {
         a.value,
         b.value
     );
-    // e^1 / √2, the gradient's largest tangent part, at the vertex μ_A = 1
+    // e^1 / √2, the gradient's largest tangent part, at the vertex μ_A = 1; a proved bound, within
+    // the branch and bound's target of 1 % above the largest sample
     let want = 1f64.exp() / 2f64.sqrt();
     assert!(
         a.value >= want * (1.0 - 1e-12) && a.value <= 1.01 * want,
@@ -1136,6 +1155,8 @@ fn estimated_constants_are_the_largest_central_differences() {
     let m = Declared::from_toml(text, "j.toml").unwrap();
     let (lphi, lf) = (lipschitz_phi(&m), lipschitz_f(&m));
     assert!(!lphi.certified() && !lf.certified());
+    // a central difference of a map linear on its side of the jump is exact but for rounding,
+    // about ε/h ≈ 10⁻¹² with the step h = 2.5·10⁻⁴
     assert!((lphi.value - 0.8).abs() < 1e-9, "{}", lphi.value);
     let want_f = 0.6 / 2f64.sqrt();
     assert!((lf.value - want_f).abs() < 1e-9, "{} vs {want_f}", lf.value);

@@ -184,8 +184,8 @@ impl Declared {
         Ok(())
     }
 
-    /// The largest exit rate at the grid's points, with its witness (state, μ, feedback): the
-    /// first in rank order, then feedback and noise order, where several tie.
+    /// The largest exit rate at the grid's points, with its witness (state, μ, feedback): where
+    /// several tie, the first in the loops' order (point rank, feedback, noise outcome, state).
     fn sampled_exit_rate(&self, grid: &SimplexGrid) -> (f64, (usize, Vec<f64>, usize)) {
         let nf = self.spec.formulas.len();
         let mut best = (0.0, (0, grid.point(0), 0));

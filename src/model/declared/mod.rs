@@ -134,6 +134,9 @@ pub const MAX_PROGRAMS: usize = 1 << 21;
 pub const CHECK_GRID: usize = 8;
 /// The most (point, ã, e) evaluations of the load-time checks.
 pub const CHECK_BUDGET: u64 = 4_000_000;
+// the exit rate's refinement (checks.rs) treats a cover over the simplex grid's own cap as over
+// its budget of 4 × CHECK_BUDGET evaluations: true while the cap is at least that
+const _: () = assert!(crate::simplex::MAX_POINTS >= 4 * CHECK_BUDGET);
 /// A probability or rate below −this at a check point is an error (rounding of `1 − x` forms
 /// stays far above it).
 pub const NEG_TOL: f64 = 1e-12;
