@@ -56,7 +56,7 @@ theory|src/theory/mod.rs src/theory/constants.rs src/theory/audit.rs src/theory/
 mfq|src/learn/mfq.rs|mfq|learners
 nn|src/learn/nn.rs src/learn/kernels.rs|nn|kernels|ddpg
 formula|src/model/formula/mod.rs src/model/formula/interval.rs|formula|interval|declared|cli_models
-declared|src/model/declared/checks.rs src/model/declared/lipschitz.rs src/model/declared/compile.rs|declared|checks|lipschitz|compile|cli_models
+declared|src/model/declared/checks.rs src/model/declared/lipschitz.rs src/model/declared/compile.rs|declared|cli_models
 EOF
 )
 
