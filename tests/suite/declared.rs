@@ -273,6 +273,55 @@ fn sis_bounds_per_feedback_and_noise_outcome_are_at_their_closed_forms() {
     }
 }
 
+/// A kernel's certified constants are those of the map it defines, written out: Φ_y = Σ_x μ_x·P_xy
+/// as the load builds it (terms in the order of x), so the two models have the same expressions,
+/// the same steps and the same bounds, bit for bit. Three states, with an entry that is not a
+/// polynomial (so that the bounds come from intervals).
+#[test]
+fn a_kernel_has_the_constants_of_the_map_it_defines() {
+    let p = [
+        ["0.6 - 0.1*exp(-mu.B)", "0.3 + 0.1*exp(-mu.B)", "0.1"],
+        ["0.1", "0.7", "0.2"],
+        ["0.2", "0.2", "0.6"],
+    ];
+    let names = ["A", "B", "C"];
+    let head = "name = \"k3\"\nstates = [\"A\", \"B\", \"C\"]\ngamma = 0.5\n[dynamics]\n";
+    let tail = "[reward]\nreward = \"mu.A + 0.5*exp(-mu.C)\"\n";
+    let mut kernel = format!("{head}kind = \"kernel\"\n");
+    for (x, row) in p.iter().enumerate() {
+        for (y, entry) in row.iter().enumerate() {
+            kernel += &format!("P.{}.{} = \"{entry}\"\n", names[x], names[y]);
+        }
+    }
+    kernel += tail;
+    let mut map = format!("{head}kind = \"map\"\n");
+    for (y, name) in names.iter().enumerate() {
+        let terms: Vec<String> = (0..3)
+            .map(|x| format!("mu.{}*({})", names[x], p[x][y]))
+            .collect();
+        map += &format!("next.{name} = \"{}\"\n", terms.join(" + "));
+    }
+    map += tail;
+    let (k, m) = (
+        Declared::from_toml(&kernel, "k3.toml").unwrap(),
+        Declared::from_toml(&map, "m3.toml").unwrap(),
+    );
+    assert!(!k.is_quadratic() && !m.is_quadratic());
+    let (lk, lm) = (lipschitz_phi(&k), lipschitz_phi(&m));
+    assert!(lk.certified() && lm.certified(), "{} / {}", lk.how, lm.how);
+    assert_eq!(
+        lk.value.to_bits(),
+        lm.value.to_bits(),
+        "{} vs {}",
+        lk.value,
+        lm.value
+    );
+    assert_eq!(
+        lipschitz_f(&k).value.to_bits(),
+        lipschitz_f(&m).value.to_bits()
+    );
+}
+
 /// A comparison on μ makes the constants estimated, and the report names the formula.
 #[test]
 fn a_discontinuous_formula_makes_the_constant_estimated_and_is_named() {
