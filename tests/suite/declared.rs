@@ -924,25 +924,28 @@ fn a_map_entry_may_be_negative_up_to_the_tolerance() {
     );
 }
 
-/// A rates model whose rates depend on the feedback and the noise outcome (|Ã| = 2, K = 3):
-/// r_SI = (1 + c_e)(0.5 + u_j), a constant per (ã, e), largest (3) at the last pair (u = 1,
-/// c = 1), and r_IS = 0.25 + c_e·μ_S. Each (ã, e) has its own programs, flows, sampled rate and
-/// enclosure: the Euler step is μ + Δt·(inflows − outflows) for each of the six, the certified
-/// bound is 3 rounded up one float, and the refusal of a long step names that pair's feedback.
+/// A rates model whose rates depend on the feedback and the noise outcome (|Ã| = 2, K = 4):
+/// r_SI = (1 + c_e)(0.5 + u_j), a constant per (ã, e), largest (3) only at (u = 1, c = 1), the
+/// pair (ã_1, e_2), and r_IS = 0.25 + c_e·μ_S. Each (ã, e) has its own programs, flows, sampled
+/// rate and enclosure: the Euler step is μ + Δt·(inflows − outflows) for each of the eight, the
+/// certified bound is 3 rounded up one float, and the refusal of a long step names that pair's
+/// feedback. (With K = 4 the pair (ã_1, e_2) is not among those that a wrong index into the
+/// |Ã|·K pairs reaches: j = je·K gives ã_0 only, j = e = je mod K gives (ã_1, e_1) and
+/// (ã_1, e_3), |Ã| + K = 6 pairs stop before it.)
 #[test]
 fn rates_under_every_feedback_and_noise_outcome_are_read_for_their_own_pair() {
     let text = |dt: f64| {
         format!(
-            "name = \"rj\"\nstates = [\"S\", \"I\"]\ndiscount = 0.5\n[noise]\nprob = [0.2, 0.3, 0.5]\n\
-             c = [0.0, 0.5, 1.0]\n[actions]\nS.u = [0, 1]\n[dynamics]\nkind = \"rates\"\n\
+            "name = \"rj\"\nstates = [\"S\", \"I\"]\ndiscount = 0.5\n[noise]\nprob = [0.1, 0.2, 0.3, 0.4]\n\
+             c = [0.0, 0.25, 1.0, 0.5]\n[actions]\nS.u = [0, 1]\n[dynamics]\nkind = \"rates\"\n\
              dt = {dt:?}\nscheme = \"euler\"\nrate.S.I = \"(1 + c)*(0.5 + a.S.u)\"\n\
              rate.I.S = \"0.25 + c*mu.S\"\n[reward]\ncost = \"mu.I\"\n"
         )
     };
     let m = Declared::from_toml(&text(0.1), "rj.toml").unwrap();
-    assert_eq!((m.n_feedbacks(), m.noise_probs().len()), (2, 3));
+    assert_eq!((m.n_feedbacks(), m.noise_probs().len()), (2, 4));
     assert_eq!(m.max_exit_rate(), Some(3.0f64.next_up()));
-    let c = [0.0, 0.5, 1.0];
+    let c = [0.0, 0.25, 1.0, 0.5];
     let mut out = [0.0; 2];
     for mu in [[1.0, 0.0], [0.3, 0.7], [0.0, 1.0]] {
         for j in 0..2 {
