@@ -750,6 +750,14 @@ fn the_exit_rate_bound_is_refined_until_it_decides_the_step() {
     // Δt·U_8 ≤ 1: no refinement
     let u8 = bound(0.1);
     assert!(near_above(u8, 1.171875), "{u8}");
+    // the same rate through 1 − μ: (1 − μ_S)(1 − μ_I) = μ_I·μ_S on the simplex, but its enclosure
+    // reads the boxes' lower ends ((c − 1)/m), and gives the same U_8
+    let lower_ends = rates_text(0.1).replace("3*mu.S*mu.I", "3*(1 - mu.S)*(1 - mu.I)");
+    let q = Declared::from_toml(&lower_ends, "r.toml")
+        .unwrap()
+        .max_exit_rate()
+        .unwrap();
+    assert!(near_above(q, 1.171875), "{q}");
     // Δt = 1.1: U_8 and U_16 cannot decide (1.29, 1.04), U_32 can (0.93)
     let u32 = bound(1.1);
     assert!(near_above(u32, 0.8466796875), "{u32}");
