@@ -1126,6 +1126,13 @@ fn an_expm_model_is_not_quadratic_and_its_reward_constant_carries_dt() {
                 [reward]\ncost = \"mu.I\"\n";
     let m = Declared::from_toml(text, "x.toml").unwrap();
     assert!(!m.is_quadratic());
+    // L_Φ is estimated: the exponential scheme's step has no formula to bound
+    let lphi = lipschitz_phi(&m);
+    assert!(
+        !lphi.certified() && lphi.how.contains("exponential scheme"),
+        "{}",
+        lphi.how
+    );
     let lf = lipschitz_f(&m);
     let want = 0.1 / 2f64.sqrt();
     assert!(lf.certified(), "{}", lf.how);
@@ -1139,6 +1146,28 @@ fn an_expm_model_is_not_quadratic_and_its_reward_constant_carries_dt() {
     // the same model under Euler is quadratic (μ + Δt·(rates affine in μ)·μ)
     let e = Declared::from_toml(&text.replace("expm", "euler"), "x.toml").unwrap();
     assert!(e.is_quadratic());
+}
+
+/// A rates model under Euler with a rate that is not a polynomial: its step μ + Δt·(flows) is a
+/// formula, so L_Φ is a proved bound. With r_SI = exp(μ_I), r_IS = 0.3 and Δt = 0.1, along the
+/// unit tangent Φ_I(x) = x + 0.1·(eˣ(1 − x) − 0.3x) for x = μ_I, whose derivative
+/// 1 − 0.1·(x·eˣ + 0.3) decreases from 0.97 at x = 0 to 0.698 at x = 1: L_Φ = 0.97.
+#[test]
+fn an_euler_rates_model_that_is_not_polynomial_has_a_certified_step_constant() {
+    let text =
+        "name = \"e\"\nstates = [\"S\", \"I\"]\ndiscount = 0.5\n[dynamics]\nkind = \"rates\"\n\
+                dt = 0.1\nscheme = \"euler\"\nrate.S.I = \"exp(mu.I)\"\nrate.I.S = \"0.3\"\n\
+                [reward]\ncost = \"mu.I\"\n";
+    let m = Declared::from_toml(text, "e.toml").unwrap();
+    assert!(!m.is_quadratic());
+    let l = lipschitz_phi(&m);
+    assert!(l.certified(), "{}", l.how);
+    // a proved bound, within the branch and bound's target of 1 % above the largest sample
+    assert!(
+        l.value >= 0.97 - 1e-12 && l.value <= 1.01 * 0.97,
+        "{}",
+        l.value
+    );
 }
 
 /// What `is_quadratic` and `discontinuous` say, which choose the constants' method: a map with a
@@ -1208,7 +1237,9 @@ fn a_noise_free_reward_has_the_same_constant_under_any_noise_law() {
 /// within its difference step); the reward 0.6μ_A + 0.2·1(μ_A > 0.3) has L_f̃ = 0.6/√2.
 #[test]
 fn estimated_constants_are_the_largest_central_differences() {
-    let text = "name = \"j\"\nstates = [\"A\", \"B\"]\ngamma = 0.5\n[dynamics]\nkind = \"map\"\n\
+    // two noise outcomes with the same law (K = 2 > |Ã| = 1): L_Φ = Σ_e p_e·0.8 = 0.8
+    let text = "name = \"j\"\nstates = [\"A\", \"B\"]\ngamma = 0.5\n[noise]\nprob = [0.5, 0.5]\n\
+                c = [0.0, 1.0]\n[dynamics]\nkind = \"map\"\n\
                 next.A = \"0.8*mu.A + 0.1*mu.B*(mu.A > 0.3)\"\n\
                 next.B = \"mu.B + 0.2*mu.A - 0.1*mu.B*(mu.A > 0.3)\"\n\
                 [reward]\nreward = \"0.6*mu.A + 0.2*(mu.A > 0.3)\"\n";
