@@ -322,6 +322,30 @@ fn a_kernel_has_the_constants_of_the_map_it_defines() {
     );
 }
 
+/// A constant map (written through exp, so that its bound comes from intervals) has L_Φ = 0:
+/// every sample is 0, the proved bound is 0 but for the intervals' outward rounding, and the
+/// report gives no ratio of the two ("—").
+#[test]
+fn a_constant_map_has_a_zero_constant_and_no_ratio() {
+    let text = "name = \"c\"\nstates = [\"A\", \"B\"]\ngamma = 0.5\n[dynamics]\nkind = \"map\"\n\
+                next.A = \"0.3 + 0*exp(mu.A)\"\nnext.B = \"0.7 - 0*exp(mu.A)\"\n\
+                [reward]\nreward = \"mu.A\"\n";
+    let m = Declared::from_toml(text, "c.toml").unwrap();
+    assert!(!m.is_quadratic());
+    let l = lipschitz_phi(&m);
+    assert!(
+        l.certified() && l.value >= 0.0 && l.value < 1e-300,
+        "{} ({})",
+        l.value,
+        l.how
+    );
+    assert!(
+        l.how.contains("— × the largest sampled value 0.000000"),
+        "{}",
+        l.how
+    );
+}
+
 /// A comparison on μ makes the constants estimated, and the report names the formula.
 #[test]
 fn a_discontinuous_formula_makes_the_constant_estimated_and_is_named() {
@@ -1299,6 +1323,13 @@ fn a_linear_three_state_map_has_its_operator_norm_as_constant() {
         lphi.value >= sigma * (1.0 - 1e-12) && lphi.value <= sigma * (1.0 + 1e-9),
         "{} vs {sigma}",
         lphi.value
+    );
+    // the report gives the bound over the largest sample: 1 to four places here
+    assert!(
+        lphi.how
+            .contains("1.0000 × the largest sampled value 0.458258"),
+        "{}",
+        lphi.how
     );
     let lf = lipschitz_f(&model);
     assert!(lf.certified(), "{}", lf.how);
