@@ -1277,6 +1277,24 @@ fn estimated_constants_are_the_largest_central_differences() {
     assert!((lf.value - want_f).abs() < 1e-9, "{} vs {want_f}", lf.value);
 }
 
+/// Where the estimate samples: at the points of Š_16 moved a fraction δ = 10⁻³ towards the centre,
+/// μ → (1 − δ)μ + δ/d, with the difference step h = δ/(2d) along the unit tangent. For the reward
+/// μ_A³ (+ a jump at μ_A = 0.3 that makes it estimated), the central difference at x = μ_A along
+/// (1, −1)/√2 is 3x²/√2 + h²/(2√2) exactly, largest at the vertex, moved to x = 1 − δ/2 = 0.9995;
+/// h = 2.5·10⁻⁴ puts 2.2·10⁻⁸ in the h² term. The difference's rounding is about ε/h ≈ 10⁻¹².
+#[test]
+fn estimates_sample_inside_the_simplex_with_the_documented_step() {
+    let text = "name = \"c3\"\nstates = [\"A\", \"B\"]\ngamma = 0.5\n[dynamics]\nkind = \"map\"\n\
+                next.A = \"mu.A\"\nnext.B = \"mu.B\"\n\
+                [reward]\nreward = \"mu.A*mu.A*mu.A + 0.1*(mu.A > 0.3)\"\n";
+    let m = Declared::from_toml(text, "c3.toml").unwrap();
+    let lf = lipschitz_f(&m);
+    assert!(!lf.certified());
+    let (x, h, r2) = (0.9995f64, 2.5e-4f64, 2f64.sqrt());
+    let want = 3.0 * x * x / r2 + h * h / (2.0 * r2);
+    assert!((lf.value - want).abs() < 1e-10, "{} vs {want}", lf.value);
+}
+
 /// Certified constants of a three-state map that is linear on the boxes (Φ = Mμ with every entry
 /// of M in (0, 1), under a clamp that makes it non-polynomial but that no box reaches): the bound
 /// is ‖M·B‖₂ for an orthonormal basis B of the tangent space, up to its rounding, and the reward
