@@ -1277,6 +1277,29 @@ fn estimated_constants_are_the_largest_central_differences() {
     assert!((lf.value - want_f).abs() < 1e-9, "{} vs {want_f}", lf.value);
 }
 
+/// A certified constant whose sup lies between the points where the branch and bound starts:
+/// the reward u·e^{−400u²} with u = μ_A − 1/16 has derivative e^{−400u²}(1 − 800u²), of largest
+/// modulus 1 at u = 0, midway between two points of Š_8 (μ_A = 0 and 1/8), where its modulus is
+/// 2.125·e^{−1.5625} = 0.445 (its other extremes, at u² = 3/800, are −2e^{−1.5} = −0.446). So
+/// L_f̃ = 1/√2, and a bound under it would drop the boxes the search split instead of searching
+/// them. The bound stops within the target of 1 % above the largest sample.
+#[test]
+fn a_certified_constant_finds_a_sup_between_the_starting_points() {
+    let text = "name = \"b\"\nstates = [\"A\", \"B\"]\ngamma = 0.5\n[dynamics]\nkind = \"map\"\n\
+                next.A = \"mu.A\"\nnext.B = \"mu.B\"\n[reward]\n\
+                reward = \"(mu.A - 0.0625)*exp(-400*(mu.A - 0.0625)*(mu.A - 0.0625))\"\n";
+    let m = Declared::from_toml(text, "b.toml").unwrap();
+    let lf = lipschitz_f(&m);
+    let want = 1.0 / 2f64.sqrt();
+    assert!(lf.certified(), "{}", lf.how);
+    assert!(
+        lf.value >= want * (1.0 - 1e-12) && lf.value <= 1.01 * want,
+        "{} vs {want} ({})",
+        lf.value,
+        lf.how
+    );
+}
+
 /// Where the estimate samples: at the points of Š_16 moved a fraction δ = 10⁻³ towards the centre,
 /// μ → (1 − δ)μ + δ/d, with the difference step h = δ/(2d) along the unit tangent. For the reward
 /// μ_A³ (+ a jump at μ_A = 0.3 that makes it estimated), the central difference at x = μ_A along
