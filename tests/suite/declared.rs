@@ -323,8 +323,14 @@ fn a_kernel_has_the_constants_of_the_map_it_defines() {
 }
 
 /// A constant map (written through exp, so that its bound comes from intervals) has L_Φ = 0:
-/// every sample is 0, the proved bound is 0 but for the intervals' outward rounding, and the
-/// report gives no ratio of the two ("—").
+/// every sample is 0, the proved bound is 0 but for the intervals' outward rounding (the least
+/// subnormal, 5·10⁻³²⁴), and the report gives no ratio of the two ("—").
+///
+/// The branch and bound stops when the bound stagnates. With two states, Š_8's 9 boxes start it,
+/// each round at most doubles the boxes it splits, and a bound that does not move stops it at the
+/// fifth round's check (2d + 1 = 5 entries of its history), after four rounds of splitting: at most
+/// 9 + 18 + 36 + 72 + 144 = 279 boxes. The bound at the least subnormal once never stopped (0.998 × it
+/// rounds back to it, and the rule asked for a strict `>`), and spent the whole budget: 257 553 boxes.
 #[test]
 fn a_constant_map_has_a_zero_constant_and_no_ratio() {
     let text = "name = \"c\"\nstates = [\"A\", \"B\"]\ngamma = 0.5\n[dynamics]\nkind = \"map\"\n\
@@ -344,6 +350,14 @@ fn a_constant_map_has_a_zero_constant_and_no_ratio() {
         "{}",
         l.how
     );
+    let boxes: usize = l
+        .how
+        .split(" boxes")
+        .next()
+        .and_then(|h| h.rsplit(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no box count in {}", l.how));
+    assert!((9..=279).contains(&boxes), "{boxes} boxes: {}", l.how);
 }
 
 /// A comparison on μ makes the constants estimated, and the report names the formula.

@@ -281,11 +281,12 @@ fn branch_and_bound(
     while boxes < max_boxes {
         // stop when 2d rounds of splitting (each halves one edge of the boxes) lowered the bound
         // by less than 0.2 % (at a kink of min, max or abs the interval hull of the one-sided
-        // derivatives does not shrink)
+        // derivatives does not shrink); `>=`, since a bound at the least subnormal (a constant
+        // map's, from outward rounding) is its own 0.998 multiple and would never stop
         let cur = open.iter().fold(done, |a, (_, b)| a.max(*b));
         history.push(cur);
         let w = 2 * d;
-        if history.len() > w && cur > 0.998 * history[history.len() - 1 - w] {
+        if history.len() > w && cur >= 0.998 * history[history.len() - 1 - w] {
             break;
         }
         let target = BNB_TARGET * best_sample;
