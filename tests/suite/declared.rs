@@ -21,6 +21,15 @@ fn model_file(name: &str) -> Declared {
     Declared::load(&path(name)).unwrap()
 }
 
+/// A two-state model (states A and B, γ = 0.5) with the map μ ↦ (`next_a`, `next_b`) and the
+/// reward `reward`; `head` holds the sections before the dynamics ([noise], [actions]), or "".
+fn two_state_map(head: &str, next_a: &str, next_b: &str, reward: &str) -> String {
+    format!(
+        "name = \"m2\"\nstates = [\"A\", \"B\"]\ngamma = 0.5\n{head}[dynamics]\nkind = \"map\"\n\
+         next.A = \"{next_a}\"\nnext.B = \"{next_b}\"\n[reward]\nreward = \"{reward}\"\n"
+    )
+}
+
 #[test]
 fn cyber_toml_steps_the_same_bits_as_the_built_in() {
     let file = model_file("cyber.toml");
@@ -333,10 +342,8 @@ fn a_kernel_has_the_constants_of_the_map_it_defines() {
 /// rounds back to it, and the rule asked for a strict `>`), and spent the whole budget: 257 553 boxes.
 #[test]
 fn a_constant_map_has_a_zero_constant_and_no_ratio() {
-    let text = "name = \"c\"\nstates = [\"A\", \"B\"]\ngamma = 0.5\n[dynamics]\nkind = \"map\"\n\
-                next.A = \"0.3 + 0*exp(mu.A)\"\nnext.B = \"0.7 - 0*exp(mu.A)\"\n\
-                [reward]\nreward = \"mu.A\"\n";
-    let m = Declared::from_toml(text, "c.toml").unwrap();
+    let text = two_state_map("", "0.3 + 0*exp(mu.A)", "0.7 - 0*exp(mu.A)", "mu.A");
+    let m = Declared::from_toml(&text, "c.toml").unwrap();
     assert!(!m.is_quadratic());
     let l = lipschitz_phi(&m);
     assert!(
@@ -957,9 +964,11 @@ fn the_step_checks_allow_their_edges() {
 #[test]
 fn a_map_entry_may_be_negative_up_to_the_tolerance() {
     let text = |eps: &str| {
-        format!(
-            "name = \"m\"\nstates = [\"A\", \"B\"]\ngamma = 0.5\n[dynamics]\nkind = \"map\"\n\
-             next.A = \"mu.A - {eps}\"\nnext.B = \"mu.B + {eps}\"\n[reward]\nreward = \"mu.A\"\n"
+        two_state_map(
+            "",
+            &format!("mu.A - {eps}"),
+            &format!("mu.B + {eps}"),
+            "mu.A",
         )
     };
     assert!(Declared::from_toml(&text("1e-12"), "m.toml").is_ok());
@@ -1052,12 +1061,7 @@ fn the_exit_rate_sums_a_states_outflows_and_names_the_first_witness() {
 /// simplex, but its boxes reach e^875, over f64's range).
 #[test]
 fn the_reward_range_is_exact_for_affine_rewards_and_enclosed_otherwise() {
-    let text = |reward: &str| {
-        format!(
-            "name = \"w\"\nstates = [\"A\", \"B\"]\ngamma = 0.5\n[dynamics]\nkind = \"map\"\n\
-             next.A = \"mu.A\"\nnext.B = \"mu.B\"\n[reward]\nreward = \"{reward}\"\n"
-        )
-    };
+    let text = |reward: &str| two_state_map("", "mu.A", "mu.B", reward);
     let range = |reward: &str| {
         Declared::from_toml(&text(reward), "w.toml")
             .unwrap()
@@ -1090,11 +1094,11 @@ fn the_reward_range_is_exact_for_affine_rewards_and_enclosed_otherwise() {
 #[test]
 fn a_noisy_reward_is_averaged_and_a_plain_one_read_per_feedback() {
     let text = |reward: &str| {
-        format!(
-            "name = \"n\"\nstates = [\"A\", \"B\"]\ngamma = 0.5\n[noise]\nprob = [0.2, 0.3, 0.5]\n\
-             c = [0.0, 0.5, 1.0]\n[actions]\nA.u = [0, 1]\n[dynamics]\nkind = \"map\"\n\
-             next.A = \"(1 - 0.1*c)*mu.A\"\nnext.B = \"mu.B + 0.1*c*mu.A\"\n[reward]\n\
-             reward = \"{reward}\"\n"
+        two_state_map(
+            "[noise]\nprob = [0.2, 0.3, 0.5]\nc = [0.0, 0.5, 1.0]\n[actions]\nA.u = [0, 1]\n",
+            "(1 - 0.1*c)*mu.A",
+            "mu.B + 0.1*c*mu.A",
+            reward,
         )
     };
     let mu = [0.6, 0.4];
@@ -1139,12 +1143,7 @@ fn a_formula_deeper_than_the_stack_limit_is_refused_and_one_at_it_loads() {
             .find(|f| parse(f, &names).unwrap().compile().stack == depth)
             .unwrap_or_else(|| panic!("no formula of the family compiles to a stack of {depth}"))
     };
-    let model = |f: &str| {
-        format!(
-            "name = \"s\"\nstates = [\"A\", \"B\"]\ngamma = 0.5\n[dynamics]\nkind = \"map\"\n\
-             next.A = \"mu.A\"\nnext.B = \"mu.B\"\n[reward]\nreward = \"{f}\"\n"
-        )
-    };
+    let model = |f: &str| two_state_map("", "mu.A", "mu.B", f);
     assert!(Declared::from_toml(&model(&find(160)), "s.toml").is_ok());
     let e = err(&model(&find(161)));
     assert!(
@@ -1213,12 +1212,7 @@ fn an_euler_rates_model_that_is_not_polynomial_has_a_certified_step_constant() {
 /// is continuous, one with a comparison names its formula.
 #[test]
 fn the_analysis_flags_degree_and_comparisons() {
-    let text = |reward: &str, next_a: &str, next_b: &str| {
-        format!(
-            "name = \"q\"\nstates = [\"A\", \"B\"]\ngamma = 0.5\n[dynamics]\nkind = \"map\"\n\
-             next.A = \"{next_a}\"\nnext.B = \"{next_b}\"\n[reward]\nreward = \"{reward}\"\n"
-        )
-    };
+    let text = |reward: &str, next_a: &str, next_b: &str| two_state_map("", next_a, next_b, reward);
     let load = |t: String| Declared::from_toml(&t, "q.toml").unwrap();
     let m = load(text("mu.A*mu.B", "mu.A", "mu.B"));
     assert!(m.is_quadratic());
@@ -1238,12 +1232,7 @@ fn the_analysis_flags_degree_and_comparisons() {
 /// reward, so that the constant comes from the interval bound).
 #[test]
 fn a_noise_free_reward_has_the_same_constant_under_any_noise_law() {
-    let text = |noise: &str| {
-        format!(
-            "name = \"k\"\nstates = [\"A\", \"B\"]\ngamma = 0.5\n{noise}[dynamics]\nkind = \"map\"\n\
-             next.A = \"mu.A\"\nnext.B = \"mu.B\"\n[reward]\nreward = \"exp(mu.A)\"\n"
-        )
-    };
+    let text = |noise: &str| two_state_map(noise, "mu.A", "mu.B", "exp(mu.A)");
     let one = Declared::from_toml(&text(""), "k.toml").unwrap();
     let three = Declared::from_toml(
         &text("[noise]\nprob = [0.1, 0.2, 0.7]\nc = [0.0, 0.5, 1.0]\n"),
@@ -1276,12 +1265,13 @@ fn a_noise_free_reward_has_the_same_constant_under_any_noise_law() {
 #[test]
 fn estimated_constants_are_the_largest_central_differences() {
     // two noise outcomes with the same law (K = 2 > |Ã| = 1): L_Φ = Σ_e p_e·0.8 = 0.8
-    let text = "name = \"j\"\nstates = [\"A\", \"B\"]\ngamma = 0.5\n[noise]\nprob = [0.5, 0.5]\n\
-                c = [0.0, 1.0]\n[dynamics]\nkind = \"map\"\n\
-                next.A = \"0.8*mu.A + 0.1*mu.B*(mu.A > 0.3)\"\n\
-                next.B = \"mu.B + 0.2*mu.A - 0.1*mu.B*(mu.A > 0.3)\"\n\
-                [reward]\nreward = \"0.6*mu.A + 0.2*(mu.A > 0.3)\"\n";
-    let m = Declared::from_toml(text, "j.toml").unwrap();
+    let text = two_state_map(
+        "[noise]\nprob = [0.5, 0.5]\nc = [0.0, 1.0]\n",
+        "0.8*mu.A + 0.1*mu.B*(mu.A > 0.3)",
+        "mu.B + 0.2*mu.A - 0.1*mu.B*(mu.A > 0.3)",
+        "0.6*mu.A + 0.2*(mu.A > 0.3)",
+    );
+    let m = Declared::from_toml(&text, "j.toml").unwrap();
     let (lphi, lf) = (lipschitz_phi(&m), lipschitz_f(&m));
     assert!(!lphi.certified() && !lf.certified());
     // a central difference of a map linear on its side of the jump is exact but for rounding,
@@ -1299,10 +1289,13 @@ fn estimated_constants_are_the_largest_central_differences() {
 /// them. The bound stops within the target of 1 % above the largest sample.
 #[test]
 fn a_certified_constant_finds_a_sup_between_the_starting_points() {
-    let text = "name = \"b\"\nstates = [\"A\", \"B\"]\ngamma = 0.5\n[dynamics]\nkind = \"map\"\n\
-                next.A = \"mu.A\"\nnext.B = \"mu.B\"\n[reward]\n\
-                reward = \"(mu.A - 0.0625)*exp(-400*(mu.A - 0.0625)*(mu.A - 0.0625))\"\n";
-    let m = Declared::from_toml(text, "b.toml").unwrap();
+    let text = two_state_map(
+        "",
+        "mu.A",
+        "mu.B",
+        "(mu.A - 0.0625)*exp(-400*(mu.A - 0.0625)*(mu.A - 0.0625))",
+    );
+    let m = Declared::from_toml(&text, "b.toml").unwrap();
     let lf = lipschitz_f(&m);
     let want = 1.0 / 2f64.sqrt();
     assert!(lf.certified(), "{}", lf.how);
@@ -1321,10 +1314,8 @@ fn a_certified_constant_finds_a_sup_between_the_starting_points() {
 /// h = 2.5·10⁻⁴ puts 2.2·10⁻⁸ in the h² term. The difference's rounding is about ε/h ≈ 10⁻¹².
 #[test]
 fn estimates_sample_inside_the_simplex_with_the_documented_step() {
-    let text = "name = \"c3\"\nstates = [\"A\", \"B\"]\ngamma = 0.5\n[dynamics]\nkind = \"map\"\n\
-                next.A = \"mu.A\"\nnext.B = \"mu.B\"\n\
-                [reward]\nreward = \"mu.A*mu.A*mu.A + 0.1*(mu.A > 0.3)\"\n";
-    let m = Declared::from_toml(text, "c3.toml").unwrap();
+    let text = two_state_map("", "mu.A", "mu.B", "mu.A*mu.A*mu.A + 0.1*(mu.A > 0.3)");
+    let m = Declared::from_toml(&text, "c3.toml").unwrap();
     let lf = lipschitz_f(&m);
     assert!(!lf.certified());
     let (x, h, r2) = (0.9995f64, 2.5e-4f64, 2f64.sqrt());
