@@ -260,7 +260,8 @@ fn sis_constants_are_certified_at_their_closed_forms() {
 /// SIS's bound per (ã, e), behind L_Φ: next.I = keep·μ_I + β_e·μ_I·μ_S·u_j (the clamp is never
 /// active: its largest value, at β = 1.8 and u = 1, is 0.868), whose derivative along the unit
 /// tangent is keep + β_e·u_j·(1 − 2μ_I), largest at μ_I = 0: L_{j,e} = 0.7 + β_e·u_j, each
-/// bounded within the branch and bound's 1 % of it, in the order |Ã| × K.
+/// bounded within the branch and bound's 1 % of it (it stops on that target here; a stop on
+/// stagnation or on its budget would not promise it, and fail this test), in the order |Ã| × K.
 #[test]
 fn sis_bounds_per_feedback_and_noise_outcome_are_at_their_closed_forms() {
     let m = model_file("sis.toml");
@@ -331,15 +332,29 @@ fn a_kernel_has_the_constants_of_the_map_it_defines() {
     );
 }
 
+/// The box count in a certified constant's report ("… over N boxes …").
+fn boxes_in(how: &str) -> usize {
+    how.split(" boxes")
+        .next()
+        .and_then(|h| h.rsplit(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no box count in {how}"))
+}
+
 /// A constant map (written through exp, so that its bound comes from intervals) has L_Φ = 0:
-/// every sample is 0, the proved bound is 0 but for the intervals' outward rounding (the least
-/// subnormal, 5·10⁻³²⁴), and the report gives no ratio of the two ("—").
+/// every sample is 0, the gradients' enclosures are 0 but for outward rounding (their radii square
+/// to 0), and the proved bound is matrix_bound's last rounding up of 0, the least subnormal
+/// 5·10⁻³²⁴. The report gives no ratio of the two ("—").
 ///
-/// The branch and bound stops when the bound stagnates. With two states, Š_8's 9 boxes start it,
-/// each round at most doubles the boxes it splits, and a bound that does not move stops it at the
-/// fifth round's check (2d + 1 = 5 entries of its history), after four rounds of splitting: at most
-/// 9 + 18 + 36 + 72 + 144 = 279 boxes. The bound at the least subnormal once never stopped (0.998 × it
-/// rounds back to it, and the rule asked for a strict `>`), and spent the whole budget: 257 553 boxes.
+/// The branch and bound stops when the bound stagnates: a bound that does not move stops it at the
+/// (2d + 1)-th entry of its history, after 2d rounds in which every box is split (the target,
+/// 1.01 × the largest sample, is 0). Š_8's boxes start it (9 on two states, 45 on three), each
+/// round at most doubles them, and a half that misses the simplex is dropped:
+/// scripts/bnb_box_count.py, which follows these rules apart from the crate, counts 207 boxes on two
+/// states (of at most 9·(1 + 2 + … + 2⁴) = 279) and 4029 on three (of at most 45·(2⁷ − 1) = 5715;
+/// a window of 2 + d rounds would give 2311, one of a round 27 and 135). The least subnormal once
+/// never stopped it (0.998 × it rounds back to it, and the rule asked for a strict `>`): it ran
+/// past the budget of 200 000 boxes to the end of that round, 257 553 boxes on two states.
 #[test]
 fn a_constant_map_has_a_zero_constant_and_no_ratio() {
     let text = two_state_map("", "0.3 + 0*exp(mu.A)", "0.7 - 0*exp(mu.A)", "mu.A");
@@ -347,7 +362,7 @@ fn a_constant_map_has_a_zero_constant_and_no_ratio() {
     assert!(!m.is_quadratic());
     let l = lipschitz_phi(&m);
     assert!(
-        l.certified() && l.value >= 0.0 && l.value < 1e-300,
+        l.certified() && l.value.to_bits() == 1,
         "{} ({})",
         l.value,
         l.how
@@ -357,14 +372,40 @@ fn a_constant_map_has_a_zero_constant_and_no_ratio() {
         "{}",
         l.how
     );
-    let boxes: usize = l
-        .how
-        .split(" boxes")
-        .next()
-        .and_then(|h| h.rsplit(' ').next())
-        .and_then(|n| n.parse().ok())
-        .unwrap_or_else(|| panic!("no box count in {}", l.how));
-    assert!((9..=279).contains(&boxes), "{boxes} boxes: {}", l.how);
+    assert_eq!(boxes_in(&l.how), 207, "{}", l.how);
+    let three = "name = \"c3\"\nstates = [\"A\", \"B\", \"C\"]\ngamma = 0.5\n[dynamics]\n\
+                 kind = \"map\"\nnext.A = \"0.2 + 0*exp(mu.A)\"\nnext.B = \"0.3 - 0*exp(mu.B)\"\n\
+                 next.C = \"0.5\"\n[reward]\nreward = \"mu.A\"\n";
+    let l = lipschitz_phi(&Declared::from_toml(three, "c3.toml").unwrap());
+    assert!(l.certified() && l.value.to_bits() == 1, "{}", l.how);
+    assert_eq!(boxes_in(&l.how), 4029, "{}", l.how);
+}
+
+/// A bound that is infinite on the first boxes and finite on finer ones is certified: the search
+/// does not count an infinite bound as stagnant. Φ = (0.1μ_A, 1 − 0.1μ_A) plus 0/(μ_A + μ_B − 0.88),
+/// which is 0 on the simplex (the denominator is 0.12 there), so ‖DΦ|_T‖₂ = ‖(0.1, −0.1)/√2‖₂ = 0.1.
+/// A box's enclosure of the denominator starts at Σ lo − 0.88: Š_8's boxes have Σ lo = 1 − 2/8 =
+/// 0.75, where the reciprocal, and 0 times it, are unbounded; splitting raises the lower ends, and
+/// some box's bound is still +∞ at the check where the first window of 2d = 4 rounds closes (a rule
+/// that took +∞ for stagnant stopped there: "estimated: the interval enclosure of DΦ is
+/// unbounded"). Once finite, 0 times the reciprocal encloses to ±5·10⁻³²⁴ and the bound is 0.1
+/// but for rounding, within the target of 1 % above the largest sample (0.1 up to 10⁻¹²).
+#[test]
+fn a_bound_infinite_on_coarse_boxes_is_refined_until_finite() {
+    let text = two_state_map(
+        "",
+        "0.1*mu.A + 0/(mu.A + mu.B - 0.88)",
+        "1 - 0.1*mu.A - 0/(mu.A + mu.B - 0.88)",
+        "mu.A",
+    );
+    let l = lipschitz_phi(&Declared::from_toml(&text, "inf.toml").unwrap());
+    assert!(l.certified(), "{}", l.how);
+    assert!(
+        l.value >= 0.1 * (1.0 - 1e-9) && l.value <= 1.01 * 0.1 * (1.0 + 1e-9),
+        "{} ({})",
+        l.value,
+        l.how
+    );
 }
 
 /// A comparison on μ makes the constants estimated, and the report names the formula.
@@ -1174,7 +1215,8 @@ fn an_expm_model_is_not_quadratic_and_its_reward_constant_carries_dt() {
     let want = 0.1 / 2f64.sqrt();
     assert!(lf.certified(), "{}", lf.how);
     // a proved bound: at least the constant (less the closed form's rounding) and within the
-    // branch and bound's target of 1 % above the largest sample
+    // branch and bound's target of 1 % above the largest sample (where it stops here, not on
+    // stagnation or its budget)
     assert!(
         lf.value >= want * (1.0 - 1e-12) && lf.value <= 1.01 * want,
         "{} vs {want}",
@@ -1199,7 +1241,8 @@ fn an_euler_rates_model_that_is_not_polynomial_has_a_certified_step_constant() {
     assert!(!m.is_quadratic());
     let l = lipschitz_phi(&m);
     assert!(l.certified(), "{}", l.how);
-    // a proved bound, within the branch and bound's target of 1 % above the largest sample
+    // a proved bound, within the branch and bound's target of 1 % above the largest sample (where
+    // it stops here, not on stagnation or its budget)
     assert!(
         l.value >= 0.97 - 1e-12 && l.value <= 1.01 * 0.97,
         "{}",
@@ -1249,7 +1292,7 @@ fn a_noise_free_reward_has_the_same_constant_under_any_noise_law() {
         b.value
     );
     // e^1 / √2, the gradient's largest tangent part, at the vertex μ_A = 1; a proved bound, within
-    // the branch and bound's target of 1 % above the largest sample
+    // the branch and bound's target of 1 % above the largest sample (where it stops here)
     let want = 1f64.exp() / 2f64.sqrt();
     assert!(
         a.value >= want * (1.0 - 1e-12) && a.value <= 1.01 * want,
@@ -1286,7 +1329,7 @@ fn estimated_constants_are_the_largest_central_differences() {
 /// modulus 1 at u = 0, midway between two points of Š_8 (μ_A = 0 and 1/8), where its modulus is
 /// 2.125·e^{−1.5625} = 0.445 (its other extremes, at u² = 3/800, are −2e^{−1.5} = −0.446). So
 /// L_f̃ = 1/√2, and a bound under it would drop the boxes the search split instead of searching
-/// them. The bound stops within the target of 1 % above the largest sample.
+/// them. The bound stops on its target, within 1 % above the largest sample.
 #[test]
 fn a_certified_constant_finds_a_sup_between_the_starting_points() {
     let text = two_state_map(

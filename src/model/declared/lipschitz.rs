@@ -280,13 +280,15 @@ fn branch_and_bound(
     let mut history: Vec<f64> = Vec::new();
     while boxes < max_boxes {
         // stop when 2d rounds of splitting (each halves one edge of the boxes) lowered the bound
-        // by less than 0.2 % (at a kink of min, max or abs the interval hull of the one-sided
-        // derivatives does not shrink); `>=`, since a bound at the least subnormal (a constant
-        // map's, from outward rounding) is its own 0.998 multiple and would never stop
+        // by at most 0.2 % (at a kink of min, max or abs the interval hull of the one-sided
+        // derivatives does not shrink). `>=`, since a subnormal bound below about 250·2⁻¹⁰⁷⁴ (a
+        // constant map's, matrix_bound's last rounding up of 0) is its own 0.998 multiple and
+        // would never stop under `>`; an infinite bound never stagnates, since finer boxes may
+        // bound what coarse ones cannot (a denominator that an enclosure takes through 0)
         let cur = open.iter().fold(done, |a, (_, b)| a.max(*b));
         history.push(cur);
         let w = 2 * d;
-        if history.len() > w && cur >= 0.998 * history[history.len() - 1 - w] {
+        if history.len() > w && cur.is_finite() && cur >= 0.998 * history[history.len() - 1 - w] {
             break;
         }
         let target = BNB_TARGET * best_sample;
