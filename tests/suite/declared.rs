@@ -408,6 +408,108 @@ fn a_bound_infinite_on_coarse_boxes_is_refined_until_finite() {
     );
 }
 
+/// A noise outcome of probability 0 adds nothing to L_Φ = Σ_e p_e·L_e, even where its enclosure is
+/// unbounded. With c = 0 (outcome 0, p = 0), Φ_A = 0.5μ_A + 0.1√μ_A, whose slope is unbounded at
+/// μ_A = 0; with c = 1 (outcome 1, p = 1, and 98 more of p = 0), Φ_A = 0.5μ_A + 0.1√2, so
+/// L_Φ = ‖(0.5, −0.5)/√2‖₂ = 0.5, certified (0·∞ once made the sum NaN, and the constant
+/// "estimated"). The 100 outcomes keep the unbounded outcome's search to its budget of
+/// 200 000/100 boxes.
+#[test]
+fn a_noise_outcome_of_probability_zero_adds_nothing_to_the_constant() {
+    let list = |first: &str, second: &str, rest: &str| {
+        let mut v = vec![first, second];
+        v.extend(std::iter::repeat_n(rest, 98));
+        v.join(", ")
+    };
+    let noise = format!(
+        "[noise]\nprob = [{}]\nc = [{}]\n",
+        list("0.0", "1.0", "0.0"),
+        list("0.0", "1.0", "1.0")
+    );
+    let text = two_state_map(
+        &noise,
+        "0.5*mu.A + 0.1*sqrt(max(mu.A, 2*c))",
+        "1 - 0.5*mu.A - 0.1*sqrt(max(mu.A, 2*c))",
+        "mu.A",
+    );
+    let l = lipschitz_phi(&Declared::from_toml(&text, "p0.toml").unwrap());
+    assert!(l.certified(), "{}", l.how);
+    assert!(
+        l.value >= 0.5 * (1.0 - 1e-12) && l.value <= 1.01 * 0.5,
+        "{} ({})",
+        l.value,
+        l.how
+    );
+}
+
+/// A certified bound is at least the constant to the last bit: the identity map has L_Φ = 1 and
+/// the reward μ_A has L_f̃ = 1/√2, whose least double above is FRAC_1_SQRT_2 (0x3FE6A09E667F3BCD,
+/// 0.70710678118654757… > 0.70710678118654752…). Their gradients' enclosures are points but for
+/// the tangent's rounding, and matrix_bound's factor 1 + 10⁻¹² on ‖mid‖₂ covers the rounding of the
+/// norm (a bound that divided by it, or multiplied by 1 − 10⁻¹², would fall 10⁻¹² under).
+#[test]
+fn a_certified_bound_is_not_under_the_constant_in_its_last_bit() {
+    // + 0·exp(μ_A), which adds ±5·10⁻³²⁴ to the enclosures, so that the bounds come from intervals
+    // (a linear model's constants come from its vertices)
+    let text = two_state_map(
+        "",
+        "mu.A + 0*exp(mu.A)",
+        "mu.B - 0*exp(mu.A)",
+        "mu.A + 0*exp(mu.A)",
+    );
+    let m = Declared::from_toml(&text, "id.toml").unwrap();
+    assert!(!m.is_quadratic());
+    let (lp, lf) = (lipschitz_phi(&m), lipschitz_f(&m));
+    assert!(lp.certified() && lf.certified(), "{} / {}", lp.how, lf.how);
+    assert!(lp.value >= 1.0 && lp.value <= 1.0 + 1e-11, "{}", lp.value);
+    let want = std::f64::consts::FRAC_1_SQRT_2;
+    assert!(
+        lf.value >= want && lf.value <= want * (1.0 + 1e-11),
+        "{}",
+        lf.value
+    );
+}
+
+/// The largest sampled value in a certified constant's report ("… the largest sampled value
+/// 0.123456", six decimals).
+fn sampled_in(how: &str) -> f64 {
+    how.rsplit("the largest sampled value ")
+        .next()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no sampled value in {how}"))
+}
+
+/// A search that needs more than its floor of 200 boxes (the budget per pair, 200 000 over
+/// |Ã|·K = 1 pair here) reaches its target: a peak u·e^{−40000u²} (u = μ_A − 1/16) of slope 1 at
+/// u = 0, in the map (Φ_A = 0.25 + 0.2·it, so L_Φ = 0.2) and in the reward (L_f̃ = 1/√2), as in
+/// the test of a sup between the starting points. Each bound is proved (at least the constant)
+/// and within 1 % above the largest sample (printed to six decimals), and took over 200 boxes.
+#[test]
+fn a_sharp_peak_is_bounded_within_the_target_past_two_hundred_boxes() {
+    let g = "(mu.A - 0.0625)*exp(-40000*(mu.A - 0.0625)*(mu.A - 0.0625))";
+    let text = two_state_map(
+        "",
+        &format!("0.25 + 0.2*{g}"),
+        &format!("0.75 - 0.2*{g}"),
+        g,
+    );
+    let m = Declared::from_toml(&text, "peak.toml").unwrap();
+    for (l, want) in [
+        (lipschitz_phi(&m), 0.2),
+        (lipschitz_f(&m), 1.0 / 2f64.sqrt()),
+    ] {
+        assert!(l.certified(), "{}", l.how);
+        let s = sampled_in(&l.how);
+        assert!(
+            l.value >= want * (1.0 - 1e-12) && l.value <= 1.01 * (s + 5e-7),
+            "{} vs {want}, sampled {s} ({})",
+            l.value,
+            l.how
+        );
+        assert!(boxes_in(&l.how) > 200, "{}", l.how);
+    }
+}
+
 /// A comparison on μ makes the constants estimated, and the report names the formula.
 #[test]
 fn a_discontinuous_formula_makes_the_constant_estimated_and_is_named() {

@@ -145,7 +145,10 @@ impl Declared {
         let combine = |get: &dyn Fn(&Sup) -> f64| -> f64 {
             (0..self.n_feedbacks)
                 .map(|j| {
+                    // an outcome of probability 0 adds nothing to Σ_e p_e·L_e, even where its
+                    // bound is +∞ (0·∞ is NaN in f64, which would read as no bound at all)
                     (0..k)
+                        .filter(|&e| self.spec.probs[e] > 0.0)
                         .map(|e| self.spec.probs[e] * get(&phi[j * k + e]))
                         .sum::<f64>()
                 })
