@@ -470,6 +470,34 @@ fn a_certified_bound_is_not_under_the_constant_in_its_last_bit() {
     );
 }
 
+/// A reward whose slope is unbounded for one feedback of 100 (√μ_A at μ_A = 0 under u = 1; under
+/// u = 0, √max(μ_A, 2) = √2 is constant) has no proved L_f̃: the enclosure stays unbounded on the
+/// boxes at μ_A = 0, the search for that feedback spends its budget of 200 000/100 boxes, and the
+/// constant is estimated, saying why.
+#[test]
+fn a_reward_of_unbounded_slope_for_one_feedback_is_estimated() {
+    let options: Vec<&str> = std::iter::once("1.0")
+        .chain(std::iter::repeat_n("0.0", 99))
+        .collect();
+    let text = two_state_map(
+        &format!("[actions]\nA.u = [{}]\n", options.join(", ")),
+        "mu.A",
+        "mu.B",
+        "mu.A + 0.1*sqrt(max(mu.A, 2 - 2*a.A.u))",
+    );
+    let m = Declared::from_toml(&text, "sqrt.toml").unwrap();
+    assert_eq!(m.n_feedbacks(), 100);
+    let lf = lipschitz_f(&m);
+    assert!(!lf.certified(), "{}", lf.how);
+    assert!(
+        lf.how.contains("the interval enclosure of ∇f̃ is unbounded"),
+        "{}",
+        lf.how
+    );
+    // the samples see the slope grow towards μ_A = 0: above the u = 0 feedbacks' 1/√2
+    assert!(lf.value.is_finite() && lf.value > 1.5, "{}", lf.value);
+}
+
 /// The largest sampled value in a certified constant's report ("… the largest sampled value
 /// 0.123456", six decimals).
 fn sampled_in(how: &str) -> f64 {
