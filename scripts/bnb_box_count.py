@@ -1,7 +1,6 @@
 # Box count of lipschitz.rs's branch_and_bound for a bound that never moves and a target of 0
 # (every open box split each round), by its rules: Š_8's boxes, longest edge first (strict >),
-# halves at 0.5·lo + ... midpoint 0.5*(lo+hi), a half kept when Σlo ≤ 1 ≤ Σhi, stop at the
-# (w+1)-th check.
+# halves at the midpoint 0.5·(lo + hi), a half kept when Σlo ≤ 1 ≤ Σhi, stop at the (w+1)-th check.
 import math, itertools, sys
 def grid(m, d):
     if d == 1: yield (m,); return
@@ -38,4 +37,4 @@ def count(d, w, m=8, max_boxes=200000):
         open_ = new
     return boxes
 for d in (2, 3):
-    print(d, {w: count(d, w) for w in sorted({2 * d, 2 + d, 2 // d, 1})})
+    print(d, {w: count(d, w) for w in sorted({2 * d, 2 + d, 1})})

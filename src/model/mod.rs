@@ -175,7 +175,8 @@ pub struct LipschitzBounds {
     /// How it was obtained.
     pub phi_how: String,
     /// Per (ã, e), row-major |Ã| × K: the bound on sup_μ ‖DΦ^{ã,e}(μ)|_T‖₂ behind `phi` (which is
-    /// max over ã of Σ_e p_e of these), when `phi` is a proved bound; `None` otherwise. The robust
+    /// max over ã of Σ_e p_e of these, over the outcomes of p_e > 0: an outcome of probability 0
+    /// keeps its entry, +∞ where unbounded), when `phi` is a proved bound; `None` otherwise. The robust
     /// L_Φ^B takes the worst law of the ball over these (proofs/robust.md R9 T1).
     pub phi_outcomes: Option<Vec<f64>>,
     /// The bound on L_f̃.

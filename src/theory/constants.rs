@@ -187,9 +187,11 @@ pub fn lipschitz_phi_robust<M: MeanFieldModel + ?Sized>(
         };
         best = best.max(v);
     }
+    // +∞ (an outcome whose bound is unbounded, which a nominal law of probability 0 leaves out of
+    // L_Φ but a ball can weigh) is no bound: labelled estimated, as the expectation-only case is
     Constant::new(
         best,
-        model.is_quadratic() || declared,
+        (model.is_quadratic() || declared) && best.is_finite(),
         match &ball.lambda {
             LambdaRule::Exact => format!("max over ã of sup over the ball of Σ_e p_e L_{{ã,e}} (the exact dual), L_{{ã,e}}: {outcomes_how}"),
             LambdaRule::Grid(_) => format!("max over (ã, e) of L_{{ã,e}} (a λ grid: the sup over every law), L_{{ã,e}}: {outcomes_how}"),

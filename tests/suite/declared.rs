@@ -472,8 +472,8 @@ fn a_certified_bound_is_not_under_the_constant_in_its_last_bit() {
 
 /// A reward whose slope is unbounded for one feedback of 100 (√μ_A at μ_A = 0 under u = 1; under
 /// u = 0, √max(μ_A, 2) = √2 is constant) has no proved L_f̃: the enclosure stays unbounded on the
-/// boxes at μ_A = 0, the search for that feedback spends its budget of 200 000/100 boxes, and the
-/// constant is estimated, saying why.
+/// boxes at μ_A = 0, the search for that feedback runs to its budget of 200 000/100 boxes (not
+/// asserted: an estimate's report gives no box count), and the constant is estimated, saying why.
 #[test]
 fn a_reward_of_unbounded_slope_for_one_feedback_is_estimated() {
     let options: Vec<&str> = std::iter::once("1.0")
@@ -507,8 +507,8 @@ fn sampled_in(how: &str) -> f64 {
         .unwrap_or_else(|| panic!("no sampled value in {how}"))
 }
 
-/// A search that needs more than its floor of 200 boxes (the budget per pair, 200 000 over
-/// |Ã|·K = 1 pair here) reaches its target: a peak u·e^{−40000u²} (u = μ_A − 1/16) of slope 1 at
+/// A search that needs more boxes than the budget's floor of 200 (the budget per pair is
+/// 200 000 over |Ã|·K = 1 pair here) reaches its target: a peak u·e^{−40000u²} (u = μ_A − 1/16) of slope 1 at
 /// u = 0, in the map (Φ_A = 0.25 + 0.2·it, so L_Φ = 0.2) and in the reward (L_f̃ = 1/√2), as in
 /// the test of a sup between the starting points. Each bound is proved (at least the constant)
 /// and within 1 % above the largest sample (printed to six decimals), and took over 200 boxes.

@@ -258,8 +258,8 @@ fn simplex_point_in(bx: &[Interval]) -> Option<Vec<f64>> {
 /// sup over the simplex of a function with an interval bound `bound(box)` and point values
 /// `sample(μ)`: start from the boxes around Š_8 (which cover the simplex), split every box whose
 /// bound exceeds [`BNB_TARGET`] × the largest sample along its longest edge (the halves cover it;
-/// halves that miss the simplex are dropped), until none does, `max_boxes` boxes are spent or the
-/// bound stagnates. The result's bound is the largest bound of the boxes left, an upper bound on the sup.
+/// halves that miss the simplex are dropped), until none does, `max_boxes` boxes are spent or a
+/// finite bound stagnates. The result's bound is the largest bound of the boxes left, an upper bound on the sup.
 fn branch_and_bound(
     d: usize,
     bound: &(dyn Fn(&[Interval]) -> f64 + Sync),
