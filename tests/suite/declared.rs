@@ -381,6 +381,18 @@ fn a_constant_map_has_a_zero_constant_and_no_ratio() {
     assert_eq!(boxes_in(&l.how), 4029, "{}", l.how);
 }
 
+/// A proved bound at least `want` (less its closed form's rounding, 10⁻¹²) and within the branch
+/// and bound's target of 1 % above it.
+fn assert_proved_near(l: &mfrl::theory::constants::Constant, want: f64) {
+    assert!(l.certified(), "{}", l.how);
+    assert!(
+        l.value >= want * (1.0 - 1e-12) && l.value <= 1.01 * want,
+        "{} vs {want} ({})",
+        l.value,
+        l.how
+    );
+}
+
 /// A bound that is infinite on the first boxes and finite on finer ones is certified: the search
 /// does not count an infinite bound as stagnant. Φ = (0.1μ_A, 1 − 0.1μ_A) plus 0/(μ_A + μ_B − 0.88),
 /// which is 0 on the simplex (the denominator is 0.12 there), so ‖DΦ|_T‖₂ = ‖(0.1, −0.1)/√2‖₂ = 0.1.
@@ -398,13 +410,9 @@ fn a_bound_infinite_on_coarse_boxes_is_refined_until_finite() {
         "1 - 0.1*mu.A - 0/(mu.A + mu.B - 0.88)",
         "mu.A",
     );
-    let l = lipschitz_phi(&Declared::from_toml(&text, "inf.toml").unwrap());
-    assert!(l.certified(), "{}", l.how);
-    assert!(
-        l.value >= 0.1 * (1.0 - 1e-9) && l.value <= 1.01 * 0.1 * (1.0 + 1e-9),
-        "{} ({})",
-        l.value,
-        l.how
+    assert_proved_near(
+        &lipschitz_phi(&Declared::from_toml(&text, "inf.toml").unwrap()),
+        0.1,
     );
 }
 
@@ -432,13 +440,9 @@ fn a_noise_outcome_of_probability_zero_adds_nothing_to_the_constant() {
         "1 - 0.5*mu.A - 0.1*sqrt(max(mu.A, 2*c))",
         "mu.A",
     );
-    let l = lipschitz_phi(&Declared::from_toml(&text, "p0.toml").unwrap());
-    assert!(l.certified(), "{}", l.how);
-    assert!(
-        l.value >= 0.5 * (1.0 - 1e-12) && l.value <= 1.01 * 0.5,
-        "{} ({})",
-        l.value,
-        l.how
+    assert_proved_near(
+        &lipschitz_phi(&Declared::from_toml(&text, "p0.toml").unwrap()),
+        0.5,
     );
 }
 
