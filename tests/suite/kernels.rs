@@ -113,6 +113,51 @@ fn broadcast_kernel_has_the_portable_bits_and_writes_only_its_block() {
     }
 }
 
+/// An empty product (no rows or no columns of C) reads and writes nothing and does not panic, on
+/// every instruction set and the portable loop, however short the slices (here C has no room
+/// beyond its m × n block's padding, and A and B are empty): the shape check (m − 1)·ldc + n ≤
+/// |C| is undefined for m = 0, so both kernels return before it; an empty k with columns and
+/// rows is the zero product (bcast's without `accumulate`, dot's always), over the block only.
+#[test]
+fn empty_products_touch_nothing() {
+    let isas: Vec<Isa> = Isa::ALL.into_iter().filter(|i| i.supported()).collect();
+    for isa in isas {
+        for (m, k, n) in [(0, 3, 5), (0, 0, 5), (4, 3, 0), (4, 0, 0), (0, 0, 0)] {
+            let ldc = n + 3;
+            let c0 = vec![f32::NAN; m * ldc];
+            for accumulate in [false, true] {
+                let mut c = c0.clone();
+                bcast_on(isa, &mut c, ldc, &[], (1, 1), &[], n, (m, k, n), accumulate);
+                assert!(c.iter().all(|x| x.is_nan()), "bcast {isa:?} {m}×{k}×{n}");
+            }
+            let mut c = c0.clone();
+            dot_on(isa, &mut c, ldc, &[], k, &[], k, (m, k, n));
+            assert!(c.iter().all(|x| x.is_nan()), "dot {isa:?} {m}×{k}×{n}");
+        }
+        // k = 0 with rows and columns: C's block is zeroed (or kept, accumulating), its padding not
+        let (m, n, ldc) = (3, 5, 8);
+        for accumulate in [false, true] {
+            let mut c = vec![f32::NAN; m * ldc];
+            bcast_on(isa, &mut c, ldc, &[], (1, 1), &[], n, (m, 0, n), accumulate);
+            for (i, x) in c.iter().enumerate() {
+                let zero = !accumulate && i % ldc < n;
+                assert!(
+                    if zero { *x == 0.0 } else { x.is_nan() },
+                    "bcast {isa:?} k = 0 at {i}"
+                );
+            }
+        }
+        let mut c = vec![f32::NAN; m * ldc];
+        dot_on(isa, &mut c, ldc, &[], 0, &[], 0, (m, 0, n));
+        for (i, x) in c.iter().enumerate() {
+            assert!(
+                if i % ldc < n { *x == 0.0 } else { x.is_nan() },
+                "dot {isa:?} k = 0 at {i}"
+            );
+        }
+    }
+}
+
 /// The dot form: each instruction set = portable, bit for bit, for every k mod 8 (the masked tail), with
 /// padding columns of C untouched.
 #[test]
