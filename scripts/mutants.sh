@@ -65,6 +65,20 @@ EOF
 # (mutation_report.py's code_changed)
 same_code() { python3 scripts/mutation_report.py --same-code "$@"; }
 
+# The CPU a run tests on, for run.txt: the outcome of a mutant in an instruction set's kernel
+# depends on it (src/learn/kernels.rs's AVX-512 code runs only on a CPU with AVX-512F, so there
+# its mutants are missed whatever the tests; a re-test on such a CPU can catch them)
+cpu_line() {
+  local model fam mod flags
+  model=$(awk -F': ' '/^model name/{print $2; exit}' /proc/cpuinfo 2>/dev/null)
+  fam=$(awk -F': ' '/^cpu family/{print $2; exit}' /proc/cpuinfo 2>/dev/null)
+  mod=$(awk -F': ' '/^model[[:space:]]*:/{print $2; exit}' /proc/cpuinfo 2>/dev/null)
+  flags=$(awk -F': ' '/^flags/{print $2; exit}' /proc/cpuinfo 2>/dev/null | tr ' ' '\n' | grep -xE 'avx2|fma|avx512f' | sort | paste -sd' ' -)
+  echo "${model:-unknown} (family ${fam:-?} model ${mod:-?}): ${flags:-no avx2, fma or avx512f}"
+}
+export MUTANTS_CPU
+MUTANTS_CPU=$(cpu_line)
+
 # The crate's opt-level in a scope's run (CARGO_PROFILE_MUTANTS_OPT_LEVEL; the dependencies stay
 # at 3): 0 for the scopes whose tests are light, where a one-line change rebuilds in about 8 s
 # against 25-70 s at opt-level 1 and the tests take a few seconds more; 1 (the profile's) for the
@@ -105,6 +119,7 @@ elif label == "resume":
 lines += [f"{label}_commit {commit}", f"{label}_filter {filt}", f"{label}_mutants {len(tested)}",
           f"{label}_seconds {secs}",
           f"{label}_opt_level {os.environ.get('CARGO_PROFILE_MUTANTS_OPT_LEVEL', '1')}",
+          f"{label}_cpu {os.environ.get('MUTANTS_CPU', 'unknown')}",
           f"{label}_date {time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}"]
 with open(run, "w") as f:
     f.writelines(l + "\n" for l in lines)
@@ -134,6 +149,7 @@ record() {
     echo "seconds_per_mutant $(awk "BEGIN{printf \"%.1f\", $secs/($total>0?$total:1)}")"
     echo "cores $(nproc)"
     echo "opt_level ${CARGO_PROFILE_MUTANTS_OPT_LEVEL:-1}"
+    echo "cpu $MUTANTS_CPU"
     echo "date $(date -u +%FT%TZ)"
   } > "$dest/run.txt"
 }

@@ -192,8 +192,9 @@ fn cli(args: &[&str]) -> serde_json::Value {
 }
 
 /// `MFRL_ISA` caps the kernels' and Adam's instruction set: 10 episodes of the quick cyber run
-/// leave the same state.json (networks, moments, RNG) byte for byte on the portable loop, on AVX2
-/// and on the CPU's best (run.json's `kernels` names the one that ran); a value that names no
+/// leave the same state.json (networks, moments, RNG) byte for byte on the portable loop, on AVX2,
+/// under the cap avx512 and on the CPU's best, unset or set empty (run.json's `kernels` names the
+/// one that ran); a value that names no
 /// instruction set, or is not UTF-8, exits 2 and names the variable.
 #[test]
 fn every_instruction_set_gives_the_same_run() {
@@ -236,7 +237,9 @@ fn every_instruction_set_gives_the_same_run() {
     };
     let uncapped = Isa::ALL.into_iter().find(|i| i.supported()).unwrap();
     assert_eq!(kernels(&best), uncapped.name());
-    for isa in ["avx2", "portable"] {
+    // every name (avx512 on a CPU without it runs the best below it), and the empty value, which
+    // is no cap
+    for isa in ["avx512", "avx2", "portable", ""] {
         let (out, d) = run(Some(isa.as_ref()));
         assert!(
             out.status.success(),
@@ -246,7 +249,7 @@ fn every_instruction_set_gives_the_same_run() {
         // the cap ran: the best instruction set at or below it
         let ran = Isa::ALL
             .into_iter()
-            .skip_while(|i| i.name() != isa)
+            .skip_while(|i| !isa.is_empty() && i.name() != isa)
             .find(|i| i.supported())
             .unwrap();
         assert_eq!(kernels(&d), ran.name(), "MFRL_ISA={isa}");

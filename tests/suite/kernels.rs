@@ -56,6 +56,12 @@ fn the_machine_runs_its_best_kernels() {
         println!("kernels: {:?} (tested: {:?})", Isa::best(), simd_isas());
     }
     assert!(Isa::Portable.supported());
+    // the names MFRL_ISA takes, each parsed back to its instruction set
+    for isa in Isa::ALL {
+        assert_eq!(Isa::parse(isa.name()), Some(isa), "{}", isa.name());
+    }
+    assert_eq!(Isa::parse("AVX2"), None);
+    assert_eq!(Isa::parse(""), None);
 }
 
 /// The broadcast form: each instruction set = portable, bit for bit, for both the forward layout
