@@ -141,6 +141,27 @@ fn tanh_network_gradients_exact() {
     assert!(worst < 1e-6, "{worst}");
 }
 
+/// The widths a network reports are its first layer's inputs and its last layer's outputs, and
+/// a forward pass gives batch × n_out outputs.
+#[test]
+fn widths_are_the_first_inputs_and_the_last_outputs() {
+    let mut rng = Pcg64::seed_from_u64(9);
+    for sizes in [vec![3, 7, 5, 2], vec![4, 1], vec![1, 6, 3]] {
+        let net = Mlp::<f64>::new(
+            &sizes,
+            Activation::Relu,
+            Activation::Identity,
+            1.0,
+            &mut rng,
+        );
+        assert_eq!(net.n_in(), sizes[0], "{sizes:?}");
+        assert_eq!(net.n_out(), *sizes.last().unwrap(), "{sizes:?}");
+        let mut tape = Tape::default();
+        let out = net.forward(&vec![0.5; 2 * sizes[0]], 2, &mut tape);
+        assert_eq!(out.len(), 2 * net.n_out(), "{sizes:?}");
+    }
+}
+
 #[test]
 fn save_then_load_gives_the_same_outputs_bit_for_bit() {
     let mut rng = Pcg64::seed_from_u64(9);
