@@ -344,7 +344,8 @@ fn flush_subnormals_flushes_inside_only() {
 /// against central finite differences of the loss in those input columns, on a ReLU network whose
 /// pre-activations are all farther from 0 than a perturbation h = 1e-6 of one input can move them
 /// (h·Π‖W_l‖_∞, ReLU being 1-Lipschitz; asserted), so no central quotient straddles a kink and all
-/// 15 entries are compared.
+/// 15 entries are compared; then `backward_input` (every column) against the full backward pass's
+/// input gradient and those columns, bit for bit.
 #[test]
 fn input_gradient_of_some_columns() {
     let mut rng = Pcg64::seed_from_u64(8);
@@ -398,6 +399,23 @@ fn input_gradient_of_some_columns() {
             );
         }
     }
+    // every column: backward_input gives the bits of the full backward pass's input gradient,
+    // and its columns 4..7 are the ones above
+    let mut all = vec![f64::NAN; 5 * 7];
+    net.backward_input(&mut t, &d, &mut all);
+    let mut g = vec![0.0; net.params.len()];
+    let mut full = vec![f64::NAN; 5 * 7];
+    net.backward(&mut t, &d, &mut g, Some(&mut full));
+    assert_eq!(
+        all.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        full.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+    );
+    for b in 0..5 {
+        for c in 0..3 {
+            assert_eq!(all[b * 7 + 4 + c].to_bits(), some[b * 3 + c].to_bits());
+        }
+    }
+    assert!(all.iter().any(|v| *v != 0.0), "{all:?}");
 }
 
 /// The tape keeps the backward pass's buffers between calls (so that a DDPG step allocates
