@@ -66,14 +66,15 @@ EOF
 same_code() { python3 scripts/mutation_report.py --same-code "$@"; }
 
 # The CPU a run tests on, for run.txt: the outcome of a mutant in an instruction set's kernel
-# depends on it (src/learn/kernels.rs's AVX-512 code runs only on a CPU with AVX-512F, so there
-# its mutants are missed whatever the tests; a re-test on such a CPU can catch them)
+# depends on it (src/learn/kernels.rs's AVX-512 code runs only on a CPU with AVX-512F: on one
+# without, its mutants are missed whatever the tests, and a re-test on one with it can catch
+# them). No /proc/cpuinfo (not Linux) gives "unknown".
 cpu_line() {
   local model fam mod flags
-  model=$(awk -F': ' '/^model name/{print $2; exit}' /proc/cpuinfo 2>/dev/null)
-  fam=$(awk -F': ' '/^cpu family/{print $2; exit}' /proc/cpuinfo 2>/dev/null)
-  mod=$(awk -F': ' '/^model[[:space:]]*:/{print $2; exit}' /proc/cpuinfo 2>/dev/null)
-  flags=$(awk -F': ' '/^flags/{print $2; exit}' /proc/cpuinfo 2>/dev/null | tr ' ' '\n' | grep -xE 'avx2|fma|avx512f' | sort | paste -sd' ' -)
+  model=$(awk -F': ' '/^model name/{print $2; exit}' /proc/cpuinfo 2>/dev/null || true)
+  fam=$(awk -F': ' '/^cpu family/{print $2; exit}' /proc/cpuinfo 2>/dev/null || true)
+  mod=$(awk -F': ' '/^model[[:space:]]*:/{print $2; exit}' /proc/cpuinfo 2>/dev/null || true)
+  flags=$(awk -F': ' '/^flags/{print $2; exit}' /proc/cpuinfo 2>/dev/null | tr ' ' '\n' | grep -xE 'avx2|fma|avx512f' | sort | paste -sd' ' - || true)
   echo "${model:-unknown} (family ${fam:-?} model ${mod:-?}): ${flags:-no avx2, fma or avx512f}"
 }
 export MUTANTS_CPU

@@ -415,7 +415,10 @@ fn input_gradient_of_some_columns() {
             assert_eq!(all[b * 7 + 4 + c].to_bits(), some[b * 3 + c].to_bits());
         }
     }
-    assert!(all.iter().any(|v| *v != 0.0), "{all:?}");
+    assert!(
+        all.iter().all(|v| v.is_finite()) && all.iter().any(|v| *v != 0.0),
+        "{all:?}"
+    );
 }
 
 /// The tape keeps the backward pass's buffers between calls (so that a DDPG step allocates
