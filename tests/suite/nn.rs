@@ -141,6 +141,34 @@ fn tanh_network_gradients_exact() {
     assert!(worst < 1e-6, "{worst}");
 }
 
+/// A dead ReLU unit (a = 0) passes no gradient back, even an infinite one: its incoming weight
+/// and bias get 0, where multiplying the gradient by σ' = 0 would give ∞·0 = NaN. The network
+/// 1 → 2 → 1 with hidden weights (1, −1), zero biases and output weights (1, 1) at x = 0.5 has
+/// the hidden pre-activations (0.5, −0.5), so unit 1 is dead; d loss/d out = +∞.
+#[test]
+fn a_dead_relu_unit_passes_no_gradient_even_an_infinite_one() {
+    let mut rng = Pcg64::seed_from_u64(4);
+    let mut net = Mlp::<f64>::new(
+        &[1, 2, 1],
+        Activation::Relu,
+        Activation::Identity,
+        1.0,
+        &mut rng,
+    );
+    let (l0, l1) = (net.layers[0].offset, net.layers[1].offset);
+    net.params[l0..l0 + 4].copy_from_slice(&[1.0, -1.0, 0.0, 0.0]);
+    net.params[l1..l1 + 3].copy_from_slice(&[1.0, 1.0, 0.0]);
+    let mut tape = Tape::default();
+    assert_eq!(net.forward(&[0.5], 1, &mut tape), &[0.5]);
+    let mut g = vec![f64::NAN; net.params.len()];
+    net.backward(&mut tape, &[f64::INFINITY], &mut g, None);
+    // unit 0 (alive): weight and bias get +∞; unit 1 (dead): exactly 0
+    assert_eq!(g[l0], f64::INFINITY, "{g:?}");
+    assert_eq!(g[l0 + 2], f64::INFINITY, "{g:?}");
+    assert_eq!(g[l0 + 1], 0.0, "{g:?}");
+    assert_eq!(g[l0 + 3], 0.0, "{g:?}");
+}
+
 /// The widths a network reports are its first layer's inputs and its last layer's outputs, and
 /// a forward pass gives batch × n_out outputs.
 #[test]
