@@ -352,6 +352,35 @@ fn fused_adam_and_soft_update_match_two_passes() {
     assert_eq!(b(&a1.v), b(&a2.v));
 }
 
+/// `soft_update_from` is the soft target update θ' ← τθ + (1 − τ)θ' (Algorithm 2), the same
+/// arithmetic as the fused step's above, bit for bit.
+#[test]
+fn soft_update_from_is_the_soft_target_update() {
+    let mut rng = Pcg64::seed_from_u64(12);
+    let sizes = [3, 5, 2];
+    let src = Mlp::<f64>::new(
+        &sizes,
+        Activation::Relu,
+        Activation::Identity,
+        1.0,
+        &mut rng,
+    );
+    let mut tgt = Mlp::<f64>::new(
+        &sizes,
+        Activation::Relu,
+        Activation::Identity,
+        1.0,
+        &mut rng,
+    );
+    let before = tgt.params.clone();
+    tgt.soft_update_from(&src, 1e-2);
+    for k in 0..before.len() {
+        let want = 1e-2 * src.params[k] + (1.0 - 1e-2) * before[k];
+        assert_eq!(tgt.params[k].to_bits(), want.to_bits(), "parameter {k}");
+    }
+    assert!(tgt.params != before);
+}
+
 /// Inside `flush_subnormals` a product below the smallest normal is 0; outside it is not, and the
 /// mode is restored afterwards.
 #[test]
