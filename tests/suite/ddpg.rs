@@ -194,8 +194,8 @@ fn cli(args: &[&str]) -> serde_json::Value {
 /// `MFRL_ISA` caps the kernels' and Adam's instruction set: 10 episodes of the quick cyber run
 /// leave the same state.json (networks, moments, RNG) byte for byte on the portable loop, on AVX2,
 /// under the cap avx512 and on the CPU's best, unset or set empty (run.json's `kernels` names the
-/// one that ran); a value that names no
-/// instruction set, or is not UTF-8, exits 2 and names the variable.
+/// one that ran); a value that names no instruction set, or is not UTF-8, exits 2 and names the
+/// variable.
 #[test]
 fn every_instruction_set_gives_the_same_run() {
     let cfgp = format!(
