@@ -397,6 +397,31 @@ fn flush_subnormals_flushes_inside_only() {
     assert_eq!(after.to_bits(), outside.to_bits());
 }
 
+/// A nested `flush_subnormals` (a caller that already flushes, as a learner inside a harness that
+/// flushes may be) keeps flushing: the mode is set by or-ing its bits in, not by toggling them, and
+/// the inner call's restore leaves the outer call's mode. (The nn run's survivor: `old | 0x8040`
+/// made `old ^ 0x8040`, which clears the bits an outer call set.)
+#[test]
+fn a_nested_flush_subnormals_still_flushes() {
+    let tiny = std::hint::black_box(f32::MIN_POSITIVE);
+    let half = std::hint::black_box(0.5f32);
+    let product = || std::hint::black_box(tiny) * std::hint::black_box(half);
+    let (inner, after_inner) = flush_subnormals(|| (flush_subnormals(product), product()));
+    if cfg!(target_arch = "x86_64") {
+        assert_eq!(inner.to_bits(), 0.0f32.to_bits(), "the nested call");
+        assert_eq!(
+            after_inner.to_bits(),
+            0.0f32.to_bits(),
+            "the outer call after it"
+        );
+    }
+    let after = product();
+    assert!(
+        after > 0.0 && !after.is_normal(),
+        "restored outside: {after:e}"
+    );
+}
+
 /// `backward_input_cols` (the critic's gradient in its action columns, used by the actor update)
 /// against central finite differences of the loss in those input columns, on a ReLU network whose
 /// pre-activations are all farther from 0 than a perturbation h = 1e-6 of one input can move them
