@@ -75,6 +75,7 @@ cpu_line() {
   fam=$(awk -F': ' '/^cpu family/{print $2; exit}' /proc/cpuinfo 2>/dev/null || true)
   mod=$(awk -F': ' '/^model[[:space:]]*:/{print $2; exit}' /proc/cpuinfo 2>/dev/null || true)
   flags=$(awk -F': ' '/^flags/{print $2; exit}' /proc/cpuinfo 2>/dev/null | tr ' ' '\n' | grep -xE 'avx2|fma|avx512f' | sort | paste -sd' ' - || true)
+  if [ ! -r /proc/cpuinfo ]; then echo "unknown (no /proc/cpuinfo)"; return; fi
   echo "${model:-unknown} (family ${fam:-?} model ${mod:-?}): ${flags:-no avx2, fma or avx512f}"
 }
 export MUTANTS_CPU
