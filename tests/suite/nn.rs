@@ -329,6 +329,65 @@ fn f32_network_agrees_with_f64() {
     eprintln!("outputs, gradients, input gradients, columns: {worst:?} of the largest");
 }
 
+/// Adam's step against Kingma & Ba's Algorithm 1 as the paper writes it (m̂ = m/(1 − β₁ᵗ),
+/// v̂ = v/(1 − β₂ᵗ), θ ← θ − α·m̂/(√v̂ + ε)), in f64, over 60 steps of random gradients on 37
+/// parameters (not a multiple of a vector width), with a learning rate and moments of its own
+/// (lr 3e-2, β₁ 0.8, β₂ 0.99, ε 1e-3: an ε that matters beside √v̂, and β's that no swap of the
+/// two defaults leaves unchanged). The step uses §2's efficient form, equal in real arithmetic,
+/// so the two agree to rounding: measured, θ to 1.4e-16 and the moments exactly (absolute, values
+/// of order 1); asserted, 1e-14 (about 100 ulps, far under any change of α, β, ε or t). Then
+/// the bias correction's end: at t = 2⁴⁰ (where β^t underflows to 0 and `t` is clamped before
+/// `powi`) one step is the uncorrected update θ − α·m/(√v + ε).
+#[test]
+fn adam_is_kingma_and_ba_algorithm_1() {
+    let mut rng = Pcg64::seed_from_u64(13);
+    let n = 37;
+    let (lr, b1, b2, eps) = (3e-2, 0.8, 0.99, 1e-3);
+    let mut adam = Adam::<f64>::new(n, lr);
+    (adam.beta1, adam.beta2, adam.eps) = (b1, b2, eps);
+    let mut theta: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let (mut r_theta, mut r_m, mut r_v) = (theta.clone(), vec![0.0; n], vec![0.0; n]);
+    let mut worst = [0.0f64; 3];
+    for t in 1..=60 {
+        let g: Vec<f64> = (0..n).map(|_| rng.random_range(-2.0..2.0)).collect();
+        adam.step(&mut theta, &g);
+        assert_eq!(adam.t, t as u64);
+        for i in 0..n {
+            r_m[i] = b1 * r_m[i] + (1.0 - b1) * g[i];
+            r_v[i] = b2 * r_v[i] + (1.0 - b2) * g[i] * g[i];
+            let m_hat = r_m[i] / (1.0 - b1.powi(t));
+            let v_hat = r_v[i] / (1.0 - b2.powi(t));
+            r_theta[i] -= lr * m_hat / (v_hat.sqrt() + eps);
+            let e = [
+                (theta[i] - r_theta[i]).abs(),
+                (adam.m[i] - r_m[i]).abs(),
+                (adam.v[i] - r_v[i]).abs(),
+            ];
+            for (w, e) in worst.iter_mut().zip(e) {
+                *w = w.max(e);
+            }
+        }
+    }
+    eprintln!("θ, m, v: largest differences from Algorithm 1 {worst:?}");
+    assert!(worst.iter().all(|&w| w <= 1e-14), "{worst:?}");
+
+    adam.t = 1 << 40;
+    let g: Vec<f64> = (0..n).map(|_| rng.random_range(-2.0..2.0)).collect();
+    let before = theta.clone();
+    adam.step(&mut theta, &g);
+    assert_eq!(adam.t, (1 << 40) + 1);
+    for i in 0..n {
+        r_m[i] = b1 * r_m[i] + (1.0 - b1) * g[i];
+        r_v[i] = b2 * r_v[i] + (1.0 - b2) * g[i] * g[i];
+        let want = before[i] - lr * r_m[i] / (r_v[i].sqrt() + eps);
+        assert!(
+            (theta[i] - want).abs() <= 1e-14,
+            "parameter {i} at t = 2^40 + 1: {} against {want}",
+            theta[i]
+        );
+    }
+}
+
 /// The fused Adam step with soft target update gives the same bits as Adam then the soft update.
 #[test]
 fn fused_adam_and_soft_update_match_two_passes() {
