@@ -464,7 +464,10 @@ fn flush_subnormals_flushes_inside_only() {
 fn a_nested_flush_subnormals_still_flushes() {
     let tiny = std::hint::black_box(f32::MIN_POSITIVE);
     let half = std::hint::black_box(0.5f32);
-    let product = || std::hint::black_box(tiny) * std::hint::black_box(half);
+    // the product passes through black_box, so that it is computed where it is written: the
+    // compiler assumes the default floating-point mode and may move a multiply across the asm
+    // that sets it (without this, the outer call's product came out unflushed at opt-level 1)
+    let product = || std::hint::black_box(std::hint::black_box(tiny) * std::hint::black_box(half));
     let (inner, after_inner) = flush_subnormals(|| (flush_subnormals(product), product()));
     if cfg!(target_arch = "x86_64") {
         assert_eq!(inner.to_bits(), 0.0f32.to_bits(), "the nested call");
