@@ -448,7 +448,10 @@ fn flush_subnormals_flushes_inside_only() {
     let half = std::hint::black_box(0.5f32);
     let outside = tiny * half;
     assert!(outside > 0.0 && !outside.is_normal());
-    let inside = flush_subnormals(|| std::hint::black_box(tiny) * std::hint::black_box(half));
+    // black_box on the product pins the multiply inside the call (see the nested test below)
+    let inside = flush_subnormals(|| {
+        std::hint::black_box(std::hint::black_box(tiny) * std::hint::black_box(half))
+    });
     if cfg!(target_arch = "x86_64") {
         assert_eq!(inside, 0.0);
     }
