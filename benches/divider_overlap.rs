@@ -1,17 +1,21 @@
-//! Does this core's divider run beside its FMA pipes? Adam's pass (src/learn/nn.rs) takes a square
-//! root and a division for every 8 parameters (one AVX2 vector) and no FMA, so it can only stop
-//! costing the DDPG step time if those instructions run while the products' FMAs do
-//! (proofs/performance.md, "Part 2 on Zen 3: the divider"). This measures that, with nothing from
-//! the crate: a block of 96 independent FMA instructions (12 accumulators, 8 rounds), a block of D
-//! Adam-like vectors (load, `vsqrtps`, add, `vdivps`, store, on independent inputs as Adam's
-//! elements are), and the two interleaved in one loop (the D vectors spread among the 8 rounds).
-//! If the core ran the two streams on separate units, the interleaved block would take the longer
-//! of the two alone; if they shared a unit, their sum. The figure printed is the part of the
-//! divider block's time that the interleaved block hides, (t_fma + t_div − t_both) / t_div, its
-//! median over R rounds (each round times the three blocks one after the other, so the host's
-//! drift over minutes cancels in the round) with the rounds' range.
+//! Does this core run Adam's pass beside its FMAs? Adam's pass (src/learn/nn.rs) takes a square
+//! root and a division for every 8 parameters (one AVX2 vector), and multiplies and adds that are
+//! not fused, so it can only stop costing the DDPG step time if its instructions run while the
+//! products' FMAs do (proofs/performance.md, the "Stop 42" note). This measures that, with
+//! nothing from the crate: a block of 96 independent FMA instructions (12 accumulators, 8 rounds),
+//! a block of D Adam vectors (`adam_kernel`'s arithmetic on 8 parameters, L1-resident: see
+//! `x86::blocks`), and the two interleaved in one loop (one Adam vector after every 8/D-th
+//! round). If the core ran the two on separate units, the interleaved block would take the longer
+//! of the two alone; if they shared every unit, their sum. The figure printed is the part of the
+//! shorter block's time that the interleaving hides, (t_fma + t_adam − t_both) / min(t_fma,
+//! t_adam): 100 % when the interleaved block takes the longer block's time, 0 % when it takes the
+//! sum. Each of R rounds times the three blocks one after the other, so the host's drift over
+//! minutes cancels in the round; the median over the rounds is printed, with their range. The
+//! DDPG step has about 1.2 Adam vectors for every 96 FMA instructions (23 300 vectors for the
+//! 186 305 parameters of cyber's two networks, 1.84·10⁶ FMA instructions of 8 lanes), so D = 1
+//! and 2 are the step's case.
 //!
-//! Run: `cargo bench --bench divider_overlap` (about 7 s; AVX2 and FMA needed, else it says so).
+//! Run: `cargo bench --bench divider_overlap` (about 10 s; AVX2 and FMA needed, else it says so).
 
 use std::time::Instant;
 
@@ -24,36 +28,43 @@ const BLOCKS: usize = 1_000_000;
 mod x86 {
     use std::arch::x86_64::*;
 
-    /// `BLOCKS` blocks of F rounds of 12 independent FMAs, with D Adam-like vectors spread among
-    /// them (after round g for g < D); the result keeps every value live.
+    /// Adam's constants, as `adam_kernel` (src/learn/nn.rs) holds them: β₁, 1 − β₁, β₂, 1 − β₂,
+    /// α_t, ε̂.
+    const C: [f32; 6] = [0.9, 0.1, 0.999, 0.001, 1e-3, 1e-8];
+
+    /// `BLOCKS` blocks, each of F rounds of 12 independent FMAs with D Adam vectors spread evenly
+    /// among them (one after every F/D-th round; with F = 0, the D vectors alone). An Adam vector
+    /// is `adam_kernel`'s arithmetic on 8 parameters: loads of θ, g, m and v; m ← β₁m + (1 − β₁)g;
+    /// v ← β₂v + (1 − β₂)g·g; θ ← θ − α_t·m/(√v + ε̂) (6 multiplies, 4 adds, a square root and a
+    /// division, none fused, as Rust compiles them); stores of θ, m and v. The four arrays are
+    /// L1-resident and cycled through; the result keeps every value live.
     #[target_feature(enable = "avx2,fma")]
     pub unsafe fn blocks<const F: usize, const D: usize>(
         n: usize,
-        src: &[f32],
-        dst: &mut [f32],
+        arrays: &mut [Vec<f32>; 4],
     ) -> f32 {
-        // SAFETY: every load and store is at off..off + 8 < src.len() = dst.len().
+        // SAFETY: every load and store is at off..off + 8 ≤ len, the arrays' common length.
         unsafe {
             let b = _mm256_set1_ps(std::hint::black_box(0.999_999));
+            let c = C.map(|x| _mm256_set1_ps(std::hint::black_box(x)));
             let mut acc = [_mm256_set1_ps(1.0); 12];
-            let eps = _mm256_set1_ps(1e-8);
-            let num = _mm256_set1_ps(3.0);
+            let len = arrays[0].len();
+            let [th, g, m, v] = arrays;
+            let (th, g, m, v) = (th.as_mut_ptr(), g.as_ptr(), m.as_mut_ptr(), v.as_mut_ptr());
             let mut off = 0;
+            let ptrs = (th, g, m, v);
             for _ in 0..std::hint::black_box(n) {
-                for g in 0..F.max(D) {
-                    if g < F {
-                        for a in acc.iter_mut() {
-                            *a = _mm256_fmadd_ps(*a, b, b);
-                        }
+                if F == 0 {
+                    for _ in 0..D {
+                        adam_vector(ptrs, &c, &mut off, len);
                     }
-                    if g < D {
-                        let v = _mm256_loadu_ps(src.as_ptr().add(off));
-                        let q = _mm256_div_ps(num, _mm256_add_ps(_mm256_sqrt_ps(v), eps));
-                        _mm256_storeu_ps(dst.as_mut_ptr().add(off), q);
-                        off += 8;
-                        if off + 8 > src.len() {
-                            off = 0;
-                        }
+                }
+                for r in 0..F {
+                    for a in acc.iter_mut() {
+                        *a = _mm256_fmadd_ps(*a, b, b);
+                    }
+                    if D > 0 && r % (F / D.max(1)) == F / D.max(1) - 1 {
+                        adam_vector(ptrs, &c, &mut off, len);
                     }
                 }
             }
@@ -63,7 +74,37 @@ mod x86 {
             }
             let mut r = [0f32; 8];
             _mm256_storeu_ps(r.as_mut_ptr(), t);
-            r.iter().sum::<f32>() + dst[3]
+            r.iter().sum::<f32>() + *th.add(3)
+        }
+    }
+
+    /// One Adam vector at `off` (then `off` moves on by 8, back to 0 at the arrays' end).
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn adam_vector(
+        (th, g, m, v): (*mut f32, *const f32, *mut f32, *mut f32),
+        c: &[__m256; 6],
+        off: &mut usize,
+        len: usize,
+    ) {
+        // SAFETY: off + 8 ≤ len, the arrays' common length (the caller's, and kept below).
+        unsafe {
+            let (p0, gk) = (_mm256_loadu_ps(th.add(*off)), _mm256_loadu_ps(g.add(*off)));
+            let (m0, v0) = (_mm256_loadu_ps(m.add(*off)), _mm256_loadu_ps(v.add(*off)));
+            let m1 = _mm256_add_ps(_mm256_mul_ps(c[0], m0), _mm256_mul_ps(c[1], gk));
+            let v1 = _mm256_add_ps(
+                _mm256_mul_ps(c[2], v0),
+                _mm256_mul_ps(_mm256_mul_ps(c[3], gk), gk),
+            );
+            let den = _mm256_add_ps(_mm256_sqrt_ps(v1), c[5]);
+            let p1 = _mm256_sub_ps(p0, _mm256_div_ps(_mm256_mul_ps(c[4], m1), den));
+            _mm256_storeu_ps(m.add(*off), m1);
+            _mm256_storeu_ps(v.add(*off), v1);
+            _mm256_storeu_ps(th.add(*off), p1);
+            *off += 8;
+            if *off + 8 > len {
+                *off = 0;
+            }
         }
     }
 }
@@ -88,29 +129,34 @@ fn main() {
         println!("divider_overlap: this CPU lacks AVX2 or FMA; nothing measured");
         return;
     }
-    // 16 KiB of inputs and outputs: L1-resident, so the loads and stores do not bound the block.
-    let src = vec![2.0f32; 2048];
-    let mut dst = vec![0.0f32; 2048];
+    // θ, g, m and v: 4 × 2 KiB, L1-resident, so that memory does not bound the block (the step's
+    // Adam pass streams 6.7 MB: this is the arithmetic's side only)
+    let mut arrays = [
+        vec![0.5f32; 512],
+        vec![0.25; 512],
+        vec![0.0; 512],
+        vec![1.0; 512],
+    ];
     println!(
-        "divider_overlap: {BLOCKS} blocks of 96 FMA instructions and D sqrt+div vectors, {ROUNDS} rounds"
+        "divider_overlap: {BLOCKS} blocks of 96 FMA instructions and D Adam vectors, {ROUNDS} rounds"
     );
-    println!("D | ns/block: FMA alone, divider alone, interleaved | hidden part of the divider's time: median [min, max]");
+    println!("D | ns/block: FMA alone, Adam alone, interleaved | hidden part of the shorter block's time: median [min, max]");
     macro_rules! row {
         ($d:literal) => {{
             let mut t = [Vec::new(), Vec::new(), Vec::new()];
             let mut hidden = Vec::new();
             for round in 0..=ROUNDS {
                 // SAFETY: AVX2 and FMA were detected above.
-                let f = seconds(|| unsafe { x86::blocks::<8, 0>(BLOCKS, &src, &mut dst) });
-                let d = seconds(|| unsafe { x86::blocks::<0, $d>(BLOCKS, &src, &mut dst) });
-                let b = seconds(|| unsafe { x86::blocks::<8, $d>(BLOCKS, &src, &mut dst) });
+                let f = seconds(|| unsafe { x86::blocks::<8, 0>(BLOCKS, &mut arrays) });
+                let d = seconds(|| unsafe { x86::blocks::<0, $d>(BLOCKS, &mut arrays) });
+                let b = seconds(|| unsafe { x86::blocks::<8, $d>(BLOCKS, &mut arrays) });
                 if round == 0 {
                     continue; // warm-up
                 }
                 for (v, s) in t.iter_mut().zip([f, d, b]) {
                     v.push(s / BLOCKS as f64 * 1e9);
                 }
-                hidden.push((f + d - b) / d);
+                hidden.push((f + d - b) / f.min(d));
             }
             let [tf, td, tb] = t.map(|v| median_and_range(v).0);
             let (h, lo, hi) = median_and_range(hidden);

@@ -93,14 +93,15 @@ opt_level() { case " $OPT0_SCOPES " in *" $1 "*) echo 0 ;; *) echo 1 ;; esac; }
 # link rather than at the compile. rustc's incremental cache can hand the linker objects whose
 # symbols are gone (rust-lld's "undefined hidden symbol"; stop 42 met it once, on a baseline):
 # such a mutant would be listed as unviable, leaving the score's denominator without a mutant
-# that compiles, so nothing of the run is recorded. A mutant that does not compile fails in rustc
-# (error[E...]), before any link.
+# that compiles, so nothing of the run is recorded (the script exits 5, a code of its own: 1 is
+# the gate's and an interrupt's, 4 cargo mutants' failed baseline). A mutant that does not compile
+# fails in rustc (error[E...]), before any link.
 link_failure_check() {
   local hits
-  hits=$(grep -l -E 'undefined hidden symbol|undefined symbol: |ld returned 1 exit status' "$1"/mutants.out/log/*.log 2>/dev/null || true)
+  hits=$(grep -l -E 'undefined hidden symbol|undefined symbol: |ld returned 1 exit status|error: linking with `' "$1"/mutants.out/log/*.log 2>/dev/null || true)
   if [ -n "$hits" ]; then
-    echo "a build in $1 failed at the link, not in rustc ($(echo "$hits" | wc -l) logs, the first $(echo "$hits" | head -1)): a stale incremental cache; remove target/mutants/incremental and run again. Records not changed" >&2
-    return 1
+    echo "a build in $1 failed at the link, not in rustc ($(echo "$hits" | wc -l) logs, the first $(echo "$hits" | head -1)): a stale incremental cache; remove target/mutants/incremental and run again (the mutants' outcomes are in $1/mutants.out; the ones whose logs are not named here can be kept by hand). Records not changed" >&2
+    return 5
   fi
 }
 
@@ -208,7 +209,7 @@ retest() {
   set -e
   local done_n
   done_n=$(cat "$out"/mutants.out/{caught,missed,timeout,unviable}.txt 2>/dev/null | wc -l || true)
-  link_failure_check "$out" || exit 1
+  link_failure_check "$out" || exit 5
   # exit 4: the baseline failed; exit 1 with nothing tested: a usage error (an interrupt also
   # exits 1, after the mutants it finished, which are kept below)
   if [ $rc -eq 4 ] || { [ $rc -ne 0 ] && [ $rc -ne 2 ] && [ $rc -ne 3 ] && [ "$done_n" -eq 0 ]; }; then
@@ -275,7 +276,7 @@ case $cmd in
     # usage error or an interrupt (after the mutants it finished: it lists a mutant only once its
     # outcome is final)
     done_n=$(cat "$out"/mutants.out/{caught,missed,timeout,unviable}.txt 2>/dev/null | wc -l || true)
-    link_failure_check "$out" || exit 1
+    link_failure_check "$out" || exit 5
     if [ $rc -eq 4 ] || { [ $rc -ne 0 ] && [ $rc -ne 2 ] && [ $rc -ne 3 ] && [ "$done_n" -eq 0 ]; }; then
       echo "cargo mutants failed (exit $rc): results not recorded" >&2; exit $rc
     fi
@@ -334,7 +335,7 @@ case $cmd in
     fi
     out="mutants.out-$scope"
     [ -f "$out/mutants.out/outcomes.json" ] || { echo "no run of $scope in $out" >&2; exit 2; }
-    link_failure_check "$out" || exit 1
+    link_failure_check "$out" || exit 5
     dest="proofs/mutation/$scope"
     fargs=(); for f in $files; do fargs+=(--file "$f"); done
     planned=$(cargo mutants --list "${fargs[@]}" 2>/dev/null | wc -l)

@@ -334,10 +334,11 @@ fn f32_network_agrees_with_f64() {
 /// parameters (not a multiple of a vector width), with a learning rate and moments of its own
 /// (lr 3e-2, β₁ 0.8, β₂ 0.99, ε 1e-3: an ε that matters beside √v̂, and β's that no swap of the
 /// two defaults leaves unchanged). The step uses §2's efficient form, equal in real arithmetic,
-/// so the two agree to rounding: measured, θ to 1.4e-16 and the moments exactly (absolute, values
-/// of order 1); asserted, 1e-14 (about 100 ulps, far under any change of α, β, ε or t). Then
-/// the bias correction's end: at t = 2⁴⁰ (where β^t underflows to 0 and `t` is clamped before
-/// `powi`) one step is the uncorrected update θ − α·m/(√v + ε).
+/// so the two agree to rounding: measured, θ to 1.4e-16 and the moments exactly (they are the
+/// same recursion, in the same order; absolute, values of order 1); asserted, 1e-14 (45–90 ulps
+/// at 0.5–1, far under any change of α, β, ε or t). Then the bias correction's end: at t = 2⁴⁰
+/// (where β^t underflows to 0 and `t` is clamped before `powi`) one step is the uncorrected update
+/// θ − α·m/(√v + ε), bit for bit (α_t = α and ε̂ = ε exactly there, the same operations).
 #[test]
 fn adam_is_kingma_and_ba_algorithm_1() {
     let mut rng = Pcg64::seed_from_u64(13);
@@ -380,8 +381,9 @@ fn adam_is_kingma_and_ba_algorithm_1() {
         r_m[i] = b1 * r_m[i] + (1.0 - b1) * g[i];
         r_v[i] = b2 * r_v[i] + (1.0 - b2) * g[i] * g[i];
         let want = before[i] - lr * r_m[i] / (r_v[i].sqrt() + eps);
-        assert!(
-            (theta[i] - want).abs() <= 1e-14,
+        assert_eq!(
+            theta[i].to_bits(),
+            want.to_bits(),
             "parameter {i} at t = 2^40 + 1: {} against {want}",
             theta[i]
         );
