@@ -105,6 +105,12 @@ link_failure_check() {
   fi
 }
 
+# The first failing test ends a mutant's tests at once: nextest's fail-fast otherwise waits for
+# the tests still running (the exact scope's cli tests take 12-35 s each), so a mutant caught by
+# a 0.2 s test cost the slowest test in flight. Killing those tests changes no outcome: a caught
+# mutant is caught by the failure already seen, and a survivor or the baseline has no failure.
+NEXTEST_STOP="--max-fail 1:immediate"
+
 scope_line() { echo "$SCOPES" | grep "^$1|" || { echo "unknown scope '$1'; scopes: $(echo "$SCOPES" | cut -d'|' -f1 | tr '\n' ' ')" >&2; exit 2; }; }
 
 # merge_records DEST OUT SECS LABEL FILTER COMMIT: fold the outcomes of a re-test or a resumed run (OUT, a
@@ -203,7 +209,7 @@ retest() {
   set +e
   trap ':' INT TERM HUP   # stop cargo mutants, not this script (see `run`)
   cargo mutants --in-place --test-tool nextest --profile mutants --baseline run \
-    "${fargs[@]}" "${rargs[@]}" --output "$out" -C --test=suite -- -E "$filter" </dev/null
+    "${fargs[@]}" "${rargs[@]}" --output "$out" -C --test=suite -- -E "$filter" $NEXTEST_STOP </dev/null
   rc=$?
   trap - INT TERM HUP
   set -e
@@ -268,7 +274,7 @@ case $cmd in
     # not run here); the filter goes to the test phase
     cargo mutants --in-place --test-tool nextest --profile mutants --baseline run \
       "${fargs[@]}" "${sargs[@]}" --output "$out" -C --test=suite \
-      -- -E "$filter"
+      -- -E "$filter" $NEXTEST_STOP
     rc=$?
     trap - INT TERM HUP
     set -e

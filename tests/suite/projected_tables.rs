@@ -348,3 +348,29 @@ fn wrong_projections_are_caught() {
     .unwrap();
     assert!(mismatches(&off_by_one, &ind, 0.0) > ind.next.len() / 2);
 }
+
+/// The tables are refused, naming `grid.n`, when they need more than half the memory available:
+/// |Š|·|Ã| rows of K successor ranks (4 bytes each) and a reward (8 bytes), counted twice, since
+/// the rows are built per point and then copied into the flat tables. Exactly at the limit they
+/// are built. On cyber with a common noise of K = 3 outcomes (K = 1 would leave 4·K = 4/K), 16
+/// feedbacks, on Š_4 (35 points).
+#[test]
+fn the_tables_are_refused_past_half_the_memory_available() {
+    use mfrl::resources::with_memory_limit;
+    let p = CyberParams {
+        common_noise: Some(CommonNoise {
+            v_h: vec![0.3, 0.6, 0.9],
+            prob: vec![0.25, 0.5, 0.25],
+        }),
+        ..CyberParams::default()
+    };
+    let m = p.build().unwrap();
+    let g = SimplexGrid::new(4, 4).unwrap();
+    let (points, nj, k) = (g.size() as u64, m.n_feedbacks() as u64, 3u64);
+    assert_eq!((points, nj, m.noise_probs().len() as u64), (35, 16, k));
+    let bytes = points * nj * (4 * k + 8) * 2;
+    let err = with_memory_limit(2 * bytes - 1, || ProjectedMdp::build(&m, g.clone())).unwrap_err();
+    assert!(err.to_string().contains("grid.n"), "{err}");
+    let mdp = with_memory_limit(2 * bytes, || ProjectedMdp::build(&m, g.clone())).unwrap();
+    assert_eq!(mdp.n_points(), 35);
+}
