@@ -28,11 +28,11 @@
 #                                                (default origin/main or main), whole suite
 #
 # Each scope runs only the test modules that exercise it (a nextest filter over the one test
-# binary tests/suite), with fail-fast, under the `mutants` profile
+# binary tests/suite), stopped at its first failure (NEXTEST_STOP), under the `mutants` profile
 # (dependencies at opt-level 3, the crate at opt-level 1, or 0 for the scopes in OPT0_SCOPES,
 # incremental), after a verified baseline;
-# a mutant's tests time out at 3× the baseline's. Needs cargo-mutants and cargo-nextest
-# (`cargo install cargo-mutants cargo-nextest`).
+# a mutant's tests time out at 3× the baseline's. Needs cargo-mutants and cargo-nextest, one
+# with `--max-fail N:immediate` (`cargo install cargo-mutants cargo-nextest`; 0.9.143 here).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export PROPTEST_RNG_SEED=20261214
