@@ -362,7 +362,7 @@ case $cmd in
     base=${2:-$(git rev-parse --verify -q origin/main || echo main)}
     git diff "$base" > /tmp/mfrl-mutants.diff
     cargo mutants --in-place --test-tool nextest --profile mutants --in-diff /tmp/mfrl-mutants.diff \
-      -C --test=suite ;;
+      -C --test=suite -- $NEXTEST_STOP ;;
   *)
     sed -n '2,/^# Each/p' "$0" | sed '$d'; exit 2 ;;
 esac
