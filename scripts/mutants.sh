@@ -31,7 +31,8 @@
 # binary tests/suite), stopped at its first failure (NEXTEST_STOP), under the `mutants` profile
 # (dependencies at opt-level 3, the crate at opt-level 1, or 0 for the scopes in OPT0_SCOPES,
 # incremental), after a verified baseline;
-# a mutant's tests time out at 3× the baseline's. Needs cargo-mutants and cargo-nextest, one
+# a mutant's tests time out at 3× the baseline's. run, rerun and resume refuse a tree with
+# uncommitted changes to the code (require_committed), since the records name the commit. Needs cargo-mutants and cargo-nextest, one
 # with `--max-fail N:immediate` (`cargo install cargo-mutants cargo-nextest`; 0.9.143 here).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -111,6 +112,22 @@ link_failure_check() {
 # mutant is caught by the failure already seen, and a survivor or the baseline has no failure.
 NEXTEST_STOP="--max-fail 1:immediate"
 
+# require_committed: a run's records name the commit it tested (git rev-parse HEAD), so what it
+# builds must be that commit: uncommitted or untracked changes to the crate's code, tests or build
+# settings are refused (exit 2) before anything runs. Left out: proptest's regression files, which
+# a failing property test writes (a mutant's, during a run) and which only add cases to try first.
+require_committed() {
+  local dirty
+  dirty=$(git status --porcelain --untracked-files=normal -- src tests paper_checks benches \
+    examples python/src Cargo.toml Cargo.lock build.rs .cargo \
+    ':(exclude)tests/proptest-regressions' 2>/dev/null || echo "?? (git status failed)")
+  if [ -n "$dirty" ]; then
+    echo "uncommitted changes (the records would name commit $(git rev-parse --short HEAD), which is not what would be tested); commit or restore them first:" >&2
+    echo "$dirty" | head -5 >&2
+    exit 2
+  fi
+}
+
 scope_line() { echo "$SCOPES" | grep "^$1|" || { echo "unknown scope '$1'; scopes: $(echo "$SCOPES" | cut -d'|' -f1 | tr '\n' ' ')" >&2; exit 2; }; }
 
 # merge_records DEST OUT SECS LABEL FILTER COMMIT: fold the outcomes of a re-test or a resumed run (OUT, a
@@ -188,6 +205,7 @@ retest() {
   mods=$(echo "$line" | cut -d'|' -f3- )
   filter="test(/^(${mods})::/) - test(=learners::example_binary_runs_subcommands_for_its_learner)"
   dest="proofs/mutation/$scope"
+  require_committed
   rec=$(awk '$1=="commit"{print $2}' "$dest/run.txt")
   if ! same_code "$rec" $files; then
     echo "the files of $scope changed since its run at $rec: run the scope again" >&2; exit 2
@@ -248,6 +266,7 @@ case $cmd in
   run)
     scope=${2:?scope}; shift 2
     shard=""; if [ "${1:-}" = "--shard" ]; then shard=${2:?K/N}; shift 2; fi
+    require_committed
     line=$(scope_line "$scope")
     files=$(echo "$line" | cut -d'|' -f2)
     mods=$(echo "$line" | cut -d'|' -f3- )
