@@ -8,7 +8,7 @@ use std::process::Command;
 use mfrl::exact::solve::{
     run_solver, solve, solver_checks, vi_sweeps_needed, SolverEntry, VI_MAX_ITER, VI_TOL,
 };
-use mfrl::exact::{ProjectedMdp, SolverName, Status};
+use mfrl::exact::{pi, vi, ProjectedMdp, SolverName, Status};
 use mfrl::metrics::projected_bellman_residual;
 use mfrl::model::cyber::CyberParams;
 use mfrl::model::MeanFieldModel;
@@ -175,4 +175,90 @@ fn solve_exits_3_when_its_answer_is_not_certified() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("cyber.dt"), "{err}");
+}
+
+/// Value iteration (src/exact/vi.rs) against its definition, sweep by sweep: V_k = T^k 0, computed
+/// here with `bellman_sweep`, and the bound γ/(1−γ)·‖V_k − V_{k−1}‖∞. Stopped after n sweeps
+/// short of its tolerance, it reports MaxIterations, n sweeps, V_n and the n-th bound, bit for
+/// bit; with a tolerance, it stops at the first sweep whose bound is ≤ tol (the tolerance set to
+/// one of the bounds, so that one sweep more or less is seen) with that sweep's greedy policy, and
+/// the fixed point (policy iteration's, an independent route) lies within the bound. A sweep that
+/// gives NaN fails it at once.
+#[test]
+fn value_iteration_is_its_definition_sweep_by_sweep() {
+    let mdp = ProjectedMdp::build(&cyber(0.9), SimplexGrid::new(4, 4).unwrap()).unwrap();
+    let n = mdp.n_points();
+    let factor = mdp.gamma / (1.0 - mdp.gamma);
+    // vs[k] = T^k 0; bounds[k − 1] and policies[k − 1]: the k-th sweep's bound and greedy policy
+    let (mut vs, mut bounds, mut policies) = (vec![vec![0.0; n]], vec![], vec![]);
+    for _ in 0..400 {
+        let (mut next, mut policy) = (vec![0.0; n], vec![0usize; n]);
+        mdp.bellman_sweep(vs.last().unwrap(), &mut next, &mut policy);
+        let diff = vs
+            .last()
+            .unwrap()
+            .iter()
+            .zip(&next)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        bounds.push(factor * diff);
+        policies.push(policy);
+        vs.push(next);
+    }
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    for k in [1, 2, 7] {
+        let sol = vi::value_iteration(&mdp, 0.0, k);
+        assert_eq!(sol.status, Status::MaxIterations, "{k} sweeps");
+        assert_eq!(sol.iterations, k);
+        assert_eq!(bits(&sol.values), bits(&vs[k]), "V after {k} sweeps");
+        assert_eq!(
+            sol.error_bound.map(f64::to_bits),
+            Some(bounds[k - 1].to_bits())
+        );
+        assert!(
+            bounds[k - 1] > 0.1,
+            "far from converged after {k} sweeps: {}",
+            bounds[k - 1]
+        );
+    }
+    // the first sweep whose bound is at most 1e-6 (bounds fall by about γ a sweep)
+    let first = bounds
+        .iter()
+        .position(|&b| b <= 1e-6)
+        .expect("within 400 sweeps")
+        + 1;
+    assert!(first > 100, "{first}");
+    let tol = bounds[first - 1];
+    let sol = vi::value_iteration(&mdp, tol, 10_000);
+    assert_eq!(sol.status, Status::Converged);
+    assert_eq!(sol.iterations, first);
+    assert_eq!(bits(&sol.values), bits(&vs[first]));
+    assert_eq!(sol.policy, policies[first - 1]);
+    assert_eq!(sol.error_bound, Some(tol));
+    // the tolerance at the sweep before's bound: it stops there (≤, not <)
+    let at = vi::value_iteration(&mdp, bounds[first - 2], 10_000);
+    assert_eq!((at.status, at.iterations), (Status::Converged, first - 1));
+    let pi = pi::policy_iteration(&mdp, 1000);
+    assert_eq!(pi.status, Status::Converged);
+    let err = sol
+        .values
+        .iter()
+        .zip(&pi.values)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        err <= tol,
+        "‖V − V̌‖∞ = {err:e} against the certified {tol:e}"
+    );
+    // NaN from the third sweep: Failed at it, the bound NaN
+    let mut calls = 0;
+    let failed = vi::iterate(3, 0.9, 1e-9, 100, |v, out, _| {
+        calls += 1;
+        for (o, x) in out.iter_mut().zip(v) {
+            *o = if calls == 3 { f64::NAN } else { 0.5 * x + 1.0 };
+        }
+    });
+    assert_eq!(failed.status, Status::Failed);
+    assert_eq!(failed.iterations, 3);
+    assert!(failed.error_bound.unwrap().is_nan());
 }
