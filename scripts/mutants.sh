@@ -101,7 +101,7 @@ link_failure_check() {
   local hits
   hits=$(grep -l -E 'undefined hidden symbol|undefined symbol: |ld returned 1 exit status|error: linking with `' "$1"/mutants.out/log/*.log 2>/dev/null || true)
   if [ -n "$hits" ]; then
-    echo "a build in $1 failed at the link, not in rustc ($(echo "$hits" | wc -l) logs, the first $(echo "$hits" | head -1)): a stale incremental cache; remove target/mutants/incremental and run again (the mutants' outcomes are in $1/mutants.out; the ones whose logs are not named here can be kept by hand). Records not changed" >&2
+    echo "a build in $1 failed at the link, not in rustc ($(echo "$hits" | wc -l) logs, the first $(echo "$hits" | head -1)): a stale incremental cache; remove target/mutants/incremental and run again (if that is not enough, cargo clean -p mfrl --profile mutants) (the mutants' outcomes are in $1/mutants.out; the ones whose logs are not named here can be kept by hand). Records not changed" >&2
     return 5
   fi
 }
@@ -256,7 +256,30 @@ retest() {
   python3 scripts/mutation_report.py --check "$scope"
 }
 
+# One mutating run a tree: run, rerun, resume and diff mutate the sources in place
+# (--in-place), so a second one started in the same tree while the first runs would test the
+# first's mutants with its own, and their builds would share one target folder (stop 43 did this
+# once by mistake: the baseline of the next run then failed at the link, and removing
+# target/mutants/incremental was not enough; `cargo clean -p mfrl --profile mutants` was).
+# The lock is a file in the tree's git folder (each worktree has its own), held by file
+# descriptor 9 until this script and cargo mutants, which inherits it, have ended.
+lock_tree() {
+  local lock
+  if ! command -v flock >/dev/null; then
+    echo "warning: no flock (util-linux) here, so one run a tree is not enforced" >&2; return 0
+  fi
+  lock="$(git rev-parse --absolute-git-dir)/mfrl-mutants.lock"
+  exec 9>"$lock"
+  if ! flock -n 9; then
+    echo "another scripts/mutants.sh run is under way in this tree (it holds $lock): wait for it, or stop it (pkill -INT -f 'cargo-mutants mutants')" >&2
+    exit 2
+  fi
+}
+
 cmd=${1:-}
+case $cmd in
+  run|rerun|resume|record-partial|diff) lock_tree ;;
+esac
 case $cmd in
   list)
     echo "$SCOPES" | while IFS='|' read -r s files rest; do
