@@ -8,7 +8,7 @@ use std::process::Command;
 use mfrl::exact::solve::{
     run_solver, solve, solver_checks, vi_sweeps_needed, SolverEntry, VI_MAX_ITER, VI_TOL,
 };
-use mfrl::exact::{pi, vi, ProjectedMdp, SolverName, Status};
+use mfrl::exact::{lp, pi, vi, ProjectedMdp, SolverName, Status};
 use mfrl::metrics::projected_bellman_residual;
 use mfrl::model::cyber::CyberParams;
 use mfrl::model::MeanFieldModel;
@@ -261,4 +261,54 @@ fn value_iteration_is_its_definition_sweep_by_sweep() {
     assert_eq!(failed.status, Status::Failed);
     assert_eq!(failed.iterations, 3);
     assert!(failed.error_bound.unwrap().is_nan());
+}
+
+/// `--solver`'s names (`SolverName::parse_list`): each solver by its name, `all` for the three in
+/// report order, and anything else refused with the names allowed.
+#[test]
+fn the_solver_names_parse_and_a_wrong_one_is_refused() {
+    for s in SolverName::ALL {
+        assert_eq!(SolverName::parse_list(s.as_str()).unwrap(), vec![s]);
+    }
+    assert_eq!(
+        SolverName::parse_list("all").unwrap(),
+        SolverName::ALL.to_vec()
+    );
+    for bad in ["LP", "", "vi,pi"] {
+        let e = SolverName::parse_list(bad).unwrap_err().to_string();
+        assert!(
+            e.contains("solver") && e.contains("vi, pi, lp, all"),
+            "{bad:?}: {e}"
+        );
+    }
+}
+
+/// The LP's evidence (src/exact/lp.rs) against policy iteration's V̌, an independent route: the
+/// LP minimises Σ V over V ≥ T V, so its primal objective is Σ V̌, and so is its dual objective
+/// (strong duality); the reported gap is the difference of the two reported objectives, and within
+/// the tolerance clarabel was given when it reports Solved.
+#[test]
+fn the_lp_evidence_is_its_objectives_and_sums_to_v_check() {
+    let mdp = ProjectedMdp::build(&cyber(0.9), SimplexGrid::new(4, 4).unwrap()).unwrap();
+    let pi = pi::policy_iteration(&mdp, 1000);
+    assert_eq!(pi.status, Status::Converged);
+    let sum: f64 = pi.values.iter().sum();
+    let l = lp::linear_program(&mdp, 1e-10);
+    assert_eq!(l.status, Status::Converged);
+    let ev = l.lp.expect("the LP's evidence");
+    assert_eq!(ev.clarabel_status, "Solved");
+    assert_eq!(
+        ev.duality_gap.to_bits(),
+        (ev.primal_objective - ev.dual_objective).abs().to_bits()
+    );
+    assert!(ev.duality_gap <= 1e-10, "gap {:e}", ev.duality_gap);
+    // within the tolerance clarabel was given, on the objective's scale (Σ V̌ = −26.452): measured
+    // 3.2e-12 for the primal, 4.5e-11 for the dual, the gap 4.1e-11
+    for (what, obj) in [("primal", ev.primal_objective), ("dual", ev.dual_objective)] {
+        let err = (obj - sum).abs();
+        assert!(
+            err <= 1e-10 * (1.0 + sum.abs()),
+            "{what} objective {obj} against Σ V̌ = {sum}: {err:e}"
+        );
+    }
 }
