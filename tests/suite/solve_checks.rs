@@ -312,3 +312,50 @@ fn the_lp_evidence_is_its_objectives_and_sums_to_v_check() {
         );
     }
 }
+
+/// Policy iteration (src/exact/pi.rs) step by step: it starts from the myopic policy (greedy for
+/// V = 0) and evaluates it with `evaluate`; stopped after that one evaluation it reports
+/// MaxIterations, one evaluation, V^π of the myopic policy bit for bit, and a policy that differs
+/// from the myopic one only where its Q under that V^π is larger. Unstopped it takes more than one
+/// evaluation here, and stops at a policy greedy for its own values (T V = V up to the LU's
+/// rounding).
+#[test]
+fn policy_iteration_is_its_definition_step_by_step() {
+    let mdp = ProjectedMdp::build(&cyber(0.9), SimplexGrid::new(4, 4).unwrap()).unwrap();
+    let n = mdp.n_points();
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let myopic = mdp.greedy_policy(&vec![0.0; n]);
+    let v0 = pi::evaluate(&mdp, &myopic).unwrap();
+    let full = pi::policy_iteration(&mdp, 1000);
+    assert_eq!(full.status, Status::Converged);
+    assert!(full.iterations >= 2, "{} evaluations", full.iterations);
+    let one = pi::policy_iteration(&mdp, 1);
+    assert_eq!((one.status, one.iterations), (Status::MaxIterations, 1));
+    assert_eq!(bits(&one.values), bits(&v0));
+    assert_ne!(
+        one.policy, myopic,
+        "the first improvement changes the policy"
+    );
+    for i in 0..n {
+        if one.policy[i] != myopic[i] {
+            let (new, old) = (
+                mdp.q_value(&v0, i, one.policy[i]),
+                mdp.q_value(&v0, i, myopic[i]),
+            );
+            assert!(
+                new > old,
+                "point {i}: Q {new} for the new feedback, {old} for the old"
+            );
+        }
+    }
+    let (mut tv, mut greedy) = (vec![0.0; n], vec![0usize; n]);
+    mdp.bellman_sweep(&full.values, &mut tv, &mut greedy);
+    let res = full
+        .values
+        .iter()
+        .zip(&tv)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    // measured 2.2e-16 (values of order 1, two evaluations); 1e-14 leaves the LU's rounding room
+    assert!(res <= 1e-14, "‖T V − V‖∞ = {res:e}");
+}
