@@ -883,3 +883,27 @@ fn robust_lipschitz_constant_of_the_ball() {
     }
     assert!(seen > 0.99 * bound, "sampled {seen} of {bound}");
 }
+
+/// The peer's λ grid (`LambdaRule::peer`) is what its doc and the peer's `make_lambda_grid` say:
+/// {0} ∪ linspace(0, 100, 26) ∪ geomspace(1, 1000, 20), sorted, without repeats. Built here from
+/// the other side of each formula (the linspace as 4i, exact; the geomspace as 1000^{i/19}): 46
+/// values, increasing, each within 1e-14 relative of the one built here, with the ends 0, 100,
+/// 1 and 1000 exactly.
+#[test]
+fn the_peers_lambda_grid_is_its_definition() {
+    let LambdaRule::Grid(g) = LambdaRule::peer() else {
+        panic!("peer() is a grid")
+    };
+    let mut want: Vec<f64> = (0..=25).map(|i| 4.0 * i as f64).collect();
+    want.extend((0..20).map(|i| 1000f64.powf(i as f64 / 19.0)));
+    want.sort_by(f64::total_cmp);
+    assert_eq!(g.len(), 46);
+    assert_eq!(want.len(), 46);
+    assert!(g.windows(2).all(|w| w[0] < w[1]), "{g:?}");
+    for (a, b) in g.iter().zip(&want) {
+        assert!((a - b).abs() <= 1e-14 * b.max(1.0), "{a} against {b}");
+    }
+    for end in [0.0, 1.0, 100.0, 1000.0] {
+        assert!(g.contains(&end), "{end} in {g:?}");
+    }
+}
