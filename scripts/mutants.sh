@@ -113,14 +113,18 @@ link_failure_check() {
 NEXTEST_STOP="--max-fail 1:immediate"
 
 # require_committed: a run's records name the commit it tested (git rev-parse HEAD), so what it
-# builds must be that commit: uncommitted or untracked changes to the crate's code, tests or build
-# settings are refused (exit 2) before anything runs. Left out: proptest's regression files, which
-# a failing property test writes (a mutant's, during a run) and which only add cases to try first.
+# builds must be that commit: uncommitted or untracked changes to the crate's code, tests, the
+# configs and models that the code includes or the tests read, or the build settings are refused
+# (exit 2) before anything runs. Left out: proptest's regression files (tests/suite/*.proptest-
+# regressions, and the older tests/proptest-regressions/), which a failing property test writes (a
+# mutant's, during a run) and which only add cases to try first; and README.md and proofs/, which
+# some tests read but which the run itself rewrites (the records and the score's line).
 require_committed() {
   local dirty
   dirty=$(git status --porcelain --untracked-files=normal -- src tests paper_checks benches \
-    examples python/src Cargo.toml Cargo.lock build.rs .cargo \
-    ':(exclude)tests/proptest-regressions' 2>/dev/null || echo "?? (git status failed)")
+    examples python/src configs models Cargo.toml Cargo.lock build.rs .cargo \
+    ':(exclude)tests/proptest-regressions' ':(exclude,glob)**/*.proptest-regressions' \
+    2>/dev/null || echo "?? (git status failed)")
   if [ -n "$dirty" ]; then
     echo "uncommitted changes (the records would name commit $(git rev-parse --short HEAD), which is not what would be tested); commit or restore them first:" >&2
     echo "$dirty" | head -5 >&2
@@ -271,7 +275,7 @@ lock_tree() {
   lock="$(git rev-parse --absolute-git-dir)/mfrl-mutants.lock"
   exec 9>"$lock"
   if ! flock -n 9; then
-    echo "another scripts/mutants.sh run is under way in this tree (it holds $lock): wait for it, or stop it (pkill -INT -f 'cargo-mutants mutants')" >&2
+    echo "another scripts/mutants.sh run is under way in this tree (it holds $lock): wait for it, or stop it (pkill -INT -f 'cargo-mutants mutants' stops every cargo mutants run on this machine; pgrep -a cargo-mutants and /proc/PID/cwd tell which is this tree's)" >&2
     exit 2
   fi
 }

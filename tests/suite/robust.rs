@@ -907,3 +907,18 @@ fn the_peers_lambda_grid_is_its_definition() {
         assert!(g.contains(&end), "{end} in {g:?}");
     }
 }
+
+/// `LambdaRule::spec` is what `parse` reads back: `exact`, `peer` for the peer's grid only, and
+/// any other grid as its list (sorted, without repeats, each λ as Rust prints an f64, so that the
+/// round trip keeps every bit).
+#[test]
+fn a_lambda_rule_is_spelled_as_parse_reads_it() {
+    assert_eq!(LambdaRule::Exact.spec(), "exact");
+    assert_eq!(LambdaRule::peer().spec(), "peer");
+    let g = LambdaRule::parse("2.5, 0.1, 0, 2.5").unwrap();
+    assert_eq!(g, LambdaRule::Grid(vec![0.0, 0.1, 2.5]));
+    assert_eq!(g.spec(), "0.0,0.1,2.5");
+    for rule in [LambdaRule::Exact, LambdaRule::peer(), g] {
+        assert_eq!(LambdaRule::parse(&rule.spec()).unwrap(), rule);
+    }
+}

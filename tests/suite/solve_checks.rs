@@ -302,12 +302,13 @@ fn the_lp_evidence_is_its_objectives_and_sums_to_v_check() {
         (ev.primal_objective - ev.dual_objective).abs().to_bits()
     );
     assert!(ev.duality_gap <= 1e-10, "gap {:e}", ev.duality_gap);
-    // within the tolerance clarabel was given, on the objective's scale (Σ V̌ = −26.452): measured
-    // 3.2e-12 for the primal, 4.5e-11 for the dual, the gap 4.1e-11
+    // clarabel was given 1e-10 on the gap and on feasibility, so each objective may sit up to
+    // about that on either side of the optimum: 2e-10 (Σ V̌ = −26.452; measured 3.2e-12 for the
+    // primal, 4.5e-11 for the dual, the gap 4.1e-11)
     for (what, obj) in [("primal", ev.primal_objective), ("dual", ev.dual_objective)] {
         let err = (obj - sum).abs();
         assert!(
-            err <= 1e-10 * (1.0 + sum.abs()),
+            err <= 2e-10,
             "{what} objective {obj} against Σ V̌ = {sum}: {err:e}"
         );
     }
@@ -350,6 +351,17 @@ fn policy_iteration_is_its_definition_step_by_step() {
     }
     let (mut tv, mut greedy) = (vec![0.0; n], vec![0usize; n]);
     mdp.bellman_sweep(&full.values, &mut tv, &mut greedy);
+    // its policy is greedy for its values, up to the guard's margin 1e-13·(1 + |Q|)
+    for i in 0..n {
+        let (q, best) = (
+            mdp.q_value(&full.values, i, full.policy[i]),
+            mdp.q_value(&full.values, i, greedy[i]),
+        );
+        assert!(
+            best <= q + 1e-13 * (1.0 + q.abs()),
+            "point {i}: Q {q}, greedy {best}"
+        );
+    }
     let res = full
         .values
         .iter()
