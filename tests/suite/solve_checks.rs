@@ -337,12 +337,9 @@ fn policy_iteration_is_its_definition_step_by_step() {
         one.policy, myopic,
         "the first improvement changes the policy"
     );
-    for i in 0..n {
-        if one.policy[i] != myopic[i] {
-            let (new, old) = (
-                mdp.q_value(&v0, i, one.policy[i]),
-                mdp.q_value(&v0, i, myopic[i]),
-            );
+    for (i, (&pn, &po)) in one.policy.iter().zip(&myopic).enumerate() {
+        if pn != po {
+            let (new, old) = (mdp.q_value(&v0, i, pn), mdp.q_value(&v0, i, po));
             assert!(
                 new > old,
                 "point {i}: Q {new} for the new feedback, {old} for the old"
@@ -352,10 +349,10 @@ fn policy_iteration_is_its_definition_step_by_step() {
     let (mut tv, mut greedy) = (vec![0.0; n], vec![0usize; n]);
     mdp.bellman_sweep(&full.values, &mut tv, &mut greedy);
     // its policy is greedy for its values, up to the guard's margin 1e-13·(1 + |Q|)
-    for i in 0..n {
+    for (i, (&p, &g)) in full.policy.iter().zip(&greedy).enumerate() {
         let (q, best) = (
-            mdp.q_value(&full.values, i, full.policy[i]),
-            mdp.q_value(&full.values, i, greedy[i]),
+            mdp.q_value(&full.values, i, p),
+            mdp.q_value(&full.values, i, g),
         );
         assert!(
             best <= q + 1e-13 * (1.0 + q.abs()),
