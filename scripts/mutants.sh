@@ -112,6 +112,17 @@ link_failure_check() {
 # mutant is caught by the failure already seen, and a survivor or the baseline has no failure.
 NEXTEST_STOP="--max-fail 1:immediate"
 
+# fresh_crate_build: the crate's artifacts of the mutants profile are removed before a run
+# (cargo clean -p mfrl --profile mutants: the crate's, not its dependencies'), so that its
+# baseline builds the crate from scratch. A baseline failed at the link (rust-lld's "undefined
+# hidden symbol", link_failure_check) once in stop 42 and twice in stop 43: after two runs shared
+# a tree (removing target/mutants/incremental alone did not cure that one), and after a run
+# stopped by an interrupt (SIGINT at 01:17 UTC; the next baseline failed at 01:37), with nothing
+# else running. It costs the baseline a build of the crate (137 s in stop 43's resume), once a run.
+fresh_crate_build() {
+  cargo clean -q -p mfrl --profile mutants
+}
+
 # require_committed: a run's records name the commit it tested (git rev-parse HEAD), so what it
 # builds must be that commit: uncommitted or untracked changes to the crate's code, tests, the
 # configs and models that the code includes or the tests read, or the build settings are refused
@@ -230,6 +241,7 @@ retest() {
   CARGO_PROFILE_MUTANTS_OPT_LEVEL=$(opt_level "$scope")
   set +e
   trap ':' INT TERM HUP   # stop cargo mutants, not this script (see `run`)
+  fresh_crate_build
   cargo mutants --in-place --test-tool nextest --profile mutants --baseline run \
     "${fargs[@]}" "${rargs[@]}" --output "$out" -C --test=suite -- -E "$filter" $NEXTEST_STOP </dev/null
   rc=$?
@@ -318,6 +330,7 @@ case $cmd in
     # crate, the one test binary and the `mfrl` binary it runs, and nothing else (not the library's
     # unit-test harness, a second full build of the crate: the few unit tests of these files are
     # not run here); the filter goes to the test phase
+    fresh_crate_build
     cargo mutants --in-place --test-tool nextest --profile mutants --baseline run \
       "${fargs[@]}" "${sargs[@]}" --output "$out" -C --test=suite \
       -- -E "$filter" $NEXTEST_STOP
