@@ -9,7 +9,7 @@ use mfrl::exact::solve::{
     run_solver, solve, solver_checks, vi_sweeps_needed, SolverEntry, VI_MAX_ITER, VI_TOL,
 };
 use mfrl::exact::{lp, pi, vi, ProjectedMdp, SolverName, Status};
-use mfrl::metrics::projected_bellman_residual;
+use mfrl::metrics::{projected_bellman_residual, sup_distance};
 use mfrl::model::cyber::CyberParams;
 use mfrl::model::MeanFieldModel;
 use mfrl::simplex::SimplexGrid;
@@ -194,13 +194,7 @@ fn value_iteration_is_its_definition_sweep_by_sweep() {
     for _ in 0..400 {
         let (mut next, mut policy) = (vec![0.0; n], vec![0usize; n]);
         mdp.bellman_sweep(vs.last().unwrap(), &mut next, &mut policy);
-        let diff = vs
-            .last()
-            .unwrap()
-            .iter()
-            .zip(&next)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
+        let diff = sup_distance(vs.last().unwrap(), &next);
         bounds.push(factor * diff);
         policies.push(policy);
         vs.push(next);
@@ -240,12 +234,7 @@ fn value_iteration_is_its_definition_sweep_by_sweep() {
     assert_eq!((at.status, at.iterations), (Status::Converged, first - 1));
     let pi = pi::policy_iteration(&mdp, 1000);
     assert_eq!(pi.status, Status::Converged);
-    let err = sol
-        .values
-        .iter()
-        .zip(&pi.values)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max);
+    let err = sup_distance(&sol.values, &pi.values);
     assert!(
         err <= tol,
         "‖V − V̌‖∞ = {err:e} against the certified {tol:e}"
@@ -359,12 +348,7 @@ fn policy_iteration_is_its_definition_step_by_step() {
             "point {i}: Q {q}, greedy {best}"
         );
     }
-    let res = full
-        .values
-        .iter()
-        .zip(&tv)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max);
+    let res = sup_distance(&full.values, &tv);
     // measured 2.2e-16 (values of order 1, two evaluations); 1e-14 leaves the LU's rounding room
     assert!(res <= 1e-14, "‖T V − V‖∞ = {res:e}");
 }
