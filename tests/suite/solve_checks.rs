@@ -352,3 +352,56 @@ fn policy_iteration_is_its_definition_step_by_step() {
     // measured 2.2e-16 (values of order 1, two evaluations); 1e-14 leaves the LU's rounding room
     assert!(res <= 1e-14, "‖T V − V‖∞ = {res:e}");
 }
+
+/// Policy iteration's guard (src/exact/pi.rs): the greedy feedback replaces the current one only
+/// where it beats it by more than 1e-13·(1 + |Q|). A two-point table makes that margin exact: at
+/// point 0, feedback 0 pays 1 and stays (V^π = 2 for γ = ½, the myopic choice), feedback 1 pays ½
+/// and moves to the absorbing point 1, which pays R₁ whatever is chosen. Then Q(0, 1) = 2 + (R₁ − 3/2)
+/// exactly in floating point (powers of two and no rounding), so R₁ sets how much feedback 1 beats
+/// the current feedback by: by exactly the margin it must not be taken (PI stops after one
+/// evaluation at the myopic policy), by one unit in the last place more it must be.
+#[test]
+fn policy_iteration_takes_a_better_feedback_only_beyond_its_margin() {
+    let current = 2.0_f64;
+    // the guard's threshold as floating point forms it, and its excess over Q(0, 0) = 2
+    let threshold = current + 1e-13 * (1.0 + current.abs());
+    let margin = threshold - current;
+    assert!(margin > 0.0 && margin < 1e-12, "margin {margin:e}");
+    let table = |r1: f64| ProjectedMdp {
+        grid: SimplexGrid::new(1, 2).unwrap(),
+        n_feedbacks: 2,
+        probs: vec![1.0],
+        gamma: 0.5,
+        // next[(i·2 + j)]: point 0 stays under 0 and moves under 1; point 1 is absorbing
+        next: vec![0, 1, 1, 1],
+        reward: vec![1.0, 0.5, r1, r1],
+    };
+    for (excess, taken) in [(margin, false), (margin + f64::EPSILON * 2.0, true)] {
+        let mdp = table(1.5 + excess);
+        assert_eq!(mdp.n_points(), 2);
+        let v0 = pi::evaluate(&mdp, &[0, 0]).unwrap();
+        assert_eq!(
+            v0,
+            vec![2.0, 2.0 * (1.5 + excess)],
+            "V^π of the myopic policy"
+        );
+        assert_eq!(mdp.q_value(&v0, 0, 0), current);
+        assert_eq!(
+            mdp.q_value(&v0, 0, 1),
+            current + excess,
+            "Q(0, 1) is 2 plus the excess exactly"
+        );
+        let sol = pi::policy_iteration(&mdp, 10);
+        assert_eq!(sol.status, Status::Converged, "excess {excess:e}");
+        let expect = if taken {
+            (vec![1, 0], 2)
+        } else {
+            (vec![0, 0], 1)
+        };
+        assert_eq!(
+            (sol.policy, sol.iterations),
+            expect,
+            "excess {excess:e} over a margin of {margin:e}"
+        );
+    }
+}
