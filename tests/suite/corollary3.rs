@@ -67,14 +67,12 @@ fn argmaxe_here(x: &[f64], tol: f64) -> Vec<f64> {
 /// ‖softmax_τ(T row) − argmaxe(Q_ref row)‖₂.
 fn lhs_here<M: MeanFieldModel>(ctx: &Context<'_, M>, t: &[f64], tau: f64, tol: f64) -> f64 {
     let nj = ctx.model.n_feedbacks();
-    (0..ctx.grid.size())
-        .map(|i| {
-            l2(
-                &softmax_here(&t[i * nj..(i + 1) * nj], tau),
-                &argmaxe_here(&ctx.q_ref_grid[i * nj..(i + 1) * nj], tol),
-            )
-        })
-        .fold(0.0, f64::max)
+    mfrl::metrics::sup_of((0..ctx.grid.size()).map(|i| {
+        l2(
+            &softmax_here(&t[i * nj..(i + 1) * nj], tau),
+            &argmaxe_here(&ctx.q_ref_grid[i * nj..(i + 1) * nj], tol),
+        )
+    }))
 }
 
 /// The findings of proofs/corollary3.md on the cyber model: (B) fails as stated (exact ties where

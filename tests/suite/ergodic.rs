@@ -19,10 +19,8 @@ fn conic(n: usize) -> ErgodicReport {
 }
 
 fn sup(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max)
+    assert_eq!(a.len(), b.len());
+    mfrl::metrics::sup_distance(a, b)
 }
 
 /// Two independent solvers of one discrete problem agree at every N where both run in the suite's

@@ -201,12 +201,8 @@ fn harness_figures_match_independent_computations() {
     let mdp = ProjectedMdp::build(&m, g).unwrap();
     let q = mdp.q_table(&vi::value_iteration(&mdp, 1e-13, 1_000_000).values);
     let t = learned.q_table.as_ref().unwrap();
-    let sup = t
-        .values
-        .iter()
-        .zip(&q)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max);
+    assert_eq!(t.values.len(), q.len());
+    let sup = mfrl::metrics::sup_distance(&t.values, &q);
     // VI stops within a certified 1e-13 of PI's solution; Q inherits γ times that
     assert!((r.q_error.unwrap() - sup).abs() < 1e-12);
     let hz = truncation_horizon(m.gamma(), m.reward_bound(), 1e-13);

@@ -811,7 +811,7 @@ fn robust_lipschitz_constant_of_the_ball() {
         nominal.value.to_bits()
     );
     let l = outcome_lipschitz_phi(&m);
-    let top = l.iter().cloned().fold(0.0, f64::max);
+    let top = mfrl::metrics::sup_of(l.iter().cloned());
     let mut last = nominal.value;
     for r in [0.01, 0.05, 0.2, 0.6] {
         let c = lipschitz_phi_robust(&m, &ball(r));

@@ -81,10 +81,7 @@ fn assert_stationary_at_order(drift: Drift, order: f64) {
             let a: Vec<f64> = model.points().iter().map(|&x| ergodic_control(x)).collect();
             let mut out = vec![0.0; n];
             model.step(&m, &a, &mut out);
-            out.iter()
-                .zip(&m)
-                .map(|(x, y)| ((x - y) / 1e-6).abs())
-                .fold(0.0, f64::max)
+            mfrl::metrics::sup_distance(&out, &m) / 1e-6
         })
         .collect();
     for w in rates.windows(2) {
@@ -121,10 +118,8 @@ fn flow_converges_in_dt() {
     };
     let f: Vec<Vec<f64>> = [0.01, 0.005, 0.0025].iter().map(|&d| flow(d)).collect();
     let d = |a: &[f64], b: &[f64]| {
-        a.iter()
-            .zip(b)
-            .map(|(x, y)| (x - y).abs())
-            .fold(0.0, f64::max)
+        assert_eq!(a.len(), b.len());
+        mfrl::metrics::sup_distance(a, b)
     };
     let (d1, d2) = (d(&f[0], &f[1]), d(&f[1], &f[2]));
     assert!(d1 / d2 >= 1.6, "{d1} {d2}");
