@@ -37,6 +37,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export PROPTEST_RNG_SEED=20261214
+# nextest's `mutants` profile (.config/nextest.toml): the slowest tests run last
+export NEXTEST_PROFILE=mutants
 
 # scope | files | test modules (regex alternatives over the test names' first component)
 # A scope's modules are the ones that test its files directly: each test process rebuilds its
@@ -133,7 +135,7 @@ fresh_crate_build() {
 require_committed() {
   local dirty
   dirty=$(git status --porcelain --untracked-files=normal -- src tests paper_checks benches \
-    examples python/src configs models Cargo.toml Cargo.lock build.rs .cargo \
+    examples python/src configs models Cargo.toml Cargo.lock build.rs .cargo .config \
     ':(exclude)tests/proptest-regressions' ':(exclude,glob)**/*.proptest-regressions' \
     2>/dev/null || echo "?? (git status failed)")
   if [ -n "$dirty" ]; then
