@@ -160,6 +160,30 @@ fn a_huge_ball_is_the_worst_outcome() {
     assert!((w - vmin).abs() < 1e-14, "{w} vs {vmin}");
 }
 
+/// `Ambiguity::from_metric` takes exactly K × K entries (fewer, more, or K = 0 are refused by
+/// name, not read out of range or ignored), and the triangle inequality up to rounding only
+/// (relative 10⁻¹²): a metric off it by 0.5 on distances of 1 is refused, the collinear one that
+/// meets it with equality is a metric.
+#[test]
+fn a_metric_of_the_wrong_size_or_off_the_triangle_is_refused() {
+    let e = |r: mfrl::Result<Ambiguity>| r.unwrap_err().to_string();
+    let two = vec![0.0, 1.0, 1.0, 0.0];
+    assert!(Ambiguity::from_metric(two.clone(), 2, 0.1, 1.0).is_ok());
+    for len in [3, 5] {
+        let mut m = two.clone();
+        m.resize(len, 0.0);
+        let msg = e(Ambiguity::from_metric(m, 2, 0.1, 1.0));
+        assert!(
+            msg.contains("robust.metric") && msg.contains("K × K = 4"),
+            "{len} entries: {msg}"
+        );
+    }
+    assert!(e(Ambiguity::from_metric(vec![], 0, 0.1, 1.0)).contains("robust.metric"));
+    let line = |d02: f64| vec![0.0, 1.0, d02, 1.0, 0.0, 1.0, d02, 1.0, 0.0];
+    assert!(Ambiguity::from_metric(line(2.0), 3, 0.1, 1.0).is_ok());
+    assert!(e(Ambiguity::from_metric(line(2.5), 3, 0.1, 1.0)).contains("triangle"));
+}
+
 #[test]
 fn bad_balls_are_refused_by_name() {
     let e = |r: mfrl::Result<Ambiguity>| r.unwrap_err().to_string();
@@ -920,5 +944,74 @@ fn a_lambda_rule_is_spelled_as_parse_reads_it() {
     assert_eq!(g.spec(), "0.0,0.1,2.5");
     for rule in [LambdaRule::Exact, LambdaRule::peer(), g] {
         assert_eq!(LambdaRule::parse(&rule.spec()).unwrap(), rule);
+    }
+}
+
+/// `BallOverrides::is_empty` is true only when no ball flag is given, `Ball::is_robust` only for a
+/// radius > 0, and the two commands that
+/// take no ball refuse one by name (exit 2, `radius`) while running without it: `solve` on an LQ
+/// model file (no finite common noise) and `check --sweep-config` (the point's settings are the
+/// sweep's).
+#[test]
+fn ball_flags_are_refused_where_no_ball_is_taken() {
+    use mfrl::exact::robust::BallOverrides;
+    assert!(BallOverrides::default().is_empty());
+    let given = [
+        BallOverrides {
+            radius: Some(0.0),
+            ..Default::default()
+        },
+        BallOverrides {
+            order: Some(2.0),
+            ..Default::default()
+        },
+        BallOverrides {
+            ground: Some("v_h".into()),
+            ..Default::default()
+        },
+        BallOverrides {
+            lambda_grid: Some("peer".into()),
+            ..Default::default()
+        },
+    ];
+    for o in &given {
+        assert!(!o.is_empty(), "{o:?}");
+    }
+    // a ball is robust where its radius is > 0, whether the flag or the file gave it
+    for (radius, robust) in [(0.0, false), (1e-9, true), (0.5, true)] {
+        for radius_from_flag in [false, true] {
+            let b = mfrl::exact::robust::Ball {
+                ambiguity: Ambiguity::from_values(&[0.0, 1.0], radius, 1.0).unwrap(),
+                ground: None,
+                radius_from_flag,
+            };
+            assert_eq!(b.is_robust(), robust, "radius {radius}");
+        }
+    }
+    let bin = env!("CARGO_BIN_EXE_mfrl");
+    let run = |args: &[&str]| {
+        std::process::Command::new(bin)
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap()
+    };
+    let lq = ["solve", "--model-file", "models/lq-2d.toml", "--json"];
+    let o = run(&lq);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let sweep = [
+        "check",
+        "theorem2",
+        "--sweep-config",
+        "configs/sweep-small.toml",
+    ];
+    for base in [&lq[..], &sweep[..]] {
+        for flag in [&["--radius", "0.1"][..], &["--lambda-grid", "peer"][..]] {
+            let args = [base, flag].concat();
+            let o = run(&args);
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+            assert!(err.contains("`radius`"), "{args:?}: {err}");
+        }
     }
 }
