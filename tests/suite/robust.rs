@@ -149,6 +149,32 @@ fn three_lines_meeting_at_one_lambda() {
     }
 }
 
+/// A flat top of the dual: with x = (0, 1), v = (0, 1), p̂ = (½, ½), q = 1 and m = ½, g(λ) = 0 on
+/// [0, 1] (moving the good outcome's half to the bad one costs exactly the budget), so λ = 0 and
+/// the one crossing λ = 1 both maximise it, in exact arithmetic and in floating point. The exact
+/// rule keeps λ = 0, the first candidate, as the peer's argmax over its sorted grid keeps the
+/// smallest λ; robust MFQ's sampled targets depend on which (at e = 1 they are 0 and ½), though
+/// their mean does not.
+#[test]
+fn on_a_flat_top_the_dual_keeps_lambda_zero() {
+    use mfrl::learn::robust_mfq::robust_target;
+    let (p, v) = ([0.5, 0.5], [0.0, 1.0]);
+    let a = Ambiguity::from_values(&[0.0, 1.0], 0.5, 1.0).unwrap();
+    let (cost, budget) = (a.cost(), a.budget());
+    assert_eq!((cost.clone(), budget), (vec![0.0, 1.0, 1.0, 0.0], 0.5));
+    assert_eq!(worst_case_dual(&p, &v, &cost, budget), (0.0, 0.0));
+    assert_eq!(
+        worst_case_on_grid(&p, &v, &cost, budget, &[0.0, 1.0]),
+        (0.0, 0.0)
+    );
+    assert_eq!(
+        worst_case_on_grid(&p, &v, &cost, budget, &[1.0]),
+        (0.0, 1.0)
+    );
+    let t = |e| robust_target(0.0, 1.0, &v, e, &p, &cost, budget, &LambdaRule::Exact);
+    assert_eq!((t(0), t(1)), (0.0, 0.0));
+}
+
 /// A radius so large that every law is in the ball: the worst law puts all its mass on the worst
 /// outcome, W = min_e v_e.
 #[test]
