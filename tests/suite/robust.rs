@@ -1041,3 +1041,56 @@ fn ball_flags_are_refused_where_no_ball_is_taken() {
         }
     }
 }
+
+/// `WorstCase` (the worst-case expectation at points off the grid, used by the robust reference
+/// and the robust Theorem 2 check): radius 0 is Σ_e p̂_e v_e summed in index order, bit for bit,
+/// and its `model_q` is `bellman::model_q` bit for bit; a radius > 0 is the exact dual or the
+/// grid's sup by the ball's rule, bit for bit, at most the nominal expectation.
+#[test]
+fn the_worst_case_at_a_point_is_its_rule() {
+    use mfrl::exact::robust::WorstCase;
+    let m = noisy_cyber();
+    let probs = m.noise_probs().to_vec();
+    let x = [0.3, 0.6, 0.9];
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(44);
+    let nominal = WorstCase::new(&probs, &Ambiguity::from_values(&x, 0.0, 1.0).unwrap()).unwrap();
+    let exact = Ambiguity::from_values(&x, 0.2, 1.0).unwrap();
+    let mut on_grid = exact.clone();
+    on_grid.lambda = LambdaRule::peer();
+    let LambdaRule::Grid(lambdas) = LambdaRule::peer() else {
+        panic!("peer() is a grid")
+    };
+    let (cost, budget) = (exact.cost(), exact.budget());
+    let robust = WorstCase::new(&probs, &exact).unwrap();
+    let grid = WorstCase::new(&probs, &on_grid).unwrap();
+    for _ in 0..50 {
+        let v: Vec<f64> = (0..3).map(|_| rng.random_range(-3.0..1.0)).collect();
+        let mut sum = 0.0;
+        for (p, y) in probs.iter().zip(&v) {
+            sum += p * y;
+        }
+        assert_eq!(nominal.eval(&v).to_bits(), sum.to_bits(), "{v:?}");
+        let w = robust.eval(&v);
+        assert_eq!(
+            w.to_bits(),
+            worst_case_dual(&probs, &v, &cost, budget).0.to_bits()
+        );
+        assert_eq!(
+            grid.eval(&v).to_bits(),
+            worst_case_on_grid(&probs, &v, &cost, budget, &lambdas)
+                .0
+                .to_bits()
+        );
+        assert!(w <= sum + 1e-15, "W {w} above the expectation {sum}");
+    }
+    let vf = |mu: &[f64]| mu[0] - 2.0 * mu[3] + mu[1] * mu[2];
+    for mu in [[0.25; 4], [0.7, 0.1, 0.1, 0.1], [0.0, 0.0, 0.5, 0.5]] {
+        for j in 0..m.n_feedbacks() {
+            assert_eq!(
+                nominal.model_q(&m, &mu, j, vf).to_bits(),
+                mfrl::bellman::model_q(&m, &mu, j, vf).to_bits(),
+                "μ {mu:?}, feedback {j}"
+            );
+        }
+    }
+}
