@@ -974,10 +974,9 @@ fn a_lambda_rule_is_spelled_as_parse_reads_it() {
 }
 
 /// `BallOverrides::is_empty` is true only when no ball flag is given, `Ball::is_robust` only for a
-/// radius > 0, and the two commands that
-/// take no ball refuse one by name (exit 2, `radius`) while running without it: `solve` on an LQ
-/// model file (no finite common noise) and `check --sweep-config` (the point's settings are the
-/// sweep's).
+/// radius > 0, and the two commands that take no ball refuse one by name (exit 2, `radius`):
+/// `solve` on an LQ model file (no finite common noise; without a flag it runs) and `check
+/// --sweep-config` (the point's settings are the sweep's; not run here without one).
 #[test]
 fn ball_flags_are_refused_where_no_ball_is_taken() {
     use mfrl::exact::robust::BallOverrides;
@@ -1093,4 +1092,56 @@ fn the_worst_case_at_a_point_is_its_rule() {
             );
         }
     }
+}
+
+/// `robust_report`'s figures are their definitions: with the peer's λ grid on noisy cyber
+/// (radii 0.05 to 1, Š_4), `grid_vs_exact_values` is the sup distance between the grid rule's and the
+/// exact rule's robust VI values, `grid_vs_exact_policy` the fraction of grid points where their
+/// greedy feedbacks differ, both bit for bit; with the exact rule the residual check's tolerance
+/// is (1 − γ)·10⁻⁹·max(1, ‖V‖∞), bit for bit.
+#[test]
+fn the_robust_report_is_its_definitions() {
+    use mfrl::exact::robust::robust_report;
+    let m = noisy_cyber();
+    let x = [0.3, 0.6, 0.9];
+    let inits = vec![vec![0.25; 4]];
+    let mdp = ProjectedMdp::build(&m, SimplexGrid::new(4, 4).unwrap()).unwrap();
+    let solve = |a: &Ambiguity| {
+        let r = RobustMdp::new(&mdp, a.clone()).unwrap();
+        robust_value_iteration(&r, 1e-12, 1_000_000)
+    };
+    let mut fractions = Vec::new();
+    for radius in [0.05, 0.2, 0.5, 1.0] {
+        let exact = Ambiguity::from_values(&x, radius, 1.0).unwrap();
+        let mut peer = exact.clone();
+        peer.lambda = LambdaRule::peer();
+        let (vg, ve) = (solve(&peer), solve(&exact));
+        let r = robust_report(&m, 4, peer, None, &inits).unwrap();
+        assert_eq!(r.vi.values, vg.values);
+        let d = mfrl::metrics::sup_distance(&vg.values, &ve.values);
+        assert_eq!(r.grid_vs_exact_values.unwrap().to_bits(), d.to_bits());
+        let differ = vg
+            .policy
+            .iter()
+            .zip(&ve.policy)
+            .filter(|(a, b)| a != b)
+            .count();
+        let frac = differ as f64 / vg.policy.len() as f64;
+        assert_eq!(r.grid_vs_exact_policy.unwrap().to_bits(), frac.to_bits());
+        fractions.push(frac);
+        let r = robust_report(&m, 4, exact, None, &inits).unwrap();
+        assert!(r.grid_vs_exact_values.is_none() && r.grid_vs_exact_policy.is_none());
+        let scale = mfrl::metrics::sup_of(r.vi.values.iter().map(|v| v.abs())).max(1.0);
+        let c = r.checks["robust_residual"];
+        assert_eq!(
+            c.tolerance.to_bits(),
+            ((1.0 - m.gamma()) * 1e-9 * scale).to_bits()
+        );
+        assert!(c.ok && c.value <= c.tolerance, "{c:?}");
+    }
+    // the fraction's definition is seen only where some, not all, feedbacks differ
+    assert!(
+        fractions.iter().any(|&f| f > 0.0 && f < 0.5),
+        "fractions {fractions:?}"
+    );
 }
