@@ -1129,6 +1129,17 @@ fn the_robust_report_is_its_definitions() {
         let frac = differ as f64 / vg.policy.len() as f64;
         assert_eq!(r.grid_vs_exact_policy.unwrap().to_bits(), frac.to_bits());
         fractions.push(frac);
+        // the certified bound is the residual over 1 − γ, and it does bound the grid rule's
+        // distance to the exact robust V*; ve is within 10⁻¹² (VI's stopping bound) of V*
+        assert_eq!(
+            r.distance_to_exact_bound.to_bits(),
+            (r.residual_exact_operator / (1.0 - m.gamma())).to_bits()
+        );
+        assert!(
+            d <= r.distance_to_exact_bound + 1e-12,
+            "{d} vs {}",
+            r.distance_to_exact_bound
+        );
         let r = robust_report(&m, 4, exact, None, &inits).unwrap();
         assert!(r.grid_vs_exact_values.is_none() && r.grid_vs_exact_policy.is_none());
         let scale = mfrl::metrics::sup_of(r.vi.values.iter().map(|v| v.abs())).max(1.0);
@@ -1144,4 +1155,24 @@ fn the_robust_report_is_its_definitions() {
         fractions.iter().any(|&f| f > 0.0 && f < 0.5),
         "fractions {fractions:?}"
     );
+}
+
+/// A robust report whose value iteration stops at its sweep limit is not accurate, even where it
+/// has no check that fails: with a λ grid there is no residual check, so only VI's status can
+/// say so. models/sis-robust.toml at γ = 0.99999 on Š_1 does not meet VI's stopping bound
+/// γ/(1−γ)·‖ΔV‖∞ ≤ 10⁻¹² in 10⁶ sweeps (measured: the exact operator's residual is then
+/// 4.5·10⁻⁵; at γ = 0.9999 VI converges in 265 070 sweeps).
+#[test]
+fn a_robust_report_that_stops_unconverged_is_not_accurate() {
+    use mfrl::exact::robust::robust_report;
+    let m = mfrl::model::declared::Declared::load(std::path::Path::new("models/sis-robust.toml"))
+        .unwrap()
+        .with_gamma(0.99999)
+        .unwrap();
+    let mut a = Ambiguity::from_values(&[0.5, 0.81, 1.8], 0.1, 1.0).unwrap();
+    a.lambda = LambdaRule::Grid(vec![0.0, 1.0]);
+    let r = robust_report(&m, 1, a, None, &[vec![0.5, 0.5]]).unwrap();
+    assert_eq!(r.vi.status, Status::MaxIterations);
+    assert!(r.checks.is_empty());
+    assert!(!r.accurate);
 }
