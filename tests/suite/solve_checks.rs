@@ -405,3 +405,47 @@ fn policy_iteration_takes_a_better_feedback_only_beyond_its_margin() {
         );
     }
 }
+
+/// A constant cost r = 2⁻¹⁰, the same at every point and action: from V₀ = 0 value iteration's
+/// sweeps differ by ‖V_k − V_{k−1}‖∞ = r·γ^{k−1} exactly (exact in binary at γ = ½ and ¼), so it
+/// stops at the first k with γ^k ≤ tol(1 − γ)/r, i.e. after ⌈k_r⌉ sweeps with k_r = ln(tol(1 − γ)/r)/ln γ.
+/// The estimate's bound (1 + γ)γ^{k−1}·C, C = r/(1 − γ), exceeds that difference by the factor
+/// (1 + γ)/(1 − γ), so on this model it is k_r plus ln((1 + γ)/(1 − γ))/|ln γ| sweeps, to rounding.
+#[test]
+fn value_iterations_sweep_estimate_is_its_bound_on_a_constant_cost() {
+    let text = r#"
+name = "flat"
+states = ["S", "I"]
+gamma = GAMMA
+[actions]
+S.u = [0.0, 1.0]
+[dynamics]
+kind = "kernel"
+P.S.I = "0.5*a.S.u"
+P.S.S = "1 - 0.5*a.S.u"
+P.I.S = "0.3"
+P.I.I = "0.7"
+[reward]
+cost = "0.0009765625"
+"#;
+    let r = 2f64.powi(-10);
+    for (g, sweeps) in [(0.5, 31), (0.25, 16)] {
+        let m = mfrl::model::declared::Declared::from_toml(
+            &text.replace("GAMMA", &g.to_string()),
+            "flat",
+        )
+        .unwrap();
+        let mdp = ProjectedMdp::build(&m, SimplexGrid::new(3, 2).unwrap()).unwrap();
+        let sol = run_solver(&mdp, SolverName::Vi);
+        let k_r = (VI_TOL * (1.0 - g) / r).ln() / g.ln();
+        assert_eq!(sol.status, Status::Converged);
+        assert_eq!(sol.iterations, sweeps);
+        assert_eq!(sweeps as f64, k_r.ceil(), "γ = {g}: k_r = {k_r}");
+        let excess = ((1.0 + g) / (1.0 - g)).ln() / g.ln().abs();
+        let need = vi_sweeps_needed(&mdp, VI_TOL);
+        assert!(
+            (need - (k_r + excess)).abs() <= 1e-9,
+            "γ = {g}: estimate {need}, k_r {k_r} + {excess}"
+        );
+    }
+}
