@@ -406,17 +406,13 @@ fn policy_iteration_takes_a_better_feedback_only_beyond_its_margin() {
     }
 }
 
-/// A constant cost r = 2⁻¹⁰, the same at every point and action: from V₀ = 0 value iteration's
-/// sweeps differ by ‖V_k − V_{k−1}‖∞ = r·γ^{k−1} exactly (exact in binary at γ = ½ and ¼), so it
-/// stops at the first k with γ^k ≤ tol(1 − γ)/r, i.e. after ⌈k_r⌉ sweeps with k_r = ln(tol(1 − γ)/r)/ln γ.
-/// The estimate's bound (1 + γ)γ^{k−1}·C, C = r/(1 − γ), exceeds that difference by the factor
-/// (1 + γ)/(1 − γ), so on this model it is k_r plus ln((1 + γ)/(1 − γ))/|ln γ| sweeps, to rounding.
-#[test]
-fn value_iterations_sweep_estimate_is_its_bound_on_a_constant_cost() {
-    let text = r#"
+/// A model whose cost is the constant r at every point and action, at discount γ.
+fn flat(gamma: f64, r: f64) -> mfrl::model::declared::Declared {
+    let text = format!(
+        r#"
 name = "flat"
 states = ["S", "I"]
-gamma = GAMMA
+gamma = {gamma:?}
 [actions]
 S.u = [0.0, 1.0]
 [dynamics]
@@ -426,15 +422,22 @@ P.S.S = "1 - 0.5*a.S.u"
 P.I.S = "0.3"
 P.I.I = "0.7"
 [reward]
-cost = "0.0009765625"
-"#;
+cost = "{r:?}"
+"#
+    );
+    mfrl::model::declared::Declared::from_toml(&text, "flat").unwrap()
+}
+
+/// A constant cost r = 2⁻¹⁰, the same at every point and action: from V₀ = 0 value iteration's
+/// sweeps differ by ‖V_k − V_{k−1}‖∞ = r·γ^{k−1} exactly (exact in binary at γ = ½ and ¼), so
+/// it stops at the first k with γ^k ≤ tol(1 − γ)/r, after ⌈k_r⌉ sweeps, k_r = ln(tol(1 − γ)/r)/ln γ.
+/// The estimate's bound (1 + γ)γ^{k−1}·C, C = r/(1 − γ), exceeds that difference by the factor
+/// (1 + γ)/(1 − γ), so on this model it is k_r plus ln((1 + γ)/(1 − γ))/|ln γ| sweeps, to rounding.
+#[test]
+fn value_iterations_sweep_estimate_is_its_bound_on_a_constant_cost() {
     let r = 2f64.powi(-10);
     for (g, sweeps) in [(0.5, 31), (0.25, 16)] {
-        let m = mfrl::model::declared::Declared::from_toml(
-            &text.replace("GAMMA", &g.to_string()),
-            "flat",
-        )
-        .unwrap();
+        let m = flat(g, r);
         let mdp = ProjectedMdp::build(&m, SimplexGrid::new(3, 2).unwrap()).unwrap();
         let sol = run_solver(&mdp, SolverName::Vi);
         let k_r = (VI_TOL * (1.0 - g) / r).ln() / g.ln();
@@ -448,4 +451,59 @@ cost = "0.0009765625"
             "γ = {g}: estimate {need}, k_r {k_r} + {excess}"
         );
     }
+}
+
+/// Value iteration is skipped only where its estimate is more than [`VI_MAX_ITER`]: at a constant
+/// cost r whose estimate is 10⁶ exactly it runs, and at a slightly larger r it is skipped.
+/// γ = 0.99995 puts the estimate at 10⁶ for r near 6.5 (it grows with r, by about 4·10⁻¹²
+/// sweeps for each step of r's last bit, far under the 1.2·10⁻¹⁰ between floats near 10⁶), so a
+/// bisection over r, then a walk over r's neighbouring floats, finds an r where it is 10⁶
+/// exactly (the test fails if none is found).
+#[test]
+fn value_iteration_runs_where_its_estimate_is_the_limit_exactly() {
+    let grid = SimplexGrid::new(1, 2).unwrap();
+    let mdp_at = |r: f64| {
+        let m = flat(0.99995, r);
+        ProjectedMdp::build(&m, grid.clone()).unwrap()
+    };
+    let limit = VI_MAX_ITER as f64;
+    let need = |r: f64| vi_sweeps_needed(&mdp_at(r), VI_TOL);
+    // the estimate grows with r: bracket the limit, then bisect
+    let (mut lo, mut hi) = (1.0, 10.0);
+    assert!(
+        need(lo) < limit && need(hi) > limit,
+        "{} {}",
+        need(lo),
+        need(hi)
+    );
+    loop {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        if need(mid) > limit {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    let start = lo.to_bits() - 1000;
+    let r = (0..2000)
+        .map(|d| f64::from_bits(start + d))
+        .find(|&r| need(r) == limit)
+        .expect(
+            "no cost r within 1000 floats of the bisection's end has an estimate of 10⁶ exactly",
+        );
+    let at = run_solver(&mdp_at(r), SolverName::Vi);
+    assert!(
+        at.status != Status::Skipped && at.iterations > 0,
+        "r = {r:?}: {:?}",
+        at.status
+    );
+    let above = r * (1.0 + 1e-9);
+    assert!(need(above) > limit);
+    assert_eq!(
+        run_solver(&mdp_at(above), SolverName::Vi).status,
+        Status::Skipped
+    );
 }
