@@ -128,6 +128,35 @@ fn a_solver_that_disagrees_is_flagged() {
     assert!(!checks["bellman_vi"].ok);
 }
 
+/// Two solvers each certified within c = residual/(1 − γ) of V̌ may differ by up to 2c: the
+/// disagreement's tolerance is the sum of the two largest certified distances (plus rounding at
+/// 10⁻¹²·‖V‖∞), not their difference. The residuals are set by hand (solver_checks reads only
+/// the entries), all three equal, so that the sum and the difference are far apart.
+#[test]
+fn two_solvers_may_differ_by_the_sum_of_their_certified_distances() {
+    let m = cyber(0.5f64.powf(0.2));
+    let grid = SimplexGrid::new(4, 4).unwrap();
+    let mdp = ProjectedMdp::build(&m, grid.clone()).unwrap();
+    let g = m.gamma();
+    let mut out: BTreeMap<SolverName, SolverEntry> = SolverName::ALL
+        .iter()
+        .map(|&s| (s, entry(&m, &grid, &mdp, s)))
+        .collect();
+    let rho = 1e-8;
+    let c = rho / (1.0 - g);
+    for e in out.values_mut() {
+        e.residual = rho;
+    }
+    for (shift, ok) in [(1.5 * c, true), (2.5 * c, false)] {
+        let mut o = out.clone();
+        o.get_mut(&SolverName::Lp).unwrap().report.values[7] += shift;
+        let (_, checks) = solver_checks(g, &o);
+        let d = checks["max_disagreement"];
+        assert_eq!(d.ok, ok, "shift {shift}: {d:?}");
+        assert!((d.tolerance - 2.0 * c).abs() <= 1e-11, "{d:?}");
+    }
+}
+
 /// `mfrl solve` exits 3 where no solver can certify its answer: at γ = 1 − 10⁻⁸ the tolerance
 /// (1−γ)·10⁻⁹·‖V‖∞ is 10⁻¹⁷‖V‖∞, below the f64 rounding of a Bellman residual of values of size
 /// ‖V‖∞ (about 10⁻¹⁶‖V‖∞), so the check fails honestly: the answer is printed, `accurate` is false,
