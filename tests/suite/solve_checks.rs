@@ -157,6 +157,35 @@ fn two_solvers_may_differ_by_the_sum_of_their_certified_distances() {
     }
 }
 
+/// The disagreement's rounding allowance is relative: 10⁻¹² of ‖V‖∞. Values of size 10⁶ (the
+/// honest solution times 10⁶, residuals set to 0 by hand) that differ by 5·10⁻⁷, half the
+/// allowance, pass; by 2·10⁻⁶ they do not.
+#[test]
+fn the_disagreements_rounding_allowance_is_relative_to_the_values() {
+    let m = cyber(0.5f64.powf(0.2));
+    let grid = SimplexGrid::new(4, 4).unwrap();
+    let mdp = ProjectedMdp::build(&m, grid.clone()).unwrap();
+    let g = m.gamma();
+    let mut out: BTreeMap<SolverName, SolverEntry> = SolverName::ALL
+        .iter()
+        .map(|&s| (s, entry(&m, &grid, &mdp, s)))
+        .collect();
+    let pi = out[&SolverName::Pi].report.values.clone();
+    let big = 1e6 / mfrl::metrics::sup_of(pi.iter().map(|v| v.abs()));
+    for e in out.values_mut() {
+        e.residual = 0.0;
+        e.report.values = pi.iter().map(|v| v * big).collect();
+    }
+    for (shift, ok) in [(5e-7, true), (2e-6, false)] {
+        let mut o = out.clone();
+        o.get_mut(&SolverName::Lp).unwrap().report.values[7] += shift;
+        let (_, checks) = solver_checks(g, &o);
+        let d = checks["max_disagreement"];
+        assert_eq!(d.ok, ok, "shift {shift}: {d:?}");
+        assert!((d.tolerance - 1e-6).abs() <= 1e-15, "{d:?}");
+    }
+}
+
 /// `mfrl solve` exits 3 where no solver can certify its answer: at γ = 1 − 10⁻⁸ the tolerance
 /// (1−γ)·10⁻⁹·‖V‖∞ is 10⁻¹⁷‖V‖∞, below the f64 rounding of a Bellman residual of values of size
 /// ‖V‖∞ (about 10⁻¹⁶‖V‖∞), so the check fails honestly: the answer is printed, `accurate` is false,
