@@ -186,6 +186,53 @@ fn the_disagreements_rounding_allowance_is_relative_to_the_values() {
     }
 }
 
+/// `--eval-noise`: the nominal greedy policy evaluated under another noise law of the same model
+/// is exact policy evaluation on that law's tables (bit for bit), and under the nominal law it is
+/// the nominal value (the greedy policy of V̌ is optimal: within 10⁻⁹). A model with other
+/// states or other actions is refused by name, before anything is evaluated.
+#[test]
+fn the_greedy_policy_is_evaluated_under_another_noise_law_of_the_same_model_only() {
+    use mfrl::exact::solve::{solve_tables, solve_with, SolveOptions};
+    use mfrl::model::declared::Declared;
+    let sis = Declared::load(std::path::Path::new("models/sis.toml")).unwrap();
+    let other = sis.with_noise_probs(&[0.0, 0.0, 1.0]).unwrap();
+    let inits = vec![vec![0.7, 0.3], vec![0.2, 0.8]];
+    fn with<'a>(em: &'a dyn MeanFieldModel) -> SolveOptions<'a> {
+        SolveOptions {
+            values_all: true,
+            eval_model: Some(em),
+        }
+    }
+    let t = solve_tables(&sis, 6, &[SolverName::Pi], &inits, &with(&other)).unwrap();
+    let emdp = ProjectedMdp::build(&other, SimplexGrid::new(6, 2).unwrap()).unwrap();
+    let ev = pi::evaluate(&emdp, &t.policy).unwrap();
+    let table = t.report.table.as_ref().unwrap();
+    for (i, e) in table.iter().enumerate() {
+        assert_eq!(e.eval_value.unwrap().to_bits(), ev[i].to_bits());
+    }
+    let moved = table
+        .iter()
+        .filter(|e| (e.eval_value.unwrap() - e.value).abs() > 1e-6)
+        .count();
+    assert!(moved > 0, "the other law changes no value");
+    let same = solve_with(&sis, 6, &[SolverName::Pi], &inits, &with(&sis)).unwrap();
+    for p in &same.points {
+        assert!((p.eval_value.unwrap() - p.value).abs() <= 1e-9, "{p:?}");
+    }
+    let refused = |em: &dyn MeanFieldModel| {
+        let e = solve_with(&sis, 6, &[SolverName::Pi], &inits, &with(em)).unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.contains("eval-noise") && msg.contains("the same model under other noise"),
+            "{msg}"
+        );
+    };
+    // the same two states, other actions (2 feedbacks, not 11)
+    refused(&flat(0.5, 1.0));
+    // other states
+    refused(&cyber(0.9));
+}
+
 /// `mfrl solve` exits 3 where no solver can certify its answer: at γ = 1 − 10⁻⁸ the tolerance
 /// (1−γ)·10⁻⁹·‖V‖∞ is 10⁻¹⁷‖V‖∞, below the f64 rounding of a Bellman residual of values of size
 /// ‖V‖∞ (about 10⁻¹⁶‖V‖∞), so the check fails honestly: the answer is printed, `accurate` is false,
