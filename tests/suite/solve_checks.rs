@@ -233,6 +233,38 @@ fn the_greedy_policy_is_evaluated_under_another_noise_law_of_the_same_model_only
     refused(&cyber(0.9));
 }
 
+/// `mfrl solve`'s text names each start by its distribution to four places, with its value and
+/// action, and every grid point of the table by its coordinates.
+#[test]
+fn the_solve_text_names_each_point_by_its_distribution() {
+    use mfrl::exact::solve::{solve_with, SolveOptions};
+    let sis =
+        mfrl::model::declared::Declared::load(std::path::Path::new("models/sis.toml")).unwrap();
+    let inits = vec![vec![0.7, 0.3]];
+    let opts = SolveOptions {
+        values_all: true,
+        eval_model: None,
+    };
+    let r = solve_with(&sis, 4, &[SolverName::Pi], &inits, &opts).unwrap();
+    let text = r.to_string();
+    let p = &r.points[0];
+    let line = format!(
+        "  V̌(Proj (0.7000, 0.3000)) = {:.8}, action {:?}\n",
+        p.value, p.action
+    );
+    assert!(text.contains(&line), "{text}");
+    // the table's rows: Š_4's points (i/4, 1 − i/4) in rank order
+    let t = r.table.as_ref().unwrap();
+    for e in t {
+        let row = format!(
+            "    ({:.4}, {:.4}); {:.10};",
+            e.point[0], e.point[1], e.value
+        );
+        assert!(text.contains(&row), "{row} not in {text}");
+    }
+    assert!(text.contains("    (0.2500, 0.7500); "), "{text}");
+}
+
 /// `mfrl solve` exits 3 where no solver can certify its answer: at γ = 1 − 10⁻⁸ the tolerance
 /// (1−γ)·10⁻⁹·‖V‖∞ is 10⁻¹⁷‖V‖∞, below the f64 rounding of a Bellman residual of values of size
 /// ‖V‖∞ (about 10⁻¹⁶‖V‖∞), so the check fails honestly: the answer is printed, `accurate` is false,
