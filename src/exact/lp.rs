@@ -96,12 +96,7 @@ pub fn linear_program(mdp: &ProjectedMdp, tol: f64) -> Solution {
     };
     solver.solve();
     let sol = &solver.solution;
-    let status = match sol.status {
-        SolverStatus::Solved => Status::Converged,
-        SolverStatus::AlmostSolved => Status::ReducedAccuracy,
-        SolverStatus::MaxIterations | SolverStatus::MaxTime => Status::MaxIterations,
-        _ => Status::Failed,
-    };
+    let status = status_of(sol.status);
     let values = sol.x.clone();
     let policy = mdp.greedy_policy(&values);
     Solution {
@@ -121,5 +116,17 @@ pub fn linear_program(mdp: &ProjectedMdp, tol: f64) -> Solution {
         }),
         message: None,
         values,
+    }
+}
+
+/// The status a clarabel outcome is reported as: `Solved` is converged, `AlmostSolved` (solved
+/// to clarabel's reduced tolerances only) is reduced accuracy, a limit on iterations or time is
+/// `MaxIterations`, and anything else (infeasible, numerical error, …) has failed.
+pub fn status_of(s: SolverStatus) -> Status {
+    match s {
+        SolverStatus::Solved => Status::Converged,
+        SolverStatus::AlmostSolved => Status::ReducedAccuracy,
+        SolverStatus::MaxIterations | SolverStatus::MaxTime => Status::MaxIterations,
+        _ => Status::Failed,
     }
 }

@@ -256,6 +256,8 @@ fn dual_objective(probs: &[f64], v: &[f64], cost: &[f64], budget: f64, lambda: f
 
 /// W(v) exactly: the dual's sup over λ ≥ 0, the largest g at λ = 0 and at every crossing of two
 /// lines of a lower envelope (proofs/robust.md R2), with the maximising λ. `budget` = m^q > 0.
+/// Ties keep the first: λ = 0, then the crossings in the loops' order (e, then f < h); a later
+/// λ is kept only where its g is strictly larger.
 pub fn worst_case_dual(probs: &[f64], v: &[f64], cost: &[f64], budget: f64) -> (f64, f64) {
     let k = probs.len();
     let mut best = (dual_objective(probs, v, cost, budget, 0.0), 0.0);
@@ -287,7 +289,8 @@ pub fn worst_case_dual(probs: &[f64], v: &[f64], cost: &[f64], budget: f64) -> (
     best
 }
 
-/// The dual's sup over a fixed grid of λ ≥ 0: a lower bound on W(v) (the peer's operator).
+/// The dual's sup over a fixed grid of λ ≥ 0: a lower bound on W(v) (the peer's operator), with
+/// the maximising λ; ties keep the grid's first.
 pub fn worst_case_on_grid(
     probs: &[f64],
     v: &[f64],

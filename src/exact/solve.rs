@@ -106,8 +106,9 @@ pub struct SolveReport {
     pub noise_outcomes: usize,
     /// Each solver run.
     pub solvers: BTreeMap<SolverName, SolverEntry>,
-    /// The largest sup-norm distance between the values of any two solvers.
-    pub max_disagreement: f64,
+    /// The largest sup-norm distance between the values of any two solvers that ran (NaN if
+    /// any is); null where fewer than two ran, since no distance was computed.
+    pub max_disagreement: Option<f64>,
     /// V̌(Proj μ₀) and the greedy feedback there, for the model's standard μ₀.
     pub points: Vec<PointValue>,
     /// The a-posteriori check of each solver that ran: its Bellman residual (metrics, from the
@@ -142,12 +143,15 @@ impl SolveReport {
     }
 }
 
-/// The sweeps value iteration needs from V₀ = 0 to its certified stop at `tol`: ‖V_k − V_{k−1}‖ ≤
-/// (1 + γ)γ^{k−1}·C with C = max|f̃|/(1 − γ), so k ≈ ln(tol(1 − γ)/((1 + γ)γC))/ln γ + 1.
+/// The sweeps value iteration needs from V₀ = 0 to its certified stop γ/(1 − γ)·‖V_k − V_{k−1}‖∞
+/// ≤ `tol`, at most: the operator contracts by γ, so ‖V_k − V_{k−1}‖∞ ≤ γ^{k−1}‖V₁ − V₀‖∞ ≤
+/// γ^{k−1}F with F = max|f̃|, and the stop is reached once γ^k·F/(1 − γ) ≤ tol, i.e. within ⌈k⌉
+/// sweeps of k = ln(tol(1 − γ)/F)/ln γ (at least one). The bound is attained by a constant reward,
+/// where ‖V_k − V_{k−1}‖∞ = γ^{k−1}F.
 pub fn vi_sweeps_needed(mdp: &ProjectedMdp, tol: f64) -> f64 {
     let g = mdp.gamma;
-    let c = crate::bellman::nan_max(mdp.reward.iter().map(|r| r.abs())).max(1e-300) / (1.0 - g);
-    ((tol * (1.0 - g) / ((1.0 + g) * g * c)).ln() / g.ln()).max(0.0) + 1.0
+    let f = crate::bellman::nan_max(mdp.reward.iter().map(|r| r.abs())).max(1e-300);
+    ((tol * (1.0 - g) / f).ln() / g.ln()).max(1.0)
 }
 
 /// Runs one solver on the tabulated problem. Value iteration is skipped (status `skipped`, with
@@ -181,11 +185,12 @@ pub fn run_solver(mdp: &ProjectedMdp, s: SolverName) -> Solution {
 /// solver's `bellman_NAME`, residual ≤ (1 − γ)·10⁻⁹·max(1, ‖V‖∞), and with two or more,
 /// `max_disagreement`: the largest sup-norm distance between two solvers' values (NaN if any is)
 /// against the sum of the two largest certified distances residual/(1 − γ) to V̌, plus rounding
-/// at 10⁻¹² of ‖V‖∞. Returns the largest distance and the checks.
+/// at 10⁻¹² of ‖V‖∞. Returns the largest distance (`None` where fewer than two ran: no
+/// distance is computed) and the checks.
 pub fn solver_checks(
     g: f64,
     out: &BTreeMap<SolverName, SolverEntry>,
-) -> (f64, BTreeMap<String, crate::metrics::Check>) {
+) -> (Option<f64>, BTreeMap<String, crate::metrics::Check>) {
     let ran: Vec<&SolverEntry> = out
         .values()
         .filter(|e| e.report.status != super::Status::Skipped)
@@ -229,7 +234,7 @@ pub fn solver_checks(
             },
         );
     }
-    (max_dis, checks)
+    ((ran.len() > 1).then_some(max_dis), checks)
 }
 
 /// Per-state actions of feedback index `j`.
@@ -406,7 +411,10 @@ impl std::fmt::Display for SolveReport {
                 e.report.status, e.iterations, e.residual, e.seconds
             )?;
         }
-        writeln!(f, "  max disagreement {:.2e}", self.max_disagreement)?;
+        match self.max_disagreement {
+            Some(d) => writeln!(f, "  max disagreement {d:.2e}")?,
+            None => writeln!(f, "  max disagreement: none (one solver ran)")?,
+        }
         for p in &self.points {
             write!(
                 f,

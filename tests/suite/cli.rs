@@ -35,6 +35,14 @@ fn solve_contract() {
         assert!(e["seconds"].as_f64().is_some());
     }
     assert!(o["max_disagreement"].as_f64().unwrap() < 1e-8);
+    // one solver: no disagreement was computed, so it is null, not 0
+    let one = json(&["solve", "--model", "cyber", "--grid", "6", "--solver", "pi"]);
+    assert!(
+        one["max_disagreement"].is_null(),
+        "{}",
+        one["max_disagreement"]
+    );
+    assert!(one["checks"].get("max_disagreement").is_none());
     let pts = o["points"].as_array().unwrap();
     assert_eq!(pts.len(), 3);
     assert_eq!(pts[0]["init"].as_array().unwrap().len(), 4);

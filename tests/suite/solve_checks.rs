@@ -54,7 +54,7 @@ fn value_iteration_is_skipped_where_its_stop_needs_too_many_sweeps() {
         assert_eq!(sol.status, Status::Converged);
         let took = sol.iterations as f64;
         assert!(
-            took <= need && took >= 0.8 * need,
+            took <= need.ceil() && took >= 0.8 * need,
             "γ = {g}: {took} sweeps, estimate {need}"
         );
     }
@@ -103,12 +103,14 @@ fn a_solver_that_disagrees_is_flagged() {
         .map(|&s| (s, entry(&m, &grid, &mdp, s)))
         .collect();
     let (dis, checks) = solver_checks(g, &out);
+    let dis = dis.unwrap();
     assert!(checks.values().all(|c| c.ok) && dis < 1e-9, "{checks:?}");
     let honest_residual = out[&SolverName::Lp].residual;
     let lp = out.get_mut(&SolverName::Lp).unwrap();
     lp.report.values[7] += 1e-6;
     lp.residual = projected_bellman_residual(&m, &grid, &lp.report.values);
     let (dis, checks) = solver_checks(g, &out);
+    let dis = dis.unwrap();
     assert!(
         !checks["bellman_lp"].ok && checks["bellman_pi"].ok,
         "{checks:?}"
@@ -124,8 +126,16 @@ fn a_solver_that_disagrees_is_flagged() {
     vi.report.values.iter_mut().for_each(|v| *v = f64::NAN);
     vi.residual = f64::NAN;
     let (dis, checks) = solver_checks(g, &out);
-    assert!(dis.is_nan() && !checks["max_disagreement"].ok, "{checks:?}");
+    assert!(
+        dis.unwrap().is_nan() && !checks["max_disagreement"].ok,
+        "{checks:?}"
+    );
     assert!(!checks["bellman_vi"].ok);
+    // one solver (here with NaN values): no distance is computed, so none is reported, nor checked
+    out.retain(|s, _| *s == SolverName::Vi);
+    let (dis, checks) = solver_checks(g, &out);
+    assert_eq!(dis, None);
+    assert!(!checks.contains_key("max_disagreement") && !checks["bellman_vi"].ok);
 }
 
 /// Two solvers each certified within c = residual/(1 − γ) of V̌ may differ by up to 2c: the
@@ -263,6 +273,12 @@ fn the_solve_text_names_each_point_by_its_distribution() {
         assert!(text.contains(&row), "{row} not in {text}");
     }
     assert!(text.contains("    (0.2500, 0.7500); "), "{text}");
+    // one solver ran: no disagreement was computed, and the text says so rather than print 0
+    assert_eq!(r.max_disagreement, None);
+    assert!(
+        text.contains("  max disagreement: none (one solver ran)\n"),
+        "{text}"
+    );
 }
 
 /// `mfrl solve` exits 3 where no solver can certify its answer: at γ = 1 − 10⁻⁸ the tolerance
@@ -565,13 +581,12 @@ cost = "{r:?}"
     mfrl::model::declared::Declared::from_toml(&text, "flat").unwrap()
 }
 
-/// A constant cost r = 2⁻¹⁰, the same at every point and action: from V₀ = 0 value iteration's
-/// sweeps differ by ‖V_k − V_{k−1}‖∞ = r·γ^{k−1} exactly (exact in binary at γ = ½ and ¼), so
-/// it stops at the first k with γ^k ≤ tol(1 − γ)/r, after ⌈k_r⌉ sweeps, k_r = ln(tol(1 − γ)/r)/ln γ.
-/// The estimate's bound (1 + γ)γ^{k−1}·C, C = r/(1 − γ), exceeds that difference by the factor
-/// (1 + γ)/(1 − γ), so on this model it is k_r plus ln((1 + γ)/(1 − γ))/|ln γ| sweeps, to rounding.
+/// The sweep estimate's bound is attained by a constant cost r = 2⁻¹⁰, the same at every point
+/// and action: from V₀ = 0 value iteration's sweeps differ by ‖V_k − V_{k−1}‖∞ = r·γ^{k−1} exactly
+/// (exact in binary at γ = ½ and ¼), so it stops at the first k with γ^k·r/(1 − γ) ≤ tol, after
+/// ⌈k_r⌉ sweeps, k_r = ln(tol(1 − γ)/r)/ln γ, and the estimate is k_r itself, to rounding.
 #[test]
-fn value_iterations_sweep_estimate_is_its_bound_on_a_constant_cost() {
+fn value_iterations_sweep_estimate_is_attained_on_a_constant_cost() {
     let r = 2f64.powi(-10);
     for (g, sweeps) in [(0.5, 31), (0.25, 16)] {
         let m = flat(g, r);
@@ -581,66 +596,86 @@ fn value_iterations_sweep_estimate_is_its_bound_on_a_constant_cost() {
         assert_eq!(sol.status, Status::Converged);
         assert_eq!(sol.iterations, sweeps);
         assert_eq!(sweeps as f64, k_r.ceil(), "γ = {g}: k_r = {k_r}");
-        let excess = ((1.0 + g) / (1.0 - g)).ln() / g.ln().abs();
         let need = vi_sweeps_needed(&mdp, VI_TOL);
         assert!(
-            (need - (k_r + excess)).abs() <= 1e-9,
-            "γ = {g}: estimate {need}, k_r {k_r} + {excess}"
+            (need - k_r).abs() <= 1e-12 * k_r,
+            "γ = {g}: estimate {need}, k_r {k_r}"
         );
     }
 }
 
 /// Value iteration is skipped only where its estimate is more than [`VI_MAX_ITER`]: at a constant
 /// cost r whose estimate is 10⁶ exactly it runs, and at a slightly larger r it is skipped.
-/// γ = 0.99995 puts the estimate at 10⁶ for r near 6.5 (it grows with r, by about 4·10⁻¹²
-/// sweeps for each step of r's last bit, far under the 1.2·10⁻¹⁰ between floats near 10⁶), so a
-/// bisection over r, then a walk over r's neighbouring floats, finds an r where it is 10⁶
-/// exactly (the test fails if none is found).
+/// γ near 0.99996 puts the estimate at 10⁶ for r near 9.4. The estimate ln(tol(1 − γ)/r)/ln γ
+/// moves in steps: its logarithm, near −38, changes by one unit in its last place (7·10⁻¹⁵) only
+/// every 30 or so floats of r, which moves the estimate by about 1.8·10⁻¹⁰, while the floats
+/// near 10⁶ are 1.2·10⁻¹⁰ apart; so some γ have no r whose estimate is 10⁶ exactly. The test
+/// tries γ = 0.99996 + j·10⁻¹² for j = 0, 1, …: for each, a bisection over r and a walk over
+/// the floats around its end, and fails if no γ of the first 64 gives such an r.
 #[test]
 fn value_iteration_runs_where_its_estimate_is_the_limit_exactly() {
     let grid = SimplexGrid::new(1, 2).unwrap();
-    let mdp_at = |r: f64| {
-        let m = flat(0.99995, r);
-        ProjectedMdp::build(&m, grid.clone()).unwrap()
-    };
+    let mdp_at = |g: f64, r: f64| ProjectedMdp::build(&flat(g, r), grid.clone()).unwrap();
     let limit = VI_MAX_ITER as f64;
-    let need = |r: f64| vi_sweeps_needed(&mdp_at(r), VI_TOL);
-    // the estimate grows with r: bracket the limit, then bisect
-    let (mut lo, mut hi) = (1.0, 10.0);
-    assert!(
-        need(lo) < limit && need(hi) > limit,
-        "{} {}",
-        need(lo),
-        need(hi)
-    );
-    loop {
-        let mid = 0.5 * (lo + hi);
-        if mid <= lo || mid >= hi {
-            break;
+    let need = |g: f64, r: f64| vi_sweeps_needed(&mdp_at(g, r), VI_TOL);
+    let at_limit = |g: f64| {
+        // the estimate grows with r: bracket the limit, then bisect
+        let (mut lo, mut hi) = (1.0, 100.0);
+        assert!(need(g, lo) < limit && need(g, hi) > limit);
+        loop {
+            let mid = 0.5 * (lo + hi);
+            if mid <= lo || mid >= hi {
+                break;
+            }
+            if need(g, mid) > limit {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
         }
-        if need(mid) > limit {
-            hi = mid;
-        } else {
-            lo = mid;
-        }
-    }
-    let start = lo.to_bits() - 1000;
-    let r = (0..2000)
-        .map(|d| f64::from_bits(start + d))
-        .find(|&r| need(r) == limit)
-        .expect(
-            "no cost r within 1000 floats of the bisection's end has an estimate of 10⁶ exactly",
-        );
-    let at = run_solver(&mdp_at(r), SolverName::Vi);
+        let start = lo.to_bits() - 200;
+        (0..400)
+            .map(|d| f64::from_bits(start + d))
+            .find(|&r| need(g, r) == limit)
+    };
+    let (g, r) = (0..64)
+        .map(|j| 0.99996 + j as f64 * 1e-12)
+        .find_map(|g| at_limit(g).map(|r| (g, r)))
+        .expect("no γ of the 64 tried has a cost r whose estimate is 10⁶ exactly");
+    let at = run_solver(&mdp_at(g, r), SolverName::Vi);
     assert!(
         at.status != Status::Skipped && at.iterations > 0,
-        "r = {r:?}: {:?}",
+        "γ = {g:?}, r = {r:?}: {:?}",
         at.status
     );
     let above = r * (1.0 + 1e-9);
-    assert!(need(above) > limit);
+    assert!(need(g, above) > limit);
     assert_eq!(
-        run_solver(&mdp_at(above), SolverName::Vi).status,
+        run_solver(&mdp_at(g, above), SolverName::Vi).status,
         Status::Skipped
     );
+}
+
+/// Every clarabel outcome has the status its doc gives: only `Solved` is converged, only
+/// `AlmostSolved` reduced accuracy, an iteration or time limit is `MaxIterations` (the LP ran
+/// out of budget, which a larger budget may cure), and every other outcome failed.
+#[test]
+fn each_clarabel_outcome_has_its_status() {
+    use clarabel::solver::SolverStatus as C;
+    for (c, s) in [
+        (C::Solved, Status::Converged),
+        (C::AlmostSolved, Status::ReducedAccuracy),
+        (C::MaxIterations, Status::MaxIterations),
+        (C::MaxTime, Status::MaxIterations),
+        (C::Unsolved, Status::Failed),
+        (C::PrimalInfeasible, Status::Failed),
+        (C::DualInfeasible, Status::Failed),
+        (C::AlmostPrimalInfeasible, Status::Failed),
+        (C::AlmostDualInfeasible, Status::Failed),
+        (C::NumericalError, Status::Failed),
+        (C::InsufficientProgress, Status::Failed),
+        (C::CallbackTerminated, Status::Failed),
+    ] {
+        assert_eq!(lp::status_of(c), s, "{c:?}");
+    }
 }
