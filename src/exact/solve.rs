@@ -107,7 +107,9 @@ pub struct SolveReport {
     /// Each solver run.
     pub solvers: BTreeMap<SolverName, SolverEntry>,
     /// The largest sup-norm distance between the values of any two solvers that ran (NaN if
-    /// any is); null where fewer than two ran, since no distance was computed.
+    /// any is); `None` where fewer than two ran, since no distance was computed. JSON writes
+    /// both `None` and NaN as null: `checks.max_disagreement` is present (and fails) only in
+    /// the second case.
     pub max_disagreement: Option<f64>,
     /// V̌(Proj μ₀) and the greedy feedback there, for the model's standard μ₀.
     pub points: Vec<PointValue>,
@@ -147,7 +149,8 @@ impl SolveReport {
 /// ≤ `tol`, at most: the operator contracts by γ, so ‖V_k − V_{k−1}‖∞ ≤ γ^{k−1}‖V₁ − V₀‖∞ ≤
 /// γ^{k−1}F with F = max|f̃|, and the stop is reached once γ^k·F/(1 − γ) ≤ tol, i.e. within ⌈k⌉
 /// sweeps of k = ln(tol(1 − γ)/F)/ln γ (at least one). The bound is attained by a constant reward,
-/// where ‖V_k − V_{k−1}‖∞ = γ^{k−1}F.
+/// where ‖V_k − V_{k−1}‖∞ = γ^{k−1}F. It is a bound in exact arithmetic: where tol(1 − γ)/γ is
+/// below the spacing of the floats near ‖V‖∞, the stop comes only when the values stop changing.
 pub fn vi_sweeps_needed(mdp: &ProjectedMdp, tol: f64) -> f64 {
     let g = mdp.gamma;
     let f = crate::bellman::nan_max(mdp.reward.iter().map(|r| r.abs())).max(1e-300);

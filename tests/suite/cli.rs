@@ -42,6 +42,7 @@ fn solve_contract() {
         "{}",
         one["max_disagreement"]
     );
+    assert!(one.as_object().unwrap().contains_key("max_disagreement"));
     assert!(one["checks"].get("max_disagreement").is_none());
     let pts = o["points"].as_array().unwrap();
     assert_eq!(pts.len(), 3);

@@ -1097,8 +1097,9 @@ fn the_worst_case_at_a_point_is_its_rule() {
 /// `robust_report`'s figures are their definitions: with the peer's λ grid on noisy cyber
 /// (radii 0.05 to 1, Š_4), `grid_vs_exact_values` is the sup distance between the grid rule's and the
 /// exact rule's robust VI values, `grid_vs_exact_policy` the fraction of grid points where their
-/// greedy feedbacks differ, both bit for bit; with the exact rule the residual check's tolerance
-/// is (1 − γ)·10⁻⁹·max(1, ‖V‖∞), bit for bit.
+/// greedy feedbacks differ, both bit for bit; `distance_to_exact_bound` is the exact operator's
+/// residual over 1 − γ, bit for bit, and bounds the grid rule's distance to the exact V*; with
+/// the exact rule the residual check's tolerance is (1 − γ)·10⁻⁹·max(1, ‖V‖∞), bit for bit.
 #[test]
 fn the_robust_report_is_its_definitions() {
     use mfrl::exact::robust::robust_report;

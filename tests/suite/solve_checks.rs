@@ -198,8 +198,9 @@ fn the_disagreements_rounding_allowance_is_relative_to_the_values() {
 
 /// `--eval-noise`: the nominal greedy policy evaluated under another noise law of the same model
 /// is exact policy evaluation on that law's tables (bit for bit), and under the nominal law it is
-/// the nominal value (the greedy policy of V̌ is optimal: within 10⁻⁹). A model with other
-/// states or other actions is refused by name, before anything is evaluated.
+/// the nominal value (the greedy policy of V̌ is optimal: within 10⁻⁹). A model with another
+/// number of states or of feedbacks is refused by name, before anything is evaluated (the check
+/// counts them; it cannot tell two models of the same shape apart).
 #[test]
 fn the_greedy_policy_is_evaluated_under_another_noise_law_of_the_same_model_only() {
     use mfrl::exact::solve::{solve_tables, solve_with, SolveOptions};
@@ -237,7 +238,7 @@ fn the_greedy_policy_is_evaluated_under_another_noise_law_of_the_same_model_only
             "{msg}"
         );
     };
-    // the same two states, other actions (2 feedbacks, not 11)
+    // the same two states, another number of feedbacks (2, not sis's 5)
     refused(&flat(0.5, 1.0));
     // other states
     refused(&cyber(0.9));
@@ -602,13 +603,18 @@ fn value_iterations_sweep_estimate_is_attained_on_a_constant_cost() {
             "γ = {g}: estimate {need}, k_r {k_r}"
         );
     }
+    // a cost so small that γ·r/(1 − γ) ≤ tol: one sweep, and the estimate is one, not k_r < 1
+    let m = flat(0.5, 1e-13);
+    let mdp = ProjectedMdp::build(&m, SimplexGrid::new(3, 2).unwrap()).unwrap();
+    assert_eq!(run_solver(&mdp, SolverName::Vi).iterations, 1);
+    assert_eq!(vi_sweeps_needed(&mdp, VI_TOL), 1.0);
 }
 
 /// Value iteration is skipped only where its estimate is more than [`VI_MAX_ITER`]: at a constant
 /// cost r whose estimate is 10⁶ exactly it runs, and at a slightly larger r it is skipped.
 /// γ near 0.99996 puts the estimate at 10⁶ for r near 9.4. The estimate ln(tol(1 − γ)/r)/ln γ
-/// moves in steps: its logarithm, near −38, changes by one unit in its last place (7·10⁻¹⁵) only
-/// every 30 or so floats of r, which moves the estimate by about 1.8·10⁻¹⁰, while the floats
+/// moves in steps: its logarithm, near −40, changes by one unit in its last place (7·10⁻¹⁵) only
+/// every 38 or so floats of r, which moves the estimate by about 1.8·10⁻¹⁰, while the floats
 /// near 10⁶ are 1.2·10⁻¹⁰ apart; so some γ have no r whose estimate is 10⁶ exactly. The test
 /// tries γ = 0.99996 + j·10⁻¹² for j = 0, 1, …: for each, a bisection over r and a walk over
 /// the floats around its end, and fails if no γ of the first 64 gives such an r.
