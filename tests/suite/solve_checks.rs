@@ -85,6 +85,22 @@ fn value_iteration_is_skipped_where_its_stop_needs_too_many_sweeps() {
     assert!(e.contains("solver") && e.contains("sweeps"), "{e}");
 }
 
+/// The honest entries of VI, PI and the LP on cyber at Δt = 0.2 (γ = 0.5^0.2), Š_4.
+fn all_three_on_cyber() -> (
+    mfrl::model::cyber::Cyber,
+    SimplexGrid,
+    BTreeMap<SolverName, SolverEntry>,
+) {
+    let m = cyber(0.5f64.powf(0.2));
+    let grid = SimplexGrid::new(4, 4).unwrap();
+    let mdp = ProjectedMdp::build(&m, grid.clone()).unwrap();
+    let out = SolverName::ALL
+        .iter()
+        .map(|&s| (s, entry(&m, &grid, &mdp, s)))
+        .collect();
+    (m, grid, out)
+}
+
 /// The checks of solve on wrong solutions: (a) the LP's values moved by 10⁻⁶ at one point, with
 /// the residual recomputed, fail bellman_lp (10⁻⁶·(1−γ) ≫ its tolerance (1−γ)·10⁻⁹·‖V‖∞) while
 /// the disagreement stays within its certified tolerance, which that residual raises past 10⁻⁶;
@@ -94,14 +110,8 @@ fn value_iteration_is_skipped_where_its_stop_needs_too_many_sweeps() {
 /// order of the pairs.
 #[test]
 fn a_solver_that_disagrees_is_flagged() {
-    let m = cyber(0.5f64.powf(0.2));
-    let grid = SimplexGrid::new(4, 4).unwrap();
-    let mdp = ProjectedMdp::build(&m, grid.clone()).unwrap();
+    let (m, grid, mut out) = all_three_on_cyber();
     let g = m.gamma();
-    let mut out: BTreeMap<SolverName, SolverEntry> = SolverName::ALL
-        .iter()
-        .map(|&s| (s, entry(&m, &grid, &mdp, s)))
-        .collect();
     let (dis, checks) = solver_checks(g, &out);
     let dis = dis.unwrap();
     assert!(checks.values().all(|c| c.ok) && dis < 1e-9, "{checks:?}");
@@ -144,14 +154,8 @@ fn a_solver_that_disagrees_is_flagged() {
 /// the entries), all three equal, so that the sum and the difference are far apart.
 #[test]
 fn two_solvers_may_differ_by_the_sum_of_their_certified_distances() {
-    let m = cyber(0.5f64.powf(0.2));
-    let grid = SimplexGrid::new(4, 4).unwrap();
-    let mdp = ProjectedMdp::build(&m, grid.clone()).unwrap();
+    let (m, _, mut out) = all_three_on_cyber();
     let g = m.gamma();
-    let mut out: BTreeMap<SolverName, SolverEntry> = SolverName::ALL
-        .iter()
-        .map(|&s| (s, entry(&m, &grid, &mdp, s)))
-        .collect();
     let rho = 1e-8;
     let c = rho / (1.0 - g);
     for e in out.values_mut() {
@@ -172,14 +176,8 @@ fn two_solvers_may_differ_by_the_sum_of_their_certified_distances() {
 /// allowance, pass; by 2·10⁻⁶ they do not.
 #[test]
 fn the_disagreements_rounding_allowance_is_relative_to_the_values() {
-    let m = cyber(0.5f64.powf(0.2));
-    let grid = SimplexGrid::new(4, 4).unwrap();
-    let mdp = ProjectedMdp::build(&m, grid.clone()).unwrap();
+    let (m, _, mut out) = all_three_on_cyber();
     let g = m.gamma();
-    let mut out: BTreeMap<SolverName, SolverEntry> = SolverName::ALL
-        .iter()
-        .map(|&s| (s, entry(&m, &grid, &mdp, s)))
-        .collect();
     let pi = out[&SolverName::Pi].report.values.clone();
     let big = 1e6 / mfrl::metrics::sup_of(pi.iter().map(|v| v.abs()));
     for e in out.values_mut() {
