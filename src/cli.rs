@@ -790,8 +790,15 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<()> {
                 if !rep.accurate {
                     warn_inaccurate(Some(format!(
                         "warning: the robust solution is inaccurate: residual of the exact robust \
-                         operator {:e}, VI status {:?}",
-                        rep.residual_exact_operator, rep.vi.status
+                         operator {}, VI status {:?}",
+                        match rep.residual_exact_operator {
+                            Some(r) => format!("{r:e}"),
+                            None => format!(
+                                "none ({})",
+                                rep.residual_message.as_deref().unwrap_or("not computed")
+                            ),
+                        },
+                        rep.vi.status
                     )));
                 }
                 return Ok(());

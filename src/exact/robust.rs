@@ -319,7 +319,9 @@ pub struct TransportEvidence {
     pub status: String,
 }
 
-/// W(v) by the primal transport LP, solved by clarabel at tolerance `tol`: an independent route.
+/// W(v) by the primal transport LP, solved by clarabel at tolerance `tol` for v moved affinely to
+/// [0, 1] (so `tol` is relative to v's spread max v − min v): an independent route. An LP that
+/// clarabel does not solve to that tolerance is an error naming its status.
 pub fn worst_case_lp(
     probs: &[f64],
     v: &[f64],
@@ -327,6 +329,9 @@ pub fn worst_case_lp(
     budget: f64,
     tol: f64,
 ) -> Result<TransportEvidence> {
+    if !(tol > 0.0 && tol.is_finite()) {
+        return Err(Error::range("tol", tol, "(0, ∞): clarabel's tolerance"));
+    }
     let k = probs.len();
     let nv = k * k;
     // rows: K equalities (marginals), 1 budget row, K² non-negativity rows
@@ -354,7 +359,24 @@ pub fn worst_case_lp(
     let mut b = probs.to_vec();
     b.push(budget);
     b.extend(std::iter::repeat_n(0.0, nv));
-    let q: Vec<f64> = (0..nv).map(|x| v[x % k]).collect();
+    // W is affine-equivariant: W(a + s·v) = a + s·W(v) for s > 0 (the plan's marginals and the
+    // budget do not depend on v, and its mass is 1), so the LP is solved for v moved to [0, 1],
+    // where clarabel's tolerances are relative to v's spread whatever v's size: at γ near 1 the
+    // values are near max|r|/(1 − γ), and an absolute 1e-13 on them is below their rounding
+    // (clarabel stopped at AlmostSolved on sis-robust at γ = 0.999999 before this shift)
+    let (lo, hi) = v
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
+            (l.min(x), h.max(x))
+        });
+    // a constant v has W = its value (scale 1 leaves it 0 in the LP); non-finite values are
+    // left as they are
+    let (shift, scale) = if lo.is_finite() && hi.is_finite() {
+        (lo, if hi > lo { hi - lo } else { 1.0 })
+    } else {
+        (0.0, 1.0)
+    };
+    let q: Vec<f64> = (0..nv).map(|x| (v[x % k] - shift) / scale).collect();
     let p = CscMatrix::<f64>::zeros((nv, nv));
     let cones = [
         SupportedConeT::ZeroConeT(k),
@@ -381,8 +403,8 @@ pub fn worst_case_lp(
         ));
     }
     Ok(TransportEvidence {
-        value: s.obj_val,
-        dual: s.obj_val_dual,
+        value: shift + scale * s.obj_val,
+        dual: shift + scale * s.obj_val_dual,
         status: format!("{:?}", s.status),
     })
 }
@@ -608,11 +630,15 @@ pub struct RobustReport {
     /// Robust value iteration (its certified bound is on the distance to the fixed point of the
     /// operator it iterates: the exact one, or the λ grid's).
     pub vi: Solution,
-    /// ‖T V − V‖∞ for the exact robust operator, with W by the primal LP (clarabel).
-    pub residual_exact_operator: f64,
+    /// ‖T V − V‖∞ for the exact robust operator, with W by the primal LP (clarabel); null where
+    /// an LP was not solved to its tolerance (`residual_message` says which status; the exact
+    /// rule's check then fails).
+    pub residual_exact_operator: Option<f64>,
     /// residual_exact_operator / (1 − γ): a certified bound on ‖V − V*‖∞ for the exact robust V*
-    /// (up to the LP's tolerance).
-    pub distance_to_exact_bound: f64,
+    /// (up to the LP's tolerance); null with the residual.
+    pub distance_to_exact_bound: Option<f64>,
+    /// Why the residual is null (clarabel's status on the LP that failed); null when computed.
+    pub residual_message: Option<String>,
     /// With a λ grid: the sup distance between its values and the exact robust values (null for
     /// the exact rule).
     pub grid_vs_exact_values: Option<f64>,
@@ -631,7 +657,8 @@ pub struct RobustReport {
 /// The tolerance of clarabel in the robust residual.
 pub const RESIDUAL_LP_TOL: f64 = 1e-13;
 
-/// Robust VI on Š_n for `model` under `ambiguity` (see [`RobustReport`]).
+/// Robust VI on Š_n for `model` under `ambiguity` (see [`RobustReport`]), its residual's LPs at
+/// clarabel's tolerance [`RESIDUAL_LP_TOL`].
 pub fn robust_report<M: crate::model::MeanFieldModel + ?Sized>(
     model: &M,
     n: usize,
@@ -639,6 +666,27 @@ pub fn robust_report<M: crate::model::MeanFieldModel + ?Sized>(
     ground: Option<String>,
     inits: &[Vec<f64>],
 ) -> Result<RobustReport> {
+    robust_report_with(model, n, ambiguity, ground, inits, RESIDUAL_LP_TOL)
+}
+
+/// [`robust_report`] with the residual's LPs at tolerance `lp_tol` (relative to the values'
+/// spread at each LP, [`worst_case_lp`]); a tolerance clarabel cannot reach leaves the residual
+/// null and the report not accurate.
+pub fn robust_report_with<M: crate::model::MeanFieldModel + ?Sized>(
+    model: &M,
+    n: usize,
+    ambiguity: Ambiguity,
+    ground: Option<String>,
+    inits: &[Vec<f64>],
+    lp_tol: f64,
+) -> Result<RobustReport> {
+    if !(lp_tol > 0.0 && lp_tol.is_finite()) {
+        return Err(Error::range(
+            "lp_tol",
+            lp_tol,
+            "(0, ∞): clarabel's tolerance",
+        ));
+    }
     let grid = crate::simplex::SimplexGrid::new(n, model.n_states())?;
     let mdp = ProjectedMdp::build(model, grid)?;
     let rmdp = RobustMdp::new(&mdp, ambiguity.clone())?;
@@ -648,7 +696,12 @@ pub fn robust_report<M: crate::model::MeanFieldModel + ?Sized>(
         ..ambiguity.clone()
     };
     let exact = RobustMdp::new(&mdp, exact_rule)?;
-    let residual = robust_residual_lp(&exact, &vi.values, RESIDUAL_LP_TOL)?;
+    // an LP clarabel does not solve is a residual not computed, not bad input: null, and the
+    // check below fails (exit 3 from the CLI)
+    let (residual, residual_message) = match robust_residual_lp(&exact, &vi.values, lp_tol) {
+        Ok(r) => (Some(r), None),
+        Err(e) => (None, Some(e.to_string())),
+    };
     let g = mdp.gamma;
     let (gv, gp) = match ambiguity.lambda {
         LambdaRule::Exact => (None, None),
@@ -669,12 +722,14 @@ pub fn robust_report<M: crate::model::MeanFieldModel + ?Sized>(
     let mut checks = std::collections::BTreeMap::new();
     if matches!(ambiguity.lambda, LambdaRule::Exact) {
         let tol = (1.0 - g) * 1e-9 * scale;
+        // a residual not computed is NaN here (JSON null) and fails
+        let value = residual.unwrap_or(f64::NAN);
         checks.insert(
             "robust_residual".to_string(),
             crate::metrics::Check {
-                value: residual,
+                value,
                 tolerance: tol,
-                ok: residual <= tol,
+                ok: value <= tol,
             },
         );
     }
@@ -700,7 +755,8 @@ pub fn robust_report<M: crate::model::MeanFieldModel + ?Sized>(
         ground,
         ambiguity,
         residual_exact_operator: residual,
-        distance_to_exact_bound: residual / (1.0 - g),
+        distance_to_exact_bound: residual.map(|r| r / (1.0 - g)),
+        residual_message,
         grid_vs_exact_values: gv,
         grid_vs_exact_policy: gp,
         vi,
@@ -738,11 +794,17 @@ impl std::fmt::Display for RobustReport {
             self.vi.error_bound.unwrap_or(f64::NAN),
             self.vi.seconds
         )?;
-        writeln!(
-            f,
-            "  residual of the exact robust operator (W by the transport LP): {:.2e}, so ‖V − V*‖∞ ≤ {:.2e}",
-            self.residual_exact_operator, self.distance_to_exact_bound
-        )?;
+        match (self.residual_exact_operator, self.distance_to_exact_bound) {
+            (Some(r), Some(d)) => writeln!(
+                f,
+                "  residual of the exact robust operator (W by the transport LP): {r:.2e}, so ‖V − V*‖∞ ≤ {d:.2e}"
+            )?,
+            _ => writeln!(
+                f,
+                "  residual of the exact robust operator: none ({})",
+                self.residual_message.as_deref().unwrap_or("not computed")
+            )?,
+        }
         if let (Some(d), Some(p)) = (self.grid_vs_exact_values, self.grid_vs_exact_policy) {
             writeln!(
                 f,

@@ -24,13 +24,24 @@ fn instance(seed: u64, k: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     (probs, v, x)
 }
 
+/// How far the transport LP at clarabel's tolerance 1e-13 may be from the exact W: 2e-12 of v's
+/// spread (measured 1.13e-12, `dual_equals_the_transport_lp`) and 8 ulps of |W| (the LP's value
+/// moved back from [0, 1], and the dual's own rounding at |W|).
+fn lp_allowance(v: &[f64], w: f64) -> f64 {
+    let spread =
+        mfrl::metrics::sup_of(v.iter().copied()) - v.iter().copied().fold(f64::INFINITY, f64::min);
+    2e-12 * spread + 8.0 * f64::EPSILON * w.abs()
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(super::common::cases(200)))]
 
     /// The dual at its breakpoints equals the primal transport LP, and the sup over any λ grid is
-    /// below it (a sup over fewer λ). Measured: |dual − LP| ≤ 1.2e-12 over these cases, the
-    /// accuracy of clarabel's interior point at tolerance 1e-13 on values up to 3 in size, hence
-    /// the relative 1e-12. Dropping the breakpoints of all but the first outcome's envelope fails
+    /// below it (a sup over fewer λ). The LP is solved for v moved to [0, 1], so its error scales
+    /// with v's spread: measured |dual − LP| ≤ 1.13e-12·(max v − min v) over 4000 such cases at
+    /// clarabel's tolerance 1e-13 (`cargo run --release --example transport_lp_accuracy`; one of
+    /// them stops at AlmostSolved, none of this test's), hence 2e-12·spread, plus 8 ulps of |W|
+    /// for the shift back. Dropping the breakpoints of all but the first outcome's envelope fails
     /// this test (checked).
     #[test]
     fn dual_equals_the_transport_lp(seed in any::<u64>(), k in 2usize..=11, radius in 0.001f64..1.5, q in prop::sample::select(vec![1.0, 2.0])) {
@@ -39,7 +50,7 @@ proptest! {
         let (c, b) = (a.cost(), a.budget());
         let (w, lam) = worst_case_dual(&p, &v, &c, b);
         let lp = worst_case_lp(&p, &v, &c, b, 1e-13).unwrap();
-        prop_assert!((w - lp.value).abs() <= 1e-12 * (1.0 + w.abs()), "dual {w} (λ = {lam}) vs LP {}", lp.value);
+        prop_assert!((w - lp.value).abs() <= lp_allowance(&v, w), "dual {w} (λ = {lam}) vs LP {}", lp.value);
         // W lies between the worst outcome and the nominal expectation
         let nominal: f64 = p.iter().zip(&v).map(|(a, b)| a * b).sum();
         let vmin = v.iter().cloned().fold(f64::INFINITY, f64::min);
@@ -1132,15 +1143,13 @@ fn the_robust_report_is_its_definitions() {
         fractions.push(frac);
         // the certified bound is the residual over 1 − γ, and it does bound the grid rule's
         // distance to the exact robust V*; ve is within 10⁻¹² (VI's stopping bound) of V*
+        let bound = r.distance_to_exact_bound.unwrap();
         assert_eq!(
-            r.distance_to_exact_bound.to_bits(),
-            (r.residual_exact_operator / (1.0 - m.gamma())).to_bits()
+            bound.to_bits(),
+            (r.residual_exact_operator.unwrap() / (1.0 - m.gamma())).to_bits()
         );
-        assert!(
-            d <= r.distance_to_exact_bound + 1e-12,
-            "{d} vs {}",
-            r.distance_to_exact_bound
-        );
+        assert!(r.residual_message.is_none());
+        assert!(d <= bound + 1e-12, "{d} vs {bound}");
         let r = robust_report(&m, 4, exact, None, &inits).unwrap();
         assert!(r.grid_vs_exact_values.is_none() && r.grid_vs_exact_policy.is_none());
         let scale = mfrl::metrics::sup_of(r.vi.values.iter().map(|v| v.abs())).max(1.0);
@@ -1176,4 +1185,88 @@ fn a_robust_report_that_stops_unconverged_is_not_accurate() {
     assert_eq!(r.vi.status, Status::MaxIterations);
     assert!(r.checks.is_empty());
     assert!(!r.accurate);
+}
+
+/// W is affine-equivariant, W(a + s·v) = a + s·W(v) for s > 0, and the transport LP keeps it at
+/// any size: values near 10⁶ (a robust V at γ = 1 − 10⁻⁶), or spread over 10⁶, give the dual's W
+/// within the same allowance relative to their spread as values of size 3
+/// (`dual_equals_the_transport_lp`), and clarabel's status is Solved. Before the LP moved v to
+/// [0, 1], clarabel stopped at AlmostSolved on 668 of 4000 instances shifted by 10⁶ (against 2
+/// after; proofs/robust.md R2), and `mfrl solve --radius` refused a valid γ = 0.999999 as out of
+/// range.
+#[test]
+fn the_transport_lp_keeps_its_accuracy_at_large_values() {
+    for seed in 0..40u64 {
+        let k = 2 + (seed as usize % 10);
+        let (p, v, x) = instance(seed, k);
+        let a = Ambiguity::from_values(&x, 0.05 + 0.03 * seed as f64, 1.0).unwrap();
+        let (c, b) = (a.cost(), a.budget());
+        let (w, _) = worst_case_dual(&p, &v, &c, b);
+        for (shift, scale) in [(1e6, 1.0), (-3e5, 7.0), (2.5e6, 0.25), (0.0, 2e5)] {
+            let big: Vec<f64> = v.iter().map(|y| shift + scale * y).collect();
+            let (wb, _) = worst_case_dual(&p, &big, &c, b);
+            let lp = worst_case_lp(&p, &big, &c, b, 1e-13).unwrap();
+            assert_eq!(lp.status, "Solved");
+            assert!(
+                (lp.value - wb).abs() <= lp_allowance(&big, wb),
+                "seed {seed}: dual {wb} vs LP {}",
+                lp.value
+            );
+            // a constant v is its own W, exactly (no LP error: the LP's objective is 0)
+            let flat = vec![shift + scale; k];
+            let lp = worst_case_lp(&p, &flat, &c, b, 1e-13).unwrap();
+            assert_eq!(lp.value, shift + scale, "constant values {flat:?}");
+            // and the dual is equivariant, to its rounding at |W|
+            let want = shift + scale * w;
+            assert!(
+                (wb - want).abs() <= lp_allowance(&big, want),
+                "{wb} vs {want}"
+            );
+        }
+    }
+}
+
+/// clarabel's tolerance is checked by name: 0, a negative and NaN are refused, by the LP and by
+/// the report (before its value iteration).
+#[test]
+fn the_lp_tolerance_is_checked() {
+    use mfrl::exact::robust::robust_report_with;
+    let (p, v, x) = instance(3, 3);
+    let a = Ambiguity::from_values(&x, 0.1, 1.0).unwrap();
+    for tol in [0.0, -1e-9, f64::NAN, f64::INFINITY] {
+        let e = worst_case_lp(&p, &v, &a.cost(), a.budget(), tol).unwrap_err();
+        assert!(e.to_string().contains("`tol`"), "{e}");
+        let e = robust_report_with(&noisy_cyber(), 2, a.clone(), None, &[], tol).unwrap_err();
+        assert!(e.to_string().contains("`lp_tol`"), "{e}");
+    }
+}
+
+/// A residual that cannot be computed is null, not a number: at a tolerance clarabel cannot
+/// reach (10⁻³⁰⁰) the transport LPs stop short of Solved, and the report keeps its VI but has
+/// no residual and no bound, says why (clarabel's status), fails its check with a null value and
+/// is not accurate; its text says "none" (the CLI exits 3 on such a report).
+#[test]
+fn a_residual_not_computed_is_null_and_not_accurate() {
+    use mfrl::exact::robust::{robust_report, robust_report_with};
+    let m = noisy_cyber();
+    let a = Ambiguity::from_values(&[0.3, 0.6, 0.9], 0.2, 1.0).unwrap();
+    let inits = vec![vec![0.25; 4]];
+    let good = robust_report(&m, 2, a.clone(), None, &inits).unwrap();
+    assert!(good.accurate && good.residual_exact_operator.is_some());
+    let r = robust_report_with(&m, 2, a, None, &inits, 1e-300).unwrap();
+    assert_eq!(r.vi.values, good.vi.values);
+    assert!(r.residual_exact_operator.is_none() && r.distance_to_exact_bound.is_none());
+    let why = r.residual_message.as_deref().unwrap();
+    assert!(why.contains("robust LP") && why.contains("Solved"), "{why}");
+    let c = r.checks["robust_residual"];
+    assert!(c.value.is_nan() && !c.ok);
+    assert!(!r.accurate);
+    let json = serde_json::to_value(&r).unwrap();
+    assert!(json["residual_exact_operator"].is_null() && json["distance_to_exact_bound"].is_null());
+    assert!(json["checks"]["robust_residual"]["value"].is_null());
+    assert!(
+        r.to_string()
+            .contains("residual of the exact robust operator: none (parameter `robust LP`"),
+        "{r}"
+    );
 }

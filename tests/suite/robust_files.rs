@@ -670,3 +670,43 @@ fn sweep_radius_flag_is_checked() {
     refused(&[&base[..], &["--radius", "0.1,x"]].concat(), "`radius`");
     assert!(!std::path::Path::new(out).exists());
 }
+
+/// γ near 1 is a valid input that robust VI cannot finish, not bad input: at γ = 0.999999 on Š_1
+/// the run stops at its 10⁶-sweep limit and exits 3 (the a-posteriori check fails), with the
+/// exact operator's residual computed and equal to its closed form. At the vertex where every
+/// agent is infected the reward is −1 and the point is absorbing, so V_k = −(1 − γ^k)/(1 − γ)
+/// and T V_k − V_k = −γ^k, with k = 10⁶: γ^k = e^{−1.0000005} (to the rounding of V's sum, ~6·10⁵
+/// in size, hence 8 ulps of it). Before the transport LP moved its values to [0, 1], clarabel
+/// stopped at AlmostSolved here and this exited 2, "robust LP out of range".
+#[test]
+fn robust_solve_near_gamma_one_is_inaccurate_not_refused() {
+    let out = mfrl(&[
+        "solve",
+        "--model-file",
+        "models/sis-robust.toml",
+        "--grid",
+        "1",
+        "--gamma",
+        "0.999999",
+        "--radius",
+        "0.1",
+        "--json",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(err.contains("inaccurate"), "{err}");
+    let o: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(o["vi"]["status"], "max_iterations");
+    assert_eq!(o["vi"]["iterations"], 1_000_000);
+    let g: f64 = 0.999999;
+    let vmax = 1.0 / (1.0 - g);
+    let res = o["residual_exact_operator"].as_f64().unwrap();
+    let want = g.powi(1_000_000);
+    assert!(
+        (res - want).abs() <= 8.0 * f64::EPSILON * vmax,
+        "{res} vs {want}"
+    );
+    assert!(o["residual_message"].is_null());
+    assert!(!o["accurate"].as_bool().unwrap());
+    assert!(!o["checks"]["robust_residual"]["ok"].as_bool().unwrap());
+}
