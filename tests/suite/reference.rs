@@ -249,3 +249,43 @@ fn sweep_limit_is_reported() {
     let full = Reference::build(&m, &small(12)).unwrap();
     assert_eq!(full.certificate.fine_status, mfrl::exact::Status::Converged);
 }
+
+/// `ReferenceSettings::check` refuses each setting just outside its range, naming it, and accepts
+/// its edge: fine_grid, sample_grid and max_sweeps ≥ 1, mc_paths ≥ 2 (a standard error needs two
+/// paths), truncation in the open (0, 1) (NaN refused); the defaults pass.
+#[test]
+fn reference_settings_are_checked_at_their_edges() {
+    let ok = ReferenceSettings::default();
+    ok.check().unwrap();
+    type Edit = fn(&mut ReferenceSettings);
+    let refused: [(Edit, &str); 9] = [
+        (|s| s.fine_grid = 0, "reference.fine_grid"),
+        (|s| s.sample_grid = 0, "reference.sample_grid"),
+        (|s| s.mc_paths = 1, "reference.mc_paths"),
+        (|s| s.mc_paths = 0, "reference.mc_paths"),
+        (|s| s.max_sweeps = 0, "reference.max_sweeps"),
+        (|s| s.truncation = 0.0, "reference.truncation"),
+        (|s| s.truncation = 1.0, "reference.truncation"),
+        (|s| s.truncation = 2.0, "reference.truncation"),
+        (|s| s.truncation = f64::NAN, "reference.truncation"),
+    ];
+    for (edit, name) in refused {
+        let mut s = ok.clone();
+        edit(&mut s);
+        let e = s.check().unwrap_err().to_string();
+        assert!(e.contains(&format!("`{name}`")), "{s:?}: {e}");
+    }
+    let accepted: [Edit; 6] = [
+        |s| s.fine_grid = 1,
+        |s| s.sample_grid = 1,
+        |s| s.mc_paths = 2,
+        |s| s.max_sweeps = 1,
+        |s| s.truncation = 1e-300,
+        |s| s.truncation = 1.0 - f64::EPSILON,
+    ];
+    for edit in accepted {
+        let mut s = ok.clone();
+        edit(&mut s);
+        s.check().unwrap_or_else(|e| panic!("{s:?}: {e}"));
+    }
+}
