@@ -452,7 +452,7 @@ pub fn mean_and_se(vals: &[f64]) -> (f64, f64) {
     (mean, (var / n as f64).sqrt())
 }
 
-/// The truncation horizon H: the least H with γ^H·C_f/(1−γ) < `eps`.
+/// The horizon H = ⌈log_γ(eps(1−γ)/C_f)⌉ + 1 (0 if C_f/(1−γ) < eps): γ^H·C_f/(1−γ) < eps.
 pub fn truncation_horizon(gamma: f64, reward_bound: f64, eps: f64) -> usize {
     let tail0 = reward_bound / (1.0 - gamma);
     if tail0 < eps {

@@ -289,3 +289,52 @@ fn reference_settings_are_checked_at_their_edges() {
         s.check().unwrap_or_else(|e| panic!("{s:?}: {e}"));
     }
 }
+
+/// `mean_and_se` in closed form: the sample mean and s/√n with the unbiased s² (n − 1 below);
+/// one value has error 0, none gives NaN for both. (1, 2, 3, 6): mean 3, squared deviations
+/// summing to 14, s² = 14/3, so the error is √(14/12); (1, 3): s² = 2, error 1.
+#[test]
+fn mean_and_standard_error_in_closed_form() {
+    use mfrl::exact::reference::mean_and_se;
+    let (m, se) = mean_and_se(&[1.0, 2.0, 3.0, 6.0]);
+    assert_eq!(m, 3.0);
+    assert!(
+        (se - (14.0f64 / 12.0).sqrt()).abs() <= 4.0 * f64::EPSILON,
+        "{se}"
+    );
+    assert_eq!(mean_and_se(&[1.0, 3.0]), (2.0, 1.0));
+    assert_eq!(mean_and_se(&[2.5]), (2.5, 0.0));
+    let (m, se) = mean_and_se(&[]);
+    assert!(m.is_nan() && se.is_nan());
+}
+
+/// `truncation_horizon` is its formula ⌈log_γ(ε(1−γ)/C_f)⌉ + 1: its tail γ^H·C_f/(1−γ) is below
+/// ε, and H − 2 steps leave a tail above ε (so H is the least such horizon or one more); a
+/// whole tail already below ε needs no step, and a tail equal to ε needs one.
+#[test]
+fn truncation_horizon_is_its_formula() {
+    use mfrl::exact::reference::truncation_horizon;
+    for &(g, c, eps) in &[
+        (0.5, 1.0, 1e-12),
+        (0.9, 3.0, 1e-9),
+        (0.99, 0.25, 1e-13),
+        (0.3, 10.0, 1e-6),
+        (0.999, 1.0, 1e-10),
+    ] {
+        let h = truncation_horizon(g, c, eps);
+        let tail = |k: usize| g.powi(k as i32) * c / (1.0 - g);
+        let x = (eps * (1.0 - g) / c).ln() / g.ln();
+        assert_eq!(h, x.ceil() as usize + 1, "γ = {g}");
+        assert!(tail(h) < eps, "γ = {g}: H = {h}, tail {}", tail(h));
+        assert!(
+            tail(h - 2) > eps,
+            "γ = {g}: H − 2 = {}, tail {}",
+            h - 2,
+            tail(h - 2)
+        );
+    }
+    // C_f/(1−γ) = 0.5/(1 − 0.5) = 1 < 2 = ε: no step; = ε: one
+    assert_eq!(truncation_horizon(0.5, 0.5, 2.0), 0);
+    assert_eq!(truncation_horizon(0.5, 0.5, 1.0), 1);
+    assert_eq!(truncation_horizon(0.5, 0.0, 1e-12), 0);
+}
