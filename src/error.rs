@@ -67,6 +67,17 @@ pub enum Error {
         /// Its value.
         value: String,
     },
+    /// A numerical solver that stopped short of its tolerance (clarabel's status), with what it
+    /// was solving: not bad input.
+    #[error("{what}: clarabel stopped at {status}, not Solved, at tolerance {tol:e}")]
+    NotSolved {
+        /// What was being solved (and where).
+        what: String,
+        /// clarabel's status.
+        status: String,
+        /// The tolerance asked for.
+        tol: f64,
+    },
     /// A computation stopped on request ([`crate::progress::set_cancelled`]: Ctrl-C in Python).
     #[error("interrupted")]
     Interrupted,

@@ -260,7 +260,9 @@ class Model:
         ``"peer"`` or a comma-separated list). Each argument given overrides the model file's
         ``[robust]``; with neither, ``radius`` is missing (``ValueError``). The report is the
         CLI's JSON (``vi``, ``residual_exact_operator``, ``points``, ``checks``, ``accurate``),
-        with the arrays ``values`` (robust V̌ on the grid) and ``policy``."""
+        with the arrays ``values`` (robust V̌ on the grid) and ``policy``. A transport LP of the
+        residual that clarabel does not solve leaves ``residual_exact_operator`` ``None`` (with
+        ``residual_message``) and ``accurate`` false; it raises nothing."""
         rep, values, policy = self._m._solve_robust(grid, radius, order, ground, lambda_grid, starts)
         return Report(rep, None, values=values, policy=policy)
 

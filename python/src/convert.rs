@@ -13,7 +13,8 @@ use mfrl::model::{Feedback, MeanFieldModel};
 
 /// The Python exception of a crate error: bad input is a `ValueError` whose message names the
 /// parameter and its allowed range (the CLI's exit code 2); a file that cannot be read an
-/// `OSError` (`FileNotFoundError` when it is missing); a diverged run a `RuntimeError`.
+/// `OSError` (`FileNotFoundError` when it is missing); a diverged run, or a solver that stopped
+/// short of its tolerance, a `RuntimeError`.
 pub fn err(e: mfrl::Error) -> PyErr {
     let msg = e.to_string();
     match &e {
@@ -21,7 +22,9 @@ pub fn err(e: mfrl::Error) -> PyErr {
             PyFileNotFoundError::new_err(msg)
         }
         mfrl::Error::Io { .. } => PyOSError::new_err(msg),
-        mfrl::Error::Diverged { .. } => PyRuntimeError::new_err(msg),
+        mfrl::Error::Diverged { .. } | mfrl::Error::NotSolved { .. } => {
+            PyRuntimeError::new_err(msg)
+        }
         _ => PyValueError::new_err(msg),
     }
 }

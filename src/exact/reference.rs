@@ -438,7 +438,7 @@ where
     mean_and_se(&vals)
 }
 
-/// The mean of `vals` and its standard error s/√n (0 for fewer than two values).
+/// The mean of `vals` and its standard error s/√n (0 for one value; NaN and NaN for none).
 pub fn mean_and_se(vals: &[f64]) -> (f64, f64) {
     let n = vals.len();
     if n == 0 {

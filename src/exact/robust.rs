@@ -321,7 +321,8 @@ pub struct TransportEvidence {
 
 /// W(v) by the primal transport LP, solved by clarabel at tolerance `tol` for v moved affinely to
 /// [0, 1] (so `tol` is relative to v's spread max v − min v): an independent route. An LP that
-/// clarabel does not solve to that tolerance is an error naming its status.
+/// clarabel does not solve to that tolerance is [`Error::NotSolved`], naming its status; `v` has
+/// one value per outcome and `cost` one per pair of outcomes (checked).
 pub fn worst_case_lp(
     probs: &[f64],
     v: &[f64],
@@ -334,6 +335,20 @@ pub fn worst_case_lp(
     }
     let k = probs.len();
     let nv = k * k;
+    if v.len() != k {
+        return Err(Error::range(
+            "v",
+            v.len(),
+            format!("{k} values, one per outcome"),
+        ));
+    }
+    if cost.len() != nv {
+        return Err(Error::range(
+            "cost",
+            cost.len(),
+            format!("{nv} costs, one per pair of outcomes"),
+        ));
+    }
     // rows: K equalities (marginals), 1 budget row, K² non-negativity rows
     let (mut ri, mut ci, mut vi) = (Vec::new(), Vec::new(), Vec::new());
     for e in 0..k {
@@ -359,23 +374,25 @@ pub fn worst_case_lp(
     let mut b = probs.to_vec();
     b.push(budget);
     b.extend(std::iter::repeat_n(0.0, nv));
-    // W is affine-equivariant: W(a + s·v) = a + s·W(v) for s > 0 (the plan's marginals and the
-    // budget do not depend on v, and its mass is 1), so the LP is solved for v moved to [0, 1],
-    // where clarabel's tolerances are relative to v's spread whatever v's size: at γ near 1 the
-    // values are near max|r|/(1 − γ), and an absolute 1e-13 on them is below their rounding
-    // (clarabel stopped at AlmostSolved on sis-robust at γ = 0.999999 before this shift)
+    // W(a + s·v) = a·Σp̂ + s·W(v) for s > 0: the plan's constraints do not depend on v, and its
+    // mass is Σp̂ (1 up to the 1e-9 a model's law is checked to). So the LP is solved for v moved
+    // to [0, 1] and its value moved back. Measured (proofs/robust.md R2): without the move,
+    // clarabel stopped at AlmostSolved on 668 of 4000 random instances shifted by 10⁶, and on
+    // sis-robust at γ = 0.999999, whose LPs have a constant v near −6·10⁵; with it, on 2 of 4000
+    // at every size.
     let (lo, hi) = v
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
             (l.min(x), h.max(x))
         });
-    // a constant v has W = its value (scale 1 leaves it 0 in the LP); non-finite values are
-    // left as they are
-    let (shift, scale) = if lo.is_finite() && hi.is_finite() {
+    // a constant v has W = v·Σp̂ (scale 1 leaves 0 in the LP); where v has a NaN or an infinite
+    // value, or a spread that overflows, no move
+    let (shift, scale) = if lo.is_finite() && (hi - lo).is_finite() {
         (lo, if hi > lo { hi - lo } else { 1.0 })
     } else {
         (0.0, 1.0)
     };
+    let mass: f64 = probs.iter().sum();
     let q: Vec<f64> = (0..nv).map(|x| (v[x % k] - shift) / scale).collect();
     let p = CscMatrix::<f64>::zeros((nv, nv));
     let cones = [
@@ -396,15 +413,15 @@ pub fn worst_case_lp(
     let s = &solver.solution;
     // AlmostSolved is judged by clarabel's looser reduced tolerances: not a certificate here
     if !matches!(s.status, SolverStatus::Solved) {
-        return Err(Error::range(
-            "robust LP",
-            format!("{:?}", s.status),
-            "clarabel's Solved at the requested tolerance (the residual check needs it)",
-        ));
+        return Err(Error::NotSolved {
+            what: "the transport LP".into(),
+            status: format!("{:?}", s.status),
+            tol,
+        });
     }
     Ok(TransportEvidence {
-        value: shift + scale * s.obj_val,
-        dual: shift + scale * s.obj_val_dual,
+        value: shift * mass + scale * s.obj_val,
+        dual: shift * mass + scale * s.obj_val_dual,
         status: format!("{:?}", s.status),
     })
 }
@@ -582,15 +599,40 @@ pub fn robust_value_iteration(rmdp: &RobustMdp, tol: f64, max_iter: usize) -> So
     )
 }
 
+/// The robust residual by the transport LP ([`robust_residual_lp`]), and the tolerances it
+/// needed.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ResidualLp {
+    /// ‖T V − V‖∞.
+    pub residual: f64,
+    /// The largest clarabel tolerance an LP needed: the one asked for, or a multiple of it from
+    /// [`RESIDUAL_LP_RETRIES`] where clarabel stopped short of Solved at first.
+    pub tol: f64,
+    /// How many LPs needed more than the tolerance asked for.
+    pub retried: usize,
+}
+
+/// The multiples of the asked tolerance the residual's LPs are tried at, in order: on 4000 random
+/// instances the one LP clarabel left at AlmostSolved at 1e-13 was solved at 1e-12
+/// (`cargo run --release --example transport_lp_accuracy`).
+pub const RESIDUAL_LP_RETRIES: [f64; 3] = [1.0, 10.0, 100.0];
+
 /// The robust Bellman residual ‖T V − V‖∞ with W computed by the primal LP (clarabel), apart
 /// from the dual that robust VI uses: the a-posteriori check of a robust solution. With the
-/// residual r, ‖V − V*‖∞ ≤ r/(1−γ).
-pub fn robust_residual_lp(rmdp: &RobustMdp, v: &[f64], tol: f64) -> Result<f64> {
+/// residual r, ‖V − V*‖∞ ≤ r/(1−γ) (up to the LPs' error, about their tolerance times the spread
+/// of V over a point's successors). Each LP is tried at `tol` and then at the larger multiples of
+/// [`RESIDUAL_LP_RETRIES`]; one that none solves is [`Error::NotSolved`], naming its grid point
+/// and feedback.
+pub fn robust_residual_lp(rmdp: &RobustMdp, v: &[f64], tol: f64) -> Result<ResidualLp> {
     let m = rmdp.mdp;
     let (k, nj) = (m.n_noise(), m.n_feedbacks);
     let cost = rmdp.ambiguity.cost();
     let budget = rmdp.ambiguity.budget();
-    let mut worst = 0.0f64;
+    let mut out = ResidualLp {
+        residual: 0.0,
+        tol,
+        retried: 0,
+    };
     let mut nv = vec![0.0; k];
     for i in 0..m.n_points() {
         let mut best = f64::NEG_INFINITY;
@@ -602,13 +644,33 @@ pub fn robust_residual_lp(rmdp: &RobustMdp, v: &[f64], tol: f64) -> Result<f64> 
             let w = if rmdp.ambiguity.is_nominal() {
                 m.probs.iter().zip(&nv).map(|(p, x)| p * x).sum()
             } else {
-                worst_case_lp(&m.probs, &nv, &cost, budget, tol)?.value
+                let mut solved = None;
+                let mut last = String::new();
+                for (r, f) in RESIDUAL_LP_RETRIES.iter().enumerate() {
+                    match worst_case_lp(&m.probs, &nv, &cost, budget, f * tol) {
+                        Ok(e) => {
+                            if r > 0 {
+                                out.retried += 1;
+                                out.tol = out.tol.max(f * tol);
+                            }
+                            solved = Some(e.value);
+                            break;
+                        }
+                        Err(Error::NotSolved { status, .. }) => last = status,
+                        Err(e) => return Err(e),
+                    }
+                }
+                solved.ok_or_else(|| Error::NotSolved {
+                    what: format!("the transport LP of grid point {i}, feedback {j}"),
+                    status: last,
+                    tol: tol * RESIDUAL_LP_RETRIES[RESIDUAL_LP_RETRIES.len() - 1],
+                })?
             };
             best = best.max(m.reward[i * nj + j] + m.gamma * w);
         }
-        worst = worst.max((best - v[i]).abs());
+        out.residual = out.residual.max((best - v[i]).abs());
     }
-    Ok(worst)
+    Ok(out)
 }
 
 /// `mfrl solve --radius m`: robust value iteration on Š_n, its a-posteriori check, and the values
@@ -631,9 +693,15 @@ pub struct RobustReport {
     /// operator it iterates: the exact one, or the λ grid's).
     pub vi: Solution,
     /// ‖T V − V‖∞ for the exact robust operator, with W by the primal LP (clarabel); null where
-    /// an LP was not solved to its tolerance (`residual_message` says which status; the exact
-    /// rule's check then fails).
+    /// an LP was not solved at any tolerance of [`RESIDUAL_LP_RETRIES`] (`residual_message` says
+    /// where, and clarabel's status), and the report is then not accurate.
     pub residual_exact_operator: Option<f64>,
+    /// The largest tolerance the residual's LPs needed ([`ResidualLp::tol`]; null with the
+    /// residual).
+    pub residual_lp_tol: Option<f64>,
+    /// How many of the residual's LPs needed more than the tolerance asked for (null with the
+    /// residual).
+    pub residual_lp_retried: Option<usize>,
     /// residual_exact_operator / (1 − γ): a certified bound on ‖V − V*‖∞ for the exact robust V*
     /// (up to the LP's tolerance); null with the residual.
     pub distance_to_exact_bound: Option<f64>,
@@ -697,11 +765,13 @@ pub fn robust_report_with<M: crate::model::MeanFieldModel + ?Sized>(
     };
     let exact = RobustMdp::new(&mdp, exact_rule)?;
     // an LP clarabel does not solve is a residual not computed, not bad input: null, and the
-    // check below fails (exit 3 from the CLI)
-    let (residual, residual_message) = match robust_residual_lp(&exact, &vi.values, lp_tol) {
+    // report is not accurate (exit 3 from the CLI)
+    let (lp, residual_message) = match robust_residual_lp(&exact, &vi.values, lp_tol) {
         Ok(r) => (Some(r), None),
-        Err(e) => (None, Some(e.to_string())),
+        Err(e @ Error::NotSolved { .. }) => (None, Some(e.to_string())),
+        Err(e) => return Err(e),
     };
+    let residual = lp.map(|r| r.residual);
     let g = mdp.gamma;
     let (gv, gp) = match ambiguity.lambda {
         LambdaRule::Exact => (None, None),
@@ -733,7 +803,8 @@ pub fn robust_report_with<M: crate::model::MeanFieldModel + ?Sized>(
             },
         );
     }
-    let accurate = checks.values().all(|c| c.ok) && vi.status == Status::Converged;
+    let accurate =
+        checks.values().all(|c| c.ok) && vi.status == Status::Converged && residual.is_some();
     let mut buf = Vec::new();
     let mut points = Vec::with_capacity(inits.len());
     for mu in inits {
@@ -755,6 +826,8 @@ pub fn robust_report_with<M: crate::model::MeanFieldModel + ?Sized>(
         ground,
         ambiguity,
         residual_exact_operator: residual,
+        residual_lp_tol: lp.map(|r| r.tol),
+        residual_lp_retried: lp.map(|r| r.retried),
         distance_to_exact_bound: residual.map(|r| r / (1.0 - g)),
         residual_message,
         grid_vs_exact_values: gv,
@@ -797,7 +870,11 @@ impl std::fmt::Display for RobustReport {
         match (self.residual_exact_operator, self.distance_to_exact_bound) {
             (Some(r), Some(d)) => writeln!(
                 f,
-                "  residual of the exact robust operator (W by the transport LP): {r:.2e}, so ‖V − V*‖∞ ≤ {d:.2e}"
+                "  residual of the exact robust operator (W by the transport LP{}): {r:.2e}, so ‖V − V*‖∞ ≤ {d:.2e}",
+                match (self.residual_lp_retried, self.residual_lp_tol) {
+                    (Some(n), Some(t)) if n > 0 => format!("; {n} LPs solved only at tolerance up to {t:e}"),
+                    _ => String::new(),
+                }
             )?,
             _ => writeln!(
                 f,

@@ -25,8 +25,10 @@ fn instance(seed: u64, k: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
 }
 
 /// How far the transport LP at clarabel's tolerance 1e-13 may be from the exact W: 2e-12 of v's
-/// spread (measured 1.13e-12, `dual_equals_the_transport_lp`) and 8 ulps of |W| (the LP's value
-/// moved back from [0, 1], and the dual's own rounding at |W|).
+/// spread and 8 ulps of |W| (the LP's value moved back from [0, 1], and the dual's own rounding
+/// at |W|). Measured by `cargo run --release --example transport_lp_accuracy` over 4000 random
+/// instances at five sizes: at most 0.57 of this allowance (1.13e-12 of the spread; 4.0 ε|W|
+/// where the spread is tiny against |W|).
 fn lp_allowance(v: &[f64], w: f64) -> f64 {
     let spread =
         mfrl::metrics::sup_of(v.iter().copied()) - v.iter().copied().fold(f64::INFINITY, f64::min);
@@ -38,10 +40,10 @@ proptest! {
 
     /// The dual at its breakpoints equals the primal transport LP, and the sup over any λ grid is
     /// below it (a sup over fewer λ). The LP is solved for v moved to [0, 1], so its error scales
-    /// with v's spread: measured |dual − LP| ≤ 1.13e-12·(max v − min v) over 4000 such cases at
-    /// clarabel's tolerance 1e-13 (`cargo run --release --example transport_lp_accuracy`; one of
-    /// them stops at AlmostSolved, none of this test's), hence 2e-12·spread, plus 8 ulps of |W|
-    /// for the shift back. Dropping the breakpoints of all but the first outcome's envelope fails
+    /// with v's spread (`lp_allowance`). An LP clarabel leaves short of Solved (1 in 4000 in
+    /// `cargo run --release --example transport_lp_accuracy`; none of this test's cases at the
+    /// suite's seed) is an error naming its status, and the case is skipped: its accuracy is not
+    /// this test's subject. Dropping the breakpoints of all but the first outcome's envelope fails
     /// this test (checked).
     #[test]
     fn dual_equals_the_transport_lp(seed in any::<u64>(), k in 2usize..=11, radius in 0.001f64..1.5, q in prop::sample::select(vec![1.0, 2.0])) {
@@ -49,7 +51,15 @@ proptest! {
         let a = Ambiguity::from_values(&x, radius, q).unwrap();
         let (c, b) = (a.cost(), a.budget());
         let (w, lam) = worst_case_dual(&p, &v, &c, b);
-        let lp = worst_case_lp(&p, &v, &c, b, 1e-13).unwrap();
+        let lp = match worst_case_lp(&p, &v, &c, b, 1e-13) {
+            Ok(lp) => lp,
+            Err(mfrl::Error::NotSolved { status, .. }) => {
+                prop_assert_ne!(status, "Solved");
+                prop_assume!(false);
+                unreachable!()
+            }
+            Err(e) => panic!("{e}"),
+        };
         prop_assert!((w - lp.value).abs() <= lp_allowance(&v, w), "dual {w} (λ = {lam}) vs LP {}", lp.value);
         // W lies between the worst outcome and the nominal expectation
         let nominal: f64 = p.iter().zip(&v).map(|(a, b)| a * b).sum();
@@ -118,7 +128,7 @@ fn robust_value_iteration_is_certified() {
         let r = RobustMdp::new(&mdp, a).unwrap();
         let s = robust_value_iteration(&r, 1e-11, 100_000);
         assert_eq!(s.status, Status::Converged);
-        let res = robust_residual_lp(&r, &s.values, 1e-13).unwrap();
+        let res = robust_residual_lp(&r, &s.values, 1e-13).unwrap().residual;
         let g = m.gamma();
         // |T̂V − V| ≤ (1 + γ)·(VI's certified distance to V*), plus the LP's own tolerance
         assert!(
@@ -127,7 +137,9 @@ fn robust_value_iteration_is_certified() {
             s.error_bound
         );
         // and a wrong operator is seen by the residual: the nominal values are not robust-optimal
-        let wrong = robust_residual_lp(&r, &nominal.values, 1e-13).unwrap();
+        let wrong = robust_residual_lp(&r, &nominal.values, 1e-13)
+            .unwrap()
+            .residual;
         assert!(
             wrong > 1e-4,
             "m = {radius}: nominal values pass as robust ({wrong})"
@@ -1187,13 +1199,12 @@ fn a_robust_report_that_stops_unconverged_is_not_accurate() {
     assert!(!r.accurate);
 }
 
-/// W is affine-equivariant, W(a + s·v) = a + s·W(v) for s > 0, and the transport LP keeps it at
-/// any size: values near 10⁶ (a robust V at γ = 1 − 10⁻⁶), or spread over 10⁶, give the dual's W
-/// within the same allowance relative to their spread as values of size 3
-/// (`dual_equals_the_transport_lp`), and clarabel's status is Solved. Before the LP moved v to
-/// [0, 1], clarabel stopped at AlmostSolved on 668 of 4000 instances shifted by 10⁶ (against 2
-/// after; proofs/robust.md R2), and `mfrl solve --radius` refused a valid γ = 0.999999 as out of
-/// range.
+/// W(a + s·v) = a·Σp̂ + s·W(v) for s > 0, and the transport LP keeps it at any size: values near
+/// 10⁶ (a robust V at γ = 1 − 10⁻⁶), or spread up to 8·10⁵, give the dual's W within the same
+/// allowance relative to their spread as values of size 3 (`dual_equals_the_transport_lp`), with
+/// clarabel's status Solved, and its dual objective as close; a constant v gives v·Σp̂ exactly.
+/// Before the LP moved v to [0, 1], clarabel stopped at AlmostSolved on 668 of 4000 instances
+/// shifted by 10⁶ (proofs/robust.md R2).
 #[test]
 fn the_transport_lp_keeps_its_accuracy_at_large_values() {
     for seed in 0..40u64 {
@@ -1212,11 +1223,17 @@ fn the_transport_lp_keeps_its_accuracy_at_large_values() {
                 "seed {seed}: dual {wb} vs LP {}",
                 lp.value
             );
-            // a constant v is its own W, exactly (no LP error: the LP's objective is 0)
+            assert!(
+                (lp.dual - wb).abs() <= lp_allowance(&big, wb),
+                "seed {seed}: dual {wb} vs the LP's dual objective {}",
+                lp.dual
+            );
+            // a constant v is its W, v·Σp̂, exactly (the LP's objective is 0)
             let flat = vec![shift + scale; k];
             let lp = worst_case_lp(&p, &flat, &c, b, 1e-13).unwrap();
-            assert_eq!(lp.value, shift + scale, "constant values {flat:?}");
-            // and the dual is equivariant, to its rounding at |W|
+            let mass: f64 = p.iter().sum();
+            assert_eq!(lp.value, (shift + scale) * mass, "constant values {flat:?}");
+            // and the dual is equivariant, within the same allowance
             let want = shift + scale * w;
             assert!(
                 (wb - want).abs() <= lp_allowance(&big, want),
@@ -1226,8 +1243,8 @@ fn the_transport_lp_keeps_its_accuracy_at_large_values() {
     }
 }
 
-/// clarabel's tolerance is checked by name: 0, a negative and NaN are refused, by the LP and by
-/// the report (before its value iteration).
+/// clarabel's tolerance is checked by name: 0, a negative, NaN and ∞ are refused, by the LP and
+/// by the report (before its value iteration); so are values and costs of the wrong lengths.
 #[test]
 fn the_lp_tolerance_is_checked() {
     use mfrl::exact::robust::robust_report_with;
@@ -1239,10 +1256,21 @@ fn the_lp_tolerance_is_checked() {
         let e = robust_report_with(&noisy_cyber(), 2, a.clone(), None, &[], tol).unwrap_err();
         assert!(e.to_string().contains("`lp_tol`"), "{e}");
     }
+    let e = worst_case_lp(&p, &v[..2], &a.cost(), a.budget(), 1e-13).unwrap_err();
+    assert!(
+        e.to_string().contains("`v`") && e.to_string().contains("3 values"),
+        "{e}"
+    );
+    let e = worst_case_lp(&p, &v, &a.cost()[..8], a.budget(), 1e-13).unwrap_err();
+    assert!(
+        e.to_string().contains("`cost`") && e.to_string().contains("9 costs"),
+        "{e}"
+    );
 }
 
 /// A residual that cannot be computed is null, not a number: at a tolerance clarabel cannot
-/// reach (10⁻³⁰⁰) the transport LPs stop short of Solved, and the report keeps its VI but has
+/// reach (10⁻³⁰⁰, and its retries at 10⁻²⁹⁹ and 10⁻²⁹⁸) the transport LPs stop short of Solved,
+/// and the report keeps its VI but has
 /// no residual and no bound, says why (clarabel's status), fails its check with a null value and
 /// is not accurate; its text says "none" (the CLI exits 3 on such a report).
 #[test]
@@ -1257,7 +1285,16 @@ fn a_residual_not_computed_is_null_and_not_accurate() {
     assert_eq!(r.vi.values, good.vi.values);
     assert!(r.residual_exact_operator.is_none() && r.distance_to_exact_bound.is_none());
     let why = r.residual_message.as_deref().unwrap();
-    assert!(why.contains("robust LP") && why.contains("Solved"), "{why}");
+    assert!(
+        why.contains("the transport LP of grid point 0, feedback 0: clarabel stopped at "),
+        "{why}"
+    );
+    assert!(
+        !why.contains("stopped at Solved")
+            && why.contains("not Solved, at tolerance 1.0000000000000001e-298"),
+        "{why}"
+    );
+    assert!(r.residual_lp_tol.is_none() && r.residual_lp_retried.is_none());
     let c = r.checks["robust_residual"];
     assert!(c.value.is_nan() && !c.ok);
     assert!(!r.accurate);
@@ -1265,8 +1302,62 @@ fn a_residual_not_computed_is_null_and_not_accurate() {
     assert!(json["residual_exact_operator"].is_null() && json["distance_to_exact_bound"].is_null());
     assert!(json["checks"]["robust_residual"]["value"].is_null());
     assert!(
-        r.to_string()
-            .contains("residual of the exact robust operator: none (parameter `robust LP`"),
+        r.to_string().contains(
+            "residual of the exact robust operator: none (the transport LP of grid point 0"
+        ),
         "{r}"
     );
+}
+
+/// The residual's LPs are retried at 10 and 100 times the tolerance where clarabel stops short
+/// of Solved, and the report says how many needed it and the largest tolerance used. On noisy
+/// cyber (Š_2, radius 0.2), measured: at 10⁻¹⁷ (below f64's resolution of a [0, 1] problem) no LP
+/// is solved at first and every one at 10⁻¹⁶; at the report's own 10⁻¹³ none needs a retry. The
+/// residual is the same to 10⁻¹⁵ either way.
+#[test]
+fn unsolved_residual_lps_are_retried_and_counted() {
+    use mfrl::exact::robust::{robust_report, robust_report_with, RESIDUAL_LP_TOL};
+    let m = noisy_cyber();
+    let a = Ambiguity::from_values(&[0.3, 0.6, 0.9], 0.2, 1.0).unwrap();
+    let mdp = ProjectedMdp::build(&m, SimplexGrid::new(2, 4).unwrap()).unwrap();
+    let lps = mdp.n_points() * mdp.n_feedbacks;
+    let plain = robust_report(&m, 2, a.clone(), None, &[]).unwrap();
+    assert_eq!(plain.residual_lp_retried, Some(0));
+    assert_eq!(plain.residual_lp_tol, Some(RESIDUAL_LP_TOL));
+    let r = robust_report_with(&m, 2, a, None, &[], 1e-17).unwrap();
+    let n = r.residual_lp_retried.unwrap();
+    assert!(n >= 1 && n <= lps, "{n} of {lps}");
+    let t = r.residual_lp_tol.unwrap();
+    assert!(t == 10.0 * 1e-17 || t == 100.0 * 1e-17, "{t:e}");
+    let (x, y) = (
+        r.residual_exact_operator.unwrap(),
+        plain.residual_exact_operator.unwrap(),
+    );
+    assert!((x - y).abs() <= 1e-15, "{x:e} vs {y:e}");
+    assert!(
+        r.accurate && r.to_string().contains("LPs solved only at tolerance up to"),
+        "{r}"
+    );
+}
+
+/// A law whose probabilities sum to 1 − 10⁻¹⁰ (within the 10⁻⁹ a model's law is checked to): the
+/// LP's plan has mass Σp̂, so W(a + v) = a·Σp̂ + W(v), as the dual's; values near 10⁶ then agree
+/// with the dual within the same allowance. Moving v back by a alone (a mass of 1) would put them
+/// 10⁶·10⁻¹⁰ = 10⁻⁴ apart.
+#[test]
+fn the_lp_moves_back_by_the_laws_mass() {
+    let p = [0.3333333333, 0.3333333333, 0.3333333334 - 1e-10];
+    let mass: f64 = p.iter().sum();
+    assert!((1.0 - mass - 1e-10).abs() < 1e-15, "{mass}");
+    let a = Ambiguity::from_values(&[0.0, 1.0, 2.0], 0.3, 1.0).unwrap();
+    let (c, b) = (a.cost(), a.budget());
+    for v in [[1e6, 1e6 + 1.0, 1e6 - 2.0], [-5e5, -5e5 + 0.5, -5e5 + 3.0]] {
+        let (w, _) = worst_case_dual(&p, &v, &c, b);
+        let lp = worst_case_lp(&p, &v, &c, b, 1e-13).unwrap();
+        assert!(
+            (lp.value - w).abs() <= lp_allowance(&v, w),
+            "dual {w} vs LP {}",
+            lp.value
+        );
+    }
 }
