@@ -902,6 +902,9 @@ pub fn run(
         for name in &names {
             let top = opts.budget.unwrap_or(m.budget_of(name));
             let learner = registry.build(&m.spec(name), &ctx)?;
+            // a finished task's row names the learner as it reports itself (`mfq` gives
+            // `mfq-projected`), so a rerun looks for that name, not the one asked for
+            let reported = learner.name();
             if !h.supports(learner.as_ref()) {
                 left_out.push(format!("{} / {name}: does not apply", m.name));
                 continue;
@@ -927,7 +930,7 @@ pub fn run(
                         continue;
                     }
                     for seed in 0..opts.seeds as u64 {
-                        if done.contains(&key(&m.name, name, budget, seed, agents)) {
+                        if done.contains(&key(&m.name, &reported, budget, seed, agents)) {
                             skipped += 1;
                             continue;
                         }

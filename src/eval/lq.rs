@@ -35,12 +35,16 @@ use crate::model::{Feedback as Fb, Policy};
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct LqScore {
     /// C*.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub optimal_cost: f64,
     /// K̂ (row-major, k × d).
+    #[serde(deserialize_with = "super::vec_f64_or_nan")]
     pub k: Vec<f64>,
     /// L̂ (row-major, k × d).
+    #[serde(deserialize_with = "super::vec_f64_or_nan")]
     pub l: Vec<f64>,
     /// The fit's intercept c (k).
+    #[serde(deserialize_with = "super::vec_f64_or_nan")]
     pub intercept: Vec<f64>,
     /// The largest |action − (K̂, −L̂z + c)| over the visited states (null when not finite).
     #[serde(deserialize_with = "super::f64_or_nan")]
@@ -48,8 +52,10 @@ pub struct LqScore {
     /// Whether the policy is linear (residual and intercept at round-off): then its cost is exact.
     pub linear: bool,
     /// ‖K̂ − K*‖_F.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub k_error: f64,
     /// ‖L̂ − L*‖_F.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub l_error: f64,
     /// C(K̂, L̂), exact (null when (K̂, L̂) is not stabilising: +∞).
     pub linearised_cost: Option<f64>,

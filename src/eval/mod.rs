@@ -36,6 +36,26 @@ pub fn f64_or_nan<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
+/// [`f64_or_nan`] for each entry of a vector (serde_json writes a NaN entry as null).
+pub fn vec_f64_or_nan<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<Vec<f64>, D::Error> {
+    Ok(Vec::<Option<f64>>::deserialize(d)?
+        .into_iter()
+        .map(|x| x.unwrap_or(f64::NAN))
+        .collect())
+}
+
+/// [`f64_or_nan`] for each entry of a vector of vectors.
+pub fn vecvec_f64_or_nan<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<Vec<Vec<f64>>, D::Error> {
+    Ok(Vec::<Vec<Option<f64>>>::deserialize(d)?
+        .into_iter()
+        .map(|r| r.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect())
+        .collect())
+}
+
 use std::sync::Mutex;
 use std::time::Instant;
 
@@ -341,14 +361,19 @@ pub struct GapLine {
     /// μ₀.
     pub init: Vec<f64>,
     /// V^π(μ₀) of the learned policy on the true (unprojected) dynamics.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub value: f64,
     /// The reference V*(μ₀).
+    #[serde(deserialize_with = "f64_or_nan")]
     pub reference: f64,
     /// V*(μ₀) − V^π(μ₀), absolute (≥ 0 up to the reference's bound and the Monte-Carlo error).
+    #[serde(deserialize_with = "f64_or_nan")]
     pub gap: f64,
     /// gap / |V*(μ₀)| (NaN where |V*(μ₀)| < 1e-12).
+    #[serde(deserialize_with = "f64_or_nan")]
     pub gap_rel: f64,
     /// The Monte-Carlo standard error of V^π, hence of the gap (0 when V^π is exact).
+    #[serde(deserialize_with = "f64_or_nan")]
     pub std_error: f64,
     /// Whether V^π is exact (no common noise, or the whole truncated noise tree).
     #[serde(default)]
@@ -361,23 +386,28 @@ pub struct PolicyGap {
     /// At the model's standard starts.
     pub points: Vec<GapLine>,
     /// The mean absolute gap over `sample_size` uniform μ₀ (seeded).
+    #[serde(deserialize_with = "f64_or_nan")]
     pub mean_sample_gap: f64,
     /// The Monte-Carlo standard error of `mean_sample_gap`: √(Σ SE_k²)/K over the K sample points,
     /// whose paths are independent streams (0 when every V^π is exact).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "f64_or_nan")]
     pub mean_sample_gap_std_error: f64,
     /// The largest absolute gap over the sample.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub max_sample_gap: f64,
     /// The mean relative gap over the sample.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub mean_sample_gap_rel: f64,
     /// Its Monte-Carlo standard error.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "f64_or_nan")]
     pub mean_sample_gap_rel_std_error: f64,
     /// The sample size.
     pub sample_size: usize,
     /// The reference's bound on V* (a gap below it is not distinguishable from 0).
+    #[serde(deserialize_with = "f64_or_nan")]
     pub reference_bound: f64,
     /// The largest Monte-Carlo standard error of V^π over the points (0 without common noise).
+    #[serde(deserialize_with = "f64_or_nan")]
     pub max_std_error: f64,
     /// How V^π was estimated: paths per μ₀, exact leaves, and the stream's seed.
     #[serde(default)]
@@ -608,10 +638,10 @@ pub struct SeedResult {
     pub policy_gap_rel: f64,
     /// The Monte-Carlo standard error of `policy_gap_abs` (0 when V^π is exact: no common noise,
     /// the whole noise tree, or the swarm's deterministic oracle).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "f64_or_nan")]
     pub policy_gap_std_error: f64,
     /// The Monte-Carlo standard error of `policy_gap_rel`.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "f64_or_nan")]
     pub policy_gap_rel_std_error: f64,
     /// The evaluation's seed (`--eval-seed`); this seed's paths are the stream (eval_seed, seed).
     #[serde(default)]

@@ -22,20 +22,28 @@ pub struct SwarmEvaluation {
     /// The starts, as `gaussian:MEAN,STD`.
     pub inits: Vec<String>,
     /// The density at the end, per start.
+    #[serde(deserialize_with = "super::vecvec_f64_or_nan")]
     pub final_distributions: Vec<Vec<f64>>,
     /// The long-run average reward (per unit of time, over the second half), per start.
+    #[serde(deserialize_with = "super::vec_f64_or_nan")]
     pub final_values: Vec<f64>,
     /// J_h of the ergodic solver, per start.
+    #[serde(deserialize_with = "super::vec_f64_or_nan")]
     pub reference_values: Vec<f64>,
     /// (J_h − average)/|J_h|, per start.
+    #[serde(deserialize_with = "super::vec_f64_or_nan")]
     pub value_gap: Vec<f64>,
     /// J_h − average, per start.
+    #[serde(deserialize_with = "super::vec_f64_or_nan")]
     pub value_gap_abs: Vec<f64>,
     /// L¹ distance h·Σ|M − m_h| of the final density, per start.
+    #[serde(deserialize_with = "super::vec_f64_or_nan")]
     pub l1_distance: Vec<f64>,
     /// Sup distance to m_h, per start.
+    #[serde(deserialize_with = "super::vec_f64_or_nan")]
     pub sup_distance: Vec<f64>,
     /// L² distance of the final control to 2π cos(2πx), per start.
+    #[serde(deserialize_with = "super::vec_f64_or_nan")]
     pub control_l2_distance: Vec<f64>,
     /// Snapshots (t, M_t) at 0, 1, 2, 5, 10, 20, 50 and 100% of the horizon, per start.
     #[serde(skip)]

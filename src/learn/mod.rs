@@ -86,6 +86,7 @@ pub struct CurvePoint {
     /// Simulator calls so far.
     pub calls: u64,
     /// The tracked quantity (named by [`TrainingReport::curve_label`]).
+    #[serde(deserialize_with = "crate::eval::f64_or_nan")]
     pub value: f64,
 }
 

@@ -22,6 +22,8 @@ fn load(text: &str) -> mfrl::Result<Declared> {
 /// A model file in a fresh temporary folder.
 fn write(name: &str, text: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("mfrl-robust-files-{}-{name}", std::process::id()));
+    // a folder left by an earlier run whose process had the same id would be resumed
+    let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("model.toml");
     std::fs::write(&p, text).unwrap();
@@ -450,8 +452,9 @@ fn check_radius_zero_is_nominal_and_a_radius_is_robust() {
 }
 
 /// `bench-learners`: the file's ball scores every learner against the exact robust Q̌ and gives
-/// robust MFQ its ball; radius 0 gives the nominal rows to the bit; a resumed folder refuses
-/// another radius; the swarm takes no radius.
+/// robust MFQ its ball; radius 0 gives the nominal rows to the bit; a rerun with the same
+/// settings runs nothing and adds no row; a resumed folder refuses another radius; the swarm takes
+/// no radius.
 #[test]
 fn bench_learners_takes_the_ball_and_refuses_another_radius_on_resume() {
     let f = write(
@@ -501,6 +504,21 @@ fn bench_learners_takes_the_ball_and_refuses_another_radius_on_resume() {
     run(f.to_str().unwrap(), &c, &[]);
     let (na, nb, nc) = (rows(&a), rows(&b), rows(&c));
     assert_eq!(na.len(), nc.len());
+    // a rerun with the same settings finds every task done: the rows name `mfq` as it reports
+    // itself (`mfq-projected`), and a row with a relative gap of NaN (V* = 0 at the start where
+    // no one is infected), written as null, reads back
+    assert!(
+        na.iter().any(|r| r["policy_gap"]["points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|p| p["gap_rel"].is_null())),
+        "no null gap_rel to read back"
+    );
+    let again = run("models/sis-robust.toml", &a, &[]);
+    assert_eq!(again["ran"], 0, "{again}");
+    assert_eq!(again["skipped"].as_u64(), Some(na.len() as u64));
+    assert_eq!(rows(&a), na);
     for (x, y) in na.iter().zip(&nb) {
         assert_eq!(x["q_error"], y["q_error"]);
         assert_eq!(x["policy_gap"], y["policy_gap"]);
@@ -674,10 +692,15 @@ fn sweep_radius_flag_is_checked() {
 /// γ near 1 is a valid input that robust VI cannot finish, not bad input: at γ = 0.999999 on Š_1
 /// the run stops at its 10⁶-sweep limit and exits 3 (the a-posteriori check fails), with the
 /// exact operator's residual computed and equal to its closed form. At the vertex where every
-/// agent is infected the reward is −1 and the point is absorbing, so V_k = −(1 − γ^k)/(1 − γ)
-/// and T V_k − V_k = −γ^k, with k = 10⁶: γ^k = e^{−1.0000005} (to the rounding of V's sum, ~6·10⁵
-/// in size, hence 8 ulps of it). Before the transport LP moved its values to [0, 1], clarabel
-/// stopped at AlmostSolved here and this exited 2, "robust LP out of range".
+/// agent is infected the cost is 1 and the flow (to I = 0.7) projects back onto the vertex, so
+/// on Š_1 it is absorbing: V_k = −(1 − γ^k)/(1 − γ) and T V_k − V_k = −γ^k, with k = 10⁶,
+/// γ^k = e^{−1.0000005}; at the other vertex (no one infected, contact 1) V_k = 0 and the
+/// residual is 0. The allowance is 8 ulps of 1/(1 − γ) = 10⁶, above V's size 6.3·10⁵: the
+/// residual is a difference of two values of that size, each VI's sum of 10⁶ terms. Every LP here
+/// has a constant v (the three outcomes lead to the same point), so this exercises the LP's move
+/// of a constant v, not its scaling (`the_transport_lp_keeps_its_accuracy_at_large_values`).
+/// Before the transport LP moved its values, clarabel stopped at AlmostSolved here and this
+/// exited 2, "robust LP out of range".
 #[test]
 fn robust_solve_near_gamma_one_is_inaccurate_not_refused() {
     let out = mfrl(&[
@@ -707,6 +730,7 @@ fn robust_solve_near_gamma_one_is_inaccurate_not_refused() {
         "{res} vs {want}"
     );
     assert!(o["residual_message"].is_null());
+    assert_eq!(o["residual_lp_retried"], 0);
     assert!(!o["accurate"].as_bool().unwrap());
     assert!(!o["checks"]["robust_residual"]["ok"].as_bool().unwrap());
 }
