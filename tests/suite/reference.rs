@@ -338,3 +338,38 @@ fn truncation_horizon_is_its_formula() {
     assert_eq!(truncation_horizon(0.5, 0.5, 1.0), 1);
     assert_eq!(truncation_horizon(0.5, 0.0, 1e-12), 0);
 }
+
+/// A fine grid whose interpolation tables do not fit is refused before they are built, naming
+/// `reference.fine_grid`, with its estimate: per point and feedback, K·d (rank, weight) pairs and
+/// one reward, twice over (the rows and their collection), so 2·|Š_m|·|Ã|·(K·d·16 + 8) bytes.
+/// On Š_20 of 4 states (C(23, 3) = 1771 points), with the memory taken as twice the estimate
+/// less 2 bytes it is refused (the estimate is over half of it), and at twice the estimate it is
+/// built; on cyber (K = 1) and on its 3-outcome noise.
+#[test]
+fn a_fine_grid_too_large_for_memory_is_refused_with_its_estimate() {
+    use mfrl::exact::reference::InterpolatedPolicy;
+    use mfrl::resources::{human_bytes, with_memory_limit};
+    let quiet = Cyber::default_model();
+    let noisy = super::robust::noisy_cyber();
+    let models: [&dyn MeanFieldModel; 2] = [&quiet, &noisy];
+    for m in models {
+        let points: u64 = 23 * 22 * 21 / 6;
+        let (k, d, nj) = (m.noise_probs().len() as u64, 4u64, m.n_feedbacks() as u64);
+        let pair = std::mem::size_of::<(u32, f64)>() as u64;
+        assert_eq!(pair, 16);
+        let bytes = 2 * points * nj * (k * d * pair + 8);
+        let e = with_memory_limit(2 * bytes - 2, || InterpolatedPolicy::build(m, 20, 10))
+            .err()
+            .expect("refused")
+            .to_string();
+        let want = format!(
+            "it needs {} for the fine grid's interpolation tables",
+            human_bytes(bytes)
+        );
+        assert!(
+            e.contains("`reference.fine_grid` = 20") && e.contains(&want),
+            "{e}\nwant: {want}"
+        );
+        with_memory_limit(2 * bytes, || InterpolatedPolicy::build(m, 20, 10)).unwrap();
+    }
+}

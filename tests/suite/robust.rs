@@ -1272,7 +1272,8 @@ fn the_lp_tolerance_is_checked() {
 /// reach (10⁻³⁰⁰, and its retries at 10⁻²⁹⁹ and 10⁻²⁹⁸) the transport LPs stop short of Solved,
 /// and the report keeps its VI but has
 /// no residual and no bound, says why (clarabel's status), fails its check with a null value and
-/// is not accurate; its text says "none" (the CLI exits 3 on such a report).
+/// is not accurate; its text says "none" (the CLI exits 3 on such a report). Under a λ grid,
+/// which has no residual check, it is not accurate either.
 #[test]
 fn a_residual_not_computed_is_null_and_not_accurate() {
     use mfrl::exact::robust::{robust_report, robust_report_with};
@@ -1307,6 +1308,14 @@ fn a_residual_not_computed_is_null_and_not_accurate() {
         ),
         "{r}"
     );
+    // under a λ grid there is no residual check, and a residual not computed still makes the
+    // report inaccurate
+    let mut peer = Ambiguity::from_values(&[0.3, 0.6, 0.9], 0.2, 1.0).unwrap();
+    peer.lambda = LambdaRule::peer();
+    let good = robust_report(&m, 2, peer.clone(), None, &inits).unwrap();
+    assert!(good.accurate && good.checks.is_empty());
+    let r = robust_report_with(&m, 2, peer, None, &inits, 1e-300).unwrap();
+    assert!(r.checks.is_empty() && r.residual_exact_operator.is_none() && !r.accurate);
 }
 
 /// The residual's LPs are retried at 10 and 100 times the tolerance where clarabel stops short
