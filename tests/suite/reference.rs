@@ -378,7 +378,9 @@ fn a_fine_grid_too_large_for_memory_is_refused_with_its_estimate() {
 /// I[W](Φ^{ã,e}(μ̌)) on the fine grid, checked by a residual recomputed here from the model's step
 /// and the grid's interpolation (not the solver's tables): at most 1e-12·(1 + max|W|) at the
 /// policy iteration's stop (measured: 2e-16 to 5e-16), whose `stop_bound` is that residual over
-/// 1 − γ. On noisy cyber (Š_8) and a random model on 4 states (Š_6), where the first greedy policy
+/// 1 − γ; stopped after one evaluation, the stop bound is the residual over 1 − γ to rounding,
+/// where the residual is far from rounding (measured 0.069 on noisy cyber, 0.017 on the random
+/// model; the two agree to the bit). On noisy cyber (Š_8) and a random model on 4 states (Š_6), where the first greedy policy
 /// (myopic, at W = 0) is not optimal, so that policy iteration improves it at least once (on the
 /// random 3-state models with common noise tried, seeds 1 to 7 at γ = 0.8 and 0.95, it is
 /// optimal, and they would not tell a solver that stops at once from one that iterates).
@@ -391,27 +393,45 @@ fn the_candidate_solves_the_interpolated_problem() {
     let r4 = RandomModel::new(11, 4, 0.9, false).unwrap();
     let models: [(&dyn MeanFieldModel, usize); 2] = [(&noisy, 8), (&r4, 6)];
     for (m, n) in models {
+        let grid = SimplexGrid::new(n, m.n_states()).unwrap();
+        let mut next = vec![0.0; m.n_states()];
+        let mut residual = |values: &[f64]| {
+            let mut res = 0.0f64;
+            for i in 0..grid.size() {
+                let mu = grid.point(i);
+                let best = (0..m.n_feedbacks())
+                    .map(|j| {
+                        let ev: f64 = (0..m.noise_probs().len())
+                            .map(|e| {
+                                m.step(&mu, j, e, &mut next);
+                                m.noise_probs()[e] * grid.interpolate(values, &next)
+                            })
+                            .sum();
+                        m.reward(&mu, j) + m.gamma() * ev
+                    })
+                    .fold(f64::NEG_INFINITY, f64::max);
+                res = res.max((best - values[i]).abs());
+            }
+            res
+        };
+        // stopped after one evaluation (the myopic policy's W), the residual is far from
+        // rounding, and the stop bound is its quotient by 1 − γ to rounding
+        let w1 = InterpolatedPolicy::build(m, n, 1).unwrap();
+        assert_eq!(w1.status, mfrl::exact::Status::MaxIterations);
+        let r1 = residual(&w1.values);
+        assert!(r1 > 1e-3, "{r1:e}");
+        let want1 = r1 / (1.0 - m.gamma());
+        // the two residuals sum in different orders: 8 ulps of the values' size apart at most
+        let scale1 = 1.0 + mfrl::metrics::sup_of(w1.values.iter().map(|v| v.abs()));
+        assert!(
+            (w1.stop_bound - want1).abs() <= 8.0 * f64::EPSILON * scale1 / (1.0 - m.gamma()),
+            "{} vs {want1}",
+            w1.stop_bound
+        );
         let w = InterpolatedPolicy::build(m, n, 200).unwrap();
         assert_eq!(w.status, mfrl::exact::Status::Converged);
         assert!(w.iterations >= 2, "{} iterations", w.iterations);
-        let grid = SimplexGrid::new(n, m.n_states()).unwrap();
-        let mut next = vec![0.0; m.n_states()];
-        let mut res = 0.0f64;
-        for i in 0..grid.size() {
-            let mu = grid.point(i);
-            let best = (0..m.n_feedbacks())
-                .map(|j| {
-                    let ev: f64 = (0..m.noise_probs().len())
-                        .map(|e| {
-                            m.step(&mu, j, e, &mut next);
-                            m.noise_probs()[e] * grid.interpolate(&w.values, &next)
-                        })
-                        .sum();
-                    m.reward(&mu, j) + m.gamma() * ev
-                })
-                .fold(f64::NEG_INFINITY, f64::max);
-            res = res.max((best - w.values[i]).abs());
-        }
+        let res = residual(&w.values);
         let scale = 1.0 + mfrl::metrics::sup_of(w.values.iter().map(|v| v.abs()));
         assert!(res <= 1e-12 * scale, "residual {res:e}");
         let want = res / (1.0 - m.gamma());
