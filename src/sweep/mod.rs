@@ -19,6 +19,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::eval::f64_or_nan;
 use crate::exact::reference::ReferenceSettings;
 use crate::learn::mfq::Variant;
 use crate::learn::registry::{LearnerContext, LearnerSpec, Registry};
@@ -738,16 +739,12 @@ impl SweepPoint {
     }
 }
 
-/// A JSON null read back as NaN: serde_json writes a non-finite f64 as null, and a row holding
-/// one must still be read when a sweep resumes (the value stays visibly not a number).
 /// The value of a field a row does not have (written before the field existed): not a number,
-/// written as null, never 0.
+/// written as null, never 0. A null read back is NaN too ([`crate::eval::f64_or_nan`]: serde_json
+/// writes a non-finite f64 as null, and a row holding one must still be read when a sweep
+/// resumes).
 fn nan() -> f64 {
     f64::NAN
-}
-
-fn f64_or_nan<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
-    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// Corollary 3 at one τ of a sweep point.
