@@ -55,14 +55,18 @@ fn ddpg_config(text: &str) -> crate::Result<crate::config::Config> {
 }
 
 /// Where a DDPG check trains: `work` (checkpointed there, so that a rerun resumes: the bool is
-/// true) or a fresh temporary folder that [`ddpg_done`] removes.
+/// true) or a fresh temporary folder (emptied first) that [`ddpg_done`] removes.
 fn ddpg_dir(name: &str, quick: bool, work: Option<&std::path::Path>) -> (std::path::PathBuf, bool) {
     match work {
         Some(w) => (w.to_path_buf(), true),
-        None => (
-            std::env::temp_dir().join(format!("mfrl-paper-{name}-{}-{quick}", std::process::id())),
-            false,
-        ),
+        None => {
+            // removed first: a folder left by a killed run of an earlier process with the same id
+            // would otherwise be resumed
+            let d = std::env::temp_dir()
+                .join(format!("mfrl-paper-{name}-{}-{quick}", std::process::id()));
+            let _ = std::fs::remove_dir_all(&d);
+            (d, false)
+        }
     }
 }
 

@@ -135,6 +135,7 @@ fn malformed_toml() {
         .to_string();
     assert!(e.contains("lamda"), "unknown fields are rejected: {e}");
     let dir = std::env::temp_dir().join(format!("mfrl-bad-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let f = dir.join("bad.toml");
     std::fs::write(&f, "[cyber\n").unwrap();

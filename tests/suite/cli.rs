@@ -56,6 +56,7 @@ fn solve_contract() {
 #[test]
 fn reference_contract() {
     let dir = std::env::temp_dir().join(format!("mfrl-ref-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let cfg = dir.join("ref.toml");
     std::fs::write(
@@ -197,6 +198,7 @@ fn paper_checks_writes_reports() {
     assert_eq!(c3["ours"], "reused");
     // a check that is not one is refused, naming the flag and the list, before anything is written
     let bad = std::env::temp_dir().join(format!("mfrl-pc-bad-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&bad);
     let out = Command::new(env!("CARGO_BIN_EXE_mfrl"))
         .args([
             "paper-checks",
@@ -222,6 +224,7 @@ fn paper_checks_writes_reports() {
 #[test]
 fn ergodic_contract() {
     let dir = std::env::temp_dir().join(format!("mfrl-erg-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
     let o = json(&["ergodic", "--grid", "32", "--out", dir.to_str().unwrap()]);
     assert!(
         dir.join("run.json").exists(),

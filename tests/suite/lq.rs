@@ -689,6 +689,7 @@ fn lq_files_are_recognised() {
 #[test]
 fn run_gradient_writes_its_files() {
     let dir = std::env::temp_dir().join(format!("mfrl-lq-gradient-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
     let args = lq::GradientArgs {
         method: "exact".into(),
         iterations: 50,

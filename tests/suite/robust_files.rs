@@ -631,6 +631,7 @@ fn robust_profile_uses_the_files_metric() {
 fn a_configs_robust_section_declares_the_builtin_models_ball() {
     let noise = "[cyber.common_noise]\nv_h = [0.3, 0.6, 0.9]\nprob = [0.25, 0.5, 0.25]\n";
     let dir = std::env::temp_dir().join(format!("mfrl-config-robust-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let cfg = |name: &str, extra: &str| {
         let p = dir.join(name);
@@ -676,6 +677,7 @@ fn a_configs_robust_section_declares_the_builtin_models_ball() {
 #[test]
 fn sweep_radius_flag_is_checked() {
     let out = std::env::temp_dir().join(format!("mfrl-sweep-radius-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
     let out = out.to_str().unwrap();
     let base = [
         "sweep",
