@@ -442,3 +442,102 @@ fn the_candidate_solves_the_interpolated_problem() {
         );
     }
 }
+
+/// Two feedbacks on two states: feedback 0 stays and earns μ₀; feedback 1 moves all the mass to
+/// the second state and earns μ₀ + b. On the fine grid Š_1 (the two vertices) with γ = ½, the
+/// myopic policy is feedback 1 at both vertices, and after its evaluation feedback 0 beats it at
+/// the first vertex by ½ − b (W(e₂) = 2b, W(e₁) = 1 + 2b).
+struct Margin {
+    b: f64,
+}
+
+impl MeanFieldModel for Margin {
+    fn n_states(&self) -> usize {
+        2
+    }
+    fn n_actions(&self) -> usize {
+        2
+    }
+    fn n_feedbacks(&self) -> usize {
+        2
+    }
+    fn noise_probs(&self) -> &[f64] {
+        &[1.0]
+    }
+    fn gamma(&self) -> f64 {
+        0.5
+    }
+    fn step(&self, mu: &[f64], j: usize, _e: usize, out: &mut [f64]) {
+        if j == 0 {
+            out.copy_from_slice(mu);
+        } else {
+            out.copy_from_slice(&[0.0, 1.0]);
+        }
+    }
+    fn reward(&self, mu: &[f64], j: usize) -> f64 {
+        mu[0] + if j == 1 { self.b } else { 0.0 }
+    }
+    fn reward_bound(&self) -> f64 {
+        2.0
+    }
+}
+
+/// Policy iteration's improvement rule, at its margin: the current feedback is replaced only where
+/// the greedy one beats it by more than 1e-13·(1 + |Q|) (a tie, or a gain within the margin, keeps
+/// it, so that rounding cannot make the policy cycle). Stopped after one evaluation, the status
+/// says whether it changed (MaxIterations) or not (Converged). The gain ½ − b is swept one ulp of b
+/// at a time across the margin, so that it takes every value the rounding allows there, the margin
+/// itself included; the rule's side is read from the values the build returns, with the
+/// arithmetic of the build (one vertex's interpolation is its value, with weight 1).
+#[test]
+fn policy_iteration_improves_only_beyond_its_margin() {
+    use mfrl::exact::reference::InterpolatedPolicy;
+    use mfrl::exact::Status;
+    let (e1, e2) = ([1.0, 0.0], [0.0, 1.0]);
+    let (mut tie, mut within, mut at, mut beyond) = (0, 0, 0, 0);
+    let mut check = |b: f64| {
+        let m = Margin { b };
+        let w = InterpolatedPolicy::build(&m, 1, 1).unwrap();
+        assert_eq!(w.iterations, 1);
+        let current = m.reward(&e1, 1) + 0.5 * w.value(&e2);
+        let best = m.reward(&e1, 0) + 0.5 * w.value(&e1);
+        let margin = 1e-13 * (1.0 + current.abs());
+        let improves = best > current + margin;
+        let want = if improves {
+            Status::MaxIterations
+        } else {
+            Status::Converged
+        };
+        assert_eq!(
+            w.status,
+            want,
+            "b = {b:e}: gain {:e}, margin {margin:e}",
+            best - current
+        );
+        if best == current {
+            tie += 1;
+        } else if best == current + margin {
+            at += 1;
+        } else if best > current && !improves {
+            within += 1;
+        } else if improves {
+            beyond += 1;
+        }
+    };
+    // an exact tie (b = ½: both are worth 2) keeps feedback 1, the first maximiser being 0
+    check(0.5);
+    // the gain swept from 0.9 to 1.1 of the margin (≈ 3e-13 at |Q| ≈ 2), one ulp of b a step
+    let mut b = 0.5 - 0.9 * 3e-13;
+    while b > 0.5 - 1.1 * 3e-13 {
+        check(b);
+        b = f64::from_bits(b.to_bits() - 1);
+    }
+    // a gain of a third of the margin, and of 1e-6
+    check(0.5 - 1e-13);
+    check(0.5 - 1e-6);
+    // every side of the rule was reached
+    assert!(
+        tie >= 1 && at >= 1 && within >= 100 && beyond >= 100,
+        "{tie} {at} {within} {beyond}"
+    );
+}
