@@ -3,7 +3,9 @@
 //! distribution (ns); one sweep of robust VI (the exact dual, and the peer's λ grid) beside the
 //! nominal sweep on the cyber model with a three-outcome noise (src/exact/robust.rs); whole
 //! solves of robust VI against nominal VI on the same grid for the peer's SIS (Š_12) and SEIR
-//! (Š_8) benchmarks; robust MFQ's Q-updates per second (src/learn/robust_mfq.rs).
+//! (Š_8) benchmarks; robust MFQ's Q-updates per second (src/learn/robust_mfq.rs); the tabulation
+//! of the projected cyber problem on Š_20, beside the same loop of rewards, steps and the
+//! model-contract check alone, and without the check (its cost, src/model/mod.rs `check_pair`).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use std::hint::black_box;
@@ -150,8 +152,50 @@ fn robust_mfq_updates(c: &mut Criterion) {
     g.finish();
 }
 
+/// `ProjectedMdp::build` on Š_20 (one thread, as the loops beside it), and its loop of
+/// rewards and steps over every (μ̌, ã, e) with and without `check_pair`.
+fn tabulate(c: &mut Criterion) {
+    use mfrl::model::MeanFieldModel;
+    let m = Cyber::default_model();
+    let grid = SimplexGrid::new(20, 4).unwrap();
+    let pairs = (grid.size() * m.n_feedbacks()) as u64;
+    let mut g = c.benchmark_group("tabulate_cyber_n20");
+    g.throughput(Throughput::Elements(pairs));
+    g.sample_size(20);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    g.bench_function("build", |b| {
+        b.iter(|| pool.install(|| ProjectedMdp::build(&m, grid.clone()).unwrap()))
+    });
+    let points: Vec<Vec<f64>> = (0..grid.size()).map(|i| grid.point(i)).collect();
+    let mut out = [0.0; 4];
+    for check in [false, true] {
+        let name = if check { "steps_checked" } else { "steps_only" };
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                let mut acc = 0.0;
+                for mu in &points {
+                    for j in 0..m.n_feedbacks() {
+                        let r = m.reward(mu, j);
+                        m.step(mu, j, 0, &mut out);
+                        if check {
+                            mfrl::model::check_pair(&m, mu, j, r, 0, &out).unwrap();
+                        }
+                        acc += r + out[0];
+                    }
+                }
+                black_box(acc)
+            })
+        });
+    }
+    g.finish();
+}
+
 criterion_group!(
     benches,
+    tabulate,
     vi_sweep,
     projection,
     robust_sweep,

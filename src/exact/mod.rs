@@ -52,7 +52,9 @@ pub struct ProjectedMdp {
 }
 
 impl ProjectedMdp {
-    /// Tabulates `model` on `grid`.
+    /// Tabulates `model` on `grid`, checking the model against its contract as it goes
+    /// ([`crate::model::check_contract`], and [`crate::model::check_pair`] at every pair): a model
+    /// outside it is refused by name, since every bound computed from the tables would rest on it.
     pub fn build<M: MeanFieldModel + ?Sized>(model: &M, grid: SimplexGrid) -> Result<Self> {
         Self::build_with_projection(model, grid, |g, mu| g.project_rank(mu))
     }
@@ -73,6 +75,7 @@ impl ProjectedMdp {
                 format!("the model's number of states ({d})"),
             ));
         }
+        crate::model::check_contract(model)?;
         let nj = model.n_feedbacks();
         let probs = model.noise_probs().to_vec();
         let k = probs.len();
@@ -90,15 +93,21 @@ impl ProjectedMdp {
                 let mut next = Vec::with_capacity(nj * k);
                 let mut rew = Vec::with_capacity(nj);
                 for j in 0..nj {
-                    rew.push(model.reward(&mu, j));
+                    let r = model.reward(&mu, j);
+                    rew.push(r);
                     for e in 0..k {
                         model.step(&mu, j, e, &mut out[..d]);
+                        crate::model::check_pair(model, &mu, j, r, e, &out[..d])?;
                         next.push(project(&grid, &out[..d]) as u32);
                     }
                 }
-                (next, rew)
+                Ok((next, rew))
             })
-            .collect();
+            .collect::<Vec<Result<_>>>()
+            // the first breach in the grid's order, whichever thread found it (the same message
+            // every run)
+            .into_iter()
+            .collect::<Result<_>>()?;
         let mut next = Vec::with_capacity(grid.size() * nj * k);
         let mut reward = Vec::with_capacity(grid.size() * nj);
         for (n, r) in rows {

@@ -586,3 +586,74 @@ pub fn check_noise(param: &str, probs: &[f64]) -> crate::Result<()> {
     }
     Ok(())
 }
+
+/// Checks the model-wide part of the [`MeanFieldModel`] contract that the exact solvers' bounds
+/// rest on: 1 ≤ |S| ≤ [`crate::simplex::MAX_STATES`], |Ã| ≥ 1, γ in (0, 1) (the contraction of
+/// eq. (8), without which ‖TW − W‖∞/(1 − γ) bounds nothing), the common-noise law a distribution,
+/// C_f finite and non-negative, and `reward_range` finite and inside [−C_f, C_f]. The built-in and
+/// declared models check these when they are built; a model written against the trait is checked
+/// here, by the solvers that tabulate it.
+pub fn check_contract<M: MeanFieldModel + ?Sized>(model: &M) -> crate::Result<()> {
+    use crate::Error;
+    let d = model.n_states();
+    if d == 0 || d > crate::simplex::MAX_STATES {
+        return Err(Error::range(
+            "model.n_states",
+            d,
+            format!("1..={}", crate::simplex::MAX_STATES),
+        ));
+    }
+    if model.n_feedbacks() == 0 {
+        return Err(Error::range("model.n_feedbacks", 0, "at least 1"));
+    }
+    crate::error::check_open("model.gamma", model.gamma(), 0.0, 1.0)?;
+    check_noise("model.noise", model.noise_probs())?;
+    let c = crate::error::check_nonneg("model.reward_bound", model.reward_bound())?;
+    let (lo, hi) = model.reward_range();
+    if !(lo.is_finite() && hi.is_finite() && -c <= lo && lo <= hi && hi <= c) {
+        return Err(Error::range(
+            "model.reward_range",
+            format!("({lo}, {hi})"),
+            format!("finite, lo ≤ hi, inside [−C_f, C_f] = [{}, {c}]", -c),
+        ));
+    }
+    Ok(())
+}
+
+/// Checks one tabulated pair against the contract: the reward f̃(μ, ã) finite and inside
+/// `reward_range` (the range behind the trivial bound and C_f behind every tail bound), and the
+/// step Φ^{ã,e}(μ) a point of the simplex (within 1e-9, [`crate::error::check_distribution`]).
+#[inline]
+pub fn check_pair<M: MeanFieldModel + ?Sized>(
+    model: &M,
+    mu: &[f64],
+    feedback: usize,
+    reward: f64,
+    e: usize,
+    next: &[f64],
+) -> crate::Result<()> {
+    let (lo, hi) = model.reward_range();
+    if !(lo..=hi).contains(&reward) {
+        return Err(crate::Error::range(
+            &format!("model reward f̃(μ, {feedback}) at μ = {mu:?}"),
+            reward,
+            format!("[{lo}, {hi}], the model's reward_range"),
+        ));
+    }
+    // the message is formatted only on a breach (formatting it every time was 40 times the step)
+    let d = model.n_states();
+    let (mut s, mut ok) = (0.0, next.len() == d);
+    for &x in next {
+        s += x;
+        // false for a negative entry and for NaN; an infinite one makes the sum fail
+        ok &= x >= 0.0;
+    }
+    if ok && (s - 1.0).abs() <= 1e-9 {
+        return Ok(());
+    }
+    crate::error::check_distribution(
+        &format!("model step Φ^({feedback},{e})(μ) at μ = {mu:?}"),
+        next,
+        d,
+    )
+}

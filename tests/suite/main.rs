@@ -24,6 +24,7 @@ mod lq;
 mod lq_learners;
 mod metrics;
 mod mfq;
+mod model_contract;
 mod model_source;
 mod nn;
 mod particles;
