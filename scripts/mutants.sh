@@ -294,7 +294,22 @@ lock_tree() {
   fi
 }
 
+# The tools, checked before anything is listed: without cargo mutants, `--list` prints nothing
+# (its error went to /dev/null), and `resume` once answered "no mutants to resume" on a fresh
+# machine for a scope with 188 left
+need_tools() {
+  local t
+  for t in cargo-mutants cargo-nextest; do
+    if ! command -v "$t" >/dev/null; then
+      echo "$t is not installed here: cargo install --locked $t (see the header)" >&2; exit 2
+    fi
+  done
+}
+
 cmd=${1:-}
+case $cmd in
+  run|rerun|resume|record-partial|diff|list) need_tools ;;
+esac
 case $cmd in
   run|rerun|resume|record-partial|diff) lock_tree ;;
 esac
@@ -388,7 +403,9 @@ case $cmd in
     dest="proofs/mutation/$scope"
     grep -qx 'shard partial' "$dest/run.txt" 2>/dev/null || { echo "$scope has no partial run to resume" >&2; exit 2; }
     fargs=(); for f in $(scope_line "$scope" | cut -d'|' -f2); do fargs+=(--file "$f"); done
-    cargo mutants --list "${fargs[@]}" 2>/dev/null |
+    # a listing that fails (a file that does not parse) stops here instead of listing nothing
+    all=$(cargo mutants --list "${fargs[@]}") || { echo "cargo mutants --list failed" >&2; exit 2; }
+    printf '%s\n' "$all" |
       { grep -vxF -f <(cat "$dest"/{caught,missed,timeout,unviable}.txt) || true; } |
       retest "$scope" resume ;;
   record-partial)
