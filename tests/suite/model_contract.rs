@@ -21,6 +21,9 @@ struct Custom {
     /// A step that leaves the simplex at the second vertex: its mass times this (1 keeps it on).
     leak: f64,
     feedbacks: usize,
+    /// |S| as reported (the step and reward use the first two states only, so any other value is
+    /// for the model-wide check alone).
+    states: usize,
 }
 
 fn valid() -> Custom {
@@ -32,12 +35,13 @@ fn valid() -> Custom {
         scale: 1.0,
         leak: 1.0,
         feedbacks: 2,
+        states: 2,
     }
 }
 
 impl MeanFieldModel for Custom {
     fn n_states(&self) -> usize {
-        2
+        self.states
     }
     fn n_actions(&self) -> usize {
         2
@@ -201,4 +205,42 @@ fn a_model_without_feedbacks_is_refused() {
         ..valid()
     });
     assert!(e.contains("`model.n_feedbacks`"), "{e}");
+}
+
+/// The model-wide check at its edges, called directly: |S| from 1 to MAX_STATES, one feedback,
+/// and a reward range that is a single value, or the whole of [−C_f, C_f].
+#[test]
+fn the_contract_is_checked_at_its_edges() {
+    use mfrl::model::check_contract;
+    use mfrl::simplex::MAX_STATES;
+    for states in [1, 2, MAX_STATES] {
+        check_contract(&Custom { states, ..valid() }).unwrap();
+    }
+    for states in [0, MAX_STATES + 1] {
+        let e = check_contract(&Custom { states, ..valid() })
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`model.n_states`") && e.contains(&format!("1..={MAX_STATES}")),
+            "{states}: {e}"
+        );
+    }
+    for range in [(0.3, 0.3), (-1.0, 1.0), (-1.0, -1.0), (1.0, 1.0)] {
+        check_contract(&Custom {
+            range: Some(range),
+            feedbacks: 1,
+            ..valid()
+        })
+        .unwrap();
+    }
+    // just outside [−C_f, C_f] at either end
+    for range in [(-1.0 - 1e-15, 1.0), (-1.0, 1.0 + 1e-15)] {
+        let e = check_contract(&Custom {
+            range: Some(range),
+            ..valid()
+        })
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("`model.reward_range`"), "{range:?}: {e}");
+    }
 }
