@@ -60,6 +60,7 @@ mfq|src/learn/mfq.rs|mfq|learners
 nn|src/learn/nn.rs src/learn/kernels.rs|nn|kernels|ddpg
 formula|src/model/formula/mod.rs src/model/formula/interval.rs|formula|interval|declared|cli_models
 declared|src/model/declared/checks.rs src/model/declared/lipschitz.rs src/model/declared/compile.rs|declared|cli_models
+model|src/model/mod.rs|model_contract|cyber|declared
 EOF
 )
 
@@ -89,7 +90,7 @@ MUTANTS_CPU=$(cpu_line)
 # against 25-70 s at opt-level 1 and the tests take a few seconds more; 1 (the profile's) for the
 # others, whose tests run about 10x slower at 0 (proofs/mutation.md, "Cost per mutant"). run.txt
 # records the level of each run, re-test and resume.
-OPT0_SCOPES="simplex formula declared"
+OPT0_SCOPES="simplex formula declared model"
 opt_level() { case " $OPT0_SCOPES " in *" $1 "*) echo 0 ;; *) echo 1 ;; esac; }
 
 # link_failure_check OUT: fails when a build in the run (the baseline's or a mutant's) failed at the
