@@ -347,3 +347,75 @@ fn robust_reference_refuses_the_rollout_method() {
         .expect("refused");
     assert!(e.to_string().contains("reference.method"), "{e}");
 }
+
+/// The robust fine grid's W solves its interpolated problem W(μ̌) = max_ã f̃(μ̌, ã) + γ 𝒲(I[W] ∘
+/// Φ^{ã,·}(μ̌)), checked by a residual recomputed here with the primal transport LP (clarabel,
+/// apart from the dual the candidate uses) and the grid's interpolation of the model's step. The
+/// LP's value is within 2e-12·spread + 8ε|W| of the exact one (examples/transport_lp_accuracy.rs),
+/// so with |W| < 1 here the recomputed residual is within 2e-12 of the true one. After one sweep
+/// of value iteration the residual is far from that (measured 0.122), and `stop_bound` is it over
+/// 1 − γ (measured: the same bits); at the certified stop (γ/(1−γ)‖V_{k+1} − V_k‖∞ ≤ 1e-10,
+/// Converged) the residual is at most (1 − γ)/γ·1e-10 (measured 1.20e-11 against 1.49e-11) and
+/// the stop bound is it over 1 − γ (measured 4e-16 apart). On noisy cyber (three outcomes), the
+/// ball of radius 0.3, Š_4.
+#[test]
+fn the_robust_candidate_solves_its_interpolated_problem() {
+    use mfrl::exact::reference::InterpolatedPolicy;
+    use mfrl::exact::robust::WorstCase;
+    use mfrl::exact::Status;
+    use mfrl::simplex::SimplexGrid;
+    let m = super::robust::noisy_cyber();
+    let a = ball(0.3);
+    let (cost, budget) = (a.cost(), a.budget());
+    let n = 4;
+    let grid = SimplexGrid::new(n, 4).unwrap();
+    let g = m.gamma();
+    let residual = |values: &[f64]| {
+        let mut out = [0.0; 4];
+        let mut res = 0.0f64;
+        for i in 0..grid.size() {
+            let mu = grid.point(i);
+            let best = (0..m.n_feedbacks())
+                .map(|j| {
+                    let v: Vec<f64> = (0..3)
+                        .map(|e| {
+                            m.step(&mu, j, e, &mut out);
+                            grid.interpolate(values, &out)
+                        })
+                        .collect();
+                    let lp = worst_case_lp(m.noise_probs(), &v, &cost, budget, 1e-12).unwrap();
+                    m.reward(&mu, j) + g * lp.value
+                })
+                .fold(f64::NEG_INFINITY, f64::max);
+            res = res.max((best - values[i]).abs());
+        }
+        res
+    };
+    let build = |max_iter| {
+        let worst = WorstCase::new(m.noise_probs(), &a).unwrap();
+        InterpolatedPolicy::build_robust(&m, n, worst, 1e-10, max_iter).unwrap()
+    };
+    let w1 = build(1);
+    assert_eq!(w1.status, Status::MaxIterations);
+    let r1 = residual(&w1.values);
+    assert!(r1 > 1e-2, "{r1:e}");
+    let lp = 2e-12;
+    assert!(w1.values.iter().all(|v| v.abs() < 1.0));
+    assert!(
+        (w1.stop_bound - r1 / (1.0 - g)).abs() <= lp / (1.0 - g),
+        "{} vs {}",
+        w1.stop_bound,
+        r1 / (1.0 - g)
+    );
+    let w = build(100_000);
+    assert_eq!(w.status, Status::Converged);
+    let r = residual(&w.values);
+    assert!(w.values.iter().all(|v| v.abs() < 1.0));
+    assert!(r <= 1e-10 * (1.0 - g) / g + lp, "{r:e}");
+    assert!(
+        (w.stop_bound - r / (1.0 - g)).abs() <= lp / (1.0 - g),
+        "{} vs {}",
+        w.stop_bound,
+        r / (1.0 - g)
+    );
+}
