@@ -587,3 +587,47 @@ fn a_nan_fine_grid_is_failed_not_converged() {
     assert_eq!(w.status, Status::Failed);
     assert!(w.iterations <= 2, "{}", w.iterations);
 }
+
+/// The certificate's truncation is its formula: the horizon H = `truncation_horizon(γ, C_f,
+/// truncation)` and the tail γ^H·C_f/(1−γ), recomputed here by H multiplications (each rounds by
+/// at most half an ulp, so the two agree to H·2⁻⁵³ ≈ 2e-14 relative at H = 202; measured 5e-15),
+/// below the setting's `truncation`; with the tail δ the bound is (residual + (1+γ)δ)/(1−γ) + δ,
+/// no Monte-Carlo error without common noise. On cyber (γ = 0.8706, C_f = 0.16) at the default
+/// truncation 1e-12 (H = 202) and at 1e-4 (H = 69), for a constant feedback.
+#[test]
+fn the_certificates_truncation_is_its_formula() {
+    use mfrl::exact::reference::truncation_horizon;
+    let m = Cyber::default_model();
+    let (g, c) = (m.gamma(), m.reward_bound());
+    for truncation in [ReferenceSettings::default().truncation, 1e-4] {
+        let s = ReferenceSettings {
+            sample_grid: 2,
+            sample_random: 2,
+            truncation,
+            sup: mfrl::supremum::SupSettings {
+                starts: 1,
+                max_evals: 4,
+                ..ReferenceSettings::default().sup
+            },
+            ..ReferenceSettings::default()
+        };
+        let cert = certify(&m, |_| 3, &s).unwrap();
+        let h = truncation_horizon(g, c, truncation);
+        assert_eq!(cert.horizon, h);
+        let tail = (0..h).fold(c / (1.0 - g), |t, _| t * g);
+        assert!(
+            (cert.truncation_error - tail).abs() <= 1e-13 * tail,
+            "{} vs {tail}",
+            cert.truncation_error
+        );
+        assert!(cert.truncation_error < truncation && tail > 0.0);
+        assert_eq!(cert.max_std_error, 0.0);
+        let d = tail;
+        let want = (cert.residual + (1.0 + g) * d) / (1.0 - g) + d;
+        assert!(
+            (cert.bound - want).abs() <= 1e-12 * want,
+            "{} vs {want}",
+            cert.bound
+        );
+    }
+}
