@@ -631,3 +631,102 @@ fn the_certificates_truncation_is_its_formula() {
         );
     }
 }
+
+/// Cyber with discount `gamma`, and light residual settings for the sample `grid` and `random`
+/// points (one climb of at most 4 evaluations).
+fn cyber_at(gamma: f64) -> mfrl::model::cyber::Cyber {
+    mfrl::model::cyber::CyberParams {
+        gamma: Some(gamma),
+        ..Default::default()
+    }
+    .build()
+    .unwrap()
+}
+
+fn light(grid: usize, random: usize, truncation: f64) -> ReferenceSettings {
+    ReferenceSettings {
+        fine_grid: 2,
+        sample_grid: grid,
+        sample_random: random,
+        truncation,
+        sup: mfrl::supremum::SupSettings {
+            starts: 1,
+            max_evals: 4,
+            ..ReferenceSettings::default().sup
+        },
+        ..ReferenceSettings::default()
+    }
+}
+
+/// The rollout method is refused where its residual's rollouts would take more than 10¹¹ steps in
+/// all, H·(|Ã| + 1)·(sample points), naming `reference.method` and the count: on cyber at
+/// γ = 0.9999 (H = 350 072 at the default truncation 1e-12, by its formula), with a sample just over the cap (work
+/// 1.03·10¹¹, which a cap computed with |Ã| or |Ã| − 1 flows in place of |Ã| + 1 would accept). The
+/// side just under the cap is not tested: it would roll out 10¹¹ steps.
+#[test]
+fn the_rollout_method_is_refused_beyond_its_work() {
+    use mfrl::exact::reference::{truncation_horizon, ReferenceMethod};
+    let m = cyber_at(0.9999);
+    let base = ReferenceSettings::default().truncation;
+    let h = truncation_horizon(m.gamma(), m.reward_bound(), base) as f64;
+    let flows = (m.n_feedbacks() + 1) as f64;
+    // Š_2 on four states has 10 points
+    let random = (1.03e11 / (h * flows)).ceil() as usize - 10;
+    let work = h * flows * (10 + random) as f64;
+    assert!(
+        work > 1e11 && work * (flows - 1.0) / flows <= 1e11,
+        "{work:e}"
+    );
+    let s = ReferenceSettings {
+        method: ReferenceMethod::Rollout,
+        ..light(2, random, base)
+    };
+    let e = Reference::build(&m, &s).err().expect("refused").to_string();
+    assert!(
+        e.contains("`reference.method`")
+            && e.contains(&format!("H = {h} steps each, about {work:.1e} steps")),
+        "{e}"
+    );
+}
+
+/// Method `auto` rolls out up to H = ROLLOUT_MAX_HORIZON steps and takes the interpolated value,
+/// saying why, beyond: on cyber at γ = 0.999 with the truncation found by bisection so that H is
+/// exactly 20 000, then 20 001. The rollout's certificate has no note; the interpolated one says
+/// the rollouts would need H steps.
+#[test]
+fn auto_switches_to_the_interpolated_value_just_beyond_the_rollout_horizon() {
+    use mfrl::exact::reference::{truncation_horizon, CertificateLabel, ROLLOUT_MAX_HORIZON};
+    let m = cyber_at(0.999);
+    let (g, c) = (m.gamma(), m.reward_bound());
+    // the largest truncation whose horizon is at least h (the horizon falls as it grows)
+    let find = |h: usize| {
+        let (mut lo, mut hi) = (1e-300f64, 0.5f64);
+        for _ in 0..200 {
+            let mid = (lo * hi).sqrt();
+            if truncation_horizon(g, c, mid) >= h {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        lo
+    };
+    for (h, interpolated) in [
+        (ROLLOUT_MAX_HORIZON, false),
+        (ROLLOUT_MAX_HORIZON + 1, true),
+    ] {
+        let t = find(h);
+        assert_eq!(truncation_horizon(g, c, t), h, "{t:e}");
+        let r = Reference::build(&m, &light(1, 0, t)).unwrap();
+        let cert = &r.certificate;
+        if interpolated {
+            assert_eq!(cert.label, CertificateLabel::InterpolatedValue);
+            let note = cert.note.as_deref().unwrap_or("");
+            assert!(note.contains(&format!("H = {h} steps")), "{note}");
+        } else {
+            assert_eq!(cert.label, CertificateLabel::ExactRollout);
+            assert_eq!(cert.horizon, h);
+            assert!(cert.note.is_none(), "{:?}", cert.note);
+        }
+    }
+}
