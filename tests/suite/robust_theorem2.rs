@@ -298,8 +298,9 @@ sample_random = 10
 }
 
 /// `mfrl reference --radius`: the robust reference, its projected values robust value
-/// iteration's (those `solve --radius` prints, to its stop), its ball in the report, and its
-/// values below the nominal reference's (the worst law in the ball is no better than p̂).
+/// iteration's (those `solve --radius` prints, to its stop), its ball in the report, its
+/// values below the nominal reference's (the worst law in the ball is no better than p̂), and on
+/// both the projected gap the projected value less the reference's.
 #[test]
 fn reference_cli_takes_the_ball() {
     let run = |args: &[&str]| -> serde_json::Value {
@@ -328,6 +329,15 @@ fn reference_cli_takes_the_ball() {
             n["points"][k]["bound"].as_f64().unwrap(),
         );
         assert!(v <= vn + b + bn, "robust {v} above nominal {vn}");
+        // the gap printed is the projected value less the reference's, on both (JSON keeps the
+        // floats' bits)
+        for (q, w) in [(p, v), (&n["points"][k], vn)] {
+            let (qv, gap) = (
+                q["projected_value"].as_f64().unwrap(),
+                q["projected_gap"].as_f64().unwrap(),
+            );
+            assert_eq!(gap, qv - w, "{q}");
+        }
     }
     // at the interior start the ball costs more than both bounds
     let gap = n["points"][0]["value"].as_f64().unwrap() - pts[0]["value"].as_f64().unwrap();
