@@ -15,7 +15,7 @@ fn small(fine: usize) -> ReferenceSettings {
     }
 }
 
-/// The default cyber reference certifies itself to better than 1e-9.
+/// The default cyber reference certifies itself to better than 1e-9, and its Q to γ times that.
 #[test]
 fn cyber_reference_is_tight() {
     let m = Cyber::default_model();
@@ -25,6 +25,9 @@ fn cyber_reference_is_tight() {
         mfrl::exact::reference::CertificateLabel::ExactRollout
     );
     assert!(r.certificate.bound < 1e-9, "{:?}", r.certificate);
+    // Q's bound is γ times V's: the backup f̃ + γ E V(Φ) is γ-Lipschitz in V (sup norm)
+    assert_eq!(r.q_bound(), m.gamma() * r.certificate.bound);
+    assert!(r.q_bound() > 0.0 && r.q_bound() < r.certificate.bound);
 }
 
 /// V of a constant feedback by a plain loop over the model's step and reward (no common noise),
