@@ -429,3 +429,63 @@ fn the_robust_candidate_solves_its_interpolated_problem() {
         r / (1.0 - g)
     );
 }
+
+/// The robust reference's two value iterations stop at the tolerance its docs give,
+/// 1e-12·(1 + C_f/(1−γ)): the fine grid's (`Reference::build_with`) and the projected grid's of its
+/// report (`reference_report_of`), each the same bits as the iteration run here with that
+/// tolerance, and the fine grid's stop bound below it. The test's edge is checked too: half the
+/// tolerance, or twice it, gives other bits (the stop moves by several sweeps). Noisy cyber, the
+/// ball of radius 0.3, a fine grid Š_6 and a projected grid Š_8.
+#[test]
+fn the_robust_reference_iterates_to_its_documented_tolerance() {
+    use mfrl::exact::reference::{
+        reference_report_of, InterpolatedPolicy, ReferenceSettings, ROBUST_MAX_SWEEPS,
+    };
+    use mfrl::exact::robust::{robust_value_iteration, RobustMdp, WorstCase};
+    use mfrl::exact::Status;
+    use mfrl::model::cyber::CYBER_INITS;
+    use mfrl::simplex::SimplexGrid;
+    let m = super::robust::noisy_cyber();
+    let a = ball(0.3);
+    let g = m.gamma();
+    let tol = 1e-12 * (1.0 + m.reward_bound() / (1.0 - g));
+    let s = ReferenceSettings {
+        fine_grid: 6,
+        sample_grid: 2,
+        sample_random: 4,
+        sup: light_sup(),
+        ..quick_reference()
+    };
+    let r = Reference::build_with(&m, &s, Some(&a)).unwrap();
+    let fine = |t: f64| {
+        let worst = WorstCase::new(m.noise_probs(), &a).unwrap();
+        InterpolatedPolicy::build_robust(&m, 6, worst, t, ROBUST_MAX_SWEEPS).unwrap()
+    };
+    let w = fine(tol);
+    assert_eq!(r.policy.status, Status::Converged);
+    assert_eq!(r.policy.iterations, w.iterations);
+    assert_eq!(bits(&r.policy.values), bits(&w.values));
+    assert!(
+        r.policy.stop_bound <= tol,
+        "{:e} > {tol:e}",
+        r.policy.stop_bound
+    );
+    for t in [0.5 * tol, 2.0 * tol] {
+        assert_ne!(bits(&fine(t).values), bits(&w.values), "{t:e}");
+    }
+    let inits: Vec<Vec<f64>> = CYBER_INITS.iter().map(|x| x.to_vec()).collect();
+    let rep = reference_report_of(&r, &inits, 8).unwrap();
+    let grid = SimplexGrid::new(8, 4).unwrap();
+    let mdp = ProjectedMdp::build(&m, grid.clone()).unwrap();
+    let rmdp = RobustMdp::new(&mdp, a.clone()).unwrap();
+    let vi = |t: f64| robust_value_iteration(&rmdp, t, ROBUST_MAX_SWEEPS).values;
+    let (v, half, twice) = (vi(tol), vi(0.5 * tol), vi(2.0 * tol));
+    for (p, mu) in rep.points.iter().zip(&inits) {
+        let i = grid.project_rank(mu);
+        assert_eq!(p.projected_value.to_bits(), v[i].to_bits(), "{mu:?}");
+    }
+    assert!(inits.iter().any(|mu| {
+        let i = grid.project_rank(mu);
+        half[i] != v[i] && twice[i] != v[i]
+    }));
+}
