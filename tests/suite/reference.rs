@@ -54,12 +54,26 @@ fn no_constant_policy_beats_the_reference() {
     let m = Cyber::default_model();
     let r = Reference::build(&m, &small(24)).unwrap();
     let (h, bound) = (r.certificate.horizon, r.certificate.bound);
+    let mut nonzero = 0;
     for init in CYBER_INITS {
         let (v, _) = r.value(&init);
         let vals: Vec<f64> = (0..m.n_feedbacks())
             .map(|j| plain_value(&m, j, &init, h))
             .collect();
         let best = vals.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        // the reference acts by its candidate's greedy feedback, as an index and per state (the
+        // first state most significant); feedback 0 is not taken everywhere (measured: 8 at
+        // (1, 0, 0, 0), where only the first state's action acts at once; 0 at (0, 0, 0, 1),
+        // the first of the feedbacks that tie there)
+        let j = r.policy.action(&init);
+        assert_eq!(
+            mfrl::model::Policy::feedback(&r, &init),
+            mfrl::model::Feedback::Index(j)
+        );
+        let a = r.action(&init);
+        assert_eq!(a.len(), 4);
+        assert_eq!(mfrl::model::encode_feedback(&a, 2), j);
+        nonzero += usize::from(j != 0);
         for (j, vc) in vals.iter().enumerate() {
             assert!(*vc <= v + bound, "feedback {j} from {init:?}: {vc} > {v}");
         }
@@ -72,6 +86,7 @@ fn no_constant_policy_beats_the_reference() {
             "{init:?}: best constant {best} vs the reference {v} (bound {bound})"
         );
     }
+    assert!(nonzero >= 1, "the reference took feedback 0 at every start");
 }
 
 /// The Monte-Carlo certificate (a rollout over sampled noise paths, method `rollout`, cyber with
