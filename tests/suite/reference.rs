@@ -560,38 +560,9 @@ fn policy_iteration_improves_only_beyond_its_margin() {
     );
 }
 
-/// A model whose reward is NaN at every μ: a model written against the trait, outside its
-/// contract, which the fine grid's own tabulation does not check.
-struct NanReward;
-
-impl MeanFieldModel for NanReward {
-    fn n_states(&self) -> usize {
-        2
-    }
-    fn n_actions(&self) -> usize {
-        2
-    }
-    fn n_feedbacks(&self) -> usize {
-        2
-    }
-    fn noise_probs(&self) -> &[f64] {
-        &[1.0]
-    }
-    fn gamma(&self) -> f64 {
-        0.5
-    }
-    fn step(&self, mu: &[f64], _j: usize, _e: usize, out: &mut [f64]) {
-        out.copy_from_slice(mu);
-    }
-    fn reward(&self, _mu: &[f64], _j: usize) -> f64 {
-        f64::NAN
-    }
-    fn reward_bound(&self) -> f64 {
-        1.0
-    }
-}
-
-/// A fine grid whose rewards are NaN is not called converged: the greedy rule passes a NaN on
+/// A fine grid whose rewards are NaN is not called converged (the margin model with b = NaN:
+/// feedback 1's reward is NaN at every μ, a model outside its contract, which the fine grid's own
+/// tabulation does not check yet): the greedy rule passes a NaN on
 /// (`bellman::greedy`), so the first policy's evaluation is non-finite and the build stops there
 /// as Failed, with a NaN stop bound. (It does not reach the NaN guard after the loop,
 /// reference.rs:299: applied by hand, its `==` → `!=` mutant passes this test; see
@@ -600,7 +571,7 @@ impl MeanFieldModel for NanReward {
 fn a_nan_fine_grid_is_failed_not_converged() {
     use mfrl::exact::reference::InterpolatedPolicy;
     use mfrl::exact::Status;
-    let w = InterpolatedPolicy::build(&NanReward, 2, 10).unwrap();
+    let w = InterpolatedPolicy::build(&Margin { b: f64::NAN }, 2, 10).unwrap();
     assert!(w.stop_bound.is_nan(), "{}", w.stop_bound);
     assert_eq!(w.status, Status::Failed);
     assert!(w.iterations <= 2, "{}", w.iterations);
