@@ -60,7 +60,7 @@ mfq|src/learn/mfq.rs|mfq|learners
 nn|src/learn/nn.rs src/learn/kernels.rs|nn|kernels|ddpg
 formula|src/model/formula/mod.rs src/model/formula/interval.rs|formula|interval|declared|cli_models
 declared|src/model/declared/checks.rs src/model/declared/lipschitz.rs src/model/declared/compile.rs|declared|cli_models
-model|src/model/mod.rs|model_contract|cyber|declared
+model|src/model/mod.rs|model_core|model_contract
 EOF
 )
 

@@ -25,6 +25,7 @@ mod lq_learners;
 mod metrics;
 mod mfq;
 mod model_contract;
+mod model_core;
 mod model_source;
 mod nn;
 mod particles;
