@@ -191,8 +191,9 @@ fn the_uniformized_step_is_the_exponential_of_the_generator() {
             assert!((out[j] - want).abs() <= 1e-14, "{out:?}, entry {j}: {want}");
         }
     }
-    // no jumps: μ itself, with no 0/0 from the zero rate
-    let mu = [0.25, 0.5, 0.25];
+    // no jumps: μ itself, bit for bit, not renormalised (this μ's entries add up to 1 − 2⁻⁵³ in
+    // floats) and with no 0/0 from the zero rate
+    let mu = [0.7, 0.2, 0.1];
     let mut out = [9.0; 3];
     uniformized_step(&mu, &[0.0; 9], 0.3, &mut out);
     assert_eq!(out, mu);
@@ -200,6 +201,32 @@ fn the_uniformized_step_is_the_exponential_of_the_generator() {
     let r = [0.0, 0.0, 0.0, 0.6, -1.0, 0.4, 0.2, 0.3, -0.5];
     uniformized_step(&[1.0, 0.0, 0.0], &r, 0.4, &mut out);
     assert_eq!(out, [1.0, 0.0, 0.0]);
+}
+
+#[test]
+fn the_uniformized_step_takes_the_largest_number_of_states() {
+    // on MAX_STATES = 16 states, the chain that jumps at rate λ to a uniform state:
+    // R = λ(𝟙πᵀ − I), so μe^{tR} = e^{−λt}μ + (1 − e^{−λt})π
+    let d = mfrl::simplex::MAX_STATES;
+    let (lambda, t) = (1.3, 0.9);
+    let mut r = vec![lambda / d as f64; d * d];
+    for x in 0..d {
+        r[x * d + x] -= lambda;
+    }
+    let mut mu = vec![0.0; d];
+    mu[3] = 0.75;
+    mu[d - 1] = 0.25;
+    let mut out = vec![0.0; d];
+    uniformized_step(&mu, &r, t, &mut out);
+    let x = (-lambda * t).exp();
+    for y in 0..d {
+        let want = x * mu[y] + (1.0 - x) / d as f64;
+        assert!(
+            (out[y] - want).abs() <= 1e-15,
+            "entry {y}: {} against {want}",
+            out[y]
+        );
+    }
 }
 
 #[test]
@@ -223,9 +250,15 @@ fn the_kernel_of_a_generator_is_its_euler_step_or_its_exponential_row_by_row() {
     kernel_of_generator(r.as_flattened(), dt, false, &mut k);
     for x in 0..3 {
         for y in 0..3 {
-            let want = if x == y { 1.0 } else { 0.0 } + dt * r[x][y];
-            assert_eq!(k[3 * x + y], want, "Euler entry ({x}, {y})");
+            let identity = if x == y { 1.0 } else { 0.0 };
+            assert_eq!(
+                k[3 * x + y],
+                identity + dt * r[x][y],
+                "Euler entry ({x}, {y})"
+            );
         }
+        // a stochastic row (to rounding), since R's rows sum to 0
+        assert!((k[3 * x..3 * x + 3].iter().sum::<f64>() - 1.0).abs() <= 1e-15);
     }
     kernel_of_generator(r.as_flattened(), dt, true, &mut k);
     let e = expm3(r.map(|row| row.map(|v| v * dt)));
@@ -423,6 +456,15 @@ fn the_noise_sampler_draws_its_law_with_one_uniform() {
         let sigma = (p[i] * (1.0 - p[i]) / n as f64).sqrt();
         assert!((f - p[i]).abs() < 5.0 * sigma, "outcome {i}: {f}");
     }
+    // the draw u = 0 exactly (a generator whose next output is 0: from state 0 its step lands on
+    // the increment 2⁶⁴ + 1, whose two halves XOR to 0) does not draw an outcome of probability 0:
+    // outcome i is drawn for u in [p₀ + … + p_{i−1}, p₀ + … + p_i), an empty set when p_i = 0
+    let zero: Pcg64 =
+        serde_json::from_str(r#"{"state": 0, "increment": 18446744073709551617}"#).unwrap();
+    assert_eq!(zero.clone().random::<f64>(), 0.0);
+    assert_eq!(sample_outcome(&[0.0, 1.0], &mut zero.clone()), 1);
+    assert_eq!(sample_outcome(&[0.0, 0.0, 0.5, 0.5], &mut zero.clone()), 2);
+    assert_eq!(sample_outcome(&[0.5, 0.5], &mut zero.clone()), 0);
     // a law whose partial sums end below 1 gives the rest to its last outcome
     let mut count = [0usize; 4];
     for _ in 0..20_000 {
@@ -478,6 +520,7 @@ fn a_pair_is_checked_by_its_fast_path_as_by_the_full_check() {
         &[0.5, 0.5][..],
         &[0.2, 0.3, 0.6][..],
         &[0.2, f64::INFINITY, 0.5][..],
+        &[0.0, 0.0, 0.0][..],
     ] {
         let e = check_pair(&m, &mu, 1, 0.1, 1, next)
             .unwrap_err()
