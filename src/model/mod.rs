@@ -189,8 +189,8 @@ pub struct LipschitzBounds {
 
 /// μ e^{ΔtR} for a generator R (row-major d × d, rows summing to 0): uniformization with rate
 /// q ≥ max exit rate, split into ⌈qΔt⌉ sub-steps of qΔt ≤ 1 so that the Poisson weights never
-/// underflow; the series of each sub-step is cut when its tail is below 1e-17 and the truncated
-/// mass renormalised. All terms are non-negative, so the result is stochastic to rounding.
+/// underflow; the series of each sub-step stops once its tail is at most 1e-17 (or at 200 terms)
+/// and the truncated mass is renormalised. All terms are non-negative: stochastic to rounding.
 pub fn uniformized_step(mu: &[f64], r: &[f64], dt: f64, out: &mut [f64]) {
     use crate::simplex::MAX_STATES;
     let d = mu.len();
