@@ -476,8 +476,17 @@ fn the_noise_sampler_draws_its_law_with_one_uniform() {
 
 #[test]
 fn stream_seeds_have_fixed_bits() {
-    // computed by an independent implementation of the documented mix (splitmix64 over the parts,
-    // in Python with explicit 64-bit masks): a change here changes every Monte-Carlo estimate
+    // computed by an independent implementation of the documented mix (splitmix64 over the parts)
+    // in Python, with explicit 64-bit masks; a change here changes every Monte-Carlo estimate:
+    //   M = 2**64 - 1
+    //   def ss(parts):
+    //       h = 0x9e3779b97f4a7c15
+    //       for p in parts:
+    //           h ^= (p + 0x9e3779b97f4a7c15 + ((h << 6) & M) + (h >> 2)) & M
+    //           z = ((h ^ (h >> 30)) * 0xbf58476d1ce4e5b9) & M
+    //           z = ((z ^ (z >> 27)) * 0x94d049bb133111eb) & M
+    //           h = z ^ (z >> 31)
+    //       return h
     assert_eq!(stream_seed(&[]), 0x9e37_79b9_7f4a_7c15);
     assert_eq!(stream_seed(&[0]), 0xac21_48d9_c5bb_8f75);
     assert_eq!(stream_seed(&[1]), 0xa5c9_1e07_585a_c29e);
