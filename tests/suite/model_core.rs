@@ -5,7 +5,6 @@
 //! noise sampler's law, the stream seeds' bits, and the fast path of the contract's pair check.
 //! These run in a few milliseconds each, so they are the `model` mutation scope's tests.
 
-use mfrl::model::cyber::{CommonNoise, CyberParams, Scheme};
 use mfrl::model::{
     check_noise, check_pair, decode_feedback, encode_feedback, horizon_steps, kernel_of_generator,
     n_feedbacks, non_finite_action, sample_outcome, stream_seed, uniformized_step, ConstantPolicy,
@@ -272,23 +271,11 @@ fn the_kernel_of_a_generator_is_its_euler_step_or_its_exponential_row_by_row() {
     }
 }
 
-fn noisy_cyber() -> mfrl::model::cyber::Cyber {
-    CyberParams {
-        scheme: Scheme::Expm,
-        common_noise: Some(CommonNoise {
-            v_h: vec![0.2, 0.9],
-            prob: vec![0.3, 0.7],
-        }),
-        ..CyberParams::default()
-    }
-    .build()
-    .unwrap()
-}
-
 #[test]
 fn the_relaxed_simulator_is_the_relaxed_model_at_the_clipped_action_and_a_sampled_outcome() {
-    let model = noisy_cyber();
-    let sim = Relaxed::new(noisy_cyber()).unwrap();
+    // cyber with a common noise of three outcomes on v_H
+    let model = super::robust::noisy_cyber();
+    let sim = Relaxed::new(super::robust::noisy_cyber()).unwrap();
     assert_eq!((sim.state_dim(), sim.action_dim()), (4, 4));
     assert_eq!(sim.action_bounds(), (0.0, 1.0));
     assert_eq!(sim.gamma(), model.gamma());
@@ -297,7 +284,7 @@ fn the_relaxed_simulator_is_the_relaxed_model_at_the_clipped_action_and_a_sample
     let m = [0.1, 0.2, 0.3, 0.4];
     let a = [1.5, -0.2, 0.3, 0.7];
     let clipped = [1.0, 0.0, 0.3, 0.7];
-    let mut seen = [0; 2];
+    let mut seen = [0; 3];
     let mut rng = Pcg64::seed_from_u64(5);
     for _ in 0..40 {
         let mut twin = rng.clone();
@@ -313,7 +300,7 @@ fn the_relaxed_simulator_is_the_relaxed_model_at_the_clipped_action_and_a_sample
         // the draw consumed is the outcome's
         assert_eq!(rng.random::<u64>(), twin.random::<u64>());
     }
-    assert!(seen[0] > 0 && seen[1] > 0, "{seen:?}");
+    assert!(seen.iter().all(|&n| n > 0), "{seen:?}");
     let mut r1 = Pcg64::seed_from_u64(8);
     let mut r2 = Pcg64::seed_from_u64(8);
     let x = sim.sample_initial(&mut r1);
